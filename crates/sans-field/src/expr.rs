@@ -1,0 +1,183 @@
+//! `expr` terms: any formula in `x` and `y`, parsed once by `evalexpr`.
+
+use evalexpr::{
+    Context, DefaultNumericTypes, EvalexprError, Node, Operator, Value, build_operator_tree, error::EvalexprResultValue,
+};
+
+/// The step of the central differences that give an `expr` term's gradient, metres.
+///
+/// `1e-6` balances truncation (`O(h^2)`) against cancellation (`O(eps / h)`) for
+/// fields whose features are metres to hundreds of metres across.
+pub const EXPR_GRADIENT_STEP_M: f64 = 1e-6;
+
+/// The functions a formula may call (besides the operators `+ - * / ^`).
+pub const EXPR_FUNCTIONS: [&str; 11] = ["sqrt", "abs", "exp", "ln", "log10", "sin", "cos", "tan", "atan2", "min", "max"];
+
+/// A parsed formula in `x` and `y`.
+#[derive(Debug, Clone)]
+pub struct Expr {
+    text: String,
+    tree: Node<DefaultNumericTypes>,
+}
+
+/// The variables and functions a formula sees.
+struct Vars {
+    x: Value<DefaultNumericTypes>,
+    y: Value<DefaultNumericTypes>,
+    pi: Value<DefaultNumericTypes>,
+    e: Value<DefaultNumericTypes>,
+}
+
+fn float_arg(v: &Value<DefaultNumericTypes>) -> Result<f64, EvalexprError<DefaultNumericTypes>> {
+    match v {
+        Value::Float(x) => Ok(*x),
+        Value::Int(i) => Ok(*i as f64),
+        other => Err(EvalexprError::expected_float(other.clone())),
+    }
+}
+
+fn pair_arg(v: &Value<DefaultNumericTypes>) -> Result<(f64, f64), EvalexprError<DefaultNumericTypes>> {
+    match v {
+        Value::Tuple(items) if items.len() == 2 => Ok((float_arg(&items[0])?, float_arg(&items[1])?)),
+        other => Err(EvalexprError::expected_tuple(other.clone())),
+    }
+}
+
+impl Context for Vars {
+    type NumericTypes = DefaultNumericTypes;
+
+    fn get_value(&self, identifier: &str) -> Option<&Value<DefaultNumericTypes>> {
+        match identifier {
+            "x" => Some(&self.x),
+            "y" => Some(&self.y),
+            "pi" => Some(&self.pi),
+            "e" => Some(&self.e),
+            _ => None,
+        }
+    }
+
+    fn call_function(&self, identifier: &str, argument: &Value<DefaultNumericTypes>) -> EvalexprResultValue<DefaultNumericTypes> {
+        let unary = |f: fn(f64) -> f64| float_arg(argument).map(|a| Value::Float(f(a)));
+        match identifier {
+            "sqrt" => unary(f64::sqrt),
+            "abs" => unary(f64::abs),
+            "exp" => unary(f64::exp),
+            "ln" => unary(f64::ln),
+            "log10" => unary(f64::log10),
+            "sin" => unary(f64::sin),
+            "cos" => unary(f64::cos),
+            "tan" => unary(f64::tan),
+            "atan2" => pair_arg(argument).map(|(y, x)| Value::Float(y.atan2(x))),
+            "min" => pair_arg(argument).map(|(a, b)| Value::Float(a.min(b))),
+            "max" => pair_arg(argument).map(|(a, b)| Value::Float(a.max(b))),
+            _ => Err(EvalexprError::FunctionIdentifierNotFound(identifier.to_string())),
+        }
+    }
+
+    fn are_builtin_functions_disabled(&self) -> bool {
+        true
+    }
+
+    fn set_builtin_functions_disabled(&mut self, _disabled: bool) -> Result<(), EvalexprError<DefaultNumericTypes>> {
+        Ok(())
+    }
+}
+
+/// Integer literals become floats, so `1/2` is one half, as a researcher means it.
+fn floats_only(node: &mut Node<DefaultNumericTypes>) {
+    if let Operator::Const { value: Value::Int(i) } = node.operator() {
+        let x = *i as f64;
+        *node.operator_mut() = Operator::Const { value: Value::Float(x) };
+    }
+    for child in node.children_mut() {
+        floats_only(child);
+    }
+}
+
+impl Expr {
+    /// Parses a formula and checks it evaluates to a number; the error says why not.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut tree = build_operator_tree::<DefaultNumericTypes>(text).map_err(|e| format!("cannot parse formula: {e}"))?;
+        floats_only(&mut tree);
+        for name in tree.iter_variable_identifiers() {
+            if !matches!(name, "x" | "y" | "pi" | "e") {
+                return Err(format!("unknown variable `{name}` in formula (known: x, y, pi, e)"));
+            }
+        }
+        for name in tree.iter_function_identifiers() {
+            if !EXPR_FUNCTIONS.contains(&name) {
+                let hint = sans_config::suggest(name, EXPR_FUNCTIONS).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+                return Err(format!("unknown function `{name}` (known: {}){hint}", EXPR_FUNCTIONS.join(", ")));
+            }
+        }
+        let expr = Self { text: text.to_string(), tree };
+        expr.try_value([0.0, 0.0]).map_err(|e| format!("formula does not evaluate to a number: {e}"))?;
+        Ok(expr)
+    }
+
+    /// The formula as written.
+    #[must_use]
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// The value at `p`, or why it could not be computed.
+    pub fn try_value(&self, p: [f64; 2]) -> Result<f64, String> {
+        let vars = Vars {
+            x: Value::Float(p[0]),
+            y: Value::Float(p[1]),
+            pi: Value::Float(std::f64::consts::PI),
+            e: Value::Float(std::f64::consts::E),
+        };
+        match self.tree.eval_with_context(&vars) {
+            Ok(Value::Float(v)) => Ok(v),
+            Ok(Value::Int(i)) => Ok(i as f64),
+            Ok(other) => Err(format!("expected a number, got {other}")),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
+    /// The value at `p`; NaN where the formula cannot be evaluated (the engine reports
+    /// non-finite readings as a failed run, naming the step and robot).
+    #[must_use]
+    pub fn value(&self, p: [f64; 2]) -> f64 {
+        self.try_value(p).unwrap_or(f64::NAN)
+    }
+
+    /// The gradient by central differences with step [`EXPR_GRADIENT_STEP_M`].
+    #[must_use]
+    pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+        let h = EXPR_GRADIENT_STEP_M;
+        [
+            (self.value([p[0] + h, p[1]]) - self.value([p[0] - h, p[1]])) / (2.0 * h),
+            (self.value([p[0], p[1] + h]) - self.value([p[0], p[1] - h])) / (2.0 * h),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn precedence_and_constants() {
+        let e = Expr::parse("-x^2").unwrap();
+        assert_eq!(e.value([3.0, 0.0]), -9.0);
+        let e = Expr::parse("1/2 * x + pi - e").unwrap();
+        assert!((e.value([3.0, 0.0]) - (1.5 + std::f64::consts::PI - std::f64::consts::E)).abs() < 1e-15);
+        let e = Expr::parse("atan2(y, x) + min(x, y) + max(x, y) + log10(100) + ln(e) + sqrt(abs(-4))").unwrap();
+        let want = 2.0f64.atan2(3.0) + 2.0 + 3.0 + 2.0 + 1.0 + 2.0;
+        assert!((e.value([3.0, 2.0]) - want).abs() < 1e-12);
+        let e = Expr::parse("20 * sin(x / 50) * cos(y / 80)").unwrap();
+        let g = e.gradient([10.0, 20.0]);
+        let want = [20.0 / 50.0 * (0.2f64).cos() * (0.25f64).cos(), -20.0 / 80.0 * (0.2f64).sin() * (0.25f64).sin()];
+        assert!((g[0] - want[0]).abs() < 1e-6 && (g[1] - want[1]).abs() < 1e-6, "{g:?} {want:?}");
+    }
+
+    #[test]
+    fn unknown_names_are_refused() {
+        assert!(Expr::parse("z + 1").unwrap_err().contains("unknown variable `z`"));
+        assert!(Expr::parse("sine(x)").unwrap_err().contains("did you mean `sin`"));
+        assert!(Expr::parse("x +* 2").is_err());
+    }
+}

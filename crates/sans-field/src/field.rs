@@ -1,0 +1,178 @@
+//! The field: terms or a grid, over a domain, with cached extrema and contours.
+
+use std::sync::{Arc, Mutex, OnceLock};
+
+use crate::contour::{self, Contours};
+use crate::extrema::{self, Extremum};
+use crate::grid::Grid;
+use crate::terms::Term;
+
+/// The rectangle a field is defined on: it bounds the extrema search, random placement
+/// and plots (analytic fields are defined everywhere).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Domain {
+    /// Left edge, metres.
+    pub xmin: f64,
+    /// Right edge, metres.
+    pub xmax: f64,
+    /// Bottom edge, metres.
+    pub ymin: f64,
+    /// Top edge, metres.
+    pub ymax: f64,
+}
+
+impl Domain {
+    /// Width along x.
+    #[must_use]
+    pub fn width(&self) -> f64 {
+        self.xmax - self.xmin
+    }
+
+    /// Height along y.
+    #[must_use]
+    pub fn height(&self) -> f64 {
+        self.ymax - self.ymin
+    }
+
+    /// The point clamped onto the domain.
+    #[must_use]
+    pub fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
+        [p[0].clamp(self.xmin, self.xmax), p[1].clamp(self.ymin, self.ymax)]
+    }
+
+    /// Whether the point lies in the domain (edges included).
+    #[must_use]
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        (self.xmin..=self.xmax).contains(&p[0]) && (self.ymin..=self.ymax).contains(&p[1])
+    }
+}
+
+/// What a field is made of.
+#[derive(Debug, Clone)]
+pub enum FieldKind {
+    /// A sum of analytic terms, in file order.
+    Terms(Vec<Term>),
+    /// Values on a grid.
+    Grid(Grid),
+}
+
+/// A scalar field `F(x, y)`.
+#[derive(Debug)]
+pub struct Field {
+    name: String,
+    domain: Domain,
+    offset: f64,
+    kind: FieldKind,
+    global_max: OnceLock<Extremum>,
+    global_min: OnceLock<Extremum>,
+    contours: Mutex<Vec<(u64, Arc<Contours>)>>,
+}
+
+impl Field {
+    /// A field from its parts; extrema given here are used as they are, otherwise
+    /// they are searched for on first use.
+    #[must_use]
+    pub fn new(name: impl Into<String>, domain: Domain, offset: f64, kind: FieldKind) -> Self {
+        Self {
+            name: name.into(),
+            domain,
+            offset,
+            kind,
+            global_max: OnceLock::new(),
+            global_min: OnceLock::new(),
+            contours: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// Sets the global maximum as a file gives it.
+    #[must_use]
+    pub fn with_global_max(self, max: Extremum) -> Self {
+        let _ = self.global_max.set(max);
+        self
+    }
+
+    /// Sets the global minimum as a file gives it.
+    #[must_use]
+    pub fn with_global_min(self, min: Extremum) -> Self {
+        let _ = self.global_min.set(min);
+        self
+    }
+
+    /// The field's name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The field's domain.
+    #[must_use]
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// What the field is made of.
+    #[must_use]
+    pub fn kind(&self) -> &FieldKind {
+        &self.kind
+    }
+
+    /// `F(p)`: the offset plus the terms in file order, or the grid's bilinear value.
+    #[must_use]
+    pub fn value(&self, p: [f64; 2]) -> f64 {
+        match &self.kind {
+            FieldKind::Terms(terms) => {
+                let mut sum = self.offset;
+                for t in terms {
+                    sum += t.value(p);
+                }
+                sum
+            }
+            FieldKind::Grid(g) => self.offset + g.value(&self.domain, p),
+        }
+    }
+
+    /// `grad F(p)`.
+    #[must_use]
+    pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+        match &self.kind {
+            FieldKind::Terms(terms) => {
+                let mut g = [0.0, 0.0];
+                for t in terms {
+                    let d = t.gradient(p);
+                    g[0] += d[0];
+                    g[1] += d[1];
+                }
+                g
+            }
+            FieldKind::Grid(grid) => grid.gradient(&self.domain, p),
+        }
+    }
+
+    /// The global maximum over the domain (from the file, or searched once and cached).
+    pub fn global_max(&self) -> Extremum {
+        *self.global_max.get_or_init(|| extrema::search(self, 1.0))
+    }
+
+    /// The global minimum over the domain (from the file, or searched once and cached).
+    pub fn global_min(&self) -> Extremum {
+        *self.global_min.get_or_init(|| extrema::search(self, -1.0))
+    }
+
+    /// Local maxima (`sign = 1`) or minima (`sign = -1`) over the domain, best first.
+    #[must_use]
+    pub fn local_extrema(&self, sign: f64) -> Vec<Extremum> {
+        extrema::local(self, sign)
+    }
+
+    /// The contour lines at `level`, computed once per level and cached.
+    pub fn contours(&self, level: f64) -> Arc<Contours> {
+        let key = level.to_bits();
+        let mut cache = self.contours.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, c)) = cache.iter().find(|(k, _)| *k == key) {
+            return Arc::clone(c);
+        }
+        let c = Arc::new(contour::extract(self, level));
+        cache.push((key, Arc::clone(&c)));
+        c
+    }
+}

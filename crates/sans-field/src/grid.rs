@@ -1,0 +1,185 @@
+//! Gridded fields: values on the nodes of a regular grid, read from CSV or PNG.
+
+use std::path::Path;
+
+use crate::FieldError;
+use crate::field::Domain;
+
+/// Values on a regular `nx` by `ny` grid whose nodes lie on the domain's edges.
+///
+/// Stored row-major from `y = ymin` up (row 0 is the bottom), although files are read
+/// like an image, top row first. Bilinear inside the domain; outside, the point is
+/// clamped onto the domain, which gives the nearest edge value.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    nx: usize,
+    ny: usize,
+    values: Vec<f64>,
+}
+
+impl Grid {
+    /// A grid from rows listed top (`y = ymax`) first, as files and images are.
+    pub fn from_rows_top_first(rows: &[Vec<f64>]) -> Result<Self, String> {
+        let ny = rows.len();
+        let nx = rows.first().map_or(0, Vec::len);
+        if nx < 2 || ny < 2 {
+            return Err(format!("a grid needs at least 2 by 2 values, found {nx} by {ny}"));
+        }
+        let mut values = Vec::with_capacity(nx * ny);
+        for (r, row) in rows.iter().enumerate().rev() {
+            if row.len() != nx {
+                return Err(format!("row {} has {} values, expected {nx} like the first row", r + 1, row.len()));
+            }
+            if let Some(c) = row.iter().position(|v| !v.is_finite()) {
+                return Err(format!("row {}, column {}: value {} is not finite", r + 1, c + 1, row[c]));
+            }
+            values.extend_from_slice(row);
+        }
+        Ok(Self { nx, ny, values })
+    }
+
+    /// Reads a CSV of numbers (no header, every row the same length).
+    pub fn read_csv(path: &Path) -> Result<Self, FieldError> {
+        let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .map_err(|e| err(format!("cannot read grid: {e}")))?;
+        let mut rows = Vec::new();
+        for (r, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| err(format!("cannot read grid: {e}")))?;
+            let row = record
+                .iter()
+                .enumerate()
+                .map(|(c, cell)| {
+                    cell.parse::<f64>().map_err(|_| err(format!("row {}, column {}: expected a number, found `{cell}`", r + 1, c + 1)))
+                })
+                .collect::<Result<Vec<f64>, _>>()?;
+            rows.push(row);
+        }
+        Self::from_rows_top_first(&rows).map_err(err)
+    }
+
+    /// Reads an 8- or 16-bit grayscale PNG; black is `min`, white is `max`.
+    pub fn read_png(path: &Path, min: f64, max: f64) -> Result<Self, FieldError> {
+        let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
+        let file = std::fs::File::open(path).map_err(|e| err(format!("cannot read grid: {e}")))?;
+        let decoder = png::Decoder::new(std::io::BufReader::new(file));
+        let mut reader = decoder.read_info().map_err(|e| err(format!("not a readable PNG: {e}")))?;
+        let size = reader.output_buffer_size().ok_or_else(|| err("PNG is too large".to_string()))?;
+        let mut buf = vec![0; size];
+        let info = reader.next_frame(&mut buf).map_err(|e| err(format!("corrupt PNG: {e}")))?;
+        if info.color_type != png::ColorType::Grayscale {
+            return Err(err(format!("expected a grayscale PNG, found {:?}", info.color_type)));
+        }
+        let (w, h) = (info.width as usize, info.height as usize);
+        let full = match info.bit_depth {
+            png::BitDepth::Eight => 255.0,
+            png::BitDepth::Sixteen => 65535.0,
+            other => return Err(err(format!("expected an 8- or 16-bit PNG, found {other:?}"))),
+        };
+        let rows: Vec<Vec<f64>> = (0..h)
+            .map(|r| {
+                let line = &buf[r * info.line_size..(r + 1) * info.line_size];
+                (0..w)
+                    .map(|c| {
+                        let level = if full > 255.0 {
+                            f64::from(u16::from_be_bytes([line[2 * c], line[2 * c + 1]]))
+                        } else {
+                            f64::from(line[c])
+                        };
+                        min + (max - min) * level / full
+                    })
+                    .collect()
+            })
+            .collect();
+        Self::from_rows_top_first(&rows).map_err(err)
+    }
+
+    /// Nodes along x.
+    #[must_use]
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+
+    /// Nodes along y.
+    #[must_use]
+    pub fn ny(&self) -> usize {
+        self.ny
+    }
+
+    /// The value at node `(i, j)`, `j = 0` the bottom row.
+    #[must_use]
+    pub fn node(&self, i: usize, j: usize) -> f64 {
+        self.values[j * self.nx + i]
+    }
+
+    /// Where node `(i, j)` lies.
+    #[must_use]
+    pub fn node_position(&self, domain: &Domain, i: usize, j: usize) -> [f64; 2] {
+        [
+            domain.xmin + (domain.xmax - domain.xmin) * i as f64 / (self.nx - 1) as f64,
+            domain.ymin + (domain.ymax - domain.ymin) * j as f64 / (self.ny - 1) as f64,
+        ]
+    }
+
+    /// Cell indices, fractional offsets and cell sizes for a point (clamped onto the domain).
+    fn locate(&self, domain: &Domain, p: [f64; 2]) -> (usize, usize, f64, f64, f64, f64) {
+        let hx = (domain.xmax - domain.xmin) / (self.nx - 1) as f64;
+        let hy = (domain.ymax - domain.ymin) / (self.ny - 1) as f64;
+        let gx = ((p[0].clamp(domain.xmin, domain.xmax) - domain.xmin) / hx).clamp(0.0, (self.nx - 1) as f64);
+        let gy = ((p[1].clamp(domain.ymin, domain.ymax) - domain.ymin) / hy).clamp(0.0, (self.ny - 1) as f64);
+        let i = (gx.floor() as usize).min(self.nx - 2);
+        let j = (gy.floor() as usize).min(self.ny - 2);
+        (i, j, gx - i as f64, gy - j as f64, hx, hy)
+    }
+
+    /// Bilinear value (nearest edge value outside the domain).
+    #[must_use]
+    pub fn value(&self, domain: &Domain, p: [f64; 2]) -> f64 {
+        let (i, j, fx, fy, _, _) = self.locate(domain, p);
+        let (v00, v10, v01, v11) = (self.node(i, j), self.node(i + 1, j), self.node(i, j + 1), self.node(i + 1, j + 1));
+        let bottom = v00 + (v10 - v00) * fx;
+        let top = v01 + (v11 - v01) * fx;
+        bottom + (top - bottom) * fy
+    }
+
+    /// The bilinear interpolant's gradient; zero across an edge the point lies beyond.
+    #[must_use]
+    pub fn gradient(&self, domain: &Domain, p: [f64; 2]) -> [f64; 2] {
+        let (i, j, fx, fy, hx, hy) = self.locate(domain, p);
+        let (v00, v10, v01, v11) = (self.node(i, j), self.node(i + 1, j), self.node(i, j + 1), self.node(i + 1, j + 1));
+        let outside_x = p[0] < domain.xmin || p[0] > domain.xmax;
+        let outside_y = p[1] < domain.ymin || p[1] > domain.ymax;
+        let gx = if outside_x { 0.0 } else { ((v10 - v00) * (1.0 - fy) + (v11 - v01) * fy) / hx };
+        let gy = if outside_y { 0.0 } else { ((v01 - v00) * (1.0 - fx) + (v11 - v10) * fx) / hy };
+        [gx, gy]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bilinear_inside_edge_outside() {
+        // Top row first: y = 1 is [2, 3], y = 0 is [0, 1].
+        let g = Grid::from_rows_top_first(&[vec![2.0, 3.0], vec![0.0, 1.0]]).unwrap();
+        let d = Domain { xmin: 0.0, xmax: 1.0, ymin: 0.0, ymax: 1.0 };
+        assert_eq!(g.value(&d, [0.0, 0.0]), 0.0);
+        assert_eq!(g.value(&d, [1.0, 1.0]), 3.0);
+        assert!((g.value(&d, [0.5, 0.5]) - 1.5).abs() < 1e-15);
+        assert_eq!(g.value(&d, [5.0, -3.0]), 1.0);
+        assert_eq!(g.gradient(&d, [0.25, 0.5]), [1.0, 2.0]);
+        assert_eq!(g.gradient(&d, [0.25, 9.0]), [1.0, 0.0]);
+    }
+
+    #[test]
+    fn ragged_or_tiny_grids_are_refused() {
+        assert!(Grid::from_rows_top_first(&[vec![1.0, 2.0], vec![1.0]]).unwrap_err().contains("row 2"));
+        assert!(Grid::from_rows_top_first(&[vec![1.0, 2.0]]).is_err());
+        assert!(Grid::from_rows_top_first(&[vec![1.0, f64::NAN], vec![1.0, 2.0]]).unwrap_err().contains("not finite"));
+    }
+}

@@ -1,0 +1,144 @@
+//! Reading `fields/*.toml`.
+
+use std::path::Path;
+
+use sans_config::{Source, TableReader};
+
+use crate::expr::Expr;
+use crate::extrema::Extremum;
+use crate::field::{Domain, Field, FieldKind};
+use crate::grid::Grid;
+use crate::terms::{Crest, Envelope, Ridge, Term};
+use crate::FieldError;
+
+/// The term kinds a field file may use.
+pub const TERM_KINDS: [&str; 6] = ["gaussian", "mound", "paraboloid", "plane", "ridge", "expr"];
+
+impl Field {
+    /// Loads a field file; every problem names the file, the line and the key.
+    pub fn load(path: &Path) -> Result<Self, FieldError> {
+        let source = Source::read(path)?;
+        Self::from_source(&source)
+    }
+
+    /// Reads a field from a source already in memory.
+    pub fn from_source(source: &Source) -> Result<Self, FieldError> {
+        let table = source.table()?;
+        let mut r = source.reader(&table);
+        let name = r.string("name")?.unwrap_or("field").to_string();
+        let [xmin, xmax, ymin, ymax] = r.req_array::<4>("domain")?;
+        if xmax <= xmin || ymax <= ymin {
+            return Err(r.error("domain", format!("expected [xmin, xmax, ymin, ymax] with xmin < xmax and ymin < ymax, found [{xmin}, {xmax}, {ymin}, {ymax}]")).into());
+        }
+        let domain = Domain { xmin, xmax, ymin, ymax };
+        let offset = r.f64_or("offset", 0.0)?;
+        let terms = r.tables("term")?;
+        let grid = r.table("grid")?;
+        let kind = match (terms.is_empty(), grid) {
+            (false, Some(_)) => return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into()),
+            (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
+            (true, Some(g)) => FieldKind::Grid(read_grid(g)?),
+            (false, None) => FieldKind::Terms(terms.into_iter().map(read_term).collect::<Result<_, _>>()?),
+        };
+        let global_max = r.table("global_max")?.map(read_extremum).transpose()?;
+        let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
+        r.finish()?;
+        let mut field = Field::new(name, domain, offset, kind);
+        if let Some(m) = global_max {
+            field = field.with_global_max(m);
+        }
+        if let Some(m) = global_min {
+            field = field.with_global_min(m);
+        }
+        Ok(field)
+    }
+}
+
+fn read_extremum(mut r: TableReader<'_>) -> Result<Extremum, FieldError> {
+    let value = r.req_f64("value")?;
+    let at = r.req_array::<2>("at")?;
+    r.finish()?;
+    Ok(Extremum { value, at })
+}
+
+fn read_grid(mut r: TableReader<'_>) -> Result<Grid, FieldError> {
+    let written = r.req_string("path")?;
+    let path = r.source().resolve(Path::new(written));
+    let is_png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let grid = if is_png {
+        let min = r.req_f64("min")?;
+        let max = r.req_f64("max")?;
+        if !path.exists() {
+            return Err(r.error("path", format!("grid file {} does not exist", path.display())).into());
+        }
+        Grid::read_png(&path, min, max)?
+    } else {
+        if !path.exists() {
+            return Err(r.error("path", format!("grid file {} does not exist", path.display())).into());
+        }
+        Grid::read_csv(&path)?
+    };
+    r.finish()?;
+    Ok(grid)
+}
+
+fn read_term(mut r: TableReader<'_>) -> Result<Term, FieldError> {
+    let kind = r.choice("kind", &TERM_KINDS, "")?;
+    let term = match kind {
+        "gaussian" => {
+            let sigma_m = r.req_array::<2>("sigma_m")?;
+            if sigma_m.iter().any(|s| *s <= 0.0) {
+                return Err(r.error("sigma_m", "expected two standard deviations greater than 0").into());
+            }
+            Term::Gaussian { amplitude: r.req_f64("amplitude")?, center: r.req_array("center")?, sigma_m }
+        }
+        "mound" => Term::Mound {
+            amplitude: r.req_f64("amplitude")?,
+            rolloff: r.non_negative("rolloff", 1e-4)?,
+            center: r.req_array("center")?,
+        },
+        "paraboloid" => Term::Paraboloid { a: r.req_f64("a")?, center: r.array("center")?.unwrap_or([0.0, 0.0]) },
+        "plane" => Term::Plane { gradient: r.req_array("gradient")? },
+        "ridge" => Term::Ridge(read_ridge(&mut r)?),
+        "expr" => {
+            let text = r.req_string("expr")?;
+            Term::Expr(Box::new(Expr::parse(text).map_err(|m| r.error("expr", m))?))
+        }
+        _ => return Err(r.table_error(format!("missing key `{}`: expected one of {}", r.path_of("kind"), TERM_KINDS.join(", "))).into()),
+    };
+    r.finish()?;
+    Ok(term)
+}
+
+fn read_ridge(r: &mut TableReader<'_>) -> Result<Ridge, FieldError> {
+    let amplitude = r.req_f64("amplitude")?;
+    let width_rolloff = r.non_negative("width_rolloff", 0.0)?;
+    let mut crest_t = r.table("crest")?.ok_or_else(|| r.table_error(format!("missing key `{}`: expected {{ line = {{ point, normal }} }} or {{ circle = {{ center, radius_m }} }}", r.path_of("crest"))))?;
+    let crest = if let Some(mut line) = crest_t.table("line")? {
+        let point = line.req_array::<2>("point")?;
+        let n = line.req_array::<2>("normal")?;
+        let len = (n[0] * n[0] + n[1] * n[1]).sqrt();
+        if len == 0.0 {
+            return Err(line.error("normal", "expected a non-zero normal vector").into());
+        }
+        line.finish()?;
+        Crest::Line { point, normal: [n[0] / len, n[1] / len] }
+    } else if let Some(mut circle) = crest_t.table("circle")? {
+        let c = Crest::Circle { center: circle.req_array("center")?, radius_m: circle.non_negative("radius_m", 0.0)? };
+        circle.finish()?;
+        c
+    } else {
+        return Err(crest_t.table_error("expected `line = { point, normal }` or `circle = { center, radius_m }`").into());
+    };
+    crest_t.finish()?;
+    let mut env = r.table("envelope")?.ok_or_else(|| r.table_error(format!("missing key `{}`: expected {{ axis, center, rolloff }}", r.path_of("envelope"))))?;
+    let axis = env.choice("axis", &["x", "y", "radial"], "radial")?;
+    let rolloff = env.non_negative("rolloff", 0.0)?;
+    let envelope = match axis {
+        "x" => Envelope::X { center: env.f64_or("center", 0.0)?, rolloff },
+        "y" => Envelope::Y { center: env.f64_or("center", 0.0)?, rolloff },
+        _ => Envelope::Radial { center: env.array("center")?.unwrap_or([0.0, 0.0]), rolloff },
+    };
+    env.finish()?;
+    Ok(Ridge { amplitude, crest, width_rolloff, envelope })
+}

@@ -1,0 +1,258 @@
+//! The analytic terms a field is summed from, each with its exact gradient.
+
+use crate::expr::Expr;
+
+/// One additive term of an analytic field (`[[term]]` in a field file).
+#[derive(Debug, Clone)]
+pub enum Term {
+    /// `amplitude * exp(-((x-cx)^2/(2 sx^2) + (y-cy)^2/(2 sy^2)))`.
+    Gaussian {
+        /// Peak value.
+        amplitude: f64,
+        /// Peak location.
+        center: [f64; 2],
+        /// Standard deviations along x and y, metres.
+        sigma_m: [f64; 2],
+    },
+    /// `amplitude / (rolloff * |p - c|^2 + 1)`: the mounds `M1..M3` of the thesis's field.
+    Mound {
+        /// Peak value (negative for a pit).
+        amplitude: f64,
+        /// How fast the mound falls off, per square metre.
+        rolloff: f64,
+        /// Peak location.
+        center: [f64; 2],
+    },
+    /// `a * |p - c|^2`: the testbed's sink (thesis 4.3).
+    Paraboloid {
+        /// Curvature.
+        a: f64,
+        /// Vertex.
+        center: [f64; 2],
+    },
+    /// `gx * x + gy * y`.
+    Plane {
+        /// The constant gradient.
+        gradient: [f64; 2],
+    },
+    /// A crest or trench along a line or circle (the thesis's `R1`, `R2`, `T`).
+    Ridge(Ridge),
+    /// Any formula in `x` and `y`.
+    Expr(Box<Expr>),
+}
+
+/// `amplitude / (((e * u)^4 + 1) * ((w * d)^2 + 1))`, `d` the distance to the crest and
+/// `u` the envelope coordinate.
+#[derive(Debug, Clone)]
+pub struct Ridge {
+    /// Crest height (negative: a trench).
+    pub amplitude: f64,
+    /// Where the crest runs.
+    pub crest: Crest,
+    /// `w`: the profile halves at `d = 1 / w`.
+    pub width_rolloff: f64,
+    /// How the ridge fades along its length.
+    pub envelope: Envelope,
+}
+
+/// The line or circle a ridge runs along.
+#[derive(Debug, Clone)]
+pub enum Crest {
+    /// A straight crest through `point` with unit `normal`.
+    Line {
+        /// A point on the crest.
+        point: [f64; 2],
+        /// The crest's unit normal (normalised when loaded).
+        normal: [f64; 2],
+    },
+    /// A circular crest.
+    Circle {
+        /// Centre of the circle.
+        center: [f64; 2],
+        /// Radius, metres.
+        radius_m: f64,
+    },
+}
+
+/// The coordinate `u` a ridge's quartic envelope fades along.
+#[derive(Debug, Clone)]
+pub enum Envelope {
+    /// `u = x - center`.
+    X {
+        /// Where the envelope peaks.
+        center: f64,
+        /// `e`.
+        rolloff: f64,
+    },
+    /// `u = y - center`.
+    Y {
+        /// Where the envelope peaks.
+        center: f64,
+        /// `e`.
+        rolloff: f64,
+    },
+    /// `u = |p - center|`.
+    Radial {
+        /// Where the envelope peaks.
+        center: [f64; 2],
+        /// `e`.
+        rolloff: f64,
+    },
+}
+
+/// Distance and its gradient; the gradient at the singular point (a circle's centre)
+/// is taken as zero.
+fn radial(p: [f64; 2], c: [f64; 2]) -> (f64, [f64; 2]) {
+    let dx = p[0] - c[0];
+    let dy = p[1] - c[1];
+    let r = (dx * dx + dy * dy).sqrt();
+    if r > 0.0 { (r, [dx / r, dy / r]) } else { (0.0, [0.0, 0.0]) }
+}
+
+impl Envelope {
+    fn eval(&self, p: [f64; 2]) -> (f64, f64, [f64; 2]) {
+        match *self {
+            Envelope::X { center, rolloff } => (rolloff, p[0] - center, [1.0, 0.0]),
+            Envelope::Y { center, rolloff } => (rolloff, p[1] - center, [0.0, 1.0]),
+            Envelope::Radial { center, rolloff } => {
+                let (u, g) = radial(p, center);
+                (rolloff, u, g)
+            }
+        }
+    }
+}
+
+impl Crest {
+    /// Signed distance to the crest and its gradient.
+    fn distance(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        match *self {
+            Crest::Line { point, normal } => {
+                let d = (p[0] - point[0]) * normal[0] + (p[1] - point[1]) * normal[1];
+                (d, normal)
+            }
+            Crest::Circle { center, radius_m } => {
+                let (r, g) = radial(p, center);
+                (r - radius_m, g)
+            }
+        }
+    }
+}
+
+impl Ridge {
+    fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        let (e, u, du) = self.envelope.eval(p);
+        let (d, dd) = self.crest.distance(p);
+        let eu = e * u;
+        let eu2 = eu * eu;
+        let env = eu2 * eu2 + 1.0;
+        let wd = self.width_rolloff * d;
+        let prof = wd * wd + 1.0;
+        let value = self.amplitude / (env * prof);
+        // d/dp [A / (E W)] = -A (W dE + E dW) / (E W)^2
+        let de = 4.0 * eu2 * eu * e;
+        let dw = 2.0 * wd * self.width_rolloff;
+        let k = -self.amplitude / ((env * prof) * (env * prof));
+        let g = [
+            k * (prof * de * du[0] + env * dw * dd[0]),
+            k * (prof * de * du[1] + env * dw * dd[1]),
+        ];
+        (value, g)
+    }
+}
+
+impl Term {
+    /// The term's value at `p`.
+    #[must_use]
+    pub fn value(&self, p: [f64; 2]) -> f64 {
+        match self {
+            Term::Gaussian { amplitude, center, sigma_m } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                amplitude * (-(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]))).exp()
+            }
+            Term::Mound { amplitude, rolloff, center } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                amplitude / (rolloff * (dx * dx + dy * dy) + 1.0)
+            }
+            Term::Paraboloid { a, center } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                a * (dx * dx + dy * dy)
+            }
+            Term::Plane { gradient } => gradient[0] * p[0] + gradient[1] * p[1],
+            Term::Ridge(r) => r.value_and_gradient(p).0,
+            Term::Expr(e) => e.value(p),
+        }
+    }
+
+    /// The term's gradient at `p` (analytic, except `expr`: central differences).
+    #[must_use]
+    pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
+        match self {
+            Term::Gaussian { amplitude, center, sigma_m } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                let sx2 = sigma_m[0] * sigma_m[0];
+                let sy2 = sigma_m[1] * sigma_m[1];
+                let g = amplitude * (-(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2))).exp();
+                [-g * dx / sx2, -g * dy / sy2]
+            }
+            Term::Mound { amplitude, rolloff, center } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                let q = rolloff * (dx * dx + dy * dy) + 1.0;
+                let k = -amplitude * rolloff * 2.0 / (q * q);
+                [k * dx, k * dy]
+            }
+            Term::Paraboloid { a, center } => [2.0 * a * (p[0] - center[0]), 2.0 * a * (p[1] - center[1])],
+            Term::Plane { gradient } => *gradient,
+            Term::Ridge(r) => r.value_and_gradient(p).1,
+            Term::Expr(e) => e.gradient(p),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn numeric(t: &Term, p: [f64; 2]) -> [f64; 2] {
+        let h = 1e-5;
+        [
+            (t.value([p[0] + h, p[1]]) - t.value([p[0] - h, p[1]])) / (2.0 * h),
+            (t.value([p[0], p[1] + h]) - t.value([p[0], p[1] - h])) / (2.0 * h),
+        ]
+    }
+
+    #[test]
+    fn analytic_gradients_match_differences() {
+        let terms = [
+            Term::Gaussian { amplitude: 3.0, center: [1.0, -2.0], sigma_m: [2.0, 3.0] },
+            Term::Mound { amplitude: 50.0, rolloff: 1e-2, center: [2.0, 1.0] },
+            Term::Paraboloid { a: 0.3, center: [1.0, 1.0] },
+            Term::Plane { gradient: [0.5, -0.25] },
+            Term::Ridge(Ridge {
+                amplitude: 40.0,
+                crest: Crest::Line { point: [1.0, -1.0], normal: [-0.948_683_298_050_513_8, 0.316_227_766_016_837_94] },
+                width_rolloff: 0.2,
+                envelope: Envelope::Y { center: -1.0, rolloff: 0.05 },
+            }),
+            Term::Ridge(Ridge {
+                amplitude: 25.0,
+                crest: Crest::Circle { center: [-2.0, 2.5], radius_m: 2.0 },
+                width_rolloff: 0.3,
+                envelope: Envelope::Radial { center: [-0.5, -0.75], rolloff: 0.07 },
+            }),
+        ];
+        for t in &terms {
+            for p in [[0.3, 0.7], [-1.2, 2.2], [2.5, -0.4]] {
+                let a = t.gradient(p);
+                let n = numeric(t, p);
+                for k in 0..2 {
+                    assert!((a[k] - n[k]).abs() < 1e-6 * (1.0 + n[k].abs()), "{t:?} at {p:?}: {a:?} vs {n:?}");
+                }
+            }
+        }
+    }
+}
