@@ -1,1 +1,30 @@
-//! placeholder
+//! Behaviours for SANS (thesis chapter 3), composed as trait objects.
+//!
+//! Each behaviour turns a read-only [`SwarmView`] into one world-frame vector for robot
+//! `i`; the engine weights each (gain, optional normalisation) and adds them up in the
+//! order the scenario lists them, after obstacle avoidance. The [`Registry`] maps a
+//! scenario's `kind = "..."` to a constructor.
+//!
+//! Adding a behaviour is one new file (a type implementing [`Behavior`] and a
+//! `build` function reading its keys) and one line in [`Registry::builtin`], or a call
+//! to [`Registry::register`] from outside this crate.
+
+mod attract;
+mod avoid;
+mod behavior;
+mod contour;
+mod disperse;
+mod find_max;
+mod find_min;
+mod goto;
+mod registry;
+
+pub use attract::Attract;
+pub use avoid::Avoid;
+pub use behavior::{Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, Neighbors, SwarmView, Weighting, normalized};
+pub use contour::{Contour, Turn};
+pub use disperse::Disperse;
+pub use find_max::FindMax;
+pub use find_min::FindMin;
+pub use goto::GoTo;
+pub use registry::{Configured, Constructor, Registry};

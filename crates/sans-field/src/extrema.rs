@@ -19,6 +19,8 @@ const COARSE: usize = 241;
 const CANDIDATES: usize = 12;
 /// The refinement stops once its step is below this, metres.
 const TOLERANCE_M: f64 = 1e-10;
+/// The compass search stops here and hands over to Newton's method, metres.
+const COMPASS_TOLERANCE_M: f64 = 1e-7;
 
 /// Coarse-grid local extrema (a node no worse than its eight neighbours), refined,
 /// best first and without duplicates.
@@ -96,7 +98,7 @@ fn refine(field: &Field, sign: f64, start: [f64; 2], step: f64) -> Extremum {
         [-std::f64::consts::FRAC_1_SQRT_2, -std::f64::consts::FRAC_1_SQRT_2],
     ];
     let mut iterations = 0;
-    while h > TOLERANCE_M && iterations < 200_000 {
+    while h > COMPASS_TOLERANCE_M && iterations < 200_000 {
         iterations += 1;
         let mut moved = false;
         for dir in &dirs {
@@ -112,5 +114,108 @@ fn refine(field: &Field, sign: f64, start: [f64; 2], step: f64) -> Extremum {
             h *= 0.5;
         }
     }
+    // A value-based search cannot resolve a smooth peak past ~1e-6 m (the values
+    // differ by less than their rounding there); Newton's method on the gradient can.
+    if !matches!(field.kind(), FieldKind::Grid(_)) {
+        let want = if sign > 0.0 { CriticalKind::Maximum } else { CriticalKind::Minimum };
+        if let Some(c) = newton(field, at, step) {
+            if c.kind == want && (c.at[0] - at[0]).hypot(c.at[1] - at[1]) < 1e-3 {
+                return Extremum { value: c.value, at: c.at };
+            }
+        }
+    }
     Extremum { value: field.value(at), at }
+}
+
+/// What kind of critical point (`grad F = 0`) a point is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum CriticalKind {
+    /// A local maximum.
+    Maximum,
+    /// A local minimum.
+    Minimum,
+    /// A saddle.
+    Saddle,
+}
+
+/// A critical point of a field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Critical {
+    /// Maximum, minimum or saddle.
+    pub kind: CriticalKind,
+    /// `F` there.
+    pub value: f64,
+    /// Where it lies.
+    pub at: [f64; 2],
+}
+
+/// Every critical point of an analytic field inside its domain: local minima of
+/// `|grad F|^2` on the coarse grid, refined by Newton's method on `grad F = 0` (the
+/// Hessian by central differences of the gradient), classified by the Hessian's signs.
+/// A gridded field has no smooth critical points; it gives none.
+pub fn critical_points(field: &Field) -> Vec<Critical> {
+    if matches!(field.kind(), FieldKind::Grid(_)) {
+        return Vec::new();
+    }
+    let d = *field.domain();
+    let n = COARSE;
+    let pos = |i: usize, j: usize| [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64];
+    let g2: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let g = field.gradient(pos(k % n, k / n));
+            g[0] * g[0] + g[1] * g[1]
+        })
+        .collect();
+    let cell = d.width().max(d.height()) / (n - 1) as f64;
+    let mut out: Vec<Critical> = Vec::new();
+    for j in 1..n - 1 {
+        for i in 1..n - 1 {
+            let v = g2[j * n + i];
+            let lowest = (-1i64..=1).all(|dj| (-1i64..=1).all(|di| g2[(j as i64 + dj) as usize * n + (i as i64 + di) as usize] >= v));
+            if !lowest {
+                continue;
+            }
+            if let Some(c) = newton(field, pos(i, j), cell) {
+                if !out.iter().any(|o| (o.at[0] - c.at[0]).hypot(o.at[1] - c.at[1]) < 1e-3) {
+                    out.push(c);
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.kind.cmp(&b.kind).then(b.value.total_cmp(&a.value)));
+    out
+}
+
+fn newton(field: &Field, start: [f64; 2], cell: f64) -> Option<Critical> {
+    let d = field.domain();
+    let h = 1e-4 * cell;
+    let mut p = start;
+    for _ in 0..60 {
+        let g = field.gradient(p);
+        let gx = [field.gradient([p[0] + h, p[1]]), field.gradient([p[0] - h, p[1]])];
+        let gy = [field.gradient([p[0], p[1] + h]), field.gradient([p[0], p[1] - h])];
+        let hxx = (gx[0][0] - gx[1][0]) / (2.0 * h);
+        let hxy = 0.5 * ((gx[0][1] - gx[1][1]) + (gy[0][0] - gy[1][0])) / (2.0 * h);
+        let hyy = (gy[0][1] - gy[1][1]) / (2.0 * h);
+        let det = hxx * hyy - hxy * hxy;
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let step = [(hyy * g[0] - hxy * g[1]) / det, (-hxy * g[0] + hxx * g[1]) / det];
+        p = [p[0] - step[0], p[1] - step[1]];
+        if !d.contains(p) || (step[0].hypot(step[1])) > 2.0 * cell {
+            return None;
+        }
+        if step[0].hypot(step[1]) < TOLERANCE_M {
+            let kind = if det < 0.0 {
+                CriticalKind::Saddle
+            } else if hxx < 0.0 {
+                CriticalKind::Maximum
+            } else {
+                CriticalKind::Minimum
+            };
+            return Some(Critical { kind, value: field.value(p), at: p });
+        }
+    }
+    None
 }

@@ -164,6 +164,12 @@ impl Field {
         extrema::local(self, sign)
     }
 
+    /// Every critical point (maxima, minima, saddles) inside the domain.
+    #[must_use]
+    pub fn critical_points(&self) -> Vec<extrema::Critical> {
+        extrema::critical_points(self)
+    }
+
     /// The contour lines at `level`, computed once per level and cached.
     pub fn contours(&self, level: f64) -> Arc<Contours> {
         let key = level.to_bits();

@@ -25,7 +25,7 @@ mod terms;
 pub use contour::{Contours, Polyline};
 pub use error::FieldError;
 pub use expr::Expr;
-pub use extrema::Extremum;
+pub use extrema::{Critical, CriticalKind, Extremum};
 pub use field::{Domain, Field, FieldKind};
 pub use grid::Grid;
 pub use terms::{Crest, Envelope, Ridge, Term};

@@ -1,0 +1,190 @@
+//! The `Behavior` trait and the read-only view of the swarm it decides from.
+
+/// A robot `j` in robot `i`'s communication range, as the engine found it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbor {
+    /// `j`.
+    pub index: u32,
+    /// `d_ij`, metres (never below `1e-9 * R_a`: coincident robots are pushed apart).
+    pub distance_m: f64,
+    /// `u_ij`, the unit vector from `i` toward `j`.
+    pub unit: [f64; 2],
+}
+
+/// Robots per chunk of neighbour lists: chunks are filled in parallel, each into its
+/// own buffer, and their layout depends on the swarm size alone.
+pub const CHUNK_ROBOTS: usize = 256;
+
+/// One chunk's neighbour lists: robots `start..start + offsets.len() - 1`.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborChunk {
+    /// The chunk's first robot.
+    pub start: usize,
+    /// Start of each robot's list in `items`, one more entry than robots.
+    pub offsets: Vec<u32>,
+    /// The lists, one after the other, each ascending by index.
+    pub items: Vec<Neighbor>,
+}
+
+/// Every robot's neighbour list, in chunks of [`CHUNK_ROBOTS`] robots.
+#[derive(Debug, Clone, Default)]
+pub struct Neighbors {
+    /// The chunks, in robot order.
+    pub chunks: Vec<NeighborChunk>,
+}
+
+impl Neighbors {
+    /// Empty lists for `count` robots, chunked.
+    #[must_use]
+    pub fn new(count: usize) -> Self {
+        let chunks = (0..count.div_ceil(CHUNK_ROBOTS))
+            .map(|c| {
+                let start = c * CHUNK_ROBOTS;
+                let n = CHUNK_ROBOTS.min(count - start);
+                NeighborChunk { start, offsets: vec![0; n + 1], items: Vec::new() }
+            })
+            .collect();
+        Self { chunks }
+    }
+
+    /// Robot `i`'s neighbours, ascending.
+    #[must_use]
+    pub fn of(&self, i: usize) -> &[Neighbor] {
+        let chunk = &self.chunks[i / CHUNK_ROBOTS];
+        let local = i - chunk.start;
+        &chunk.items[chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize]
+    }
+}
+
+/// What every robot knows at one step: the snapshot all robots decide from.
+///
+/// Neighbour lists are in ascending index order, whichever search found them.
+#[derive(Debug, Clone, Copy)]
+pub struct SwarmView<'a> {
+    /// Positions of all robots.
+    pub positions: &'a [[f64; 2]],
+    /// Headings of all robots.
+    pub headings: &'a [f64],
+    /// The readings behaviours use (the true value plus any sensor model).
+    pub readings: &'a [f64],
+    /// Every robot's neighbour list.
+    pub neighbors: &'a Neighbors,
+    /// `R_a`, the obstacle avoidance range, metres.
+    pub avoid_range_m: f64,
+    /// `R_s`, the communication range, metres.
+    pub comm_range_m: f64,
+    /// The time of this step, seconds.
+    pub time_s: f64,
+}
+
+impl SwarmView<'_> {
+    /// Robot `i`'s neighbours, ascending.
+    #[must_use]
+    pub fn neighbors_of(&self, i: usize) -> &[Neighbor] {
+        self.neighbors.of(i)
+    }
+
+    /// The number of robots.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether the swarm is empty.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+}
+
+/// What a behaviour steers toward; the metrics use it to pick what to measure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Goal {
+    /// Nothing measurable by itself (attract, disperse, user behaviours).
+    None,
+    /// The field's global maximum.
+    Maximum,
+    /// The field's global minimum.
+    Minimum,
+    /// The contour `value`, within `buffer`.
+    Contour {
+        /// `c`.
+        value: f64,
+        /// `b`.
+        buffer: f64,
+    },
+    /// A point in the world.
+    Point([f64; 2]),
+}
+
+/// How a behaviour's vector is weighted before the sum (model.md step 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weighting {
+    /// `K_m`.
+    pub gain: f64,
+    /// Scale the vector to unit length before the gain.
+    pub normalize: bool,
+}
+
+impl Default for Weighting {
+    /// Gain 1, no normalisation: the thesis's equations as written.
+    fn default() -> Self {
+        Self { gain: 1.0, normalize: false }
+    }
+}
+
+impl Weighting {
+    /// `K * V`, or `K * V / |V|` when normalising.
+    #[must_use]
+    pub fn apply(&self, v: [f64; 2]) -> [f64; 2] {
+        let v = if self.normalize { normalized(v) } else { v };
+        [self.gain * v[0], self.gain * v[1]]
+    }
+}
+
+/// `v / |v|`, or zero when `|v| < 1e-12` (model.md: "left at zero when shorter").
+#[must_use]
+pub fn normalized(v: [f64; 2]) -> [f64; 2] {
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if n < 1e-12 { [0.0, 0.0] } else { [v[0] / n, v[1] / n] }
+}
+
+/// One behaviour: a world-frame vector for each robot from what it can sense.
+pub trait Behavior: Send + Sync {
+    /// `V_m,i`, before weighting.
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2];
+
+    /// `K_m * V_m,i` as the engine adds it. Override when the weighting itself
+    /// depends on the robot's situation (the contour's seeking branches).
+    fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
+        weighting.apply(self.vector(i, view))
+    }
+
+    /// What the behaviour steers toward, for the metrics.
+    fn goal(&self) -> Goal {
+        Goal::None
+    }
+}
+
+/// `sum over j in N_i of (s_j - s_i) * u_ij`, thesis Eq. 10 read as the text says
+/// (find-max ascends; see model.md).
+pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+    let si = view.readings[i];
+    let mut v = [0.0, 0.0];
+    for n in view.neighbors_of(i) {
+        let ds = view.readings[n.index as usize] - si;
+        v[0] += ds * n.unit[0];
+        v[1] += ds * n.unit[1];
+    }
+    v
+}
+
+/// `sum over j in N_i of u_ij`, thesis Eq. 5-8.
+pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+    let mut v = [0.0, 0.0];
+    for n in view.neighbors_of(i) {
+        v[0] += n.unit[0];
+        v[1] += n.unit[1];
+    }
+    v
+}

@@ -1,0 +1,79 @@
+use sans_config::{ConfigError, TableReader};
+
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
+
+/// Which way a robot on the contour turns from the estimated gradient.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turn {
+    /// `+pi/2` (the thesis's `+`): higher values on the robot's right, counter-clockwise
+    /// around a maximum.
+    Left,
+    /// `-pi/2`: higher values on the robot's left.
+    Right,
+}
+
+/// Find and follow a contour, thesis Eq. 11 and Table 3. With `e = s_i - c`: above the
+/// buffer (`e > b`) descend (`-find_max`), below it (`e < -b`) ascend (`find_max`), in
+/// it (`|e| <= b`) move along it (`find_max` turned by `+-pi/2`).
+#[derive(Debug, Clone, Copy)]
+pub struct Contour {
+    /// `c`, the desired value.
+    pub value: f64,
+    /// `b`, the half-width of the band counted as "on" the contour.
+    pub buffer: f64,
+    /// The turn on the contour.
+    pub turn: Turn,
+    /// How the seeking branches (above, below) are weighted; `None`: like the "on" branch.
+    pub seek: Option<Weighting>,
+}
+
+impl Contour {
+    fn branch(&self, i: usize, view: &SwarmView<'_>) -> (f64, [f64; 2]) {
+        let e = view.readings[i] - self.value;
+        (e, gradient_sum(i, view))
+    }
+}
+
+impl Behavior for Contour {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        let (e, g) = self.branch(i, view);
+        if e > self.buffer {
+            [-g[0], -g[1]]
+        } else if e < -self.buffer {
+            g
+        } else {
+            match self.turn {
+                Turn::Left => [-g[1], g[0]],
+                Turn::Right => [g[1], -g[0]],
+            }
+        }
+    }
+
+    fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
+        let e = view.readings[i] - self.value;
+        let on = e.abs() <= self.buffer;
+        let w = if on { weighting } else { self.seek.unwrap_or(weighting) };
+        w.apply(self.vector(i, view))
+    }
+
+    fn goal(&self) -> Goal {
+        Goal::Contour { value: self.value, buffer: self.buffer }
+    }
+}
+
+/// `kind = "contour"`: `value` (required), `buffer` (default 1), `turn` ("left" or
+/// "right", default "left"), `seek_gain` and `seek_normalize` (default: the
+/// behaviour's own `gain` and `normalize`).
+pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    let value = r.req_f64("value")?;
+    let buffer = r.non_negative("buffer", 1.0)?;
+    let turn = match r.choice("turn", &["left", "right"], "left")? {
+        "left" => Turn::Left,
+        _ => Turn::Right,
+    };
+    let seek = Weighting {
+        gain: r.f64_or("seek_gain", base.gain)?,
+        normalize: r.bool_or("seek_normalize", base.normalize)?,
+    };
+    Ok(Box::new(Contour { value, buffer, turn, seek: Some(seek) }))
+}

@@ -1,0 +1,23 @@
+use sans_config::{ConfigError, TableReader};
+
+use crate::behavior::{Behavior, Weighting, Goal, SwarmView, gradient_sum};
+
+/// Find max, thesis Eq. 10: `sum over j in N_i of (s_j - s_i) * u_ij`, which points
+/// up the swarm's estimate of the gradient.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FindMax;
+
+impl Behavior for FindMax {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        gradient_sum(i, view)
+    }
+
+    fn goal(&self) -> Goal {
+        Goal::Maximum
+    }
+}
+
+/// `kind = "find_max"`: no keys of its own.
+pub fn build(_: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    Ok(Box::new(FindMax))
+}

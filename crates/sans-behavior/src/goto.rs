@@ -1,0 +1,27 @@
+use sans_config::{ConfigError, TableReader};
+
+use crate::behavior::{Behavior, Weighting, Goal, SwarmView};
+
+/// Go-to coordinates, thesis Eq. 4: `goal - p_i`, not normalised; the thesis's `K_g`
+/// is the behaviour's gain.
+#[derive(Debug, Clone, Copy)]
+pub struct GoTo {
+    /// The goal, metres.
+    pub goal: [f64; 2],
+}
+
+impl Behavior for GoTo {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        let p = view.positions[i];
+        [self.goal[0] - p[0], self.goal[1] - p[1]]
+    }
+
+    fn goal(&self) -> Goal {
+        Goal::Point(self.goal)
+    }
+}
+
+/// `kind = "goto"`: `goal = [x, y]` (required).
+pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    Ok(Box::new(GoTo { goal: r.req_array("goal")? }))
+}

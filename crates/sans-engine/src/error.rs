@@ -1,0 +1,45 @@
+use sans_config::ConfigError;
+use sans_field::FieldError;
+use sans_robot::RobotError;
+
+/// Why a scenario could not be used (nothing was run).
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The scenario file is malformed or a value is out of range.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The field it names could not be loaded.
+    #[error(transparent)]
+    Field(#[from] FieldError),
+    /// The robot model is unusable.
+    #[error("{path}: {source}")]
+    Robot {
+        /// The scenario file.
+        path: String,
+        /// What is wrong.
+        source: RobotError,
+    },
+}
+
+/// Why a run stopped before its end.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// A robot's state or reading became NaN or infinite.
+    #[error("non-finite {what} of robot {robot} at step {step} (t = {time_s} s)")]
+    NonFinite {
+        /// The step, `0..K`.
+        step: usize,
+        /// The robot.
+        robot: usize,
+        /// The time of the step.
+        time_s: f64,
+        /// Which quantity (`position`, `reading`, `bearing command`).
+        what: &'static str,
+    },
+    /// A run was asked to stop (Ctrl-C).
+    #[error("interrupted at step {step}")]
+    Interrupted {
+        /// The step reached.
+        step: usize,
+    },
+}

@@ -1,0 +1,45 @@
+//! The recorder hook: what each sample hands to metrics and writers.
+
+use sans_behavior::SwarmView;
+
+/// Sample `k`: the state before step `k` moves it, with the bearing step 4 computed.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// `k`, `0..=K`.
+    pub k: usize,
+    /// `K`, the last sample's index.
+    pub last: usize,
+    /// `t_k = k * dt`.
+    pub time_s: f64,
+    /// Positions.
+    pub positions: &'a [[f64; 2]],
+    /// Headings.
+    pub headings: &'a [f64],
+    /// True field values `F(p_i)` (what metrics use).
+    pub values: &'a [f64],
+    /// Bearing commands `phi_i`.
+    pub bearings: &'a [f64],
+    /// Which robots are alive.
+    pub alive: &'a [bool],
+    /// The snapshot behaviours decided from (neighbour lists included).
+    pub view: SwarmView<'a>,
+}
+
+/// Receives every sample of a run, in order.
+pub trait Observer {
+    /// Called for sample `k = 0, 1, ..., K`.
+    fn observe(&mut self, sample: &Sample<'_>);
+}
+
+/// Two observers fed the same samples, the first one first.
+impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
+    fn observe(&mut self, sample: &Sample<'_>) {
+        self.0.observe(sample);
+        self.1.observe(sample);
+    }
+}
+
+/// An observer that keeps nothing (a run for its final state alone).
+impl Observer for () {
+    fn observe(&mut self, _: &Sample<'_>) {}
+}

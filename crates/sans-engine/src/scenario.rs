@@ -1,0 +1,267 @@
+//! Scenario files (`scenarios/*.toml`, spec/files.md): one run, read and checked.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use sans_behavior::{Configured, Goal, Registry};
+use sans_config::{ConfigError, Source, TableReader};
+use sans_field::Field;
+use sans_robot::{Omnibot, RobotModel};
+
+use crate::error::ScenarioError;
+use crate::initial::Initial;
+
+/// The most samples one run may have (`K + 1`): a typo like `dt_s = 1e-9` is an error,
+/// not a run that never ends.
+pub const MAX_SAMPLES: f64 = 1e9;
+/// The most robots one scenario may have.
+pub const MAX_ROBOTS: i64 = 100_000_000;
+
+/// The swarm's design parameters (`[swarm]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwarmParams {
+    /// `N`.
+    pub count: usize,
+    /// `M_v`, the constant robot speed, m/s.
+    pub speed_mps: f64,
+    /// `R_s`, the communication ("sensor") range; default 150 m, the thesis GUI's.
+    pub comm_range_m: f64,
+    /// `R_a`, the obstacle avoidance range; default 10 m (thesis Table 4).
+    pub avoid_range_m: f64,
+    /// `K_o`; default 1 (the thesis's equations). The thesis's simulator used 100.
+    pub avoid_gain: f64,
+    /// For the collision metric only; default 0.5 m.
+    pub robot_radius_m: f64,
+}
+
+/// What the metrics need from the scenario (`[metrics]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricsParams {
+    /// The tail fraction of samples the steady-state error averages; default 0.1.
+    pub steady_state_fraction: f64,
+    /// Success radius around the extremum; default `2 * R_a`.
+    pub success_radius_m: f64,
+}
+
+/// One run, fully described and checked.
+#[derive(Debug)]
+pub struct Scenario {
+    /// `name`.
+    pub name: String,
+    /// `T_sim`, seconds.
+    pub duration_s: f64,
+    /// `dt`, seconds; default 0.01.
+    pub dt_s: f64,
+    /// Drives random initial conditions (and any future noise).
+    pub seed: u64,
+    /// The field file, as resolved.
+    pub field_path: PathBuf,
+    /// The field.
+    pub field: Arc<Field>,
+    /// `[swarm]`.
+    pub swarm: SwarmParams,
+    /// `[robot]`.
+    pub robot: RobotModel,
+    /// `[initial]`.
+    pub initial: Initial,
+    /// `[[behavior]]`, in file order (the order they are summed in).
+    pub behaviors: Vec<Configured>,
+    /// `[metrics]`.
+    pub metrics: MetricsParams,
+    /// The file it came from.
+    pub source: Source,
+}
+
+impl Scenario {
+    /// Loads and checks a scenario with the built-in behaviours.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        Self::load_with(path, &Registry::builtin())
+    }
+
+    /// Loads and checks a scenario, building behaviours from `registry`.
+    pub fn load_with(path: &Path, registry: &Registry) -> Result<Self, ScenarioError> {
+        let source = Source::read(path)?;
+        let table = source.table()?;
+        Self::from_table(source, &table, registry)
+    }
+
+    /// Checks a scenario from an already parsed table (a sweep's overrides applied);
+    /// errors point at `source`'s lines.
+    pub fn from_table(source: Source, table: &toml::Table, registry: &Registry) -> Result<Self, ScenarioError> {
+        let parsed = parse(&source, table, registry)?;
+        Ok(Scenario { source, ..parsed })
+    }
+
+    /// `K = round(T_sim / dt)`, halves rounded up: the number of steps.
+    #[must_use]
+    pub fn steps(&self) -> usize {
+        steps(self.duration_s, self.dt_s)
+    }
+
+    /// The first behaviour that names a goal of the given shape.
+    pub fn goals(&self) -> impl Iterator<Item = Goal> + '_ {
+        self.behaviors.iter().map(|b| b.behavior.goal())
+    }
+}
+
+fn steps(duration_s: f64, dt_s: f64) -> usize {
+    // f64::round rounds halves away from zero, i.e. up for these positive ratios.
+    (duration_s / dt_s).round() as usize
+}
+
+/// The top-level keys of a scenario, checked one by one.
+fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Scenario, ScenarioError> {
+    let mut r = source.reader(table);
+    let name = r.string("name")?.unwrap_or("scenario").to_string();
+    let duration_s = r.positive("duration_s", None)?;
+    let dt_s = r.positive("dt_s", Some(0.01))?;
+    if dt_s > duration_s {
+        return Err(r.error("dt_s", format!("expected a step no longer than duration_s = {duration_s}, found {dt_s}")).into());
+    }
+    if duration_s / dt_s + 1.0 > MAX_SAMPLES {
+        return Err(r.error("dt_s", format!("duration_s / dt_s = {} steps is more than the {MAX_SAMPLES} a run may have", duration_s / dt_s)).into());
+    }
+    let seed = r.count("seed", 0, Some(0))? as u64;
+
+    let mut field_t = r.table("field")?.ok_or_else(|| r.table_error("missing table [field]: expected `path = \"../fields/NAME.toml\"`"))?;
+    let written = field_t.req_string("path")?;
+    let field_path = source.resolve(Path::new(written));
+    if !field_path.exists() {
+        return Err(field_t.error("path", format!("field file {} does not exist", field_path.display())).into());
+    }
+    field_t.finish()?;
+    let field = Arc::new(Field::load(&field_path)?);
+
+    let mut swarm_t = r.table("swarm")?.ok_or_else(|| r.table_error("missing table [swarm]: expected at least `count` and `speed_mps`"))?;
+    let swarm = read_swarm(&mut swarm_t)?;
+    swarm_t.finish()?;
+
+    let robot = match r.table("robot")? {
+        Some(mut t) => {
+            let m = read_robot(&mut t, source)?;
+            t.finish()?;
+            m
+        }
+        None => RobotModel::Omnibot(Omnibot::new(0.03, 0.1, 1.0, None, false).expect("the default omnibot is regular")),
+    };
+
+    let initial = match r.table("initial")? {
+        Some(mut t) => {
+            let i = read_initial(&mut t, swarm.count)?;
+            t.finish()?;
+            i
+        }
+        None => Initial::default(),
+    };
+
+    let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
+
+    let metrics = match r.table("metrics")? {
+        Some(mut t) => {
+            let m = read_metrics(&mut t, &swarm)?;
+            t.finish()?;
+            m
+        }
+        None => MetricsParams { steady_state_fraction: 0.1, success_radius_m: 2.0 * swarm.avoid_range_m },
+    };
+    r.finish()?;
+    Ok(Scenario {
+        name,
+        duration_s,
+        dt_s,
+        seed,
+        field_path,
+        field,
+        swarm,
+        robot,
+        initial,
+        behaviors,
+        metrics,
+        source: source.clone(),
+    })
+}
+
+fn read_swarm(t: &mut TableReader<'_>) -> Result<SwarmParams, ConfigError> {
+    let count = t.count("count", 1, None)?;
+    if count > MAX_ROBOTS {
+        return Err(t.error("count", format!("expected at most {MAX_ROBOTS} robots, found {count}")));
+    }
+    Ok(SwarmParams {
+        count: count as usize,
+        speed_mps: t.positive("speed_mps", None)?,
+        comm_range_m: t.positive("comm_range_m", Some(150.0))?,
+        avoid_range_m: t.positive("avoid_range_m", Some(10.0))?,
+        avoid_gain: t.non_negative("avoid_gain", 1.0)?,
+        robot_radius_m: t.non_negative("robot_radius_m", 0.5)?,
+    })
+}
+
+fn read_robot(t: &mut TableReader<'_>, source: &Source) -> Result<RobotModel, ScenarioError> {
+    let model = t.choice("model", &["point", "omnibot"], "omnibot")?;
+    let r = t.positive("wheel_radius_m", Some(0.03))?;
+    let l = t.positive("wheel_base_m", Some(0.1))?;
+    let tau = t.positive("wheel_tau_s", Some(1.0))?;
+    let w_max = match t.f64("wheel_max_radps")? {
+        Some(w) if w <= 0.0 => return Err(t.error("wheel_max_radps", format!("expected a number greater than 0, found {w}")).into()),
+        w => w,
+    };
+    let start_at_speed = t.bool_or("start_at_speed", false)?;
+    if model == "point" {
+        return Ok(RobotModel::Point);
+    }
+    Omnibot::new(r, l, tau, w_max, start_at_speed)
+        .map(RobotModel::Omnibot)
+        .map_err(|e| ScenarioError::Robot { path: source.path().display().to_string(), source: e })
+}
+
+fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, ConfigError> {
+    match t.choice("kind", &["circle", "manual", "random"], "circle")? {
+        "circle" => Ok(Initial::Circle {
+            radius_m: t.non_negative("radius_m", 5.0)?,
+            center: t.array("center")?.unwrap_or([5.0, 5.0]),
+            rotation_rad: t.f64_or("rotation_rad", 0.0)?,
+        }),
+        "manual" => {
+            let positions = t.points("positions")?.ok_or_else(|| t.table_error(format!("missing key `{}`: expected {count} [x, y] pairs", t.path_of("positions"))))?;
+            if positions.len() != count {
+                return Err(t.error("positions", format!("expected exactly swarm.count = {count} positions, found {}", positions.len())));
+            }
+            let headings_rad = t.list("headings_rad")?;
+            if let Some(h) = &headings_rad {
+                if h.len() != count {
+                    return Err(t.error("headings_rad", format!("expected exactly swarm.count = {count} headings, found {}", h.len())));
+                }
+            }
+            Ok(Initial::Manual { positions, headings_rad })
+        }
+        _ => {
+            let area = t.array::<4>("box")?;
+            if let Some([xmin, xmax, ymin, ymax]) = area {
+                if xmax < xmin || ymax < ymin {
+                    return Err(t.error("box", "expected [xmin, xmax, ymin, ymax] with xmin <= xmax and ymin <= ymax"));
+                }
+            }
+            Ok(Initial::Random { area })
+        }
+    }
+}
+
+fn read_metrics(t: &mut TableReader<'_>, swarm: &SwarmParams) -> Result<MetricsParams, ConfigError> {
+    let fraction = t.positive("steady_state_fraction", Some(0.1))?;
+    if fraction > 1.0 {
+        return Err(t.error("steady_state_fraction", format!("expected a fraction in (0, 1], found {fraction}")));
+    }
+    Ok(MetricsParams { steady_state_fraction: fraction, success_radius_m: t.positive("success_radius_m", Some(2.0 * swarm.avoid_range_m))? })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_round_halves_up() {
+        assert_eq!(steps(30.0, 0.01), 3000);
+        assert_eq!(steps(2.5, 1.0), 3);
+        assert_eq!(steps(1.0, 0.3), 3);
+    }
+}

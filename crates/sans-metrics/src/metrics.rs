@@ -1,0 +1,68 @@
+use serde::Serialize;
+
+/// Every metric of one run, by the names `metrics.json` and `runs.csv` use.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Metrics {
+    /// First `t_k` with the mean reading 90% of the way from its start to the extremum.
+    pub rise_time_s: Option<f64>,
+    /// `|S* - mean of m over the last steady_state_fraction of the samples|`.
+    pub steady_state_error: Option<f64>,
+    /// The time by which every robot had reached the contour's buffer.
+    pub time_to_contour_s: Option<f64>,
+    /// Mean over robots of the share of samples in the buffer after first entering it.
+    pub percent_time_in_buffer: Option<f64>,
+    /// Mean net progress along the contour, in laps (1.0 = once around).
+    pub distance_along_contour: Option<f64>,
+    /// Extremum runs: final centroid within the success radius; contour runs: every
+    /// robot reached the buffer and stayed in it at least half the time; go-to runs:
+    /// final centroid within the success radius of the goal.
+    pub success: Option<bool>,
+    /// The least distance between two robots over the whole run.
+    pub min_pairwise_distance_m: Option<f64>,
+    /// Distinct pairs ever closer than two robot radii.
+    pub collisions: u64,
+    /// Whether the communication graph is connected at the last sample.
+    pub connected_at_end: bool,
+    /// Mean distance travelled per robot.
+    pub path_length_m: f64,
+    /// Mean angle between the bearing and the true gradient (Kitts et al. 2018), for
+    /// extremum runs.
+    pub gradient_alignment_error_rad: Option<f64>,
+}
+
+impl Metrics {
+    /// The metric names, in the order they are written.
+    pub const NAMES: [&'static str; 11] = [
+        "rise_time_s",
+        "steady_state_error",
+        "time_to_contour_s",
+        "percent_time_in_buffer",
+        "distance_along_contour",
+        "success",
+        "min_pairwise_distance_m",
+        "collisions",
+        "connected_at_end",
+        "path_length_m",
+        "gradient_alignment_error_rad",
+    ];
+
+    /// Each metric as a number (booleans as 0 or 1), `None` where undefined: the form
+    /// sweeps average.
+    #[must_use]
+    pub fn values(&self) -> [Option<f64>; 11] {
+        let b = |x: bool| if x { 1.0 } else { 0.0 };
+        [
+            self.rise_time_s,
+            self.steady_state_error,
+            self.time_to_contour_s,
+            self.percent_time_in_buffer,
+            self.distance_along_contour,
+            self.success.map(b),
+            self.min_pairwise_distance_m,
+            Some(self.collisions as f64),
+            Some(b(self.connected_at_end)),
+            Some(self.path_length_m),
+            self.gradient_alignment_error_rad,
+        ]
+    }
+}

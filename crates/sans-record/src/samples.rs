@@ -1,0 +1,58 @@
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use sans_engine::{Observer, Sample};
+
+use crate::RecordError;
+
+/// `samples.csv`: `t_s,robot,x_m,y_m,heading_rad,value,bearing_rad`, one row per robot
+/// per kept sample (every `every`-th), floats in shortest round-trip form.
+pub struct SamplesCsv {
+    path: PathBuf,
+    every: usize,
+    writer: csv::Writer<BufWriter<File>>,
+    error: Option<RecordError>,
+}
+
+impl SamplesCsv {
+    /// Creates the file and writes the header.
+    pub fn create(path: &Path, every: usize) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|e| RecordError::new(path, e))?;
+        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
+        writer
+            .write_record(["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad"])
+            .map_err(|e| RecordError::new(path, e))?;
+        Ok(Self { path: path.to_path_buf(), every: every.max(1), writer, error: None })
+    }
+
+    /// Flushes the file; reports the first write error of the run, if any.
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.writer.flush().map_err(|e| RecordError::new(&self.path, e))
+    }
+}
+
+impl Observer for SamplesCsv {
+    fn observe(&mut self, s: &Sample<'_>) {
+        if self.error.is_some() || s.k % self.every != 0 {
+            return;
+        }
+        // Display of f64 is the shortest string that reads back to the same bits.
+        let mut cells: [String; 7] = Default::default();
+        for i in 0..s.positions.len() {
+            let values = [s.time_s, 0.0, s.positions[i][0], s.positions[i][1], s.headings[i], s.values[i], s.bearings[i]];
+            for (c, (cell, v)) in cells.iter_mut().zip(values).enumerate() {
+                cell.clear();
+                let _ = if c == 1 { write!(cell, "{i}") } else { write!(cell, "{v}") };
+            }
+            if let Err(e) = self.writer.write_record(&cells) {
+                self.error = Some(RecordError::new(&self.path, e));
+                return;
+            }
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! Command-line parsing and dispatch. Errors end here: one clear message on stderr,
+//! exit status 1 for a failed run, 2 for unusable input, never a panic.
+
+mod field;
+mod output;
+mod run;
+mod validate;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// SANS, the Swarm Adaptive Navigation Simulator.
+///
+/// Robots that know only their neighbours' positions and field readings find a
+/// scalar field's extrema and follow its contours by stacking simple behaviours.
+#[derive(Debug, Parser)]
+#[command(name = "sans", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one scenario: writes samples.csv and metrics.json, prints the metrics.
+    Run(run::RunArgs),
+    /// Check a scenario file (and the field it names) without running it.
+    Validate {
+        /// The scenario file.
+        scenario: PathBuf,
+    },
+    /// Inspect field files.
+    Field {
+        #[command(subcommand)]
+        command: FieldCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum FieldCommand {
+    /// Print a field's domain, its extrema and where they are.
+    Info {
+        /// The field file.
+        field: PathBuf,
+    },
+}
+
+/// How a command failed, which decides the exit status.
+pub enum Failure {
+    /// Unusable input: nothing was run (exit 2).
+    Input(String),
+    /// The run started and failed (exit 1).
+    Run(String),
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Validate { scenario } => validate::validate(&scenario),
+        Command::Field { command: FieldCommand::Info { field } } => field::info(&field),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}

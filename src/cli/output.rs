@@ -1,0 +1,63 @@
+//! Output folders and the metrics table.
+
+use std::path::{Path, PathBuf};
+
+use sans::Metrics;
+
+use super::Failure;
+
+/// `out/<name>-<YYYYmmdd-HHMMSS>/`, with `-2`, `-3`... when that exists already, so
+/// running a command twice never fails.
+pub fn default_dir(name: &str) -> PathBuf {
+    let now = time::OffsetDateTime::now_local().unwrap_or_else(|_| time::OffsetDateTime::now_utc());
+    let stamp = now
+        .format(time::macros::format_description!("[year][month][day]-[hour][minute][second]"))
+        .unwrap_or_else(|_| "run".to_string());
+    let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    let base = PathBuf::from("out").join(format!("{safe}-{stamp}"));
+    let mut dir = base.clone();
+    let mut n = 2;
+    while dir.exists() {
+        dir = PathBuf::from(format!("{}-{n}", base.display()));
+        n += 1;
+    }
+    dir
+}
+
+/// Makes the output folder: an explicit one that exists and is not empty is refused
+/// unless `force`, which replaces it.
+pub fn prepare(explicit: Option<&Path>, name: &str, force: bool) -> Result<PathBuf, Failure> {
+    let dir = match explicit {
+        Some(d) => {
+            let used = d.exists() && std::fs::read_dir(d).map_or(true, |mut it| it.next().is_some());
+            if used {
+                if !force {
+                    return Err(Failure::Input(format!("output folder {} exists and is not empty; pass --force to replace it", d.display())));
+                }
+                std::fs::remove_dir_all(d).map_err(|e| Failure::Input(format!("cannot replace {}: {e}", d.display())))?;
+            }
+            d.to_path_buf()
+        }
+        None => default_dir(name),
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| Failure::Input(format!("cannot create output folder {}: {e}", dir.display())))?;
+    Ok(dir)
+}
+
+/// The metrics as an aligned two-column table.
+pub fn metrics_table(m: &Metrics) -> String {
+    let mut out = String::new();
+    let width = Metrics::NAMES.iter().map(|n| n.len()).max().unwrap_or(0);
+    out.push_str(&format!("{:<width$}  value\n", "metric"));
+    out.push_str(&format!("{:-<width$}  {:-<12}\n", "", ""));
+    let text = |v: Option<f64>, name: &str| match v {
+        None => "-".to_string(),
+        Some(x) if name == "success" || name == "connected_at_end" => if x > 0.5 { "yes" } else { "no" }.to_string(),
+        Some(x) if name == "collisions" => format!("{x}"),
+        Some(x) => format!("{x:.4}"),
+    };
+    for (name, v) in Metrics::NAMES.iter().zip(m.values()) {
+        out.push_str(&format!("{name:<width$}  {}\n", text(v, name)));
+    }
+    out
+}
