@@ -85,6 +85,13 @@ impl Scenario {
         Self::from_table(source, &table, registry)
     }
 
+    /// Reads a scenario from text; `path` names it in errors and anchors its relative paths.
+    pub fn from_text(path: &Path, text: &str, registry: &Registry) -> Result<Self, ScenarioError> {
+        let source = Source::from_text(path, text);
+        let table = source.table()?;
+        Self::from_table(source, &table, registry)
+    }
+
     /// Checks a scenario from an already parsed table (a sweep's overrides applied);
     /// errors point at `source`'s lines.
     pub fn from_table(source: Source, table: &toml::Table, registry: &Registry) -> Result<Self, ScenarioError> {

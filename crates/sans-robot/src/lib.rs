@@ -5,7 +5,7 @@
 //! at once for the [`RobotModel::Point`] model, through three lagged omni-wheels for
 //! the [`Omnibot`] of the thesis's simulator.
 
-use nalgebra::Matrix3;
+pub use nalgebra::Matrix3;
 
 /// Why a robot model could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

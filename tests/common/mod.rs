@@ -1,0 +1,60 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)] // each test binary uses its own subset
+
+use std::path::Path;
+
+use sans::Scenario;
+use sans::behavior::Registry;
+use sans::engine::{Observer, Sample};
+
+/// A scenario from text, as if it were a file in `scenarios/` (so `../fields/...` resolves).
+pub fn scenario(text: &str) -> Scenario {
+    Scenario::from_text(Path::new("scenarios/test.toml"), text, &Registry::builtin()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Every sample of a run, kept.
+#[derive(Default, Debug, Clone, PartialEq)]
+pub struct Trace {
+    pub positions: Vec<Vec<[f64; 2]>>,
+    pub headings: Vec<Vec<f64>>,
+    pub values: Vec<Vec<f64>>,
+    pub bearings: Vec<Vec<f64>>,
+    pub neighbors: Vec<Vec<Vec<u32>>>,
+}
+
+impl Observer for Trace {
+    fn observe(&mut self, s: &Sample<'_>) {
+        self.positions.push(s.positions.to_vec());
+        self.headings.push(s.headings.to_vec());
+        self.values.push(s.values.to_vec());
+        self.bearings.push(s.bearings.to_vec());
+        self.neighbors.push((0..s.positions.len()).map(|i| s.view.neighbors_of(i).iter().map(|n| n.index).collect()).collect());
+    }
+}
+
+/// Runs a scenario and keeps every sample.
+pub fn trace(scenario: &Scenario, search: sans::engine::NeighborSearch) -> Trace {
+    let mut t = Trace::default();
+    sans::Simulation::with_search(scenario, search).run(&mut t).unwrap_or_else(|e| panic!("{e}"));
+    t
+}
+
+/// The first sample and robot where two traces differ in any bit, if any.
+pub fn first_difference(a: &Trace, b: &Trace) -> Option<String> {
+    for k in 0..a.positions.len().max(b.positions.len()) {
+        let (Some(pa), Some(pb)) = (a.positions.get(k), b.positions.get(k)) else {
+            return Some(format!("lengths differ: {} vs {} samples", a.positions.len(), b.positions.len()));
+        };
+        for i in 0..pa.len() {
+            let same = pa[i][0].to_bits() == pb[i][0].to_bits()
+                && pa[i][1].to_bits() == pb[i][1].to_bits()
+                && a.headings[k][i].to_bits() == b.headings[k][i].to_bits()
+                && a.values[k][i].to_bits() == b.values[k][i].to_bits()
+                && a.bearings[k][i].to_bits() == b.bearings[k][i].to_bits();
+            if !same {
+                return Some(format!("sample {k}, robot {i}: {:?} vs {:?}", pa[i], pb[i]));
+            }
+        }
+    }
+    None
+}

@@ -1,0 +1,81 @@
+//! Results do not depend on the thread count or on the neighbour search.
+
+mod common;
+
+use sans::engine::NeighborSearch;
+
+/// Enough robots (600 > PARALLEL_MIN_ROBOTS) that every stage runs across threads,
+/// and the grid search is used.
+const SWARM: &str = r#"
+    name = "determinism"
+    duration_s = 0.5
+    seed = 11
+    [field]
+    path = "../fields/complex.toml"
+    [swarm]
+    count = 600
+    speed_mps = 5.0
+    comm_range_m = 12.0
+    avoid_range_m = 3.0
+    avoid_gain = 100.0
+    [robot]
+    model = "omnibot"
+    [initial]
+    kind = "random"
+    box = [-100.0, 100.0, -100.0, 100.0]
+    [[behavior]]
+    kind = "find_max"
+    gain = 8.0
+    normalize = true
+    [[behavior]]
+    kind = "attract"
+    normalize = true
+"#;
+
+fn on_threads(n: usize, scenario: &sans::Scenario, search: NeighborSearch) -> common::Trace {
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| common::trace(scenario, search))
+}
+
+#[test]
+fn one_two_and_eight_threads_give_identical_samples() {
+    let s = common::scenario(SWARM);
+    let one = on_threads(1, &s, NeighborSearch::Auto);
+    assert_eq!(one.positions.len(), s.steps() + 1);
+    for n in [2, 8] {
+        let other = on_threads(n, &s, NeighborSearch::Auto);
+        if let Some(d) = common::first_difference(&one, &other) {
+            panic!("1 and {n} threads diverged at {d}");
+        }
+        assert_eq!(one.neighbors, other.neighbors);
+    }
+}
+
+#[test]
+fn grid_and_all_pairs_agree_over_one_second() {
+    let text = SWARM.replace("duration_s = 0.5", "duration_s = 1.0");
+    let s = common::scenario(&text);
+    let grid = on_threads(2, &s, NeighborSearch::Grid);
+    let pairs = on_threads(2, &s, NeighborSearch::AllPairs);
+    assert_eq!(grid.neighbors, pairs.neighbors, "the two searches found different neighbour sets");
+    let mut worst = 0.0f64;
+    for (a, b) in grid.positions.iter().zip(&pairs.positions) {
+        for (p, q) in a.iter().zip(b) {
+            worst = worst.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs());
+        }
+    }
+    assert!(worst <= 1e-9, "positions differ by {worst} m");
+    // The swarm is dense enough that the neighbour lists are not trivial.
+    let mean_neighbors = grid.neighbors[0].iter().map(Vec::len).sum::<usize>() as f64 / 600.0;
+    assert!(mean_neighbors > 1.0, "{mean_neighbors}");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run_and_another_seed_another() {
+    let s = common::scenario(&SWARM.replace("count = 600", "count = 20"));
+    let a = common::trace(&s, NeighborSearch::Auto);
+    let b = common::trace(&s, NeighborSearch::Auto);
+    assert!(common::first_difference(&a, &b).is_none());
+    let other = common::scenario(&SWARM.replace("count = 600", "count = 20").replace("seed = 11", "seed = 12"));
+    let c = common::trace(&other, NeighborSearch::Auto);
+    assert_ne!(a.positions[0], c.positions[0]);
+}
