@@ -48,7 +48,10 @@ pub fn run_to_dir(scenario: &Scenario, dir: &Path, options: RecordOptions) -> Re
     samples.finish()?;
     let metrics = metrics.finish();
     let metrics_path = dir.join("metrics.json");
-    write_metrics_json(&metrics_path, &MetricsFile { scenario: &scenario.name, seed: scenario.seed, sans_version: crate::VERSION, metrics: &metrics })?;
+    write_metrics_json(
+        &metrics_path,
+        &MetricsFile { scenario: &scenario.name, seed: scenario.seed, sans_version: crate::VERSION, metrics: &metrics },
+    )?;
     Ok(RunOutput { metrics, files: vec![samples_path, metrics_path] })
 }
 

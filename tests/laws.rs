@@ -5,7 +5,12 @@ mod common;
 use sans::behavior::{Avoid, Behavior, Contour, FindMax, FindMin, Neighbor, Neighbors, SwarmView, Turn, Weighting};
 
 /// A view with every pair in range, neighbour data computed the way the engine does.
-fn view<'a>(positions: &'a [[f64; 2]], readings: &'a [f64], neighbors: &'a mut Neighbors, avoid_range_m: f64) -> SwarmView<'a> {
+fn view<'a>(
+    positions: &'a [[f64; 2]],
+    readings: &'a [f64],
+    neighbors: &'a mut Neighbors,
+    avoid_range_m: f64,
+) -> SwarmView<'a> {
     let n = positions.len();
     for chunk in &mut neighbors.chunks {
         chunk.items.clear();
@@ -148,7 +153,8 @@ fn complex_field_matches_the_formulas() {
     let field = sans::Field::load("fields/complex.toml".as_ref()).unwrap();
     let f = |x: f64, y: f64| {
         let m = |h: f64, cx: f64, cy: f64| h / (1e-4 * ((x - cx).powi(2) + (y - cy).powi(2)) + 1.0);
-        let r1 = 40.0 / (((0.005 * (y + 75.0)).powi(4) + 1.0) * (4e-5 * (-3.0 * (x - 150.0) + (y + 75.0)).powi(2) + 1.0));
+        let r1 =
+            40.0 / (((0.005 * (y + 75.0)).powi(4) + 1.0) * (4e-5 * (-3.0 * (x - 150.0) + (y + 75.0)).powi(2) + 1.0));
         let d1 = ((x + 50.0).powi(2) + (y + 75.0).powi(2)).sqrt();
         let d2 = ((x + 200.0).powi(2) + (y - 250.0).powi(2)).sqrt();
         let r2 = 25.0 / (((0.007 * d1).powi(4) + 1.0) * (0.001 * (d2 - 200.0).powi(2) + 1.0));
@@ -160,12 +166,18 @@ fn complex_field_matches_the_formulas() {
     // M3 = -25/4.25, R1 = 40/((0.375^4 + 1)(4e-5 * 525^2 + 1)), ...
     let by_hand_origin = 50.0 / 7.8725 + 20.0 / 3.25 - 25.0 / 4.25
         + 40.0 / ((0.375f64.powi(4) + 1.0) * (4e-5 * 525.0f64.powi(2) + 1.0))
-        + 25.0 / (((0.007 * 90.138_781_886_599_73_f64).powi(4) + 1.0) * (0.001 * (320.156_211_871_642_4_f64 - 200.0).powi(2) + 1.0))
+        + 25.0
+            / (((0.007 * 90.138_781_886_599_73_f64).powi(4) + 1.0)
+                * (0.001 * (320.156_211_871_642_4_f64 - 200.0).powi(2) + 1.0))
         - 15.0 / ((0.0 + 1.0) * ((0.03 * 3750.0 / 347.311_099_736_245_1_f64).powi(2) + 1.0));
     assert!((field.value([0.0, 0.0]) - by_hand_origin).abs() < 1e-9, "{} vs {by_hand_origin}", field.value([0.0, 0.0]));
     for (x, y) in [(215.0, 150.0), (-100.0, -150.0), (150.0, -75.0), (-12.5, 0.0), (0.0, 150.0), (-200.0, 50.0)] {
         let want = f(x, y);
-        assert!((field.value([x, y]) - want).abs() <= 1e-12 * want.abs().max(1.0), "at ({x}, {y}): {} vs {want}", field.value([x, y]));
+        assert!(
+            (field.value([x, y]) - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "at ({x}, {y}): {} vs {want}",
+            field.value([x, y])
+        );
     }
     for j in 0..41 {
         for i in 0..41 {
@@ -200,5 +212,7 @@ fn extrema_are_found_to_a_nanometre() {
     for (dx, dy) in [(1e-3, 0.0), (-1e-3, 0.0), (0.0, 1e-3), (0.0, -1e-3)] {
         assert!(complex.value([max.at[0] + dx, max.at[1] + dy]) < max.value);
     }
-    assert!((max.value - 69.2132).abs() < 1e-4 && (max.at[0] - 215.716).abs() < 1e-3 && (max.at[1] - 128.104).abs() < 1e-3);
+    assert!(
+        (max.value - 69.2132).abs() < 1e-4 && (max.at[0] - 215.716).abs() < 1e-3 && (max.at[1] - 128.104).abs() < 1e-3
+    );
 }

@@ -13,7 +13,8 @@ pub fn default_dir(name: &str) -> PathBuf {
     let stamp = now
         .format(time::macros::format_description!("[year][month][day]-[hour][minute][second]"))
         .unwrap_or_else(|_| "run".to_string());
-    let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    let safe: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
     let base = PathBuf::from("out").join(format!("{safe}-{stamp}"));
     let mut dir = base.clone();
     let mut n = 2;
@@ -32,15 +33,20 @@ pub fn prepare(explicit: Option<&Path>, name: &str, force: bool) -> Result<PathB
             let used = d.exists() && std::fs::read_dir(d).map_or(true, |mut it| it.next().is_some());
             if used {
                 if !force {
-                    return Err(Failure::Input(format!("output folder {} exists and is not empty; pass --force to replace it", d.display())));
+                    return Err(Failure::Input(format!(
+                        "output folder {} exists and is not empty; pass --force to replace it",
+                        d.display()
+                    )));
                 }
-                std::fs::remove_dir_all(d).map_err(|e| Failure::Input(format!("cannot replace {}: {e}", d.display())))?;
+                std::fs::remove_dir_all(d)
+                    .map_err(|e| Failure::Input(format!("cannot replace {}: {e}", d.display())))?;
             }
             d.to_path_buf()
         }
         None => default_dir(name),
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Failure::Input(format!("cannot create output folder {}: {e}", dir.display())))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Failure::Input(format!("cannot create output folder {}: {e}", dir.display())))?;
     Ok(dir)
 }
 

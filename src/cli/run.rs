@@ -44,7 +44,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Err(RunError::Engine(e)) => Err(Failure::Run(format!("{}: {e} (partial outputs in {})", args.scenario.display(), dir.display()))),
+        Err(RunError::Engine(e)) => {
+            Err(Failure::Run(format!("{}: {e} (partial outputs in {})", args.scenario.display(), dir.display())))
+        }
         Err(e @ RunError::Record(_)) => Err(Failure::Run(e.to_string())),
     }
 }

@@ -28,7 +28,8 @@ impl Observer for Trace {
         self.headings.push(s.headings.to_vec());
         self.values.push(s.values.to_vec());
         self.bearings.push(s.bearings.to_vec());
-        self.neighbors.push((0..s.positions.len()).map(|i| s.view.neighbors_of(i).iter().map(|n| n.index).collect()).collect());
+        self.neighbors
+            .push((0..s.positions.len()).map(|i| s.view.neighbors_of(i).iter().map(|n| n.index).collect()).collect());
     }
 }
 

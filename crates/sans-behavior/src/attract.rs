@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Weighting, SwarmView, unit_sum};
+use crate::behavior::{Behavior, SwarmView, Weighting, unit_sum};
 
 /// Attract, thesis Eq. 5-8: `sum over j in N_i of u_ij` (each term of unit length).
 #[derive(Debug, Clone, Copy, Default)]

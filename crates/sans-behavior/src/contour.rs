@@ -71,9 +71,7 @@ pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavio
         "left" => Turn::Left,
         _ => Turn::Right,
     };
-    let seek = Weighting {
-        gain: r.f64_or("seek_gain", base.gain)?,
-        normalize: r.bool_or("seek_normalize", base.normalize)?,
-    };
+    let seek =
+        Weighting { gain: r.f64_or("seek_gain", base.gain)?, normalize: r.bool_or("seek_normalize", base.normalize)? };
     Ok(Box::new(Contour { value, buffer, turn, seek: Some(seek) }))
 }

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Weighting, SwarmView, unit_sum};
+use crate::behavior::{Behavior, SwarmView, Weighting, unit_sum};
 
 /// Disperse (thesis 3.2.3): the opposite of attract, `-sum over j in N_i of u_ij`.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Weighting, Goal, SwarmView, gradient_sum};
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
 
 /// Find max, thesis Eq. 10: `sum over j in N_i of (s_j - s_i) * u_ij`, which points
 /// up the swarm's estimate of the gradient.

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Weighting, Goal, SwarmView, gradient_sum};
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
 
 /// Find min (thesis 3.3.2): `-find_max`, down the estimated gradient.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Weighting, Goal, SwarmView};
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting};
 
 /// Go-to coordinates, thesis Eq. 4: `goal - p_i`, not normalised; the thesis's `K_g`
 /// is the behaviour's gain.

@@ -21,7 +21,9 @@ mod registry;
 
 pub use attract::Attract;
 pub use avoid::Avoid;
-pub use behavior::{Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, Neighbors, SwarmView, Weighting, normalized};
+pub use behavior::{
+    Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, Neighbors, SwarmView, Weighting, normalized,
+};
 pub use contour::{Contour, Turn};
 pub use disperse::Disperse;
 pub use find_max::FindMax;

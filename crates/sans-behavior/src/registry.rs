@@ -8,7 +8,8 @@ use crate::behavior::{Behavior, Weighting};
 
 /// Builds a behaviour from its `[[behavior]]` table (its own keys) and the
 /// weighting the registry already read (`gain`, `normalize`).
-pub type Constructor = Arc<dyn Fn(&mut TableReader<'_>, Weighting) -> Result<Box<dyn Behavior>, ConfigError> + Send + Sync>;
+pub type Constructor =
+    Arc<dyn Fn(&mut TableReader<'_>, Weighting) -> Result<Box<dyn Behavior>, ConfigError> + Send + Sync>;
 
 /// A behaviour as a scenario configured it.
 pub struct Configured {
@@ -22,7 +23,10 @@ pub struct Configured {
 
 impl std::fmt::Debug for Configured {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Configured").field("kind", &self.kind).field("weighting", &self.weighting).finish_non_exhaustive()
+        f.debug_struct("Configured")
+            .field("kind", &self.kind)
+            .field("weighting", &self.weighting)
+            .finish_non_exhaustive()
     }
 }
 

@@ -59,7 +59,7 @@ pub fn key_offset(text: &str, key: &str) -> Option<usize> {
             Segment::Index(i) => {
                 let v = value?;
                 let DeValue::Array(items) = v.get_ref() else { return found };
-                let item = items.iter().nth(i)?;
+                let item = items.get(i)?;
                 found = Some(item.span().start);
                 value = Some(item);
             }
@@ -72,7 +72,8 @@ pub fn key_offset(text: &str, key: &str) -> Option<usize> {
 mod tests {
     use super::*;
 
-    const DOC: &str = "name = 'a'\n[swarm]\ncount = 5\n\n[[behavior]]\nkind = 'goto'\n\n[[behavior]]\nkind = 'attract'\ngain = 2.0\n";
+    const DOC: &str =
+        "name = 'a'\n[swarm]\ncount = 5\n\n[[behavior]]\nkind = 'goto'\n\n[[behavior]]\nkind = 'attract'\ngain = 2.0\n";
 
     #[test]
     fn finds_nested_and_array_keys() {

@@ -102,9 +102,8 @@ impl<'a> TableReader<'a> {
 
     /// A number that must be greater than zero, with an optional default.
     pub fn positive(&mut self, key: &str, default: Option<f64>) -> Result<f64, ConfigError> {
-        let x = match (self.f64(key)?, default) {
-            (Some(x), _) | (None, Some(x)) => x,
-            (None, None) => return Err(self.missing(key, "a number greater than 0")),
+        let Some(x) = self.f64(key)?.or(default) else {
+            return Err(self.missing(key, "a number greater than 0"));
         };
         if x <= 0.0 {
             return Err(self.error(key, format!("expected a number greater than 0, found {x}")));
@@ -159,7 +158,12 @@ impl<'a> TableReader<'a> {
     }
 
     /// One of a fixed set of words, with a default; a near miss gets a suggestion.
-    pub fn choice(&mut self, key: &str, options: &[&'static str], default: &'static str) -> Result<&'static str, ConfigError> {
+    pub fn choice(
+        &mut self,
+        key: &str,
+        options: &[&'static str],
+        default: &'static str,
+    ) -> Result<&'static str, ConfigError> {
         let Some(word) = self.string(key)? else { return Ok(default) };
         if let Some(found) = options.iter().find(|o| **o == word) {
             return Ok(found);
@@ -191,7 +195,8 @@ impl<'a> TableReader<'a> {
             let key_i = format!("{key}[{i}]");
             let pair = self.numbers(&key_i, item)?;
             let n = pair.len();
-            let pair: [f64; 2] = pair.try_into().map_err(|_| self.error(&key_i, format!("expected [x, y], found {n} numbers")))?;
+            let pair: [f64; 2] =
+                pair.try_into().map_err(|_| self.error(&key_i, format!("expected [x, y], found {n} numbers")))?;
             out.push(pair);
         }
         Ok(Some(out))
@@ -241,8 +246,16 @@ impl<'a> TableReader<'a> {
         }
     }
 
+    /// A required key is absent; a near miss written instead is pointed at.
     fn missing(&self, key: &str, what: &str) -> ConfigError {
-        self.table_error(format!("missing key `{}`: expected {what}", self.path_of(key)))
+        let typo = self.table.keys().find(|k| !self.known.contains(*k) && suggest(k, [key]).is_some());
+        match typo {
+            Some(t) => self.error(
+                t,
+                format!("unknown key `{t}`; did you mean `{key}`? (`{}` is required: {what})", self.path_of(key)),
+            ),
+            None => self.table_error(format!("missing key `{}`: expected {what}", self.path_of(key))),
+        }
     }
 
     /// Rejects every key that no getter asked for, suggesting the nearest known one.

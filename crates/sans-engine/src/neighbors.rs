@@ -64,7 +64,11 @@ impl Inputs<'_> {
         }
         Some(if d < self.min_distance_m {
             // Coincident robots: as if the higher index sat just to the right.
-            Neighbor { index: j as u32, distance_m: self.min_distance_m, unit: if i < j { [1.0, 0.0] } else { [-1.0, 0.0] } }
+            Neighbor {
+                index: j as u32,
+                distance_m: self.min_distance_m,
+                unit: if i < j { [1.0, 0.0] } else { [-1.0, 0.0] },
+            }
         } else {
             Neighbor { index: j as u32, distance_m: d, unit: [dx / d, dy / d] }
         })
@@ -98,7 +102,8 @@ impl Searcher {
         if self.uses_grid(positions.len()) {
             self.build_grid(positions, alive, comm_range_m);
             let this = &*self;
-            let fill = |chunk: &mut NeighborChunk| fill_chunk(chunk, &inputs, |i, out| this.grid_candidates(i, &inputs, out));
+            let fill =
+                |chunk: &mut NeighborChunk| fill_chunk(chunk, &inputs, |i, out| this.grid_candidates(i, &inputs, out));
             if parallel {
                 neighbors.chunks.par_iter_mut().for_each(fill);
             } else {
@@ -126,7 +131,8 @@ impl Searcher {
 
     /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
     fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], comm_range_m: f64) {
-        let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut xmin, mut xmax, mut ymin, mut ymax) =
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         let mut n_alive = 0usize;
         for (p, a) in positions.iter().zip(alive) {
             if *a {
@@ -152,7 +158,9 @@ impl Searcher {
         self.grid = GridShape { x0: xmin, y0: ymin, cell, nx, ny };
         let cells = nx * ny;
         self.cell_of.clear();
-        self.cell_of.extend(positions.iter().zip(alive).map(|(p, a)| if *a { self.grid.cell_index(*p) as u32 } else { u32::MAX }));
+        self.cell_of.extend(
+            positions.iter().zip(alive).map(|(p, a)| if *a { self.grid.cell_index(*p) as u32 } else { u32::MAX }),
+        );
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
         for &c in &self.cell_of {
@@ -243,7 +251,11 @@ mod tests {
         let mut s = crate::rng::UnitStream::new(3, 9, 0);
         let positions: Vec<[f64; 2]> = (0..700).map(|_| [100.0 * s.next_unit(), 60.0 * s.next_unit()]).collect();
         for range in [0.5, 3.0, 7.5, 200.0] {
-            assert_eq!(lists(NeighborSearch::Grid, &positions, range), lists(NeighborSearch::AllPairs, &positions, range), "range {range}");
+            assert_eq!(
+                lists(NeighborSearch::Grid, &positions, range),
+                lists(NeighborSearch::AllPairs, &positions, range),
+                "range {range}"
+            );
         }
     }
 

@@ -123,14 +123,26 @@ fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Sc
     let duration_s = r.positive("duration_s", None)?;
     let dt_s = r.positive("dt_s", Some(0.01))?;
     if dt_s > duration_s {
-        return Err(r.error("dt_s", format!("expected a step no longer than duration_s = {duration_s}, found {dt_s}")).into());
+        return Err(r
+            .error("dt_s", format!("expected a step no longer than duration_s = {duration_s}, found {dt_s}"))
+            .into());
     }
     if duration_s / dt_s + 1.0 > MAX_SAMPLES {
-        return Err(r.error("dt_s", format!("duration_s / dt_s = {} steps is more than the {MAX_SAMPLES} a run may have", duration_s / dt_s)).into());
+        return Err(r
+            .error(
+                "dt_s",
+                format!(
+                    "duration_s / dt_s = {} steps is more than the {MAX_SAMPLES} a run may have",
+                    duration_s / dt_s
+                ),
+            )
+            .into());
     }
     let seed = r.count("seed", 0, Some(0))? as u64;
 
-    let mut field_t = r.table("field")?.ok_or_else(|| r.table_error("missing table [field]: expected `path = \"../fields/NAME.toml\"`"))?;
+    let mut field_t = r
+        .table("field")?
+        .ok_or_else(|| r.table_error("missing table [field]: expected `path = \"../fields/NAME.toml\"`"))?;
     let written = field_t.req_string("path")?;
     let field_path = source.resolve(Path::new(written));
     if !field_path.exists() {
@@ -139,7 +151,9 @@ fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Sc
     field_t.finish()?;
     let field = Arc::new(Field::load(&field_path)?);
 
-    let mut swarm_t = r.table("swarm")?.ok_or_else(|| r.table_error("missing table [swarm]: expected at least `count` and `speed_mps`"))?;
+    let mut swarm_t = r
+        .table("swarm")?
+        .ok_or_else(|| r.table_error("missing table [swarm]: expected at least `count` and `speed_mps`"))?;
     let swarm = read_swarm(&mut swarm_t)?;
     swarm_t.finish()?;
 
@@ -209,7 +223,9 @@ fn read_robot(t: &mut TableReader<'_>, source: &Source) -> Result<RobotModel, Sc
     let l = t.positive("wheel_base_m", Some(0.1))?;
     let tau = t.positive("wheel_tau_s", Some(1.0))?;
     let w_max = match t.f64("wheel_max_radps")? {
-        Some(w) if w <= 0.0 => return Err(t.error("wheel_max_radps", format!("expected a number greater than 0, found {w}")).into()),
+        Some(w) if w <= 0.0 => {
+            return Err(t.error("wheel_max_radps", format!("expected a number greater than 0, found {w}")).into());
+        }
         w => w,
     };
     let start_at_speed = t.bool_or("start_at_speed", false)?;
@@ -229,14 +245,22 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
             rotation_rad: t.f64_or("rotation_rad", 0.0)?,
         }),
         "manual" => {
-            let positions = t.points("positions")?.ok_or_else(|| t.table_error(format!("missing key `{}`: expected {count} [x, y] pairs", t.path_of("positions"))))?;
+            let positions = t.points("positions")?.ok_or_else(|| {
+                t.table_error(format!("missing key `{}`: expected {count} [x, y] pairs", t.path_of("positions")))
+            })?;
             if positions.len() != count {
-                return Err(t.error("positions", format!("expected exactly swarm.count = {count} positions, found {}", positions.len())));
+                return Err(t.error(
+                    "positions",
+                    format!("expected exactly swarm.count = {count} positions, found {}", positions.len()),
+                ));
             }
             let headings_rad = t.list("headings_rad")?;
             if let Some(h) = &headings_rad {
                 if h.len() != count {
-                    return Err(t.error("headings_rad", format!("expected exactly swarm.count = {count} headings, found {}", h.len())));
+                    return Err(t.error(
+                        "headings_rad",
+                        format!("expected exactly swarm.count = {count} headings, found {}", h.len()),
+                    ));
                 }
             }
             Ok(Initial::Manual { positions, headings_rad })
@@ -258,7 +282,10 @@ fn read_metrics(t: &mut TableReader<'_>, swarm: &SwarmParams) -> Result<MetricsP
     if fraction > 1.0 {
         return Err(t.error("steady_state_fraction", format!("expected a fraction in (0, 1], found {fraction}")));
     }
-    Ok(MetricsParams { steady_state_fraction: fraction, success_radius_m: t.positive("success_radius_m", Some(2.0 * swarm.avoid_range_m))? })
+    Ok(MetricsParams {
+        steady_state_fraction: fraction,
+        success_radius_m: t.positive("success_radius_m", Some(2.0 * swarm.avoid_range_m))?,
+    })
 }
 
 #[cfg(test)]

@@ -147,7 +147,14 @@ impl<'s> Simulation<'s> {
     /// Stage 2: neighbours within `R_s`, each list ascending.
     fn find_neighbors(&mut self) {
         let s = &self.scenario.swarm;
-        self.searcher.fill(&self.positions, &self.alive, s.comm_range_m, s.avoid_range_m, &mut self.neighbors, self.parallel);
+        self.searcher.fill(
+            &self.positions,
+            &self.alive,
+            s.comm_range_m,
+            s.avoid_range_m,
+            &mut self.neighbors,
+            self.parallel,
+        );
     }
 
     fn view(&self) -> SwarmView<'_> {
@@ -242,9 +249,19 @@ impl<'s> Simulation<'s> {
             *theta += dt * omega;
         };
         if self.parallel {
-            self.positions.par_iter_mut().zip(self.headings.par_iter_mut()).zip(self.wheels.par_iter_mut()).enumerate().for_each(move_one);
+            self.positions
+                .par_iter_mut()
+                .zip(self.headings.par_iter_mut())
+                .zip(self.wheels.par_iter_mut())
+                .enumerate()
+                .for_each(move_one);
         } else {
-            self.positions.iter_mut().zip(self.headings.iter_mut()).zip(self.wheels.iter_mut()).enumerate().for_each(move_one);
+            self.positions
+                .iter_mut()
+                .zip(self.headings.iter_mut())
+                .zip(self.wheels.iter_mut())
+                .enumerate()
+                .for_each(move_one);
         }
         match self.positions.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "position")),

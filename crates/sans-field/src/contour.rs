@@ -74,7 +74,8 @@ impl Polyline {
         for (k, a, b) in self.segments() {
             let ab = [b[0] - a[0], b[1] - a[1]];
             let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-            let t = if len2 > 0.0 { (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0) } else { 0.0 };
+            let t =
+                if len2 > 0.0 { (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / len2).clamp(0.0, 1.0) } else { 0.0 };
             let q = [a[0] + t * ab[0], a[1] + t * ab[1]];
             let d = dist(p, q);
             if d < best.0 {
@@ -134,11 +135,17 @@ fn trace(field: &Field, level: f64, n: usize) -> Contours {
     // The crate puts value (i, j) at (i + 0.5, j + 0.5) in its own units and pads the
     // grid with "below" outside, so rings close along the border; those border runs
     // are cut away below, leaving the open pieces.
-    let builder = contour::ContourBuilder::new(n, n, true).x_origin(d.xmin - 0.5 * hx).y_origin(d.ymin - 0.5 * hy).x_step(hx).y_step(hy);
+    let builder = contour::ContourBuilder::new(n, n, true)
+        .x_origin(d.xmin - 0.5 * hx)
+        .y_origin(d.ymin - 0.5 * hy)
+        .x_step(hx)
+        .y_step(hy);
     let lines = builder.lines(&values, &[level]).unwrap_or_default();
     let tol_x = 1e-6 * hx;
     let tol_y = 1e-6 * hy;
-    let on_border = |p: [f64; 2]| p[0] <= d.xmin + tol_x || p[0] >= d.xmax - tol_x || p[1] <= d.ymin + tol_y || p[1] >= d.ymax - tol_y;
+    let on_border = |p: [f64; 2]| {
+        p[0] <= d.xmin + tol_x || p[0] >= d.xmax - tol_x || p[1] <= d.ymin + tol_y || p[1] >= d.ymax - tol_y
+    };
     let mut components = Vec::new();
     for line in lines {
         for ring in &line.geometry().0 {

@@ -11,7 +11,8 @@ use evalexpr::{
 pub const EXPR_GRADIENT_STEP_M: f64 = 1e-6;
 
 /// The functions a formula may call (besides the operators `+ - * / ^`).
-pub const EXPR_FUNCTIONS: [&str; 11] = ["sqrt", "abs", "exp", "ln", "log10", "sin", "cos", "tan", "atan2", "min", "max"];
+pub const EXPR_FUNCTIONS: [&str; 11] =
+    ["sqrt", "abs", "exp", "ln", "log10", "sin", "cos", "tan", "atan2", "min", "max"];
 
 /// A parsed formula in `x` and `y`.
 #[derive(Debug, Clone)]
@@ -56,7 +57,11 @@ impl Context for Vars {
         }
     }
 
-    fn call_function(&self, identifier: &str, argument: &Value<DefaultNumericTypes>) -> EvalexprResultValue<DefaultNumericTypes> {
+    fn call_function(
+        &self,
+        identifier: &str,
+        argument: &Value<DefaultNumericTypes>,
+    ) -> EvalexprResultValue<DefaultNumericTypes> {
         let unary = |f: fn(f64) -> f64| float_arg(argument).map(|a| Value::Float(f(a)));
         match identifier {
             "sqrt" => unary(f64::sqrt),
@@ -97,7 +102,8 @@ fn floats_only(node: &mut Node<DefaultNumericTypes>) {
 impl Expr {
     /// Parses a formula and checks it evaluates to a number; the error says why not.
     pub fn parse(text: &str) -> Result<Self, String> {
-        let mut tree = build_operator_tree::<DefaultNumericTypes>(text).map_err(|e| format!("cannot parse formula: {e}"))?;
+        let mut tree =
+            build_operator_tree::<DefaultNumericTypes>(text).map_err(|e| format!("cannot parse formula: {e}"))?;
         floats_only(&mut tree);
         for name in tree.iter_variable_identifiers() {
             if !matches!(name, "x" | "y" | "pi" | "e") {
@@ -106,7 +112,9 @@ impl Expr {
         }
         for name in tree.iter_function_identifiers() {
             if !EXPR_FUNCTIONS.contains(&name) {
-                let hint = sans_config::suggest(name, EXPR_FUNCTIONS).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+                let hint = sans_config::suggest(name, EXPR_FUNCTIONS)
+                    .map(|s| format!("; did you mean `{s}`?"))
+                    .unwrap_or_default();
                 return Err(format!("unknown function `{name}` (known: {}){hint}", EXPR_FUNCTIONS.join(", ")));
             }
         }

@@ -40,7 +40,9 @@ pub fn local(field: &Field, sign: f64) -> Vec<Extremum> {
         return best;
     }
     let n = COARSE;
-    let pos = |i: usize, j: usize| [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64];
+    let pos = |i: usize, j: usize| {
+        [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64]
+    };
     let values: Vec<f64> = (0..n * n).map(|k| sign * field.value(pos(k % n, k / n))).collect();
     let mut candidates = Vec::new();
     for j in 0..n {
@@ -49,7 +51,12 @@ pub fn local(field: &Field, sign: f64) -> Vec<Extremum> {
             let mut is_peak = true;
             for (di, dj) in [(-1i64, -1i64), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
                 let (ni, nj) = (i as i64 + di, j as i64 + dj);
-                if ni >= 0 && nj >= 0 && (ni as usize) < n && (nj as usize) < n && values[nj as usize * n + ni as usize] > v {
+                if ni >= 0
+                    && nj >= 0
+                    && (ni as usize) < n
+                    && (nj as usize) < n
+                    && values[nj as usize * n + ni as usize] > v
+                {
                     is_peak = false;
                     break;
                 }
@@ -159,7 +166,9 @@ pub fn critical_points(field: &Field) -> Vec<Critical> {
     }
     let d = *field.domain();
     let n = COARSE;
-    let pos = |i: usize, j: usize| [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64];
+    let pos = |i: usize, j: usize| {
+        [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64]
+    };
     let g2: Vec<f64> = (0..n * n)
         .map(|k| {
             let g = field.gradient(pos(k % n, k / n));
@@ -171,7 +180,8 @@ pub fn critical_points(field: &Field) -> Vec<Critical> {
     for j in 1..n - 1 {
         for i in 1..n - 1 {
             let v = g2[j * n + i];
-            let lowest = (-1i64..=1).all(|dj| (-1i64..=1).all(|di| g2[(j as i64 + dj) as usize * n + (i as i64 + di) as usize] >= v));
+            let lowest = (-1i64..=1)
+                .all(|dj| (-1i64..=1).all(|di| g2[(j as i64 + dj) as usize * n + (i as i64 + di) as usize] >= v));
             if !lowest {
                 continue;
             }

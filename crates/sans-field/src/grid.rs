@@ -54,7 +54,8 @@ impl Grid {
                 .iter()
                 .enumerate()
                 .map(|(c, cell)| {
-                    cell.parse::<f64>().map_err(|_| err(format!("row {}, column {}: expected a number, found `{cell}`", r + 1, c + 1)))
+                    cell.parse::<f64>()
+                        .map_err(|_| err(format!("row {}, column {}: expected a number, found `{cell}`", r + 1, c + 1)))
                 })
                 .collect::<Result<Vec<f64>, _>>()?;
             rows.push(row);
@@ -174,6 +175,42 @@ mod tests {
         assert_eq!(g.value(&d, [5.0, -3.0]), 1.0);
         assert_eq!(g.gradient(&d, [0.25, 0.5]), [1.0, 2.0]);
         assert_eq!(g.gradient(&d, [0.25, 9.0]), [1.0, 0.0]);
+    }
+
+    fn write_png(path: &Path, width: u32, height: u32, depth: png::BitDepth, data: &[u8]) {
+        let file = std::fs::File::create(path).unwrap();
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(depth);
+        enc.write_header().unwrap().write_image_data(data).unwrap();
+    }
+
+    #[test]
+    fn png_grids_map_black_to_min_and_white_to_max_top_row_first() {
+        let dir = std::env::temp_dir().join(format!("sans-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let d = Domain { xmin: 0.0, xmax: 1.0, ymin: 0.0, ymax: 1.0 };
+        // 8-bit, 2 by 2: top row black, white; bottom row white, black.
+        let p8 = dir.join("g8.png");
+        write_png(&p8, 2, 2, png::BitDepth::Eight, &[0, 255, 255, 0]);
+        let g = Grid::read_png(&p8, -25.0, 70.0).unwrap();
+        assert_eq!(g.value(&d, [0.0, 1.0]), -25.0);
+        assert_eq!(g.value(&d, [1.0, 1.0]), 70.0);
+        assert_eq!(g.value(&d, [0.0, 0.0]), 70.0);
+        // 16-bit, big-endian samples: 0x8000 of 0xFFFF.
+        let p16 = dir.join("g16.png");
+        write_png(&p16, 2, 2, png::BitDepth::Sixteen, &[0x80, 0x00, 0x80, 0x00, 0x00, 0x00, 0xFF, 0xFF]);
+        let g = Grid::read_png(&p16, 0.0, 1.0).unwrap();
+        assert!((g.value(&d, [0.0, 1.0]) - 32768.0 / 65535.0).abs() < 1e-15);
+        assert_eq!(g.value(&d, [1.0, 0.0]), 1.0);
+        // A colour image is refused with the reason.
+        let rgb = dir.join("rgb.png");
+        let file = std::fs::File::create(&rgb).unwrap();
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), 1, 1);
+        enc.set_color(png::ColorType::Rgb);
+        enc.write_header().unwrap().write_image_data(&[1, 2, 3]).unwrap();
+        let err = Grid::read_png(&rgb, 0.0, 1.0).unwrap_err().to_string();
+        assert!(err.contains("rgb.png") && err.contains("grayscale"), "{err}");
     }
 
     #[test]

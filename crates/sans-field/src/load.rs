@@ -4,12 +4,12 @@ use std::path::Path;
 
 use sans_config::{Source, TableReader};
 
+use crate::FieldError;
 use crate::expr::Expr;
 use crate::extrema::Extremum;
 use crate::field::{Domain, Field, FieldKind};
 use crate::grid::Grid;
 use crate::terms::{Crest, Envelope, Ridge, Term};
-use crate::FieldError;
 
 /// The term kinds a field file may use.
 pub const TERM_KINDS: [&str; 6] = ["gaussian", "mound", "paraboloid", "plane", "ridge", "expr"];
@@ -35,7 +35,9 @@ impl Field {
         let terms = r.tables("term")?;
         let grid = r.table("grid")?;
         let kind = match (terms.is_empty(), grid) {
-            (false, Some(_)) => return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into()),
+            (false, Some(_)) => {
+                return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into());
+            }
             (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
             (true, Some(g)) => FieldKind::Grid(read_grid(g)?),
             (false, None) => FieldKind::Terms(terms.into_iter().map(read_term).collect::<Result<_, _>>()?),
@@ -104,7 +106,11 @@ fn read_term(mut r: TableReader<'_>) -> Result<Term, FieldError> {
             let text = r.req_string("expr")?;
             Term::Expr(Box::new(Expr::parse(text).map_err(|m| r.error("expr", m))?))
         }
-        _ => return Err(r.table_error(format!("missing key `{}`: expected one of {}", r.path_of("kind"), TERM_KINDS.join(", "))).into()),
+        _ => {
+            return Err(r
+                .table_error(format!("missing key `{}`: expected one of {}", r.path_of("kind"), TERM_KINDS.join(", ")))
+                .into());
+        }
     };
     r.finish()?;
     Ok(term)
@@ -113,7 +119,12 @@ fn read_term(mut r: TableReader<'_>) -> Result<Term, FieldError> {
 fn read_ridge(r: &mut TableReader<'_>) -> Result<Ridge, FieldError> {
     let amplitude = r.req_f64("amplitude")?;
     let width_rolloff = r.non_negative("width_rolloff", 0.0)?;
-    let mut crest_t = r.table("crest")?.ok_or_else(|| r.table_error(format!("missing key `{}`: expected {{ line = {{ point, normal }} }} or {{ circle = {{ center, radius_m }} }}", r.path_of("crest"))))?;
+    let mut crest_t = r.table("crest")?.ok_or_else(|| {
+        r.table_error(format!(
+            "missing key `{}`: expected {{ line = {{ point, normal }} }} or {{ circle = {{ center, radius_m }} }}",
+            r.path_of("crest")
+        ))
+    })?;
     let crest = if let Some(mut line) = crest_t.table("line")? {
         let point = line.req_array::<2>("point")?;
         let n = line.req_array::<2>("normal")?;
@@ -128,10 +139,14 @@ fn read_ridge(r: &mut TableReader<'_>) -> Result<Ridge, FieldError> {
         circle.finish()?;
         c
     } else {
-        return Err(crest_t.table_error("expected `line = { point, normal }` or `circle = { center, radius_m }`").into());
+        return Err(crest_t
+            .table_error("expected `line = { point, normal }` or `circle = { center, radius_m }`")
+            .into());
     };
     crest_t.finish()?;
-    let mut env = r.table("envelope")?.ok_or_else(|| r.table_error(format!("missing key `{}`: expected {{ axis, center, rolloff }}", r.path_of("envelope"))))?;
+    let mut env = r.table("envelope")?.ok_or_else(|| {
+        r.table_error(format!("missing key `{}`: expected {{ axis, center, rolloff }}", r.path_of("envelope")))
+    })?;
     let axis = env.choice("axis", &["x", "y", "radial"], "radial")?;
     let rolloff = env.non_negative("rolloff", 0.0)?;
     let envelope = match axis {

@@ -152,10 +152,7 @@ impl Ridge {
         let de = 4.0 * eu2 * eu * e;
         let dw = 2.0 * wd * self.width_rolloff;
         let k = -self.amplitude / ((env * prof) * (env * prof));
-        let g = [
-            k * (prof * de * du[0] + env * dw * dd[0]),
-            k * (prof * de * du[1] + env * dw * dd[1]),
-        ];
+        let g = [k * (prof * de * du[0] + env * dw * dd[0]), k * (prof * de * du[1] + env * dw * dd[1])];
         (value, g)
     }
 }
@@ -168,7 +165,8 @@ impl Term {
             Term::Gaussian { amplitude, center, sigma_m } => {
                 let dx = p[0] - center[0];
                 let dy = p[1] - center[1];
-                amplitude * (-(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]))).exp()
+                amplitude
+                    * (-(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]))).exp()
             }
             Term::Mound { amplitude, rolloff, center } => {
                 let dx = p[0] - center[0];

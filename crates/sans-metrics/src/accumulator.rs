@@ -68,7 +68,8 @@ impl Accumulator {
         for goal in scenario.goals() {
             match goal {
                 Goal::Maximum | Goal::Minimum if extremum.is_none() => {
-                    let (sign, e) = if goal == Goal::Maximum { (1.0, field.global_max()) } else { (-1.0, field.global_min()) };
+                    let (sign, e) =
+                        if goal == Goal::Maximum { (1.0, field.global_max()) } else { (-1.0, field.global_min()) };
                     extremum = Some(ExtremumGoal { sign, value: e.value, at: e.at });
                 }
                 Goal::Contour { value, buffer } if contour.is_none() => {
@@ -142,7 +143,10 @@ impl Accumulator {
                 m.time_to_contour_s = c.first_entry_s.iter().flatten().copied().reduce(f64::max);
             }
             if !entered.is_empty() {
-                let shares: Vec<f64> = entered.iter().map(|&i| 100.0 * c.samples_in_buffer[i] as f64 / c.samples_since_entry[i] as f64).collect();
+                let shares: Vec<f64> = entered
+                    .iter()
+                    .map(|&i| 100.0 * c.samples_in_buffer[i] as f64 / c.samples_since_entry[i] as f64)
+                    .collect();
                 m.percent_time_in_buffer = mean(&shares);
                 if let Some(comp) = c.component {
                     let len = c.lines.components[comp].length;

@@ -11,7 +11,9 @@ pub use nalgebra::Matrix3;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RobotError {
     /// The wheel layout gives a singular Jacobian (a zero radius or base).
-    #[error("the omnibot's wheel layout is singular (wheel_radius_m = {wheel_radius_m}, wheel_base_m = {wheel_base_m})")]
+    #[error(
+        "the omnibot's wheel layout is singular (wheel_radius_m = {wheel_radius_m}, wheel_base_m = {wheel_base_m})"
+    )]
     Singular {
         /// `r`.
         wheel_radius_m: f64,
@@ -70,8 +72,19 @@ impl Omnibot {
         start_at_speed: bool,
     ) -> Result<Self, RobotError> {
         let jinv_m = Self::inverse_jacobian_of(wheel_radius_m, wheel_base_m);
-        let j_m = jinv_m.try_inverse().filter(|m| m.iter().all(|x| x.is_finite())).ok_or(RobotError::Singular { wheel_radius_m, wheel_base_m })?;
-        Ok(Self { wheel_radius_m, wheel_base_m, wheel_tau_s, wheel_max_radps, start_at_speed, jinv: to_rows(&jinv_m), j: to_rows(&j_m) })
+        let j_m = jinv_m
+            .try_inverse()
+            .filter(|m| m.iter().all(|x| x.is_finite()))
+            .ok_or(RobotError::Singular { wheel_radius_m, wheel_base_m })?;
+        Ok(Self {
+            wheel_radius_m,
+            wheel_base_m,
+            wheel_tau_s,
+            wheel_max_radps,
+            start_at_speed,
+            jinv: to_rows(&jinv_m),
+            j: to_rows(&j_m),
+        })
     }
 
     /// Row k maps robot-frame `(b_x, b_y, omega)` to wheel k's speed:
@@ -112,7 +125,14 @@ impl Omnibot {
 
     /// One step of the wheels: the lag (exact for a command held over the step, with
     /// `decay = exp(-dt / tau)`), the optional limit, then the world velocity and yaw rate.
-    pub fn step(&self, theta: f64, v_star: [f64; 2], wheels: &mut [f64; 3], decay: f64, first_step: bool) -> ([f64; 2], f64) {
+    pub fn step(
+        &self,
+        theta: f64,
+        v_star: [f64; 2],
+        wheels: &mut [f64; 3],
+        decay: f64,
+        first_step: bool,
+    ) -> ([f64; 2], f64) {
         let cmd = self.wheel_command(theta, v_star);
         if first_step && self.start_at_speed {
             *wheels = cmd;

@@ -1,0 +1,74 @@
+//! A behaviour added from outside the behaviour crate, through the registry path the
+//! README describes.
+
+mod common;
+
+use std::path::Path;
+
+use sans::Scenario;
+use sans::behavior::{Behavior, Registry, SwarmView, Weighting};
+use sans::config::{ConfigError, TableReader};
+
+/// Circles a centre counter-clockwise: the example of the README.
+struct Orbit {
+    center: [f64; 2],
+}
+
+impl Behavior for Orbit {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        let p = view.positions[i];
+        [-(p[1] - self.center[1]), p[0] - self.center[0]]
+    }
+}
+
+fn build_orbit(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    Ok(Box::new(Orbit { center: r.req_array("center")? }))
+}
+
+const TEXT: &str = r#"
+    duration_s = 2.0
+    [field]
+    path = "../fields/single_source.toml"
+    [swarm]
+    count = 1
+    speed_mps = 3.0
+    [robot]
+    model = "point"
+    [initial]
+    kind = "manual"
+    positions = [[10.0, 0.0]]
+    [[behavior]]
+    kind = "orbit"
+    center = [0.0, 0.0]
+    gain = 2.0
+"#;
+
+#[test]
+fn a_registered_behaviour_runs_from_a_scenario() {
+    let mut registry = Registry::builtin();
+    registry.register("orbit", build_orbit);
+    let s = Scenario::from_text(Path::new("scenarios/orbit.toml"), TEXT, &registry).unwrap();
+    assert_eq!(s.behaviors[0].kind, "orbit");
+    assert_eq!(s.behaviors[0].weighting, Weighting { gain: 2.0, normalize: false });
+    let t = common::trace(&s, sans::engine::NeighborSearch::Auto);
+    // Moving counter-clockwise from (10, 0): y grows, the angle advances, the radius
+    // stays near 10 (explicit Euler drifts outward slowly).
+    let last = t.positions.last().unwrap()[0];
+    assert!(last[1] > 5.0, "{last:?}");
+    let angle = last[1].atan2(last[0]);
+    assert!((angle - 6.0 / 10.0).abs() < 0.01, "{angle}");
+    assert!((last[0].hypot(last[1]) - 10.0).abs() < 0.1);
+    assert!((t.bearings[0][0] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+}
+
+#[test]
+fn an_unregistered_kind_is_refused_with_the_known_ones() {
+    let err =
+        Scenario::from_text(Path::new("scenarios/orbit.toml"), TEXT, &Registry::builtin()).unwrap_err().to_string();
+    assert!(err.contains("unknown behaviour `orbit`") && err.contains("`find_max`"), "{err}");
+    let mut registry = Registry::builtin();
+    registry.register("orbit", build_orbit);
+    let typo = TEXT.replace("center = [0.0, 0.0]", "centre = [0.0, 0.0]");
+    let err = Scenario::from_text(Path::new("scenarios/orbit.toml"), &typo, &registry).unwrap_err().to_string();
+    assert!(err.contains("did you mean `center`?"), "{err}");
+}
