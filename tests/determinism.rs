@@ -4,7 +4,7 @@ mod common;
 
 use sans::engine::NeighborSearch;
 
-/// Enough robots (600 > PARALLEL_MIN_ROBOTS) that every stage runs across threads,
+/// Enough robots (600 > `PARALLEL_MIN_ROBOTS`) that every stage runs across threads,
 /// and the grid search is used.
 const SWARM: &str = r#"
     name = "determinism"

@@ -57,7 +57,7 @@ fn three_robots_reading_one_two_three() {
     }
 }
 
-/// Thesis Eq. 3 at half the avoid range: (R_a / d)^4 = 2^4 = 16, away from the other.
+/// Thesis Eq. 3 at half the avoid range: (`R_a` / d)^4 = 2^4 = 16, away from the other.
 #[test]
 fn avoid_pair_at_half_range_has_magnitude_sixteen() {
     let positions = [[0.0, 0.0], [5.0, 0.0]];

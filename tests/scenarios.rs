@@ -29,8 +29,10 @@ fn every_shipped_field_loads_and_has_extrema_inside_its_domain() {
         let (max, min) = (field.global_max(), field.global_min());
         assert!(field.domain().contains(max.at) && field.domain().contains(min.at), "{}", f.display());
         assert!(max.value > min.value, "{}", f.display());
-        let mid =
-            [(field.domain().xmin + field.domain().xmax) / 2.0, (field.domain().ymin + field.domain().ymax) / 2.0];
+        let mid = [
+            f64::midpoint(field.domain().xmin, field.domain().xmax),
+            f64::midpoint(field.domain().ymin, field.domain().ymax),
+        ];
         assert!(field.value(mid) <= max.value && field.value(mid) >= min.value);
     }
 }

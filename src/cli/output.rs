@@ -1,5 +1,6 @@
 //! Output folders and the metrics table.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use sans::Metrics;
@@ -54,8 +55,8 @@ pub fn prepare(explicit: Option<&Path>, name: &str, force: bool) -> Result<PathB
 pub fn metrics_table(m: &Metrics) -> String {
     let mut out = String::new();
     let width = Metrics::NAMES.iter().map(|n| n.len()).max().unwrap_or(0);
-    out.push_str(&format!("{:<width$}  value\n", "metric"));
-    out.push_str(&format!("{:-<width$}  {:-<12}\n", "", ""));
+    let _ = writeln!(out, "{:<width$}  value", "metric");
+    let _ = writeln!(out, "{:-<width$}  {:-<12}", "", "");
     let text = |v: Option<f64>, name: &str| match v {
         None => "-".to_string(),
         Some(x) if name == "success" || name == "connected_at_end" => if x > 0.5 { "yes" } else { "no" }.to_string(),
@@ -63,7 +64,7 @@ pub fn metrics_table(m: &Metrics) -> String {
         Some(x) => format!("{x:.4}"),
     };
     for (name, v) in Metrics::NAMES.iter().zip(m.values()) {
-        out.push_str(&format!("{name:<width$}  {}\n", text(v, name)));
+        let _ = writeln!(out, "{name:<width$}  {}", text(v, name));
     }
     out
 }

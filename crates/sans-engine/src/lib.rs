@@ -16,7 +16,7 @@ mod stepper;
 
 pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
-pub use neighbors::NeighborSearch;
+pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch};
 pub use observer::{Observer, Sample};
 pub use rng::{STREAM_INITIAL, UnitStream};
 pub use scenario::{MetricsParams, Scenario, SwarmParams};

@@ -59,7 +59,8 @@ impl Inputs<'_> {
         let dx = pj[0] - pi[0];
         let dy = pj[1] - pi[1];
         let d = (dx * dx + dy * dy).sqrt();
-        if !(d < self.comm_range_m) {
+        // `>=` is false for NaN, so test `<` and let NaN fall out too.
+        if d.partial_cmp(&self.comm_range_m) != Some(std::cmp::Ordering::Less) {
             return None;
         }
         Some(if d < self.min_distance_m {
@@ -113,10 +114,11 @@ impl Searcher {
             let fill = |chunk: &mut NeighborChunk| {
                 fill_chunk(chunk, &inputs, |i, out| {
                     for j in 0..inputs.positions.len() {
-                        if j != i && inputs.alive[j] {
-                            if let Some(n) = inputs.pair(i, j) {
-                                out.push(n);
-                            }
+                        if j != i
+                            && inputs.alive[j]
+                            && let Some(n) = inputs.pair(i, j)
+                        {
+                            out.push(n);
                         }
                     }
                 });
@@ -196,10 +198,10 @@ impl Searcher {
                 let c = ny * g.nx + nx;
                 for &j in &self.order[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
                     let j = j as usize;
-                    if j != i {
-                        if let Some(n) = inputs.pair(i, j) {
-                            out.push(n);
-                        }
+                    if j != i
+                        && let Some(n) = inputs.pair(i, j)
+                    {
+                        out.push(n);
                     }
                 }
             }

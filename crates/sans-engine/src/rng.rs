@@ -1,7 +1,7 @@
 //! SANS's random streams: counter-based, so no draw depends on the thread count or
 //! on how many draws another robot made.
 //!
-//! The generator is ChaCha8 (`rand_chacha`), seeded by `ChaCha8Rng::seed_from_u64(seed)`.
+//! The generator is `ChaCha8` (`rand_chacha`), seeded by `ChaCha8Rng::seed_from_u64(seed)`.
 //! Each purpose has its own stream (`set_stream`), and within a stream each robot
 //! owns a fixed window of words (`set_word_pos(robot * WORDS_PER_ROBOT)`). A uniform
 //! draw in `[0, 1)` is `(next_u64() >> 11) * 2^-53`. This layout is part of SANS's

@@ -255,8 +255,10 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
                 ));
             }
             let headings_rad = t.list("headings_rad")?;
-            if let Some(h) = &headings_rad {
-                if h.len() != count {
+            if let Some(h) = &headings_rad
+                && h.len() != count
+            {
+                {
                     return Err(t.error(
                         "headings_rad",
                         format!("expected exactly swarm.count = {count} headings, found {}", h.len()),
@@ -267,8 +269,10 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
         }
         _ => {
             let area = t.array::<4>("box")?;
-            if let Some([xmin, xmax, ymin, ymax]) = area {
-                if xmax < xmin || ymax < ymin {
+            if let Some([xmin, xmax, ymin, ymax]) = area
+                && (xmax < xmin || ymax < ymin)
+            {
+                {
                     return Err(t.error("box", "expected [xmin, xmax, ymin, ymax] with xmin <= xmax and ymin <= ymax"));
                 }
             }

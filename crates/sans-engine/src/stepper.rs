@@ -17,6 +17,9 @@ use crate::scenario::Scenario;
 /// changes a bit of the result.
 pub const PARALLEL_MIN_ROBOTS: usize = 512;
 
+/// One robot's mutable state as the actuate stage zips it.
+type MoveItem<'a> = (usize, ((&'a mut [f64; 2], &'a mut f64), &'a mut [f64; 3]));
+
 /// What a finished run reports besides its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSummary {
@@ -30,14 +33,14 @@ pub struct RunSummary {
 ///
 /// One call of [`Simulation::step`] runs the stages of spec/model.md in this order:
 ///
-/// 1. **sense**: `s_i = F(p_i)` ([`Simulation::sense`]);
-/// 2. **neighbours**: `N_i`, the robots within `R_s` ([`Simulation::find_neighbors`]);
+/// 1. **sense**: `s_i = F(p_i)` (`sense`);
+/// 2. **neighbours**: `N_i`, the robots within `R_s` (`find_neighbors`);
 /// 3. **behaviours** and 4. **conversion**: `V_i = K_o V_avoid,i + sum K_m V_m,i`, then
-///    `phi_i = atan2(V_i)` ([`Simulation::decide`]);
+///    `phi_i = atan2(V_i)` (`decide`);
 ///
 ///    sample `k` is recorded here, before the robots move;
 /// 5. **robot**: the bearing becomes a velocity through the robot model;
-/// 6. **integrate**: explicit Euler on that velocity ([`Simulation::actuate`] does 5 and 6).
+/// 6. **integrate**: explicit Euler on that velocity (`actuate` does 5 and 6).
 pub struct Simulation<'s> {
     scenario: &'s Scenario,
     k: usize,
@@ -234,7 +237,7 @@ impl<'s> Simulation<'s> {
         let first = self.k == 0;
         let alive = &self.alive;
         let bearings = &self.bearings;
-        let move_one = |(i, ((p, theta), w)): (usize, ((&mut [f64; 2], &mut f64), &mut [f64; 3]))| {
+        let move_one = |(i, ((p, theta), w)): MoveItem<'_>| {
             if !alive[i] {
                 return;
             }

@@ -83,7 +83,10 @@ pub fn local(field: &Field, sign: f64) -> Vec<Extremum> {
 /// The best of the refined local extrema.
 pub fn search(field: &Field, sign: f64) -> Extremum {
     local(field, sign).into_iter().next().unwrap_or_else(|| {
-        let c = [(field.domain().xmin + field.domain().xmax) / 2.0, (field.domain().ymin + field.domain().ymax) / 2.0];
+        let c = [
+            f64::midpoint(field.domain().xmin, field.domain().xmax),
+            f64::midpoint(field.domain().ymin, field.domain().ymax),
+        ];
         Extremum { value: field.value(c), at: c }
     })
 }
@@ -125,10 +128,11 @@ fn refine(field: &Field, sign: f64, start: [f64; 2], step: f64) -> Extremum {
     // differ by less than their rounding there); Newton's method on the gradient can.
     if !matches!(field.kind(), FieldKind::Grid(_)) {
         let want = if sign > 0.0 { CriticalKind::Maximum } else { CriticalKind::Minimum };
-        if let Some(c) = newton(field, at, step) {
-            if c.kind == want && (c.at[0] - at[0]).hypot(c.at[1] - at[1]) < 1e-3 {
-                return Extremum { value: c.value, at: c.at };
-            }
+        if let Some(c) = newton(field, at, step)
+            && c.kind == want
+            && (c.at[0] - at[0]).hypot(c.at[1] - at[1]) < 1e-3
+        {
+            return Extremum { value: c.value, at: c.at };
         }
     }
     Extremum { value: field.value(at), at }
@@ -185,10 +189,10 @@ pub fn critical_points(field: &Field) -> Vec<Critical> {
             if !lowest {
                 continue;
             }
-            if let Some(c) = newton(field, pos(i, j), cell) {
-                if !out.iter().any(|o| (o.at[0] - c.at[0]).hypot(o.at[1] - c.at[1]) < 1e-3) {
-                    out.push(c);
-                }
+            if let Some(c) = newton(field, pos(i, j), cell)
+                && !out.iter().any(|o| (o.at[0] - c.at[0]).hypot(o.at[1] - c.at[1]) < 1e-3)
+            {
+                out.push(c);
             }
         }
     }

@@ -24,7 +24,7 @@ mod terms;
 
 pub use contour::{Contours, Polyline};
 pub use error::FieldError;
-pub use expr::Expr;
+pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
 pub use extrema::{Critical, CriticalKind, Extremum};
 pub use field::{Domain, Field, FieldKind};
 pub use grid::Grid;

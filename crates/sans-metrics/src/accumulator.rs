@@ -58,7 +58,7 @@ pub struct Accumulator {
 
 impl Accumulator {
     /// An accumulator for `scenario`: what it measures follows from the behaviours
-    /// listed (the first find_max/find_min, the first contour, the first goto).
+    /// listed (the first `find_max` or `find_min`, the first contour, the first goto).
     #[must_use]
     pub fn new(scenario: &Scenario) -> Self {
         let field = Arc::clone(&scenario.field);
@@ -291,8 +291,9 @@ impl Accumulator {
 
 impl Observer for Accumulator {
     fn observe(&mut self, s: &Sample<'_>) {
-        let alive_values: Vec<f64> = s.values.iter().zip(s.alive).filter(|(_, a)| **a).map(|(v, _)| *v).collect();
-        let m = mean(&alive_values).unwrap_or(f64::NAN);
+        let (sum, count) =
+            s.values.iter().zip(s.alive).filter(|(_, a)| **a).fold((0.0, 0usize), |(sum, n), (v, _)| (sum + v, n + 1));
+        let m = if count > 0 { sum / count as f64 } else { f64::NAN };
         self.observe_extremum(s, m);
         self.observe_contour(s);
         self.observe_pairs(s);
@@ -323,17 +324,19 @@ fn centroid(s: &Sample<'_>) -> [f64; 2] {
     if n > 0.0 { [c[0] / n, c[1] / n] } else { c }
 }
 
+/// Union-find's root, halving the path on the way.
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
 /// Whether the alive robots form one connected communication graph.
 fn connected(s: &Sample<'_>) -> bool {
     let n = s.positions.len();
     let mut parent: Vec<usize> = (0..n).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
     for i in 0..n {
         for nb in s.view.neighbors_of(i) {
             let (a, b) = (root(&mut parent, i), root(&mut parent, nb.index as usize));

@@ -38,7 +38,7 @@ impl SamplesCsv {
 
 impl Observer for SamplesCsv {
     fn observe(&mut self, s: &Sample<'_>) {
-        if self.error.is_some() || s.k % self.every != 0 {
+        if self.error.is_some() || !s.k.is_multiple_of(self.every) {
             return;
         }
         // Display of f64 is the shortest string that reads back to the same bits.
