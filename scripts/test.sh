@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Builds everything from scratch and runs every check and test SANS has.
+# Used by CI (.ci/run) and by anyone before they push.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+
+echo "== cargo clippy (pedantic, warnings are errors)"
+cargo clippy --workspace --all-targets --release --locked -- -D warnings
+
+echo "== cargo doc"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
+
+echo "== cargo test (release: the scenarios run at full length)"
+cargo test --workspace --release --locked
