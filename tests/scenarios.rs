@@ -38,6 +38,24 @@ fn every_shipped_field_loads_and_has_extrema_inside_its_domain() {
 }
 
 #[test]
+fn a_swarm_runs_on_every_shipped_field() {
+    for f in toml_files("fields") {
+        let field = Field::load(&f).unwrap();
+        let d = *field.domain();
+        let text = format!(
+            "duration_s = 1.0\n[field]\npath = \"{}\"\n[swarm]\ncount = 4\nspeed_mps = {}\navoid_range_m = {}\n[initial]\nkind = \"random\"\n[[behavior]]\nkind = \"find_max\"\nnormalize = true\n[[behavior]]\nkind = \"attract\"\n",
+            std::fs::canonicalize(&f).unwrap().display(),
+            d.width() / 50.0,
+            d.width() / 100.0,
+        );
+        let s =
+            Scenario::from_text(Path::new("scenarios/t.toml"), &text, &sans::behavior::Registry::builtin()).unwrap();
+        let m = sans::run::metrics_only(&s).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!(m.rise_time_s.is_some() || m.steady_state_error.is_some(), "{}", f.display());
+    }
+}
+
+#[test]
 fn every_shipped_scenario_runs_to_its_end() {
     let files: Vec<PathBuf> = toml_files("scenarios").into_iter().filter(|p| is_scenario(p)).collect();
     assert!(files.len() >= 10, "{files:?}");

@@ -17,6 +17,26 @@ use crate::scenario::Scenario;
 /// changes a bit of the result.
 pub const PARALLEL_MIN_ROBOTS: usize = 512;
 
+/// The read-only snapshot every robot decides from.
+fn snapshot<'a>(
+    scenario: &Scenario,
+    positions: &'a [[f64; 2]],
+    headings: &'a [f64],
+    readings: &'a [f64],
+    neighbors: &'a Neighbors,
+    time_s: f64,
+) -> SwarmView<'a> {
+    SwarmView {
+        positions,
+        headings,
+        readings,
+        neighbors,
+        avoid_range_m: scenario.swarm.avoid_range_m,
+        comm_range_m: scenario.swarm.comm_range_m,
+        time_s,
+    }
+}
+
 /// One robot's mutable state as the actuate stage zips it.
 type MoveItem<'a> = (usize, ((&'a mut [f64; 2], &'a mut f64), &'a mut [f64; 3]));
 
@@ -161,29 +181,15 @@ impl<'s> Simulation<'s> {
     }
 
     fn view(&self) -> SwarmView<'_> {
-        SwarmView {
-            positions: &self.positions,
-            headings: &self.headings,
-            readings: &self.values,
-            neighbors: &self.neighbors,
-            avoid_range_m: self.scenario.swarm.avoid_range_m,
-            comm_range_m: self.scenario.swarm.comm_range_m,
-            time_s: self.time(),
-        }
+        snapshot(self.scenario, &self.positions, &self.headings, &self.values, &self.neighbors, self.time())
     }
 
     /// Stages 3 and 4: each behaviour's weighted vector, summed avoidance first and then
     /// in scenario order; the bearing keeps its previous value when the sum vanishes.
     fn decide(&mut self) -> Result<(), EngineError> {
-        let view = SwarmView {
-            positions: &self.positions,
-            headings: &self.headings,
-            readings: &self.values,
-            neighbors: &self.neighbors,
-            avoid_range_m: self.scenario.swarm.avoid_range_m,
-            comm_range_m: self.scenario.swarm.comm_range_m,
-            time_s: self.k as f64 * self.scenario.dt_s,
-        };
+        // The view borrows the state the decision reads; the bearings it writes are apart.
+        let time_s = self.time();
+        let view = snapshot(self.scenario, &self.positions, &self.headings, &self.values, &self.neighbors, time_s);
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let alive = &self.alive;

@@ -1,0 +1,118 @@
+//! Metrics from hand-made sample streams, where the right answer is known.
+
+use std::path::Path;
+
+use sans_behavior::{Neighbors, Registry, SwarmView};
+use sans_engine::{Observer, Sample, Scenario};
+use sans_metrics::Accumulator;
+
+fn scenario(behavior: &str, count: usize, duration_s: f64) -> Scenario {
+    let text = format!(
+        "duration_s = {duration_s}\n[field]\npath = \"../../fields/single_source.toml\"\n[swarm]\ncount = {count}\nspeed_mps = 1.0\n{behavior}\n"
+    );
+    Scenario::from_text(Path::new("test.toml"), &text, &Registry::builtin()).unwrap()
+}
+
+/// Feeds the accumulator samples whose positions `path(k)` gives.
+fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Metrics {
+    let mut acc = Accumulator::new(s);
+    let last = s.steps();
+    let neighbors = Neighbors::new(s.swarm.count);
+    for k in 0..=last {
+        let positions = path(k);
+        let values: Vec<f64> = positions.iter().map(|p| s.field.value(*p)).collect();
+        let zeros = vec![0.0; positions.len()];
+        let alive = vec![true; positions.len()];
+        let view = SwarmView {
+            positions: &positions,
+            headings: &zeros,
+            readings: &values,
+            neighbors: &neighbors,
+            avoid_range_m: 10.0,
+            comm_range_m: 150.0,
+            time_s: k as f64 * s.dt_s,
+        };
+        acc.observe(&Sample {
+            k,
+            last,
+            time_s: k as f64 * s.dt_s,
+            positions: &positions,
+            headings: &zeros,
+            values: &values,
+            bearings: &zeros,
+            alive: &alive,
+            view,
+        });
+    }
+    acc.finish()
+}
+
+#[test]
+fn one_and_a_half_laps_of_a_circular_contour() {
+    // The 40 contour of the single source is the circle of radius 50 around (215, 150).
+    let s = scenario("[[behavior]]\nkind = \"contour\"\nvalue = 40.0\nbuffer = 1.0", 1, 10.0);
+    let m = feed(&s, |k| {
+        let a = 1.5 * std::f64::consts::TAU * k as f64 / 1000.0;
+        vec![[215.0 + 50.0 * a.cos(), 150.0 + 50.0 * a.sin()]]
+    });
+    assert_eq!(m.time_to_contour_s, Some(0.0));
+    assert_eq!(m.percent_time_in_buffer, Some(100.0));
+    let laps = m.distance_along_contour.unwrap();
+    assert!((laps - 1.5).abs() < 0.01, "{laps}");
+    assert_eq!(m.success, Some(true));
+    // Backwards counts the same (the absolute value of the net progress).
+    let back = feed(&s, |k| {
+        let a = -0.75 * std::f64::consts::TAU * k as f64 / 1000.0;
+        vec![[215.0 + 50.0 * a.cos(), 150.0 + 50.0 * a.sin()]]
+    });
+    assert!((back.distance_along_contour.unwrap() - 0.75).abs() < 0.01);
+}
+
+#[test]
+fn an_open_contour_does_not_wrap() {
+    // The 25 contour (radius 100 around (215, 150)) runs off the domain's right edge
+    // at x = 300: what lies inside is one open arc, about 0.85 of the circle.
+    let s = scenario("[[behavior]]\nkind = \"contour\"\nvalue = 25.0\nbuffer = 1.0", 1, 10.0);
+    let lines = s.field.contours(25.0);
+    assert_eq!(lines.components.len(), 1);
+    assert!(!lines.components[0].closed);
+    let arc = lines.components[0].length / (std::f64::consts::TAU * 100.0);
+    assert!(arc > 0.8 && arc < 0.9, "{arc}");
+}
+
+#[test]
+fn entering_late_and_leaving_the_buffer() {
+    // Robot 0 sits on the contour; robot 1 starts at the peak (value 50) and reaches the
+    // contour at t = 5 s, then stays there: 100% and 50%... of their samples after entry.
+    let s = scenario("[[behavior]]\nkind = \"contour\"\nvalue = 25.0\nbuffer = 1.0", 2, 10.0);
+    let m = feed(&s, |k| {
+        let r1 = if k < 500 { 0.0 } else { 100.0 };
+        let r0 = if k % 2 == 0 { 100.0 } else { 0.0 };
+        vec![[215.0 + r0, 150.0], [215.0 + r1, 150.0]]
+    });
+    assert_eq!(m.time_to_contour_s, Some(5.0));
+    let pct = m.percent_time_in_buffer.unwrap();
+    // Robot 0: 501 of 1001 samples; robot 1: all 501 samples from its entry on.
+    let want = (100.0 * 501.0 / 1001.0 + 100.0) / 2.0;
+    assert!((pct - want).abs() < 1e-9, "{pct} vs {want}");
+}
+
+#[test]
+fn rise_time_and_steady_state_error_of_a_straight_climb() {
+    let s = scenario("[[behavior]]\nkind = \"find_max\"", 1, 10.0);
+    // From (15, 150) straight to the peak at (215, 150) over 5 s, then stay.
+    let m = feed(&s, |k| vec![[15.0 + 200.0 * (k.min(500) as f64 / 500.0), 150.0]]);
+    let m0 = 50.0 / (1e-4 * 200.0f64.powi(2) + 1.0);
+    let threshold = m0 + 0.9 * (50.0 - m0);
+    // F along the path: first sample at or above the threshold.
+    let first = (0..=1000)
+        .find(|&k| {
+            let x = 15.0 + 200.0 * (k.min(500) as f64 / 500.0);
+            50.0 / (1e-4 * (x - 215.0f64).powi(2) + 1.0) >= threshold
+        })
+        .unwrap();
+    assert_eq!(m.rise_time_s, Some(first as f64 * 0.01));
+    assert!(m.steady_state_error.unwrap() < 1e-12);
+    assert_eq!(m.success, Some(true));
+    assert!((m.path_length_m - 200.0).abs() < 1e-9);
+}
