@@ -93,7 +93,7 @@ fn entering_late_and_leaving_the_buffer() {
     assert_eq!(m.time_to_contour_s, Some(5.0));
     let pct = m.percent_time_in_buffer.unwrap();
     // Robot 0: 501 of 1001 samples; robot 1: all 501 samples from its entry on.
-    let want = (100.0 * 501.0 / 1001.0 + 100.0) / 2.0;
+    let want = f64::midpoint(100.0 * 501.0 / 1001.0, 100.0);
     assert!((pct - want).abs() < 1e-9, "{pct} vs {want}");
 }
 
@@ -105,7 +105,7 @@ fn rise_time_and_steady_state_error_of_a_straight_climb() {
     let m0 = 50.0 / (1e-4 * 200.0f64.powi(2) + 1.0);
     let threshold = m0 + 0.9 * (50.0 - m0);
     // F along the path: first sample at or above the threshold.
-    let first = (0..=1000)
+    let first = (0..=1000usize)
         .find(|&k| {
             let x = 15.0 + 200.0 * (k.min(500) as f64 / 500.0);
             50.0 / (1e-4 * (x - 215.0f64).powi(2) + 1.0) >= threshold
