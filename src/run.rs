@@ -1,10 +1,13 @@
 //! Running one scenario and writing its outputs.
+//!
+//! Every file is written under a `.partial` name and renamed when complete, so a run
+//! that fails or is killed never leaves a file that looks finished.
 
 use std::path::{Path, PathBuf};
 
 use sans_engine::{EngineError, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
-use sans_record::{MetricsFile, RecordError, SamplesCsv, write_metrics_json};
+use sans_record::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
 
 /// Why a run produced no complete outputs.
 #[derive(Debug, thiserror::Error)]
@@ -26,33 +29,82 @@ pub struct RunOutput {
     pub files: Vec<PathBuf>,
 }
 
-/// How a run records.
-#[derive(Debug, Clone, Copy)]
-pub struct RecordOptions {
-    /// Keep every `every`-th sample in what is written (never in what metrics see).
-    pub every: usize,
+/// What a run writes besides its metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Record {
+    /// Only `metrics.json` (and the scenario).
+    None,
+    /// `samples.csv` and `run.mcap` with every `K`-th sample (`K >= 1`); the metrics
+    /// always see every sample.
+    Every(usize),
 }
 
-impl Default for RecordOptions {
+impl Default for Record {
     fn default() -> Self {
-        Self { every: 1 }
+        Record::Every(1)
     }
 }
 
-/// Runs the scenario, writing `samples.csv` and `metrics.json` into `dir` (which must exist).
-pub fn run_to_dir(scenario: &Scenario, dir: &Path, options: RecordOptions) -> Result<RunOutput, RunError> {
-    let samples_path = dir.join("samples.csv");
-    let mut samples = SamplesCsv::create(&samples_path, options.every)?;
+impl std::str::FromStr for Record {
+    type Err = String;
+
+    /// `none`, or `every=K` with `K` a whole number of at least 1.
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "none" {
+            return Ok(Record::None);
+        }
+        match s.strip_prefix("every=").map(str::parse::<usize>) {
+            Some(Ok(k)) if k >= 1 => Ok(Record::Every(k)),
+            _ => Err(format!("expected `none` or `every=K` with K a whole number of at least 1, found `{s}`")),
+        }
+    }
+}
+
+fn partial(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+fn publish(path: &Path) -> Result<PathBuf, RecordError> {
+    std::fs::rename(partial(path), path).map_err(|e| RecordError { path: path.to_path_buf(), message: e.to_string() })?;
+    Ok(path.to_path_buf())
+}
+
+/// Runs the scenario, writing into `dir` (which must exist): `scenario.toml` (the run
+/// as a standalone file), `samples.csv` and `run.mcap` as `record` says, `metrics.json`.
+pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<RunOutput, RunError> {
+    let scenario_path = dir.join("scenario.toml");
+    std::fs::write(&scenario_path, scenario.to_standalone_toml())
+        .map_err(|e| RecordError { path: scenario_path.clone(), message: e.to_string() })?;
+    let mut files = vec![scenario_path];
     let mut metrics = Accumulator::new(scenario);
-    Simulation::new(scenario).run(&mut (&mut metrics, &mut samples))?;
-    samples.finish()?;
-    let metrics = metrics.finish();
+    let samples_path = dir.join("samples.csv");
+    let mcap_path = dir.join("run.mcap");
+    let metrics = match record {
+        Record::None => {
+            Simulation::new(scenario).run(&mut metrics)?;
+            metrics.finish()
+        }
+        Record::Every(every) => {
+            let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
+            let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
+            Simulation::new(scenario).run(&mut (&mut metrics, &mut (&mut samples, &mut mcap)))?;
+            let metrics = metrics.finish();
+            samples.finish()?;
+            mcap.finish(&metrics)?;
+            files.push(publish(&samples_path)?);
+            files.push(publish(&mcap_path)?);
+            metrics
+        }
+    };
     let metrics_path = dir.join("metrics.json");
     write_metrics_json(
-        &metrics_path,
+        &partial(&metrics_path),
         &MetricsFile { scenario: &scenario.name, seed: scenario.seed, sans_version: crate::VERSION, metrics: &metrics },
     )?;
-    Ok(RunOutput { metrics, files: vec![samples_path, metrics_path] })
+    files.push(publish(&metrics_path)?);
+    Ok(RunOutput { metrics, files })
 }
 
 /// Runs the scenario keeping nothing but its metrics.

@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sans::Scenario;
-use sans::run::{RecordOptions, RunError, run_to_dir};
+use sans::run::{Record, RunError, run_to_dir};
 
 use super::Failure;
 use super::output;
@@ -18,6 +18,10 @@ pub struct RunArgs {
     /// Replace --out if it exists and is not empty.
     #[arg(long)]
     force: bool,
+    /// What to write besides metrics.json: `every=K` keeps every K-th sample in
+    /// samples.csv and run.mcap (the metrics always see every sample), `none` neither.
+    #[arg(long, default_value = "every=1", value_name = "every=K|none")]
+    record: Record,
     /// Worker threads (default: all cores); results are the same for any number.
     #[arg(long)]
     threads: Option<usize>,
@@ -26,7 +30,7 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Input(e.to_string()))?;
     let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
-    let job = || run_to_dir(&scenario, &dir, RecordOptions::default());
+    let job = || run_to_dir(&scenario, &dir, args.record);
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))

@@ -164,6 +164,12 @@ pub trait Behavior: Send + Sync {
     fn goal(&self) -> Goal {
         Goal::None
     }
+
+    /// Robot `i`'s discrete state under this behaviour, for recordings (the contour's
+    /// branch: `-1` below, `0` on, `1` above); `None` for a behaviour without states.
+    fn state(&self, _i: usize, _view: &SwarmView<'_>) -> Option<i32> {
+        None
+    }
 }
 
 /// `sum over j in N_i of (s_j - s_i) * u_ij`, thesis Eq. 10 read as the text says

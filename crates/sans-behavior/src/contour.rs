@@ -59,6 +59,17 @@ impl Behavior for Contour {
     fn goal(&self) -> Goal {
         Goal::Contour { value: self.value, buffer: self.buffer }
     }
+
+    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
+        let e = view.readings[i] - self.value;
+        Some(if e > self.buffer {
+            1
+        } else if e < -self.buffer {
+            -1
+        } else {
+            0
+        })
+    }
 }
 
 /// `kind = "contour"`: `value` (required), `buffer` (default 1), `turn` ("left" or

@@ -70,6 +70,8 @@ pub struct Scenario {
     pub metrics: MetricsParams,
     /// The file it came from.
     pub source: Source,
+    /// The table it was read from (overrides applied).
+    pub table: toml::Table,
 }
 
 impl Scenario {
@@ -96,7 +98,7 @@ impl Scenario {
     /// errors point at `source`'s lines.
     pub fn from_table(source: Source, table: &toml::Table, registry: &Registry) -> Result<Self, ScenarioError> {
         let parsed = parse(&source, table, registry)?;
-        Ok(Scenario { source, ..parsed })
+        Ok(Scenario { source, table: table.clone(), ..parsed })
     }
 
     /// `K = round(T_sim / dt)`, halves rounded up: the number of steps.
@@ -105,7 +107,18 @@ impl Scenario {
         steps(self.duration_s, self.dt_s)
     }
 
-    /// The first behaviour that names a goal of the given shape.
+    /// The scenario as a file that stands alone: the table it was read from with the
+    /// field's path made absolute, so `sans run` on it from anywhere repeats this run.
+    pub fn to_standalone_toml(&self) -> String {
+        let mut table = self.table.clone();
+        let path = std::fs::canonicalize(&self.field_path).unwrap_or_else(|_| self.field_path.clone());
+        if let Some(toml::Value::Table(field)) = table.get_mut("field") {
+            field.insert("path".to_string(), toml::Value::String(path.display().to_string()));
+        }
+        toml::to_string(&table).unwrap_or_default()
+    }
+
+    /// The goals of the behaviours, in scenario order.
     pub fn goals(&self) -> impl Iterator<Item = Goal> + '_ {
         self.behaviors.iter().map(|b| b.behavior.goal())
     }
@@ -199,6 +212,7 @@ fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Sc
         behaviors,
         metrics,
         source: source.clone(),
+        table: toml::Table::new(),
     })
 }
 

@@ -1,9 +1,13 @@
-//! Writers of a run's outputs: `samples.csv` and `metrics.json` (spec/files.md).
+//! Writers of a run's outputs (spec/files.md): `samples.csv`, `metrics.json`, and
+//! `run.mcap`, the recording Foxglove opens with no setup.
 
 mod error;
+mod mcap_file;
 mod metrics_json;
 mod samples;
+pub mod scene;
 
 pub use error::RecordError;
+pub use mcap_file::McapRecorder;
 pub use metrics_json::{MetricsFile, write_metrics_json};
 pub use samples::SamplesCsv;

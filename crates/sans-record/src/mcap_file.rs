@@ -1,0 +1,149 @@
+//! `run.mcap`: an indexed, zstd-chunked MCAP recording Foxglove opens with no setup.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use foxglove::Encode;
+use mcap::records::MessageHeader;
+use sans_engine::{Observer, Sample, Scenario};
+use sans_metrics::Metrics;
+
+use crate::RecordError;
+use crate::scene::{self, SceneBuilder};
+
+/// Writes one run's recording as samples arrive (every `every`-th sample).
+pub struct McapRecorder<'s> {
+    path: PathBuf,
+    scenario: &'s Scenario,
+    every: usize,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    robots: u16,
+    robot_channels: Vec<u16>,
+    metrics_channel: u16,
+    sequence: u32,
+    scene: SceneBuilder,
+    buf: Vec<u8>,
+    last_time_ns: u64,
+    error: Option<RecordError>,
+}
+
+fn schema_of<T: Encode>(w: &mut mcap::Writer<BufWriter<File>>) -> Result<u16, mcap::McapError> {
+    let s = T::get_schema().expect("foxglove's well-known messages carry their schema");
+    w.add_schema(&s.name, &s.encoding, &s.data)
+}
+
+impl<'s> McapRecorder<'s> {
+    /// Creates the file and writes what is known before the run: the scenario, the
+    /// field and the desired contour, all at `t = 0`.
+    pub fn create(path: &Path, scenario: &'s Scenario, every: usize) -> Result<Self, RecordError> {
+        let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
+        let file = File::create(path).map_err(|e| err(&e))?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            // One thread: the compressed bytes must not depend on the machine's cores.
+            .compression_threads(0)
+            .profile("")
+            .library(format!("sans {}", env!("CARGO_PKG_VERSION")));
+        let mut w = options.create(BufWriter::new(file)).map_err(|e| err(&e))?;
+        let none = BTreeMap::new();
+        let mut open = || -> Result<(u16, Vec<u16>, u16, u32), mcap::McapError> {
+            let log_schema = schema_of::<foxglove::messages::Log>(&mut w)?;
+            let grid_schema = schema_of::<foxglove::messages::Grid>(&mut w)?;
+            let scene_schema = schema_of::<foxglove::messages::SceneUpdate>(&mut w)?;
+            let state_schema = w.add_schema("sans.RobotState", "jsonschema", scene::ROBOT_STATE_SCHEMA.as_bytes())?;
+            let metrics_schema = w.add_schema("sans.Metrics", "jsonschema", scene::METRICS_SCHEMA.as_bytes())?;
+            let scenario_ch = w.add_channel(log_schema, "/scenario", "protobuf", &none)?;
+            let field_ch = w.add_channel(grid_schema, "/field", "protobuf", &none)?;
+            let contour = scene::desired_contour(scenario);
+            let contour_ch = match contour {
+                Some(_) => Some(w.add_channel(scene_schema, "/contour", "protobuf", &none)?),
+                None => None,
+            };
+            let robots = w.add_channel(scene_schema, "/robots", "protobuf", &none)?;
+            let robot_channels = (0..scenario.swarm.count)
+                .map(|i| w.add_channel(state_schema, &format!("/robot/{i}"), "json", &none))
+                .collect::<Result<Vec<_>, _>>()?;
+            let metrics_channel = w.add_channel(metrics_schema, "/metrics", "json", &none)?;
+            let mut seq = 0;
+            let mut put = |w: &mut mcap::Writer<BufWriter<File>>, channel_id: u16, data: &[u8]| {
+                seq += 1;
+                w.write_to_known_channel(&MessageHeader { channel_id, sequence: seq, log_time: 0, publish_time: 0 }, data)
+            };
+            let mut buf = Vec::new();
+            scene::scenario_log(scenario).encode(&mut buf).expect("encoding into a Vec cannot fail");
+            put(&mut w, scenario_ch, &buf)?;
+            buf.clear();
+            scene::field_grid(&scenario.field).encode(&mut buf).expect("encoding into a Vec cannot fail");
+            put(&mut w, field_ch, &buf)?;
+            if let (Some(level), Some(ch)) = (contour, contour_ch) {
+                buf.clear();
+                let lines = scenario.field.contours(level);
+                scene::contour_scene(&lines, scenario.field.domain().width()).encode(&mut buf).expect("encoding into a Vec cannot fail");
+                put(&mut w, ch, &buf)?;
+            }
+            Ok((robots, robot_channels, metrics_channel, seq))
+        };
+        let (robots, robot_channels, metrics_channel, sequence) = open().map_err(|e| err(&e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            scenario,
+            every: every.max(1),
+            writer: Some(w),
+            robots,
+            robot_channels,
+            metrics_channel,
+            sequence,
+            scene: SceneBuilder::new(scenario),
+            buf: Vec::new(),
+            last_time_ns: 0,
+            error: None,
+        })
+    }
+
+    fn put(&mut self, channel_id: u16, log_time: u64) {
+        let Some(w) = self.writer.as_mut() else { return };
+        self.sequence += 1;
+        let header = MessageHeader { channel_id, sequence: self.sequence, log_time, publish_time: log_time };
+        if let Err(e) = w.write_to_known_channel(&header, &self.buf) {
+            self.error = Some(RecordError::new(&self.path, e));
+            self.writer = None;
+        }
+    }
+
+    /// Writes the final metrics and the summary; reports the first write error, if any.
+    pub fn finish(mut self, metrics: &Metrics) -> Result<(), RecordError> {
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, metrics).map_err(|e| RecordError::new(&self.path, e))?;
+        self.put(self.metrics_channel, self.last_time_ns);
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let mut w = self.writer.take().ok_or_else(|| RecordError::new(&self.path, "the recording was closed"))?;
+        w.finish().map_err(|e| RecordError::new(&self.path, e))?;
+        Ok(())
+    }
+}
+
+impl Observer for McapRecorder<'_> {
+    fn observe(&mut self, s: &Sample<'_>) {
+        if self.writer.is_none() || !s.k.is_multiple_of(self.every) {
+            return;
+        }
+        let t = scene::nanos(s.time_s);
+        self.last_time_ns = t;
+        self.buf.clear();
+        self.scene.robots(s).encode(&mut self.buf).expect("encoding into a Vec cannot fail");
+        self.put(self.robots, t);
+        for i in 0..s.positions.len() {
+            self.buf.clear();
+            let state = scene::robot_state(self.scenario, s, i);
+            if let Err(e) = serde_json::to_writer(&mut self.buf, &state) {
+                self.error = Some(RecordError::new(&self.path, e));
+                return;
+            }
+            self.put(self.robot_channels[i], t);
+        }
+    }
+}

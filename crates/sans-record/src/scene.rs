@@ -1,0 +1,271 @@
+//! Foxglove messages of a run: the field, the desired contour, the robots, their plots.
+//!
+//! Built once here and written by both the MCAP file and the live server, so what a
+//! person sees live is what the file holds.
+
+use std::collections::VecDeque;
+
+use foxglove::messages::{
+    ArrowPrimitive, Color, Grid, LinePrimitive, Log, PackedElementField, Point3, Pose, Quaternion, SceneEntity,
+    SceneUpdate, SpherePrimitive, Timestamp, Vector2, Vector3, line_primitive, log, packed_element_field,
+};
+use sans_engine::{Sample, Scenario};
+use sans_field::{Contours, Field, FieldKind};
+use serde::Serialize;
+
+/// The frame every message is in.
+pub const FRAME: &str = "world";
+/// Recorded positions kept in each robot's trail.
+pub const TRAIL_SAMPLES: usize = 100;
+/// Columns (and rows) of the field's grid message for an analytic field.
+pub const FIELD_GRID_CELLS: usize = 200;
+
+/// The topics SANS writes, with what each holds (the README lists them too).
+pub const TOPICS: [(&str, &str); 6] = [
+    ("/scenario", "foxglove.Log: the scenario file's text, at t = 0"),
+    ("/field", "foxglove.Grid: the field's values (`value`), published once at t = 0"),
+    ("/contour", "foxglove.SceneUpdate: the desired contour as lines, at t = 0 (contour runs)"),
+    ("/robots", "foxglove.SceneUpdate: per robot a sphere, heading and bearing arrows and a trail"),
+    ("/robot/<i>", "JSON: robot i's t_s, x_m, y_m, heading_rad, value, bearing_rad, state"),
+    ("/metrics", "JSON: the final metrics, at the last sample's time"),
+];
+
+/// Simulation time in nanoseconds, the log time of every message.
+pub fn nanos(time_s: f64) -> u64 {
+    (time_s * 1e9).round() as u64
+}
+
+fn timestamp(time_s: f64) -> Timestamp {
+    let ns = nanos(time_s);
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn point(p: [f64; 2]) -> Point3 {
+    Point3 { x: p[0], y: p[1], z: 0.0 }
+}
+
+fn pose(p: [f64; 2], yaw: f64) -> Pose {
+    let (s, c) = (0.5 * yaw).sin_cos();
+    Pose {
+        position: Some(Vector3 { x: p[0], y: p[1], z: 0.0 }),
+        orientation: Some(Quaternion { x: 0.0, y: 0.0, z: s, w: c }),
+    }
+}
+
+/// A colour for robot `i`, distinct for the first ten (the tab10 palette).
+pub fn robot_color(i: usize) -> [f64; 3] {
+    const TAB10: [[u8; 3]; 10] = [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [127, 127, 127],
+        [188, 189, 34],
+        [23, 190, 207],
+    ];
+    let c = TAB10[i % 10];
+    [f64::from(c[0]) / 255.0, f64::from(c[1]) / 255.0, f64::from(c[2]) / 255.0]
+}
+
+fn color(rgb: [f64; 3], a: f64) -> Color {
+    Color { r: rgb[0], g: rgb[1], b: rgb[2], a }
+}
+
+/// The scenario's text as a log message.
+pub fn scenario_log(scenario: &Scenario) -> Log {
+    Log {
+        timestamp: Some(timestamp(0.0)),
+        level: log::Level::Info as i32,
+        message: scenario.source.text().to_string(),
+        name: scenario.name.clone(),
+        file: scenario.source.path().display().to_string(),
+        line: 0,
+    }
+}
+
+/// The field's values on a grid: the file's own nodes for a gridded field, else
+/// [`FIELD_GRID_CELLS`] cells a side sampled at their centres; `FLOAT32` field `value`.
+pub fn field_grid(field: &Field) -> Grid {
+    let d = *field.domain();
+    let (nx, ny, origin, cell) = match field.kind() {
+        FieldKind::Grid(g) => {
+            let (hx, hy) = (d.width() / (g.nx() - 1) as f64, d.height() / (g.ny() - 1) as f64);
+            (g.nx(), g.ny(), [d.xmin - 0.5 * hx, d.ymin - 0.5 * hy], [hx, hy])
+        }
+        FieldKind::Terms(_) => {
+            let n = FIELD_GRID_CELLS;
+            (n, n, [d.xmin, d.ymin], [d.width() / n as f64, d.height() / n as f64])
+        }
+    };
+    let mut data = Vec::with_capacity(nx * ny * 4);
+    for r in 0..ny {
+        for c in 0..nx {
+            let p = [origin[0] + (c as f64 + 0.5) * cell[0], origin[1] + (r as f64 + 0.5) * cell[1]];
+            data.extend_from_slice(&(field.value(p) as f32).to_le_bytes());
+        }
+    }
+    Grid {
+        timestamp: Some(timestamp(0.0)),
+        frame_id: FRAME.to_string(),
+        pose: Some(Pose {
+            position: Some(Vector3 { x: origin[0], y: origin[1], z: -0.01 }),
+            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+        }),
+        column_count: nx as u32,
+        cell_size: Some(Vector2 { x: cell[0], y: cell[1] }),
+        row_stride: (nx * 4) as u32,
+        cell_stride: 4,
+        fields: vec![PackedElementField {
+            name: "value".to_string(),
+            offset: 0,
+            r#type: packed_element_field::NumericType::Float32 as i32,
+        }],
+        data: data.into(),
+    }
+}
+
+/// The desired contour's pieces as one scene entity of lines.
+pub fn contour_scene(contours: &Contours, domain_width: f64) -> SceneUpdate {
+    let lines = contours
+        .components
+        .iter()
+        .map(|c| LinePrimitive {
+            r#type: if c.closed { line_primitive::Type::LineLoop } else { line_primitive::Type::LineStrip } as i32,
+            pose: Some(pose([0.0, 0.0], 0.0)),
+            thickness: domain_width / 300.0,
+            scale_invariant: false,
+            points: c.points.iter().map(|p| point(*p)).collect(),
+            color: Some(color([1.0, 0.0, 1.0], 1.0)),
+            colors: Vec::new(),
+            indices: Vec::new(),
+        })
+        .collect();
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![SceneEntity {
+            timestamp: Some(timestamp(0.0)),
+            frame_id: FRAME.to_string(),
+            id: "desired_contour".to_string(),
+            lines,
+            metadata: vec![foxglove::messages::KeyValuePair {
+                key: "level".to_string(),
+                value: contours.level.to_string(),
+            }],
+            ..SceneEntity::default()
+        }],
+    }
+}
+
+/// One robot's plottable state (`/robot/<i>`).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RobotState {
+    /// Simulation time.
+    pub t_s: f64,
+    /// Position.
+    pub x_m: f64,
+    /// Position.
+    pub y_m: f64,
+    /// Body heading.
+    pub heading_rad: f64,
+    /// True field value at the robot.
+    pub value: f64,
+    /// Bearing command.
+    pub bearing_rad: f64,
+    /// The first behaviour state any behaviour reports (contour: -1 below, 0 on, 1 above), else 0.
+    pub state: i32,
+}
+
+/// Builds the per-sample messages, keeping each robot's recent trail.
+pub struct SceneBuilder {
+    trails: Vec<VecDeque<[f64; 2]>>,
+    size_m: f64,
+}
+
+impl SceneBuilder {
+    /// A builder for a swarm of `count` robots; markers are sized to stay visible on
+    /// the field's domain.
+    pub fn new(scenario: &Scenario) -> Self {
+        let size_m = (2.0 * scenario.swarm.robot_radius_m).max(scenario.field.domain().width() / 150.0);
+        Self { trails: vec![VecDeque::with_capacity(TRAIL_SAMPLES); scenario.swarm.count], size_m }
+    }
+
+    /// The robots as scene entities at this sample; call once per recorded sample.
+    pub fn robots(&mut self, s: &Sample<'_>) -> SceneUpdate {
+        let ts = timestamp(s.time_s);
+        let mut entities = Vec::with_capacity(s.positions.len());
+        for (i, p) in s.positions.iter().enumerate() {
+            let trail = &mut self.trails[i];
+            if trail.len() == TRAIL_SAMPLES {
+                trail.pop_front();
+            }
+            trail.push_back(*p);
+            let rgb = robot_color(i);
+            let alive = if s.alive[i] { 1.0 } else { 0.3 };
+            let arrow = |yaw: f64, length: f64, rgb: [f64; 3]| ArrowPrimitive {
+                pose: Some(pose(*p, yaw)),
+                shaft_length: length,
+                shaft_diameter: 0.15 * self.size_m,
+                head_length: 0.5 * self.size_m,
+                head_diameter: 0.4 * self.size_m,
+                color: Some(color(rgb, alive)),
+            };
+            entities.push(SceneEntity {
+                timestamp: Some(ts),
+                frame_id: FRAME.to_string(),
+                id: format!("robot/{i}"),
+                spheres: vec![SpherePrimitive {
+                    pose: Some(pose(*p, s.headings[i])),
+                    size: Some(Vector3 { x: self.size_m, y: self.size_m, z: self.size_m }),
+                    color: Some(color(rgb, alive)),
+                }],
+                arrows: vec![
+                    arrow(s.headings[i], 1.5 * self.size_m, [0.2, 0.2, 0.2]),
+                    arrow(s.bearings[i], 2.5 * self.size_m, rgb),
+                ],
+                lines: vec![LinePrimitive {
+                    r#type: line_primitive::Type::LineStrip as i32,
+                    pose: Some(pose([0.0, 0.0], 0.0)),
+                    thickness: 0.2 * self.size_m,
+                    scale_invariant: false,
+                    points: trail.iter().map(|q| point(*q)).collect(),
+                    color: Some(color(rgb, 0.6 * alive)),
+                    colors: Vec::new(),
+                    indices: Vec::new(),
+                }],
+                ..SceneEntity::default()
+            });
+        }
+        SceneUpdate { deletions: Vec::new(), entities }
+    }
+}
+
+/// Robot `i`'s plottable state at this sample.
+pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, i: usize) -> RobotState {
+    let state = scenario.behaviors.iter().find_map(|b| b.behavior.state(i, &s.view)).unwrap_or(0);
+    RobotState {
+        t_s: s.time_s,
+        x_m: s.positions[i][0],
+        y_m: s.positions[i][1],
+        heading_rad: s.headings[i],
+        value: s.values[i],
+        bearing_rad: s.bearings[i],
+        state,
+    }
+}
+
+/// The JSON schema of [`RobotState`], for the `/robot/<i>` channels.
+pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"}}}"#;
+
+/// The JSON schema of the `/metrics` message.
+pub const METRICS_SCHEMA: &str = r#"{"type":"object","title":"sans.Metrics","description":"every metric by name, null where undefined"}"#;
+
+/// Whether the scenario seeks a contour, and which.
+pub fn desired_contour(scenario: &Scenario) -> Option<f64> {
+    scenario.goals().find_map(|g| match g {
+        sans_behavior::Goal::Contour { value, .. } => Some(value),
+        _ => None,
+    })
+}

@@ -1,0 +1,127 @@
+//! `run.mcap` read back with the Rust `mcap` reader and decoded with Foxglove's schemas.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use foxglove::messages::{Grid, SceneUpdate};
+use prost::Message as _;
+
+fn sans(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sans")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn run(scenario: &str, name: &str, extra: &[&str]) -> PathBuf {
+    let out = std::env::temp_dir().join(format!("sans-rec-{}-{name}", std::process::id()));
+    let mut args = vec!["run", scenario, "--out", out.to_str().unwrap(), "--force"];
+    args.extend_from_slice(extra);
+    let o = sans(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+/// `(t_s, robot) -> (x, y)` from samples.csv.
+fn samples(dir: &Path) -> Vec<(f64, usize, f64, f64)> {
+    let mut r = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            (rec[0].parse().unwrap(), rec[1].parse().unwrap(), rec[2].parse().unwrap(), rec[3].parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn robots_in_the_recording_are_the_samples() {
+    let dir = run("scenarios/contour_complex.toml", "contour", &["--record", "every=10"]);
+    let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("an indexed file has a summary");
+    assert!(!summary.chunk_indexes.is_empty());
+    assert!(summary.chunk_indexes.iter().all(|c| c.compression == "zstd"), "chunks are zstd-compressed");
+    let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+    for t in ["/scenario", "/field", "/contour", "/robots", "/robot/0", "/robot/4", "/metrics"] {
+        assert!(topics.iter().any(|x| x == t), "missing topic {t}: {topics:?}");
+    }
+    let rows = samples(&dir);
+    // 45 s at dt 0.01 is 4501 samples; every 10th kept: 451, times 5 robots.
+    assert_eq!(rows.len(), 451 * 5);
+    let mut scenes = 0;
+    let mut last_time = 0;
+    let mut robot0_values = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = message.unwrap();
+        assert!(m.log_time >= last_time, "messages in time order");
+        last_time = m.log_time;
+        match m.channel.topic.as_str() {
+            "/robots" => {
+                let scene = SceneUpdate::decode(&m.data[..]).unwrap();
+                assert_eq!(scene.entities.len(), 5);
+                for (i, e) in scene.entities.iter().enumerate() {
+                    let (t, robot, x, y) = rows[scenes * 5 + i];
+                    assert_eq!(robot, i);
+                    assert_eq!((t * 1e9).round() as u64, m.log_time);
+                    let p = e.spheres[0].pose.unwrap().position.unwrap();
+                    assert_eq!((p.x, p.y), (x, y), "robot {i} at t = {t}");
+                    assert_eq!(e.frame_id, "world");
+                    assert_eq!(e.arrows.len(), 2);
+                    assert!(!e.lines[0].points.is_empty());
+                }
+                scenes += 1;
+            }
+            "/robot/0" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                robot0_values.push(v["value"].as_f64().unwrap());
+                assert!(v["state"].as_i64().unwrap().abs() <= 1);
+            }
+            "/field" => {
+                let grid = Grid::decode(&m.data[..]).unwrap();
+                assert_eq!(grid.column_count, 200);
+                assert_eq!(grid.data.len(), 200 * 200 * 4);
+            }
+            "/contour" => {
+                let scene = SceneUpdate::decode(&m.data[..]).unwrap();
+                assert!(!scene.entities[0].lines.is_empty());
+            }
+            "/metrics" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                assert!(v["percent_time_in_buffer"].as_f64().unwrap() > 50.0);
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(scenes, 451);
+    let csv_values: Vec<f64> = {
+        let mut r = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
+        r.records().map(|x| x.unwrap()).filter(|x| &x[1] == "0").map(|x| x[5].parse().unwrap()).collect()
+    };
+    assert_eq!(robot0_values, csv_values);
+}
+
+#[test]
+fn the_same_run_gives_the_same_bytes() {
+    let a = run("scenarios/max_complex.toml", "bytes-a", &["--threads", "1"]);
+    let b = run("scenarios/max_complex.toml", "bytes-b", &["--threads", "2"]);
+    for f in ["run.mcap", "samples.csv", "metrics.json"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+}
+
+#[test]
+fn thinning_never_changes_the_metrics() {
+    let every1 = run("scenarios/min_complex.toml", "every1", &[]);
+    let every7 = run("scenarios/min_complex.toml", "every7", &["--record", "every=7"]);
+    let none = run("scenarios/min_complex.toml", "none", &["--record", "none"]);
+    let m = |d: &Path| std::fs::read_to_string(d.join("metrics.json")).unwrap();
+    assert_eq!(m(&every1), m(&every7));
+    assert_eq!(m(&every1), m(&none));
+    assert!(!none.join("run.mcap").exists() && !none.join("samples.csv").exists());
+    assert_eq!(samples(&every7).len(), 3001usize.div_ceil(7) * 5);
+    let bad = sans(&["run", "scenarios/min_complex.toml", "--record", "every=0"]);
+    assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn the_run_folder_reruns_itself() {
+    let first = run("scenarios/flock.toml", "first", &[]);
+    let again = run(first.join("scenario.toml").to_str().unwrap(), "again", &[]);
+    assert_eq!(std::fs::read(first.join("samples.csv")).unwrap(), std::fs::read(again.join("samples.csv")).unwrap());
+}
