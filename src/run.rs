@@ -74,6 +74,16 @@ fn publish(path: &Path) -> Result<PathBuf, RecordError> {
 /// Runs the scenario, writing into `dir` (which must exist): `scenario.toml` (the run
 /// as a standalone file), `samples.csv` and `run.mcap` as `record` says, `metrics.json`.
 pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<RunOutput, RunError> {
+    run_to_dir_observed(scenario, dir, record, &mut ())
+}
+
+/// Like [`run_to_dir`], also handing every sample to `extra` (a live server).
+pub fn run_to_dir_observed(
+    scenario: &Scenario,
+    dir: &Path,
+    record: Record,
+    extra: &mut dyn sans_engine::Observer,
+) -> Result<RunOutput, RunError> {
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario.to_standalone_toml())
         .map_err(|e| RecordError { path: scenario_path.clone(), message: e.to_string() })?;
@@ -83,13 +93,13 @@ pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<Run
     let mcap_path = dir.join("run.mcap");
     let metrics = match record {
         Record::None => {
-            Simulation::new(scenario).run(&mut metrics)?;
+            Simulation::new(scenario).run(&mut (&mut metrics, extra))?;
             metrics.finish()
         }
         Record::Every(every) => {
             let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            Simulation::new(scenario).run(&mut (&mut metrics, &mut (&mut samples, &mut mcap)))?;
+            Simulation::new(scenario).run(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
             let metrics = metrics.finish();
             samples.finish()?;
             mcap.finish(&metrics)?;

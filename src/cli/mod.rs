@@ -3,6 +3,7 @@
 
 mod field;
 mod output;
+mod plot;
 mod run;
 mod validate;
 
@@ -26,6 +27,14 @@ struct Cli {
 enum Command {
     /// Run one scenario: writes samples.csv and metrics.json, prints the metrics.
     Run(run::RunArgs),
+    /// Draw a run folder's pictures: trajectories.png, values.png and run.gif.
+    Plot {
+        /// A folder `sans run` wrote (with scenario.toml and samples.csv).
+        run_dir: PathBuf,
+        /// Where to write the pictures (default: the run folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Check a scenario file (and the field it names) without running it.
     Validate {
         /// The scenario file.
@@ -59,6 +68,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Plot { run_dir, out } => plot::plot(&run_dir, out.as_deref()),
         Command::Validate { scenario } => validate::validate(&scenario),
         Command::Field { command: FieldCommand::Info { field } } => field::info(&field),
     };

@@ -2,7 +2,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sans::Scenario;
-use sans::run::{Record, RunError, run_to_dir};
+use sans::record::live::{LiveOptions, LiveServer};
+use sans::run::{Record, RunError, run_to_dir_observed};
 
 use super::Failure;
 use super::output;
@@ -22,6 +23,22 @@ pub struct RunArgs {
     /// samples.csv and run.mcap (the metrics always see every sample), `none` neither.
     #[arg(long, default_value = "every=1", value_name = "every=K|none")]
     record: Record,
+    /// Also draw trajectories.png, values.png and run.gif (as `sans plot` does).
+    #[arg(long)]
+    plot: bool,
+    /// Serve the run live over Foxglove's WebSocket protocol on 127.0.0.1 (open
+    /// Foxglove, "Open connection", ws://127.0.0.1:PORT); waits for a client first.
+    #[arg(long)]
+    live: bool,
+    /// Port of the live server.
+    #[arg(long, default_value_t = 8765, requires = "live")]
+    live_port: u16,
+    /// Simulated seconds per wall-clock second when live (1 = real time).
+    #[arg(long, default_value_t = 1.0, requires = "live")]
+    live_speed: f64,
+    /// Start the live run at once instead of waiting for a client to subscribe.
+    #[arg(long, requires = "live")]
+    no_wait: bool,
     /// Worker threads (default: all cores); results are the same for any number.
     #[arg(long)]
     threads: Option<usize>,
@@ -30,7 +47,30 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Input(e.to_string()))?;
     let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
-    let job = || run_to_dir(&scenario, &dir, args.record);
+    if !(args.live_speed.is_finite() && args.live_speed > 0.0) {
+        return Err(Failure::Input(format!("--live-speed must be a number greater than 0, found {}", args.live_speed)));
+    }
+    let mut live = if args.live {
+        let every = match args.record {
+            Record::Every(k) => k,
+            Record::None => 1,
+        };
+        let options = LiveOptions { port: args.live_port, speed: args.live_speed, wait_for_client: !args.no_wait, every };
+        let server = LiveServer::start(&scenario, options, |port| {
+            println!("serving live on ws://127.0.0.1:{port} (Foxglove: Open connection > Foxglove WebSocket)");
+            if !args.no_wait {
+                println!("waiting for a client to subscribe to /robots ...");
+            }
+        })
+        .map_err(|e| Failure::Input(e.to_string()))?;
+        Some(server)
+    } else {
+        None
+    };
+    let mut job = || match live.as_mut() {
+        Some(server) => run_to_dir_observed(&scenario, &dir, args.record, server),
+        None => run_to_dir_observed(&scenario, &dir, args.record, &mut ()),
+    };
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
@@ -39,11 +79,21 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             .install(job),
         None => job(),
     };
+    if let Some(server) = live {
+        server.stop();
+    }
     match result {
         Ok(out) => {
             print!("{}", output::metrics_table(&out.metrics));
+            let mut files = out.files;
+            if args.plot {
+                if args.record == sans::run::Record::None {
+                    return Err(Failure::Input("--plot needs the samples: drop --record none".to_string()));
+                }
+                files.extend(sans::record::plot::plot_run(&scenario, &dir, &dir).map_err(|e| Failure::Run(e.to_string()))?);
+            }
             println!("wrote {}", dir.display());
-            for f in &out.files {
+            for f in &files {
                 println!("  {}", f.display());
             }
             Ok(())

@@ -122,7 +122,7 @@ pub fn extract(field: &Field, level: f64) -> Contours {
     current
 }
 
-fn trace(field: &Field, level: f64, n: usize) -> Contours {
+pub(crate) fn trace(field: &Field, level: f64, n: usize) -> Contours {
     let d = *field.domain();
     let hx = d.width() / (n - 1) as f64;
     let hy = d.height() / (n - 1) as f64;

@@ -170,6 +170,13 @@ impl Field {
         extrema::critical_points(self)
     }
 
+    /// The contour lines at `level` traced on one grid of `nodes` a side (for plots:
+    /// no refinement, no cache).
+    #[must_use]
+    pub fn contours_on_grid(&self, level: f64, nodes: usize) -> Contours {
+        contour::trace(self, level, nodes.max(3))
+    }
+
     /// The contour lines at `level`, computed once per level and cached.
     pub fn contours(&self, level: f64) -> Arc<Contours> {
         let key = level.to_bits();

@@ -2,8 +2,10 @@
 //! `run.mcap`, the recording Foxglove opens with no setup.
 
 mod error;
+pub mod live;
 mod mcap_file;
 mod metrics_json;
+pub mod plot;
 mod samples;
 pub mod scene;
 

@@ -1,0 +1,163 @@
+//! `sans run --live`: the run served over Foxglove's WebSocket protocol on loopback,
+//! paced to real time (or a multiple of it), with the same messages as `run.mcap`.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use foxglove::messages::{Grid, Log, SceneUpdate};
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
+use sans_engine::{Observer, Sample, Scenario};
+
+use crate::scene::{self, SceneBuilder};
+
+/// How the live server runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveOptions {
+    /// The loopback port (0: any free port).
+    pub port: u16,
+    /// Simulated seconds per wall-clock second (1: real time).
+    pub speed: f64,
+    /// Wait for a client to subscribe to `/robots` before the run starts.
+    pub wait_for_client: bool,
+    /// Serve every `every`-th sample.
+    pub every: usize,
+}
+
+/// Notes the first subscription to `/robots`.
+struct Subscribed(Arc<AtomicBool>);
+
+impl ServerListener for Subscribed {
+    fn on_subscribe(&self, _client: Client, channel: ChannelView) {
+        if channel.topic() == "/robots" {
+            self.0.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+/// Why the live server could not start.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot serve on 127.0.0.1:{port}: {message}")]
+pub struct LiveError {
+    /// The port asked for.
+    pub port: u16,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// A running live server, fed samples as an [`Observer`].
+pub struct LiveServer<'s> {
+    scenario: &'s Scenario,
+    handle: Option<WebSocketServerHandle>,
+    robots: Channel<SceneUpdate>,
+    states: Vec<Arc<RawChannel>>,
+    field: Channel<Grid>,
+    contour: Channel<SceneUpdate>,
+    log: Channel<Log>,
+    scene: SceneBuilder,
+    options: LiveOptions,
+    start: Option<Instant>,
+    next_static_s: f64,
+    _context: Arc<Context>,
+}
+
+impl<'s> LiveServer<'s> {
+    /// Starts the server on `127.0.0.1` and, if asked, waits for a client.
+    pub fn start(scenario: &'s Scenario, options: LiveOptions, mut on_ready: impl FnMut(u16)) -> Result<Self, LiveError> {
+        let err = |message: String| LiveError { port: options.port, message };
+        let context = Context::new();
+        let subscribed = Arc::new(AtomicBool::new(false));
+        let handle = WebSocketServer::new()
+            .name(format!("sans {}", scenario.name))
+            .bind("127.0.0.1", options.port)
+            .context(&context)
+            .listener(Arc::new(Subscribed(Arc::clone(&subscribed))))
+            .start_blocking()
+            .map_err(|e| err(e.to_string()))?;
+        let state_schema = Schema::new("sans.RobotState", "jsonschema", scene::ROBOT_STATE_SCHEMA.as_bytes().to_vec());
+        let states = (0..scenario.swarm.count)
+            .map(|i| {
+                context
+                    .channel_builder(format!("/robot/{i}"))
+                    .message_encoding("json")
+                    .schema(state_schema.clone())
+                    .build_raw()
+                    .map_err(|e| err(e.to_string()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let server = Self {
+            scenario,
+            robots: context.channel_builder("/robots").build(),
+            field: context.channel_builder("/field").build(),
+            contour: context.channel_builder("/contour").build(),
+            log: context.channel_builder("/scenario").build(),
+            states,
+            handle: Some(handle),
+            scene: SceneBuilder::new(scenario),
+            options,
+            start: None,
+            next_static_s: 0.0,
+            _context: context,
+        };
+        on_ready(server.port());
+        if options.wait_for_client {
+            while !subscribed.load(Ordering::SeqCst) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            // Give the client's other subscriptions a moment to arrive.
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        Ok(server)
+    }
+
+    /// The port the server listens on.
+    pub fn port(&self) -> u16 {
+        self.handle.as_ref().map_or(0, WebSocketServerHandle::port)
+    }
+
+    /// The scenario, the field and the contour: sent at the start and every few
+    /// simulated seconds, so a client that joins late still sees them.
+    fn publish_static(&self, time_ns: u64) {
+        self.log.log_with_time(&scene::scenario_log(self.scenario), time_ns);
+        self.field.log_with_time(&scene::field_grid(&self.scenario.field), time_ns);
+        if let Some(level) = scene::desired_contour(self.scenario) {
+            let lines = self.scenario.field.contours(level);
+            self.contour.log_with_time(&scene::contour_scene(&lines, self.scenario.field.domain().width()), time_ns);
+        }
+    }
+
+    /// Stops the server.
+    pub fn stop(mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.stop();
+        }
+    }
+}
+
+impl Observer for LiveServer<'_> {
+    fn observe(&mut self, s: &Sample<'_>) {
+        if !s.k.is_multiple_of(self.options.every.max(1)) {
+            return;
+        }
+        let start = *self.start.get_or_insert_with(Instant::now);
+        let due = Duration::from_secs_f64((s.time_s / self.options.speed).max(0.0));
+        if let Some(wait) = due.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        let t = scene::nanos(s.time_s);
+        if s.time_s >= self.next_static_s {
+            self.publish_static(t);
+            self.next_static_s = s.time_s + 5.0;
+        }
+        self.robots.log_with_time(&self.scene.robots(s), t);
+        for (i, ch) in self.states.iter().enumerate() {
+            if let Ok(json) = serde_json::to_vec(&scene::robot_state(self.scenario, s, i)) {
+                ch.log_with_meta(&json, PartialMetadata::with_log_time(t));
+            }
+        }
+        if let Some(h) = &self.handle {
+            h.broadcast_time(t);
+        }
+    }
+}

@@ -1,0 +1,456 @@
+//! The thesis's post-processing pictures (section 2.5): trajectories over the field
+//! (Figs. 21, 38), sensor values over time (Fig. 22) and an animation of the run
+//! (Fig. 20). Drawn with `plotters` and the shipped DejaVu Sans font, so no system
+//! font is needed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+use sans_behavior::Goal;
+use sans_engine::Scenario;
+
+use crate::RecordError;
+use crate::scene::robot_color;
+
+/// The font every picture uses, shipped with SANS (DejaVu Sans, free license beside it).
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+/// Size of the trajectories and values pictures, pixels.
+pub const PICTURE_SIZE: (u32, u32) = (1000, 800);
+/// Size of the animation, pixels.
+pub const ANIMATION_SIZE: (u32, u32) = (560, 520);
+/// The most frames an animation has.
+pub const ANIMATION_FRAMES: usize = 60;
+/// Heatmap cells a side in the still pictures (the animation uses half).
+const HEATMAP_CELLS: usize = 160;
+/// Contour lines drawn over the heatmap.
+const CONTOUR_LEVELS: usize = 12;
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The font is compiled in; registering it cannot fail for a valid TTF.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// A run's recorded samples, read back from `samples.csv`.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// `t_k` of each recorded sample.
+    pub times: Vec<f64>,
+    /// Positions, per sample then robot.
+    pub positions: Vec<Vec<[f64; 2]>>,
+    /// True field values, per sample then robot.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// Reads `samples.csv`.
+    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
+        let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
+        let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
+        let mut trace = Trace::default();
+        for (line, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| err(&e))?;
+            let num = |c: usize| -> Result<f64, RecordError> {
+                record.get(c).and_then(|s| s.parse().ok()).ok_or_else(|| err(&format!("row {}: column {} is not a number", line + 2, c + 1)))
+            };
+            let (t, robot) = (num(0)?, num(1)? as usize);
+            if robot == 0 {
+                trace.times.push(t);
+                trace.positions.push(Vec::new());
+                trace.values.push(Vec::new());
+            }
+            let (Some(ps), Some(vs)) = (trace.positions.last_mut(), trace.values.last_mut()) else {
+                return Err(err(&"the first row is not robot 0"));
+            };
+            ps.push([num(2)?, num(3)?]);
+            vs.push(num(5)?);
+        }
+        if trace.times.is_empty() {
+            return Err(err(&"no samples (was the run recorded with --record none?)"));
+        }
+        Ok(trace)
+    }
+
+    fn robots(&self) -> usize {
+        self.positions.first().map_or(0, Vec::len)
+    }
+}
+
+/// Where the trajectories picture put the world: pixel `(u, v)` of a world point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelMap {
+    x: (f64, f64),
+    y: (f64, f64),
+    u: (i32, i32),
+    v: (i32, i32),
+}
+
+impl PixelMap {
+    /// The pixel a world point is drawn at.
+    pub fn pixel(&self, p: [f64; 2]) -> (i32, i32) {
+        let fx = (p[0] - self.x.0) / (self.x.1 - self.x.0);
+        let fy = (p[1] - self.y.0) / (self.y.1 - self.y.0);
+        let u = f64::from(self.u.0) + fx * f64::from(self.u.1 - self.u.0);
+        let v = f64::from(self.v.1) - fy * f64::from(self.v.1 - self.v.0);
+        (u.round() as i32, v.round() as i32)
+    }
+}
+
+fn draw_err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> RecordError + '_ {
+    move |e| RecordError::new(path, e)
+}
+
+/// The region shown: the field's domain, grown to hold every position, square-ish.
+fn view(scenario: &Scenario, trace: &Trace) -> ((f64, f64), (f64, f64)) {
+    let d = scenario.field.domain();
+    let (mut x0, mut x1, mut y0, mut y1) = (d.xmin, d.xmax, d.ymin, d.ymax);
+    for p in trace.positions.iter().flatten() {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    }
+    ((x0, x1), (y0, y1))
+}
+
+fn heat_color(v: f64, lo: f64, hi: f64) -> RGBColor {
+    let t = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+    ViridisRGB.get_color(t as f32)
+}
+
+/// Field values on a `cells` by `cells` grid over the view, and their range.
+fn sample_field(scenario: &Scenario, xr: (f64, f64), yr: (f64, f64), cells: usize) -> (Vec<f64>, f64, f64) {
+    let mut values = Vec::with_capacity(cells * cells);
+    for j in 0..cells {
+        for i in 0..cells {
+            let x = xr.0 + (i as f64 + 0.5) * (xr.1 - xr.0) / cells as f64;
+            let y = yr.0 + (j as f64 + 0.5) * (yr.1 - yr.0) / cells as f64;
+            values.push(scenario.field.value([x, y]));
+        }
+    }
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (values, lo, hi)
+}
+
+fn desired_contour(scenario: &Scenario) -> Option<(f64, f64)> {
+    scenario.goals().find_map(|g| match g {
+        Goal::Contour { value, buffer } => Some((value, buffer)),
+        _ => None,
+    })
+}
+
+type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// The field as drawn: heatmap cells, contour lines and the desired contour, computed
+/// once per picture (an animation draws it on every frame).
+struct FieldLayer {
+    xr: (f64, f64),
+    yr: (f64, f64),
+    cells: usize,
+    values: Vec<f64>,
+    lo: f64,
+    hi: f64,
+    lines: Vec<Vec<(f64, f64)>>,
+    desired: Option<(f64, Vec<Vec<(f64, f64)>>)>,
+}
+
+fn polyline(c: &sans_field::Polyline) -> Vec<(f64, f64)> {
+    let mut pts: Vec<(f64, f64)> = c.points.iter().map(|p| (p[0], p[1])).collect();
+    if c.closed && !pts.is_empty() {
+        pts.push(pts[0]);
+    }
+    pts
+}
+
+impl FieldLayer {
+    fn new(scenario: &Scenario, xr: (f64, f64), yr: (f64, f64), cells: usize) -> Self {
+        let (values, lo, hi) = sample_field(scenario, xr, yr, cells);
+        let lines = (1..=CONTOUR_LEVELS)
+            .flat_map(|l| {
+                let level = lo + (hi - lo) * l as f64 / (CONTOUR_LEVELS + 1) as f64;
+                scenario.field.contours_on_grid(level, 121).components.iter().map(polyline).collect::<Vec<_>>()
+            })
+            .collect();
+        let desired = desired_contour(scenario).map(|(value, _)| (value, scenario.field.contours(value).components.iter().map(polyline).collect()));
+        Self { xr, yr, cells, values, lo, hi, lines, desired }
+    }
+
+    /// Heatmap and contour lines.
+    fn draw_background(&self, chart: &mut Chart<'_, '_>) -> Result<(), String> {
+        let cells = self.cells;
+        let (w, h) = ((self.xr.1 - self.xr.0) / cells as f64, (self.yr.1 - self.yr.0) / cells as f64);
+        chart
+            .draw_series((0..cells * cells).map(|k| {
+                let (i, j) = ((k % cells) as f64, (k / cells) as f64);
+                let (x, y) = (self.xr.0 + i * w, self.yr.0 + j * h);
+                Rectangle::new([(x, y), (x + w, y + h)], heat_color(self.values[k], self.lo, self.hi).filled())
+            }))
+            .map_err(|e| e.to_string())?;
+        for pts in &self.lines {
+            chart.draw_series(LineSeries::new(pts.clone(), WHITE.mix(0.45).stroke_width(1))).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    /// The desired contour, highlighted (drawn over the trajectories so it stays seen).
+    fn draw_desired(&self, chart: &mut Chart<'_, '_>, label: bool) -> Result<(), String> {
+        let Some((value, pieces)) = &self.desired else { return Ok(()) };
+        for (k, pts) in pieces.iter().enumerate() {
+            let series = chart.draw_series(LineSeries::new(pts.clone(), MAGENTA.stroke_width(2))).map_err(|e| e.to_string())?;
+            if k == 0 && label {
+                series
+                    .label(format!("desired contour F = {value}"))
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MAGENTA.stroke_width(3)));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The vertical colour bar beside the trajectories.
+fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) -> Result<(), String> {
+    let mut bar = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(60)
+        .margin_right(10)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(|e| e.to_string())?;
+    bar.configure_mesh().disable_x_mesh().disable_x_axis().y_desc("field value F").label_style(("sans-serif", 16)).draw().map_err(|e| e.to_string())?;
+    let steps = 200;
+    bar.draw_series((0..steps).map(|k| {
+        let a = lo + (hi - lo) * k as f64 / steps as f64;
+        let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], heat_color(0.5 * (a + b), lo, hi).filled())
+    }))
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// (a) The trajectories over the field's heatmap with contour lines, start (x) and
+/// end (o) markers and the desired contour highlighted.
+pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<PixelMap, RecordError> {
+    register_font();
+    let err = draw_err(path);
+    let root = BitMapBackend::new(path, PICTURE_SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (main, side) = root.split_horizontally(PICTURE_SIZE.0 - 110);
+    let (xr, yr) = view(scenario, trace);
+    let mut chart = ChartBuilder::on(&main)
+        .caption(format!("{}: trajectories on {}", scenario.name, scenario.field.name()), ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| err(&e))?;
+    chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 16)).draw().map_err(|e| err(&e))?;
+    let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS);
+    layer.draw_background(&mut chart).map_err(|e| err(&e))?;
+    let n = trace.robots();
+    for i in 0..n {
+        let c = robot_color(i);
+        let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+        let pts: Vec<(f64, f64)> = trace.positions.iter().map(|ps| (ps[i][0], ps[i][1])).collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), rgb.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(format!("robot {i}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
+        let (start, end) = (pts[0], pts[pts.len() - 1]);
+        chart.draw_series(std::iter::once(Cross::new(start, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
+        chart.draw_series(std::iter::once(Circle::new(end, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
+    }
+    layer.draw_desired(&mut chart, true).map_err(|e| err(&e))?;
+    // Legend entries for the markers: series with nothing to draw.
+    chart
+        .draw_series(std::iter::empty::<Cross<(f64, f64), i32>>())
+        .map_err(|e| err(&e))?
+        .label("start (x)")
+        .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+    chart
+        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+        .map_err(|e| err(&e))?
+        .label("end (o)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 6, BLACK.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|e| err(&e))?;
+    let (u, v) = chart.plotting_area().get_pixel_range();
+    let map = PixelMap { x: xr, y: yr, u: (u.start, u.end - 1), v: (v.start, v.end - 1) };
+    colour_bar(&side, layer.lo, layer.hi).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(map)
+}
+
+/// (b) Each robot's sensor value over time, with the global extremum line or the
+/// desired contour and its buffer band.
+pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<(), RecordError> {
+    register_font();
+    let err = draw_err(path);
+    let root = BitMapBackend::new(path, PICTURE_SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut lo = trace.values.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    let mut hi = trace.values.iter().flatten().copied().fold(f64::NEG_INFINITY, f64::max);
+    let extremum = scenario.goals().find_map(|g| match g {
+        Goal::Maximum => Some(("global maximum", scenario.field.global_max().value)),
+        Goal::Minimum => Some(("global minimum", scenario.field.global_min().value)),
+        _ => None,
+    });
+    let contour = desired_contour(scenario);
+    for v in extremum.map(|e| e.1).into_iter().chain(contour.into_iter().flat_map(|(c, b)| [c - b, c + b])) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    let t_end = trace.times.last().copied().unwrap_or(1.0).max(1e-9);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{}: sensor values", scenario.name), ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+        .map_err(|e| err(&e))?;
+    chart.configure_mesh().x_desc("t (s)").y_desc("sensor value F").label_style(("sans-serif", 16)).draw().map_err(|e| err(&e))?;
+    if let Some((c, b)) = contour {
+        chart
+            .draw_series(std::iter::once(Rectangle::new([(0.0, c - b), (t_end, c + b)], MAGENTA.mix(0.15).filled())))
+            .map_err(|e| err(&e))?
+            .label(format!("buffer {c} +- {b}"))
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], MAGENTA.mix(0.3).filled()));
+        chart
+            .draw_series(LineSeries::new([(0.0, c), (t_end, c)], MAGENTA.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(format!("desired contour {c}"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MAGENTA.stroke_width(2)));
+    }
+    if let Some((name, v)) = extremum {
+        let dashes: Vec<(f64, f64)> = (0..200).flat_map(|k| [(t_end * k as f64 / 200.0, v), (t_end * (k as f64 + 0.5) / 200.0, v)]).collect();
+        chart
+            .draw_series(dashes.chunks(2).map(|seg| PathElement::new(seg.to_vec(), BLACK.stroke_width(2))))
+            .map_err(|e| err(&e))?
+            .label(format!("{name} F = {v:.4}"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    }
+    for i in 0..trace.robots() {
+        let c = robot_color(i);
+        let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+        let pts = trace.times.iter().zip(&trace.values).map(|(t, v)| (*t, v[i]));
+        chart
+            .draw_series(LineSeries::new(pts, rgb.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(format!("robot {i}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// (c) An animated GIF of the run over the field: robots with short trails, the
+/// desired contour, the time in the caption; at most [`ANIMATION_FRAMES`] frames.
+pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize, RecordError> {
+    register_font();
+    let err = draw_err(path);
+    let samples = trace.times.len();
+    let frames = samples.min(ANIMATION_FRAMES);
+    let pick = |f: usize| if frames <= 1 { 0 } else { f * (samples - 1) / (frames - 1) };
+    let span = trace.times.last().copied().unwrap_or(0.0);
+    // Real-time pacing where it is watchable: the whole run in 2 to 10 seconds.
+    let delay_ms = ((span.clamp(2.0, 10.0) * 1000.0) / frames.max(1) as f64).max(20.0) as u32;
+    let (w, h) = ANIMATION_SIZE;
+    let file = std::fs::File::create(path).map_err(|e| err(&e))?;
+    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &cube_palette()).map_err(|e| err(&e))?;
+    encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| err(&e))?;
+    let mut rgb = vec![0u8; (w * h * 3) as usize];
+    let (xr, yr) = view(scenario, trace);
+    let n = trace.robots();
+    let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS / 2);
+    for f in 0..frames {
+        let k = pick(f);
+        let root = BitMapBackend::with_buffer(&mut rgb, ANIMATION_SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{}   t = {:.2} s", scenario.name, trace.times[k]), ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| err(&e))?;
+        chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 13)).draw().map_err(|e| err(&e))?;
+        layer.draw_background(&mut chart).map_err(|e| err(&e))?;
+        layer.draw_desired(&mut chart, false).map_err(|e| err(&e))?;
+        let first = k.saturating_sub(samples / 10);
+        for i in 0..n {
+            let c = robot_color(i);
+            let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+            let trail: Vec<(f64, f64)> = trace.positions[first..=k].iter().map(|ps| (ps[i][0], ps[i][1])).collect();
+            chart.draw_series(LineSeries::new(trail, rgb.stroke_width(2))).map_err(|e| err(&e))?;
+            let p = trace.positions[k][i];
+            chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, rgb.filled()))).map_err(|e| err(&e))?;
+            chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, BLACK.stroke_width(1)))).map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+        drop(chart);
+        drop(root);
+        let indices: Vec<u8> = rgb.chunks_exact(3).map(cube_index).collect();
+        let mut frame = gif::Frame::from_indexed_pixels(w as u16, h as u16, indices, None);
+        frame.delay = (delay_ms / 10) as u16;
+        encoder.write_frame(&frame).map_err(|e| err(&e))?;
+    }
+    Ok(frames)
+}
+
+/// Levels per channel of the animation's fixed palette (6 x 7 x 6 = 252 colours).
+const CUBE: [u16; 3] = [6, 7, 6];
+
+/// One global palette for every frame: a colour cube, so frames need no per-frame
+/// quantizing, never flicker, and compress well.
+fn cube_palette() -> Vec<u8> {
+    let mut p = Vec::with_capacity(256 * 3);
+    for r in 0..CUBE[0] {
+        for g in 0..CUBE[1] {
+            for b in 0..CUBE[2] {
+                for (v, n) in [(r, CUBE[0]), (g, CUBE[1]), (b, CUBE[2])] {
+                    p.push((u32::from(v) * 255 / u32::from(n - 1)) as u8);
+                }
+            }
+        }
+    }
+    p.resize(256 * 3, 0);
+    p
+}
+
+fn cube_index(px: &[u8]) -> u8 {
+    let level = |c: u8, n: u16| (u16::from(c) * (n - 1) + 127) / 255;
+    let (r, g, b) = (level(px[0], CUBE[0]), level(px[1], CUBE[1]), level(px[2], CUBE[2]));
+    (r * CUBE[1] * CUBE[2] + g * CUBE[2] + b) as u8
+}
+
+/// `sans plot`: the three pictures of a run folder (its `scenario.toml` and
+/// `samples.csv`), written into `out` (default: the run folder).
+pub fn plot_run(scenario: &Scenario, run_dir: &Path, out: &Path) -> Result<Vec<PathBuf>, RecordError> {
+    let trace = Trace::read_csv(&run_dir.join("samples.csv"))?;
+    let files = [out.join("trajectories.png"), out.join("values.png"), out.join("run.gif")];
+    plot_trajectories(scenario, &trace, &files[0])?;
+    plot_values(scenario, &trace, &files[1])?;
+    animate(scenario, &trace, &files[2])?;
+    Ok(files.to_vec())
+}

@@ -1,0 +1,95 @@
+//! `sans run --live`: a WebSocket client on loopback subscribes to `/robots`, decodes
+//! the scene updates, and finds the positions the run computed.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use foxglove::messages::SceneUpdate;
+use prost::Message as _;
+use tungstenite::client::IntoClientRequest;
+use tungstenite::{Message, connect};
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+#[test]
+fn a_websocket_client_sees_the_robots_move() {
+    let port = free_port();
+    let out = std::env::temp_dir().join(format!("sans-live-{}", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
+        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", "every=10"])
+        .args(["--live", "--live-port", &port.to_string(), "--live-speed", "15"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.contains(&format!("ws://127.0.0.1:{port}")), "{first}");
+
+    let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
+    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut socket, _) = connect(request).unwrap();
+    let mut robots_channel = None;
+    let mut received: Vec<(u64, SceneUpdate)> = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        let Ok(message) = socket.read() else { break };
+        match message {
+            Message::Text(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if v["op"] == "advertise" {
+                    for ch in v["channels"].as_array().unwrap() {
+                        if ch["topic"] == "/robots" {
+                            assert_eq!(ch["schemaName"], "foxglove.SceneUpdate");
+                            let id = ch["id"].as_u64().unwrap();
+                            robots_channel = Some(id);
+                            let sub = serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]});
+                            socket.send(Message::Text(sub.to_string().into())).unwrap();
+                        }
+                    }
+                }
+            }
+            Message::Binary(bytes) if bytes.first() == Some(&1) => {
+                let subscription = u32::from_le_bytes(bytes[1..5].try_into().unwrap());
+                assert_eq!(subscription, 7);
+                let log_time = u64::from_le_bytes(bytes[5..13].try_into().unwrap());
+                received.push((log_time, SceneUpdate::decode(&bytes[13..]).unwrap()));
+            }
+            Message::Close(_) => break,
+            _ => {}
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+    }
+    let status = child.wait().unwrap();
+    assert!(status.success());
+    assert!(robots_channel.is_some(), "no /robots channel was advertised");
+    assert!(received.len() >= 10, "only {} scene updates arrived", received.len());
+
+    // Every update received is a sample the run computed and wrote to samples.csv.
+    let mut reader = csv::Reader::from_path(out.join("samples.csv")).unwrap();
+    let rows: Vec<(u64, usize, f64, f64)> = reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            let t: f64 = r[0].parse().unwrap();
+            ((t * 1e9).round() as u64, r[1].parse().unwrap(), r[2].parse().unwrap(), r[3].parse().unwrap())
+        })
+        .collect();
+    for (log_time, scene) in &received {
+        assert_eq!(scene.entities.len(), 3);
+        for (i, e) in scene.entities.iter().enumerate() {
+            let p = e.spheres[0].pose.unwrap().position.unwrap();
+            let row = rows.iter().find(|r| r.0 == *log_time && r.1 == i).expect("a served time is a recorded sample");
+            assert_eq!((p.x, p.y), (row.2, row.3));
+        }
+    }
+    // The robots moved between the first and the last update the client saw.
+    let first = received[0].1.entities[0].spheres[0].pose.unwrap().position.unwrap();
+    let last = received[received.len() - 1].1.entities[0].spheres[0].pose.unwrap().position.unwrap();
+    assert!((first.x - last.x).hypot(first.y - last.y) > 0.5);
+}

@@ -1,0 +1,77 @@
+"""run.mcap read with the Python `mcap` reader, decoded with Foxglove's protobuf schemas."""
+
+import csv
+import json
+
+import pytest
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from mcap.decoder import DecoderFactory as BaseDecoderFactory
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+
+class JsonDecoderFactory(BaseDecoderFactory):
+    """Decodes SANS's JSON channels (`/robot/<i>`, `/metrics`)."""
+
+    def decoder_for(self, message_encoding, schema):
+        return json.loads if message_encoding == "json" else None
+
+
+FACTORIES = [DecoderFactory(), JsonDecoderFactory()]
+
+
+def samples(folder):
+    with open(folder / "samples.csv", newline="") as f:
+        return [(float(r["t_s"]), int(r["robot"]), float(r["x_m"]), float(r["y_m"]), float(r["value"])) for r in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("scenario,every", [("scenarios/contour_complex.toml", 5), ("scenarios/max_complex.toml", 1), ("scenarios/goto.toml", 3)])
+def test_robot_positions_equal_the_samples(run, scenario, every):
+    folder = run(scenario, "--record", f"every={every}")
+    rows = samples(folder)
+    n = len({r[1] for r in rows})
+    scenes = []
+    plots = {}
+    with open(folder / "run.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=FACTORIES)
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes, "indexed and chunked"
+        assert all(c.compression == "zstd" for c in summary.chunk_indexes)
+        last = -1
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            assert message.log_time >= last
+            last = message.log_time
+            if channel.topic == "/robots":
+                assert decoded.DESCRIPTOR.full_name == "foxglove.SceneUpdate"
+                # Decoded again with Foxglove's published schema package: the same message.
+                scene = SceneUpdate.FromString(message.data)
+                assert scene.SerializeToString() == decoded.SerializeToString()
+                scenes.append((message.log_time, scene))
+            elif channel.topic.startswith("/robot/"):
+                plots.setdefault(int(channel.topic.rsplit("/", 1)[1]), []).append(decoded)
+    assert len(scenes) * n == len(rows)
+    for k, (log_time, scene) in enumerate(scenes):
+        assert len(scene.entities) == n
+        for i, entity in enumerate(scene.entities):
+            t, robot, x, y, _ = rows[k * n + i]
+            assert robot == i and entity.id == f"robot/{i}" and entity.frame_id == "world"
+            assert round(t * 1e9) == log_time
+            position = entity.spheres[0].pose.position
+            assert (position.x, position.y) == (x, y)
+    for i, states in plots.items():
+        assert [s["value"] for s in states] == [r[4] for r in rows if r[1] == i]
+
+
+def test_the_field_and_the_contour_are_published_once(run):
+    folder = run("scenarios/contour_complex.toml", "--record", "every=50")
+    with open(folder / "run.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=FACTORIES)
+        topics = [(c.topic, m.log_time, d) for _, c, m, d in reader.iter_decoded_messages(topics=["/field", "/contour", "/scenario", "/metrics"])]
+    names = [t for t, _, _ in topics]
+    assert names.count("/field") == 1 and names.count("/contour") == 1 and names.count("/scenario") == 1
+    grid = next(d for t, _, d in topics if t == "/field")
+    assert grid.column_count == 200 and grid.fields[0].name == "value"
+    scenario = next(d for t, _, d in topics if t == "/scenario")
+    assert 'name = "contour-complex"' in scenario.message
+    metrics = next(d for t, _, d in topics if t == "/metrics")
+    assert metrics["percent_time_in_buffer"] > 50
