@@ -15,3 +15,10 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 
 echo "== cargo test (release: the scenarios run at full length)"
 cargo test --workspace --release --locked
+
+echo "== Python checks of the outputs (mcap reader, Foxglove schemas), in a fresh venv"
+cargo build --release --locked
+rm -rf target/test-venv
+python3 -m venv target/test-venv
+target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt
+SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q tests/python

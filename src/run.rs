@@ -67,7 +67,8 @@ fn partial(path: &Path) -> PathBuf {
 }
 
 fn publish(path: &Path) -> Result<PathBuf, RecordError> {
-    std::fs::rename(partial(path), path).map_err(|e| RecordError { path: path.to_path_buf(), message: e.to_string() })?;
+    std::fs::rename(partial(path), path)
+        .map_err(|e| RecordError { path: path.to_path_buf(), message: e.to_string() })?;
     Ok(path.to_path_buf())
 }
 

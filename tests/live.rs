@@ -46,7 +46,8 @@ fn a_websocket_client_sees_the_robots_move() {
                             assert_eq!(ch["schemaName"], "foxglove.SceneUpdate");
                             let id = ch["id"].as_u64().unwrap();
                             robots_channel = Some(id);
-                            let sub = serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]});
+                            let sub =
+                                serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]});
                             socket.send(Message::Text(sub.to_string().into())).unwrap();
                         }
                     }
@@ -81,8 +82,9 @@ fn a_websocket_client_sees_the_robots_move() {
         })
         .collect();
     for (log_time, scene) in &received {
-        assert_eq!(scene.entities.len(), 3);
-        for (i, e) in scene.entities.iter().enumerate() {
+        let bodies: Vec<_> = scene.entities.iter().filter(|e| !e.id.ends_with("/trail")).collect();
+        assert_eq!(bodies.len(), 3);
+        for (i, e) in bodies.iter().enumerate() {
             let p = e.spheres[0].pose.unwrap().position.unwrap();
             let row = rows.iter().find(|r| r.0 == *log_time && r.1 == i).expect("a served time is a recorded sample");
             assert_eq!((p.x, p.y), (row.2, row.3));

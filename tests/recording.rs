@@ -36,7 +36,7 @@ fn robots_in_the_recording_are_the_samples() {
     let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("an indexed file has a summary");
     assert!(!summary.chunk_indexes.is_empty());
-    assert!(summary.chunk_indexes.iter().all(|c| c.compression == "zstd"), "chunks are zstd-compressed");
+    assert!(summary.chunk_indexes.iter().all(|c| c.compression == "lz4"), "chunks are lz4-compressed");
     let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     for t in ["/scenario", "/field", "/contour", "/robots", "/robot/0", "/robot/4", "/metrics"] {
         assert!(topics.iter().any(|x| x == t), "missing topic {t}: {topics:?}");
@@ -54,16 +54,20 @@ fn robots_in_the_recording_are_the_samples() {
         match m.channel.topic.as_str() {
             "/robots" => {
                 let scene = SceneUpdate::decode(&m.data[..]).unwrap();
-                assert_eq!(scene.entities.len(), 5);
-                for (i, e) in scene.entities.iter().enumerate() {
+                let trails: Vec<_> = scene.entities.iter().filter(|e| e.id.ends_with("/trail")).collect();
+                assert!(trails.is_empty() || trails.len() == 5);
+                assert!(trails.iter().all(|t| !t.lines[0].points.is_empty()));
+                let bodies: Vec<_> = scene.entities.iter().filter(|e| !e.id.ends_with("/trail")).collect();
+                assert_eq!(bodies.len(), 5);
+                for (i, e) in bodies.iter().enumerate() {
                     let (t, robot, x, y) = rows[scenes * 5 + i];
                     assert_eq!(robot, i);
                     assert_eq!((t * 1e9).round() as u64, m.log_time);
                     let p = e.spheres[0].pose.unwrap().position.unwrap();
                     assert_eq!((p.x, p.y), (x, y), "robot {i} at t = {t}");
                     assert_eq!(e.frame_id, "world");
+                    assert_eq!(e.id, format!("robot/{i}"));
                     assert_eq!(e.arrows.len(), 2);
-                    assert!(!e.lines[0].points.is_empty());
                 }
                 scenes += 1;
             }
@@ -74,8 +78,14 @@ fn robots_in_the_recording_are_the_samples() {
             }
             "/field" => {
                 let grid = Grid::decode(&m.data[..]).unwrap();
-                assert_eq!(grid.column_count, 200);
-                assert_eq!(grid.data.len(), 200 * 200 * 4);
+                let n = sans::record::scene::FIELD_GRID_CELLS;
+                assert_eq!(grid.column_count as usize, n);
+                assert_eq!(grid.data.len(), n * n * 4);
+                // The first cell's value is the field at that cell's centre.
+                let d = *sans::Field::load("fields/complex.toml".as_ref()).unwrap().domain();
+                let centre = [d.xmin + 0.5 * d.width() / n as f64, d.ymin + 0.5 * d.height() / n as f64];
+                let want = sans::Field::load("fields/complex.toml".as_ref()).unwrap().value(centre) as f32;
+                assert_eq!(f32::from_le_bytes(grid.data[..4].try_into().unwrap()), want);
             }
             "/contour" => {
                 let scene = SceneUpdate::decode(&m.data[..]).unwrap();

@@ -8,7 +8,9 @@ use sans::run::{Record, RunError, run_to_dir_observed};
 use super::Failure;
 use super::output;
 
-/// `sans run SCENARIO [--out DIR] [--force]`.
+/// `sans run SCENARIO [--out DIR] [--force] ...`.
+// Each flag is its own command-line switch; clap wants them as plain bools.
+#[allow(clippy::struct_excessive_bools)]
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// The scenario file.
@@ -55,7 +57,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             Record::Every(k) => k,
             Record::None => 1,
         };
-        let options = LiveOptions { port: args.live_port, speed: args.live_speed, wait_for_client: !args.no_wait, every };
+        let options =
+            LiveOptions { port: args.live_port, speed: args.live_speed, wait_for_client: !args.no_wait, every };
         let server = LiveServer::start(&scenario, options, |port| {
             println!("serving live on ws://127.0.0.1:{port} (Foxglove: Open connection > Foxglove WebSocket)");
             if !args.no_wait {
@@ -90,7 +93,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
                 if args.record == sans::run::Record::None {
                     return Err(Failure::Input("--plot needs the samples: drop --record none".to_string()));
                 }
-                files.extend(sans::record::plot::plot_run(&scenario, &dir, &dir).map_err(|e| Failure::Run(e.to_string()))?);
+                files.extend(
+                    sans::record::plot::plot_run(&scenario, &dir, &dir).map_err(|e| Failure::Run(e.to_string()))?,
+                );
             }
             println!("wrote {}", dir.display());
             for f in &files {

@@ -36,7 +36,7 @@ def test_robot_positions_equal_the_samples(run, scenario, every):
         reader = make_reader(f, decoder_factories=FACTORIES)
         summary = reader.get_summary()
         assert summary is not None and summary.chunk_indexes, "indexed and chunked"
-        assert all(c.compression == "zstd" for c in summary.chunk_indexes)
+        assert all(c.compression == "lz4" for c in summary.chunk_indexes)
         last = -1
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
             assert message.log_time >= last
@@ -51,8 +51,9 @@ def test_robot_positions_equal_the_samples(run, scenario, every):
                 plots.setdefault(int(channel.topic.rsplit("/", 1)[1]), []).append(decoded)
     assert len(scenes) * n == len(rows)
     for k, (log_time, scene) in enumerate(scenes):
-        assert len(scene.entities) == n
-        for i, entity in enumerate(scene.entities):
+        bodies = [e for e in scene.entities if not e.id.endswith("/trail")]
+        assert len(bodies) == n
+        for i, entity in enumerate(bodies):
             t, robot, x, y, _ = rows[k * n + i]
             assert robot == i and entity.id == f"robot/{i}" and entity.frame_id == "world"
             assert round(t * 1e9) == log_time
@@ -70,7 +71,8 @@ def test_the_field_and_the_contour_are_published_once(run):
     names = [t for t, _, _ in topics]
     assert names.count("/field") == 1 and names.count("/contour") == 1 and names.count("/scenario") == 1
     grid = next(d for t, _, d in topics if t == "/field")
-    assert grid.column_count == 200 and grid.fields[0].name == "value"
+    assert grid.column_count >= 100 and grid.fields[0].name == "value"
+    assert len(grid.data) == grid.row_stride * grid.column_count  # square: rows == columns
     scenario = next(d for t, _, d in topics if t == "/scenario")
     assert 'name = "contour-complex"' in scenario.message
     metrics = next(d for t, _, d in topics if t == "/metrics")

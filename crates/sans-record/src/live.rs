@@ -64,7 +64,11 @@ pub struct LiveServer<'s> {
 
 impl<'s> LiveServer<'s> {
     /// Starts the server on `127.0.0.1` and, if asked, waits for a client.
-    pub fn start(scenario: &'s Scenario, options: LiveOptions, mut on_ready: impl FnMut(u16)) -> Result<Self, LiveError> {
+    pub fn start(
+        scenario: &'s Scenario,
+        options: LiveOptions,
+        mut on_ready: impl FnMut(u16),
+    ) -> Result<Self, LiveError> {
         let err = |message: String| LiveError { port: options.port, message };
         let context = Context::new();
         let subscribed = Arc::new(AtomicBool::new(false));

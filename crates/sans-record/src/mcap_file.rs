@@ -30,8 +30,14 @@ pub struct McapRecorder<'s> {
 }
 
 fn schema_of<T: Encode>(w: &mut mcap::Writer<BufWriter<File>>) -> Result<u16, mcap::McapError> {
-    let s = T::get_schema().expect("foxglove's well-known messages carry their schema");
+    let s = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("unknown", "protobuf", Vec::new()));
     w.add_schema(&s.name, &s.encoding, &s.data)
+}
+
+/// Encodes a Foxglove message into `buf` (cleared first).
+fn encode<T: Encode>(message: &T, buf: &mut Vec<u8>) -> Result<(), mcap::McapError> {
+    buf.clear();
+    message.encode(buf).map_err(|e| mcap::McapError::Io(std::io::Error::other(e.to_string())))
 }
 
 impl<'s> McapRecorder<'s> {
@@ -41,9 +47,11 @@ impl<'s> McapRecorder<'s> {
         let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
         let file = File::create(path).map_err(|e| err(&e))?;
         let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(Some(mcap::Compression::Lz4))
             // One thread: the compressed bytes must not depend on the machine's cores.
             .compression_threads(0)
+            // Level 1: recordings compress well at the fastest level.
+            .compression_level(1)
             .profile("")
             .library(format!("sans {}", env!("CARGO_PKG_VERSION")));
         let mut w = options.create(BufWriter::new(file)).map_err(|e| err(&e))?;
@@ -69,18 +77,19 @@ impl<'s> McapRecorder<'s> {
             let mut seq = 0;
             let mut put = |w: &mut mcap::Writer<BufWriter<File>>, channel_id: u16, data: &[u8]| {
                 seq += 1;
-                w.write_to_known_channel(&MessageHeader { channel_id, sequence: seq, log_time: 0, publish_time: 0 }, data)
+                w.write_to_known_channel(
+                    &MessageHeader { channel_id, sequence: seq, log_time: 0, publish_time: 0 },
+                    data,
+                )
             };
             let mut buf = Vec::new();
-            scene::scenario_log(scenario).encode(&mut buf).expect("encoding into a Vec cannot fail");
+            encode(&scene::scenario_log(scenario), &mut buf)?;
             put(&mut w, scenario_ch, &buf)?;
-            buf.clear();
-            scene::field_grid(&scenario.field).encode(&mut buf).expect("encoding into a Vec cannot fail");
+            encode(&scene::field_grid(&scenario.field), &mut buf)?;
             put(&mut w, field_ch, &buf)?;
             if let (Some(level), Some(ch)) = (contour, contour_ch) {
-                buf.clear();
                 let lines = scenario.field.contours(level);
-                scene::contour_scene(&lines, scenario.field.domain().width()).encode(&mut buf).expect("encoding into a Vec cannot fail");
+                encode(&scene::contour_scene(&lines, scenario.field.domain().width()), &mut buf)?;
                 put(&mut w, ch, &buf)?;
             }
             Ok((robots, robot_channels, metrics_channel, seq))
@@ -133,8 +142,11 @@ impl Observer for McapRecorder<'_> {
         }
         let t = scene::nanos(s.time_s);
         self.last_time_ns = t;
-        self.buf.clear();
-        self.scene.robots(s).encode(&mut self.buf).expect("encoding into a Vec cannot fail");
+        let scene = self.scene.robots(s);
+        if let Err(e) = encode(&scene, &mut self.buf) {
+            self.error = Some(RecordError::new(&self.path, e));
+            return;
+        }
         self.put(self.robots, t);
         for i in 0..s.positions.len() {
             self.buf.clear();

@@ -1,6 +1,6 @@
 //! The thesis's post-processing pictures (section 2.5): trajectories over the field
 //! (Figs. 21, 38), sensor values over time (Fig. 22) and an animation of the run
-//! (Fig. 20). Drawn with `plotters` and the shipped DejaVu Sans font, so no system
+//! (Fig. 20). Drawn with `plotters` and the shipped `DejaVu Sans` font, so no system
 //! font is needed.
 
 use std::path::{Path, PathBuf};
@@ -15,7 +15,7 @@ use sans_engine::Scenario;
 use crate::RecordError;
 use crate::scene::robot_color;
 
-/// The font every picture uses, shipped with SANS (DejaVu Sans, free license beside it).
+/// The font every picture uses, shipped with SANS (`DejaVu Sans`, free license beside it).
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// Size of the trajectories and values pictures, pixels.
 pub const PICTURE_SIZE: (u32, u32) = (1000, 800);
@@ -56,7 +56,10 @@ impl Trace {
         for (line, record) in reader.records().enumerate() {
             let record = record.map_err(|e| err(&e))?;
             let num = |c: usize| -> Result<f64, RecordError> {
-                record.get(c).and_then(|s| s.parse().ok()).ok_or_else(|| err(&format!("row {}: column {} is not a number", line + 2, c + 1)))
+                record
+                    .get(c)
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| err(&format!("row {}: column {} is not a number", line + 2, c + 1)))
             };
             let (t, robot) = (num(0)?, num(1)? as usize);
             if robot == 0 {
@@ -145,7 +148,14 @@ fn desired_contour(scenario: &Scenario) -> Option<(f64, f64)> {
     })
 }
 
-type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A polyline in world coordinates, as plotters takes it.
+type Line = Vec<(f64, f64)>;
 
 /// The field as drawn: heatmap cells, contour lines and the desired contour, computed
 /// once per picture (an animation draws it on every frame).
@@ -157,7 +167,7 @@ struct FieldLayer {
     lo: f64,
     hi: f64,
     lines: Vec<Vec<(f64, f64)>>,
-    desired: Option<(f64, Vec<Vec<(f64, f64)>>)>,
+    desired: Option<(f64, Vec<Line>)>,
 }
 
 fn polyline(c: &sans_field::Polyline) -> Vec<(f64, f64)> {
@@ -177,7 +187,8 @@ impl FieldLayer {
                 scenario.field.contours_on_grid(level, 121).components.iter().map(polyline).collect::<Vec<_>>()
             })
             .collect();
-        let desired = desired_contour(scenario).map(|(value, _)| (value, scenario.field.contours(value).components.iter().map(polyline).collect()));
+        let desired = desired_contour(scenario)
+            .map(|(value, _)| (value, scenario.field.contours(value).components.iter().map(polyline).collect()));
         Self { xr, yr, cells, values, lo, hi, lines, desired }
     }
 
@@ -193,7 +204,9 @@ impl FieldLayer {
             }))
             .map_err(|e| e.to_string())?;
         for pts in &self.lines {
-            chart.draw_series(LineSeries::new(pts.clone(), WHITE.mix(0.45).stroke_width(1))).map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(pts.clone(), WHITE.mix(0.45).stroke_width(1)))
+                .map_err(|e| e.to_string())?;
         }
         Ok(())
     }
@@ -202,7 +215,8 @@ impl FieldLayer {
     fn draw_desired(&self, chart: &mut Chart<'_, '_>, label: bool) -> Result<(), String> {
         let Some((value, pieces)) = &self.desired else { return Ok(()) };
         for (k, pts) in pieces.iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(pts.clone(), MAGENTA.stroke_width(2))).map_err(|e| e.to_string())?;
+            let series =
+                chart.draw_series(LineSeries::new(pts.clone(), MAGENTA.stroke_width(2))).map_err(|e| e.to_string())?;
             if k == 0 && label {
                 series
                     .label(format!("desired contour F = {value}"))
@@ -222,11 +236,17 @@ fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) ->
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(|e| e.to_string())?;
-    bar.configure_mesh().disable_x_mesh().disable_x_axis().y_desc("field value F").label_style(("sans-serif", 16)).draw().map_err(|e| e.to_string())?;
-    let steps = 200;
+    bar.configure_mesh()
+        .disable_x_mesh()
+        .disable_x_axis()
+        .y_desc("field value F")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let steps = 200u32;
     bar.draw_series((0..steps).map(|k| {
-        let a = lo + (hi - lo) * k as f64 / steps as f64;
-        let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
+        let a = lo + (hi - lo) * f64::from(k) / f64::from(steps);
+        let b = lo + (hi - lo) * f64::from(k + 1) / f64::from(steps);
         Rectangle::new([(0.0, a), (1.0, b)], heat_color(0.5 * (a + b), lo, hi).filled())
     }))
     .map_err(|e| e.to_string())?;
@@ -249,7 +269,14 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
         .y_label_area_size(60)
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(|e| err(&e))?;
-    chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 16)).draw().map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(&e))?;
     let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS);
     layer.draw_background(&mut chart).map_err(|e| err(&e))?;
     let n = trace.robots();
@@ -321,7 +348,13 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
         .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc("t (s)").y_desc("sensor value F").label_style(("sans-serif", 16)).draw().map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("sensor value F")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(&e))?;
     if let Some((c, b)) = contour {
         chart
             .draw_series(std::iter::once(Rectangle::new([(0.0, c - b), (t_end, c + b)], MAGENTA.mix(0.15).filled())))
@@ -335,7 +368,9 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MAGENTA.stroke_width(2)));
     }
     if let Some((name, v)) = extremum {
-        let dashes: Vec<(f64, f64)> = (0..200).flat_map(|k| [(t_end * k as f64 / 200.0, v), (t_end * (k as f64 + 0.5) / 200.0, v)]).collect();
+        let dashes: Vec<(f64, f64)> = (0..200u32)
+            .flat_map(|k| [(t_end * f64::from(k) / 200.0, v), (t_end * (f64::from(k) + 0.5) / 200.0, v)])
+            .collect();
         chart
             .draw_series(dashes.chunks(2).map(|seg| PathElement::new(seg.to_vec(), BLACK.stroke_width(2))))
             .map_err(|e| err(&e))?
@@ -377,7 +412,8 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
     let delay_ms = ((span.clamp(2.0, 10.0) * 1000.0) / frames.max(1) as f64).max(20.0) as u32;
     let (w, h) = ANIMATION_SIZE;
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
-    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &cube_palette()).map_err(|e| err(&e))?;
+    let mut encoder =
+        gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &cube_palette()).map_err(|e| err(&e))?;
     encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| err(&e))?;
     let mut rgb = vec![0u8; (w * h * 3) as usize];
     let (xr, yr) = view(scenario, trace);
@@ -394,7 +430,14 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
             .y_label_area_size(50)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(|e| err(&e))?;
-        chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 13)).draw().map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(&e))?;
         layer.draw_background(&mut chart).map_err(|e| err(&e))?;
         layer.draw_desired(&mut chart, false).map_err(|e| err(&e))?;
         let first = k.saturating_sub(samples / 10);
@@ -405,7 +448,9 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
             chart.draw_series(LineSeries::new(trail, rgb.stroke_width(2))).map_err(|e| err(&e))?;
             let p = trace.positions[k][i];
             chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, rgb.filled()))).map_err(|e| err(&e))?;
-            chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, BLACK.stroke_width(1)))).map_err(|e| err(&e))?;
+            chart
+                .draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, BLACK.stroke_width(1))))
+                .map_err(|e| err(&e))?;
         }
         root.present().map_err(|e| err(&e))?;
         drop(chart);

@@ -16,16 +16,22 @@ use serde::Serialize;
 /// The frame every message is in.
 pub const FRAME: &str = "world";
 /// Recorded positions kept in each robot's trail.
-pub const TRAIL_SAMPLES: usize = 100;
+pub const TRAIL_SAMPLES: usize = 50;
+/// Trails (entities `robot/<i>/trail`) are re-sent with every this-many-th robot
+/// update: they change slowly, and they are most of a recording's bytes.
+pub const TRAIL_EVERY: usize = 5;
 /// Columns (and rows) of the field's grid message for an analytic field.
-pub const FIELD_GRID_CELLS: usize = 200;
+pub const FIELD_GRID_CELLS: usize = 120;
 
 /// The topics SANS writes, with what each holds (the README lists them too).
 pub const TOPICS: [(&str, &str); 6] = [
     ("/scenario", "foxglove.Log: the scenario file's text, at t = 0"),
     ("/field", "foxglove.Grid: the field's values (`value`), published once at t = 0"),
     ("/contour", "foxglove.SceneUpdate: the desired contour as lines, at t = 0 (contour runs)"),
-    ("/robots", "foxglove.SceneUpdate: per robot a sphere, heading and bearing arrows and a trail"),
+    (
+        "/robots",
+        "foxglove.SceneUpdate: per robot `robot/<i>` (a sphere, heading and bearing arrows) and its trail `robot/<i>/trail`",
+    ),
     ("/robot/<i>", "JSON: robot i's t_s, x_m, y_m, heading_rad, value, bearing_rad, state"),
     ("/metrics", "JSON: the final metrics, at the last sample's time"),
 ];
@@ -182,6 +188,7 @@ pub struct RobotState {
 pub struct SceneBuilder {
     trails: Vec<VecDeque<[f64; 2]>>,
     size_m: f64,
+    updates: usize,
 }
 
 impl SceneBuilder {
@@ -189,13 +196,15 @@ impl SceneBuilder {
     /// the field's domain.
     pub fn new(scenario: &Scenario) -> Self {
         let size_m = (2.0 * scenario.swarm.robot_radius_m).max(scenario.field.domain().width() / 150.0);
-        Self { trails: vec![VecDeque::with_capacity(TRAIL_SAMPLES); scenario.swarm.count], size_m }
+        Self { trails: vec![VecDeque::with_capacity(TRAIL_SAMPLES); scenario.swarm.count], size_m, updates: 0 }
     }
 
     /// The robots as scene entities at this sample; call once per recorded sample.
     pub fn robots(&mut self, s: &Sample<'_>) -> SceneUpdate {
         let ts = timestamp(s.time_s);
-        let mut entities = Vec::with_capacity(s.positions.len());
+        let with_trails = self.updates.is_multiple_of(TRAIL_EVERY) || s.k == s.last;
+        self.updates += 1;
+        let mut entities = Vec::with_capacity(2 * s.positions.len());
         for (i, p) in s.positions.iter().enumerate() {
             let trail = &mut self.trails[i];
             if trail.len() == TRAIL_SAMPLES {
@@ -225,18 +234,29 @@ impl SceneBuilder {
                     arrow(s.headings[i], 1.5 * self.size_m, [0.2, 0.2, 0.2]),
                     arrow(s.bearings[i], 2.5 * self.size_m, rgb),
                 ],
-                lines: vec![LinePrimitive {
-                    r#type: line_primitive::Type::LineStrip as i32,
-                    pose: Some(pose([0.0, 0.0], 0.0)),
-                    thickness: 0.2 * self.size_m,
-                    scale_invariant: false,
-                    points: trail.iter().map(|q| point(*q)).collect(),
-                    color: Some(color(rgb, 0.6 * alive)),
-                    colors: Vec::new(),
-                    indices: Vec::new(),
-                }],
                 ..SceneEntity::default()
             });
+        }
+        if with_trails {
+            for (i, trail) in self.trails.iter().enumerate() {
+                let alive = if s.alive[i] { 1.0 } else { 0.3 };
+                entities.push(SceneEntity {
+                    timestamp: Some(ts),
+                    frame_id: FRAME.to_string(),
+                    id: format!("robot/{i}/trail"),
+                    lines: vec![LinePrimitive {
+                        r#type: line_primitive::Type::LineStrip as i32,
+                        pose: Some(pose([0.0, 0.0], 0.0)),
+                        thickness: 0.2 * self.size_m,
+                        scale_invariant: false,
+                        points: trail.iter().map(|q| point(*q)).collect(),
+                        color: Some(color(robot_color(i), 0.6 * alive)),
+                        colors: Vec::new(),
+                        indices: Vec::new(),
+                    }],
+                    ..SceneEntity::default()
+                });
+            }
         }
         SceneUpdate { deletions: Vec::new(), entities }
     }
@@ -260,7 +280,8 @@ pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, i: usize) -> RobotState 
 pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"}}}"#;
 
 /// The JSON schema of the `/metrics` message.
-pub const METRICS_SCHEMA: &str = r#"{"type":"object","title":"sans.Metrics","description":"every metric by name, null where undefined"}"#;
+pub const METRICS_SCHEMA: &str =
+    r#"{"type":"object","title":"sans.Metrics","description":"every metric by name, null where undefined"}"#;
 
 /// Whether the scenario seeks a contour, and which.
 pub fn desired_contour(scenario: &Scenario) -> Option<f64> {
