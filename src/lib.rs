@@ -12,7 +12,7 @@
 //! assert_eq!(metrics.success, Some(true));
 //! ```
 
-pub mod run;
+pub use sans_record::run;
 
 pub use sans_behavior as behavior;
 pub use sans_config as config;
@@ -21,6 +21,7 @@ pub use sans_field as field;
 pub use sans_metrics as metrics;
 pub use sans_record as record;
 pub use sans_robot as robot;
+pub use sans_sweep as sweep;
 
 pub use sans_engine::{Scenario, Simulation};
 pub use sans_field::Field;

@@ -5,6 +5,7 @@ mod field;
 mod output;
 mod plot;
 mod run;
+mod sweep;
 mod validate;
 
 use std::path::PathBuf;
@@ -27,6 +28,20 @@ struct Cli {
 enum Command {
     /// Run one scenario: writes samples.csv and metrics.json, prints the metrics.
     Run(run::RunArgs),
+    /// Run a Monte Carlo sweep: runs.csv, summary.csv, plots, recordings.
+    Sweep(sweep::SweepArgs),
+    /// Join the outputs of `sans sweep --shard` into one sweep's outputs.
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the merged outputs.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace --out if it exists and is not empty.
+        #[arg(long)]
+        force: bool,
+    },
     /// Draw a run folder's pictures: trajectories.png, values.png and run.gif.
     Plot {
         /// A folder `sans run` wrote (with scenario.toml and samples.csv).
@@ -68,6 +83,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Merge { dirs, out, force } => sweep::merge(&dirs, &out, force),
         Command::Plot { run_dir, out } => plot::plot(&run_dir, out.as_deref()),
         Command::Validate { scenario } => validate::validate(&scenario),
         Command::Field { command: FieldCommand::Info { field } } => field::info(&field),

@@ -61,6 +61,16 @@ impl<'a> TableReader<'a> {
         }
     }
 
+    /// The keys written in this table, in table order.
+    pub fn keys(&self) -> impl Iterator<Item = String> + use<'a> {
+        self.table.keys().cloned().collect::<Vec<_>>().into_iter()
+    }
+
+    /// The raw value of a key without marking it known.
+    pub fn raw_value(&self, key: &str) -> Option<&'a Value> {
+        self.table.get(key)
+    }
+
     /// Marks a key as known without reading it (read elsewhere).
     pub fn allow(&mut self, key: &str) {
         self.known.insert(key.to_string());

@@ -18,6 +18,6 @@ pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
 pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch};
 pub use observer::{Observer, Sample};
-pub use rng::{STREAM_INITIAL, UnitStream};
-pub use scenario::{MetricsParams, Scenario, SwarmParams};
+pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
+pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams};
 pub use stepper::{RunSummary, Simulation};

@@ -12,6 +12,8 @@ use rand_chacha::rand_core::{Rng, SeedableRng};
 
 /// Stream of the `random` initial condition.
 pub const STREAM_INITIAL: u64 = 1;
+/// Stream of a sweep's per-run draws (`uniform`, `normal`), one "robot" slot per key.
+pub const STREAM_SWEEP_DRAWS: u64 = 2;
 /// Words (32-bit) of a stream reserved for each robot.
 const WORDS_PER_ROBOT: u128 = 64;
 

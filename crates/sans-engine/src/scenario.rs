@@ -97,7 +97,18 @@ impl Scenario {
     /// Checks a scenario from an already parsed table (a sweep's overrides applied);
     /// errors point at `source`'s lines.
     pub fn from_table(source: Source, table: &toml::Table, registry: &Registry) -> Result<Self, ScenarioError> {
-        let parsed = parse(&source, table, registry)?;
+        Self::from_table_cached(source, table, registry, &FieldCache::default())
+    }
+
+    /// Like [`Scenario::from_table`], taking fields from `fields` so the runs of a
+    /// sweep share one loaded field (and its cached extrema and contours).
+    pub fn from_table_cached(
+        source: Source,
+        table: &toml::Table,
+        registry: &Registry,
+        fields: &FieldCache,
+    ) -> Result<Self, ScenarioError> {
+        let parsed = parse(&source, table, registry, fields)?;
         Ok(Scenario { source, table: table.clone(), ..parsed })
     }
 
@@ -124,13 +135,36 @@ impl Scenario {
     }
 }
 
+/// Fields loaded once and shared, keyed by their path.
+#[derive(Debug, Default)]
+pub struct FieldCache(std::sync::Mutex<Vec<(PathBuf, Arc<Field>)>>);
+
+impl FieldCache {
+    /// The field at `path`, loaded on first use.
+    pub fn get(&self, path: &Path) -> Result<Arc<Field>, sans_field::FieldError> {
+        let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        let mut cache = self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, f)) = cache.iter().find(|(p, _)| *p == key) {
+            return Ok(Arc::clone(f));
+        }
+        let field = Arc::new(Field::load(path)?);
+        cache.push((key, Arc::clone(&field)));
+        Ok(field)
+    }
+}
+
 fn steps(duration_s: f64, dt_s: f64) -> usize {
     // f64::round rounds halves away from zero, i.e. up for these positive ratios.
     (duration_s / dt_s).round() as usize
 }
 
 /// The top-level keys of a scenario, checked one by one.
-fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Scenario, ScenarioError> {
+fn parse(
+    source: &Source,
+    table: &toml::Table,
+    registry: &Registry,
+    fields: &FieldCache,
+) -> Result<Scenario, ScenarioError> {
     let mut r = source.reader(table);
     let name = r.string("name")?.unwrap_or("scenario").to_string();
     let duration_s = r.positive("duration_s", None)?;
@@ -162,7 +196,7 @@ fn parse(source: &Source, table: &toml::Table, registry: &Registry) -> Result<Sc
         return Err(field_t.error("path", format!("field file {} does not exist", field_path.display())).into());
     }
     field_t.finish()?;
-    let field = Arc::new(Field::load(&field_path)?);
+    let field = fields.get(&field_path)?;
 
     let mut swarm_t = r
         .table("swarm")?

@@ -6,6 +6,7 @@ pub mod live;
 mod mcap_file;
 mod metrics_json;
 pub mod plot;
+pub mod run;
 mod samples;
 pub mod scene;
 

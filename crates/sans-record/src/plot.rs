@@ -28,7 +28,8 @@ const HEATMAP_CELLS: usize = 160;
 /// Contour lines drawn over the heatmap.
 const CONTOUR_LEVELS: usize = 12;
 
-fn register_font() {
+/// Registers the shipped font as `sans-serif` (once per process).
+pub fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is compiled in; registering it cannot fail for a valid TTF.

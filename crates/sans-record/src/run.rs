@@ -5,9 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
 use sans_engine::{EngineError, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
-use sans_record::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
 
 /// Why a run produced no complete outputs.
 #[derive(Debug, thiserror::Error)]
@@ -112,7 +112,12 @@ pub fn run_to_dir_observed(
     let metrics_path = dir.join("metrics.json");
     write_metrics_json(
         &partial(&metrics_path),
-        &MetricsFile { scenario: &scenario.name, seed: scenario.seed, sans_version: crate::VERSION, metrics: &metrics },
+        &MetricsFile {
+            scenario: &scenario.name,
+            seed: scenario.seed,
+            sans_version: env!("CARGO_PKG_VERSION"),
+            metrics: &metrics,
+        },
     )?;
     files.push(publish(&metrics_path)?);
     Ok(RunOutput { metrics, files })

@@ -1,0 +1,28 @@
+use std::path::PathBuf;
+
+use sans_config::ConfigError;
+
+/// Why a sweep could not run or finish its outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The sweep file, or a base scenario under an override, is unusable (nothing ran).
+    #[error("{0}")]
+    Input(String),
+    /// A sweep file problem with its location.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// An output folder or file could not be written.
+    #[error("{}: {message}", path.display())]
+    Output {
+        /// The file or folder.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+impl SweepError {
+    pub(crate) fn output(path: &std::path::Path, e: impl std::fmt::Display) -> Self {
+        SweepError::Output { path: path.to_path_buf(), message: e.to_string() }
+    }
+}

@@ -1,0 +1,251 @@
+//! Running a sweep: in parallel, journalled, resumable, sharded.
+
+use std::collections::BTreeMap;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+use sans_behavior::Registry;
+use sans_engine::FieldCache;
+use sans_metrics::Metrics;
+use sans_record::run::{Record, metrics_only, run_to_dir};
+
+use crate::output::{self, header, row};
+use crate::plan::{RunPlan, plan, scenario_of};
+use crate::spec::{RecordPolicy, SweepSpec};
+use crate::{SweepError, plot};
+
+/// The journal of finished rows, appended as runs finish; runs.csv is made from it.
+pub const JOURNAL: &str = "runs.journal.csv";
+/// The manifest that ties an output folder to its sweep (for resume and merge).
+pub const MANIFEST: &str = "sweep.json";
+
+/// How to run a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// The output folder (created; must be empty unless `resume`).
+    pub out: PathBuf,
+    /// Worker threads (default: rayon's, all cores).
+    pub jobs: Option<usize>,
+    /// Keep the rows already in the folder's journal and run only the rest.
+    pub resume: bool,
+    /// Run only shard `K` of `N` (1-based): the runs whose plan index is `K - 1` mod `N`.
+    pub shard: Option<(usize, usize)>,
+}
+
+/// How a sweep ended.
+#[derive(Debug, Clone)]
+pub struct SweepOutcome {
+    /// Runs in this sweep (or shard).
+    pub runs: usize,
+    /// Runs done now (not taken from a journal).
+    pub ran: usize,
+    /// Runs that failed.
+    pub failed: usize,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Reports progress; the CLI draws a bar on a terminal and plain lines otherwise.
+pub trait Progress: Sync {
+    /// `done` of `total` runs finished.
+    fn update(&self, done: usize, total: usize);
+}
+
+impl Progress for () {
+    fn update(&self, _: usize, _: usize) {}
+}
+
+/// The runs this sweep (or shard) owns.
+pub fn owned_runs(spec: &SweepSpec, shard: Option<(usize, usize)>) -> Vec<RunPlan> {
+    let all = plan(spec);
+    match shard {
+        Some((k, n)) => all.into_iter().filter(|r| r.index % n == k - 1).collect(),
+        None => all,
+    }
+}
+
+/// Complete rows of a journal, by run id; a line cut short by a kill is ignored.
+fn read_journal(path: &Path, columns: usize) -> BTreeMap<String, Vec<String>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return BTreeMap::new() };
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    let mut rows = BTreeMap::new();
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(complete.as_bytes());
+    for rec in reader.records().flatten() {
+        if rec.len() == columns {
+            let cells: Vec<String> = rec.iter().map(str::to_string).collect();
+            rows.insert(cells[0].clone(), cells);
+        }
+    }
+    rows
+}
+
+fn manifest(spec: &SweepSpec, shard: Option<(usize, usize)>, runs: usize) -> String {
+    let keys: Vec<String> = spec.grid.iter().map(|(k, _)| format!("{k:?}")).collect();
+    format!(
+        "{{\"name\": {:?}, \"sweep\": {:?}, \"fingerprint\": {:?}, \"runs\": {runs}, \"total_runs\": {}, \"shard\": {}, \"grid_keys\": [{}]}}\n",
+        spec.name,
+        spec.source.path().display().to_string(),
+        spec.fingerprint(),
+        plan(spec).len(),
+        shard.map_or("null".to_string(), |(k, n)| format!("\"{k}/{n}\"")),
+        keys.join(", "),
+    )
+}
+
+/// Whether a run keeps a recording under the policy.
+fn recorded(policy: RecordPolicy, run: &RunPlan, failed: bool) -> bool {
+    match policy {
+        RecordPolicy::None => false,
+        RecordPolicy::Failures => failed,
+        RecordPolicy::FirstReplica => failed || run.replica == 0,
+        RecordPolicy::All => true,
+    }
+}
+
+/// One run, with every failure (input error, non-finite state, panic) turned into a message.
+fn run_one(
+    spec: &SweepSpec,
+    run: &RunPlan,
+    registry: &Registry,
+    fields: &FieldCache,
+    out: &Path,
+) -> Result<Metrics, String> {
+    let go = || -> Result<Metrics, String> {
+        let scenario = scenario_of(spec, run, registry, fields).map_err(|e| e.to_string())?;
+        let dir = out.join("runs").join(&run.id);
+        let result = if recorded(spec.record, run, false) {
+            std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            run_to_dir(&scenario, &dir, Record::Every(spec.record_every)).map(|o| o.metrics).map_err(|e| e.to_string())
+        } else {
+            metrics_only(&scenario).map_err(|e| format!("run failed: {e}"))
+        };
+        if result.is_err() && recorded(spec.record, run, true) {
+            // The exact scenario of a failed run, to rerun it alone.
+            let _ = std::fs::create_dir_all(&dir);
+            let _ = std::fs::write(dir.join("scenario.toml"), scenario.to_standalone_toml());
+        }
+        result
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| payload.downcast_ref::<&str>().map(|s| (*s).to_string()));
+            Err(format!("panic: {}", what.unwrap_or_else(|| "unknown".to_string())))
+        }
+    }
+}
+
+/// Runs a sweep (or one shard of it) into `options.out`.
+pub fn run_sweep(
+    spec: &SweepSpec,
+    registry: &Registry,
+    options: &SweepOptions,
+    progress: &dyn Progress,
+) -> Result<SweepOutcome, SweepError> {
+    let runs = owned_runs(spec, options.shard);
+    let fields = FieldCache::default();
+    // Every run's scenario is checked before anything runs: bad input runs nothing.
+    for run in &runs {
+        scenario_of(spec, run, registry, &fields)?;
+    }
+    let out = &options.out;
+    std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
+    let manifest_text = manifest(spec, options.shard, runs.len());
+    let manifest_path = out.join(MANIFEST);
+    if options.resume && manifest_path.exists() {
+        let old = std::fs::read_to_string(&manifest_path).map_err(|e| SweepError::output(&manifest_path, e))?;
+        if old != manifest_text {
+            return Err(SweepError::Input(format!(
+                "{} holds another sweep (or another shard, or the files changed): cannot resume it with {}",
+                out.display(),
+                spec.source.path().display()
+            )));
+        }
+    }
+    std::fs::write(&manifest_path, &manifest_text).map_err(|e| SweepError::output(&manifest_path, e))?;
+    let header = header(spec);
+    let journal_path = out.join(JOURNAL);
+    let done = if options.resume { read_journal(&journal_path, header.len()) } else { BTreeMap::new() };
+    // Rewrite the journal with its complete rows only, so appends start on a fresh line.
+    let mut kept = Vec::new();
+    for r in done.values() {
+        kept.extend(output::line(r));
+    }
+    std::fs::write(&journal_path, kept).map_err(|e| SweepError::output(&journal_path, e))?;
+    let journal = Mutex::new(
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&journal_path)
+            .map_err(|e| SweepError::output(&journal_path, e))?,
+    );
+    let todo: Vec<&RunPlan> = runs.iter().filter(|r| !done.contains_key(&r.id)).collect();
+    let finished = AtomicUsize::new(done.len());
+    let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
+    progress.update(done.len(), runs.len());
+    let work = || {
+        todo.par_iter().with_max_len(1).for_each(|run| {
+            let result = run_one(spec, run, registry, &fields, out);
+            let bytes = output::line(&row(spec, run, &result));
+            let mut file = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            // One write per whole line, flushed, so a kill never leaves half a row that
+            // looks complete (a cut line has no newline or too few cells, and is redone).
+            if let Err(e) = file.write_all(&bytes).and_then(|()| file.flush()) {
+                *write_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
+                    Some(SweepError::output(&journal_path, e));
+            }
+            drop(file);
+            progress.update(finished.fetch_add(1, Ordering::SeqCst) + 1, runs.len());
+        });
+    };
+    match options.jobs {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| SweepError::Input(format!("cannot start {n} threads: {e}")))?
+            .install(work),
+        None => work(),
+    }
+    if let Some(e) = write_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
+        return Err(e);
+    }
+    let mut rows: Vec<Vec<String>> = read_journal(&journal_path, header.len()).into_values().collect();
+    let failed = rows.iter().filter(|r| r[header.len() - Metrics::NAMES.len() - 2] == "failed").count();
+    let files = finish_outputs(out, &header, spec.grid.len(), &mut rows)?;
+    Ok(SweepOutcome { runs: runs.len(), ran: todo.len(), failed, files })
+}
+
+/// runs.csv, summary.csv and the plots from a full set of rows.
+pub fn finish_outputs(
+    out: &Path,
+    header: &[String],
+    grid_keys: usize,
+    rows: &mut [Vec<String>],
+) -> Result<Vec<PathBuf>, SweepError> {
+    let runs_path = out.join("runs.csv");
+    output::write_runs(&runs_path, header, rows)?;
+    let summary_path = out.join("summary.csv");
+    let points = output::write_summary(&summary_path, header, grid_keys, rows)?;
+    let mut files = vec![runs_path, summary_path];
+    files.extend(plot::plot_metrics(out, header, grid_keys, &points)?);
+    Ok(files)
+}
+
+/// `--shard K/N`, 1-based.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("expected --shard K/N with 1 <= K <= N, found `{s}`");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n) = (k.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
+    if k == 0 || n == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
+}

@@ -1,0 +1,207 @@
+//! Every run of a sweep: its id, its derived seed, its overrides.
+
+use sans_behavior::Registry;
+use sans_config::Source;
+use sans_engine::{FieldCache, STREAM_SWEEP_DRAWS, Scenario, UnitStream};
+use toml::Value;
+
+use crate::SweepError;
+use crate::spec::{Draw, SweepSpec};
+
+/// One run of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunPlan {
+    /// Position in the full plan (shards take `index % N == K - 1`).
+    pub index: usize,
+    /// `<base>-p<point>-r<replica>`, zero-padded so ids sort in plan order per base.
+    pub id: String,
+    /// Which base.
+    pub base: usize,
+    /// Which grid point (0-based, the last grid key varying fastest).
+    pub point: usize,
+    /// Which replica.
+    pub replica: usize,
+    /// The run's scenario seed.
+    pub seed: u64,
+    /// The grid keys' values at this point.
+    pub grid: Vec<Value>,
+    /// The draw keys' values for this run.
+    pub draws: Vec<Value>,
+}
+
+/// FNV-1a, 64-bit: a stable hash of bytes (part of SANS's seed contract).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// SplitMix64's finaliser: spreads every input bit over the output.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A run's seed: `mix(mix(mix(mix(sweep seed) ^ fnv1a(base name)) ^ point) ^ replica)`,
+/// kept to 63 bits so it is a TOML integer. This is part of SANS's contract: a change
+/// to it changes every sweep's runs.
+pub fn derive_seed(sweep_seed: u64, base: &str, point: usize, replica: usize) -> u64 {
+    let h = mix(mix(mix(mix(sweep_seed) ^ fnv1a(base.as_bytes())) ^ point as u64) ^ replica as u64);
+    h >> 1
+}
+
+/// Every run of the sweep, in plan order (base, then point, then replica).
+pub fn plan(spec: &SweepSpec) -> Vec<RunPlan> {
+    let points = spec.points();
+    let mut runs = Vec::with_capacity(spec.bases.len() * points * spec.replicas);
+    for (b, base) in spec.bases.iter().enumerate() {
+        for point in 0..points {
+            let grid = grid_values(spec, point);
+            for replica in 0..spec.replicas {
+                let seed = derive_seed(spec.seed, &base.name, point, replica);
+                let draws = spec.draws.iter().enumerate().map(|(k, (_, d))| draw(d, seed, k)).collect();
+                runs.push(RunPlan {
+                    index: runs.len(),
+                    id: format!("{}-p{point:04}-r{replica:03}", base.name),
+                    base: b,
+                    point,
+                    replica,
+                    seed,
+                    grid: grid.clone(),
+                    draws,
+                });
+            }
+        }
+    }
+    runs
+}
+
+/// The grid values of point `p`, the last key varying fastest.
+fn grid_values(spec: &SweepSpec, mut p: usize) -> Vec<Value> {
+    let mut out = vec![Value::Boolean(false); spec.grid.len()];
+    for (k, (_, values)) in spec.grid.iter().enumerate().rev() {
+        out[k] = values[p % values.len()].clone();
+        p /= values.len();
+    }
+    out
+}
+
+/// A draw from the run's seed: stream [`STREAM_SWEEP_DRAWS`], slot `key` (the key's
+/// position among the draw keys). Normal draws use Box-Muller on two uniforms.
+fn draw(d: &Draw, seed: u64, key: usize) -> Value {
+    let mut s = UnitStream::new(seed, STREAM_SWEEP_DRAWS, key);
+    match d {
+        Draw::Uniform(bounds) if bounds.len() == 1 => {
+            Value::Float(bounds[0].0 + (bounds[0].1 - bounds[0].0) * s.next_unit())
+        }
+        Draw::Uniform(bounds) => {
+            Value::Array(bounds.iter().map(|(lo, hi)| Value::Float(lo + (hi - lo) * s.next_unit())).collect())
+        }
+        Draw::Normal(mean, sd) => {
+            let u1 = 1.0 - s.next_unit();
+            let u2 = s.next_unit();
+            Value::Float(mean + sd * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos())
+        }
+    }
+}
+
+/// Sets a dotted key (`swarm.count`, `behavior[1].buffer`) that the table has.
+pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), String> {
+    let mut parts: Vec<(&str, Vec<usize>)> = Vec::new();
+    for part in key.split('.') {
+        let (name, rest) = part.find('[').map_or((part, ""), |i| (&part[..i], &part[i..]));
+        let indices = rest
+            .split('[')
+            .filter(|s| !s.is_empty())
+            .map(|s| s.trim_end_matches(']').parse::<usize>().map_err(|_| format!("`{key}`: `{s}` is not an index")))
+            .collect::<Result<Vec<_>, _>>()?;
+        parts.push((name, indices));
+    }
+    let Some(((last, last_idx), head)) = parts.split_last() else { return Err(format!("empty key `{key}`")) };
+    let mut t = table;
+    for (name, indices) in head {
+        let mut v = t.get_mut(*name).ok_or_else(|| format!("the base scenario has no `{name}` (in `{key}`)"))?;
+        for &i in indices {
+            let Value::Array(items) = v else { return Err(format!("`{name}` is not a list (in `{key}`)")) };
+            let n = items.len();
+            v = items
+                .get_mut(i)
+                .ok_or_else(|| format!("`{name}[{i}]` does not exist: the base has {n} (in `{key}`)"))?;
+        }
+        let Value::Table(inner) = v else { return Err(format!("`{name}` is not a table (in `{key}`)")) };
+        t = inner;
+    }
+    if !last_idx.is_empty() {
+        return Err(format!("`{key}` must end in a key, not an index"));
+    }
+    let old = t.get(*last).ok_or_else(|| format!("the base scenario has no key `{key}`"))?;
+    // A float key given a whole number stays a float.
+    let value = match (old, value) {
+        (Value::Float(_), Value::Integer(i)) => Value::Float(i as f64),
+        (_, v) => v,
+    };
+    t.insert((*last).to_string(), value);
+    Ok(())
+}
+
+/// The run's scenario: its base with the fixed overrides, the grid values, the draws and
+/// the derived seed applied, checked as any scenario is.
+pub fn scenario_of(
+    spec: &SweepSpec,
+    run: &RunPlan,
+    registry: &Registry,
+    fields: &FieldCache,
+) -> Result<Scenario, SweepError> {
+    let base = &spec.bases[run.base];
+    let mut table = base.table.clone();
+    let overrides = spec
+        .set
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.clone()))
+        .chain(spec.base_set.iter().filter(|(b, _, _)| *b == run.base).map(|(_, k, v)| (k.as_str(), v.clone())))
+        .chain(spec.cli_set.iter().map(|(k, v)| (k.as_str(), v.clone())))
+        .chain(spec.grid.iter().map(|(k, _)| k.as_str()).zip(run.grid.iter().cloned()))
+        .chain(spec.draws.iter().map(|(k, _)| k.as_str()).zip(run.draws.iter().cloned()));
+    for (key, value) in overrides {
+        set_key(&mut table, key, value)
+            .map_err(|m| SweepError::Input(format!("{}: {m}", spec.source.path().display())))?;
+    }
+    table.insert("seed".to_string(), Value::Integer(run.seed as i64));
+    let source = Source::from_text(base.path.clone(), base.source.text());
+    Scenario::from_table_cached(source, &table, registry, fields)
+        .map_err(|e| SweepError::Input(format!("{} (base of run {} in {})", e, run.id, spec.source.path().display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_are_stable_and_distinct() {
+        assert_eq!(derive_seed(2019, "max_complex", 3, 7), derive_seed(2019, "max_complex", 3, 7));
+        let all: std::collections::BTreeSet<u64> =
+            (0..10).flat_map(|p| (0..10).map(move |r| derive_seed(2019, "max_complex", p, r))).collect();
+        assert_eq!(all.len(), 100);
+        assert_ne!(derive_seed(2019, "max_complex", 0, 0), derive_seed(2019, "min_complex", 0, 0));
+        assert!(derive_seed(u64::MAX, "x", usize::MAX, usize::MAX) <= i64::MAX as u64);
+    }
+
+    #[test]
+    fn keys_are_set_in_place_and_missing_ones_refused() {
+        let mut t: toml::Table =
+            "[swarm]\ncount = 5\nspeed_mps = 45.0\n[[behavior]]\nkind = 'a'\n[[behavior]]\nkind = 'b'\nbuffer = 1.0\n"
+                .parse()
+                .unwrap();
+        set_key(&mut t, "swarm.speed_mps", Value::Integer(30)).unwrap();
+        assert_eq!(t["swarm"]["speed_mps"], Value::Float(30.0));
+        set_key(&mut t, "behavior[1].buffer", Value::Float(2.0)).unwrap();
+        assert_eq!(t["behavior"][1]["buffer"], Value::Float(2.0));
+        assert!(set_key(&mut t, "swarm.avoid_range_m", Value::Float(2.0)).unwrap_err().contains("no key"));
+        assert!(set_key(&mut t, "behavior[4].buffer", Value::Float(2.0)).unwrap_err().contains("does not exist"));
+    }
+}

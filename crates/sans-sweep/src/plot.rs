@@ -1,0 +1,113 @@
+//! One PNG per metric against each varied grid key, with 95% intervals drawn.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use sans_metrics::Metrics;
+
+use crate::SweepError;
+use crate::output::PointSummary;
+
+fn color(i: usize) -> RGBColor {
+    let c = sans_record::scene::robot_color(i);
+    RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
+}
+
+/// `plots/<metric>_vs_<key>.png` for every numeric grid key and every metric with data.
+/// Points that differ in other grid keys (or base) are separate series.
+pub fn plot_metrics(
+    out: &Path,
+    header: &[String],
+    grid_keys: usize,
+    points: &[PointSummary],
+) -> Result<Vec<PathBuf>, SweepError> {
+    sans_record::plot::register_font();
+    let dir = out.join("plots");
+    let mut files = Vec::new();
+    for g in 0..grid_keys {
+        let key = &header[2 + g];
+        let xs: Vec<Option<f64>> = points.iter().map(|p| p.key[1 + g].parse::<f64>().ok()).collect();
+        if xs.iter().any(Option::is_none) {
+            continue; // a list-valued key (a centre) has no axis
+        }
+        for (m, name) in Metrics::NAMES.iter().enumerate() {
+            let mut series: Vec<(String, Vec<(f64, f64, f64, f64)>)> = Vec::new();
+            for (p, x) in points.iter().zip(&xs) {
+                let Some(s) = p.metrics[m] else { continue };
+                let label: Vec<String> =
+                    p.key.iter().enumerate().filter(|(k, _)| *k != 1 + g).map(|(_, v)| v.clone()).collect();
+                let label = label.join(", ");
+                let (lo, hi) = s.ci95.unwrap_or((s.mean, s.mean));
+                let entry = (x.unwrap_or(0.0), s.mean, lo, hi);
+                match series.iter_mut().find(|(l, _)| *l == label) {
+                    Some((_, v)) => v.push(entry),
+                    None => series.push((label, vec![entry])),
+                }
+            }
+            if series.is_empty() {
+                continue;
+            }
+            std::fs::create_dir_all(&dir).map_err(|e| SweepError::output(&dir, e))?;
+            let safe_key: String =
+                key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+            let path = dir.join(format!("{name}_vs_{safe_key}.png"));
+            draw(&path, key, name, &mut series).map_err(|e| SweepError::output(&path, e))?;
+            files.push(path);
+        }
+    }
+    Ok(files)
+}
+
+fn draw(
+    path: &Path,
+    key: &str,
+    metric: &str,
+    series: &mut [(String, Vec<(f64, f64, f64, f64)>)],
+) -> Result<(), String> {
+    let all = series.iter().flat_map(|(_, v)| v.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, _, lo, hi) in all {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*lo);
+        y1 = y1.max(*hi);
+    }
+    let (dx, dy) = ((x1 - x0).max(1e-9) * 0.08, (y1 - y0).max(1e-9) * 0.1);
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{metric} against {key} (mean, 95% interval)"), ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(key)
+        .y_desc(metric)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, (label, points)) in series.iter_mut().enumerate() {
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let c = color(i);
+        chart
+            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), c.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+        chart
+            .draw_series(points.iter().map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, c.stroke_width(2), 10)))
+            .map_err(|e| e.to_string())?;
+        chart.draw_series(points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).map_err(|e| e.to_string())?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
