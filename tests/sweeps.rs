@@ -1,0 +1,218 @@
+//! Sweeps: thread counts, shards, resumption and failures never change a row.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn sans(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sans")).args(args).current_dir(ROOT).output().unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sans-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A short sweep: 2 bases x 3 points x 3 replicas, runs cut to 3 s.
+fn small(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "scenarios/avoid.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--replicas",
+        "3",
+        "--set",
+        "duration_s=3.0",
+    ];
+    args.extend_from_slice(extra);
+    sans(&args)
+}
+
+fn runs_csv(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("runs.csv")).unwrap()
+}
+
+#[test]
+fn one_or_two_jobs_give_the_same_rows() {
+    let (a, b) = (temp("jobs1"), temp("jobs2"));
+    let oa = small(&a, &["--jobs", "1"]);
+    assert!(oa.status.success(), "{}", String::from_utf8_lossy(&oa.stderr));
+    assert!(small(&b, &["--jobs", "2"]).status.success());
+    let text = runs_csv(&a);
+    assert_eq!(text, runs_csv(&b));
+    assert_eq!(text.lines().count(), 1 + 3 * 5 * 3);
+    assert_eq!(std::fs::read(a.join("summary.csv")).unwrap(), std::fs::read(b.join("summary.csv")).unwrap());
+    assert!(a.join("plots").join("steady_state_error_vs_swarm_avoid_range_m.png").exists());
+}
+
+#[test]
+fn shards_merged_equal_the_whole_sweep() {
+    let whole = temp("whole");
+    assert!(small(&whole, &[]).status.success());
+    let (s1, s2, merged) = (temp("shard1"), temp("shard2"), temp("merged"));
+    assert!(small(&s1, &["--shard", "1/2"]).status.success());
+    assert!(small(&s2, &["--shard", "2/2"]).status.success());
+    let incomplete = sans(&["merge", s1.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert_eq!(incomplete.status.code(), Some(2), "one shard alone is not the sweep");
+    let o = sans(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap(), "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(runs_csv(&merged), runs_csv(&whole));
+    assert_eq!(std::fs::read(merged.join("summary.csv")).unwrap(), std::fs::read(whole.join("summary.csv")).unwrap());
+}
+
+#[test]
+fn the_slurm_script_runs_each_array_task() {
+    let (whole, out) = (temp("slurm-whole"), temp("slurm"));
+    assert!(small(&whole, &[]).status.success());
+    for task in 1..=3 {
+        let o = Command::new("bash")
+            .args(["scripts/slurm-sweep.sh", "scenarios/avoid.toml", out.to_str().unwrap(), "3", "--replicas", "3", "--set", "duration_s=3.0"])
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .env("SANS_BIN", env!("CARGO_BIN_EXE_sans"))
+            .current_dir(ROOT)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "task {task}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let shards: Vec<String> = (1..=3).map(|k| out.join(format!("shard-{k}")).display().to_string()).collect();
+    let merged = out.join("all");
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(String::as_str));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    assert!(sans(&args).status.success());
+    assert_eq!(runs_csv(&merged), runs_csv(&whole));
+}
+
+#[test]
+fn a_killed_sweep_resumes_to_the_same_rows() {
+    let whole = temp("uninterrupted");
+    assert!(small(&whole, &[]).status.success());
+    let cut = temp("killed");
+    // Start the same sweep with slow runs, kill it part-way, then resume it.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
+        .args(["sweep", "scenarios/avoid.toml", "--out", cut.to_str().unwrap(), "--replicas", "3", "--set", "duration_s=3.0", "--jobs", "1"])
+        .current_dir(ROOT)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = cut.join("runs.journal.csv");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::time::Instant::now() < deadline {
+        let lines = std::fs::read_to_string(&journal).map(|t| t.lines().count()).unwrap_or(0);
+        if lines >= 5 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!cut.join("runs.csv").exists(), "a killed sweep leaves no runs.csv that looks complete");
+    let partial = std::fs::read_to_string(&journal).unwrap().lines().count();
+    assert!(partial > 0 && partial < 45, "killed after {partial} rows");
+    // A half-written last line (as a kill mid-write leaves) is redone, not kept.
+    let mut text = std::fs::read_to_string(&journal).unwrap();
+    text.push_str("max_complex-p0004-r002,max_complex,20,");
+    std::fs::write(&journal, text).unwrap();
+    let o = small(&cut, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(said.contains(&format!("({} run now", 45 - partial)), "{said}");
+    assert_eq!(runs_csv(&cut), runs_csv(&whole));
+    // Resuming with another sweep's settings is refused.
+    let other = sans(&["sweep", "scenarios/avoid.toml", "--out", cut.to_str().unwrap(), "--resume", "--replicas", "4"]);
+    assert_eq!(other.status.code(), Some(2));
+}
+
+#[test]
+fn a_failing_run_is_a_row_and_the_others_are_intact() {
+    let dir = temp("failing");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fields = Path::new(ROOT).join("fields").display().to_string();
+    // ln(x - 4) is undefined left of x = 4: robots that start there fail at once.
+    std::fs::write(dir.join("f.toml"), "domain = [-20.0, 20.0, -20.0, 20.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 4)\"\n").unwrap();
+    std::fs::write(
+        dir.join("base.toml"),
+        format!(
+            "duration_s = 1.0\n[field]\npath = \"f.toml\"\n[swarm]\ncount = 3\nspeed_mps = 1.0\n[initial]\nkind = \"circle\"\nradius_m = 1.0\ncenter = [10.0, 0.0]\n[[behavior]]\nkind = \"find_max\"\n# {fields}\n"
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("sweep.toml"),
+        "name = \"failing\"\n[sweep]\nbase = [\"base.toml\"]\nreplicas = 2\nrecord = \"failures\"\n[sweep.vary]\n\"initial.center\" = [[10.0, 0.0], [0.0, 0.0], [12.0, 3.0]]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = runs_csv(&out);
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 6);
+    let failed: Vec<&&str> = rows.iter().filter(|r| r.contains(",failed,")).collect();
+    assert_eq!(failed.len(), 2, "{text}");
+    assert!(failed.iter().all(|r| r.contains("p0001") && r.contains("non-finite reading")), "{text}");
+    assert_eq!(rows.iter().filter(|r| r.contains(",ok,")).count(), 4);
+    // The failed run's exact scenario reruns alone with the same failure.
+    let id = failed[0].split(',').next().unwrap();
+    let again = sans(&["run", out.join("runs").join(id).join("scenario.toml").to_str().unwrap(), "--out", dir.join("rerun").to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("non-finite reading"));
+}
+
+#[test]
+fn a_recorded_run_reruns_bit_for_bit() {
+    let out = temp("rerun");
+    assert!(small(&out, &[]).status.success());
+    let id = "max_complex-p0002-r000";
+    let dir = out.join("runs").join(id);
+    let again = temp("rerun-again");
+    assert!(sans(&["run", dir.join("scenario.toml").to_str().unwrap(), "--out", again.to_str().unwrap(), "--record", "every=10"]).status.success());
+    assert_eq!(std::fs::read(dir.join("samples.csv")).unwrap(), std::fs::read(again.join("samples.csv")).unwrap());
+    // And its metrics are its row's.
+    let row = runs_csv(&out).lines().find(|l| l.starts_with(id)).unwrap().to_string();
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap()).unwrap();
+    let sse = m["metrics"]["steady_state_error"].as_f64().unwrap();
+    assert!(row.contains(&format!(",{sse},")), "{row} lacks {sse}");
+}
+
+#[test]
+fn every_shipped_sweep_runs_cut_down() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(Path::new(ROOT).join("scenarios"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 6, "{files:?}");
+    for f in files {
+        let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
+        let o = sans(&["sweep", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--replicas", "2", "--set", "duration_s=2.0"]);
+        assert!(o.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
+        assert!(runs_csv(&out).lines().count() > 2);
+    }
+}
+
+#[test]
+fn bad_sweeps_are_refused_before_anything_runs() {
+    let dir = temp("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = Path::new(ROOT).join("scenarios").join("max_complex.toml").display().to_string();
+    for (body, want) in [
+        (format!("[sweep]\nbase = [\"{base}\"]\n[sweep.vary]\n\"swarm.avoid_rang_m\" = [1.0]\n"), "no key `swarm.avoid_rang_m`"),
+        (format!("[sweep]\nbase = [\"{base}\"]\n[sweep.vary]\n\"swarm.count\" = [-3]\n"), "at least 1"),
+        (format!("[sweep]\nbase = [\"{base}\"]\nreplcas = 3\n"), "did you mean `replicas`?"),
+        ("[sweep]\nbase = [\"nowhere.toml\"]\n".to_string(), "nowhere.toml does not exist"),
+    ] {
+        std::fs::write(dir.join("s.toml"), &body).unwrap();
+        let out = dir.join("out");
+        let o = sans(&["sweep", dir.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{body}: {err}");
+        assert!(err.contains(want), "{body}: expected `{want}` in {err}");
+        assert!(!out.join("runs.csv").exists());
+    }
+}
