@@ -17,10 +17,10 @@ fn recording(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("off", |b| b.iter(|| black_box(metrics_only(&scenario).expect("the run finishes"))));
     group.bench_function("every_10", |b| {
-        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(10)).expect("the run finishes")))
+        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(10)).expect("the run finishes")));
     });
     group.bench_function("every_1", |b| {
-        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(1)).expect("the run finishes")))
+        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(1)).expect("the run finishes")));
     });
     group.finish();
     let _ = std::fs::remove_dir_all(&dir);

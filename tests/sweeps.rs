@@ -69,7 +69,16 @@ fn the_slurm_script_runs_each_array_task() {
     assert!(small(&whole, &[]).status.success());
     for task in 1..=3 {
         let o = Command::new("bash")
-            .args(["scripts/slurm-sweep.sh", "scenarios/avoid.toml", out.to_str().unwrap(), "3", "--replicas", "3", "--set", "duration_s=3.0"])
+            .args([
+                "scripts/slurm-sweep.sh",
+                "scenarios/avoid.toml",
+                out.to_str().unwrap(),
+                "3",
+                "--replicas",
+                "3",
+                "--set",
+                "duration_s=3.0",
+            ])
             .env("SLURM_ARRAY_TASK_ID", task.to_string())
             .env("SANS_BIN", env!("CARGO_BIN_EXE_sans"))
             .current_dir(ROOT)
@@ -93,7 +102,18 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
     let cut = temp("killed");
     // Start the same sweep with slow runs, kill it part-way, then resume it.
     let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(["sweep", "scenarios/avoid.toml", "--out", cut.to_str().unwrap(), "--replicas", "3", "--set", "duration_s=3.0", "--jobs", "1"])
+        .args([
+            "sweep",
+            "scenarios/avoid.toml",
+            "--out",
+            cut.to_str().unwrap(),
+            "--replicas",
+            "3",
+            "--set",
+            "duration_s=3.0",
+            "--jobs",
+            "1",
+        ])
         .current_dir(ROOT)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -102,7 +122,7 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
     let journal = cut.join("runs.journal.csv");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while std::time::Instant::now() < deadline {
-        let lines = std::fs::read_to_string(&journal).map(|t| t.lines().count()).unwrap_or(0);
+        let lines = std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count());
         if lines >= 5 {
             break;
         }
@@ -133,7 +153,11 @@ fn a_failing_run_is_a_row_and_the_others_are_intact() {
     std::fs::create_dir_all(&dir).unwrap();
     let fields = Path::new(ROOT).join("fields").display().to_string();
     // ln(x - 4) is undefined left of x = 4: robots that start there fail at once.
-    std::fs::write(dir.join("f.toml"), "domain = [-20.0, 20.0, -20.0, 20.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 4)\"\n").unwrap();
+    std::fs::write(
+        dir.join("f.toml"),
+        "domain = [-20.0, 20.0, -20.0, 20.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 4)\"\n",
+    )
+    .unwrap();
     std::fs::write(
         dir.join("base.toml"),
         format!(
@@ -158,7 +182,12 @@ fn a_failing_run_is_a_row_and_the_others_are_intact() {
     assert_eq!(rows.iter().filter(|r| r.contains(",ok,")).count(), 4);
     // The failed run's exact scenario reruns alone with the same failure.
     let id = failed[0].split(',').next().unwrap();
-    let again = sans(&["run", out.join("runs").join(id).join("scenario.toml").to_str().unwrap(), "--out", dir.join("rerun").to_str().unwrap()]);
+    let again = sans(&[
+        "run",
+        out.join("runs").join(id).join("scenario.toml").to_str().unwrap(),
+        "--out",
+        dir.join("rerun").to_str().unwrap(),
+    ]);
     assert_eq!(again.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&again.stderr).contains("non-finite reading"));
 }
@@ -170,11 +199,23 @@ fn a_recorded_run_reruns_bit_for_bit() {
     let id = "max_complex-p0002-r000";
     let dir = out.join("runs").join(id);
     let again = temp("rerun-again");
-    assert!(sans(&["run", dir.join("scenario.toml").to_str().unwrap(), "--out", again.to_str().unwrap(), "--record", "every=10"]).status.success());
+    assert!(
+        sans(&[
+            "run",
+            dir.join("scenario.toml").to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+            "--record",
+            "every=10"
+        ])
+        .status
+        .success()
+    );
     assert_eq!(std::fs::read(dir.join("samples.csv")).unwrap(), std::fs::read(again.join("samples.csv")).unwrap());
     // And its metrics are its row's.
     let row = runs_csv(&out).lines().find(|l| l.starts_with(id)).unwrap().to_string();
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("metrics.json")).unwrap()).unwrap();
     let sse = m["metrics"]["steady_state_error"].as_f64().unwrap();
     assert!(row.contains(&format!(",{sse},")), "{row} lacks {sse}");
 }
@@ -190,7 +231,16 @@ fn every_shipped_sweep_runs_cut_down() {
     assert_eq!(files.len(), 6, "{files:?}");
     for f in files {
         let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
-        let o = sans(&["sweep", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--replicas", "2", "--set", "duration_s=2.0"]);
+        let o = sans(&[
+            "sweep",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--replicas",
+            "2",
+            "--set",
+            "duration_s=2.0",
+        ]);
         assert!(o.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
         assert!(runs_csv(&out).lines().count() > 2);
     }
@@ -202,7 +252,10 @@ fn bad_sweeps_are_refused_before_anything_runs() {
     std::fs::create_dir_all(&dir).unwrap();
     let base = Path::new(ROOT).join("scenarios").join("max_complex.toml").display().to_string();
     for (body, want) in [
-        (format!("[sweep]\nbase = [\"{base}\"]\n[sweep.vary]\n\"swarm.avoid_rang_m\" = [1.0]\n"), "no key `swarm.avoid_rang_m`"),
+        (
+            format!("[sweep]\nbase = [\"{base}\"]\n[sweep.vary]\n\"swarm.avoid_rang_m\" = [1.0]\n"),
+            "no key `swarm.avoid_rang_m`",
+        ),
         (format!("[sweep]\nbase = [\"{base}\"]\n[sweep.vary]\n\"swarm.count\" = [-3]\n"), "at least 1"),
         (format!("[sweep]\nbase = [\"{base}\"]\nreplcas = 3\n"), "did you mean `replicas`?"),
         ("[sweep]\nbase = [\"nowhere.toml\"]\n".to_string(), "nowhere.toml does not exist"),

@@ -30,7 +30,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     shard: Option<(usize, usize)>,
     /// Override a key of every base scenario before the grid applies (repeatable),
-    /// e.g. --set duration_s=5.
+    /// e.g. `--set duration_s=5`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Override the sweep's replicas per point.
@@ -52,7 +52,7 @@ impl Progress for Reporter {
             bar.set_position(done as u64);
             return;
         }
-        let tenth = if total == 0 { 10 } else { done * 10 / total };
+        let tenth = (done * 10).checked_div(total).unwrap_or(10);
         let mut last = self.last_tenth.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         if tenth > *last || done == total {
             *last = tenth;

@@ -3,7 +3,7 @@
 //!
 //! A sweep file ([`SweepSpec`]) names base scenarios, the keys to vary (lists and
 //! ranges form a cartesian grid; `uniform` and `normal` draws vary per run), replicas
-//! and a seed. [`plan`] lays out every run with a seed derived from the sweep seed,
+//! and a seed. [`plan()`] lays out every run with a seed derived from the sweep seed,
 //! the base, the point and the replica alone, so no result depends on thread count,
 //! order, sharding or resumption. [`execute`] runs them across cores, journalling each
 //! finished row so a killed sweep resumes where it stopped; [`output`] writes

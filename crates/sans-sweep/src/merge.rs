@@ -62,10 +62,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, SweepError> {
         for rec in reader.records() {
             let cells: Vec<String> =
                 rec.map_err(|e| SweepError::output(&source, e))?.iter().map(str::to_string).collect();
-            if let Some(old) = rows.insert(cells[0].clone(), cells.clone()) {
-                if old != cells {
-                    return Err(SweepError::Input(format!("run {} differs between shards", cells[0])));
-                }
+            if let Some(old) = rows.insert(cells[0].clone(), cells.clone())
+                && old != cells
+            {
+                return Err(SweepError::Input(format!("run {} differs between shards", cells[0])));
             }
         }
     }

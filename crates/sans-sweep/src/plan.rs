@@ -39,7 +39,7 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// SplitMix64's finaliser: spreads every input bit over the output.
+/// `SplitMix64`'s finaliser: spreads every input bit over the output.
 fn mix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -188,7 +188,7 @@ mod tests {
             (0..10).flat_map(|p| (0..10).map(move |r| derive_seed(2019, "max_complex", p, r))).collect();
         assert_eq!(all.len(), 100);
         assert_ne!(derive_seed(2019, "max_complex", 0, 0), derive_seed(2019, "min_complex", 0, 0));
-        assert!(derive_seed(u64::MAX, "x", usize::MAX, usize::MAX) <= i64::MAX as u64);
+        assert!(i64::try_from(derive_seed(u64::MAX, "x", usize::MAX, usize::MAX)).is_ok());
     }
 
     #[test]

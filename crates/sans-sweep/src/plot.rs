@@ -8,6 +8,9 @@ use sans_metrics::Metrics;
 use crate::SweepError;
 use crate::output::PointSummary;
 
+/// A series: its label and its points `(x, mean, ci low, ci high)`.
+type Series = (String, Vec<(f64, f64, f64, f64)>);
+
 fn color(i: usize) -> RGBColor {
     let c = sans_record::scene::robot_color(i);
     RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
@@ -31,7 +34,7 @@ pub fn plot_metrics(
             continue; // a list-valued key (a centre) has no axis
         }
         for (m, name) in Metrics::NAMES.iter().enumerate() {
-            let mut series: Vec<(String, Vec<(f64, f64, f64, f64)>)> = Vec::new();
+            let mut series: Vec<Series> = Vec::new();
             for (p, x) in points.iter().zip(&xs) {
                 let Some(s) = p.metrics[m] else { continue };
                 let label: Vec<String> =
@@ -58,12 +61,7 @@ pub fn plot_metrics(
     Ok(files)
 }
 
-fn draw(
-    path: &Path,
-    key: &str,
-    metric: &str,
-    series: &mut [(String, Vec<(f64, f64, f64, f64)>)],
-) -> Result<(), String> {
+fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(), String> {
     let all = series.iter().flat_map(|(_, v)| v.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for (x, _, lo, hi) in all {

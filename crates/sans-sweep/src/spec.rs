@@ -1,5 +1,6 @@
 //! Sweep files (`scenarios/*.toml` with a `[sweep]` table, spec/files.md).
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use sans_config::{Source, TableReader};
@@ -173,13 +174,13 @@ impl SweepSpec {
             text.push_str(b.source.text());
         }
         for (k, v) in &self.set {
-            text.push_str(&format!("{k}={v}\n"));
+            let _ = writeln!(text, "{k}={v}");
         }
         for (b, k, v) in &self.base_set {
-            text.push_str(&format!("{b}:{k}={v}\n"));
+            let _ = writeln!(text, "{b}:{k}={v}");
         }
         for (k, v) in &self.cli_set {
-            text.push_str(&format!("cli:{k}={v}\n"));
+            let _ = writeln!(text, "cli:{k}={v}");
         }
         format!("{:016x}", crate::plan::fnv1a(text.as_bytes()))
     }
@@ -243,7 +244,7 @@ fn read_vary(mut v: TableReader<'_>) -> Result<Vary, SweepError> {
                     let (Some(a), Some(b), Some(h)) = (number(from), number(to), number(&step)) else {
                         return Err(v.error(&key, "expected numbers in { from, to, step }").into());
                     };
-                    if !(h > 0.0) || b < a || !a.is_finite() || !b.is_finite() {
+                    if h.is_nan() || h <= 0.0 || b < a || !a.is_finite() || !b.is_finite() {
                         return Err(v
                             .error(
                                 &key,

@@ -24,7 +24,7 @@ pub fn summarize(values: &[f64]) -> Option<Summary> {
     }
     let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1) as f64;
     let std = var.sqrt();
-    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map(|d| d.inverse_cdf(0.975)).unwrap_or(f64::NAN);
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map_or(f64::NAN, |d| d.inverse_cdf(0.975));
     let half = t * std / (n as f64).sqrt();
     Some(Summary { n, mean, std: Some(std), ci95: Some((mean - half, mean + half)) })
 }
