@@ -122,6 +122,12 @@ fn view(scenario: &Scenario, trace: &Trace) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
+/// Robot `i`'s colour as plotters takes it (the same as in recordings).
+pub fn robot_rgb(i: usize) -> RGBColor {
+    let c = robot_color(i);
+    RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
+}
+
 fn heat_color(v: f64, lo: f64, hi: f64) -> RGBColor {
     let t = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
     ViridisRGB.get_color(t as f32)
@@ -228,6 +234,41 @@ impl FieldLayer {
     }
 }
 
+/// Font sizes and margins of a map chart, pixels.
+#[derive(Clone, Copy)]
+struct Sizes {
+    caption: u32,
+    labels: u32,
+    margin: u32,
+    x_area: u32,
+    y_area: u32,
+}
+
+/// A chart of the world in metres, axes labelled, no mesh (the field fills it).
+fn map_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    caption: &str,
+    (xr, yr): ((f64, f64), (f64, f64)),
+    sizes: Sizes,
+) -> Result<Chart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", sizes.caption))
+        .margin(sizes.margin)
+        .x_label_area_size(sizes.x_area)
+        .y_label_area_size(sizes.y_area)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", sizes.labels))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 /// The vertical colour bar beside the trajectories.
 fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) -> Result<(), String> {
     let mut bar = ChartBuilder::on(area)
@@ -263,27 +304,15 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (main, side) = root.split_horizontally(PICTURE_SIZE.0 - 110);
     let (xr, yr) = view(scenario, trace);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(format!("{}: trajectories on {}", scenario.name, scenario.field.name()), ("sans-serif", 24))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| err(&e))?;
+    let caption = format!("{}: trajectories on {}", scenario.name, scenario.field.name());
+    let mut chart =
+        map_chart(&main, &caption, (xr, yr), Sizes { caption: 24, labels: 16, margin: 15, x_area: 45, y_area: 60 })
+            .map_err(|e| err(&e))?;
     let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS);
     layer.draw_background(&mut chart).map_err(|e| err(&e))?;
     let n = trace.robots();
     for i in 0..n {
-        let c = robot_color(i);
-        let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+        let rgb = robot_rgb(i);
         let pts: Vec<(f64, f64)> = trace.positions.iter().map(|ps| (ps[i][0], ps[i][1])).collect();
         chart
             .draw_series(LineSeries::new(pts.clone(), rgb.stroke_width(2)))
@@ -379,8 +408,7 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     }
     for i in 0..trace.robots() {
-        let c = robot_color(i);
-        let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+        let rgb = robot_rgb(i);
         let pts = trace.times.iter().zip(&trace.values).map(|(t, v)| (*t, v[i]));
         chart
             .draw_series(LineSeries::new(pts, rgb.stroke_width(2)))
@@ -424,27 +452,15 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
         let k = pick(f);
         let root = BitMapBackend::with_buffer(&mut rgb, ANIMATION_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(format!("{}   t = {:.2} s", scenario.name, trace.times[k]), ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(50)
-            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| err(&e))?;
+        let caption = format!("{}   t = {:.2} s", scenario.name, trace.times[k]);
+        let mut chart =
+            map_chart(&root, &caption, (xr, yr), Sizes { caption: 20, labels: 13, margin: 10, x_area: 35, y_area: 50 })
+                .map_err(|e| err(&e))?;
         layer.draw_background(&mut chart).map_err(|e| err(&e))?;
         layer.draw_desired(&mut chart, false).map_err(|e| err(&e))?;
         let first = k.saturating_sub(samples / 10);
         for i in 0..n {
-            let c = robot_color(i);
-            let rgb = RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8);
+            let rgb = robot_rgb(i);
             let trail: Vec<(f64, f64)> = trace.positions[first..=k].iter().map(|ps| (ps[i][0], ps[i][1])).collect();
             chart.draw_series(LineSeries::new(trail, rgb.stroke_width(2))).map_err(|e| err(&e))?;
             let p = trace.positions[k][i];

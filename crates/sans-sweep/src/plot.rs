@@ -12,8 +12,7 @@ use crate::output::PointSummary;
 type Series = (String, Vec<(f64, f64, f64, f64)>);
 
 fn color(i: usize) -> RGBColor {
-    let c = sans_record::scene::robot_color(i);
-    RGBColor((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
+    sans_record::plot::robot_rgb(i)
 }
 
 /// `plots/<metric>_vs_<key>.png` for every numeric grid key and every metric with data.
