@@ -1,0 +1,169 @@
+//! Issue 6's workloads: the thesis run (W1), large swarms (W2), the flocking peer
+//! workload (W3), thread scaling, and the bare neighbour loop beside the full step.
+//!
+//! `cargo bench --bench workloads`; figures in BENCHMARKS.md.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rayon::prelude::*;
+use sans::Scenario;
+use sans::behavior::Registry;
+use sans::run::metrics_only;
+
+fn scenario(text: &str) -> Scenario {
+    Scenario::from_text(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/bench.toml")),
+        text,
+        &Registry::builtin(),
+    )
+    .expect("the bench scenario is valid")
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool")
+}
+
+/// W2: `n` point robots uniform in a square sized for ~10 neighbours within 5 m.
+fn w2(n: usize, steps: usize) -> Scenario {
+    let side = (n as f64 * std::f64::consts::PI * 25.0 / 10.0).sqrt();
+    scenario(&format!(
+        "duration_s = {steps}.0\ndt_s = 1.0\n[field]\npath = \"../fields/single_source.toml\"\n[swarm]\ncount = {n}\nspeed_mps = 1.0\ncomm_range_m = 5.0\navoid_range_m = 1.0\n[robot]\nmodel = \"point\"\n[initial]\nkind = \"random\"\nbox = [{lo}, {hi}, {lo}, {hi}]\n[[behavior]]\nkind = \"find_max\"\n[[behavior]]\nkind = \"attract\"\n",
+        lo = -side / 2.0,
+        hi = side / 2.0
+    ))
+}
+
+/// W3: flocking (attract + goto + avoid) at 0.1 robots per square metre, 10 m range.
+fn w3(n: usize, steps: usize) -> Scenario {
+    let side = (n as f64 / 0.1).sqrt();
+    scenario(&format!(
+        "duration_s = {steps}.0\ndt_s = 1.0\n[field]\npath = \"../fields/testbed_sink.toml\"\n[swarm]\ncount = {n}\nspeed_mps = 1.0\ncomm_range_m = 10.0\navoid_range_m = 2.0\n[robot]\nmodel = \"point\"\n[initial]\nkind = \"random\"\nbox = [0.0, {side}, 0.0, {side}]\n[[behavior]]\nkind = \"attract\"\n[[behavior]]\nkind = \"goto\"\ngoal = [{g}, {g}]\n",
+        g = side / 2.0
+    ))
+}
+
+fn w1(c: &mut Criterion) {
+    let s =
+        Scenario::load(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/max_complex.toml").as_ref()).expect("shipped");
+    let mut g = c.benchmark_group("w1_thesis_run");
+    g.sample_size(30);
+    g.bench_function("one_run_1_thread", |b| b.iter(|| pool(1).install(|| black_box(metrics_only(&s).expect("runs")))));
+    // A sweep of 16 runs (different seeds and starts), on 1 and 2 threads.
+    let runs: Vec<Scenario> = (0..16)
+        .map(|k| {
+            let text =
+                s.source.text().replace("rotation_rad = 0.0", &format!("rotation_rad = {}", 0.39 * f64::from(k)));
+            Scenario::from_text(s.source.path(), &text, &Registry::builtin()).expect("valid")
+        })
+        .collect();
+    g.throughput(Throughput::Elements(runs.len() as u64));
+    for threads in [1, 2] {
+        let p = pool(threads);
+        g.bench_with_input(BenchmarkId::new("sweep_16_runs", threads), &threads, |b, _| {
+            b.iter(|| {
+                p.install(|| {
+                    runs.par_iter().with_max_len(1).map(|r| metrics_only(r).expect("runs").path_length_m).sum::<f64>()
+                })
+            });
+        });
+    }
+    g.finish();
+}
+
+fn w2_scaling(c: &mut Criterion) {
+    let mut g = c.benchmark_group("w2_large_swarms");
+    g.sample_size(10);
+    for (n, steps) in [(1_000, 100), (10_000, 100), (100_000, 10)] {
+        let s = w2(n, steps);
+        g.throughput(Throughput::Elements((n * steps) as u64));
+        let p = pool(1);
+        g.bench_with_input(BenchmarkId::new("robot_steps_1_thread", n), &n, |b, _| {
+            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))))
+        });
+        if n == 100_000 {
+            let p2 = pool(2);
+            g.bench_with_input(BenchmarkId::new("robot_steps_2_threads", n), &n, |b, _| {
+                b.iter(|| p2.install(|| black_box(metrics_only(&s).expect("runs"))))
+            });
+        }
+    }
+    g.finish();
+}
+
+fn w3_flocking(c: &mut Criterion) {
+    let mut g = c.benchmark_group("w3_flocking");
+    g.sample_size(10);
+    for (n, steps) in [(1_000, 200), (128_000, 5)] {
+        let s = w3(n, steps);
+        g.throughput(Throughput::Elements((n * steps) as u64));
+        let p = pool(1);
+        g.bench_with_input(BenchmarkId::new("agent_steps_1_thread", n), &n, |b, _| {
+            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))))
+        });
+    }
+    g.finish();
+}
+
+/// The bare neighbour loop (every pair within range of every robot, summed) on the
+/// positions W2 starts from, beside one full step's worth of the same run.
+fn neighbour_loop(c: &mut Criterion) {
+    let n = 10_000;
+    let s = w2(n, 1);
+    let (positions, _) = s.initial.place(n, s.seed, s.field.domain());
+    let mut g = c.benchmark_group("w2_10000_step_vs_neighbour_loop");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(n as u64));
+    let cell = 5.0;
+    g.bench_function("bare_neighbour_sums", |b| {
+        b.iter(|| {
+            // Counting-sort binning and the 3 by 3 cell scan, sums only.
+            let (x0, y0) = positions.iter().fold((f64::INFINITY, f64::INFINITY), |a, p| (a.0.min(p[0]), a.1.min(p[1])));
+            let nx = 1 + positions.iter().map(|p| ((p[0] - x0) / cell) as usize).max().unwrap_or(0);
+            let ny = 1 + positions.iter().map(|p| ((p[1] - y0) / cell) as usize).max().unwrap_or(0);
+            let cell_of: Vec<usize> =
+                positions.iter().map(|p| ((p[1] - y0) / cell) as usize * nx + ((p[0] - x0) / cell) as usize).collect();
+            let mut start = vec![0usize; nx * ny + 1];
+            for &c in &cell_of {
+                start[c + 1] += 1;
+            }
+            for k in 0..nx * ny {
+                start[k + 1] += start[k];
+            }
+            let mut fill = start.clone();
+            let mut order = vec![0usize; n];
+            for (i, &c) in cell_of.iter().enumerate() {
+                order[fill[c]] = i;
+                fill[c] += 1;
+            }
+            let mut total = [0.0f64; 2];
+            for i in 0..n {
+                let (cx, cy) = (cell_of[i] % nx, cell_of[i] / nx);
+                for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+                    for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
+                        let c = yy * nx + xx;
+                        for &j in &order[start[c]..start[c + 1]] {
+                            let dx = positions[j][0] - positions[i][0];
+                            let dy = positions[j][1] - positions[i][1];
+                            let d = (dx * dx + dy * dy).sqrt();
+                            if j != i && d < 5.0 {
+                                total[0] += dx / d;
+                                total[1] += dy / d;
+                            }
+                        }
+                    }
+                }
+            }
+            black_box(total)
+        });
+    });
+    let one_step = w2(n, 1);
+    g.bench_function("full_step_with_metrics", |b| {
+        b.iter(|| pool(1).install(|| black_box(metrics_only(&one_step).expect("runs"))))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, w1, w2_scaling, w3_flocking, neighbour_loop);
+criterion_main!(benches);
