@@ -80,12 +80,12 @@ fn w2_scaling(c: &mut Criterion) {
         g.throughput(Throughput::Elements((n * steps) as u64));
         let p = pool(1);
         g.bench_with_input(BenchmarkId::new("robot_steps_1_thread", n), &n, |b, _| {
-            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))))
+            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))));
         });
         if n == 100_000 {
             let p2 = pool(2);
             g.bench_with_input(BenchmarkId::new("robot_steps_2_threads", n), &n, |b, _| {
-                b.iter(|| p2.install(|| black_box(metrics_only(&s).expect("runs"))))
+                b.iter(|| p2.install(|| black_box(metrics_only(&s).expect("runs"))));
             });
         }
     }
@@ -100,7 +100,7 @@ fn w3_flocking(c: &mut Criterion) {
         g.throughput(Throughput::Elements((n * steps) as u64));
         let p = pool(1);
         g.bench_with_input(BenchmarkId::new("agent_steps_1_thread", n), &n, |b, _| {
-            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))))
+            b.iter(|| p.install(|| black_box(metrics_only(&s).expect("runs"))));
         });
     }
     g.finish();
@@ -160,7 +160,7 @@ fn neighbour_loop(c: &mut Criterion) {
     });
     let one_step = w2(n, 1);
     g.bench_function("full_step_with_metrics", |b| {
-        b.iter(|| pool(1).install(|| black_box(metrics_only(&one_step).expect("runs"))))
+        b.iter(|| pool(1).install(|| black_box(metrics_only(&one_step).expect("runs"))));
     });
     g.finish();
 }
