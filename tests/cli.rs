@@ -218,6 +218,16 @@ fn validate_and_field_info_report_what_they_read() {
 }
 
 #[test]
+fn a_sweep_file_given_to_run_says_what_it_is() {
+    for cmd in ["run", "validate"] {
+        let o = sans(&[cmd, "scenarios/avoid.toml"]);
+        assert_eq!(o.status.code(), Some(2));
+        let (_, stderr) = text(&o);
+        assert!(stderr.contains("this is a sweep file") && stderr.contains("sans sweep"), "{stderr}");
+    }
+}
+
+#[test]
 fn every_command_has_help() {
     for args in [&["--help"][..], &["run", "--help"], &["validate", "--help"], &["field", "info", "--help"]] {
         let o = sans(args);

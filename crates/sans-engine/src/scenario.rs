@@ -166,6 +166,9 @@ fn parse(
     fields: &FieldCache,
 ) -> Result<Scenario, ScenarioError> {
     let mut r = source.reader(table);
+    if table.contains_key("sweep") {
+        return Err(r.error("sweep", "this is a sweep file (it has a [sweep] table): run it with `sans sweep`").into());
+    }
     let name = r.string("name")?.unwrap_or("scenario").to_string();
     let duration_s = r.positive("duration_s", None)?;
     let dt_s = r.positive("dt_s", Some(0.01))?;
