@@ -58,9 +58,8 @@ impl Progress for () {
     fn update(&self, _: usize, _: usize) {}
 }
 
-/// The runs this sweep (or shard) owns.
-pub fn owned_runs(spec: &SweepSpec, shard: Option<(usize, usize)>) -> Vec<RunPlan> {
-    let all = plan(spec);
+/// The runs this sweep (or shard) owns, out of the whole plan.
+pub fn owned_runs(all: Vec<RunPlan>, shard: Option<(usize, usize)>) -> Vec<RunPlan> {
     match shard {
         Some((k, n)) => all.into_iter().filter(|r| r.index % n == k - 1).collect(),
         None => all,
@@ -85,17 +84,18 @@ fn read_journal(path: &Path, columns: usize) -> BTreeMap<String, Vec<String>> {
     rows
 }
 
-fn manifest(spec: &SweepSpec, shard: Option<(usize, usize)>, runs: usize) -> String {
-    let keys: Vec<String> = spec.grid.iter().map(|(k, _)| format!("{k:?}")).collect();
-    format!(
-        "{{\"name\": {:?}, \"sweep\": {:?}, \"fingerprint\": {:?}, \"runs\": {runs}, \"total_runs\": {}, \"shard\": {}, \"grid_keys\": [{}]}}\n",
-        spec.name,
-        spec.source.path().display().to_string(),
-        spec.fingerprint(),
-        plan(spec).len(),
-        shard.map_or("null".to_string(), |(k, n)| format!("\"{k}/{n}\"")),
-        keys.join(", "),
-    )
+/// The manifest, as JSON: which sweep (its fingerprint), which shard, how many runs.
+fn manifest(spec: &SweepSpec, shard: Option<(usize, usize)>, runs: usize, total_runs: usize) -> String {
+    let value = serde_json::json!({
+        "name": spec.name,
+        "sweep": spec.source.path().display().to_string(),
+        "fingerprint": spec.fingerprint(),
+        "runs": runs,
+        "total_runs": total_runs,
+        "shard": shard.map(|(k, n)| format!("{k}/{n}")),
+        "grid_keys": spec.grid.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>(),
+    });
+    format!("{value}\n")
 }
 
 /// Whether a run keeps a recording under the policy.
@@ -151,7 +151,9 @@ pub fn run_sweep(
     options: &SweepOptions,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome, SweepError> {
-    let runs = owned_runs(spec, options.shard);
+    let all = plan(spec);
+    let total_runs = all.len();
+    let runs = owned_runs(all, options.shard);
     let fields = FieldCache::default();
     // Every run's scenario is checked before anything runs: bad input runs nothing.
     for run in &runs {
@@ -159,7 +161,7 @@ pub fn run_sweep(
     }
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
-    let manifest_text = manifest(spec, options.shard, runs.len());
+    let manifest_text = manifest(spec, options.shard, runs.len(), total_runs);
     let manifest_path = out.join(MANIFEST);
     if options.resume && manifest_path.exists() {
         let old = std::fs::read_to_string(&manifest_path).map_err(|e| SweepError::output(&manifest_path, e))?;

@@ -6,13 +6,6 @@ use std::path::{Path, PathBuf};
 use crate::SweepError;
 use crate::execute::{JOURNAL, MANIFEST, finish_outputs};
 
-fn field<'a>(manifest: &'a str, name: &str) -> Option<&'a str> {
-    let start = manifest.find(&format!("\"{name}\": "))? + name.len() + 4;
-    let rest = &manifest[start..];
-    let end = rest.find([',', '}']).unwrap_or(rest.len());
-    Some(rest[..end].trim())
-}
-
 /// Merges shard folders into `out`; every shard must come from the same sweep, and
 /// together they must hold every run exactly once.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, SweepError> {
@@ -25,7 +18,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, SweepError> {
         let mpath = d.join(MANIFEST);
         let m = std::fs::read_to_string(&mpath)
             .map_err(|e| SweepError::Input(format!("{}: not a sweep folder ({e})", d.display())))?;
-        let fp = field(&m, "fingerprint").unwrap_or_default().to_string();
+        let m: serde_json::Value = serde_json::from_str(&m)
+            .map_err(|e| SweepError::Input(format!("{}: not a sweep manifest ({e})", mpath.display())))?;
+        let fp = m["fingerprint"].as_str().unwrap_or_default().to_string();
         match &fingerprint {
             None => fingerprint = Some(fp),
             Some(f) if *f != fp => {
@@ -37,9 +32,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, SweepError> {
             }
             Some(_) => {}
         }
-        total = field(&m, "total_runs").and_then(|t| t.parse().ok()).unwrap_or(0);
-        let keys = m.split("\"grid_keys\": [").nth(1).unwrap_or("]");
-        grid_keys = keys[..keys.find(']').unwrap_or(0)].split(',').filter(|s| !s.trim().is_empty()).count();
+        total = m["total_runs"].as_u64().unwrap_or(0) as usize;
+        grid_keys = m["grid_keys"].as_array().map_or(0, Vec::len);
         let runs = d.join("runs.csv");
         let source = if runs.exists() { runs } else { d.join(JOURNAL) };
         let mut reader = csv::ReaderBuilder::new()
