@@ -129,6 +129,14 @@ impl Scenario {
         toml::to_string(&table).unwrap_or_default()
     }
 
+    /// The contour the first `contour` behaviour seeks: `(value, buffer)`.
+    pub fn contour_goal(&self) -> Option<(f64, f64)> {
+        self.goals().find_map(|g| match g {
+            Goal::Contour { value, buffer } => Some((value, buffer)),
+            _ => None,
+        })
+    }
+
     /// The goals of the behaviours, in scenario order.
     pub fn goals(&self) -> impl Iterator<Item = Goal> + '_ {
         self.behaviors.iter().map(|b| b.behavior.goal())

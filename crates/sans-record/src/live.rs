@@ -125,7 +125,7 @@ impl<'s> LiveServer<'s> {
     fn publish_static(&self, time_ns: u64) {
         self.log.log_with_time(&scene::scenario_log(self.scenario), time_ns);
         self.field.log_with_time(&scene::field_grid(&self.scenario.field), time_ns);
-        if let Some(level) = scene::desired_contour(self.scenario) {
+        if let Some((level, _)) = self.scenario.contour_goal() {
             let lines = self.scenario.field.contours(level);
             self.contour.log_with_time(&scene::contour_scene(&lines, self.scenario.field.domain().width()), time_ns);
         }

@@ -64,7 +64,7 @@ impl<'s> McapRecorder<'s> {
             let metrics_schema = w.add_schema("sans.Metrics", "jsonschema", scene::METRICS_SCHEMA.as_bytes())?;
             let scenario_ch = w.add_channel(log_schema, "/scenario", "protobuf", &none)?;
             let field_ch = w.add_channel(grid_schema, "/field", "protobuf", &none)?;
-            let contour = scene::desired_contour(scenario);
+            let contour = scenario.contour_goal().map(|(value, _)| value);
             let contour_ch = match contour {
                 Some(_) => Some(w.add_channel(scene_schema, "/contour", "protobuf", &none)?),
                 None => None,

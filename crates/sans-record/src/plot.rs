@@ -148,13 +148,6 @@ fn sample_field(scenario: &Scenario, xr: (f64, f64), yr: (f64, f64), cells: usiz
     (values, lo, hi)
 }
 
-fn desired_contour(scenario: &Scenario) -> Option<(f64, f64)> {
-    scenario.goals().find_map(|g| match g {
-        Goal::Contour { value, buffer } => Some((value, buffer)),
-        _ => None,
-    })
-}
-
 type Chart<'a, 'b> = ChartContext<
     'a,
     BitMapBackend<'b>,
@@ -194,7 +187,8 @@ impl FieldLayer {
                 scenario.field.contours_on_grid(level, 121).components.iter().map(polyline).collect::<Vec<_>>()
             })
             .collect();
-        let desired = desired_contour(scenario)
+        let desired = scenario
+            .contour_goal()
             .map(|(value, _)| (value, scenario.field.contours(value).components.iter().map(polyline).collect()));
         Self { xr, yr, cells, values, lo, hi, lines, desired }
     }
@@ -364,7 +358,7 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
         Goal::Minimum => Some(("global minimum", scenario.field.global_min().value)),
         _ => None,
     });
-    let contour = desired_contour(scenario);
+    let contour = scenario.contour_goal();
     for v in extremum.map(|e| e.1).into_iter().chain(contour.into_iter().flat_map(|(c, b)| [c - b, c + b])) {
         lo = lo.min(v);
         hi = hi.max(v);

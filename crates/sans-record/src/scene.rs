@@ -282,11 +282,3 @@ pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotStat
 /// The JSON schema of the `/metrics` message.
 pub const METRICS_SCHEMA: &str =
     r#"{"type":"object","title":"sans.Metrics","description":"every metric by name, null where undefined"}"#;
-
-/// Whether the scenario seeks a contour, and which.
-pub fn desired_contour(scenario: &Scenario) -> Option<f64> {
-    scenario.goals().find_map(|g| match g {
-        sans_behavior::Goal::Contour { value, .. } => Some(value),
-        _ => None,
-    })
-}
