@@ -60,13 +60,15 @@ impl std::str::FromStr for Record {
     }
 }
 
-fn partial(path: &Path) -> PathBuf {
+/// The name a file is written under until it is complete: `<name>.partial`.
+pub fn partial(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(".partial");
     path.with_file_name(name)
 }
 
-fn publish(path: &Path) -> Result<PathBuf, RecordError> {
+/// Renames a completed `<name>.partial` to `<name>`.
+pub fn publish(path: &Path) -> Result<PathBuf, RecordError> {
     std::fs::rename(partial(path), path)
         .map_err(|e| RecordError { path: path.to_path_buf(), message: e.to_string() })?;
     Ok(path.to_path_buf())

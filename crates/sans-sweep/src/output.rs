@@ -70,10 +70,12 @@ pub fn line(cells: &[String]) -> Vec<u8> {
     w.into_inner().unwrap_or_default()
 }
 
+/// Writes under the `.partial` name, then renames: a crash never leaves a file that
+/// looks complete (the same convention as a run's files).
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let tmp = path.with_extension("csv.partial");
+    let tmp = sans_record::run::partial(path);
     std::fs::write(&tmp, bytes).map_err(|e| SweepError::output(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| SweepError::output(path, e))
+    sans_record::run::publish(path).map(drop).map_err(|e| SweepError::output(path, e.message))
 }
 
 /// Writes runs.csv: the header, then the rows sorted by run id.
