@@ -237,15 +237,22 @@ impl Accumulator {
 
     fn observe_pairs(&mut self, s: &Sample<'_>) {
         let n = s.positions.len();
+        // Pairs within the communication range come from the neighbour lists (one pass:
+        // the least distance, and collisions when 2 r is inside that range).
+        let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
         let mut least: Option<f64> = None;
         for i in 0..n {
             for nb in s.view.neighbors_of(i) {
                 if (nb.index as usize) > i {
                     least = Some(least.map_or(nb.distance_m, |l: f64| l.min(nb.distance_m)));
+                    if collisions_from_lists && nb.distance_m < self.collision_distance_m {
+                        self.collided.insert((i as u32, nb.index));
+                    }
                 }
             }
         }
-        let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
+        // Farther pairs only matter when no pair is in range, or when collisions reach
+        // beyond it: then every pair, for swarms small enough.
         if (least.is_none() || !collisions_from_lists) && n <= ALL_PAIRS_MAX_ROBOTS {
             for i in 0..n {
                 for j in i + 1..n {
@@ -255,15 +262,6 @@ impl Accumulator {
                         if d < self.collision_distance_m {
                             self.collided.insert((i as u32, j as u32));
                         }
-                    }
-                }
-            }
-        }
-        if collisions_from_lists {
-            for i in 0..n {
-                for nb in s.view.neighbors_of(i) {
-                    if (nb.index as usize) > i && nb.distance_m < self.collision_distance_m {
-                        self.collided.insert((i as u32, nb.index));
                     }
                 }
             }
