@@ -96,7 +96,8 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         bar
     });
     let reporter = Reporter { bar, start: Instant::now(), last_tenth: Mutex::new(0) };
-    let options = SweepOptions { out: out.clone(), jobs: args.jobs, resume: args.resume, shard: args.shard };
+    let options =
+        SweepOptions { out: out.clone(), jobs: args.jobs, resume: args.resume, shard: args.shard, stop: None };
     let outcome = run_sweep(&spec, &Registry::builtin(), &options, &reporter).map_err(input)?;
     if let Some(bar) = &reporter.bar {
         bar.finish_and_clear();

@@ -127,7 +127,19 @@ pub fn run_to_dir_observed(
 
 /// Runs the scenario keeping nothing but its metrics.
 pub fn metrics_only(scenario: &Scenario) -> Result<Metrics, EngineError> {
+    metrics_until(scenario, None)
+}
+
+/// Like [`metrics_only`], stopping with [`EngineError::Interrupted`] once `stop` is set.
+pub fn metrics_until(
+    scenario: &Scenario,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Metrics, EngineError> {
     let mut metrics = Accumulator::new(scenario);
-    Simulation::new(scenario).run(&mut metrics)?;
+    let mut sim = Simulation::new(scenario);
+    if let Some(flag) = stop {
+        sim = sim.with_stop_flag(flag);
+    }
+    sim.run(&mut metrics)?;
     Ok(metrics.finish())
 }

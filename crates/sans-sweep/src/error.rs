@@ -11,6 +11,15 @@ pub enum SweepError {
     /// A sweep file problem with its location.
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// The sweep was asked to stop (Ctrl-C); the finished rows are in the journal,
+    /// so `--resume` carries on from them.
+    #[error("interrupted after {done} of {runs} runs")]
+    Interrupted {
+        /// Runs finished (journalled).
+        done: usize,
+        /// Runs in the sweep (or shard).
+        runs: usize,
+    },
     /// An output folder or file could not be written.
     #[error("{}: {message}", path.display())]
     Output {

@@ -3,14 +3,15 @@
 use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 use sans_behavior::Registry;
 use sans_engine::FieldCache;
+use sans_engine::{EngineError, Scenario};
 use sans_metrics::Metrics;
-use sans_record::run::{Record, metrics_only, run_to_dir};
+use sans_record::run::{Record, metrics_until, run_to_dir};
 
 use crate::output::{self, header, row};
 use crate::plan::{RunPlan, plan, scenario_of};
@@ -33,6 +34,10 @@ pub struct SweepOptions {
     pub resume: bool,
     /// Run only shard `K` of `N` (1-based): the runs whose plan index is `K - 1` mod `N`.
     pub shard: Option<(usize, usize)>,
+    /// Once set (by a Ctrl-C handler), runs not yet started are skipped, runs under way
+    /// stop at their next step, and the sweep ends with [`SweepError::Interrupted`];
+    /// the journal keeps every finished row.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 /// How a sweep ended.
@@ -108,22 +113,43 @@ fn recorded(policy: RecordPolicy, run: &RunPlan, failed: bool) -> bool {
     }
 }
 
-/// One run, with every failure (input error, non-finite state, panic) turned into a message.
+/// A run that keeps only its metrics, its failure as the message a runs.csv row gives
+/// (`Ok(None)` when `stop` ended it early: no row).
+pub fn run_metrics(scenario: &Scenario, stop: Option<&AtomicBool>) -> Result<Option<Metrics>, String> {
+    match metrics_until(scenario, stop) {
+        Ok(m) => Ok(Some(m)),
+        Err(EngineError::Interrupted { .. }) => Ok(None),
+        Err(e) => Err(format!("run failed: {e}")),
+    }
+}
+
+/// Turns a panic's payload into a row's message.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    let what =
+        payload.downcast_ref::<String>().cloned().or_else(|| payload.downcast_ref::<&str>().map(|s| (*s).to_string()));
+    format!("panic: {}", what.unwrap_or_else(|| "unknown".to_string()))
+}
+
+/// One run, with every failure (input error, non-finite state, panic) turned into a
+/// message; `Ok(None)` when `stop` ended it early.
 fn run_one(
     spec: &SweepSpec,
     run: &RunPlan,
     registry: &Registry,
     fields: &FieldCache,
     out: &Path,
-) -> Result<Metrics, String> {
-    let go = || -> Result<Metrics, String> {
+    stop: Option<&AtomicBool>,
+) -> Result<Option<Metrics>, String> {
+    let go = || -> Result<Option<Metrics>, String> {
         let scenario = scenario_of(spec, run, registry, fields).map_err(|e| e.to_string())?;
         let dir = out.join("runs").join(&run.id);
         let result = if recorded(spec.record, run, false) {
             std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-            run_to_dir(&scenario, &dir, Record::Every(spec.record_every)).map(|o| o.metrics).map_err(|e| e.to_string())
+            run_to_dir(&scenario, &dir, Record::Every(spec.record_every))
+                .map(|o| Some(o.metrics))
+                .map_err(|e| e.to_string())
         } else {
-            metrics_only(&scenario).map_err(|e| format!("run failed: {e}"))
+            run_metrics(&scenario, stop)
         };
         if result.is_err() && recorded(spec.record, run, true) {
             // The exact scenario of a failed run, to rerun it alone.
@@ -134,13 +160,7 @@ fn run_one(
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
         Ok(r) => r,
-        Err(payload) => {
-            let what = payload
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| payload.downcast_ref::<&str>().map(|s| (*s).to_string()));
-            Err(format!("panic: {}", what.unwrap_or_else(|| "unknown".to_string())))
-        }
+        Err(payload) => Err(panic_message(payload.as_ref())),
     }
 }
 
@@ -195,7 +215,15 @@ pub fn run_sweep(
     progress.update(done.len(), runs.len());
     let work = || {
         todo.par_iter().with_max_len(1).for_each(|run| {
-            let result = run_one(spec, run, registry, &fields, out);
+            let stop = options.stop.as_deref();
+            if stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                return;
+            }
+            let result = match run_one(spec, run, registry, &fields, out, stop) {
+                Ok(None) => return,
+                Ok(Some(m)) => Ok(m),
+                Err(e) => Err(e),
+            };
             let bytes = output::line(&row(spec, run, &result));
             let mut file = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             // One write per whole line, flushed, so a kill never leaves half a row that
@@ -220,6 +248,9 @@ pub fn run_sweep(
         return Err(e);
     }
     let mut rows: Vec<Vec<String>> = read_journal(&journal_path, header.len()).into_values().collect();
+    if options.stop.as_deref().is_some_and(|f| f.load(Ordering::Relaxed)) && rows.len() < runs.len() {
+        return Err(SweepError::Interrupted { done: rows.len(), runs: runs.len() });
+    }
     let failed = rows.iter().filter(|r| r[header.len() - Metrics::NAMES.len() - 2] == "failed").count();
     let files = finish_outputs(out, &header, spec.grid.len(), &mut rows)?;
     Ok(SweepOutcome { runs: runs.len(), ran: todo.len(), failed, files })

@@ -37,10 +37,24 @@ pub fn header(spec: &SweepSpec) -> Vec<String> {
 
 /// One run's row; `metrics` is `Err(message)` for a failed run.
 pub fn row(spec: &SweepSpec, run: &RunPlan, result: &Result<Metrics, String>) -> Vec<String> {
+    let mut r = row_head(spec, run);
+    r.extend(result_cells(result));
+    r
+}
+
+/// The cells of a row that the plan alone decides: `run_id`, `base`, the varied keys'
+/// values, `replica`, `seed`.
+pub fn row_head(spec: &SweepSpec, run: &RunPlan) -> Vec<String> {
     let mut r = vec![run.id.clone(), spec.bases[run.base].name.clone()];
     r.extend(run.grid.iter().chain(&run.draws).map(cell));
     r.push(run.replica.to_string());
     r.push(run.seed.to_string());
+    r
+}
+
+/// The cells of a row that the run decides: `status`, `error`, then every metric.
+pub fn result_cells(result: &Result<Metrics, String>) -> Vec<String> {
+    let mut r = Vec::with_capacity(Metrics::NAMES.len() + 2);
     match result {
         Ok(m) => {
             r.push("ok".to_string());
@@ -49,7 +63,6 @@ pub fn row(spec: &SweepSpec, run: &RunPlan, result: &Result<Metrics, String>) ->
                 r.push(match v {
                     None => String::new(),
                     Some(x) if BOOLEAN_METRICS.contains(name) => format!("{}", x > 0.5),
-                    Some(x) if *name == "collisions" => format!("{x}"),
                     Some(x) => format!("{x}"),
                 });
             }

@@ -1,0 +1,140 @@
+"""The pictures of ``sans plot`` drawn with matplotlib: trajectories over the field,
+readings over time, and an animation."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from ._api import Run
+
+#: Frames the animation keeps at most (samples are thinned evenly to fit).
+MAX_FRAMES = 120
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        if os.environ.get("MPLBACKEND") is None and not os.environ.get("DISPLAY"):
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError('Run.plot needs matplotlib: pip install "./py[plot]" (or pip install matplotlib)') from e
+    return plt
+
+
+def _robot_colors(n: int) -> list[Any]:
+    plt = _pyplot()
+    cmap = plt.get_cmap("tab10")
+    return [cmap(i % 10) for i in range(n)]
+
+
+def draw_field(ax: Axes, run: Run, levels: int = 30) -> None:
+    """The field as filled contours, with the sought contour or extremum marked."""
+    f = run.scenario.field
+    X, Y, Z = f.grid(200, 200)
+    filled = ax.contourf(X, Y, Z, levels=levels, cmap="viridis", alpha=0.85)
+    ax.figure.colorbar(filled, ax=ax, label="F(x, y)")
+    goal = run.scenario.contour_goal
+    kinds = run.scenario.behaviors
+    if goal is not None:
+        value, buffer = goal
+        ax.contour(X, Y, Z, levels=[value], colors="white", linewidths=1.5)
+        ax.contour(X, Y, Z, levels=[value - buffer, value + buffer], colors="white", linewidths=0.6, linestyles="--")
+    elif "find_max" in kinds:
+        x, y, _ = f.global_max
+        ax.plot([x], [y], marker="*", color="white", markersize=14, markeredgecolor="black", label="global maximum")
+    elif "find_min" in kinds:
+        x, y, _ = f.global_min
+        ax.plot([x], [y], marker="*", color="white", markersize=14, markeredgecolor="black", label="global minimum")
+    xmin, xmax, ymin, ymax = f.domain
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def trajectories(run: Run) -> Any:
+    """Every robot's path over the field, start as a circle and end as a cross."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 7))
+    draw_field(ax, run)
+    for i, c in enumerate(_robot_colors(run.positions.shape[1])):
+        p = run.positions[:, i, :]
+        ax.plot(p[:, 0], p[:, 1], color=c, linewidth=1.2)
+        ax.plot(p[0, 0], p[0, 1], "o", color=c, markeredgecolor="black")
+        ax.plot(p[-1, 0], p[-1, 1], "X", color=c, markeredgecolor="black", markersize=9)
+    ax.set_title(f"{run.scenario.name}: trajectories ({run.positions.shape[1]} robots, {run.t[-1]:g} s)")
+    fig.tight_layout()
+    return fig
+
+
+def values(run: Run) -> Any:
+    """Each robot's reading and the swarm's mean over time, with the target value."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for i, c in enumerate(_robot_colors(run.values.shape[1])):
+        ax.plot(run.t, run.values[:, i], color=c, linewidth=0.8, alpha=0.7)
+    ax.plot(run.t, run.values.mean(axis=1), color="black", linewidth=2.0, label="mean")
+    goal = run.scenario.contour_goal
+    kinds = run.scenario.behaviors
+    if goal is not None:
+        value, buffer = goal
+        ax.axhspan(value - buffer, value + buffer, color="grey", alpha=0.2, label="buffer")
+        ax.axhline(value, color="grey", linestyle="--", label="contour")
+    elif "find_max" in kinds:
+        ax.axhline(run.scenario.field.global_max[2], color="grey", linestyle="--", label="global maximum")
+    elif "find_min" in kinds:
+        ax.axhline(run.scenario.field.global_min[2], color="grey", linestyle="--", label="global minimum")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("F at the robot")
+    ax.set_title(f"{run.scenario.name}: readings")
+    ax.legend(loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def animation(run: Run) -> Any:
+    """The swarm moving over the field (thinned to at most ``MAX_FRAMES`` frames)."""
+    plt = _pyplot()
+    from matplotlib.animation import FuncAnimation
+
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    draw_field(ax, run)
+    frames = np.unique(np.linspace(0, len(run.t) - 1, min(MAX_FRAMES, len(run.t))).astype(int))
+    dots = ax.scatter(run.positions[0, :, 0], run.positions[0, :, 1], c=_robot_colors(run.positions.shape[1]),
+                      edgecolors="black", zorder=3)
+    title = ax.set_title("")
+
+    def update(k: int) -> tuple[Any, ...]:
+        dots.set_offsets(run.positions[k])
+        title.set_text(f"{run.scenario.name}: t = {run.t[k]:.2f} s")
+        return dots, title
+
+    anim = FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
+    return anim
+
+
+def plot_run(run: Run, out: str | os.PathLike[str] | None = None, *, animate: bool = True) -> dict[str, Any]:
+    """``Run.plot``: the figures, saved under ``out`` when given."""
+    figures: dict[str, Any] = {"trajectories": trajectories(run), "values": values(run)}
+    if animate:
+        figures["animation"] = animation(run)
+    if out is not None:
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        figures["trajectories"].savefig(folder / "trajectories.png", dpi=100)
+        figures["values"].savefig(folder / "values.png", dpi=100)
+        if animate:
+            from matplotlib.animation import PillowWriter
+
+            figures["animation"].save(folder / "run.gif", writer=PillowWriter(fps=20))
+    return figures

@@ -1,0 +1,150 @@
+//! Runs from Python: every sample as numpy arrays, or an MCAP recording.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use numpy::IntoPyArray;
+use numpy::ndarray::{Array1, Array2, Array3};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sans_engine::{EngineError, Observer, Sample, Scenario, Simulation};
+use sans_metrics::{Accumulator, Metrics};
+use sans_record::McapRecorder;
+
+use crate::behavior::panic_error;
+use crate::errors::{self, RunError};
+use crate::interrupt::interruptible;
+use crate::scenario::PyScenario;
+
+/// Every kept sample, flattened sample-major.
+#[derive(Default)]
+struct Trace {
+    every: usize,
+    robots: usize,
+    t: Vec<f64>,
+    positions: Vec<f64>,
+    headings: Vec<f64>,
+    values: Vec<f64>,
+    bearings: Vec<f64>,
+}
+
+impl Observer for Trace {
+    fn observe(&mut self, s: &Sample<'_>) {
+        // The samples `--record every=K` keeps.
+        if !s.k.is_multiple_of(self.every) {
+            return;
+        }
+        self.t.push(s.time_s);
+        self.positions.extend(s.positions.iter().flatten());
+        self.headings.extend_from_slice(s.headings);
+        self.values.extend_from_slice(s.values);
+        self.bearings.extend_from_slice(s.bearings);
+    }
+}
+
+/// A run's outcome on the worker thread: the engine's error, or a caught panic.
+type Outcome<T> = Result<Result<T, EngineError>, Box<dyn std::any::Any + Send>>;
+
+/// Runs `go` on a worker thread, stopping on Ctrl-C; errors become Python's.
+fn guarded<T: Send + 'static>(
+    py: Python<'_>,
+    go: impl FnOnce(&AtomicBool) -> Result<T, EngineError> + Send + 'static,
+) -> PyResult<T> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    let outcome: Outcome<T> =
+        interruptible(py, &stop, move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| go(&flag))))?;
+    match outcome {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(errors::engine(&e)),
+        Err(payload) => Err(panic_error(py, payload.as_ref())),
+    }
+}
+
+/// The metrics as a dict: floats, bools, an int for `collisions`, `None` where undefined.
+pub fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("rise_time_s", m.rise_time_s)?;
+    d.set_item("steady_state_error", m.steady_state_error)?;
+    d.set_item("time_to_contour_s", m.time_to_contour_s)?;
+    d.set_item("percent_time_in_buffer", m.percent_time_in_buffer)?;
+    d.set_item("distance_along_contour", m.distance_along_contour)?;
+    d.set_item("success", m.success)?;
+    d.set_item("min_pairwise_distance_m", m.min_pairwise_distance_m)?;
+    d.set_item("collisions", m.collisions)?;
+    d.set_item("connected_at_end", m.connected_at_end)?;
+    d.set_item("path_length_m", m.path_length_m)?;
+    d.set_item("gradient_alignment_error_rad", m.gradient_alignment_error_rad)?;
+    debug_assert_eq!(d.len(), Metrics::NAMES.len());
+    Ok(d)
+}
+
+fn simulation<'s>(scenario: &'s Scenario, stop: &'s AtomicBool) -> Simulation<'s> {
+    Simulation::new(scenario).with_stop_flag(stop)
+}
+
+/// Runs a scenario keeping every `every`-th sample: a dict of numpy arrays `t` [S],
+/// `positions` [S, N, 2], `heading`, `values`, `bearing` [S, N], and `metrics`.
+/// `sans.run` wraps it in a `Run`.
+#[pyfunction]
+#[pyo3(signature = (scenario, every = 1))]
+pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usize) -> PyResult<Bound<'py, PyDict>> {
+    if every == 0 {
+        return Err(PyValueError::new_err("every: expected a whole number of at least 1"));
+    }
+    let scenario = PyScenario::from_any(py, scenario)?;
+    let robots = scenario.swarm.count;
+    let s = Arc::clone(&scenario);
+    let (trace, metrics) = guarded(py, move |stop| {
+        let mut trace = Trace { every, robots, ..Trace::default() };
+        let mut metrics = Accumulator::new(&s);
+        simulation(&s, stop).run(&mut (&mut metrics, &mut trace))?;
+        Ok((trace, metrics.finish()))
+    })?;
+    let samples = trace.t.len();
+    let n = trace.robots;
+    let shape_err = |e: numpy::ndarray::ShapeError| RunError::new_err(e.to_string());
+    let d = PyDict::new(py);
+    d.set_item("t", Array1::from_vec(trace.t).into_pyarray(py))?;
+    d.set_item(
+        "positions",
+        Array3::from_shape_vec((samples, n, 2), trace.positions).map_err(shape_err)?.into_pyarray(py),
+    )?;
+    d.set_item("heading", Array2::from_shape_vec((samples, n), trace.headings).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("values", Array2::from_shape_vec((samples, n), trace.values).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("bearing", Array2::from_shape_vec((samples, n), trace.bearings).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("metrics", metrics_dict(py, &metrics)?)?;
+    Ok(d)
+}
+
+/// Runs a scenario again into an MCAP file at `path` (the same file `sans run` writes
+/// as `run.mcap` with `--record every=<every>`), returning its metrics.
+#[pyfunction]
+#[pyo3(signature = (scenario, path, every = 1))]
+pub fn write_mcap<'py>(
+    py: Python<'py>,
+    scenario: &Bound<'py, PyAny>,
+    path: PathBuf,
+    every: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    if every == 0 {
+        return Err(PyValueError::new_err("every: expected a whole number of at least 1"));
+    }
+    let scenario = PyScenario::from_any(py, scenario)?;
+    let s = Arc::clone(&scenario);
+    let result = guarded(py, move |stop| {
+        let mut mcap = match McapRecorder::create(&sans_record::run::partial(&path), &s, every) {
+            Ok(m) => m,
+            Err(e) => return Ok(Err(e.to_string())),
+        };
+        let mut metrics = Accumulator::new(&s);
+        simulation(&s, stop).run(&mut (&mut metrics, &mut mcap))?;
+        let metrics = metrics.finish();
+        let written = mcap.finish(&metrics).and_then(|()| sans_record::run::publish(&path)).map_err(|e| e.to_string());
+        Ok(written.map(|_| metrics))
+    })?;
+    let metrics = result.map_err(crate::errors::SansError::new_err)?;
+    metrics_dict(py, &metrics)
+}

@@ -1,0 +1,209 @@
+//! `sans.Sweep`: a sweep file run here on all cores, or cut into tasks for any
+//! `concurrent.futures`-like executor (dask.distributed, Ray) and joined back.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, OnceLock};
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sans_config::Source;
+use sans_engine::{FieldCache, Scenario};
+use sans_sweep::execute::{finish_outputs, panic_message, run_metrics};
+use sans_sweep::output::{header, line, result_cells, row_head};
+use sans_sweep::plan::scenario_of;
+use sans_sweep::{SweepError, SweepOptions, SweepSpec, plan, run_sweep};
+
+use crate::behavior::registry;
+use crate::convert::to_toml;
+use crate::errors::{self, ConfigError};
+use crate::interrupt::interruptible;
+
+/// A sweep file, read and checked as `sans sweep` reads it.
+///
+/// Examples
+/// --------
+/// >>> import sans
+/// >>> sw = sans.Sweep.load("scenarios/avoid.toml", replicas=2)
+/// >>> sw.runs
+/// 20
+#[pyclass(name = "Sweep", module = "sans", frozen)]
+pub struct PySweep {
+    spec: SweepSpec,
+}
+
+fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
+    match e {
+        SweepError::Config(c) => errors::config(py, c),
+        SweepError::Input(m) => ConfigError::new_err(m.clone()),
+        SweepError::Interrupted { .. } => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
+        SweepError::Output { .. } => errors::SweepError::new_err(e.to_string()),
+    }
+}
+
+/// runs.csv's text for these rows: the header, then the rows sorted by run id.
+fn runs_csv(header: &[String], rows: &mut [Vec<String>]) -> String {
+    rows.sort_by(|a, b| a[0].cmp(&b[0]));
+    let mut bytes = line(header);
+    for r in rows.iter() {
+        bytes.extend(line(r));
+    }
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+fn read_text(path: &Path) -> PyResult<String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| errors::SweepError::new_err(format!("{}: cannot read: {e}", path.display())))
+}
+
+#[pymethods]
+impl PySweep {
+    /// Loads and checks a sweep file; `set` overrides keys of every base (as `--set`
+    /// does) and `replicas` the runs per point (as `--replicas` does).
+    ///
+    /// Raises
+    /// ------
+    /// ConfigError
+    ///     The sweep or a base scenario is malformed, with the file, line and key.
+    #[staticmethod]
+    #[pyo3(signature = (path, set = None, replicas = None))]
+    fn load(py: Python<'_>, path: PathBuf, set: Option<&Bound<'_, PyDict>>, replicas: Option<usize>) -> PyResult<Self> {
+        let mut spec = py.detach(|| SweepSpec::load(&path)).map_err(|e| sweep_error(py, &e))?;
+        for (k, v) in set.into_iter().flat_map(PyDictMethods::iter) {
+            let key: String = k.extract()?;
+            let value = to_toml(&v, &key)?;
+            spec.cli_set.push((key, value));
+        }
+        if let Some(r) = replicas {
+            if r == 0 {
+                return Err(ConfigError::new_err("replicas: expected at least 1"));
+            }
+            spec.replicas = r;
+        }
+        // Every run's scenario is checked now, as the CLI checks before it runs any.
+        let registry = registry();
+        let fields = FieldCache::default();
+        py.detach(|| plan(&spec).iter().try_for_each(|run| scenario_of(&spec, run, &registry, &fields).map(drop)))
+            .map_err(|e| sweep_error(py, &e))?;
+        Ok(Self { spec })
+    }
+
+    /// `name`.
+    #[getter]
+    fn name(&self) -> String {
+        self.spec.name.clone()
+    }
+
+    /// The number of runs.
+    #[getter]
+    fn runs(&self) -> usize {
+        self.spec.bases.len() * self.spec.points() * self.spec.replicas
+    }
+
+    /// runs.csv's columns.
+    #[getter]
+    fn columns(&self) -> Vec<String> {
+        header(&self.spec)
+    }
+
+    /// Runs every run here, on `jobs` threads (default all cores), into `out` (default a
+    /// temporary folder) as `sans sweep --out` does; returns runs.csv's text. Stops on
+    /// Ctrl-C; with `resume`, a later call carries on from the finished rows in `out`.
+    #[pyo3(signature = (out = None, jobs = None, resume = false))]
+    fn run(&self, py: Python<'_>, out: Option<PathBuf>, jobs: Option<usize>, resume: bool) -> PyResult<String> {
+        let temp = match out {
+            Some(_) => None,
+            None => Some(tempfile::tempdir().map_err(|e| errors::SweepError::new_err(e.to_string()))?),
+        };
+        let dir = out.unwrap_or_else(|| temp.as_ref().map(|t| t.path().to_path_buf()).unwrap_or_default());
+        let stop = Arc::new(AtomicBool::new(false));
+        let options = SweepOptions { out: dir.clone(), jobs, resume, shard: None, stop: Some(Arc::clone(&stop)) };
+        let spec = self.spec.clone();
+        let registry = registry();
+        let outcome = interruptible(py, &stop, move || run_sweep(&spec, &registry, &options, &()))?;
+        outcome.map_err(|e| sweep_error(py, &e))?;
+        read_text(&dir.join("runs.csv"))
+    }
+
+    /// The runs as self-contained tasks, in plan order: `(index, path, scenario_toml)`,
+    /// where `scenario_toml` is the run's scenario as a standalone file (its overrides
+    /// and seed applied, its field path absolute) and `path` names it in errors.
+    fn tasks(&self, py: Python<'_>) -> PyResult<Vec<(usize, String, String)>> {
+        let registry = registry();
+        let fields = FieldCache::default();
+        let spec = &self.spec;
+        py.detach(|| {
+            plan(spec)
+                .iter()
+                .map(|run| {
+                    let scenario = scenario_of(spec, run, &registry, &fields)?;
+                    Ok((run.index, spec.bases[run.base].path.display().to_string(), scenario.to_standalone_toml()))
+                })
+                .collect::<Result<Vec<_>, SweepError>>()
+        })
+        .map_err(|e| sweep_error(py, &e))
+    }
+
+    /// Joins the tasks' results (`run_task`'s cells, in plan order) into runs.csv's
+    /// text; with `out`, also writes runs.csv, summary.csv and the plots there.
+    #[pyo3(signature = (results, out = None))]
+    fn finish(&self, py: Python<'_>, results: Vec<Vec<String>>, out: Option<PathBuf>) -> PyResult<String> {
+        let runs = plan(&self.spec);
+        if results.len() != runs.len() {
+            return Err(errors::SweepError::new_err(format!(
+                "finish: expected {} results (one per run), found {}",
+                runs.len(),
+                results.len()
+            )));
+        }
+        let header = header(&self.spec);
+        let mut rows: Vec<Vec<String>> = runs
+            .iter()
+            .zip(results)
+            .map(|(run, cells)| {
+                let mut r = row_head(&self.spec, run);
+                r.extend(cells);
+                r
+            })
+            .collect();
+        if rows.iter().any(|r| r.len() != header.len()) {
+            return Err(errors::SweepError::new_err("finish: a result has the wrong number of cells"));
+        }
+        if let Some(dir) = out {
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| errors::SweepError::new_err(format!("{}: {e}", dir.display())))?;
+            let grid_keys = self.spec.grid.len();
+            py.detach(|| finish_outputs(&dir, &header, grid_keys, &mut rows)).map_err(|e| sweep_error(py, &e))?;
+        }
+        Ok(runs_csv(&header, &mut rows))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Sweep({:?}, runs={})", self.spec.name, self.runs())
+    }
+}
+
+/// Fields a worker process has loaded, shared by its tasks.
+fn worker_fields() -> &'static FieldCache {
+    static FIELDS: OnceLock<FieldCache> = OnceLock::new();
+    FIELDS.get_or_init(FieldCache::default)
+}
+
+/// Runs one task of `Sweep.tasks()`: the cells runs.csv gives its result (`status`,
+/// `error`, the metrics), exactly as a local sweep's row has them.
+#[pyfunction]
+pub fn run_task(py: Python<'_>, path: PathBuf, scenario_toml: String) -> Vec<String> {
+    let registry = registry();
+    py.detach(|| {
+        let go = || -> Result<sans_metrics::Metrics, String> {
+            let source = Source::from_text(path.clone(), scenario_toml);
+            let table = source.table().map_err(|e| e.to_string())?;
+            let scenario =
+                Scenario::from_table_cached(source, &table, &registry, worker_fields()).map_err(|e| e.to_string())?;
+            run_metrics(&scenario, None)?.ok_or_else(|| "interrupted".to_string())
+        };
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(go))
+            .unwrap_or_else(|payload| Err(panic_message(payload.as_ref())));
+        result_cells(&result)
+    })
+}
