@@ -26,7 +26,7 @@ use crate::interrupt::interruptible;
 /// >>> import sans
 /// >>> sw = sans.Sweep.load("scenarios/avoid.toml", replicas=2)
 /// >>> sw.runs
-/// 20
+/// 30
 #[pyclass(name = "Sweep", module = "sans", frozen)]
 pub struct PySweep {
     spec: SweepSpec,

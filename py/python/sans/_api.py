@@ -182,9 +182,11 @@ def _sweep_task(behaviors: Mapping[str, Any], path: str, scenario_toml: str) -> 
 
 def _frame(csv_text: str) -> pd.DataFrame:
     """runs.csv's text as a DataFrame (floats read back to the same bits)."""
+    # pandas 3 reads floats back exactly by default (and deprecates the option).
+    exact = {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
     return pd.read_csv(
         io.StringIO(csv_text),
-        float_precision="round_trip",
+        **exact,
         dtype={"run_id": str, "base": str, "status": str, "error": str},
         keep_default_na=False,
         na_values=[""],
@@ -233,7 +235,7 @@ def sweep(
     --------
     >>> df = sans.sweep("scenarios/avoid.toml", replicas=1, set={"duration_s": 2.0})
     >>> len(df), df["status"].unique().tolist()
-    (10, ['ok'])
+    (15, ['ok'])
     """
     if not isinstance(sweep, Sweep):
         sweep = Sweep.load(os.fspath(sweep), set=dict(set) if set else None, replicas=replicas)

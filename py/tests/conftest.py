@@ -1,0 +1,44 @@
+"""Fixtures for the tests of the installed `sans` wheel (not the source tree)."""
+
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+SCENARIOS = sorted(
+    p.name for p in (ROOT / "scenarios").glob("*.toml") if "[sweep]" not in p.read_text()
+)
+SWEEPS = sorted(p.name for p in (ROOT / "scenarios").glob("*.toml") if "[sweep]" in p.read_text())
+
+
+@pytest.fixture(autouse=True)
+def at_root(monkeypatch):
+    """Every test runs from the repository root, where the shipped files are."""
+    monkeypatch.chdir(ROOT)
+
+
+@pytest.fixture(scope="session")
+def sans_bin() -> pathlib.Path:
+    path = pathlib.Path(os.environ.get("SANS_BIN", ROOT / "target" / "release" / "sans"))
+    assert path.exists(), f"build it first: cargo build --release ({path})"
+    return path
+
+
+@pytest.fixture
+def cli(sans_bin):
+    """Runs the `sans` command from the repository root; returns the CompletedProcess."""
+
+    def go(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+        return subprocess.run([str(sans_bin), *args], cwd=ROOT, check=check, capture_output=True, text=True)
+
+    return go
+
+
+def test_the_wheel_is_installed_not_the_source():
+    import sans
+
+    where = pathlib.Path(sans.__file__).resolve()
+    assert "site-packages" in where.parts, where

@@ -1,0 +1,94 @@
+import json
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import sans
+from conftest import SCENARIOS
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_python_and_cli_give_identical_samples(name, cli, tmp_path):
+    out = tmp_path / "cli"
+    cli("run", f"scenarios/{name}", "--out", str(out), "--record", "every=1")
+    from_cli = pd.read_csv(out / "samples.csv")
+    run = sans.run(f"scenarios/{name}")
+    s, n = run.values.shape
+    assert s == run.scenario.steps + 1 and n == run.scenario.count
+    from_py = run.to_pandas()
+    assert list(from_py.columns) == list(from_cli.columns)
+    for c in from_cli.columns:
+        assert np.array_equal(from_py[c].to_numpy(), from_cli[c].to_numpy()), c
+    metrics = json.loads((out / "metrics.json").read_text())["metrics"]
+    assert run.metrics == metrics
+
+
+def test_arrays_have_the_documented_shapes():
+    run = sans.run("scenarios/max_complex.toml")
+    k, n = run.scenario.steps, run.scenario.count
+    assert run.t.shape == (k + 1,)
+    assert run.positions.shape == (k + 1, n, 2)
+    for a in (run.heading, run.values, run.bearing):
+        assert a.shape == (k + 1, n) and a.dtype == np.float64
+    assert run.t[1] == pytest.approx(run.scenario.dt_s)
+    thinned = sans.run(run.scenario, every=10)
+    assert np.array_equal(thinned.positions, run.positions[::10])
+    assert thinned.metrics == run.metrics
+
+
+def test_runs_repeat_bit_for_bit():
+    a = sans.run("scenarios/flock.toml")
+    b = sans.run("scenarios/flock.toml")
+    assert np.array_equal(a.positions, b.positions) and a.metrics == b.metrics
+
+
+def test_write_mcap_is_readable(tmp_path):
+    from mcap.reader import make_reader
+
+    run = sans.run("scenarios/goto.toml", every=10)
+    path = run.write_mcap(tmp_path / "goto.mcap")
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        topics = {ch.topic for ch in reader.get_summary().channels.values()}
+        robots = sum(1 for _ in reader.iter_messages(topics=["/robots"]))
+    assert {"/robots", "/field", "/metrics", "/scenario"} <= topics
+    assert robots == len(run.t)
+
+
+def test_plot_draws_the_three_pictures(tmp_path):
+    pytest.importorskip("matplotlib")
+    run = sans.run("scenarios/contour.toml", every=20)
+    figures = run.plot(tmp_path)
+    assert set(figures) == {"trajectories", "values", "animation"}
+    for name in ("trajectories.png", "values.png", "run.gif"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+
+
+def test_a_long_run_releases_the_gil():
+    scenario = sans.Scenario.load("scenarios/max_complex.toml").replace(duration_s=300.0)
+    ticks = 0
+    done = threading.Event()
+
+    def work():
+        sans.run(scenario, every=1000)
+        done.set()
+
+    t = threading.Thread(target=work)
+    start = time.perf_counter()
+    t.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    t.join()
+    elapsed = time.perf_counter() - start
+    # The main thread kept running Python the whole time the run took.
+    assert elapsed > 0.05 and ticks > elapsed / 0.01, (ticks, elapsed)
+
+
+def test_a_non_finite_state_raises_run_error():
+    s = sans.Scenario.load("scenarios/goto.toml").replace(**{"swarm.speed_mps": 1e308, "duration_s": 1.0})
+    with pytest.raises(sans.RunError, match="non-finite"):
+        sans.run(s)
