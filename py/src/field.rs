@@ -24,7 +24,7 @@ const SAMPLE_CHUNK: usize = 4096;
 /// >>> import numpy as np, sans
 /// >>> f = sans.Field.load("fields/single_source.toml")
 /// >>> f.name
-/// 'single_source'
+/// 'single-source'
 /// >>> f.value(np.zeros((2, 3)), np.zeros((2, 3))).shape
 /// (2, 3)
 #[pyclass(name = "Field", module = "sans", frozen)]

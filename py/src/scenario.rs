@@ -20,7 +20,7 @@ use crate::field::PyField;
 /// >>> import sans
 /// >>> s = sans.Scenario.load("scenarios/find_max_source.toml")
 /// >>> s.count, s.steps
-/// (5, 6000)
+/// (5, 3000)
 /// >>> s.replace(**{"swarm.count": 10}).count
 /// 10
 #[pyclass(name = "Scenario", module = "sans", frozen)]

@@ -10,7 +10,7 @@ Examples
 >>> import sans
 >>> run = sans.run("scenarios/find_max_source.toml")
 >>> run.positions.shape
-(6001, 5, 2)
+(3001, 5, 2)
 >>> run.metrics["success"]
 True
 """

@@ -7,7 +7,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 import pandas as pd
@@ -182,15 +182,16 @@ def _sweep_task(behaviors: Mapping[str, Any], path: str, scenario_toml: str) -> 
 
 def _frame(csv_text: str) -> pd.DataFrame:
     """runs.csv's text as a DataFrame (floats read back to the same bits)."""
-    # pandas 3 reads floats back exactly by default (and deprecates the option).
-    exact = {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
-    return pd.read_csv(
+    # pandas 3 reads floats back exactly by default (and deprecates asking for it).
+    precision: Literal["round_trip"] | None = "round_trip" if int(pd.__version__.split(".")[0]) < 3 else None
+    frame: pd.DataFrame = pd.read_csv(
         io.StringIO(csv_text),
-        **exact,
+        float_precision=precision,
         dtype={"run_id": str, "base": str, "status": str, "error": str},
         keep_default_na=False,
         na_values=[""],
     )
+    return frame
 
 
 def sweep(
