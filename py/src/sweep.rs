@@ -30,6 +30,8 @@ use crate::interrupt::interruptible;
 #[pyclass(name = "Sweep", module = "sans", frozen)]
 pub struct PySweep {
     spec: SweepSpec,
+    /// The behaviour kinds its runs use, sorted.
+    kinds: Vec<String>,
 }
 
 fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
@@ -83,9 +85,17 @@ impl PySweep {
         // Every run's scenario is checked now, as the CLI checks before it runs any.
         let registry = registry();
         let fields = FieldCache::default();
-        py.detach(|| plan(&spec).iter().try_for_each(|run| scenario_of(&spec, run, &registry, &fields).map(drop)))
+        let kinds = py
+            .detach(|| {
+                let mut kinds = std::collections::BTreeSet::new();
+                for run in &plan(&spec) {
+                    let scenario = scenario_of(&spec, run, &registry, &fields)?;
+                    kinds.extend(scenario.behaviors.iter().map(|b| b.kind.clone()));
+                }
+                Ok::<_, SweepError>(kinds)
+            })
             .map_err(|e| sweep_error(py, &e))?;
-        Ok(Self { spec })
+        Ok(Self { spec, kinds: kinds.into_iter().collect() })
     }
 
     /// `name`.
@@ -98,6 +108,12 @@ impl PySweep {
     #[getter]
     fn runs(&self) -> usize {
         self.spec.bases.len() * self.spec.points() * self.spec.replicas
+    }
+
+    /// The behaviour kinds its runs use, sorted.
+    #[getter]
+    fn behavior_kinds(&self) -> Vec<String> {
+        self.kinds.clone()
     }
 
     /// runs.csv's columns.

@@ -40,12 +40,19 @@ LONG_RUN = textwrap.dedent(
 )
 
 
-def interrupt(script: str, *args: str) -> tuple[subprocess.CompletedProcess, float]:
+def interrupt(script: str, *args: str, journal=None) -> tuple[subprocess.CompletedProcess, float]:
+    """Starts `script`, waits until it is under way (rows in `journal`, when given),
+    sends SIGINT; returns how it ended and how long after the signal."""
     p = subprocess.Popen(
         [sys.executable, "-c", script, *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     assert p.stdout.readline().strip() == "started"
-    time.sleep(1.5)
+    deadline = time.perf_counter() + 120
+    while journal is not None and time.perf_counter() < deadline and p.poll() is None:
+        if journal.exists() and journal.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.1)
+    time.sleep(1.0)
     assert p.poll() is None, "it finished before the signal"
     sent = time.perf_counter()
     p.send_signal(signal.SIGINT)
@@ -54,7 +61,7 @@ def interrupt(script: str, *args: str) -> tuple[subprocess.CompletedProcess, flo
 
 
 def test_sigint_stops_a_long_sweep_and_resume_finishes_it(tmp_path):
-    done, waited = interrupt(LONG_SWEEP, str(tmp_path))
+    done, waited = interrupt(LONG_SWEEP, str(tmp_path), journal=tmp_path / "runs.journal.csv")
     assert done.returncode == 130, done.stderr
     assert "interrupted" in done.stdout
     assert waited < 10
@@ -76,7 +83,7 @@ def test_sigint_stops_a_long_run():
 def test_resume_carries_on_from_an_interrupted_sweep(tmp_path):
     script = LONG_SWEEP.replace("replicas=2000", "replicas=40, set={'duration_s': 20.0}, jobs=1")
     script = script.replace("out=sys.argv[1])", "out=sys.argv[1], resume=True)")
-    first, _ = interrupt(script, str(tmp_path))
+    first, _ = interrupt(script, str(tmp_path), journal=tmp_path / "runs.journal.csv")
     assert first.returncode == 130, first.stderr
     kept = len((tmp_path / "runs.journal.csv").read_text().splitlines())
     assert 0 < kept < 600

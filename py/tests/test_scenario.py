@@ -1,5 +1,7 @@
 import math
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -48,13 +50,19 @@ def test_errors_carry_the_clis_exact_message(tmp_path, cli):
         f'name = "x"\nduration_s = 1.0\n[field]\npath = "{field}"\n'
         '[swarm]\ncount = 3\nspeed_mps = 1.0\n[[behavior]]\nkind = "atract"\n'
     )
-    with pytest.raises(sans.ConfigError) as e:
-        sans.Scenario.load(bad)
-    assert "did you mean `attract`?" in str(e.value)
-    assert (e.value.line, e.value.key) == (9, "behavior[0].kind")
+    # A fresh interpreter: behaviours other tests registered would join the list of kinds.
+    probe = (
+        "import sans, sys\n"
+        "try:\n    sans.Scenario.load(sys.argv[1])\n"
+        "except sans.ConfigError as e:\n    print(e.line, e.key)\n    print(e)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe, str(bad)], capture_output=True, text=True, check=True)
+    where, message = done.stdout.strip().split("\n", 1)
+    assert where == "9 behavior[0].kind"
+    assert "did you mean `attract`?" in message
     printed = cli("run", str(bad), "--out", str(tmp_path / "out"), check=False)
     assert printed.returncode != 0
-    assert f"error: {e.value}" in printed.stderr
+    assert printed.stderr.strip() == f"error: {message}"
 
 
 def test_malformed_toml_and_wrong_types():

@@ -245,7 +245,8 @@ def sweep(
     out_dir = None if out is None else os.fspath(out)
     if executor is None:
         return _frame(sweep.run(out_dir, jobs, resume))
-    behaviors = dict(_sans.registered_behaviors())
+    # Only the Python behaviours these runs use travel (each must pickle).
+    behaviors = {k: v for k, v in _sans.registered_behaviors().items() if k in sweep.behavior_kinds}
     futures = [executor.submit(_sweep_task, behaviors, path, text) for _, path, text in sweep.tasks()]
     try:
         results = [f.result() for f in futures]
