@@ -2,9 +2,9 @@
 
 mod common;
 
-use sans::behavior::{Avoid, Behavior, Contour, FindMax, FindMin, Neighbor, Neighbors, SwarmView, Turn, Weighting};
+use sans::behavior::{Avoid, Behavior, Contour, FindMax, FindMin, Neighbors, SwarmView, Turn, Weighting};
 
-/// A view with every pair in range, neighbour data computed the way the engine does.
+/// A view with every pair in range (the view computes distances and unit vectors).
 fn view<'a>(
     positions: &'a [[f64; 2]],
     readings: &'a [f64],
@@ -17,12 +17,7 @@ fn view<'a>(
         for local in 0..chunk.offsets.len() - 1 {
             chunk.offsets[local] = chunk.items.len() as u32;
             let i = chunk.start + local;
-            for j in (0..n).filter(|&j| j != i) {
-                let dx = positions[j][0] - positions[i][0];
-                let dy = positions[j][1] - positions[i][1];
-                let d = (dx * dx + dy * dy).sqrt();
-                chunk.items.push(Neighbor { index: j as u32, distance_m: d, unit: [dx / d, dy / d] });
-            }
+            chunk.items.extend((0..n).filter(|&j| j != i).map(|j| j as u32));
         }
         let last = chunk.offsets.len() - 1;
         chunk.offsets[last] = chunk.items.len() as u32;

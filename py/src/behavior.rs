@@ -251,7 +251,7 @@ pub struct PyView {
 
 impl PyView {
     fn new(py: Python<'_>, i: usize, view: &SwarmView<'_>) -> Self {
-        let list = view.neighbors_of(i);
+        let list: Vec<sans_behavior::Neighbor> = view.neighbors_of(i).collect();
         let k = list.len();
         let mut positions = Vec::with_capacity(2 * k);
         let mut units = Vec::with_capacity(2 * k);

@@ -29,7 +29,7 @@ impl Observer for Trace {
         self.values.push(s.values.to_vec());
         self.bearings.push(s.bearings.to_vec());
         self.neighbors
-            .push((0..s.positions.len()).map(|i| s.view.neighbors_of(i).iter().map(|n| n.index).collect()).collect());
+            .push((0..s.positions.len()).map(|i| s.view.neighbor_indices(i).to_vec()).collect());
     }
 }
 

@@ -1,6 +1,6 @@
 //! The `Behavior` trait and the read-only view of the swarm it decides from.
 
-/// A robot `j` in robot `i`'s communication range, as the engine found it.
+/// A robot `j` in robot `i`'s communication range, as seen from `i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Neighbor {
     /// `j`.
@@ -9,6 +9,24 @@ pub struct Neighbor {
     pub distance_m: f64,
     /// `u_ij`, the unit vector from `i` toward `j`.
     pub unit: [f64; 2],
+}
+
+impl Neighbor {
+    /// `j` as seen from `i`: `d_ij = sqrt(dx^2 + dy^2)` and `u_ij = (dx, dy) / d_ij`,
+    /// where robots closer than `min_distance_m` count as if the higher index sat just
+    /// to the right, at `min_distance_m` (model.md).
+    #[inline]
+    #[must_use]
+    pub fn between(i: usize, pi: [f64; 2], j: usize, pj: [f64; 2], min_distance_m: f64) -> Self {
+        let dx = pj[0] - pi[0];
+        let dy = pj[1] - pi[1];
+        let d = (dx * dx + dy * dy).sqrt();
+        if d < min_distance_m {
+            Neighbor { index: j as u32, distance_m: min_distance_m, unit: if i < j { [1.0, 0.0] } else { [-1.0, 0.0] } }
+        } else {
+            Neighbor { index: j as u32, distance_m: d, unit: [dx / d, dy / d] }
+        }
+    }
 }
 
 /// Robots per chunk of neighbour lists: chunks are filled in parallel, each into its
@@ -22,8 +40,9 @@ pub struct NeighborChunk {
     pub start: usize,
     /// Start of each robot's list in `items`, one more entry than robots.
     pub offsets: Vec<u32>,
-    /// The lists, one after the other, each ascending by index.
-    pub items: Vec<Neighbor>,
+    /// The lists' robot indices, one list after the other, each ascending: 4 bytes a
+    /// pair, the distances and unit vectors computed when read.
+    pub items: Vec<u32>,
 }
 
 /// Every robot's neighbour list, in chunks of [`CHUNK_ROBOTS`] robots.
@@ -47,14 +66,41 @@ impl Neighbors {
         Self { chunks }
     }
 
-    /// Robot `i`'s neighbours, ascending.
+    /// Robot `i`'s neighbours' indices, ascending.
     #[must_use]
-    pub fn of(&self, i: usize) -> &[Neighbor] {
+    pub fn of(&self, i: usize) -> &[u32] {
         let chunk = &self.chunks[i / CHUNK_ROBOTS];
         let local = i - chunk.start;
         &chunk.items[chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize]
     }
 }
+
+/// Robot `i`'s neighbours in ascending index order, each with its distance and unit
+/// vector computed from the positions as it is read.
+#[derive(Debug, Clone)]
+pub struct NeighborIter<'a> {
+    i: usize,
+    pi: [f64; 2],
+    positions: &'a [[f64; 2]],
+    min_distance_m: f64,
+    indices: std::slice::Iter<'a, u32>,
+}
+
+impl Iterator for NeighborIter<'_> {
+    type Item = Neighbor;
+
+    #[inline]
+    fn next(&mut self) -> Option<Neighbor> {
+        let j = *self.indices.next()? as usize;
+        Some(Neighbor::between(self.i, self.pi, j, self.positions[j], self.min_distance_m))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.indices.size_hint()
+    }
+}
+
+impl ExactSizeIterator for NeighborIter<'_> {}
 
 /// What every robot knows at one step: the snapshot all robots decide from.
 ///
@@ -77,11 +123,29 @@ pub struct SwarmView<'a> {
     pub time_s: f64,
 }
 
-impl SwarmView<'_> {
-    /// Robot `i`'s neighbours, ascending.
+impl<'a> SwarmView<'a> {
+    /// Robot `i`'s neighbours, ascending, with `d_ij` and `u_ij`.
     #[must_use]
-    pub fn neighbors_of(&self, i: usize) -> &[Neighbor] {
+    pub fn neighbors_of(&self, i: usize) -> NeighborIter<'a> {
+        NeighborIter {
+            i,
+            pi: self.positions[i],
+            positions: self.positions,
+            min_distance_m: self.min_distance_m(),
+            indices: self.neighbors.of(i).iter(),
+        }
+    }
+
+    /// Robot `i`'s neighbours' indices, ascending.
+    #[must_use]
+    pub fn neighbor_indices(&self, i: usize) -> &'a [u32] {
         self.neighbors.of(i)
+    }
+
+    /// `1e-9 * R_a`: robots closer than this count as coincident (model.md).
+    #[must_use]
+    pub fn min_distance_m(&self) -> f64 {
+        1e-9 * self.avoid_range_m
     }
 
     /// The number of robots.

@@ -22,7 +22,7 @@ mod registry;
 pub use attract::Attract;
 pub use avoid::Avoid;
 pub use behavior::{
-    Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, Neighbors, SwarmView, Weighting, normalized,
+    Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, SwarmView, Weighting, normalized,
 };
 pub use contour::{Contour, Turn};
 pub use disperse::Disperse;

@@ -5,7 +5,7 @@
 //! communication range, so the 3 by 3 cells around a robot hold all its neighbours).
 
 use rayon::prelude::*;
-use sans_behavior::{Neighbor, NeighborChunk, Neighbors};
+use sans_behavior::{NeighborChunk, Neighbors};
 
 /// Which neighbour search a simulation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -46,33 +46,34 @@ struct Inputs<'a> {
     positions: &'a [[f64; 2]],
     alive: &'a [bool],
     comm_range_m: f64,
-    /// `1e-9 * R_a`: closer than this counts as coincident.
-    min_distance_m: f64,
+    /// Squared distances below this are surely inside `R_s`.
+    surely_in: f64,
+    /// Squared distances above this are surely outside `R_s`.
+    surely_out: f64,
 }
 
 impl Inputs<'_> {
-    /// The neighbour record of `j` for `i`, if `j` is in range.
+    fn new<'a>(positions: &'a [[f64; 2]], alive: &'a [bool], comm_range_m: f64) -> Inputs<'a> {
+        let r2 = comm_range_m * comm_range_m;
+        Inputs { positions, alive, comm_range_m, surely_in: r2 * (1.0 - 1e-9), surely_out: r2 * (1.0 + 1e-9) }
+    }
+
+    /// Whether `j` is in `i`'s range: `d_ij < R_s` exactly as `sqrt(dx^2 + dy^2) < R_s`
+    /// decides it, taking the square root only near the boundary (`NaN` is out).
     #[inline]
-    fn pair(&self, i: usize, j: usize) -> Option<Neighbor> {
+    fn in_range(&self, i: usize, j: usize) -> bool {
         let pi = self.positions[i];
         let pj = self.positions[j];
         let dx = pj[0] - pi[0];
         let dy = pj[1] - pi[1];
-        let d = (dx * dx + dy * dy).sqrt();
-        // `>=` is false for NaN, so test `<` and let NaN fall out too.
-        if d.partial_cmp(&self.comm_range_m) != Some(std::cmp::Ordering::Less) {
-            return None;
-        }
-        Some(if d < self.min_distance_m {
-            // Coincident robots: as if the higher index sat just to the right.
-            Neighbor {
-                index: j as u32,
-                distance_m: self.min_distance_m,
-                unit: if i < j { [1.0, 0.0] } else { [-1.0, 0.0] },
-            }
+        let d2 = dx * dx + dy * dy;
+        if d2 < self.surely_in {
+            true
+        } else if d2 > self.surely_out {
+            false
         } else {
-            Neighbor { index: j as u32, distance_m: d, unit: [dx / d, dy / d] }
-        })
+            d2.sqrt() < self.comm_range_m
+        }
     }
 }
 
@@ -95,11 +96,10 @@ impl Searcher {
         positions: &[[f64; 2]],
         alive: &[bool],
         comm_range_m: f64,
-        avoid_range_m: f64,
         neighbors: &mut Neighbors,
         parallel: bool,
     ) {
-        let inputs = Inputs { positions, alive, comm_range_m, min_distance_m: 1e-9 * avoid_range_m };
+        let inputs = Inputs::new(positions, alive, comm_range_m);
         if self.uses_grid(positions.len()) {
             self.build_grid(positions, alive, comm_range_m);
             let this = &*self;
@@ -114,11 +114,8 @@ impl Searcher {
             let fill = |chunk: &mut NeighborChunk| {
                 fill_chunk(chunk, &inputs, |i, out| {
                     for j in 0..inputs.positions.len() {
-                        if j != i
-                            && inputs.alive[j]
-                            && let Some(n) = inputs.pair(i, j)
-                        {
-                            out.push(n);
+                        if j != i && inputs.alive[j] && inputs.in_range(i, j) {
+                            out.push(j as u32);
                         }
                     }
                 });
@@ -189,7 +186,7 @@ impl Searcher {
         self.cell_start[0] = 0;
     }
 
-    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<Neighbor>) {
+    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
         let start = out.len();
@@ -197,17 +194,14 @@ impl Searcher {
             for nx in cx.saturating_sub(1)..=(cx + 1).min(g.nx - 1) {
                 let c = ny * g.nx + nx;
                 for &j in &self.order[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
-                    let j = j as usize;
-                    if j != i
-                        && let Some(n) = inputs.pair(i, j)
-                    {
-                        out.push(n);
+                    if j as usize != i && inputs.in_range(i, j as usize) {
+                        out.push(j);
                     }
                 }
             }
         }
         // The same ascending order as all pairs, so every sum is the same sum.
-        out[start..].sort_unstable_by_key(|n| n.index);
+        out[start..].sort_unstable();
     }
 }
 
@@ -224,7 +218,7 @@ impl GridShape {
     }
 }
 
-fn fill_chunk(chunk: &mut NeighborChunk, inputs: &Inputs<'_>, mut candidates: impl FnMut(usize, &mut Vec<Neighbor>)) {
+fn fill_chunk(chunk: &mut NeighborChunk, inputs: &Inputs<'_>, mut candidates: impl FnMut(usize, &mut Vec<u32>)) {
     chunk.items.clear();
     let n = chunk.offsets.len() - 1;
     for local in 0..n {
@@ -241,11 +235,11 @@ fn fill_chunk(chunk: &mut NeighborChunk, inputs: &Inputs<'_>, mut candidates: im
 mod tests {
     use super::*;
 
-    fn lists(mode: NeighborSearch, positions: &[[f64; 2]], range: f64) -> Vec<Vec<(u32, u64)>> {
+    fn lists(mode: NeighborSearch, positions: &[[f64; 2]], range: f64) -> Vec<Vec<u32>> {
         let alive = vec![true; positions.len()];
         let mut n = Neighbors::new(positions.len());
-        Searcher::new(mode).fill(positions, &alive, range, 1.0, &mut n, false);
-        (0..positions.len()).map(|i| n.of(i).iter().map(|x| (x.index, x.distance_m.to_bits())).collect()).collect()
+        Searcher::new(mode).fill(positions, &alive, range, &mut n, false);
+        (0..positions.len()).map(|i| n.of(i).to_vec()).collect()
     }
 
     #[test]
@@ -264,10 +258,37 @@ mod tests {
     #[test]
     fn coincident_robots_are_pushed_apart_by_index() {
         let alive = vec![true; 2];
+        let positions = [[1.0, 1.0], [1.0, 1.0]];
         let mut n = Neighbors::new(2);
-        Searcher::new(NeighborSearch::AllPairs).fill(&[[1.0, 1.0], [1.0, 1.0]], &alive, 5.0, 2.0, &mut n, false);
-        assert_eq!(n.of(0)[0].unit, [1.0, 0.0]);
-        assert_eq!(n.of(1)[0].unit, [-1.0, 0.0]);
-        assert_eq!(n.of(0)[0].distance_m, 2e-9);
+        Searcher::new(NeighborSearch::AllPairs).fill(&positions, &alive, 5.0, &mut n, false);
+        let view = sans_behavior::SwarmView {
+            positions: &positions,
+            headings: &[0.0; 2],
+            readings: &[0.0; 2],
+            neighbors: &n,
+            avoid_range_m: 2.0,
+            comm_range_m: 5.0,
+            time_s: 0.0,
+        };
+        let (a, b) = (view.neighbors_of(0).next().unwrap(), view.neighbors_of(1).next().unwrap());
+        assert_eq!((a.unit, b.unit), ([1.0, 0.0], [-1.0, 0.0]));
+        assert_eq!(a.distance_m, 2e-9);
+    }
+
+    #[test]
+    fn the_range_test_is_sqrt_d_below_r_exactly() {
+        // Points straddling R_s by one ulp of the distance either way.
+        let r = 5.0_f64;
+        for k in 0..2000 {
+            let a = 0.0007 * f64::from(k);
+            let (c, s) = a.sin_cos();
+            for d in [r, r.next_down(), r.next_up(), r * (1.0 - 1e-10), r * (1.0 + 1e-10)] {
+                let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
+                let inputs = Inputs::new(&positions, &[true, true], r);
+                let dx = positions[1][0] - positions[0][0];
+                let dy = positions[1][1] - positions[0][1];
+                assert_eq!(inputs.in_range(0, 1), (dx * dx + dy * dy).sqrt() < r, "{k} {d}");
+            }
+        }
     }
 }

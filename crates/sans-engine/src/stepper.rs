@@ -170,14 +170,7 @@ impl<'s> Simulation<'s> {
     /// Stage 2: neighbours within `R_s`, each list ascending.
     fn find_neighbors(&mut self) {
         let s = &self.scenario.swarm;
-        self.searcher.fill(
-            &self.positions,
-            &self.alive,
-            s.comm_range_m,
-            s.avoid_range_m,
-            &mut self.neighbors,
-            self.parallel,
-        );
+        self.searcher.fill(&self.positions, &self.alive, s.comm_range_m, &mut self.neighbors, self.parallel);
     }
 
     fn view(&self) -> SwarmView<'_> {

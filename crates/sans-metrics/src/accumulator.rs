@@ -1,7 +1,7 @@
 use std::collections::BTreeSet;
 use std::sync::Arc;
 
-use sans_behavior::Goal;
+use sans_behavior::{Goal, Neighbor};
 use sans_engine::{Observer, Sample, Scenario};
 use sans_field::{Contours, Polyline};
 
@@ -241,13 +241,14 @@ impl Accumulator {
         // the least distance, and collisions when 2 r is inside that range).
         let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
         let mut least: Option<f64> = None;
+        let min_d = s.view.min_distance_m();
         for i in 0..n {
-            for nb in s.view.neighbors_of(i) {
-                if (nb.index as usize) > i {
-                    least = Some(least.map_or(nb.distance_m, |l: f64| l.min(nb.distance_m)));
-                    if collisions_from_lists && nb.distance_m < self.collision_distance_m {
-                        self.collided.insert((i as u32, nb.index));
-                    }
+            let pi = s.positions[i];
+            for &j in s.view.neighbor_indices(i).iter().filter(|&&j| j as usize > i) {
+                let d = Neighbor::between(i, pi, j as usize, s.positions[j as usize], min_d).distance_m;
+                least = Some(least.map_or(d, |l: f64| l.min(d)));
+                if collisions_from_lists && d < self.collision_distance_m {
+                    self.collided.insert((i as u32, j));
                 }
             }
         }
@@ -336,8 +337,8 @@ fn connected(s: &Sample<'_>) -> bool {
     let n = s.positions.len();
     let mut parent: Vec<usize> = (0..n).collect();
     for i in 0..n {
-        for nb in s.view.neighbors_of(i) {
-            let (a, b) = (root(&mut parent, i), root(&mut parent, nb.index as usize));
+        for &j in s.view.neighbor_indices(i) {
+            let (a, b) = (root(&mut parent, i), root(&mut parent, j as usize));
             if a != b {
                 parent[a.max(b)] = a.min(b);
             }
