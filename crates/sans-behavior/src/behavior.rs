@@ -76,14 +76,15 @@ impl Neighbors {
 }
 
 /// Robot `i`'s neighbours in ascending index order, each with its distance and unit
-/// vector computed from the positions as it is read.
+/// vector: computed from the positions as it is read, or read from the records the
+/// engine computed once for the robot deciding (the same numbers either way).
 #[derive(Debug, Clone)]
-pub struct NeighborIter<'a> {
-    i: usize,
-    pi: [f64; 2],
-    positions: &'a [[f64; 2]],
-    min_distance_m: f64,
-    indices: std::slice::Iter<'a, u32>,
+pub struct NeighborIter<'a>(Source<'a>);
+
+#[derive(Debug, Clone)]
+enum Source<'a> {
+    Computed { i: usize, pi: [f64; 2], positions: &'a [[f64; 2]], min_distance_m: f64, indices: std::slice::Iter<'a, u32> },
+    Records(std::slice::Iter<'a, Neighbor>),
 }
 
 impl Iterator for NeighborIter<'_> {
@@ -91,12 +92,20 @@ impl Iterator for NeighborIter<'_> {
 
     #[inline]
     fn next(&mut self) -> Option<Neighbor> {
-        let j = *self.indices.next()? as usize;
-        Some(Neighbor::between(self.i, self.pi, j, self.positions[j], self.min_distance_m))
+        match &mut self.0 {
+            Source::Records(it) => it.next().copied(),
+            Source::Computed { i, pi, positions, min_distance_m, indices } => {
+                let j = *indices.next()? as usize;
+                Some(Neighbor::between(*i, *pi, j, positions[j], *min_distance_m))
+            }
+        }
     }
 
     fn size_hint(&self) -> (usize, Option<usize>) {
-        self.indices.size_hint()
+        match &self.0 {
+            Source::Records(it) => it.size_hint(),
+            Source::Computed { indices, .. } => indices.size_hint(),
+        }
     }
 }
 
@@ -121,19 +130,45 @@ pub struct SwarmView<'a> {
     pub comm_range_m: f64,
     /// The time of this step, seconds.
     pub time_s: f64,
+    /// Robot `i`'s neighbour records, computed once while robot `i` decides (`None`
+    /// elsewhere): [`SwarmView::neighbors_of`] reads them instead of recomputing.
+    pub current: Option<(usize, &'a [Neighbor])>,
 }
 
 impl<'a> SwarmView<'a> {
     /// Robot `i`'s neighbours, ascending, with `d_ij` and `u_ij`.
     #[must_use]
     pub fn neighbors_of(&self, i: usize) -> NeighborIter<'a> {
-        NeighborIter {
+        if let Some((c, records)) = self.current
+            && c == i
+        {
+            return NeighborIter(Source::Records(records.iter()));
+        }
+        NeighborIter(Source::Computed {
             i,
             pi: self.positions[i],
             positions: self.positions,
             min_distance_m: self.min_distance_m(),
             indices: self.neighbors.of(i).iter(),
+        })
+    }
+
+    /// This view with robot `i`'s neighbour records computed into `scratch` once, for
+    /// the behaviours of robot `i` to read.
+    #[must_use]
+    pub fn deciding<'b>(&self, i: usize, scratch: &'b mut Vec<Neighbor>) -> SwarmView<'b>
+    where
+        'a: 'b,
+    {
+        let (pi, min_d) = (self.positions[i], self.min_distance_m());
+        let indices = self.neighbors.of(i);
+        scratch.clear();
+        scratch.reserve(indices.len());
+        for &j in indices {
+            let j = j as usize;
+            scratch.push(Neighbor::between(i, pi, j, self.positions[j], min_d));
         }
+        SwarmView { current: Some((i, scratch.as_slice())), ..*self }
     }
 
     /// Robot `i`'s neighbours' indices, ascending.

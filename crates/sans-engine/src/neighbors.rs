@@ -29,6 +29,9 @@ pub(crate) struct Searcher {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     order: Vec<u32>,
+    /// `positions[order[k]]`: the robots' positions in cell order, so scanning a cell
+    /// reads memory in sequence.
+    sorted: Vec<[f64; 2]>,
     grid: GridShape,
 }
 
@@ -62,8 +65,12 @@ impl Inputs<'_> {
     /// decides it, taking the square root only near the boundary (`NaN` is out).
     #[inline]
     fn in_range(&self, i: usize, j: usize) -> bool {
-        let pi = self.positions[i];
-        let pj = self.positions[j];
+        self.points_in_range(self.positions[i], self.positions[j])
+    }
+
+    /// [`Inputs::in_range`] for two positions.
+    #[inline]
+    fn points_in_range(&self, pi: [f64; 2], pj: [f64; 2]) -> bool {
         let dx = pj[0] - pi[0];
         let dy = pj[1] - pi[1];
         let d2 = dx * dx + dy * dy;
@@ -184,19 +191,23 @@ impl Searcher {
             self.cell_start[c] = self.cell_start[c - 1];
         }
         self.cell_start[0] = 0;
+        self.sorted.clear();
+        self.sorted.extend(self.order.iter().map(|&j| positions[j as usize]));
     }
 
     fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>) {
         let g = &self.grid;
-        let (cx, cy) = g.cell_xy(inputs.positions[i]);
+        let pi = inputs.positions[i];
+        let (cx, cy) = g.cell_xy(pi);
         let start = out.len();
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(g.nx - 1));
         for ny in cy.saturating_sub(1)..=(cy + 1).min(g.ny - 1) {
-            for nx in cx.saturating_sub(1)..=(cx + 1).min(g.nx - 1) {
-                let c = ny * g.nx + nx;
-                for &j in &self.order[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
-                    if j as usize != i && inputs.in_range(i, j as usize) {
-                        out.push(j);
-                    }
+            // A row's three cells are adjacent in cell order: one run of robots.
+            let from = self.cell_start[ny * g.nx + x0] as usize;
+            let to = self.cell_start[ny * g.nx + x1 + 1] as usize;
+            for (&j, &pj) in self.order[from..to].iter().zip(&self.sorted[from..to]) {
+                if j as usize != i && inputs.points_in_range(pi, pj) {
+                    out.push(j);
                 }
             }
         }
@@ -207,8 +218,10 @@ impl Searcher {
 
 impl GridShape {
     fn cell_xy(&self, p: [f64; 2]) -> (usize, usize) {
-        let cx = (((p[0] - self.x0) / self.cell).floor().max(0.0) as usize).min(self.nx - 1);
-        let cy = (((p[1] - self.y0) / self.cell).floor().max(0.0) as usize).min(self.ny - 1);
+        // Truncation is the floor here: the offsets are clamped to `>= 0` first (and a
+        // NaN becomes 0 either way).
+        let cx = (((p[0] - self.x0) / self.cell).max(0.0) as usize).min(self.nx - 1);
+        let cy = (((p[1] - self.y0) / self.cell).max(0.0) as usize).min(self.ny - 1);
         (cx, cy)
     }
 
@@ -269,6 +282,7 @@ mod tests {
             avoid_range_m: 2.0,
             comm_range_m: 5.0,
             time_s: 0.0,
+            current: None,
         };
         let (a, b) = (view.neighbors_of(0).next().unwrap(), view.neighbors_of(1).next().unwrap());
         assert_eq!((a.unit, b.unit), ([1.0, 0.0], [-1.0, 0.0]));

@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
-use sans_behavior::{Avoid, Behavior, Neighbors, SwarmView, Weighting};
+use sans_behavior::{Avoid, Behavior, Neighbor, Neighbors, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
@@ -34,6 +34,7 @@ fn snapshot<'a>(
         avoid_range_m: scenario.swarm.avoid_range_m,
         comm_range_m: scenario.swarm.comm_range_m,
         time_s,
+        current: None,
     }
 }
 
@@ -186,10 +187,13 @@ impl<'s> Simulation<'s> {
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let alive = &self.alive;
-        let decide_one = |(i, phi): (usize, &mut f64)| {
+        // Each robot's neighbour records are computed once, into a per-task scratch
+        // buffer, and every behaviour of that robot reads them.
+        let decide_one = |scratch: &mut Vec<Neighbor>, (i, phi): (usize, &mut f64)| {
             if !alive[i] {
                 return;
             }
+            let view = view.deciding(i, scratch);
             let mut v = avoid.apply(Avoid.vector(i, &view));
             for b in behaviors {
                 let w = b.behavior.weighted(i, &view, b.weighting);
@@ -201,9 +205,10 @@ impl<'s> Simulation<'s> {
             }
         };
         if self.parallel {
-            self.bearings.par_iter_mut().enumerate().for_each(decide_one);
+            self.bearings.par_iter_mut().enumerate().for_each_init(Vec::new, decide_one);
         } else {
-            self.bearings.iter_mut().enumerate().for_each(decide_one);
+            let mut scratch = Vec::new();
+            self.bearings.iter_mut().enumerate().for_each(|item| decide_one(&mut scratch, item));
         }
         match self.bearings.iter().position(|v| !v.is_finite()) {
             Some(i) => Err(self.non_finite(i, "bearing command")),

@@ -1,4 +1,3 @@
-use std::collections::BTreeSet;
 use std::sync::Arc;
 
 use sans_behavior::{Goal, Neighbor};
@@ -49,7 +48,12 @@ pub struct Accumulator {
     alignment_sum: f64,
     alignment_count: u64,
     min_distance_m: Option<f64>,
-    collided: BTreeSet<(u32, u32)>,
+    /// Pairs ever closer than `2 r`, as `i << 32 | j` with `i < j`, sorted.
+    collided: Vec<u64>,
+    /// This sample's colliding pairs (sorted as found), merged into `collided`.
+    colliding_now: Vec<u64>,
+    /// The merge's output buffer, swapped with `collided`.
+    merged: Vec<u64>,
     last_positions: Vec<[f64; 2]>,
     path_m: Vec<f64>,
     final_centroid: [f64; 2],
@@ -106,7 +110,9 @@ impl Accumulator {
             alignment_sum: 0.0,
             alignment_count: 0,
             min_distance_m: None,
-            collided: BTreeSet::new(),
+            collided: Vec::new(),
+            colliding_now: Vec::new(),
+            merged: Vec::new(),
             last_positions: Vec::new(),
             path_m: vec![0.0; scenario.swarm.count],
             final_centroid: [0.0, 0.0],
@@ -248,7 +254,7 @@ impl Accumulator {
                 let d = Neighbor::between(i, pi, j as usize, s.positions[j as usize], min_d).distance_m;
                 least = Some(least.map_or(d, |l: f64| l.min(d)));
                 if collisions_from_lists && d < self.collision_distance_m {
-                    self.collided.insert((i as u32, j));
+                    self.colliding_now.push(pair_key(i, j as usize));
                 }
             }
         }
@@ -261,7 +267,7 @@ impl Accumulator {
                         let d = dist(s.positions[i], s.positions[j]);
                         least = Some(least.map_or(d, |l: f64| l.min(d)));
                         if d < self.collision_distance_m {
-                            self.collided.insert((i as u32, j as u32));
+                            self.colliding_now.push(pair_key(i, j));
                         }
                     }
                 }
@@ -270,6 +276,34 @@ impl Accumulator {
         if let Some(l) = least {
             self.min_distance_m = Some(self.min_distance_m.map_or(l, |m| m.min(l)));
         }
+        self.merge_collisions();
+    }
+
+    /// Adds this sample's colliding pairs to the distinct pairs seen: both lists are
+    /// sorted (robots ascending, each list ascending), so one streaming merge.
+    fn merge_collisions(&mut self) {
+        if self.colliding_now.is_empty() {
+            return;
+        }
+        debug_assert!(self.colliding_now.is_sorted());
+        self.merged.clear();
+        let (mut a, mut b) = (self.collided.iter().peekable(), self.colliding_now.iter().peekable());
+        loop {
+            let next = match (a.peek(), b.peek()) {
+                (Some(&&x), Some(&&y)) if x < y => a.next(),
+                (Some(&&x), Some(&&y)) if y < x => b.next(),
+                (Some(_), Some(_)) => {
+                    b.next();
+                    a.next()
+                }
+                (Some(_), None) => a.next(),
+                (None, Some(_)) => b.next(),
+                (None, None) => break,
+            };
+            self.merged.extend(next);
+        }
+        std::mem::swap(&mut self.collided, &mut self.merged);
+        self.colliding_now.clear();
     }
 
     fn observe_motion(&mut self, s: &Sample<'_>) {
@@ -298,6 +332,11 @@ impl Observer for Accumulator {
         self.observe_pairs(s);
         self.observe_motion(s);
     }
+}
+
+/// A pair `i < j` as one sortable key.
+fn pair_key(i: usize, j: usize) -> u64 {
+    ((i as u64) << 32) | j as u64
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {

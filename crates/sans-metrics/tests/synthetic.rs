@@ -31,6 +31,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             avoid_range_m: 10.0,
             comm_range_m: 150.0,
             time_s: k as f64 * s.dt_s,
+            current: None,
         };
         acc.observe(&Sample {
             k,
