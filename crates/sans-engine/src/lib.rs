@@ -20,4 +20,4 @@ pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch};
 pub use observer::{Observer, Sample};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams};
-pub use stepper::{RunSummary, Simulation};
+pub use stepper::{PARALLEL_MIN_ROBOTS, RunSummary, Simulation};

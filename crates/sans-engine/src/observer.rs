@@ -17,6 +17,8 @@ pub struct Sample<'a> {
     pub headings: &'a [f64],
     /// True field values `F(p_i)` (what metrics use).
     pub values: &'a [f64],
+    /// `grad F(p_i)`, when an observer asked for it ([`Observer::wants_gradients`]).
+    pub gradients: Option<&'a [[f64; 2]]>,
     /// Bearing commands `phi_i`.
     pub bearings: &'a [f64],
     /// Which robots are alive.
@@ -29,6 +31,12 @@ pub struct Sample<'a> {
 pub trait Observer {
     /// Called for sample `k = 0, 1, ..., K`.
     fn observe(&mut self, sample: &Sample<'_>);
+
+    /// Whether samples should carry the field's gradient at each robot (computed with
+    /// the reading, in one pass over the field's terms). Asked once, before sample 0.
+    fn wants_gradients(&self) -> bool {
+        false
+    }
 }
 
 /// Two observers fed the same samples, the first one first.
@@ -36,6 +44,10 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
     fn observe(&mut self, sample: &Sample<'_>) {
         self.0.observe(sample);
         self.1.observe(sample);
+    }
+
+    fn wants_gradients(&self) -> bool {
+        self.0.wants_gradients() || self.1.wants_gradients()
     }
 }
 

@@ -72,6 +72,8 @@ pub struct Simulation<'s> {
     wheels: Vec<[f64; 3]>,
     alive: Vec<bool>,
     values: Vec<f64>,
+    /// `grad F(p_i)`, filled with the readings only when an observer wants it.
+    gradients: Vec<[f64; 2]>,
     neighbors: Neighbors,
     searcher: Searcher,
     parallel: bool,
@@ -105,6 +107,7 @@ impl<'s> Simulation<'s> {
             wheels: vec![[0.0; 3]; n],
             alive: vec![true; n],
             values: vec![0.0; n],
+            gradients: Vec::new(),
             neighbors: Neighbors::new(n),
             searcher: Searcher::new(search),
             parallel: n >= PARALLEL_MIN_ROBOTS,
@@ -133,6 +136,9 @@ impl<'s> Simulation<'s> {
 
     /// Stages 1-4, the sample, then (unless this was the last sample) stages 5-6.
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), EngineError> {
+        if self.k == 0 && observer.wants_gradients() {
+            self.gradients = vec![[0.0; 2]; self.positions.len()];
+        }
         self.sense()?;
         self.find_neighbors();
         self.decide()?;
@@ -156,11 +162,20 @@ impl<'s> Simulation<'s> {
     /// sensor model is configured).
     fn sense(&mut self) -> Result<(), EngineError> {
         let field = &*self.scenario.field;
-        let f = |(v, p): (&mut f64, &[f64; 2])| *v = field.value(*p);
-        if self.parallel {
-            self.values.par_iter_mut().zip(self.positions.par_iter()).for_each(f);
+        if self.gradients.is_empty() {
+            let f = |(v, p): (&mut f64, &[f64; 2])| *v = field.value(*p);
+            if self.parallel {
+                self.values.par_iter_mut().zip(self.positions.par_iter()).for_each(f);
+            } else {
+                self.values.iter_mut().zip(self.positions.iter()).for_each(f);
+            }
         } else {
-            self.values.iter_mut().zip(self.positions.iter()).for_each(f);
+            let f = |((v, g), p): ((&mut f64, &mut [f64; 2]), &[f64; 2])| (*v, *g) = field.value_and_gradient(*p);
+            if self.parallel {
+                self.values.par_iter_mut().zip(self.gradients.par_iter_mut()).zip(self.positions.par_iter()).for_each(f);
+            } else {
+                self.values.iter_mut().zip(self.gradients.iter_mut()).zip(self.positions.iter()).for_each(f);
+            }
         }
         match self.values.iter().position(|v| !v.is_finite()) {
             Some(i) => Err(self.non_finite(i, "reading")),
@@ -226,6 +241,7 @@ impl<'s> Simulation<'s> {
             headings: &self.headings,
             values: &self.values,
             bearings: &self.bearings,
+            gradients: (!self.gradients.is_empty()).then_some(self.gradients.as_slice()),
             alive: &self.alive,
             view: self.view(),
         }

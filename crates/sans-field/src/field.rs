@@ -131,6 +131,26 @@ impl Field {
         }
     }
 
+    /// `(F(p), grad F(p))`, bit for bit what [`Field::value`] and [`Field::gradient`]
+    /// give, in one pass over the terms.
+    #[must_use]
+    pub fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        match &self.kind {
+            FieldKind::Terms(terms) => {
+                let mut sum = self.offset;
+                let mut g = [0.0, 0.0];
+                for t in terms {
+                    let (v, d) = t.value_and_gradient(p);
+                    sum += v;
+                    g[0] += d[0];
+                    g[1] += d[1];
+                }
+                (sum, g)
+            }
+            FieldKind::Grid(_) => (self.value(p), self.gradient(p)),
+        }
+    }
+
     /// `grad F(p)`.
     #[must_use]
     pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {

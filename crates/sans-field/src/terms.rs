@@ -184,6 +184,16 @@ impl Term {
         }
     }
 
+    /// `(value, gradient)` at `p`, each bit for bit what [`Term::value`] and
+    /// [`Term::gradient`] give (a ridge computes both at once).
+    #[must_use]
+    pub fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        match self {
+            Term::Ridge(r) => r.value_and_gradient(p),
+            other => (other.value(p), other.gradient(p)),
+        }
+    }
+
     /// The term's gradient at `p` (analytic, except `expr`: central differences).
     #[must_use]
     pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {

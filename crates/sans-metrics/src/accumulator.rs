@@ -1,7 +1,8 @@
 use std::sync::Arc;
 
 use sans_behavior::{Goal, Neighbor};
-use sans_engine::{Observer, Sample, Scenario};
+use rayon::prelude::*;
+use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -186,17 +187,35 @@ impl Accumulator {
             self.tail_sum += m;
             self.tail_count += 1;
         }
-        for i in 0..s.positions.len() {
+        let (sign, field) = (e.sign, &self.field);
+        // The angle between robot i's bearing and the gradient, when it has one.
+        let angle = |i: usize| -> Option<f64> {
             if !s.alive[i] {
-                continue;
+                return None;
             }
-            let g = self.field.gradient(s.positions[i]);
+            let g = s.gradients.map_or_else(|| field.gradient(s.positions[i]), |g| g[i]);
             let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
-            if gn > 1e-12 {
+            (gn > 1e-12).then(|| {
                 let (sin, cos) = s.bearings[i].sin_cos();
-                let dot = e.sign * (cos * g[0] + sin * g[1]) / gn;
-                self.alignment_sum += dot.clamp(-1.0, 1.0).acos();
+                let dot = sign * (cos * g[0] + sin * g[1]) / gn;
+                dot.clamp(-1.0, 1.0).acos()
+            })
+        };
+        let n = s.positions.len();
+        if n < PARALLEL_MIN_ROBOTS {
+            for a in (0..n).filter_map(angle) {
+                self.alignment_sum += a;
                 self.alignment_count += 1;
+            }
+        } else {
+            // Fixed chunks, summed in chunk order: the same sum on any number of threads.
+            let parts: Vec<(f64, u64)> = chunk_starts(n)
+                .into_par_iter()
+                .map(|c| (c..(c + CHUNK).min(n)).filter_map(angle).fold((0.0, 0), |(sum, k), a| (sum + a, k + 1)))
+                .collect();
+            for (sum, k) in parts {
+                self.alignment_sum += sum;
+                self.alignment_count += k;
             }
         }
     }
@@ -246,18 +265,43 @@ impl Accumulator {
         // Pairs within the communication range come from the neighbour lists (one pass:
         // the least distance, and collisions when 2 r is inside that range).
         let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
-        let mut least: Option<f64> = None;
         let min_d = s.view.min_distance_m();
-        for i in 0..n {
-            let pi = s.positions[i];
-            for &j in s.view.neighbor_indices(i).iter().filter(|&&j| j as usize > i) {
-                let d = Neighbor::between(i, pi, j as usize, s.positions[j as usize], min_d).distance_m;
-                least = Some(least.map_or(d, |l: f64| l.min(d)));
-                if collisions_from_lists && d < self.collision_distance_m {
-                    self.colliding_now.push(pair_key(i, j as usize));
+        let collision_m = self.collision_distance_m;
+        // Robots `range`: their least distance to a higher-index neighbour, and the
+        // colliding pairs (ascending).
+        let pairs = |range: std::ops::Range<usize>, keys: &mut Vec<u64>| -> Option<f64> {
+            let mut least: Option<f64> = None;
+            for i in range {
+                let pi = s.positions[i];
+                for &j in s.view.neighbor_indices(i).iter().filter(|&&j| j as usize > i) {
+                    let d = Neighbor::between(i, pi, j as usize, s.positions[j as usize], min_d).distance_m;
+                    least = Some(least.map_or(d, |l: f64| l.min(d)));
+                    if collisions_from_lists && d < collision_m {
+                        keys.push(pair_key(i, j as usize));
+                    }
                 }
             }
-        }
+            least
+        };
+        let mut least = if n < PARALLEL_MIN_ROBOTS {
+            pairs(0..n, &mut self.colliding_now)
+        } else {
+            let parts: Vec<(Option<f64>, Vec<u64>)> = chunk_starts(n)
+                .into_par_iter()
+                .map(|c| {
+                    let mut keys = Vec::new();
+                    (pairs(c..(c + CHUNK).min(n), &mut keys), keys)
+                })
+                .collect();
+            let mut least: Option<f64> = None;
+            for (l, keys) in parts {
+                if let Some(l) = l {
+                    least = Some(least.map_or(l, |m: f64| m.min(l)));
+                }
+                self.colliding_now.extend(keys);
+            }
+            least
+        };
         // Farther pairs only matter when no pair is in range, or when collisions reach
         // beyond it: then every pair, for swarms small enough.
         if (least.is_none() || !collisions_from_lists) && n <= ALL_PAIRS_MAX_ROBOTS {
@@ -310,9 +354,14 @@ impl Accumulator {
         if self.last_positions.is_empty() {
             self.last_positions = s.positions.to_vec();
         } else {
-            for (i, p) in s.positions.iter().enumerate() {
-                self.path_m[i] += dist(self.last_positions[i], *p);
-                self.last_positions[i] = *p;
+            let step = |((path, last), p): ((&mut f64, &mut [f64; 2]), &[f64; 2])| {
+                *path += dist(*last, *p);
+                *last = *p;
+            };
+            if s.positions.len() < PARALLEL_MIN_ROBOTS {
+                self.path_m.iter_mut().zip(self.last_positions.iter_mut()).zip(s.positions).for_each(step);
+            } else {
+                self.path_m.par_iter_mut().zip(self.last_positions.par_iter_mut()).zip(s.positions).for_each(step);
             }
         }
         if s.k == s.last {
@@ -323,6 +372,10 @@ impl Accumulator {
 }
 
 impl Observer for Accumulator {
+    fn wants_gradients(&self) -> bool {
+        self.extremum.is_some()
+    }
+
     fn observe(&mut self, s: &Sample<'_>) {
         let (sum, count) =
             s.values.iter().zip(s.alive).filter(|(_, a)| **a).fold((0.0, 0usize), |(sum, n), (v, _)| (sum + v, n + 1));
@@ -332,6 +385,15 @@ impl Observer for Accumulator {
         self.observe_pairs(s);
         self.observe_motion(s);
     }
+}
+
+/// Robots per chunk of the metrics' parallel passes (fixed, so sums do not depend on
+/// the thread count).
+const CHUNK: usize = 4096;
+
+/// The first robot of each chunk.
+fn chunk_starts(n: usize) -> Vec<usize> {
+    (0..n).step_by(CHUNK).collect()
 }
 
 /// A pair `i < j` as one sortable key.

@@ -40,6 +40,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             positions: &positions,
             headings: &zeros,
             values: &values,
+            gradients: None,
             bearings: &zeros,
             alive: &alive,
             view,
