@@ -108,7 +108,7 @@ impl Searcher {
     ) {
         let inputs = Inputs::new(positions, alive, comm_range_m);
         if self.uses_grid(positions.len()) {
-            self.build_grid(positions, alive, comm_range_m);
+            self.build_grid(positions, alive, comm_range_m, parallel);
             let this = &*self;
             let fill =
                 |chunk: &mut NeighborChunk| fill_chunk(chunk, &inputs, |i, out| this.grid_candidates(i, &inputs, out));
@@ -136,7 +136,7 @@ impl Searcher {
     }
 
     /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
-    fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], comm_range_m: f64) {
+    fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], comm_range_m: f64, parallel: bool) {
         let (mut xmin, mut xmax, mut ymin, mut ymax) =
             (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         let mut n_alive = 0usize;
@@ -163,10 +163,14 @@ impl Searcher {
         let ny = ((h / cell).floor() as usize + 1).max(1);
         self.grid = GridShape { x0: xmin, y0: ymin, cell, nx, ny };
         let cells = nx * ny;
+        let grid = self.grid;
+        let cell_of = |(p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { u32::MAX };
         self.cell_of.clear();
-        self.cell_of.extend(
-            positions.iter().zip(alive).map(|(p, a)| if *a { self.grid.cell_index(*p) as u32 } else { u32::MAX }),
-        );
+        if parallel {
+            positions.par_iter().zip(alive).map(cell_of).collect_into_vec(&mut self.cell_of);
+        } else {
+            self.cell_of.extend(positions.iter().zip(alive).map(cell_of));
+        }
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
         for &c in &self.cell_of {
