@@ -75,7 +75,7 @@ fn w1(c: &mut Criterion) {
 fn w2_scaling(c: &mut Criterion) {
     let mut g = c.benchmark_group("w2_large_swarms");
     g.sample_size(10);
-    for (n, steps) in [(1_000, 100), (10_000, 100), (100_000, 10)] {
+    for (n, steps) in [(1_000, 100), (10_000, 100), (100_000, 10), (1_000_000, 2)] {
         let s = w2(n, steps);
         g.throughput(Throughput::Elements((n * steps) as u64));
         let p = pool(1);
