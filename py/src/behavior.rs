@@ -255,7 +255,7 @@ impl PyView {
         let k = list.len();
         let mut positions = Vec::with_capacity(2 * k);
         let mut units = Vec::with_capacity(2 * k);
-        for n in list {
+        for n in &list {
             positions.extend(view.positions[n.index as usize]);
             units.extend(n.unit);
         }

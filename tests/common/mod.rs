@@ -28,8 +28,7 @@ impl Observer for Trace {
         self.headings.push(s.headings.to_vec());
         self.values.push(s.values.to_vec());
         self.bearings.push(s.bearings.to_vec());
-        self.neighbors
-            .push((0..s.positions.len()).map(|i| s.view.neighbor_indices(i).to_vec()).collect());
+        self.neighbors.push((0..s.positions.len()).map(|i| s.view.neighbor_indices(i).to_vec()).collect());
     }
 }
 

@@ -83,7 +83,13 @@ pub struct NeighborIter<'a>(Source<'a>);
 
 #[derive(Debug, Clone)]
 enum Source<'a> {
-    Computed { i: usize, pi: [f64; 2], positions: &'a [[f64; 2]], min_distance_m: f64, indices: std::slice::Iter<'a, u32> },
+    Computed {
+        i: usize,
+        pi: [f64; 2],
+        positions: &'a [[f64; 2]],
+        min_distance_m: f64,
+        indices: std::slice::Iter<'a, u32>,
+    },
     Records(std::slice::Iter<'a, Neighbor>),
 }
 

@@ -172,7 +172,11 @@ impl<'s> Simulation<'s> {
         } else {
             let f = |((v, g), p): ((&mut f64, &mut [f64; 2]), &[f64; 2])| (*v, *g) = field.value_and_gradient(*p);
             if self.parallel {
-                self.values.par_iter_mut().zip(self.gradients.par_iter_mut()).zip(self.positions.par_iter()).for_each(f);
+                self.values
+                    .par_iter_mut()
+                    .zip(self.gradients.par_iter_mut())
+                    .zip(self.positions.par_iter())
+                    .for_each(f);
             } else {
                 self.values.iter_mut().zip(self.gradients.iter_mut()).zip(self.positions.iter()).for_each(f);
             }

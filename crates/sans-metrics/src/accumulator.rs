@@ -1,7 +1,7 @@
 use std::sync::Arc;
 
-use sans_behavior::{Goal, Neighbor};
 use rayon::prelude::*;
+use sans_behavior::{Goal, Neighbor};
 use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario};
 use sans_field::{Contours, Polyline};
 
