@@ -42,7 +42,9 @@ fn registered() -> std::sync::MutexGuard<'static, Vec<(String, Py<PyAny>)>> {
 ///     The `kind` scenarios name it by; not a built-in kind.
 /// cls : type
 ///     Called with the behaviour table's own keys as keyword arguments; the object it
-///     returns has `vector(i, view) -> (vx, vy)`.
+///     returns has `vector(i, view) -> (vx, vy)`. One object serves every run of the
+///     Scenario that built it, so keep it stateless (state it keeps carries from run to
+///     run, and its calls' order across robots is not fixed on many threads).
 ///
 /// Examples
 /// --------
