@@ -17,6 +17,10 @@ use crate::scenario::Scenario;
 /// changes a bit of the result.
 pub const PARALLEL_MIN_ROBOTS: usize = 512;
 
+/// Up to this many robots, readings and gradients come from one pass over the field
+/// when an observer wants gradients.
+pub const FUSED_GRADIENT_MAX_ROBOTS: usize = 65_536;
+
 /// The read-only snapshot every robot decides from.
 fn snapshot<'a>(
     scenario: &Scenario,
@@ -104,7 +108,8 @@ impl<'s> Simulation<'s> {
             bearings: headings.clone(),
             positions,
             headings,
-            wheels: vec![[0.0; 3]; n],
+            // Wheel states only for a robot model that has wheels.
+            wheels: if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] },
             alive: vec![true; n],
             values: vec![0.0; n],
             gradients: Vec::new(),
@@ -136,7 +141,9 @@ impl<'s> Simulation<'s> {
 
     /// Stages 1-4, the sample, then (unless this was the last sample) stages 5-6.
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), EngineError> {
-        if self.k == 0 && observer.wants_gradients() {
+        // Large swarms let the metrics evaluate the gradient themselves (in parallel)
+        // rather than keep 16 more bytes per robot: the same numbers either way.
+        if self.k == 0 && self.positions.len() < FUSED_GRADIENT_MAX_ROBOTS && observer.wants_gradients() {
             self.gradients = vec![[0.0; 2]; self.positions.len()];
         }
         self.sense()?;
@@ -275,7 +282,24 @@ impl<'s> Simulation<'s> {
             p[1] += dt * v[1];
             *theta += dt * omega;
         };
-        if self.parallel {
+        if self.wheels.is_empty() {
+            // The point model: `v = v*`, `omega = 0`, the same arithmetic as above.
+            let move_point = |(i, (p, theta)): (usize, (&mut [f64; 2], &mut f64))| {
+                if !alive[i] {
+                    return;
+                }
+                let (s, c) = bearings[i].sin_cos();
+                let v = [speed * c, speed * s];
+                p[0] += dt * v[0];
+                p[1] += dt * v[1];
+                *theta += dt * 0.0;
+            };
+            if self.parallel {
+                self.positions.par_iter_mut().zip(self.headings.par_iter_mut()).enumerate().for_each(move_point);
+            } else {
+                self.positions.iter_mut().zip(self.headings.iter_mut()).enumerate().for_each(move_point);
+            }
+        } else if self.parallel {
             self.positions
                 .par_iter_mut()
                 .zip(self.headings.par_iter_mut())
