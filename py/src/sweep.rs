@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 use sans_config::Source;
 use sans_engine::{FieldCache, Scenario};
 use sans_sweep::execute::{finish_outputs, panic_message, run_metrics};
-use sans_sweep::output::{header, line, result_cells, row_head};
+use sans_sweep::output::{header, result_cells, row_head, runs_csv};
 use sans_sweep::plan::scenario_of;
 use sans_sweep::{SweepError, SweepOptions, SweepSpec, plan, run_sweep};
 
@@ -41,16 +41,6 @@ fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
         SweepError::Interrupted { .. } => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
         SweepError::Output { .. } => errors::SweepError::new_err(e.to_string()),
     }
-}
-
-/// runs.csv's text for these rows: the header, then the rows sorted by run id.
-fn runs_csv(header: &[String], rows: &mut [Vec<String>]) -> String {
-    rows.sort_by(|a, b| a[0].cmp(&b[0]));
-    let mut bytes = line(header);
-    for r in rows.iter() {
-        bytes.extend(line(r));
-    }
-    String::from_utf8_lossy(&bytes).into_owned()
 }
 
 fn read_text(path: &Path) -> PyResult<String> {
@@ -191,7 +181,7 @@ impl PySweep {
             let grid_keys = self.spec.grid.len();
             py.detach(|| finish_outputs(&dir, &header, grid_keys, &mut rows)).map_err(|e| sweep_error(py, &e))?;
         }
-        Ok(runs_csv(&header, &mut rows))
+        Ok(String::from_utf8_lossy(&runs_csv(&header, &mut rows)).into_owned())
     }
 
     fn __repr__(&self) -> String {

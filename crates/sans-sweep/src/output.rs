@@ -93,12 +93,17 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
 
 /// Writes runs.csv: the header, then the rows sorted by run id.
 pub fn write_runs(path: &Path, header: &[String], rows: &mut [Vec<String>]) -> Result<(), SweepError> {
+    write_atomically(path, &runs_csv(header, rows))
+}
+
+/// runs.csv's bytes: the header, then the rows sorted by run id.
+pub fn runs_csv(header: &[String], rows: &mut [Vec<String>]) -> Vec<u8> {
     rows.sort_by(|a, b| a[0].cmp(&b[0]));
     let mut bytes = line(header);
     for r in rows.iter() {
         bytes.extend(line(r));
     }
-    write_atomically(path, &bytes)
+    bytes
 }
 
 /// The grid point a row belongs to: its base and grid values.
