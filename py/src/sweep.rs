@@ -19,6 +19,9 @@ use crate::convert::to_toml;
 use crate::errors::{self, ConfigError};
 use crate::interrupt::interruptible;
 
+/// One run as a task: `(plan index, base path, standalone scenario TOML, behaviour kinds)`.
+type Task = (usize, String, String, Vec<String>);
+
 /// A sweep file, read and checked as `sans sweep` reads it.
 ///
 /// Examples
@@ -30,8 +33,6 @@ use crate::interrupt::interruptible;
 #[pyclass(name = "Sweep", module = "sans", frozen)]
 pub struct PySweep {
     spec: SweepSpec,
-    /// The behaviour kinds its runs use, sorted.
-    kinds: Vec<String>,
 }
 
 fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
@@ -51,12 +52,13 @@ fn read_text(path: &Path) -> PyResult<String> {
 #[pymethods]
 impl PySweep {
     /// Loads and checks a sweep file; `set` overrides keys of every base (as `--set`
-    /// does) and `replicas` the runs per point (as `--replicas` does).
+    /// does) and `replicas` the runs per point (as `--replicas` does). Each run's
+    /// scenario is checked, before any runs, by `run` or `tasks`.
     ///
     /// Raises
     /// ------
     /// ConfigError
-    ///     The sweep or a base scenario is malformed, with the file, line and key.
+    ///     The sweep file or a base file is malformed, with the file, line and key.
     #[staticmethod]
     #[pyo3(signature = (path, set = None, replicas = None))]
     fn load(py: Python<'_>, path: PathBuf, set: Option<&Bound<'_, PyDict>>, replicas: Option<usize>) -> PyResult<Self> {
@@ -72,20 +74,7 @@ impl PySweep {
             }
             spec.replicas = r;
         }
-        // Every run's scenario is checked now, as the CLI checks before it runs any.
-        let registry = registry();
-        let fields = FieldCache::default();
-        let kinds = py
-            .detach(|| {
-                let mut kinds = std::collections::BTreeSet::new();
-                for run in &plan(&spec) {
-                    let scenario = scenario_of(&spec, run, &registry, &fields)?;
-                    kinds.extend(scenario.behaviors.iter().map(|b| b.kind.clone()));
-                }
-                Ok::<_, SweepError>(kinds)
-            })
-            .map_err(|e| sweep_error(py, &e))?;
-        Ok(Self { spec, kinds: kinds.into_iter().collect() })
+        Ok(Self { spec })
     }
 
     /// `name`.
@@ -98,12 +87,6 @@ impl PySweep {
     #[getter]
     fn runs(&self) -> usize {
         self.spec.bases.len() * self.spec.points() * self.spec.replicas
-    }
-
-    /// The behaviour kinds its runs use, sorted.
-    #[getter]
-    fn behavior_kinds(&self) -> Vec<String> {
-        self.kinds.clone()
     }
 
     /// runs.csv's columns.
@@ -131,10 +114,11 @@ impl PySweep {
         read_text(&dir.join("runs.csv"))
     }
 
-    /// The runs as self-contained tasks, in plan order: `(index, path, scenario_toml)`,
-    /// where `scenario_toml` is the run's scenario as a standalone file (its overrides
-    /// and seed applied, its field path absolute) and `path` names it in errors.
-    fn tasks(&self, py: Python<'_>) -> PyResult<Vec<(usize, String, String)>> {
+    /// The runs as self-contained tasks, in plan order: `(index, path, scenario_toml,
+    /// kinds)`, where `scenario_toml` is the run's scenario as a standalone file (its
+    /// overrides and seed applied, its field path absolute), `path` names it in errors
+    /// and `kinds` are its behaviours' kinds (which Python behaviours it needs).
+    fn tasks(&self, py: Python<'_>) -> PyResult<Vec<Task>> {
         let registry = registry();
         let fields = FieldCache::default();
         let spec = &self.spec;
@@ -143,9 +127,11 @@ impl PySweep {
                 .iter()
                 .map(|run| {
                     let scenario = scenario_of(spec, run, &registry, &fields)?;
-                    Ok((run.index, spec.bases[run.base].path.display().to_string(), scenario.to_standalone_toml()))
+                    let kinds = scenario.behaviors.iter().map(|b| b.kind.clone()).collect();
+                    let path = spec.bases[run.base].path.display().to_string();
+                    Ok((run.index, path, scenario.to_standalone_toml(), kinds))
                 })
-                .collect::<Result<Vec<_>, SweepError>>()
+                .collect::<Result<Vec<Task>, SweepError>>()
         })
         .map_err(|e| sweep_error(py, &e))
     }

@@ -48,7 +48,7 @@ def test_a_failing_run_keeps_the_other_rows():
     assert (rows["status"] == "ok").all()
     spec = sans.Sweep.load("scenarios/speed.toml", replicas=1, set={"duration_s": 2.0})
     tasks = spec.tasks()
-    results = [sans._sans.run_task(p, t) for _, p, t in tasks]
+    results = [sans._sans.run_task(p, t) for _, p, t, _ in tasks]
     results[0] = sans._sans.run_task(tasks[0][1], tasks[0][2].replace("speed_mps", "speed_mps_typo", 1))
     joined = sans._api._frame(spec.finish(results))
     assert joined["status"].tolist().count("failed") == 1

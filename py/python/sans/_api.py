@@ -245,9 +245,12 @@ def sweep(
     out_dir = None if out is None else os.fspath(out)
     if executor is None:
         return _frame(sweep.run(out_dir, jobs, resume))
-    # Only the Python behaviours these runs use travel (each must pickle).
-    behaviors = {k: v for k, v in _sans.registered_behaviors().items() if k in sweep.behavior_kinds}
-    futures = [executor.submit(_sweep_task, behaviors, path, text) for _, path, text in sweep.tasks()]
+    # Each task carries the Python behaviours its run uses (they must pickle).
+    registered = _sans.registered_behaviors()
+    futures = [
+        executor.submit(_sweep_task, {k: registered[k] for k in kinds if k in registered}, path, text)
+        for _, path, text, kinds in sweep.tasks()
+    ]
     try:
         results = [f.result() for f in futures]
     except BaseException:
