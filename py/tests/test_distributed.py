@@ -1,12 +1,11 @@
 """A sweep on a dask.distributed LocalCluster of two worker processes."""
 
+import distributed
 import numpy as np
 import pandas as pd
 import pytest
 
 import sans
-
-distributed = pytest.importorskip("distributed")
 
 SMALL = {"duration_s": 3.0}
 

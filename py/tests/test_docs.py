@@ -44,6 +44,4 @@ def test_docstring_examples_pass():
 
 def test_every_public_name_is_documented():
     for name, obj in public_objects():
-        if name.endswith(("__version__",)) or isinstance(obj, str):
-            continue
         assert (obj.__doc__ or "").strip(), name

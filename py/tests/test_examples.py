@@ -1,12 +1,7 @@
 import subprocess
 import sys
 
-import pytest
-
 from conftest import ROOT
-
-pytest.importorskip("matplotlib")
-
 
 def test_the_thesis_figure_example_draws_its_picture(tmp_path):
     out = tmp_path / "figure.png"

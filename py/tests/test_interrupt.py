@@ -1,14 +1,11 @@
 """Ctrl-C stops long calls: a SIGINT to a Python process in the middle of a sweep or a
 run raises KeyboardInterrupt there within a moment, and a resumed sweep finishes."""
 
-import os
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-
-import pytest
 
 import sans
 from conftest import ROOT
@@ -60,7 +57,7 @@ def interrupt(script: str, *args: str, journal=None) -> tuple[subprocess.Complet
     return subprocess.CompletedProcess(p.args, p.returncode, out, err), time.perf_counter() - sent
 
 
-def test_sigint_stops_a_long_sweep_and_resume_finishes_it(tmp_path):
+def test_sigint_stops_a_long_sweep_keeping_whole_rows(tmp_path):
     done, waited = interrupt(LONG_SWEEP, str(tmp_path), journal=tmp_path / "runs.journal.csv")
     assert done.returncode == 130, done.stderr
     assert "interrupted" in done.stdout
@@ -79,7 +76,6 @@ def test_sigint_stops_a_long_run():
     assert waited < 10
 
 
-@pytest.mark.skipif(os.name != "posix", reason="signals")
 def test_resume_carries_on_from_an_interrupted_sweep(tmp_path):
     script = LONG_SWEEP.replace("replicas=2000", "replicas=40, set={'duration_s': 20.0}, jobs=1")
     script = script.replace("out=sys.argv[1])", "out=sys.argv[1], resume=True)")

@@ -59,7 +59,6 @@ def test_write_mcap_is_readable(tmp_path):
 
 
 def test_plot_draws_the_three_pictures(tmp_path):
-    pytest.importorskip("matplotlib")
     run = sans.run("scenarios/contour.toml", every=20)
     figures = run.plot(tmp_path)
     assert set(figures) == {"trajectories", "values", "animation"}
