@@ -115,10 +115,13 @@ fn neighbour_loop(c: &mut Criterion) {
     let mut g = c.benchmark_group("w2_10000_step_vs_neighbour_loop");
     g.sample_size(20);
     g.throughput(Throughput::Elements(n as u64));
-    let cell = 5.0;
+    // The tightest loop for these sums: cells of R_s / 2 (the 5 by 5 around a robot
+    // hold its neighbours), positions copied in cell order so a row of cells is read
+    // in sequence, the range test on squared distances.
+    let (range, cell) = (5.0_f64, 2.5_f64);
     g.bench_function("bare_neighbour_sums", |b| {
         b.iter(|| {
-            // Counting-sort binning and the 3 by 3 cell scan, sums only.
+            // Counting-sort binning, then the 5 by 5 cell scan, sums only.
             let (x0, y0) = positions.iter().fold((f64::INFINITY, f64::INFINITY), |a, p| (a.0.min(p[0]), a.1.min(p[1])));
             let nx = 1 + positions.iter().map(|p| ((p[0] - x0) / cell) as usize).max().unwrap_or(0);
             let ny = 1 + positions.iter().map(|p| ((p[1] - y0) / cell) as usize).max().unwrap_or(0);
@@ -132,25 +135,24 @@ fn neighbour_loop(c: &mut Criterion) {
                 start[k + 1] += start[k];
             }
             let mut fill = start.clone();
-            let mut order = vec![0usize; n];
+            let mut sorted = vec![[0.0f64; 2]; n];
             for (i, &c) in cell_of.iter().enumerate() {
-                order[fill[c]] = i;
+                sorted[fill[c]] = positions[i];
                 fill[c] += 1;
             }
             let mut total = [0.0f64; 2];
-            for i in 0..n {
+            for (i, pi) in positions.iter().enumerate() {
                 let (cx, cy) = (cell_of[i] % nx, cell_of[i] / nx);
-                for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                    for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                        let c = yy * nx + xx;
-                        for &j in &order[start[c]..start[c + 1]] {
-                            let dx = positions[j][0] - positions[i][0];
-                            let dy = positions[j][1] - positions[i][1];
-                            let d = (dx * dx + dy * dy).sqrt();
-                            if j != i && d < 5.0 {
-                                total[0] += dx / d;
-                                total[1] += dy / d;
-                            }
+                let (xa, xb) = (cx.saturating_sub(2), (cx + 2).min(nx - 1));
+                for yy in cy.saturating_sub(2)..=(cy + 2).min(ny - 1) {
+                    for pj in &sorted[start[yy * nx + xa]..start[yy * nx + xb + 1]] {
+                        let dx = pj[0] - pi[0];
+                        let dy = pj[1] - pi[1];
+                        let d2 = dx * dx + dy * dy;
+                        if d2 < range * range && d2 > 0.0 {
+                            let d = d2.sqrt();
+                            total[0] += dx / d;
+                            total[1] += dy / d;
                         }
                     }
                 }

@@ -56,7 +56,15 @@ fn grid_and_all_pairs_agree_over_one_second() {
     let s = common::scenario(&text);
     let grid = on_threads(2, &s, NeighborSearch::Grid);
     let pairs = on_threads(2, &s, NeighborSearch::AllPairs);
-    assert_eq!(grid.neighbors, pairs.neighbors, "the two searches found different neighbour sets");
+    // The grid lists its neighbours in its own fixed order (cells row by row), all
+    // pairs in ascending index order: the same sets.
+    let as_sets = |t: &common::Trace| -> Vec<Vec<Vec<u32>>> {
+        let mut n = t.neighbors.clone();
+        n.iter_mut().flatten().for_each(|l| l.sort_unstable());
+        n
+    };
+    assert!(pairs.neighbors.iter().flatten().all(|l| l.is_sorted()), "all pairs lists ascending");
+    assert_eq!(as_sets(&grid), as_sets(&pairs), "the two searches found different neighbour sets");
     let mut worst = 0.0f64;
     for (a, b) in grid.positions.iter().zip(&pairs.positions) {
         for (p, q) in a.iter().zip(b) {

@@ -1,5 +1,5 @@
-//! Invariants over random swarms (proptest): the state stays finite and each robot
-//! moves exactly at its speed.
+//! Invariants over random swarms (proptest): the state stays finite, each robot moves
+//! exactly at its speed, and the grid search finds what all pairs finds.
 
 mod common;
 
@@ -57,6 +57,50 @@ proptest! {
                 // A first-order lag never overshoots its command's speed.
                 prop_assert!((b[0] - a[0]).hypot(b[1] - a[1]) <= 7.0 * 0.01 + 1e-9);
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// The grid finds the neighbour sets all pairs finds (in its own order), and the
+    /// metrics it feeds (least distance, collisions) are all pairs' exactly at sample 0.
+    #[test]
+    fn the_grid_finds_what_all_pairs_finds(
+        count in 65usize..400,
+        seed in 0u64..1000,
+        side in 5.0f64..200.0,
+        range in 0.5f64..30.0,
+    ) {
+        let text = format!(
+            "duration_s = 0.01\nseed = {seed}\n[field]\npath = \"../fields/complex.toml\"\n[swarm]\ncount = {count}\nspeed_mps = 1.0\ncomm_range_m = {range}\navoid_range_m = 0.3\nrobot_radius_m = 0.4\n[robot]\nmodel = \"point\"\n[initial]\nkind = \"random\"\nbox = [0.0, {side}, 0.0, {side}]\n[[behavior]]\nkind = \"attract\"\n"
+        );
+        let s = common::scenario(&text);
+        let sets = |search| {
+            let mut t = common::trace(&s, search);
+            t.neighbors[0].iter_mut().for_each(|l| l.sort_unstable());
+            t.neighbors.swap_remove(0)
+        };
+        prop_assert_eq!(sets(sans::engine::NeighborSearch::Grid), sets(sans::engine::NeighborSearch::AllPairs));
+        let metrics = |search| {
+            let mut first = FirstSample(sans::metrics::Accumulator::new(&s));
+            sans::Simulation::with_search(&s, search).run(&mut first).expect("runs");
+            let m = first.0.finish();
+            (m.min_pairwise_distance_m, m.collisions)
+        };
+        prop_assert_eq!(metrics(sans::engine::NeighborSearch::Grid), metrics(sans::engine::NeighborSearch::AllPairs));
+    }
+}
+
+/// Hands only sample 0 on (after one step the two searches' positions differ by
+/// rounding).
+struct FirstSample(sans::metrics::Accumulator);
+
+impl sans::engine::Observer for FirstSample {
+    fn observe(&mut self, sample: &sans::engine::Sample<'_>) {
+        if sample.k == 0 {
+            self.0.observe(sample);
         }
     }
 }

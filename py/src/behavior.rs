@@ -212,7 +212,8 @@ pub fn panic_error(py: Python<'_>, payload: &(dyn std::any::Any + Send)) -> PyEr
 /// avoid_range_m, comm_range_m : float
 ///     `R_a` and `R_s`.
 /// neighbors : numpy.ndarray
-///     The indices of the robots within `R_s`, ascending, shape (k,), int64.
+///     The indices of the robots within `R_s`, shape (k,), int64: ascending up to 64
+///     robots (all pairs), in the grid's cell order above; the arrays below follow it.
 /// neighbor_positions : numpy.ndarray
 ///     Their positions, shape (k, 2).
 /// neighbor_readings : numpy.ndarray

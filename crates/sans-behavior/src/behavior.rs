@@ -40,8 +40,8 @@ pub struct NeighborChunk {
     pub start: usize,
     /// Start of each robot's list in `items`, one more entry than robots.
     pub offsets: Vec<u32>,
-    /// The lists' robot indices, one list after the other, each ascending: 4 bytes a
-    /// pair, the distances and unit vectors computed when read.
+    /// The lists' robot indices, one list after the other, each in the search's fixed
+    /// order: 4 bytes a pair, the distances and unit vectors computed when read.
     pub items: Vec<u32>,
 }
 
@@ -66,7 +66,7 @@ impl Neighbors {
         Self { chunks }
     }
 
-    /// Robot `i`'s neighbours' indices, ascending.
+    /// Robot `i`'s neighbours' indices, in the search's order.
     #[must_use]
     pub fn of(&self, i: usize) -> &[u32] {
         let chunk = &self.chunks[i / CHUNK_ROBOTS];
@@ -75,7 +75,7 @@ impl Neighbors {
     }
 }
 
-/// Robot `i`'s neighbours in ascending index order, each with its distance and unit
+/// Robot `i`'s neighbours in their list's order, each with its distance and unit
 /// vector: computed from the positions as it is read, or read from the records the
 /// engine computed once for the robot deciding (the same numbers either way).
 #[derive(Debug, Clone)]
@@ -119,7 +119,10 @@ impl ExactSizeIterator for NeighborIter<'_> {}
 
 /// What every robot knows at one step: the snapshot all robots decide from.
 ///
-/// Neighbour lists are in ascending index order, whichever search found them.
+/// Each neighbour list is in an order fixed by the positions alone: ascending index
+/// from the all-pairs search (model.md's reference order), the cells row by row from the
+/// grid (ascending index within a cell). Sums over a list agree with the reference to
+/// rounding, and never depend on the thread count.
 #[derive(Debug, Clone, Copy)]
 pub struct SwarmView<'a> {
     /// Positions of all robots.
@@ -142,7 +145,7 @@ pub struct SwarmView<'a> {
 }
 
 impl<'a> SwarmView<'a> {
-    /// Robot `i`'s neighbours, ascending, with `d_ij` and `u_ij`.
+    /// Robot `i`'s neighbours, in their list's order, with `d_ij` and `u_ij`.
     #[must_use]
     pub fn neighbors_of(&self, i: usize) -> NeighborIter<'a> {
         if let Some((c, records)) = self.current
@@ -169,15 +172,12 @@ impl<'a> SwarmView<'a> {
         let (pi, min_d) = (self.positions[i], self.min_distance_m());
         let indices = self.neighbors.of(i);
         scratch.clear();
-        scratch.reserve(indices.len());
-        for &j in indices {
-            let j = j as usize;
-            scratch.push(Neighbor::between(i, pi, j, self.positions[j], min_d));
-        }
+        let positions = self.positions;
+        scratch.extend(indices.iter().map(|&j| Neighbor::between(i, pi, j as usize, positions[j as usize], min_d)));
         SwarmView { current: Some((i, scratch.as_slice())), ..*self }
     }
 
-    /// Robot `i`'s neighbours' indices, ascending.
+    /// Robot `i`'s neighbours' indices, in their list's order.
     #[must_use]
     pub fn neighbor_indices(&self, i: usize) -> &'a [u32] {
         self.neighbors.of(i)

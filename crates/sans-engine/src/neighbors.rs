@@ -1,8 +1,15 @@
 //! Out-of-range determination (thesis 3.1.1): who is in each robot's communication range.
 //!
-//! Two searches give the same neighbour sets, each list in ascending index order: all
-//! pairs, and a uniform grid rebuilt by counting sort each step (cells of at least the
-//! communication range, so the 3 by 3 cells around a robot hold all its neighbours).
+//! Two searches give the same neighbour sets: all pairs, each list in ascending index
+//! order (model.md's reference order), and a uniform grid rebuilt by counting sort each
+//! step (cells of at least half the communication range, so the 5 by 5 cells around a
+//! robot hold all its neighbours), each list in the grid's own fixed order: the cells
+//! row by row, ascending index within a cell. Both orders are fixed by the positions alone, so
+//! neither depends on the thread count; sums over a grid list agree with the reference
+//! to rounding, as model.md allows.
+//!
+//! While it tests distances the search also finds, for the metrics, the least distance
+//! between neighbours and the pairs closer than the robots' diameter.
 
 use rayon::prelude::*;
 use sans_behavior::{NeighborChunk, Neighbors};
@@ -18,6 +25,12 @@ pub enum NeighborSearch {
     /// The uniform grid, `O(N)` for a bounded density.
     Grid,
 }
+
+/// The grid's cells are at least `R_s / REACH` wide, and a robot's candidates are the
+/// `2 REACH + 1` by `2 REACH + 1` cells around its own: 5 by 5 cells cover
+/// `6.25 R_s^2` (3 by 3 cells of `R_s` would cover `9 R_s^2`) around the `pi R_s^2`
+/// that hold its neighbours.
+const REACH: usize = 2;
 
 /// Below this many robots all pairs are cheaper than building a grid.
 pub const GRID_MIN_ROBOTS: usize = 64;
@@ -48,40 +61,133 @@ struct GridShape {
 struct Inputs<'a> {
     positions: &'a [[f64; 2]],
     alive: &'a [bool],
-    comm_range_m: f64,
-    /// Squared distances below this are surely inside `R_s`.
-    surely_in: f64,
-    /// Squared distances above this are surely outside `R_s`.
-    surely_out: f64,
+    /// `d^2 < in_range_below` exactly when `sqrt(d^2) < R_s`.
+    in_range_below: f64,
+    /// `d^2 < close_below` exactly when the pair is close (see [`Ranges`]).
+    close_below: f64,
 }
 
 impl Inputs<'_> {
-    fn new<'a>(positions: &'a [[f64; 2]], alive: &'a [bool], comm_range_m: f64) -> Inputs<'a> {
-        let r2 = comm_range_m * comm_range_m;
-        Inputs { positions, alive, comm_range_m, surely_in: r2 * (1.0 - 1e-9), surely_out: r2 * (1.0 + 1e-9) }
+    fn new<'a>(positions: &'a [[f64; 2]], alive: &'a [bool], ranges: Ranges) -> Inputs<'a> {
+        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::between`'s distance).
+        let close_below = if ranges.coincident < ranges.close { sqrt_below(ranges.close) } else { f64::NEG_INFINITY };
+        Inputs { positions, alive, in_range_below: sqrt_below(ranges.comm), close_below }
     }
 
-    /// Whether `j` is in `i`'s range: `d_ij < R_s` exactly as `sqrt(dx^2 + dy^2) < R_s`
-    /// decides it, taking the square root only near the boundary (`NaN` is out).
+    /// Whether a squared distance is inside `R_s`, exactly as `sqrt(d^2) < R_s` decides
+    /// it (`NaN` is out), with one comparison.
     #[inline]
-    fn in_range(&self, i: usize, j: usize) -> bool {
-        self.points_in_range(self.positions[i], self.positions[j])
+    fn within(&self, d2: f64) -> bool {
+        d2 < self.in_range_below
     }
 
-    /// [`Inputs::in_range`] for two positions.
+    /// Robot `i`'s `count` candidates `(j, p_j)`: the neighbours appended to `out`, and
+    /// the pairs `i < j` among them folded into `scan`.
     #[inline]
-    fn points_in_range(&self, pi: [f64; 2], pj: [f64; 2]) -> bool {
-        let dx = pj[0] - pi[0];
-        let dy = pj[1] - pi[1];
-        let d2 = dx * dx + dy * dy;
-        if d2 < self.surely_in {
-            true
-        } else if d2 > self.surely_out {
-            false
-        } else {
-            d2.sqrt() < self.comm_range_m
+    #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
+    fn scan<'c>(
+        &self,
+        i: usize,
+        candidates: impl Iterator<Item = (u32, &'c [f64; 2])>,
+        count: usize,
+        out: &mut Vec<u32>,
+        scan: &mut PairScan,
+    ) {
+        let pi = self.positions[i];
+        // Every candidate is written and the length advanced only for those in range:
+        // no branch on the (unpredictable) range test.
+        let mut len = out.len();
+        out.resize(len + count, 0);
+        let mut least_d2 = scan.least_d2;
+        for (j, &pj) in candidates {
+            let d2 = squared_distance(pi, pj);
+            let inside = self.within(d2);
+            out[len] = j;
+            len += usize::from(inside & (j as usize != i));
+            // Each pair once, from its lower index: `NaN` for any other candidate, which
+            // no comparison below lets through (bit arithmetic, not a branch: the range
+            // test is unpredictable).
+            let upper = u64::from(inside & (j as usize > i)).wrapping_neg();
+            let d2 = f64::from_bits(d2.to_bits() | (!upper & f64::NAN.to_bits()));
+            if d2 < least_d2 {
+                least_d2 = d2;
+            }
+            if d2 < self.close_below {
+                scan.close.push(pair_key(i, j as usize));
+            }
+        }
+        out.truncate(len);
+        scan.least_d2 = least_d2;
+    }
+}
+
+/// The least `x` with `sqrt(x) >= r`: for every `x`, `sqrt(x) < r` exactly when
+/// `x < sqrt_below(r)` (the square root is correctly rounded, so monotone), which
+/// decides a range test on squared distances without a square root.
+fn sqrt_below(r: f64) -> f64 {
+    let mut x = r * r;
+    if x.sqrt() >= r {
+        while x.next_down().sqrt() >= r {
+            x = x.next_down();
+        }
+    } else {
+        while x.sqrt() < r {
+            x = x.next_up();
         }
     }
+    x
+}
+
+#[inline]
+fn squared_distance(pi: [f64; 2], pj: [f64; 2]) -> f64 {
+    let dx = pj[0] - pi[0];
+    let dy = pj[1] - pi[1];
+    dx * dx + dy * dy
+}
+
+/// The key of the pair `i < j`: `i << 32 | j` (ascending keys sort by `i`, then `j`).
+#[must_use]
+pub fn pair_key(i: usize, j: usize) -> u64 {
+    ((i as u64) << 32) | j as u64
+}
+
+/// The distances a search needs: `R_s`, the distance under which a pair counts as
+/// close (`2 r`: the robots touch), and `1e-9 * R_a` (coincident robots count as this
+/// far apart, so a pair is close when `max(d, 1e-9 R_a) < 2 r`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ranges {
+    /// `R_s`, metres.
+    pub comm: f64,
+    /// `2 r`, metres.
+    pub close: f64,
+    /// `1e-9 * R_a`, metres.
+    pub coincident: f64,
+}
+
+/// One chunk's pairs `i < j` of neighbours: the least squared distance, and the close
+/// pairs' keys.
+#[derive(Debug, Clone)]
+pub(crate) struct PairScan {
+    least_d2: f64,
+    close: Vec<u64>,
+}
+
+impl Default for PairScan {
+    fn default() -> Self {
+        Self { least_d2: f64::INFINITY, close: Vec::new() }
+    }
+}
+
+/// What the neighbour search found about pairs of neighbours, the whole swarm's: the
+/// metrics read it (least pairwise distance, collisions) without a second pass.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Pairs {
+    chunks: Vec<PairScan>,
+    /// The least `d_ij` over neighbour pairs (`Neighbor::between`'s distance), `None`
+    /// when no robot has a neighbour.
+    pub least_m: Option<f64>,
+    /// The neighbour pairs closer than the close distance, keys ascending.
+    pub close: Vec<u64>,
 }
 
 impl Searcher {
@@ -97,42 +203,53 @@ impl Searcher {
         }
     }
 
-    /// Fills every robot's neighbour list for the current positions.
+    /// Fills every robot's neighbour list for the current positions, and `pairs`.
     pub(crate) fn fill(
         &mut self,
         positions: &[[f64; 2]],
         alive: &[bool],
-        comm_range_m: f64,
+        ranges: Ranges,
         neighbors: &mut Neighbors,
+        pairs: &mut Pairs,
         parallel: bool,
     ) {
-        let inputs = Inputs::new(positions, alive, comm_range_m);
+        let inputs = Inputs::new(positions, alive, ranges);
+        pairs.chunks.resize_with(neighbors.chunks.len(), PairScan::default);
         if self.uses_grid(positions.len()) {
-            self.build_grid(positions, alive, comm_range_m, parallel);
+            self.build_grid(positions, alive, ranges.comm, parallel);
             let this = &*self;
-            let fill =
-                |chunk: &mut NeighborChunk| fill_chunk(chunk, &inputs, |i, out| this.grid_candidates(i, &inputs, out));
+            let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
+                fill_chunk(chunk, scan, &inputs, |i, out, scan| this.grid_candidates(i, &inputs, out, scan));
+            };
             if parallel {
-                neighbors.chunks.par_iter_mut().for_each(fill);
+                neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
             } else {
-                neighbors.chunks.iter_mut().for_each(fill);
+                neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
             }
         } else {
-            let fill = |chunk: &mut NeighborChunk| {
-                fill_chunk(chunk, &inputs, |i, out| {
-                    for j in 0..inputs.positions.len() {
-                        if j != i && inputs.alive[j] && inputs.in_range(i, j) {
-                            out.push(j as u32);
-                        }
-                    }
+            let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
+                fill_chunk(chunk, scan, &inputs, |i, out, scan| {
+                    let candidates = (0..inputs.positions.len())
+                        .filter(|&j| inputs.alive[j])
+                        .map(|j| (j as u32, &inputs.positions[j]));
+                    inputs.scan(i, candidates, inputs.positions.len(), out, scan);
                 });
             };
             if parallel {
-                neighbors.chunks.par_iter_mut().for_each(fill);
+                neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
             } else {
-                neighbors.chunks.iter_mut().for_each(fill);
+                neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
             }
         }
+        // `sqrt` and the coincident robots' floor are monotone: the least distance is
+        // the least squared distance's.
+        let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
+        pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(ranges.coincident));
+        pairs.close.clear();
+        for c in &pairs.chunks {
+            pairs.close.extend_from_slice(&c.close);
+        }
+        debug_assert!(pairs.close.is_sorted());
     }
 
     /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
@@ -152,10 +269,12 @@ impl Searcher {
         if n_alive == 0 {
             (xmin, xmax, ymin, ymax) = (0.0, 0.0, 0.0, 0.0);
         }
-        // Cells at least R_s wide, and no more cells than about 2 per robot.
+        // Cells a little wider than R_s / REACH, and no more cells than about 2 per robot.
+        // The 1e-6 is far more than the rounding of a cell index (about 1e-16 of the
+        // index): two robots less than R_s apart are never more than REACH cells apart.
         let max_cells = (2 * n_alive + 16) as f64;
         let (w, h) = ((xmax - xmin).max(0.0), (ymax - ymin).max(0.0));
-        let mut cell = comm_range_m;
+        let mut cell = comm_range_m / REACH as f64 * (1.0 + 1e-6);
         if (w / cell + 1.0) * (h / cell + 1.0) > max_cells {
             cell = cell.max(((w * h) / max_cells).sqrt()).max(w.max(h) / max_cells);
         }
@@ -199,24 +318,17 @@ impl Searcher {
         self.sorted.extend(self.order.iter().map(|&j| positions[j as usize]));
     }
 
-    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>) {
+    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>, scan: &mut PairScan) {
         let g = &self.grid;
-        let pi = inputs.positions[i];
-        let (cx, cy) = g.cell_xy(pi);
-        let start = out.len();
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(g.nx - 1));
-        for ny in cy.saturating_sub(1)..=(cy + 1).min(g.ny - 1) {
-            // A row's three cells are adjacent in cell order: one run of robots.
+        let (cx, cy) = g.cell_xy(inputs.positions[i]);
+        let (x0, x1) = (cx.saturating_sub(REACH), (cx + REACH).min(g.nx - 1));
+        for ny in cy.saturating_sub(REACH)..=(cy + REACH).min(g.ny - 1) {
+            // A row's cells are adjacent in cell order: one run of robots.
             let from = self.cell_start[ny * g.nx + x0] as usize;
             let to = self.cell_start[ny * g.nx + x1 + 1] as usize;
-            for (&j, &pj) in self.order[from..to].iter().zip(&self.sorted[from..to]) {
-                if j as usize != i && inputs.points_in_range(pi, pj) {
-                    out.push(j);
-                }
-            }
+            let candidates = self.order[from..to].iter().copied().zip(&self.sorted[from..to]);
+            inputs.scan(i, candidates, to - from, out, scan);
         }
-        // The same ascending order as all pairs, so every sum is the same sum.
-        out[start..].sort_unstable();
     }
 }
 
@@ -235,14 +347,25 @@ impl GridShape {
     }
 }
 
-fn fill_chunk(chunk: &mut NeighborChunk, inputs: &Inputs<'_>, mut candidates: impl FnMut(usize, &mut Vec<u32>)) {
+fn fill_chunk(
+    chunk: &mut NeighborChunk,
+    scan: &mut PairScan,
+    inputs: &Inputs<'_>,
+    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut PairScan),
+) {
     chunk.items.clear();
+    scan.least_d2 = f64::INFINITY;
+    scan.close.clear();
     let n = chunk.offsets.len() - 1;
     for local in 0..n {
         chunk.offsets[local] = chunk.items.len() as u32;
         let i = chunk.start + local;
         if inputs.alive[i] {
-            candidates(i, &mut chunk.items);
+            let from = scan.close.len();
+            candidates(i, &mut chunk.items, scan);
+            // Robot `i`'s close pairs (a few) sorted: the chunk's, and so the swarm's,
+            // are then ascending.
+            scan.close[from..].sort_unstable();
         }
     }
     chunk.offsets[n] = chunk.items.len() as u32;
@@ -252,32 +375,96 @@ fn fill_chunk(chunk: &mut NeighborChunk, inputs: &Inputs<'_>, mut candidates: im
 mod tests {
     use super::*;
 
-    fn lists(mode: NeighborSearch, positions: &[[f64; 2]], range: f64) -> Vec<Vec<u32>> {
+    fn ranges(comm: f64) -> Ranges {
+        Ranges { comm, close: 1.0, coincident: 2e-9 }
+    }
+
+    fn search(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Vec<Vec<u32>>, Pairs) {
         let alive = vec![true; positions.len()];
-        let mut n = Neighbors::new(positions.len());
-        Searcher::new(mode).fill(positions, &alive, range, &mut n, false);
-        (0..positions.len()).map(|i| n.of(i).to_vec()).collect()
+        let (mut n, mut pairs) = (Neighbors::new(positions.len()), Pairs::default());
+        Searcher::new(mode).fill(positions, &alive, r, &mut n, &mut pairs, false);
+        ((0..positions.len()).map(|i| n.of(i).to_vec()).collect(), pairs)
+    }
+
+    fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
+        for l in &mut lists {
+            l.sort_unstable();
+        }
+        lists
     }
 
     #[test]
-    fn grid_equals_all_pairs() {
+    fn grid_finds_the_sets_all_pairs_finds_and_the_same_pairs() {
         let mut s = crate::rng::UnitStream::new(3, 9, 0);
         let positions: Vec<[f64; 2]> = (0..700).map(|_| [100.0 * s.next_unit(), 60.0 * s.next_unit()]).collect();
         for range in [0.5, 3.0, 7.5, 200.0] {
-            assert_eq!(
-                lists(NeighborSearch::Grid, &positions, range),
-                lists(NeighborSearch::AllPairs, &positions, range),
-                "range {range}"
-            );
+            let (grid, grid_pairs) = search(NeighborSearch::Grid, &positions, ranges(range));
+            let (all, all_pairs) = search(NeighborSearch::AllPairs, &positions, ranges(range));
+            assert!(all.iter().all(|l| l.is_sorted()), "all pairs lists ascending");
+            assert_eq!(sorted(grid), all, "range {range}");
+            assert_eq!(grid_pairs.least_m, all_pairs.least_m);
+            assert_eq!(grid_pairs.close, all_pairs.close);
+            // Against the definitions, pair by pair.
+            let mut least: Option<f64> = None;
+            let mut close = Vec::new();
+            for (i, l) in all.iter().enumerate() {
+                for &j in l.iter().filter(|&&j| j as usize > i) {
+                    let d = sans_behavior::Neighbor::between(i, positions[i], j as usize, positions[j as usize], 2e-9)
+                        .distance_m;
+                    least = Some(least.map_or(d, |m: f64| m.min(d)));
+                    if d < 1.0 {
+                        close.push(pair_key(i, j as usize));
+                    }
+                }
+            }
+            assert_eq!(all_pairs.least_m, least, "range {range}");
+            assert_eq!(all_pairs.close, close, "range {range}");
+            assert!(!close.is_empty(), "range {range}: some pairs are close");
         }
     }
 
     #[test]
+    fn the_grid_misses_no_neighbour_at_the_edge_of_the_range() {
+        // Robots around a centre one, at one ulp inside and outside R_s in 720
+        // directions, the centre moved across a cell: every inside one is found.
+        let r = 5.0_f64;
+        for shift in 0..12 {
+            let centre = [37.0 + 0.21 * f64::from(shift), -12.0 + 0.17 * f64::from(shift)];
+            let mut positions = vec![centre];
+            for k in 0..720 {
+                let (s, c) = (f64::from(k) * std::f64::consts::TAU / 720.0).sin_cos();
+                for d in [r.next_down(), r.next_up(), r * (1.0 - 1e-15)] {
+                    positions.push([centre[0] + d * c, centre[1] + d * s]);
+                }
+            }
+            let (grid, _) = search(NeighborSearch::Grid, &positions, ranges(r));
+            let (all, _) = search(NeighborSearch::AllPairs, &positions, ranges(r));
+            assert_eq!(sorted(grid), all, "shift {shift}");
+            assert!(all[0].len() > 700, "{}", all[0].len());
+        }
+    }
+
+    #[test]
+    fn a_grid_list_is_in_cell_order() {
+        // Robot 0 in the middle, 1 in its cell, 2 in the row of cells below: the grid
+        // lists 2 first (ascending order would list 1 first).
+        let mut positions = vec![[10.0, 10.0], [11.0, 10.5], [10.5, 7.0]];
+        positions.extend((0..80).map(|k| [f64::from(k % 9) * 2.5, f64::from(k / 9) * 2.5]));
+        let (lists, _) = search(NeighborSearch::Grid, &positions, ranges(5.0));
+        let l = &lists[0];
+        let (p1, p2) = (l.iter().position(|&j| j == 1), l.iter().position(|&j| j == 2));
+        assert!(p2.unwrap() < p1.unwrap(), "{l:?}");
+    }
+
+    #[test]
     fn coincident_robots_are_pushed_apart_by_index() {
-        let alive = vec![true; 2];
         let positions = [[1.0, 1.0], [1.0, 1.0]];
-        let mut n = Neighbors::new(2);
-        Searcher::new(NeighborSearch::AllPairs).fill(&positions, &alive, 5.0, &mut n, false);
+        let (n, pairs) = {
+            let alive = vec![true; 2];
+            let (mut n, mut pairs) = (Neighbors::new(2), Pairs::default());
+            Searcher::new(NeighborSearch::AllPairs).fill(&positions, &alive, ranges(5.0), &mut n, &mut pairs, false);
+            (n, pairs)
+        };
         let view = sans_behavior::SwarmView {
             positions: &positions,
             headings: &[0.0; 2],
@@ -291,6 +478,8 @@ mod tests {
         let (a, b) = (view.neighbors_of(0).next().unwrap(), view.neighbors_of(1).next().unwrap());
         assert_eq!((a.unit, b.unit), ([1.0, 0.0], [-1.0, 0.0]));
         assert_eq!(a.distance_m, 2e-9);
+        assert_eq!(pairs.least_m, Some(2e-9));
+        assert_eq!(pairs.close, vec![pair_key(0, 1)]);
     }
 
     #[test]
@@ -302,10 +491,24 @@ mod tests {
             let (c, s) = a.sin_cos();
             for d in [r, r.next_down(), r.next_up(), r * (1.0 - 1e-10), r * (1.0 + 1e-10)] {
                 let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
-                let inputs = Inputs::new(&positions, &[true, true], r);
-                let dx = positions[1][0] - positions[0][0];
-                let dy = positions[1][1] - positions[0][1];
-                assert_eq!(inputs.in_range(0, 1), (dx * dx + dy * dy).sqrt() < r, "{k} {d}");
+                let inputs = Inputs::new(&positions, &[true, true], ranges(r));
+                let d2 = squared_distance(positions[0], positions[1]);
+                assert_eq!(inputs.within(d2), d2.sqrt() < r, "{k} {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_close_test_is_sqrt_d_below_2r_exactly() {
+        let close = 1.0_f64;
+        for k in 0..500 {
+            let a = 0.003 * f64::from(k);
+            let (c, s) = a.sin_cos();
+            for d in [close, close.next_down(), close.next_up()] {
+                let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
+                let (_, pairs) = search(NeighborSearch::AllPairs, &positions, ranges(5.0));
+                let d2 = squared_distance(positions[0], positions[1]);
+                assert_eq!(!pairs.close.is_empty(), d2.sqrt() < close, "{k} {d}");
             }
         }
     }

@@ -2,6 +2,9 @@
 
 use sans_behavior::SwarmView;
 
+#[cfg(doc)]
+use crate::pair_key;
+
 /// Sample `k`: the state before step `k` moves it, with the bearing step 4 computed.
 #[derive(Debug, Clone, Copy)]
 pub struct Sample<'a> {
@@ -23,6 +26,12 @@ pub struct Sample<'a> {
     pub bearings: &'a [f64],
     /// Which robots are alive.
     pub alive: &'a [bool],
+    /// The least distance `d_ij` between two neighbours (robots within `R_s` of each
+    /// other), as `Neighbor::between` gives it; `None` when no robot has a neighbour.
+    pub closest_pair_m: Option<f64>,
+    /// The neighbours closer than `2 r` (they touch), each pair `i < j` once as
+    /// [`pair_key`]`(i, j)`, ascending.
+    pub touching_pairs: &'a [u64],
     /// The snapshot behaviours decided from (neighbour lists included).
     pub view: SwarmView<'a>,
 }

@@ -7,7 +7,7 @@ use sans_behavior::{Avoid, Behavior, Neighbor, Neighbors, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
-use crate::neighbors::{NeighborSearch, Searcher};
+use crate::neighbors::{NeighborSearch, Pairs, Ranges, Searcher};
 use crate::observer::{Observer, Sample};
 use crate::scenario::Scenario;
 
@@ -79,6 +79,8 @@ pub struct Simulation<'s> {
     /// `grad F(p_i)`, filled with the readings only when an observer wants it.
     gradients: Vec<[f64; 2]>,
     neighbors: Neighbors,
+    /// What the search found about pairs (for the metrics).
+    pairs: Pairs,
     searcher: Searcher,
     parallel: bool,
     decay: f64,
@@ -114,6 +116,7 @@ impl<'s> Simulation<'s> {
             values: vec![0.0; n],
             gradients: Vec::new(),
             neighbors: Neighbors::new(n),
+            pairs: Pairs::default(),
             searcher: Searcher::new(search),
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
@@ -194,10 +197,11 @@ impl<'s> Simulation<'s> {
         }
     }
 
-    /// Stage 2: neighbours within `R_s`, each list ascending.
+    /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) {
         let s = &self.scenario.swarm;
-        self.searcher.fill(&self.positions, &self.alive, s.comm_range_m, &mut self.neighbors, self.parallel);
+        let ranges = Ranges { comm: s.comm_range_m, close: 2.0 * s.robot_radius_m, coincident: 1e-9 * s.avoid_range_m };
+        self.searcher.fill(&self.positions, &self.alive, ranges, &mut self.neighbors, &mut self.pairs, self.parallel);
     }
 
     fn view(&self) -> SwarmView<'_> {
@@ -254,6 +258,8 @@ impl<'s> Simulation<'s> {
             bearings: &self.bearings,
             gradients: (!self.gradients.is_empty()).then_some(self.gradients.as_slice()),
             alive: &self.alive,
+            closest_pair_m: self.pairs.least_m,
+            touching_pairs: &self.pairs.close,
             view: self.view(),
         }
     }

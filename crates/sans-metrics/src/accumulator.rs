@@ -1,8 +1,8 @@
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use sans_behavior::{Goal, Neighbor};
-use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario};
+use sans_behavior::Goal;
+use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, pair_key};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -262,46 +262,13 @@ impl Accumulator {
 
     fn observe_pairs(&mut self, s: &Sample<'_>) {
         let n = s.positions.len();
-        // Pairs within the communication range come from the neighbour lists (one pass:
-        // the least distance, and collisions when 2 r is inside that range).
+        // Pairs within the communication range come with the sample (the search found
+        // them): the least distance, and collisions when 2 r is inside that range.
         let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
-        let min_d = s.view.min_distance_m();
-        let collision_m = self.collision_distance_m;
-        // Robots `range`: their least distance to a higher-index neighbour, and the
-        // colliding pairs (ascending).
-        let pairs = |range: std::ops::Range<usize>, keys: &mut Vec<u64>| -> Option<f64> {
-            let mut least: Option<f64> = None;
-            for i in range {
-                let pi = s.positions[i];
-                for &j in s.view.neighbor_indices(i).iter().filter(|&&j| j as usize > i) {
-                    let d = Neighbor::between(i, pi, j as usize, s.positions[j as usize], min_d).distance_m;
-                    least = Some(least.map_or(d, |l: f64| l.min(d)));
-                    if collisions_from_lists && d < collision_m {
-                        keys.push(pair_key(i, j as usize));
-                    }
-                }
-            }
-            least
-        };
-        let mut least = if n < PARALLEL_MIN_ROBOTS {
-            pairs(0..n, &mut self.colliding_now)
-        } else {
-            let parts: Vec<(Option<f64>, Vec<u64>)> = chunk_starts(n)
-                .into_par_iter()
-                .map(|c| {
-                    let mut keys = Vec::new();
-                    (pairs(c..(c + CHUNK).min(n), &mut keys), keys)
-                })
-                .collect();
-            let mut least: Option<f64> = None;
-            for (l, keys) in parts {
-                if let Some(l) = l {
-                    least = Some(least.map_or(l, |m: f64| m.min(l)));
-                }
-                self.colliding_now.extend(keys);
-            }
-            least
-        };
+        let mut least = s.closest_pair_m;
+        if collisions_from_lists {
+            self.colliding_now.extend_from_slice(s.touching_pairs);
+        }
         // Farther pairs only matter when no pair is in range, or when collisions reach
         // beyond it: then every pair, for swarms small enough.
         if (least.is_none() || !collisions_from_lists) && n <= ALL_PAIRS_MAX_ROBOTS {
@@ -324,7 +291,7 @@ impl Accumulator {
     }
 
     /// Adds this sample's colliding pairs to the distinct pairs seen: both lists are
-    /// sorted (robots ascending, each list ascending), so one streaming merge.
+    /// sorted, so one streaming merge.
     fn merge_collisions(&mut self) {
         if self.colliding_now.is_empty() {
             return;
@@ -397,10 +364,6 @@ fn chunk_starts(n: usize) -> Vec<usize> {
 }
 
 /// A pair `i < j` as one sortable key.
-fn pair_key(i: usize, j: usize) -> u64 {
-    ((i as u64) << 32) | j as u64
-}
-
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];

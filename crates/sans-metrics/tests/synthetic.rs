@@ -43,6 +43,8 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             gradients: None,
             bearings: &zeros,
             alive: &alive,
+            closest_pair_m: None,
+            touching_pairs: &[],
             view,
         });
     }
