@@ -16,7 +16,7 @@ mod stepper;
 
 pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
-pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch, pair_key};
+pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch, PairKeys, pair_key};
 pub use observer::{Observer, Sample};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams};

@@ -2,9 +2,10 @@
 //!
 //! Two searches give the same neighbour sets: all pairs, each list in ascending index
 //! order (model.md's reference order), and a uniform grid rebuilt by counting sort each
-//! step (cells of at least half the communication range, so the 5 by 5 cells around a
-//! robot hold all its neighbours), each list in the grid's own fixed order: the cells
-//! row by row, ascending index within a cell. Both orders are fixed by the positions alone, so
+//! step (cells of at least the communication range, or half of it where the swarm is
+//! dense, so the 3 by 3 or 5 by 5 cells around a robot hold all its neighbours), each
+//! list in the grid's own fixed order: the cells row by row, ascending index within a
+//! cell. Both orders are fixed by the positions alone, so
 //! neither depends on the thread count; sums over a grid list agree with the reference
 //! to rounding, as model.md allows.
 //!
@@ -26,11 +27,14 @@ pub enum NeighborSearch {
     Grid,
 }
 
-/// The grid's cells are at least `R_s / REACH` wide, and a robot's candidates are the
-/// `2 REACH + 1` by `2 REACH + 1` cells around its own: 5 by 5 cells cover
-/// `6.25 R_s^2` (3 by 3 cells of `R_s` would cover `9 R_s^2`) around the `pi R_s^2`
-/// that hold its neighbours.
-const REACH: usize = 2;
+/// A grid's cells are at least `R_s / reach` wide, and a robot's candidates are the
+/// `2 reach + 1` by `2 reach + 1` cells around its own. Where the swarm is dense (more
+/// than this many robots per `R_s` by `R_s` square, on average over its bounding box)
+/// the reach is 2: 5 by 5 cells cover `6.25 R_s^2` around the `pi R_s^2` that hold the
+/// neighbours, where 3 by 3 cells of `R_s` cover `9 R_s^2`. Sparser swarms keep 3 by 3
+/// cells: fewer cells to bin and fewer runs of memory to read, which is what costs
+/// when there are few robots per cell.
+const DENSE_ROBOTS_PER_CELL: f64 = 6.0;
 
 /// Below this many robots all pairs are cheaper than building a grid.
 pub const GRID_MIN_ROBOTS: usize = 64;
@@ -55,6 +59,8 @@ struct GridShape {
     cell: f64,
     nx: usize,
     ny: usize,
+    /// Cells scanned on each side of a robot's own.
+    reach: usize,
 }
 
 /// Everything a chunk fill reads.
@@ -81,7 +87,8 @@ impl Inputs<'_> {
         d2 < self.in_range_below
     }
 
-    /// Robot `i`'s `count` candidates `(j, p_j)`: the neighbours appended to `out`, and
+    /// Robot `i`'s `count` candidates `(j, p_j)`: the neighbours written to `out` from
+    /// `*len` on (advancing it; `out` grows as needed, and is longer than `*len`), and
     /// the pairs `i < j` among them folded into `scan`.
     #[inline]
     #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
@@ -91,19 +98,29 @@ impl Inputs<'_> {
         candidates: impl Iterator<Item = (u32, &'c [f64; 2])>,
         count: usize,
         out: &mut Vec<u32>,
+        len: &mut usize,
         scan: &mut PairScan,
     ) {
         let pi = self.positions[i];
         // Every candidate is written and the length advanced only for those in range:
-        // no branch on the (unpredictable) range test.
-        let mut len = out.len();
-        out.resize(len + count, 0);
+        // no branch on the (unpredictable) range test. The buffer is kept long enough
+        // rather than resized per robot (which would clear it each time).
+        let need = *len + count;
+        if out.len() < need {
+            // Grown by an eighth, not doubled: the lists are most of a large swarm's
+            // memory, and their total changes little from step to step.
+            if out.capacity() < need {
+                out.reserve_exact(need + need / 8 - out.len());
+            }
+            out.resize(need, 0);
+        }
+        let mut len_now = *len;
         let mut least_d2 = scan.least_d2;
         for (j, &pj) in candidates {
             let d2 = squared_distance(pi, pj);
             let inside = self.within(d2);
-            out[len] = j;
-            len += usize::from(inside & (j as usize != i));
+            out[len_now] = j;
+            len_now += usize::from(inside & (j as usize != i));
             // Each pair once, from its lower index: `NaN` for any other candidate, which
             // no comparison below lets through (bit arithmetic, not a branch: the range
             // test is unpredictable).
@@ -116,7 +133,7 @@ impl Inputs<'_> {
                 scan.close.push(pair_key(i, j as usize));
             }
         }
-        out.truncate(len);
+        *len = len_now;
         scan.least_d2 = least_d2;
     }
 }
@@ -186,8 +203,37 @@ pub(crate) struct Pairs {
     /// The least `d_ij` over neighbour pairs (`Neighbor::between`'s distance), `None`
     /// when no robot has a neighbour.
     pub least_m: Option<f64>,
-    /// The neighbour pairs closer than the close distance, keys ascending.
-    pub close: Vec<u64>,
+}
+
+impl Pairs {
+    /// The neighbour pairs closer than the close distance.
+    pub fn close(&self) -> PairKeys<'_> {
+        PairKeys(&self.chunks)
+    }
+}
+
+/// Pair keys ([`pair_key`]), ascending, as the search's chunks hold them (not copied
+/// into one list: at a million robots they are megabytes).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairKeys<'a>(&'a [PairScan]);
+
+impl<'a> PairKeys<'a> {
+    /// The keys, ascending.
+    pub fn iter(&self) -> impl Iterator<Item = u64> + 'a {
+        self.0.iter().flat_map(|c| c.close.iter().copied())
+    }
+
+    /// How many keys there are.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.0.iter().map(|c| c.close.len()).sum()
+    }
+
+    /// Whether there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(|c| c.close.is_empty())
+    }
 }
 
 impl Searcher {
@@ -219,7 +265,7 @@ impl Searcher {
             self.build_grid(positions, alive, ranges.comm, parallel);
             let this = &*self;
             let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-                fill_chunk(chunk, scan, &inputs, |i, out, scan| this.grid_candidates(i, &inputs, out, scan));
+                fill_chunk(chunk, scan, &inputs, |i, out, len, scan| this.grid_candidates(i, &inputs, out, len, scan));
             };
             if parallel {
                 neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
@@ -228,11 +274,11 @@ impl Searcher {
             }
         } else {
             let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-                fill_chunk(chunk, scan, &inputs, |i, out, scan| {
+                fill_chunk(chunk, scan, &inputs, |i, out, len, scan| {
                     let candidates = (0..inputs.positions.len())
                         .filter(|&j| inputs.alive[j])
                         .map(|j| (j as u32, &inputs.positions[j]));
-                    inputs.scan(i, candidates, inputs.positions.len(), out, scan);
+                    inputs.scan(i, candidates, inputs.positions.len(), out, len, scan);
                 });
             };
             if parallel {
@@ -245,11 +291,7 @@ impl Searcher {
         // the least squared distance's.
         let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
         pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(ranges.coincident));
-        pairs.close.clear();
-        for c in &pairs.chunks {
-            pairs.close.extend_from_slice(&c.close);
-        }
-        debug_assert!(pairs.close.is_sorted());
+        debug_assert!(pairs.close().iter().is_sorted());
     }
 
     /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
@@ -269,18 +311,20 @@ impl Searcher {
         if n_alive == 0 {
             (xmin, xmax, ymin, ymax) = (0.0, 0.0, 0.0, 0.0);
         }
-        // Cells a little wider than R_s / REACH, and no more cells than about 2 per robot.
+        // Cells a little wider than R_s / reach, and no more cells than about 2 per robot.
         // The 1e-6 is far more than the rounding of a cell index (about 1e-16 of the
-        // index): two robots less than R_s apart are never more than REACH cells apart.
+        // index): two robots less than R_s apart are never more than `reach` cells apart.
         let max_cells = (2 * n_alive + 16) as f64;
         let (w, h) = ((xmax - xmin).max(0.0), (ymax - ymin).max(0.0));
-        let mut cell = comm_range_m / REACH as f64 * (1.0 + 1e-6);
+        let per_cell = n_alive as f64 / ((w / comm_range_m + 1.0) * (h / comm_range_m + 1.0));
+        let reach = if per_cell > DENSE_ROBOTS_PER_CELL { 2 } else { 1 };
+        let mut cell = comm_range_m / reach as f64 * (1.0 + 1e-6);
         if (w / cell + 1.0) * (h / cell + 1.0) > max_cells {
             cell = cell.max(((w * h) / max_cells).sqrt()).max(w.max(h) / max_cells);
         }
         let nx = ((w / cell).floor() as usize + 1).max(1);
         let ny = ((h / cell).floor() as usize + 1).max(1);
-        self.grid = GridShape { x0: xmin, y0: ymin, cell, nx, ny };
+        self.grid = GridShape { x0: xmin, y0: ymin, cell, nx, ny, reach };
         let cells = nx * ny;
         let grid = self.grid;
         let cell_of = |(p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { u32::MAX };
@@ -318,16 +362,16 @@ impl Searcher {
         self.sorted.extend(self.order.iter().map(|&j| positions[j as usize]));
     }
 
-    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>, scan: &mut PairScan) {
+    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>, len: &mut usize, scan: &mut PairScan) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
-        let (x0, x1) = (cx.saturating_sub(REACH), (cx + REACH).min(g.nx - 1));
-        for ny in cy.saturating_sub(REACH)..=(cy + REACH).min(g.ny - 1) {
+        let (x0, x1) = (cx.saturating_sub(g.reach), (cx + g.reach).min(g.nx - 1));
+        for ny in cy.saturating_sub(g.reach)..=(cy + g.reach).min(g.ny - 1) {
             // A row's cells are adjacent in cell order: one run of robots.
             let from = self.cell_start[ny * g.nx + x0] as usize;
             let to = self.cell_start[ny * g.nx + x1 + 1] as usize;
             let candidates = self.order[from..to].iter().copied().zip(&self.sorted[from..to]);
-            inputs.scan(i, candidates, to - from, out, scan);
+            inputs.scan(i, candidates, to - from, out, len, scan);
         }
     }
 }
@@ -351,24 +395,25 @@ fn fill_chunk(
     chunk: &mut NeighborChunk,
     scan: &mut PairScan,
     inputs: &Inputs<'_>,
-    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut PairScan),
+    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut usize, &mut PairScan),
 ) {
-    chunk.items.clear();
     scan.least_d2 = f64::INFINITY;
     scan.close.clear();
     let n = chunk.offsets.len() - 1;
+    let mut len = 0;
     for local in 0..n {
-        chunk.offsets[local] = chunk.items.len() as u32;
+        chunk.offsets[local] = len as u32;
         let i = chunk.start + local;
         if inputs.alive[i] {
             let from = scan.close.len();
-            candidates(i, &mut chunk.items, scan);
+            candidates(i, &mut chunk.items, &mut len, scan);
             // Robot `i`'s close pairs (a few) sorted: the chunk's, and so the swarm's,
             // are then ascending.
             scan.close[from..].sort_unstable();
         }
     }
-    chunk.offsets[n] = chunk.items.len() as u32;
+    chunk.offsets[n] = len as u32;
+    chunk.items.truncate(len);
 }
 
 #[cfg(test)]
@@ -384,6 +429,10 @@ mod tests {
         let (mut n, mut pairs) = (Neighbors::new(positions.len()), Pairs::default());
         Searcher::new(mode).fill(positions, &alive, r, &mut n, &mut pairs, false);
         ((0..positions.len()).map(|i| n.of(i).to_vec()).collect(), pairs)
+    }
+
+    fn keys(pairs: &Pairs) -> Vec<u64> {
+        pairs.close().iter().collect()
     }
 
     fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
@@ -403,7 +452,7 @@ mod tests {
             assert!(all.iter().all(|l| l.is_sorted()), "all pairs lists ascending");
             assert_eq!(sorted(grid), all, "range {range}");
             assert_eq!(grid_pairs.least_m, all_pairs.least_m);
-            assert_eq!(grid_pairs.close, all_pairs.close);
+            assert_eq!(keys(&grid_pairs), keys(&all_pairs));
             // Against the definitions, pair by pair.
             let mut least: Option<f64> = None;
             let mut close = Vec::new();
@@ -418,7 +467,7 @@ mod tests {
                 }
             }
             assert_eq!(all_pairs.least_m, least, "range {range}");
-            assert_eq!(all_pairs.close, close, "range {range}");
+            assert_eq!(keys(&all_pairs), close, "range {range}");
             assert!(!close.is_empty(), "range {range}: some pairs are close");
         }
     }
@@ -479,7 +528,7 @@ mod tests {
         assert_eq!((a.unit, b.unit), ([1.0, 0.0], [-1.0, 0.0]));
         assert_eq!(a.distance_m, 2e-9);
         assert_eq!(pairs.least_m, Some(2e-9));
-        assert_eq!(pairs.close, vec![pair_key(0, 1)]);
+        assert_eq!(keys(&pairs), vec![pair_key(0, 1)]);
     }
 
     #[test]
@@ -508,7 +557,7 @@ mod tests {
                 let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
                 let (_, pairs) = search(NeighborSearch::AllPairs, &positions, ranges(5.0));
                 let d2 = squared_distance(positions[0], positions[1]);
-                assert_eq!(!pairs.close.is_empty(), d2.sqrt() < close, "{k} {d}");
+                assert_eq!(!pairs.close().is_empty(), d2.sqrt() < close, "{k} {d}");
             }
         }
     }

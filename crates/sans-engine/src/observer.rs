@@ -2,6 +2,8 @@
 
 use sans_behavior::SwarmView;
 
+use crate::PairKeys;
+
 #[cfg(doc)]
 use crate::pair_key;
 
@@ -31,7 +33,7 @@ pub struct Sample<'a> {
     pub closest_pair_m: Option<f64>,
     /// The neighbours closer than `2 r` (they touch), each pair `i < j` once as
     /// [`pair_key`]`(i, j)`, ascending.
-    pub touching_pairs: &'a [u64],
+    pub touching_pairs: PairKeys<'a>,
     /// The snapshot behaviours decided from (neighbour lists included).
     pub view: SwarmView<'a>,
 }

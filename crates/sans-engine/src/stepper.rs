@@ -259,7 +259,7 @@ impl<'s> Simulation<'s> {
             gradients: (!self.gradients.is_empty()).then_some(self.gradients.as_slice()),
             alive: &self.alive,
             closest_pair_m: self.pairs.least_m,
-            touching_pairs: &self.pairs.close,
+            touching_pairs: self.pairs.close(),
             view: self.view(),
         }
     }

@@ -267,7 +267,7 @@ impl Accumulator {
         let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
         let mut least = s.closest_pair_m;
         if collisions_from_lists {
-            self.colliding_now.extend_from_slice(s.touching_pairs);
+            Self::merge_collisions(&mut self.collided, &mut self.merged, s.touching_pairs.iter());
         }
         // Farther pairs only matter when no pair is in range, or when collisions reach
         // beyond it: then every pair, for swarms small enough.
@@ -287,22 +287,24 @@ impl Accumulator {
         if let Some(l) = least {
             self.min_distance_m = Some(self.min_distance_m.map_or(l, |m| m.min(l)));
         }
-        self.merge_collisions();
+        if !self.colliding_now.is_empty() {
+            Self::merge_collisions(&mut self.collided, &mut self.merged, self.colliding_now.drain(..));
+        }
     }
 
-    /// Adds this sample's colliding pairs to the distinct pairs seen: both lists are
-    /// sorted, so one streaming merge.
-    fn merge_collisions(&mut self) {
-        if self.colliding_now.is_empty() {
+    /// Adds a sample's colliding pairs (`now`, ascending) to the distinct pairs seen
+    /// (`collided`, ascending): one streaming merge into `merged`, then swapped.
+    fn merge_collisions(collided: &mut Vec<u64>, merged: &mut Vec<u64>, now: impl Iterator<Item = u64>) {
+        let mut b = now.peekable();
+        if b.peek().is_none() {
             return;
         }
-        debug_assert!(self.colliding_now.is_sorted());
-        self.merged.clear();
-        let (mut a, mut b) = (self.collided.iter().peekable(), self.colliding_now.iter().peekable());
+        merged.clear();
+        let mut a = collided.iter().copied().peekable();
         loop {
             let next = match (a.peek(), b.peek()) {
-                (Some(&&x), Some(&&y)) if x < y => a.next(),
-                (Some(&&x), Some(&&y)) if y < x => b.next(),
+                (Some(&x), Some(&y)) if x < y => a.next(),
+                (Some(&x), Some(&y)) if y < x => b.next(),
                 (Some(_), Some(_)) => {
                     b.next();
                     a.next()
@@ -311,10 +313,10 @@ impl Accumulator {
                 (None, Some(_)) => b.next(),
                 (None, None) => break,
             };
-            self.merged.extend(next);
+            merged.extend(next);
         }
-        std::mem::swap(&mut self.collided, &mut self.merged);
-        self.colliding_now.clear();
+        debug_assert!(merged.is_sorted());
+        std::mem::swap(collided, merged);
     }
 
     fn observe_motion(&mut self, s: &Sample<'_>) {

@@ -44,7 +44,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             bearings: &zeros,
             alive: &alive,
             closest_pair_m: None,
-            touching_pairs: &[],
+            touching_pairs: sans_engine::PairKeys::default(),
             view,
         });
     }
