@@ -87,3 +87,21 @@ fn the_same_seed_gives_the_same_run_and_another_seed_another() {
     let c = common::trace(&other, NeighborSearch::Auto);
     assert_ne!(a.positions[0], c.positions[0]);
 }
+
+#[test]
+fn metrics_are_the_same_on_one_and_many_threads() {
+    // Dense enough that the grid scans 5 by 5 cells and robots touch (collisions and the
+    // least distance come from the search's chunks, merged in chunk order).
+    let text = SWARM
+        .replace("box = [-100.0, 100.0, -100.0, 100.0]", "box = [-30.0, 30.0, -30.0, 30.0]")
+        .replace("count = 600", "count = 1500");
+    let s = common::scenario(&text);
+    let on = |n: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| sans::run::metrics_only(&s).unwrap())
+    };
+    let one = on(1);
+    assert!(one.collisions > 0, "robots touch");
+    for n in [2, 8] {
+        assert_eq!(on(n), one, "{n} threads");
+    }
+}
