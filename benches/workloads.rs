@@ -6,11 +6,12 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
-use sans::Scenario;
 use sans::behavior::Registry;
+use sans::metrics::Accumulator;
 use sans::run::metrics_only;
+use sans::{Scenario, Simulation};
 
 fn scenario(text: &str) -> Scenario {
     Scenario::from_text(
@@ -107,7 +108,7 @@ fn w3_flocking(c: &mut Criterion) {
 }
 
 /// The bare neighbour loop (every pair within range of every robot, summed) on the
-/// positions W2 starts from, beside one full step's worth of the same run.
+/// positions W2 starts from, beside one full step of the same swarm.
 fn neighbour_loop(c: &mut Criterion) {
     let n = 10_000;
     let s = w2(n, 1);
@@ -160,12 +161,46 @@ fn neighbour_loop(c: &mut Criterion) {
             black_box(total)
         });
     });
-    let one_step = w2(n, 1);
+    // One step of the same swarm from the same positions, its setup (placement, the
+    // metrics' field maximum) outside the timing: sense, search, decide, the metrics'
+    // sample, move.
+    let p = pool(1);
     g.bench_function("full_step_with_metrics", |b| {
-        b.iter(|| pool(1).install(|| black_box(metrics_only(&one_step).expect("runs"))));
+        b.iter_batched(
+            || (Simulation::new(&s), Accumulator::new(&s)),
+            |(sim, acc)| p.install(|| one_step(sim, acc)),
+            BatchSize::PerIteration,
+        );
     });
     g.finish();
 }
 
-criterion_group!(benches, w1, w2_scaling, w3_flocking, neighbour_loop);
+/// Steps `sim` once, the metrics observing (what one step of a W2 run costs).
+fn one_step(mut sim: Simulation<'_>, mut acc: Accumulator) -> (Simulation<'_>, Accumulator) {
+    sim.step(&mut acc).expect("steps");
+    (sim, acc)
+}
+
+/// W2's first step alone at each size, setup outside the timing: the cost per robot-step
+/// as the swarm grows, at the same density and neighbour count (a run's later steps
+/// have more neighbours as the swarm gathers, and a short run pays its setup).
+fn w2_one_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("w2_one_step");
+    g.sample_size(10);
+    let p = pool(1);
+    for n in [1_000, 10_000, 100_000, 1_000_000] {
+        let s = w2(n, 1);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("robot_steps_1_thread", n), &n, |b, _| {
+            b.iter_batched(
+                || (Simulation::new(&s), Accumulator::new(&s)),
+                |(sim, acc)| p.install(|| one_step(sim, acc)),
+                BatchSize::PerIteration,
+            );
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, w1, w2_scaling, w2_one_step, w3_flocking, neighbour_loop);
 criterion_main!(benches);
