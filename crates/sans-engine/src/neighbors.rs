@@ -45,11 +45,17 @@ pub(crate) struct Searcher {
     mode: NeighborSearch,
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
-    order: Vec<u32>,
-    /// `positions[order[k]]`: the robots' positions in cell order, so scanning a cell
-    /// reads memory in sequence.
-    sorted: Vec<[f64; 2]>,
+    /// The alive robots in cell order, each with its position: scanning a row of cells
+    /// reads one run of memory.
+    sorted: Vec<Binned>,
     grid: GridShape,
+}
+
+/// A robot in the grid's cell order.
+#[derive(Debug, Default, Clone, Copy)]
+struct Binned {
+    position: [f64; 2],
+    index: u32,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -344,13 +350,13 @@ impl Searcher {
         for c in 0..cells {
             self.cell_start[c + 1] += self.cell_start[c];
         }
-        self.order.clear();
-        self.order.resize(self.cell_start[cells] as usize, 0);
+        self.sorted.clear();
+        self.sorted.resize(self.cell_start[cells] as usize, Binned::default());
         // `cell_start[c]` is used as a cursor, then restored by shifting back.
         for (i, &c) in self.cell_of.iter().enumerate() {
             if c != u32::MAX {
                 let slot = &mut self.cell_start[c as usize];
-                self.order[*slot as usize] = i as u32;
+                self.sorted[*slot as usize] = Binned { position: positions[i], index: i as u32 };
                 *slot += 1;
             }
         }
@@ -358,8 +364,6 @@ impl Searcher {
             self.cell_start[c] = self.cell_start[c - 1];
         }
         self.cell_start[0] = 0;
-        self.sorted.clear();
-        self.sorted.extend(self.order.iter().map(|&j| positions[j as usize]));
     }
 
     fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>, len: &mut usize, scan: &mut PairScan) {
@@ -370,7 +374,7 @@ impl Searcher {
             // A row's cells are adjacent in cell order: one run of robots.
             let from = self.cell_start[ny * g.nx + x0] as usize;
             let to = self.cell_start[ny * g.nx + x1 + 1] as usize;
-            let candidates = self.order[from..to].iter().copied().zip(&self.sorted[from..to]);
+            let candidates = self.sorted[from..to].iter().map(|b| (b.index, &b.position));
             inputs.scan(i, candidates, to - from, out, len, scan);
         }
     }
