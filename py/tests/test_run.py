@@ -67,7 +67,9 @@ def test_plot_draws_the_three_pictures(tmp_path):
 
 
 def test_a_long_run_releases_the_gil():
-    scenario = sans.Scenario.load("scenarios/max_complex.toml").replace(duration_s=300.0)
+    # 300,000 steps: long enough (about half a second here) that the main thread's
+    # ticks measure something; a 30,000-step run took under 0.05 s.
+    scenario = sans.Scenario.load("scenarios/max_complex.toml").replace(duration_s=3000.0)
     ticks = 0
     done = threading.Event()
 
