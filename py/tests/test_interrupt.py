@@ -77,11 +77,12 @@ def test_sigint_stops_a_long_run():
 
 
 def test_resume_carries_on_from_an_interrupted_sweep(tmp_path):
-    script = LONG_SWEEP.replace("replicas=2000", "replicas=40, set={'duration_s': 20.0}, jobs=1")
+    # 600 runs of 6,000 steps on one job: seconds of work, so the signal lands mid-way.
+    script = LONG_SWEEP.replace("replicas=2000", "replicas=40, set={'duration_s': 60.0}, jobs=1")
     script = script.replace("out=sys.argv[1])", "out=sys.argv[1], resume=True)")
     first, _ = interrupt(script, str(tmp_path), journal=tmp_path / "runs.journal.csv")
     assert first.returncode == 130, first.stderr
     kept = len((tmp_path / "runs.journal.csv").read_text().splitlines())
     assert 0 < kept < 600
-    rows = sans.sweep("scenarios/avoid.toml", replicas=40, set={"duration_s": 20.0}, out=tmp_path, resume=True)
+    rows = sans.sweep("scenarios/avoid.toml", replicas=40, set={"duration_s": 60.0}, out=tmp_path, resume=True)
     assert len(rows) == 600 and (rows["status"] == "ok").all()
