@@ -43,6 +43,10 @@ pub const GRID_MIN_ROBOTS: usize = 64;
 #[derive(Debug, Default)]
 pub(crate) struct Searcher {
     mode: NeighborSearch,
+    /// `R_s`, metres (the grid's cell size follows it).
+    comm_range_m: f64,
+    /// The thresholds every fill tests against, found once.
+    limits: Limits,
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     /// The alive robots in cell order, each with its position: scanning a row of cells
@@ -69,28 +73,38 @@ struct GridShape {
     reach: usize,
 }
 
-/// Everything a chunk fill reads.
-struct Inputs<'a> {
-    positions: &'a [[f64; 2]],
-    alive: &'a [bool],
+/// A search's squared-distance thresholds, from its [`Ranges`].
+#[derive(Debug, Default, Clone, Copy)]
+struct Limits {
     /// `d^2 < in_range_below` exactly when `sqrt(d^2) < R_s`.
     in_range_below: f64,
     /// `d^2 < close_below` exactly when the pair is close (see [`Ranges`]).
     close_below: f64,
+    /// `1e-9 * R_a`, the least distance a pair can have.
+    coincident: f64,
+}
+
+impl Limits {
+    fn new(ranges: Ranges) -> Self {
+        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::between`'s distance).
+        let close_below = if ranges.coincident < ranges.close { sqrt_below(ranges.close) } else { f64::NEG_INFINITY };
+        Limits { in_range_below: sqrt_below(ranges.comm), close_below, coincident: ranges.coincident }
+    }
+}
+
+/// Everything a chunk fill reads.
+struct Inputs<'a> {
+    positions: &'a [[f64; 2]],
+    alive: &'a [bool],
+    limits: Limits,
 }
 
 impl Inputs<'_> {
-    fn new<'a>(positions: &'a [[f64; 2]], alive: &'a [bool], ranges: Ranges) -> Inputs<'a> {
-        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::between`'s distance).
-        let close_below = if ranges.coincident < ranges.close { sqrt_below(ranges.close) } else { f64::NEG_INFINITY };
-        Inputs { positions, alive, in_range_below: sqrt_below(ranges.comm), close_below }
-    }
-
     /// Whether a squared distance is inside `R_s`, exactly as `sqrt(d^2) < R_s` decides
     /// it (`NaN` is out), with one comparison.
     #[inline]
     fn within(&self, d2: f64) -> bool {
-        d2 < self.in_range_below
+        d2 < self.limits.in_range_below
     }
 
     /// Robot `i`'s `count` candidates `(j, p_j)`: the neighbours written to `out` from
@@ -135,7 +149,7 @@ impl Inputs<'_> {
             if d2 < least_d2 {
                 least_d2 = d2;
             }
-            if d2 < self.close_below {
+            if d2 < self.limits.close_below {
                 scan.close.push(pair_key(i, j as usize));
             }
         }
@@ -229,12 +243,6 @@ impl<'a> PairKeys<'a> {
         self.0.iter().flat_map(|c| c.close.iter().copied())
     }
 
-    /// How many keys there are.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.0.iter().map(|c| c.close.len()).sum()
-    }
-
     /// Whether there are none.
     #[must_use]
     pub fn is_empty(&self) -> bool {
@@ -243,8 +251,8 @@ impl<'a> PairKeys<'a> {
 }
 
 impl Searcher {
-    pub(crate) fn new(mode: NeighborSearch) -> Self {
-        Self { mode, ..Self::default() }
+    pub(crate) fn new(mode: NeighborSearch, ranges: Ranges) -> Self {
+        Self { mode, comm_range_m: ranges.comm, limits: Limits::new(ranges), ..Self::default() }
     }
 
     fn uses_grid(&self, count: usize) -> bool {
@@ -260,48 +268,42 @@ impl Searcher {
         &mut self,
         positions: &[[f64; 2]],
         alive: &[bool],
-        ranges: Ranges,
         neighbors: &mut Neighbors,
         pairs: &mut Pairs,
         parallel: bool,
     ) {
-        let inputs = Inputs::new(positions, alive, ranges);
+        let inputs = Inputs { positions, alive, limits: self.limits };
+        let grid = self.uses_grid(positions.len());
+        if grid {
+            self.build_grid(positions, alive, parallel);
+        }
+        let this = &*self;
+        let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
+            fill_chunk(chunk, scan, &inputs, |i, out, len, scan| {
+                if grid {
+                    this.grid_candidates(i, &inputs, out, len, scan);
+                } else {
+                    let candidates = (0..positions.len()).filter(|&j| alive[j]).map(|j| (j as u32, &positions[j]));
+                    inputs.scan(i, candidates, positions.len(), out, len, scan);
+                }
+            });
+        };
         pairs.chunks.resize_with(neighbors.chunks.len(), PairScan::default);
-        if self.uses_grid(positions.len()) {
-            self.build_grid(positions, alive, ranges.comm, parallel);
-            let this = &*self;
-            let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-                fill_chunk(chunk, scan, &inputs, |i, out, len, scan| this.grid_candidates(i, &inputs, out, len, scan));
-            };
-            if parallel {
-                neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
-            } else {
-                neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
-            }
+        if parallel {
+            neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
         } else {
-            let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-                fill_chunk(chunk, scan, &inputs, |i, out, len, scan| {
-                    let candidates = (0..inputs.positions.len())
-                        .filter(|&j| inputs.alive[j])
-                        .map(|j| (j as u32, &inputs.positions[j]));
-                    inputs.scan(i, candidates, inputs.positions.len(), out, len, scan);
-                });
-            };
-            if parallel {
-                neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
-            } else {
-                neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
-            }
+            neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
         }
         // `sqrt` and the coincident robots' floor are monotone: the least distance is
         // the least squared distance's.
         let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
-        pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(ranges.coincident));
+        pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(self.limits.coincident));
         debug_assert!(pairs.close().iter().is_sorted());
     }
 
     /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
-    fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], comm_range_m: f64, parallel: bool) {
+    fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) {
+        let comm_range_m = self.comm_range_m;
         let (mut xmin, mut xmax, mut ymin, mut ymax) =
             (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         let mut n_alive = 0usize;
@@ -428,10 +430,15 @@ mod tests {
         Ranges { comm, close: 1.0, coincident: 2e-9 }
     }
 
-    fn search(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Vec<Vec<u32>>, Pairs) {
+    fn filled(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Neighbors, Pairs) {
         let alive = vec![true; positions.len()];
         let (mut n, mut pairs) = (Neighbors::new(positions.len()), Pairs::default());
-        Searcher::new(mode).fill(positions, &alive, r, &mut n, &mut pairs, false);
+        Searcher::new(mode, r).fill(positions, &alive, &mut n, &mut pairs, false);
+        (n, pairs)
+    }
+
+    fn search(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Vec<Vec<u32>>, Pairs) {
+        let (n, pairs) = filled(mode, positions, r);
         ((0..positions.len()).map(|i| n.of(i).to_vec()).collect(), pairs)
     }
 
@@ -512,12 +519,7 @@ mod tests {
     #[test]
     fn coincident_robots_are_pushed_apart_by_index() {
         let positions = [[1.0, 1.0], [1.0, 1.0]];
-        let (n, pairs) = {
-            let alive = vec![true; 2];
-            let (mut n, mut pairs) = (Neighbors::new(2), Pairs::default());
-            Searcher::new(NeighborSearch::AllPairs).fill(&positions, &alive, ranges(5.0), &mut n, &mut pairs, false);
-            (n, pairs)
-        };
+        let (n, pairs) = filled(NeighborSearch::AllPairs, &positions, ranges(5.0));
         let view = sans_behavior::SwarmView {
             positions: &positions,
             headings: &[0.0; 2],
@@ -544,7 +546,7 @@ mod tests {
             let (c, s) = a.sin_cos();
             for d in [r, r.next_down(), r.next_up(), r * (1.0 - 1e-10), r * (1.0 + 1e-10)] {
                 let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
-                let inputs = Inputs::new(&positions, &[true, true], ranges(r));
+                let inputs = Inputs { positions: &positions, alive: &[true, true], limits: Limits::new(ranges(r)) };
                 let d2 = squared_distance(positions[0], positions[1]);
                 assert_eq!(inputs.within(d2), d2.sqrt() < r, "{k} {d}");
             }

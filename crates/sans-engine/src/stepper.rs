@@ -117,7 +117,14 @@ impl<'s> Simulation<'s> {
             gradients: Vec::new(),
             neighbors: Neighbors::new(n),
             pairs: Pairs::default(),
-            searcher: Searcher::new(search),
+            searcher: Searcher::new(
+                search,
+                Ranges {
+                    comm: scenario.swarm.comm_range_m,
+                    close: 2.0 * scenario.swarm.robot_radius_m,
+                    coincident: 1e-9 * scenario.swarm.avoid_range_m,
+                },
+            ),
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
             stop: None,
@@ -199,9 +206,7 @@ impl<'s> Simulation<'s> {
 
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) {
-        let s = &self.scenario.swarm;
-        let ranges = Ranges { comm: s.comm_range_m, close: 2.0 * s.robot_radius_m, coincident: 1e-9 * s.avoid_range_m };
-        self.searcher.fill(&self.positions, &self.alive, ranges, &mut self.neighbors, &mut self.pairs, self.parallel);
+        self.searcher.fill(&self.positions, &self.alive, &mut self.neighbors, &mut self.pairs, self.parallel);
     }
 
     fn view(&self) -> SwarmView<'_> {
