@@ -42,9 +42,6 @@ fn snapshot<'a>(
     }
 }
 
-/// One robot's mutable state as the actuate stage zips it.
-type MoveItem<'a> = (usize, ((&'a mut [f64; 2], &'a mut f64), &'a mut [f64; 3]));
-
 /// What a finished run reports besides its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSummary {
@@ -279,51 +276,40 @@ impl<'s> Simulation<'s> {
         let first = self.k == 0;
         let alive = &self.alive;
         let bearings = &self.bearings;
-        let move_one = |(i, ((p, theta), w)): MoveItem<'_>| {
+        // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
+        let move_one = |i: usize, p: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
             if !alive[i] {
                 return;
             }
             let (s, c) = bearings[i].sin_cos();
             let v_star = [speed * c, speed * s];
-            let (v, omega) = match robot {
-                RobotModel::Point => (v_star, 0.0),
-                RobotModel::Omnibot(bot) => bot.step(*theta, v_star, w, decay, first),
+            let (v, omega) = match (robot, wheel) {
+                (RobotModel::Omnibot(bot), Some(w)) => bot.step(*theta, v_star, w, decay, first),
+                _ => (v_star, 0.0),
             };
             p[0] += dt * v[0];
             p[1] += dt * v[1];
             *theta += dt * omega;
         };
-        if self.wheels.is_empty() {
-            // The point model: `v = v*`, `omega = 0`, the same arithmetic as above.
-            let move_point = |(i, (p, theta)): (usize, (&mut [f64; 2], &mut f64))| {
-                if !alive[i] {
-                    return;
-                }
-                let (s, c) = bearings[i].sin_cos();
-                let v = [speed * c, speed * s];
-                p[0] += dt * v[0];
-                p[1] += dt * v[1];
-                *theta += dt * 0.0;
-            };
-            if self.parallel {
-                self.positions.par_iter_mut().zip(self.headings.par_iter_mut()).enumerate().for_each(move_point);
-            } else {
-                self.positions.iter_mut().zip(self.headings.iter_mut()).enumerate().for_each(move_point);
+        let (positions, headings) = (&mut self.positions, &mut self.headings);
+        match (self.wheels.is_empty(), self.parallel) {
+            (true, true) => {
+                positions.par_iter_mut().zip(headings).enumerate().for_each(|(i, (p, th))| move_one(i, p, th, None));
             }
-        } else if self.parallel {
-            self.positions
-                .par_iter_mut()
-                .zip(self.headings.par_iter_mut())
-                .zip(self.wheels.par_iter_mut())
-                .enumerate()
-                .for_each(move_one);
-        } else {
-            self.positions
-                .iter_mut()
-                .zip(self.headings.iter_mut())
-                .zip(self.wheels.iter_mut())
-                .enumerate()
-                .for_each(move_one);
+            (true, false) => {
+                for (i, (p, th)) in positions.iter_mut().zip(headings).enumerate() {
+                    move_one(i, p, th, None);
+                }
+            }
+            (false, true) => {
+                let robots = positions.par_iter_mut().zip(headings).zip(&mut self.wheels);
+                robots.enumerate().for_each(|(i, ((p, th), w))| move_one(i, p, th, Some(w)));
+            }
+            (false, false) => {
+                for (i, ((p, th), w)) in positions.iter_mut().zip(headings).zip(&mut self.wheels).enumerate() {
+                    move_one(i, p, th, Some(w));
+                }
+            }
         }
         match self.positions.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "position")),
