@@ -51,7 +51,8 @@ pub struct Accumulator {
     min_distance_m: Option<f64>,
     /// Pairs ever closer than `2 r`, as `i << 32 | j` with `i < j`, sorted.
     collided: Vec<u64>,
-    /// This sample's colliding pairs (sorted as found), merged into `collided`.
+    /// This sample's colliding pairs from the all-pairs pass (ascending), merged into
+    /// `collided`.
     colliding_now: Vec<u64>,
     /// The merge's output buffer, swapped with `collided`.
     merged: Vec<u64>,
@@ -287,9 +288,7 @@ impl Accumulator {
         if let Some(l) = least {
             self.min_distance_m = Some(self.min_distance_m.map_or(l, |m| m.min(l)));
         }
-        if !self.colliding_now.is_empty() {
-            Self::merge_collisions(&mut self.collided, &mut self.merged, self.colliding_now.drain(..));
-        }
+        Self::merge_collisions(&mut self.collided, &mut self.merged, self.colliding_now.drain(..));
     }
 
     /// Adds a sample's colliding pairs (`now`, ascending) to the distinct pairs seen
@@ -365,7 +364,6 @@ fn chunk_starts(n: usize) -> Vec<usize> {
     (0..n).step_by(CHUNK).collect()
 }
 
-/// A pair `i < j` as one sortable key.
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];
