@@ -3,7 +3,7 @@
 W1 (max_complex.toml: N = 5, 3,000 steps, find_max + attract) three ways, timed side by
 side in one process: all built in; `attract` replaced by a Python class that loops over
 the neighbours (bit-identical to the built-in, checked first); and by one that uses numpy
-on the view's arrays. Also a 1,000-robot flock for 20 steps, where the stepper calls
+on the view's arrays. Also a 1,000-robot flock for 5 steps, where the stepper calls
 Python from its parallel stage.
 
     pip install ./py && python benches/python_behavior.py

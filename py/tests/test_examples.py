@@ -3,6 +3,7 @@ import sys
 
 from conftest import ROOT
 
+
 def test_the_thesis_figure_example_draws_its_picture(tmp_path):
     out = tmp_path / "figure.png"
     done = subprocess.run(

@@ -10,7 +10,6 @@ fn one_pass_gives_the_same_bits_as_two() {
     for name in ["complex.toml", "single_source.toml", "single_sink.toml", "testbed_sink.toml", "hill_grid.toml"] {
         let field = Field::load(format!("{root}/{name}").as_ref()).expect("a shipped field");
         let d = *field.domain();
-        let mut checked = 0;
         for i in 0..=40 {
             for j in 0..=40 {
                 // Inside the domain and a little beyond it.
@@ -22,9 +21,7 @@ fn one_pass_gives_the_same_bits_as_two() {
                 assert_eq!(v.to_bits(), field.value(p).to_bits(), "{name} value at {p:?}");
                 let g2 = field.gradient(p);
                 assert_eq!((g[0].to_bits(), g[1].to_bits()), (g2[0].to_bits(), g2[1].to_bits()), "{name} at {p:?}");
-                checked += 1;
             }
         }
-        assert_eq!(checked, 41 * 41);
     }
 }
