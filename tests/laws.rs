@@ -22,16 +22,7 @@ fn view<'a>(
         let last = chunk.offsets.len() - 1;
         chunk.offsets[last] = chunk.items.len() as u32;
     }
-    SwarmView {
-        positions,
-        headings: &[],
-        readings,
-        neighbors,
-        avoid_range_m,
-        comm_range_m: 1e9,
-        time_s: 0.0,
-        current: None,
-    }
+    SwarmView { avoid_range_m, comm_range_m: 1e9, ..SwarmView::new(positions, readings, neighbors) }
 }
 
 fn close(a: [f64; 2], b: [f64; 2]) -> bool {

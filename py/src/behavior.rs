@@ -198,7 +198,7 @@ pub fn panic_error(py: Python<'_>, payload: &(dyn std::any::Any + Send)) -> PyEr
 /// Attributes
 /// ----------
 /// index : int
-///     `i`.
+///     `i`, the robot number.
 /// robots : int
 ///     `N`, the swarm's size.
 /// position : numpy.ndarray
@@ -212,8 +212,8 @@ pub fn panic_error(py: Python<'_>, payload: &(dyn std::any::Any + Send)) -> PyEr
 /// avoid_range_m, comm_range_m : float
 ///     `R_a` and `R_s`.
 /// neighbors : numpy.ndarray
-///     The indices of the robots within `R_s`, shape (k,), int64: ascending up to 64
-///     robots (all pairs), in the grid's cell order above; the arrays below follow it.
+///     The robot numbers of the robots within `R_s`, shape (k,), int64: ascending up to
+///     64 robots (all pairs), in the grid's cell order above; the arrays below follow it.
 /// neighbor_positions : numpy.ndarray
 ///     Their positions, shape (k, 2).
 /// neighbor_readings : numpy.ndarray
@@ -264,7 +264,7 @@ impl PyView {
         }
         let pairs = |v: Vec<f64>| Array2::from_shape_vec((k, 2), v).unwrap_or_else(|_| Array2::zeros((k, 2)));
         Self {
-            index: i,
+            index: view.robot(i) as usize,
             robots: view.len(),
             position: PyArray1::from_slice(py, &view.positions[i]).unbind(),
             heading: view.headings[i],
@@ -272,7 +272,7 @@ impl PyView {
             time_s: view.time_s,
             avoid_range_m: view.avoid_range_m,
             comm_range_m: view.comm_range_m,
-            neighbors: PyArray1::from_iter(py, list.iter().map(|n| i64::from(n.index))).unbind(),
+            neighbors: PyArray1::from_iter(py, list.iter().map(|n| i64::from(view.robot(n.index as usize)))).unbind(),
             neighbor_positions: pairs(positions).into_pyarray(py).unbind(),
             neighbor_readings: PyArray1::from_iter(py, list.iter().map(|n| view.readings[n.index as usize])).unbind(),
             neighbor_distances: PyArray1::from_iter(py, list.iter().map(|n| n.distance_m)).unbind(),

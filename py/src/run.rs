@@ -37,10 +37,14 @@ impl Observer for Trace {
             return;
         }
         self.t.push(s.time_s);
-        self.positions.extend(s.positions.iter().flatten());
-        self.headings.extend_from_slice(s.headings);
-        self.values.extend_from_slice(s.values);
-        self.bearings.extend_from_slice(s.bearings);
+        // In robot order (the engine may store large swarms in space order).
+        let slots = (0..s.len()).map(|r| s.slot(r));
+        for i in slots {
+            self.positions.extend(s.positions[i]);
+            self.headings.push(s.headings[i]);
+            self.values.push(s.values[i]);
+            self.bearings.push(s.bearing(i));
+        }
     }
 }
 

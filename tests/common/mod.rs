@@ -22,13 +22,24 @@ pub struct Trace {
     pub neighbors: Vec<Vec<Vec<u32>>>,
 }
 
+/// Robot `r`'s entries of a per-slot array, in robot order.
+fn by_robot<T: Copy>(s: &Sample<'_>, data: &[T]) -> Vec<T> {
+    (0..s.len()).map(|r| data[s.slot(r)]).collect()
+}
+
 impl Observer for Trace {
     fn observe(&mut self, s: &Sample<'_>) {
-        self.positions.push(s.positions.to_vec());
-        self.headings.push(s.headings.to_vec());
-        self.values.push(s.values.to_vec());
-        self.bearings.push(s.bearings.to_vec());
-        self.neighbors.push((0..s.positions.len()).map(|i| s.view.neighbor_indices(i).to_vec()).collect());
+        // Everything in robot terms: positions by robot number, neighbour lists as robot
+        // numbers (in the search's order).
+        self.positions.push(by_robot(s, s.positions));
+        self.headings.push(by_robot(s, s.headings));
+        self.values.push(by_robot(s, s.values));
+        self.bearings.push((0..s.len()).map(|r| s.bearing(s.slot(r))).collect());
+        self.neighbors.push(
+            (0..s.len())
+                .map(|r| s.view.neighbor_indices(s.slot(r)).iter().map(|&j| s.robot(j as usize) as u32).collect())
+                .collect(),
+        );
     }
 }
 

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting, unit_sum};
+use crate::behavior::{Behavior, SwarmView, Weighting, add_each, block_records, unit_sum, unit_sum_of};
 
 /// Attract, thesis Eq. 5-8: `sum over j in N_i of u_ij` (each term of unit length).
 #[derive(Debug, Clone, Copy, Default)]
@@ -9,6 +9,11 @@ pub struct Attract;
 impl Behavior for Attract {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         unit_sum(i, view)
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        add_each(sums, weighting, |k| unit_sum_of(r, k));
     }
 }
 

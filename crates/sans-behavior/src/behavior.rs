@@ -1,9 +1,91 @@
 //! The `Behavior` trait and the read-only view of the swarm it decides from.
+//!
+//! The engine stores robots in *slots*: in space order (the cells of its neighbour grid)
+//! for large swarms, so that neighbours sit near each other in memory, and in robot
+//! order for small ones. Every index a behaviour sees (`i`, a neighbour's `index`) is a
+//! slot; [`SwarmView::robot`] gives the robot number behind it, which is what the
+//! coincident rule and the random draws use, so no result depends on where a robot is
+//! stored.
+
+use std::ops::Range;
+
+/// Where the robots live: the plane, or a torus (`[world] wrap = true`, model.md's "A
+/// wrapped world") on which every difference of two positions is the minimum image.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Space {
+    /// The plane.
+    #[default]
+    Plane,
+    /// The field's domain with opposite edges joined.
+    Torus {
+        /// `xmin`.
+        x0: f64,
+        /// `ymin`.
+        y0: f64,
+        /// `W = xmax - xmin`.
+        width: f64,
+        /// `H = ymax - ymin`.
+        height: f64,
+    },
+}
+
+/// `d` reduced into `[-w/2, w/2)`, for `|d| < 1.5 w` (two positions in the domain).
+#[inline]
+fn minimum_image(d: f64, w: f64) -> f64 {
+    let h = 0.5 * w;
+    if d >= h {
+        d - w
+    } else if d < -h {
+        d + w
+    } else {
+        d
+    }
+}
+
+/// `x` wrapped into `[lo, lo + w)`.
+#[inline]
+fn wrap_into(x: f64, lo: f64, w: f64) -> f64 {
+    let mut r = (x - lo).rem_euclid(w);
+    // `rem_euclid` can round up to `w` itself for an `x` just below `lo`.
+    if r >= w {
+        r -= w;
+    }
+    lo + r
+}
+
+impl Space {
+    /// `to - from`: on a torus the minimum image, each coordinate in `[-W/2, W/2)`.
+    #[inline]
+    #[must_use]
+    pub fn offset(&self, from: [f64; 2], to: [f64; 2]) -> [f64; 2] {
+        let d = [to[0] - from[0], to[1] - from[1]];
+        match *self {
+            Space::Plane => d,
+            Space::Torus { width, height, .. } => [minimum_image(d[0], width), minimum_image(d[1], height)],
+        }
+    }
+
+    /// `p` itself on the plane; on a torus, wrapped into the domain.
+    #[inline]
+    #[must_use]
+    pub fn wrap(&self, p: [f64; 2]) -> [f64; 2] {
+        match *self {
+            Space::Plane => p,
+            Space::Torus { x0, y0, width, height } => [wrap_into(p[0], x0, width), wrap_into(p[1], y0, height)],
+        }
+    }
+
+    /// Whether this is a torus.
+    #[must_use]
+    pub fn is_torus(&self) -> bool {
+        matches!(self, Space::Torus { .. })
+    }
+}
 
 /// A robot `j` in robot `i`'s communication range, as seen from `i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Neighbor {
-    /// `j`.
+    /// `j`'s slot.
     pub index: u32,
     /// `d_ij`, metres (never below `1e-9 * R_a`: coincident robots are pushed apart).
     pub distance_m: f64,
@@ -12,43 +94,56 @@ pub struct Neighbor {
 }
 
 impl Neighbor {
-    /// `j` as seen from `i`: `d_ij = sqrt(dx^2 + dy^2)` and `u_ij = (dx, dy) / d_ij`,
-    /// where robots closer than `min_distance_m` count as if the higher index sat just
-    /// to the right, at `min_distance_m` (model.md).
+    /// `j` at `offset = p_j - p_i` from `i`: `d_ij = sqrt(dx^2 + dy^2)` and `u_ij =
+    /// (dx, dy) / d_ij` (as `dx * (1 / d)`, model.md's rounding freedom), where robots
+    /// closer than `min_distance_m` count as if the higher robot number sat just to the
+    /// right, at `min_distance_m` (model.md). `robot_i` and `robot_j` are robot numbers.
     #[inline]
     #[must_use]
-    pub fn between(i: usize, pi: [f64; 2], j: usize, pj: [f64; 2], min_distance_m: f64) -> Self {
-        let dx = pj[0] - pi[0];
-        let dy = pj[1] - pi[1];
-        let d = (dx * dx + dy * dy).sqrt();
+    pub fn at(robot_i: u32, robot_j: u32, slot_j: u32, offset: [f64; 2], min_distance_m: f64) -> Self {
+        let (d, ux, uy) = record(offset[0], offset[1]);
         if d < min_distance_m {
-            Neighbor { index: j as u32, distance_m: min_distance_m, unit: if i < j { [1.0, 0.0] } else { [-1.0, 0.0] } }
+            Neighbor { index: slot_j, distance_m: min_distance_m, unit: coincident_unit(robot_i, robot_j) }
         } else {
-            Neighbor { index: j as u32, distance_m: d, unit: [dx / d, dy / d] }
+            Neighbor { index: slot_j, distance_m: d, unit: [ux, uy] }
         }
     }
+}
+
+/// `(d, dx / d, dy / d)` as every path computes it.
+#[inline]
+fn record(dx: f64, dy: f64) -> (f64, f64, f64) {
+    let d = (dx * dx + dy * dy).sqrt();
+    let inv = 1.0 / d;
+    (d, dx * inv, dy * inv)
+}
+
+/// The unit vector toward a coincident robot `j`: `(+1, 0)` when `i < j`, else `(-1, 0)`.
+#[inline]
+fn coincident_unit(robot_i: u32, robot_j: u32) -> [f64; 2] {
+    if robot_i < robot_j { [1.0, 0.0] } else { [-1.0, 0.0] }
 }
 
 /// Robots per chunk of neighbour lists: chunks are filled in parallel, each into its
 /// own buffer, and their layout depends on the swarm size alone.
 pub const CHUNK_ROBOTS: usize = 256;
 
-/// One chunk's neighbour lists: robots `start..start + offsets.len() - 1`.
+/// One chunk's neighbour lists: slots `start..start + offsets.len() - 1`.
 #[derive(Debug, Clone, Default)]
 pub struct NeighborChunk {
-    /// The chunk's first robot.
+    /// The chunk's first slot.
     pub start: usize,
     /// Start of each robot's list in `items`, one more entry than robots.
     pub offsets: Vec<u32>,
-    /// The lists' robot indices, one list after the other, each in the search's fixed
-    /// order: 4 bytes a pair, the distances and unit vectors computed when read.
+    /// The lists' slots, one list after the other, each in the search's fixed order:
+    /// 4 bytes a pair, the distances and unit vectors computed when read.
     pub items: Vec<u32>,
 }
 
-/// Every robot's neighbour list, in chunks of [`CHUNK_ROBOTS`] robots.
+/// Every robot's neighbour list, in chunks of [`CHUNK_ROBOTS`] slots.
 #[derive(Debug, Clone, Default)]
 pub struct Neighbors {
-    /// The chunks, in robot order.
+    /// The chunks, in slot order.
     pub chunks: Vec<NeighborChunk>,
 }
 
@@ -66,31 +161,149 @@ impl Neighbors {
         Self { chunks }
     }
 
-    /// Robot `i`'s neighbours' indices, in the search's order.
+    /// The neighbours' slots of the robot in slot `i`, in the search's order.
     #[must_use]
     pub fn of(&self, i: usize) -> &[u32] {
         let chunk = &self.chunks[i / CHUNK_ROBOTS];
         let local = i - chunk.start;
         &chunk.items[chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize]
     }
+
+    /// The number of neighbour pairs listed (each pair twice, once from each end).
+    #[must_use]
+    pub fn total(&self) -> usize {
+        self.chunks.iter().map(|c| c.items.len()).sum()
+    }
+}
+
+/// The neighbour records of a block of consecutive slots, column by column: what the
+/// built-in behaviours read in tight loops (model.md's `d_ij`, `u_ij` and the offset
+/// `p_j - p_i`), computed once per step for every robot deciding.
+#[derive(Debug, Clone, Default)]
+pub struct Records {
+    start: usize,
+    /// Block-local starts: robot `start + k`'s records are `offsets[k]..offsets[k + 1]`.
+    offsets: Vec<u32>,
+    /// `j`'s slot.
+    pub index: Vec<u32>,
+    /// `p_j - p_i` (the minimum image on a torus), metres.
+    pub dx: Vec<f64>,
+    /// See `dx`.
+    pub dy: Vec<f64>,
+    /// `d_ij`, metres (never below `1e-9 * R_a`).
+    pub distance: Vec<f64>,
+    /// `u_ij`, x component.
+    pub ux: Vec<f64>,
+    /// `u_ij`, y component.
+    pub uy: Vec<f64>,
+}
+
+impl Records {
+    /// The slots the records are of.
+    #[must_use]
+    pub fn robots(&self) -> Range<usize> {
+        self.start..self.start + self.offsets.len().saturating_sub(1)
+    }
+
+    /// The records of the block's `k`-th robot (slot `start + k`), as a range of the columns.
+    #[inline]
+    #[must_use]
+    pub fn range(&self, k: usize) -> Range<usize> {
+        self.offsets[k] as usize..self.offsets[k + 1] as usize
+    }
+
+    /// Computes the records of slots `robots` from the view's positions and lists.
+    pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>) {
+        self.start = robots.start;
+        self.offsets.clear();
+        self.index.clear();
+        self.dx.clear();
+        self.dy.clear();
+        let positions = view.positions;
+        for i in robots {
+            self.offsets.push(self.index.len() as u32);
+            let pi = positions[i];
+            let list = view.neighbors.of(i);
+            self.index.extend_from_slice(list);
+            match view.space {
+                Space::Plane => {
+                    self.dx.extend(list.iter().map(|&j| positions[j as usize][0] - pi[0]));
+                    self.dy.extend(list.iter().map(|&j| positions[j as usize][1] - pi[1]));
+                }
+                space => {
+                    for &j in list {
+                        let o = space.offset(pi, positions[j as usize]);
+                        self.dx.push(o[0]);
+                        self.dy.push(o[1]);
+                    }
+                }
+            }
+        }
+        self.offsets.push(self.index.len() as u32);
+        // One pass over contiguous columns, no branch: it vectorises.
+        let n = self.index.len();
+        self.distance.resize(n, 0.0);
+        self.ux.resize(n, 0.0);
+        self.uy.resize(n, 0.0);
+        let mut least = f64::INFINITY;
+        for ((((d, ux), uy), &dx), &dy) in
+            self.distance.iter_mut().zip(&mut self.ux).zip(&mut self.uy).zip(&self.dx).zip(&self.dy)
+        {
+            (*d, *ux, *uy) = record(dx, dy);
+            least = least.min(*d);
+        }
+        // Coincident robots (rare): the floor distance and the direction by robot number.
+        let min_d = view.min_distance_m();
+        if least < min_d {
+            for k in 0..self.offsets.len() - 1 {
+                let ri = view.robot(self.start + k);
+                for m in self.range(k) {
+                    if !(self.distance[m] >= min_d) {
+                        let u = coincident_unit(ri, view.robot(self.index[m] as usize));
+                        (self.distance[m], self.ux[m], self.uy[m]) = (min_d, u[0], u[1]);
+                    }
+                }
+            }
+        }
+    }
+
+    fn iter(&self, k: usize) -> RecordIter<'_> {
+        RecordIter { records: self, at: self.range(k) }
+    }
+}
+
+/// One robot's records as [`Neighbor`]s.
+#[derive(Debug, Clone)]
+struct RecordIter<'a> {
+    records: &'a Records,
+    at: Range<usize>,
+}
+
+impl Iterator for RecordIter<'_> {
+    type Item = Neighbor;
+
+    #[inline]
+    fn next(&mut self) -> Option<Neighbor> {
+        let m = self.at.next()?;
+        let r = self.records;
+        Some(Neighbor { index: r.index[m], distance_m: r.distance[m], unit: [r.ux[m], r.uy[m]] })
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.at.size_hint()
+    }
 }
 
 /// Robot `i`'s neighbours in their list's order, each with its distance and unit
-/// vector: computed from the positions as it is read, or read from the records the
-/// engine computed once for the robot deciding (the same numbers either way).
+/// vector: read from the records of the block deciding, or computed from the positions
+/// as they are read (the same numbers either way).
 #[derive(Debug, Clone)]
 pub struct NeighborIter<'a>(Source<'a>);
 
 #[derive(Debug, Clone)]
 enum Source<'a> {
-    Computed {
-        i: usize,
-        pi: [f64; 2],
-        positions: &'a [[f64; 2]],
-        min_distance_m: f64,
-        indices: std::slice::Iter<'a, u32>,
-    },
-    Records(std::slice::Iter<'a, Neighbor>),
+    Computed { view: SwarmView<'a>, i: usize, slots: std::slice::Iter<'a, u32> },
+    Records(RecordIter<'a>),
 }
 
 impl Iterator for NeighborIter<'_> {
@@ -99,10 +312,12 @@ impl Iterator for NeighborIter<'_> {
     #[inline]
     fn next(&mut self) -> Option<Neighbor> {
         match &mut self.0 {
-            Source::Records(it) => it.next().copied(),
-            Source::Computed { i, pi, positions, min_distance_m, indices } => {
-                let j = *indices.next()? as usize;
-                Some(Neighbor::between(*i, *pi, j, positions[j], *min_distance_m))
+            Source::Records(it) => it.next(),
+            Source::Computed { view, i, slots } => {
+                let j = *slots.next()?;
+                let v = &*view;
+                let offset = v.space.offset(v.positions[*i], v.positions[j as usize]);
+                Some(Neighbor::at(v.robot(*i), v.robot(j as usize), j, offset, v.min_distance_m()))
             }
         }
     }
@@ -110,19 +325,20 @@ impl Iterator for NeighborIter<'_> {
     fn size_hint(&self) -> (usize, Option<usize>) {
         match &self.0 {
             Source::Records(it) => it.size_hint(),
-            Source::Computed { indices, .. } => indices.size_hint(),
+            Source::Computed { slots, .. } => slots.size_hint(),
         }
     }
 }
 
 impl ExactSizeIterator for NeighborIter<'_> {}
 
-/// What every robot knows at one step: the snapshot all robots decide from.
+/// What every robot knows at one step: the snapshot all robots decide from, indexed by
+/// slot.
 ///
-/// Each neighbour list is in an order fixed by the positions alone: ascending index
-/// from the all-pairs search (model.md's reference order), the cells row by row from the
-/// grid (ascending index within a cell). Sums over a list agree with the reference to
-/// rounding, and never depend on the thread count.
+/// Each neighbour list is in an order fixed by the positions alone: ascending from the
+/// all-pairs search (model.md's reference order), the grid's cells row by row
+/// otherwise. Sums over a list agree with the reference to rounding, and never depend
+/// on the thread count.
 #[derive(Debug, Clone, Copy)]
 pub struct SwarmView<'a> {
     /// Positions of all robots.
@@ -131,53 +347,87 @@ pub struct SwarmView<'a> {
     pub headings: &'a [f64],
     /// The readings behaviours use (the true value plus any sensor model).
     pub readings: &'a [f64],
+    /// Each robot's bearing from the previous step as a unit vector `(cos phi, sin
+    /// phi)`: what it broadcast (initially its heading's).
+    pub bearings: &'a [[f64; 2]],
+    /// The robot number in each slot; empty when slots are robot numbers.
+    pub robots: &'a [u32],
     /// Every robot's neighbour list.
     pub neighbors: &'a Neighbors,
+    /// The plane, or a torus.
+    pub space: Space,
     /// `R_a`, the obstacle avoidance range, metres.
     pub avoid_range_m: f64,
     /// `R_s`, the communication range, metres.
     pub comm_range_m: f64,
+    /// The step `k`.
+    pub step: usize,
     /// The time of this step, seconds.
     pub time_s: f64,
-    /// Robot `i`'s neighbour records, computed once while robot `i` decides (`None`
-    /// elsewhere): [`SwarmView::neighbors_of`] reads them instead of recomputing.
-    pub current: Option<(usize, &'a [Neighbor])>,
+    /// The run's seed (for per-step draws, [`crate::random`]).
+    pub seed: u64,
+    /// The neighbour records of the block of robots deciding (`None` elsewhere):
+    /// [`SwarmView::neighbors_of`] reads them instead of recomputing.
+    pub records: Option<&'a Records>,
 }
 
 impl<'a> SwarmView<'a> {
+    /// A view of `positions` and `readings` with the given neighbour lists, slots equal
+    /// to robot numbers, on the plane, at step 0; the other fields at neutral values
+    /// (headings and bearings empty, ranges infinite).
+    #[must_use]
+    pub fn new(positions: &'a [[f64; 2]], readings: &'a [f64], neighbors: &'a Neighbors) -> Self {
+        SwarmView {
+            positions,
+            headings: &[],
+            readings,
+            bearings: &[],
+            robots: &[],
+            neighbors,
+            space: Space::Plane,
+            avoid_range_m: f64::INFINITY,
+            comm_range_m: f64::INFINITY,
+            step: 0,
+            time_s: 0.0,
+            seed: 0,
+            records: None,
+        }
+    }
+
+    /// The robot number in slot `i`.
+    #[inline]
+    #[must_use]
+    pub fn robot(&self, i: usize) -> u32 {
+        if self.robots.is_empty() { i as u32 } else { self.robots[i] }
+    }
+
     /// Robot `i`'s neighbours, in their list's order, with `d_ij` and `u_ij`.
     #[must_use]
     pub fn neighbors_of(&self, i: usize) -> NeighborIter<'a> {
-        if let Some((c, records)) = self.current
-            && c == i
+        if let Some(r) = self.records
+            && r.robots().contains(&i)
         {
-            return NeighborIter(Source::Records(records.iter()));
+            return NeighborIter(Source::Records(r.iter(i - r.start)));
         }
-        NeighborIter(Source::Computed {
-            i,
-            pi: self.positions[i],
-            positions: self.positions,
-            min_distance_m: self.min_distance_m(),
-            indices: self.neighbors.of(i).iter(),
-        })
+        NeighborIter(Source::Computed { view: *self, i, slots: self.neighbors.of(i).iter() })
     }
 
-    /// This view with robot `i`'s neighbour records computed into `scratch` once, for
-    /// the behaviours of robot `i` to read.
+    /// This view with the neighbour records of `robots` in `records`.
     #[must_use]
-    pub fn deciding<'b>(&self, i: usize, scratch: &'b mut Vec<Neighbor>) -> SwarmView<'b>
+    pub fn with_records<'b>(&self, records: &'b Records) -> SwarmView<'b>
     where
         'a: 'b,
     {
-        let (pi, min_d) = (self.positions[i], self.min_distance_m());
-        let indices = self.neighbors.of(i);
-        scratch.clear();
-        let positions = self.positions;
-        scratch.extend(indices.iter().map(|&j| Neighbor::between(i, pi, j as usize, positions[j as usize], min_d)));
-        SwarmView { current: Some((i, scratch.as_slice())), ..*self }
+        SwarmView { records: Some(records), ..*self }
     }
 
-    /// Robot `i`'s neighbours' indices, in their list's order.
+    /// The block of robots deciding: the slots the records are of.
+    #[must_use]
+    pub fn block(&self) -> Range<usize> {
+        self.records.map_or(0..0, Records::robots)
+    }
+
+    /// Robot `i`'s neighbours' slots, in their list's order.
     #[must_use]
     pub fn neighbor_indices(&self, i: usize) -> &'a [u32] {
         self.neighbors.of(i)
@@ -240,14 +490,24 @@ impl Default for Weighting {
 
 impl Weighting {
     /// `K * V`, or `K * V / |V|` when normalising.
+    #[inline]
     #[must_use]
     pub fn apply(&self, v: [f64; 2]) -> [f64; 2] {
         let v = if self.normalize { normalized(v) } else { v };
         [self.gain * v[0], self.gain * v[1]]
     }
+
+    /// Adds `K * V` (or `K * V / |V|`) to `sum`.
+    #[inline]
+    pub fn add_to(&self, sum: &mut [f64; 2], v: [f64; 2]) {
+        let w = self.apply(v);
+        sum[0] += w[0];
+        sum[1] += w[1];
+    }
 }
 
 /// `v / |v|`, or zero when `|v| < 1e-12` (model.md: "left at zero when shorter").
+#[inline]
 #[must_use]
 pub fn normalized(v: [f64; 2]) -> [f64; 2] {
     let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
@@ -256,13 +516,25 @@ pub fn normalized(v: [f64; 2]) -> [f64; 2] {
 
 /// One behaviour: a world-frame vector for each robot from what it can sense.
 pub trait Behavior: Send + Sync {
-    /// `V_m,i`, before weighting.
+    /// `V_m,i`, before weighting, for the robot in slot `i`.
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2];
 
     /// `K_m * V_m,i` as the engine adds it. Override when the weighting itself
     /// depends on the robot's situation (the contour's seeking branches).
     fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
         weighting.apply(self.vector(i, view))
+    }
+
+    /// Adds `K_m * V_m,i` to `sums[k]` for every robot `i = block.start + k` of the
+    /// block deciding (`view.block()`, whose neighbour records `view.records` holds).
+    /// The default calls [`Behavior::weighted`] robot by robot; the built-in behaviours
+    /// loop over the records' columns instead.
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        for (sum, i) in sums.iter_mut().zip(view.block()) {
+            let w = self.weighted(i, view, weighting);
+            sum[0] += w[0];
+            sum[1] += w[1];
+        }
     }
 
     /// What the behaviour steers toward, for the metrics.
@@ -275,6 +547,15 @@ pub trait Behavior: Send + Sync {
     fn state(&self, _i: usize, _view: &SwarmView<'_>) -> Option<i32> {
         None
     }
+}
+
+/// The block's records, for a built-in behaviour's [`Behavior::add_weighted`].
+///
+/// # Panics
+///
+/// When the view holds no records (the engine always gives them).
+pub(crate) fn block_records<'a>(view: &SwarmView<'a>) -> &'a Records {
+    view.records.expect("the engine hands a block of records to add_weighted")
 }
 
 /// `sum over j in N_i of (s_j - s_i) * u_ij`, thesis Eq. 10 read as the text says
@@ -290,6 +571,20 @@ pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     v
 }
 
+/// [`gradient_sum`] of the block's `k`-th robot, from the records' columns.
+#[inline]
+pub(crate) fn gradient_sum_of(r: &Records, k: usize, readings: &[f64]) -> [f64; 2] {
+    let m = r.range(k);
+    let si = readings[r.robots().start + k];
+    let mut v = [0.0, 0.0];
+    for ((&j, &ux), &uy) in r.index[m.clone()].iter().zip(&r.ux[m.clone()]).zip(&r.uy[m]) {
+        let ds = readings[j as usize] - si;
+        v[0] += ds * ux;
+        v[1] += ds * uy;
+    }
+    v
+}
+
 /// `sum over j in N_i of u_ij`, thesis Eq. 5-8.
 pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     let mut v = [0.0, 0.0];
@@ -298,4 +593,83 @@ pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         v[1] += n.unit[1];
     }
     v
+}
+
+/// [`unit_sum`] of the block's `k`-th robot, from the records' columns.
+#[inline]
+pub(crate) fn unit_sum_of(r: &Records, k: usize) -> [f64; 2] {
+    let m = r.range(k);
+    let mut v = [0.0, 0.0];
+    for (&ux, &uy) in r.ux[m.clone()].iter().zip(&r.uy[m]) {
+        v[0] += ux;
+        v[1] += uy;
+    }
+    v
+}
+
+/// `-v`.
+#[inline]
+pub(crate) fn negated(v: [f64; 2]) -> [f64; 2] {
+    [-v[0], -v[1]]
+}
+
+/// Adds `weighting` of `vector(k)` to `sums[k]` for each robot of the block.
+#[inline]
+pub(crate) fn add_each(sums: &mut [[f64; 2]], weighting: Weighting, mut vector: impl FnMut(usize) -> [f64; 2]) {
+    for (k, sum) in sums.iter_mut().enumerate() {
+        weighting.add_to(sum, vector(k));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimum_image_is_in_the_half_open_interval() {
+        let t = Space::Torus { x0: 0.0, y0: -5.0, width: 10.0, height: 20.0 };
+        assert_eq!(t.offset([1.0, 0.0], [9.0, 0.0]), [-2.0, 0.0]);
+        assert_eq!(t.offset([9.0, 0.0], [1.0, 0.0]), [2.0, 0.0]);
+        assert_eq!(t.offset([0.0, 0.0], [5.0, 10.0]), [-5.0, -10.0], "W/2 is -W/2");
+        assert_eq!(t.offset([5.0, 10.0], [0.0, 0.0]), [-5.0, -10.0]);
+        assert_eq!(Space::Plane.offset([1.0, 0.0], [9.0, 0.0]), [8.0, 0.0]);
+    }
+
+    #[test]
+    fn wrapping_lands_in_the_domain() {
+        let t = Space::Torus { x0: 0.0, y0: -5.0, width: 10.0, height: 20.0 };
+        assert_eq!(t.wrap([10.5, 15.0]), [0.5, -5.0]);
+        assert_eq!(t.wrap([-0.5, -5.5]), [9.5, 14.5]);
+        let p = t.wrap([-1e-300, 3.0]);
+        assert!(p[0] >= 0.0 && p[0] < 10.0, "{p:?}");
+        assert_eq!(Space::Plane.wrap([-1.0, 99.0]), [-1.0, 99.0]);
+    }
+
+    #[test]
+    fn records_and_computed_neighbours_agree_bit_for_bit() {
+        let positions = [[0.0, 0.0], [1.0, 2.0], [1.0, 2.0], [-3.0, 0.5], [0.0, 1e-12]];
+        let mut n = Neighbors::new(positions.len());
+        let chunk = &mut n.chunks[0];
+        chunk.items.clear();
+        for i in 0..positions.len() {
+            chunk.offsets[i] = chunk.items.len() as u32;
+            chunk.items.extend((0..positions.len() as u32).filter(|&j| j as usize != i));
+        }
+        chunk.offsets[positions.len()] = chunk.items.len() as u32;
+        let robots = [4, 2, 0, 1, 3];
+        let view = SwarmView { robots: &robots, avoid_range_m: 2.0, ..SwarmView::new(&positions, &[0.0; 5], &n) };
+        let mut records = Records::default();
+        records.fill(&view, 1..4);
+        let with = view.with_records(&records);
+        for i in 0..positions.len() {
+            let computed: Vec<Neighbor> = view.neighbors_of(i).collect();
+            let read: Vec<Neighbor> = with.neighbors_of(i).collect();
+            assert_eq!(computed, read, "slot {i}");
+        }
+        // Slots 1 and 2 coincide: robot 2 (slot 1) sees robot 0 (slot 2) to its left.
+        let n12 = with.neighbors_of(1).find(|n| n.index == 2).unwrap();
+        assert_eq!((n12.distance_m, n12.unit), (2e-9, [-1.0, 0.0]));
+        let n21 = with.neighbors_of(2).find(|n| n.index == 1).unwrap();
+        assert_eq!(n21.unit, [1.0, 0.0]);
+    }
 }

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum, gradient_sum_of};
 
 /// Which way a robot on the contour turns from the estimated gradient.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,15 +28,8 @@ pub struct Contour {
 }
 
 impl Contour {
-    fn branch(&self, i: usize, view: &SwarmView<'_>) -> (f64, [f64; 2]) {
-        let e = view.readings[i] - self.value;
-        (e, gradient_sum(i, view))
-    }
-}
-
-impl Behavior for Contour {
-    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let (e, g) = self.branch(i, view);
+    /// The branch's vector for the reading error `e = s_i - c` and the find-max sum `g`.
+    fn branch(&self, e: f64, g: [f64; 2]) -> [f64; 2] {
         if e > self.buffer {
             [-g[0], -g[1]]
         } else if e < -self.buffer {
@@ -49,11 +42,29 @@ impl Behavior for Contour {
         }
     }
 
+    /// The weighting of the branch for `e`: the seeking branches may have their own.
+    fn weighting(&self, e: f64, on_contour: Weighting) -> Weighting {
+        if e.abs() <= self.buffer { on_contour } else { self.seek.unwrap_or(on_contour) }
+    }
+}
+
+impl Behavior for Contour {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        self.branch(view.readings[i] - self.value, gradient_sum(i, view))
+    }
+
     fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
         let e = view.readings[i] - self.value;
-        let on = e.abs() <= self.buffer;
-        let w = if on { weighting } else { self.seek.unwrap_or(weighting) };
-        w.apply(self.vector(i, view))
+        self.weighting(e, weighting).apply(self.vector(i, view))
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        for ((k, sum), i) in sums.iter_mut().enumerate().zip(view.block()) {
+            let e = view.readings[i] - self.value;
+            let v = self.branch(e, gradient_sum_of(r, k, view.readings));
+            self.weighting(e, weighting).add_to(sum, v);
+        }
     }
 
     fn goal(&self) -> Goal {

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting, unit_sum};
+use crate::behavior::{Behavior, SwarmView, Weighting, add_each, block_records, negated, unit_sum, unit_sum_of};
 
 /// Disperse (thesis 3.2.3): the opposite of attract, `-sum over j in N_i of u_ij`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -8,8 +8,12 @@ pub struct Disperse;
 
 impl Behavior for Disperse {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let v = unit_sum(i, view);
-        [-v[0], -v[1]]
+        negated(unit_sum(i, view))
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        add_each(sums, weighting, |k| negated(unit_sum_of(r, k)));
     }
 }
 

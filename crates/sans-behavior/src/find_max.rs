@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
+use crate::behavior::{Behavior, Goal, SwarmView, Weighting, add_each, block_records, gradient_sum, gradient_sum_of};
 
 /// Find max, thesis Eq. 10: `sum over j in N_i of (s_j - s_i) * u_ij`, which points
 /// up the swarm's estimate of the gradient.
@@ -10,6 +10,11 @@ pub struct FindMax;
 impl Behavior for FindMax {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         gradient_sum(i, view)
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        add_each(sums, weighting, |k| gradient_sum_of(r, k, view.readings));
     }
 
     fn goal(&self) -> Goal {

@@ -1,6 +1,8 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, gradient_sum};
+use crate::behavior::{
+    Behavior, Goal, SwarmView, Weighting, add_each, block_records, gradient_sum, gradient_sum_of, negated,
+};
 
 /// Find min (thesis 3.3.2): `-find_max`, down the estimated gradient.
 #[derive(Debug, Clone, Copy, Default)]
@@ -8,8 +10,12 @@ pub struct FindMin;
 
 impl Behavior for FindMin {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let v = gradient_sum(i, view);
-        [-v[0], -v[1]]
+        negated(gradient_sum(i, view))
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        add_each(sums, weighting, |k| negated(gradient_sum_of(r, k, view.readings)));
     }
 
     fn goal(&self) -> Goal {

@@ -3,7 +3,7 @@ use sans_config::{ConfigError, TableReader};
 use crate::behavior::{Behavior, Goal, SwarmView, Weighting};
 
 /// Go-to coordinates, thesis Eq. 4: `goal - p_i`, not normalised; the thesis's `K_g`
-/// is the behaviour's gain.
+/// is the behaviour's gain. On a wrapped world, the minimum image of `goal - p_i`.
 #[derive(Debug, Clone, Copy)]
 pub struct GoTo {
     /// The goal, metres.
@@ -12,8 +12,8 @@ pub struct GoTo {
 
 impl Behavior for GoTo {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let p = view.positions[i];
-        [self.goal[0] - p[0], self.goal[1] - p[1]]
+        // On a torus the goal is taken into the domain, then the minimum image.
+        view.space.offset(view.positions[i], view.space.wrap(self.goal))
     }
 
     fn goal(&self) -> Goal {

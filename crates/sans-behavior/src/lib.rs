@@ -9,24 +9,34 @@
 //! `build` function reading its keys) and one line in [`Registry::builtin`], or a call
 //! to [`Registry::register`] from outside this crate.
 
+mod align;
 mod attract;
 mod avoid;
 mod behavior;
+mod cohere;
 mod contour;
 mod disperse;
 mod find_max;
 mod find_min;
 mod goto;
+mod momentum;
+pub mod random;
 mod registry;
+mod wander;
 
+pub use align::Align;
 pub use attract::Attract;
 pub use avoid::Avoid;
 pub use behavior::{
-    Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, SwarmView, Weighting, normalized,
+    Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, Records, Space, SwarmView,
+    Weighting, normalized,
 };
+pub use cohere::Cohere;
 pub use contour::{Contour, Turn};
 pub use disperse::Disperse;
 pub use find_max::FindMax;
 pub use find_min::FindMin;
 pub use goto::GoTo;
+pub use momentum::Momentum;
 pub use registry::{Configured, Constructor, Registry};
+pub use wander::Wander;

@@ -49,7 +49,8 @@ impl Default for Registry {
 }
 
 impl Registry {
-    /// The behaviours of the thesis. One line per behaviour: add yours here.
+    /// The behaviours of the thesis and of model.md's "More behaviours". One line per
+    /// behaviour: add yours here.
     #[must_use]
     pub fn builtin() -> Self {
         let mut r = Self { entries: Vec::new() };
@@ -59,6 +60,10 @@ impl Registry {
         r.register("find_max", crate::find_max::build);
         r.register("find_min", crate::find_min::build);
         r.register("contour", crate::contour::build);
+        r.register("align", crate::align::build);
+        r.register("cohere", crate::cohere::build);
+        r.register("wander", crate::wander::build);
+        r.register("momentum", crate::momentum::build);
         r
     }
 

@@ -47,7 +47,8 @@ impl Initial {
                 let positions = (0..count)
                     .map(|i| {
                         let a = rotation_rad + 2.0 * std::f64::consts::PI * i as f64 / count as f64;
-                        [center[0] + radius_m * a.cos(), center[1] + radius_m * a.sin()]
+                        let (sin, cos) = libm::sincos(a);
+                        [center[0] + radius_m * cos, center[1] + radius_m * sin]
                     })
                     .collect();
                 (positions, vec![0.0; count])

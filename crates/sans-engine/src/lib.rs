@@ -16,8 +16,8 @@ mod stepper;
 
 pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
-pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch, PairKeys, pair_key};
-pub use observer::{Observer, Sample};
+pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch};
+pub use observer::{Observer, Sample, permute};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams};
-pub use stepper::{PARALLEL_MIN_ROBOTS, RunSummary, Simulation};
+pub use stepper::{BLOCK_ROBOTS, PARALLEL_MIN_ROBOTS, RunSummary, Simulation};

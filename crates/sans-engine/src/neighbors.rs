@@ -1,19 +1,27 @@
 //! Out-of-range determination (thesis 3.1.1): who is in each robot's communication range.
 //!
-//! Two searches give the same neighbour sets: all pairs, each list in ascending index
-//! order (model.md's reference order), and a uniform grid rebuilt by counting sort each
-//! step (cells of at least the communication range, or half of it where the swarm is
-//! dense, so the 3 by 3 or 5 by 5 cells around a robot hold all its neighbours), each
-//! list in the grid's own fixed order: the cells row by row, ascending index within a
-//! cell. Both orders are fixed by the positions alone, so
-//! neither depends on the thread count; sums over a grid list agree with the reference
-//! to rounding, as model.md allows.
+//! Two searches give the same neighbour sets. **All pairs** (small swarms) tests every
+//! pair each step; robots stay in robot order and each list is ascending (model.md's
+//! reference order). **The grid** (large swarms) keeps the robots' state *in cell
+//! order*: when it rebuilds, it bins the robots by counting sort into square cells of
+//! at least `(R_s + skin) / reach` and hands the stepper the permutation that sorts the
+//! slots by cell (stable, so robots within a cell keep their order), so a cell is a run
+//! of consecutive slots and a robot's candidates are the runs of its `2 reach + 1`
+//! rows of cells. With a skin (slow swarms), each robot keeps its candidates within
+//! `R_s + skin` until any robot may have moved `skin / 2` (the sum of each step's
+//! longest move, a bound on every displacement), and the exact test runs over them
+//! every step; without one (fast swarms) the grid is rebuilt every step and the scan is
+//! the exact test. Either way a list is in the grid's own fixed order (cells row by row,
+//! slot order within a cell), fixed by the positions alone, so neither search depends
+//! on the thread count, and sums over a grid list agree with the reference to rounding,
+//! as model.md allows. The exact test is the same everywhere, so the sets never change.
 //!
 //! While it tests distances the search also finds, for the metrics, the least distance
-//! between neighbours and the pairs closer than the robots' diameter.
+//! between neighbours and the contact onsets: neighbour pairs closer than the robots'
+//! diameter that were not at the previous sample (model.md's collisions).
 
 use rayon::prelude::*;
-use sans_behavior::{NeighborChunk, Neighbors};
+use sans_behavior::{NeighborChunk, Neighbors, Space};
 
 /// Which neighbour search a simulation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -27,50 +35,67 @@ pub enum NeighborSearch {
     Grid,
 }
 
-/// A grid's cells are at least `R_s / reach` wide, and a robot's candidates are the
-/// `2 reach + 1` by `2 reach + 1` cells around its own. Where the swarm is dense (more
-/// than this many robots per `R_s` by `R_s` square, on average over its bounding box)
-/// the reach is 2: 5 by 5 cells cover `6.25 R_s^2` around the `pi R_s^2` that hold the
-/// neighbours, where 3 by 3 cells of `R_s` cover `9 R_s^2`. Sparser swarms keep 3 by 3
-/// cells: fewer cells to bin and fewer runs of memory to read, which is what costs
-/// when there are few robots per cell.
+/// Where the swarm is dense (more than this many robots per `R_c` by `R_c` square, `R_c
+/// = R_s + skin`, on average over its extent) the grid's reach is 2: 5 by 5 cells of
+/// `R_c / 2` cover `6.25 R_c^2` around the `pi R_c^2` that hold the candidates, where 3
+/// by 3 cells of `R_c` cover `9 R_c^2`. Sparser swarms keep 3 by 3 cells: fewer cells
+/// to bin and fewer runs of memory to read, which is what costs when cells hold few robots.
 const DENSE_ROBOTS_PER_CELL: f64 = 6.0;
 
 /// Below this many robots all pairs are cheaper than building a grid.
 pub const GRID_MIN_ROBOTS: usize = 64;
 
+/// The skins a grid considers, as fractions of `R_s` (0: rebuild every step).
+const SKINS: [f64; 7] = [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5];
+
+/// A rebuild's fixed cost per robot (binning, the permutation of every state array), in
+/// units of one candidate's distance test: measured on W2 and the flocking workload.
+const REBUILD_PER_ROBOT: f64 = 12.0;
+
 /// The search's reusable buffers (no allocation per step once warm).
 #[derive(Debug, Default)]
 pub(crate) struct Searcher {
     mode: NeighborSearch,
-    /// `R_s`, metres (the grid's cell size follows it).
-    comm_range_m: f64,
+    ranges: Ranges,
     /// The thresholds every fill tests against, found once.
     limits: Limits,
-    cell_of: Vec<u32>,
-    cell_start: Vec<u32>,
-    /// The alive robots in cell order, each with its position: scanning a row of cells
-    /// reads one run of memory.
-    sorted: Vec<Binned>,
+    space: Space,
+    /// The longest a step can move a robot, metres (to choose the skin).
+    step_m: f64,
+    /// The skin of the current candidates, metres.
+    skin_m: f64,
+    /// `d^2 < candidate_below` exactly when a pair is within `R_s + skin`.
+    candidate_below: f64,
+    /// Bound on how far any robot has moved since the candidates were built.
+    drift_m: f64,
+    /// Whether the grid (and the candidates, with a skin) are valid.
+    built: bool,
+    /// Whether the grid was rebuilt since the last fill (the candidates are due).
+    fresh: bool,
+    /// Each slot's candidates, when the skin is not 0.
+    candidates: Neighbors,
     grid: GridShape,
-}
-
-/// A robot in the grid's cell order.
-#[derive(Debug, Default, Clone, Copy)]
-struct Binned {
-    position: [f64; 2],
-    index: u32,
+    /// The cell of each slot (before the sort), then reused as the sort's scratch.
+    cell_of: Vec<u32>,
+    /// The first slot of each cell, one more entry than cells.
+    cell_start: Vec<u32>,
+    /// The permutation of the last rebuild: `order[new] = old`.
+    order: Vec<u32>,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
 struct GridShape {
     x0: f64,
     y0: f64,
-    cell: f64,
+    /// Cell width and height.
+    cw: f64,
+    ch: f64,
     nx: usize,
     ny: usize,
     /// Cells scanned on each side of a robot's own.
     reach: usize,
+    /// Whether columns and rows wrap around (a torus).
+    wrap: bool,
 }
 
 /// A search's squared-distance thresholds, from its [`Ranges`].
@@ -86,75 +111,9 @@ struct Limits {
 
 impl Limits {
     fn new(ranges: Ranges) -> Self {
-        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::between`'s distance).
+        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::at`'s distance).
         let close_below = if ranges.coincident < ranges.close { sqrt_below(ranges.close) } else { f64::NEG_INFINITY };
         Limits { in_range_below: sqrt_below(ranges.comm), close_below, coincident: ranges.coincident }
-    }
-}
-
-/// Everything a chunk fill reads.
-struct Inputs<'a> {
-    positions: &'a [[f64; 2]],
-    alive: &'a [bool],
-    limits: Limits,
-}
-
-impl Inputs<'_> {
-    /// Whether a squared distance is inside `R_s`, exactly as `sqrt(d^2) < R_s` decides
-    /// it (`NaN` is out), with one comparison.
-    #[inline]
-    fn within(&self, d2: f64) -> bool {
-        d2 < self.limits.in_range_below
-    }
-
-    /// Robot `i`'s `count` candidates `(j, p_j)`: the neighbours written to `out` from
-    /// `*len` on (advancing it; `out` grows as needed, and is longer than `*len`), and
-    /// the pairs `i < j` among them folded into `scan`.
-    #[inline]
-    #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
-    fn scan<'c>(
-        &self,
-        i: usize,
-        candidates: impl Iterator<Item = (u32, &'c [f64; 2])>,
-        count: usize,
-        out: &mut Vec<u32>,
-        len: &mut usize,
-        scan: &mut PairScan,
-    ) {
-        let pi = self.positions[i];
-        // Every candidate is written and the length advanced only for those in range:
-        // no branch on the (unpredictable) range test. The buffer is kept long enough
-        // rather than resized per robot (which would clear it each time).
-        let need = *len + count;
-        if out.len() < need {
-            // Grown by an eighth, not doubled: the lists are most of a large swarm's
-            // memory, and their total changes little from step to step.
-            if out.capacity() < need {
-                out.reserve_exact(need + need / 8 - out.len());
-            }
-            out.resize(need, 0);
-        }
-        let mut len_now = *len;
-        let mut least_d2 = scan.least_d2;
-        for (j, &pj) in candidates {
-            let d2 = squared_distance(pi, pj);
-            let inside = self.within(d2);
-            out[len_now] = j;
-            len_now += usize::from(inside & (j as usize != i));
-            // Each pair once, from its lower index: `NaN` for any other candidate, which
-            // no comparison below lets through (bit arithmetic, not a branch: the range
-            // test is unpredictable).
-            let upper = u64::from(inside & (j as usize > i)).wrapping_neg();
-            let d2 = f64::from_bits(d2.to_bits() | (!upper & f64::NAN.to_bits()));
-            if d2 < least_d2 {
-                least_d2 = d2;
-            }
-            if d2 < self.limits.close_below {
-                scan.close.push(pair_key(i, j as usize));
-            }
-        }
-        *len = len_now;
-        scan.least_d2 = least_d2;
     }
 }
 
@@ -176,22 +135,14 @@ fn sqrt_below(r: f64) -> f64 {
 }
 
 #[inline]
-fn squared_distance(pi: [f64; 2], pj: [f64; 2]) -> f64 {
-    let dx = pj[0] - pi[0];
-    let dy = pj[1] - pi[1];
-    dx * dx + dy * dy
-}
-
-/// The key of the pair `i < j`: `i << 32 | j` (ascending keys sort by `i`, then `j`).
-#[must_use]
-pub fn pair_key(i: usize, j: usize) -> u64 {
-    ((i as u64) << 32) | j as u64
+fn squared(o: [f64; 2]) -> f64 {
+    o[0] * o[0] + o[1] * o[1]
 }
 
 /// The distances a search needs: `R_s`, the distance under which a pair counts as
 /// close (`2 r`: the robots touch), and `1e-9 * R_a` (coincident robots count as this
 /// far apart, so a pair is close when `max(d, 1e-9 R_a) < 2 r`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Default, Clone, Copy)]
 pub(crate) struct Ranges {
     /// `R_s`, metres.
     pub comm: f64,
@@ -201,17 +152,17 @@ pub(crate) struct Ranges {
     pub coincident: f64,
 }
 
-/// One chunk's pairs `i < j` of neighbours: the least squared distance, and the close
-/// pairs' keys.
-#[derive(Debug, Clone)]
+/// One chunk's pairs `i < j` of neighbours: the least squared distance, and how many
+/// close pairs were not close at the previous sample.
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct PairScan {
     least_d2: f64,
-    close: Vec<u64>,
+    onsets: u64,
 }
 
 impl Default for PairScan {
     fn default() -> Self {
-        Self { least_d2: f64::INFINITY, close: Vec::new() }
+        Self { least_d2: f64::INFINITY, onsets: 0 }
     }
 }
 
@@ -220,42 +171,101 @@ impl Default for PairScan {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Pairs {
     chunks: Vec<PairScan>,
-    /// The least `d_ij` over neighbour pairs (`Neighbor::between`'s distance), `None`
-    /// when no robot has a neighbour.
+    /// The least `d_ij` over neighbour pairs (`Neighbor::at`'s distance), `None` when no
+    /// robot has a neighbour.
     pub least_m: Option<f64>,
+    /// Neighbour pairs closer than the close distance that were not at the previous
+    /// sample (every close pair at sample 0).
+    pub onsets: u64,
 }
 
-impl Pairs {
-    /// The neighbour pairs closer than the close distance.
-    pub fn close(&self) -> PairKeys<'_> {
-        PairKeys(&self.chunks)
-    }
+/// Everything a chunk fill reads.
+struct Inputs<'a> {
+    positions: &'a [[f64; 2]],
+    /// The positions at the previous sample, in the same slots (`None` at sample 0).
+    previous: Option<&'a [[f64; 2]]>,
+    alive: &'a [bool],
+    space: Space,
+    limits: Limits,
 }
 
-/// Pair keys ([`pair_key`]), ascending, as the search's chunks hold them (not copied
-/// into one list: at a million robots they are megabytes).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct PairKeys<'a>(&'a [PairScan]);
-
-impl<'a> PairKeys<'a> {
-    /// The keys, ascending.
-    pub fn iter(&self) -> impl Iterator<Item = u64> + 'a {
-        self.0.iter().flat_map(|c| c.close.iter().copied())
+impl Inputs<'_> {
+    /// Robot `i`'s candidates `js` (at most `count`) tested against `below` (exactly
+    /// `sqrt(d^2) < R` for the range `R` it was found for): those inside written to
+    /// `out` from `*len` on (advancing it; `out` grows as needed, and is longer than
+    /// `*len`). With `pairs`, the neighbour pairs `i < j` are folded into it.
+    #[inline]
+    #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
+    fn scan(
+        &self,
+        i: usize,
+        js: impl Iterator<Item = u32>,
+        count: usize,
+        below: f64,
+        out: &mut Vec<u32>,
+        len: &mut usize,
+        pairs: Option<&mut PairScan>,
+    ) {
+        let pi = self.positions[i];
+        // Every candidate is written and the length advanced only for those in range:
+        // no branch on the (unpredictable) range test. The buffer is kept long enough
+        // rather than resized per robot (which would clear it each time).
+        let need = *len + count;
+        if out.len() < need {
+            // Grown by an eighth, not doubled: the lists are most of a large swarm's
+            // memory, and their total changes little from step to step.
+            if out.capacity() < need {
+                out.reserve_exact(need + need / 8 - out.len());
+            }
+            out.resize(need, 0);
+        }
+        let mut at = *len;
+        let Some(scan) = pairs else {
+            for j in js {
+                let inside = squared(self.space.offset(pi, self.positions[j as usize])) < below;
+                out[at] = j;
+                at += usize::from(inside & (j as usize != i) & self.alive[j as usize]);
+            }
+            *len = at;
+            return;
+        };
+        let mut least_d2 = scan.least_d2;
+        let close_below = self.limits.close_below;
+        for j in js {
+            let d2 = squared(self.space.offset(pi, self.positions[j as usize]));
+            let inside = (d2 < below) & self.alive[j as usize];
+            out[at] = j;
+            at += usize::from(inside & (j as usize != i));
+            // Each pair once, from its lower slot: `NaN` for any other candidate, which
+            // no comparison below lets through (bit arithmetic, not a branch: the range
+            // test is unpredictable).
+            let upper = u64::from(inside & (j as usize > i)).wrapping_neg();
+            let d2 = f64::from_bits(d2.to_bits() | (!upper & f64::NAN.to_bits()));
+            if d2 < least_d2 {
+                least_d2 = d2;
+            }
+            if d2 < close_below {
+                scan.onsets += u64::from(!self.was_close(i, j as usize));
+            }
+        }
+        *len = at;
+        scan.least_d2 = least_d2;
     }
 
-    /// Whether there are none.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.0.iter().all(|c| c.close.is_empty())
+    /// Whether slots `i` and `j` were close at the previous sample.
+    fn was_close(&self, i: usize, j: usize) -> bool {
+        self.previous.is_some_and(|p| squared(self.space.offset(p[i], p[j])) < self.limits.close_below)
     }
 }
 
 impl Searcher {
-    pub(crate) fn new(mode: NeighborSearch, ranges: Ranges) -> Self {
-        Self { mode, comm_range_m: ranges.comm, limits: Limits::new(ranges), ..Self::default() }
+    /// A search for robots that move at most `step_m` metres a step.
+    pub(crate) fn new(mode: NeighborSearch, ranges: Ranges, space: Space, step_m: f64) -> Self {
+        Self { mode, ranges, limits: Limits::new(ranges), space, step_m, ..Self::default() }
     }
 
-    fn uses_grid(&self, count: usize) -> bool {
+    /// Whether this search keeps the robots in cell order (the grid) for `count` robots.
+    pub(crate) fn uses_grid(&self, count: usize) -> bool {
         match self.mode {
             NeighborSearch::Auto => count > GRID_MIN_ROBOTS,
             NeighborSearch::AllPairs => false,
@@ -263,28 +273,170 @@ impl Searcher {
         }
     }
 
-    /// Fills every robot's neighbour list for the current positions, and `pairs`.
+    /// Records that every robot moved at most `m` metres in the last step.
+    pub(crate) fn moved(&mut self, m: f64) {
+        self.drift_m += m;
+    }
+
+    /// Rebuilds the grid when it is due (grid searches only): bins the robots, chooses
+    /// the skin and returns the permutation that puts the slots in cell order (`order[new]
+    /// = old`), which the caller applies to every per-robot array before the next
+    /// [`Searcher::fill`].
+    pub(crate) fn rebuild(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) -> Option<&[u32]> {
+        if !self.uses_grid(positions.len()) {
+            return None;
+        }
+        // `2 * drift <= skin`: no two robots came more than the skin closer.
+        if self.built && !(2.0 * self.drift_m > self.skin_m) {
+            return None;
+        }
+        self.drift_m = 0.0;
+        let (extent, n_alive) = self.extent(positions, alive);
+        self.skin_m = self.choose_skin(extent, n_alive);
+        let reach_range = self.ranges.comm + self.skin_m;
+        self.candidate_below = if self.skin_m > 0.0 {
+            // Far enough out that rounding never drops a pair within `R_s + skin`.
+            reach_range * reach_range * (1.0 + 1e-12)
+        } else {
+            self.limits.in_range_below
+        };
+        self.grid = GridShape::new(extent, n_alive, reach_range, self.space);
+        self.sort(positions, alive, parallel);
+        self.built = true;
+        self.fresh = true;
+        Some(&self.order)
+    }
+
+    /// The permutation of the last rebuild: `order[new slot] = old slot`.
+    pub(crate) fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// The rectangle the grid covers (the domain on a torus, else the alive robots'
+    /// bounding box) and the number of alive robots.
+    fn extent(&self, positions: &[[f64; 2]], alive: &[bool]) -> ([f64; 4], usize) {
+        let n_alive = alive.iter().filter(|a| **a).count();
+        if let Space::Torus { x0, y0, width, height } = self.space {
+            return ([x0, x0 + width, y0, y0 + height], n_alive);
+        }
+        let mut e = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+        for (p, a) in positions.iter().zip(alive) {
+            if *a {
+                e = [e[0].min(p[0]), e[1].max(p[0]), e[2].min(p[1]), e[3].max(p[1])];
+            }
+        }
+        if n_alive == 0 {
+            e = [0.0; 4];
+        }
+        (e, n_alive)
+    }
+
+    /// The skin that minimises the expected scan cost per step, in candidate tests per
+    /// robot: each step's exact test over `pi (R_s + s)^2 rho` candidates, and every
+    /// `floor(s / 2 m)` steps (`m` the longest step) a rebuild costing
+    /// [`REBUILD_PER_ROBOT`] plus its scan of the cells. Without a skin the rebuild's
+    /// scan is the exact test.
+    fn choose_skin(&self, extent: [f64; 4], n_alive: usize) -> f64 {
+        let area = ((extent[1] - extent[0]).max(self.ranges.comm) * (extent[3] - extent[2]).max(self.ranges.comm))
+            .max(f64::MIN_POSITIVE);
+        let rho = n_alive as f64 / area;
+        let cells_area = |r: f64| if rho * r * r > DENSE_ROBOTS_PER_CELL { 6.25 * r * r } else { 9.0 * r * r };
+        let rs = self.ranges.comm;
+        let cost = |f: f64| {
+            let r = rs * (1.0 + f);
+            if f == 0.0 {
+                return REBUILD_PER_ROBOT + rho * cells_area(r);
+            }
+            let period = (f * rs / (2.0 * self.step_m)).floor();
+            if !(period >= 2.0) {
+                return f64::INFINITY;
+            }
+            rho * std::f64::consts::PI * r * r + (REBUILD_PER_ROBOT + rho * cells_area(r)) / period
+        };
+        let best = SKINS.iter().copied().min_by(|a, b| cost(*a).total_cmp(&cost(*b))).unwrap_or(0.0);
+        best * rs
+    }
+
+    /// Bins the slots by cell (counting sort, stable) into `order` and `cell_start`.
+    fn sort(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) {
+        let grid = self.grid;
+        let cells = grid.nx * grid.ny;
+        // Robots that are not alive go after every cell, in slot order.
+        let cell_of = |(p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { cells as u32 };
+        self.cell_of.clear();
+        if parallel {
+            positions.par_iter().zip(alive).map(cell_of).collect_into_vec(&mut self.cell_of);
+        } else {
+            self.cell_of.extend(positions.iter().zip(alive).map(cell_of));
+        }
+        self.cell_start.clear();
+        self.cell_start.resize(cells + 2, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..=cells {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.order.clear();
+        self.order.resize(positions.len(), 0);
+        // `cell_start[c]` is used as a cursor, then restored by shifting back.
+        for (slot, &c) in self.cell_of.iter().enumerate() {
+            let cursor = &mut self.cell_start[c as usize];
+            self.order[*cursor as usize] = slot as u32;
+            *cursor += 1;
+        }
+        for c in (1..=cells + 1).rev() {
+            self.cell_start[c] = self.cell_start[c - 1];
+        }
+        self.cell_start[0] = 0;
+        self.cell_start.truncate(cells + 1);
+    }
+
+    /// Fills every robot's neighbour list for the current positions (in the order the
+    /// last rebuild left the slots in), and `pairs`; `previous` are the positions at
+    /// the previous sample, in the same slots.
     pub(crate) fn fill(
         &mut self,
         positions: &[[f64; 2]],
+        previous: Option<&[[f64; 2]]>,
         alive: &[bool],
         neighbors: &mut Neighbors,
         pairs: &mut Pairs,
         parallel: bool,
     ) {
-        let inputs = Inputs { positions, alive, limits: self.limits };
+        let inputs = Inputs { positions, previous, alive, space: self.space, limits: self.limits };
         let grid = self.uses_grid(positions.len());
-        if grid {
-            self.build_grid(positions, alive, parallel);
+        if grid && self.skin_m > 0.0 && self.fresh {
+            // Just rebuilt: the candidates within `R_s + skin`, from the cells.
+            let mut candidates = std::mem::take(&mut self.candidates);
+            let (this, below) = (&*self, self.candidate_below);
+            if candidates.chunks.len() != neighbors.chunks.len() {
+                candidates = Neighbors::new(positions.len());
+            }
+            let build = |chunk: &mut NeighborChunk| {
+                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, None));
+            };
+            if parallel {
+                candidates.chunks.par_iter_mut().for_each(build);
+            } else {
+                candidates.chunks.iter_mut().for_each(build);
+            }
+            self.candidates = candidates;
         }
+        self.fresh = false;
         let this = &*self;
+        let below = inputs.limits.in_range_below;
         let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-            fill_chunk(chunk, scan, &inputs, |i, out, len, scan| {
-                if grid {
-                    this.grid_candidates(i, &inputs, out, len, scan);
+            *scan = PairScan::default();
+            fill_chunk(chunk, &inputs, |i, out, len| {
+                if !grid {
+                    let all = (0..positions.len() as u32).filter(|&j| alive[j as usize]);
+                    inputs.scan(i, all, positions.len(), below, out, len, Some(scan));
+                } else if this.skin_m > 0.0 {
+                    let c = this.candidates.of(i);
+                    inputs.scan(i, c.iter().copied(), c.len(), below, out, len, Some(scan));
                 } else {
-                    let candidates = (0..positions.len()).filter(|&j| alive[j]).map(|j| (j as u32, &positions[j]));
-                    inputs.scan(i, candidates, positions.len(), out, len, scan);
+                    this.grid_scan(i, &inputs, below, out, len, Some(scan));
                 }
             });
         };
@@ -298,96 +450,71 @@ impl Searcher {
         // the least squared distance's.
         let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
         pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(self.limits.coincident));
-        debug_assert!(pairs.close().iter().is_sorted());
+        pairs.onsets = pairs.chunks.iter().map(|c| c.onsets).sum();
     }
 
-    /// Bins the alive robots by counting sort; within a cell, robots stay ascending.
-    fn build_grid(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) {
-        let comm_range_m = self.comm_range_m;
-        let (mut xmin, mut xmax, mut ymin, mut ymax) =
-            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        let mut n_alive = 0usize;
-        for (p, a) in positions.iter().zip(alive) {
-            if *a {
-                xmin = xmin.min(p[0]);
-                xmax = xmax.max(p[0]);
-                ymin = ymin.min(p[1]);
-                ymax = ymax.max(p[1]);
-                n_alive += 1;
-            }
-        }
-        if n_alive == 0 {
-            (xmin, xmax, ymin, ymax) = (0.0, 0.0, 0.0, 0.0);
-        }
-        // Cells a little wider than R_s / reach, and no more cells than about 2 per robot.
-        // The 1e-6 is far more than the rounding of a cell index (about 1e-16 of the
-        // index): two robots less than R_s apart are never more than `reach` cells apart.
-        let max_cells = (2 * n_alive + 16) as f64;
-        let (w, h) = ((xmax - xmin).max(0.0), (ymax - ymin).max(0.0));
-        let per_cell = n_alive as f64 / ((w / comm_range_m + 1.0) * (h / comm_range_m + 1.0));
-        let reach = if per_cell > DENSE_ROBOTS_PER_CELL { 2 } else { 1 };
-        let mut cell = comm_range_m / reach as f64 * (1.0 + 1e-6);
-        if (w / cell + 1.0) * (h / cell + 1.0) > max_cells {
-            cell = cell.max(((w * h) / max_cells).sqrt()).max(w.max(h) / max_cells);
-        }
-        let nx = ((w / cell).floor() as usize + 1).max(1);
-        let ny = ((h / cell).floor() as usize + 1).max(1);
-        self.grid = GridShape { x0: xmin, y0: ymin, cell, nx, ny, reach };
-        let cells = nx * ny;
-        let grid = self.grid;
-        let cell_of = |(p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { u32::MAX };
-        self.cell_of.clear();
-        if parallel {
-            positions.par_iter().zip(alive).map(cell_of).collect_into_vec(&mut self.cell_of);
-        } else {
-            self.cell_of.extend(positions.iter().zip(alive).map(cell_of));
-        }
-        self.cell_start.clear();
-        self.cell_start.resize(cells + 1, 0);
-        for &c in &self.cell_of {
-            if c != u32::MAX {
-                self.cell_start[c as usize + 1] += 1;
-            }
-        }
-        for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
-        }
-        self.sorted.clear();
-        self.sorted.resize(self.cell_start[cells] as usize, Binned::default());
-        // `cell_start[c]` is used as a cursor, then restored by shifting back.
-        for (i, &c) in self.cell_of.iter().enumerate() {
-            if c != u32::MAX {
-                let slot = &mut self.cell_start[c as usize];
-                self.sorted[*slot as usize] = Binned { position: positions[i], index: i as u32 };
-                *slot += 1;
-            }
-        }
-        for c in (1..=cells).rev() {
-            self.cell_start[c] = self.cell_start[c - 1];
-        }
-        self.cell_start[0] = 0;
-    }
-
-    fn grid_candidates(&self, i: usize, inputs: &Inputs<'_>, out: &mut Vec<u32>, len: &mut usize, scan: &mut PairScan) {
+    /// Robot `i`'s candidates from the cells around its own: each row of cells is one
+    /// or (wrapping around a torus) two runs of consecutive slots.
+    fn grid_scan(
+        &self,
+        i: usize,
+        inputs: &Inputs<'_>,
+        below: f64,
+        out: &mut Vec<u32>,
+        len: &mut usize,
+        mut pairs: Option<&mut PairScan>,
+    ) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
-        let (x0, x1) = (cx.saturating_sub(g.reach), (cx + g.reach).min(g.nx - 1));
-        for ny in cy.saturating_sub(g.reach)..=(cy + g.reach).min(g.ny - 1) {
-            // A row's cells are adjacent in cell order: one run of robots.
-            let from = self.cell_start[ny * g.nx + x0] as usize;
-            let to = self.cell_start[ny * g.nx + x1 + 1] as usize;
-            let candidates = self.sorted[from..to].iter().map(|b| (b.index, &b.position));
-            inputs.scan(i, candidates, to - from, out, len, scan);
+        for row in g.rows(cy) {
+            for (x0, x1) in g.columns(cx) {
+                let from = self.cell_start[row * g.nx + x0];
+                let to = self.cell_start[row * g.nx + x1 + 1];
+                inputs.scan(i, from..to, (to - from) as usize, below, out, len, pairs.as_deref_mut());
+            }
         }
     }
 }
 
 impl GridShape {
+    /// Cells of at least `range / reach` over `extent` (the robots' bounding box, or a
+    /// torus's domain), and no more cells than about 2 per robot.
+    fn new(extent: [f64; 4], n_alive: usize, range: f64, space: Space) -> Self {
+        let (w, h) = ((extent[1] - extent[0]).max(0.0), (extent[3] - extent[2]).max(0.0));
+        let per_cell = n_alive as f64 / ((w / range + 1.0) * (h / range + 1.0));
+        let reach = if per_cell > DENSE_ROBOTS_PER_CELL { 2 } else { 1 };
+        // The 1e-6 is far more than the rounding of a cell index (about 1e-16 of the
+        // index): two robots less than `range` apart are never more than `reach` cells apart.
+        let mut cell = range / reach as f64 * (1.0 + 1e-6);
+        let max_cells = (2 * n_alive + 16) as f64;
+        if (w / cell + 1.0) * (h / cell + 1.0) > max_cells {
+            cell = cell.max(((w * h) / max_cells).sqrt()).max(w.max(h) / max_cells);
+        }
+        if space.is_torus() {
+            // Whole cells tile the domain; each at least `cell` wide.
+            let nx = ((w / cell).floor() as usize).max(1);
+            let ny = ((h / cell).floor() as usize).max(1);
+            return GridShape {
+                x0: extent[0],
+                y0: extent[2],
+                cw: w / nx as f64,
+                ch: h / ny as f64,
+                nx,
+                ny,
+                reach,
+                wrap: true,
+            };
+        }
+        let nx = ((w / cell).floor() as usize + 1).max(1);
+        let ny = ((h / cell).floor() as usize + 1).max(1);
+        GridShape { x0: extent[0], y0: extent[2], cw: cell, ch: cell, nx, ny, reach, wrap: false }
+    }
+
     fn cell_xy(&self, p: [f64; 2]) -> (usize, usize) {
         // Truncation is the floor here: the offsets are clamped to `>= 0` first (and a
         // NaN becomes 0 either way).
-        let cx = (((p[0] - self.x0) / self.cell).max(0.0) as usize).min(self.nx - 1);
-        let cy = (((p[1] - self.y0) / self.cell).max(0.0) as usize).min(self.ny - 1);
+        let cx = (((p[0] - self.x0) / self.cw).max(0.0) as usize).min(self.nx - 1);
+        let cy = (((p[1] - self.y0) / self.ch).max(0.0) as usize).min(self.ny - 1);
         (cx, cy)
     }
 
@@ -395,176 +522,54 @@ impl GridShape {
         let (cx, cy) = self.cell_xy(p);
         cy * self.nx + cx
     }
+
+    /// The rows of cells to scan around row `cy`, each once.
+    fn rows(&self, cy: usize) -> impl Iterator<Item = usize> {
+        let (n, r) = (self.ny, self.reach);
+        let (first, count) = if !self.wrap {
+            let lo = cy.saturating_sub(r);
+            (lo, (cy + r).min(n - 1) - lo + 1)
+        } else if n <= 2 * r {
+            (0, n)
+        } else {
+            (cy + n - r, 2 * r + 1)
+        };
+        (0..count).map(move |k| (first + k) % n)
+    }
+
+    /// The runs of columns to scan around column `cx`, as inclusive `(first, last)`:
+    /// one run, or two where it wraps around a torus's edge.
+    fn columns(&self, cx: usize) -> impl Iterator<Item = (usize, usize)> {
+        let (n, r) = (self.nx, self.reach);
+        let runs: [Option<(usize, usize)>; 2] = if !self.wrap {
+            [Some((cx.saturating_sub(r), (cx + r).min(n - 1))), None]
+        } else if n <= 2 * r {
+            [Some((0, n - 1)), None]
+        } else if cx < r {
+            [Some((0, cx + r)), Some((n + cx - r, n - 1))]
+        } else if cx + r >= n {
+            [Some((0, cx + r - n)), Some((cx - r, n - 1))]
+        } else {
+            [Some((cx - r, cx + r)), None]
+        };
+        runs.into_iter().flatten()
+    }
 }
 
 fn fill_chunk(
     chunk: &mut NeighborChunk,
-    scan: &mut PairScan,
     inputs: &Inputs<'_>,
-    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut usize, &mut PairScan),
+    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut usize),
 ) {
-    scan.least_d2 = f64::INFINITY;
-    scan.close.clear();
     let n = chunk.offsets.len() - 1;
     let mut len = 0;
     for local in 0..n {
         chunk.offsets[local] = len as u32;
         let i = chunk.start + local;
         if inputs.alive[i] {
-            let from = scan.close.len();
-            candidates(i, &mut chunk.items, &mut len, scan);
-            // Robot `i`'s close pairs (a few) sorted: the chunk's, and so the swarm's,
-            // are then ascending.
-            scan.close[from..].sort_unstable();
+            candidates(i, &mut chunk.items, &mut len);
         }
     }
     chunk.offsets[n] = len as u32;
     chunk.items.truncate(len);
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn ranges(comm: f64) -> Ranges {
-        Ranges { comm, close: 1.0, coincident: 2e-9 }
-    }
-
-    fn filled(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Neighbors, Pairs) {
-        let alive = vec![true; positions.len()];
-        let (mut n, mut pairs) = (Neighbors::new(positions.len()), Pairs::default());
-        Searcher::new(mode, r).fill(positions, &alive, &mut n, &mut pairs, false);
-        (n, pairs)
-    }
-
-    fn search(mode: NeighborSearch, positions: &[[f64; 2]], r: Ranges) -> (Vec<Vec<u32>>, Pairs) {
-        let (n, pairs) = filled(mode, positions, r);
-        ((0..positions.len()).map(|i| n.of(i).to_vec()).collect(), pairs)
-    }
-
-    fn keys(pairs: &Pairs) -> Vec<u64> {
-        pairs.close().iter().collect()
-    }
-
-    fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
-        for l in &mut lists {
-            l.sort_unstable();
-        }
-        lists
-    }
-
-    #[test]
-    fn grid_finds_the_sets_all_pairs_finds_and_the_same_pairs() {
-        let mut s = crate::rng::UnitStream::new(3, 9, 0);
-        let positions: Vec<[f64; 2]> = (0..700).map(|_| [100.0 * s.next_unit(), 60.0 * s.next_unit()]).collect();
-        for range in [0.5, 3.0, 7.5, 200.0] {
-            let (grid, grid_pairs) = search(NeighborSearch::Grid, &positions, ranges(range));
-            let (all, all_pairs) = search(NeighborSearch::AllPairs, &positions, ranges(range));
-            assert!(all.iter().all(|l| l.is_sorted()), "all pairs lists ascending");
-            assert_eq!(sorted(grid), all, "range {range}");
-            assert_eq!(grid_pairs.least_m, all_pairs.least_m);
-            assert_eq!(keys(&grid_pairs), keys(&all_pairs));
-            // Against the definitions, pair by pair.
-            let mut least: Option<f64> = None;
-            let mut close = Vec::new();
-            for (i, l) in all.iter().enumerate() {
-                for &j in l.iter().filter(|&&j| j as usize > i) {
-                    let d = sans_behavior::Neighbor::between(i, positions[i], j as usize, positions[j as usize], 2e-9)
-                        .distance_m;
-                    least = Some(least.map_or(d, |m: f64| m.min(d)));
-                    if d < 1.0 {
-                        close.push(pair_key(i, j as usize));
-                    }
-                }
-            }
-            assert_eq!(all_pairs.least_m, least, "range {range}");
-            assert_eq!(keys(&all_pairs), close, "range {range}");
-            assert!(!close.is_empty(), "range {range}: some pairs are close");
-        }
-    }
-
-    #[test]
-    fn the_grid_misses_no_neighbour_at_the_edge_of_the_range() {
-        // Robots around a centre one, at one ulp inside and outside R_s in 720
-        // directions, the centre moved across a cell: every inside one is found.
-        let r = 5.0_f64;
-        for shift in 0..12 {
-            let centre = [37.0 + 0.21 * f64::from(shift), -12.0 + 0.17 * f64::from(shift)];
-            let mut positions = vec![centre];
-            for k in 0..720 {
-                let (s, c) = (f64::from(k) * std::f64::consts::TAU / 720.0).sin_cos();
-                for d in [r.next_down(), r.next_up(), r * (1.0 - 1e-15)] {
-                    positions.push([centre[0] + d * c, centre[1] + d * s]);
-                }
-            }
-            let (grid, _) = search(NeighborSearch::Grid, &positions, ranges(r));
-            let (all, _) = search(NeighborSearch::AllPairs, &positions, ranges(r));
-            assert_eq!(sorted(grid), all, "shift {shift}");
-            assert!(all[0].len() > 700, "{}", all[0].len());
-        }
-    }
-
-    #[test]
-    fn a_grid_list_is_in_cell_order() {
-        // Robot 0 in the middle, 1 in its cell, 2 in the row of cells below: the grid
-        // lists 2 first (ascending order would list 1 first).
-        let mut positions = vec![[10.0, 10.0], [11.0, 10.5], [10.5, 7.0]];
-        positions.extend((0..80).map(|k| [f64::from(k % 9) * 2.5, f64::from(k / 9) * 2.5]));
-        let (lists, _) = search(NeighborSearch::Grid, &positions, ranges(5.0));
-        let l = &lists[0];
-        let (p1, p2) = (l.iter().position(|&j| j == 1), l.iter().position(|&j| j == 2));
-        assert!(p2.unwrap() < p1.unwrap(), "{l:?}");
-    }
-
-    #[test]
-    fn coincident_robots_are_pushed_apart_by_index() {
-        let positions = [[1.0, 1.0], [1.0, 1.0]];
-        let (n, pairs) = filled(NeighborSearch::AllPairs, &positions, ranges(5.0));
-        let view = sans_behavior::SwarmView {
-            positions: &positions,
-            headings: &[0.0; 2],
-            readings: &[0.0; 2],
-            neighbors: &n,
-            avoid_range_m: 2.0,
-            comm_range_m: 5.0,
-            time_s: 0.0,
-            current: None,
-        };
-        let (a, b) = (view.neighbors_of(0).next().unwrap(), view.neighbors_of(1).next().unwrap());
-        assert_eq!((a.unit, b.unit), ([1.0, 0.0], [-1.0, 0.0]));
-        assert_eq!(a.distance_m, 2e-9);
-        assert_eq!(pairs.least_m, Some(2e-9));
-        assert_eq!(keys(&pairs), vec![pair_key(0, 1)]);
-    }
-
-    #[test]
-    fn the_range_test_is_sqrt_d_below_r_exactly() {
-        // Points straddling R_s by one ulp of the distance either way.
-        let r = 5.0_f64;
-        for k in 0..2000 {
-            let a = 0.0007 * f64::from(k);
-            let (c, s) = a.sin_cos();
-            for d in [r, r.next_down(), r.next_up(), r * (1.0 - 1e-10), r * (1.0 + 1e-10)] {
-                let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
-                let inputs = Inputs { positions: &positions, alive: &[true, true], limits: Limits::new(ranges(r)) };
-                let d2 = squared_distance(positions[0], positions[1]);
-                assert_eq!(inputs.within(d2), d2.sqrt() < r, "{k} {d}");
-            }
-        }
-    }
-
-    #[test]
-    fn the_close_test_is_sqrt_d_below_2r_exactly() {
-        let close = 1.0_f64;
-        for k in 0..500 {
-            let a = 0.003 * f64::from(k);
-            let (c, s) = a.sin_cos();
-            for d in [close, close.next_down(), close.next_up()] {
-                let positions = [[0.3, -0.2], [0.3 + d * c, -0.2 + d * s]];
-                let (_, pairs) = search(NeighborSearch::AllPairs, &positions, ranges(5.0));
-                let d2 = squared_distance(positions[0], positions[1]);
-                assert_eq!(!pairs.close().is_empty(), d2.sqrt() < close, "{k} {d}");
-            }
-        }
-    }
 }

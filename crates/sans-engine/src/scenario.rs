@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use sans_behavior::{Configured, Goal, Registry};
+use sans_behavior::{Configured, Goal, Registry, Space};
 use sans_config::{ConfigError, Source, TableReader};
 use sans_field::Field;
 use sans_robot::{Omnibot, RobotModel};
@@ -68,6 +68,8 @@ pub struct Scenario {
     pub behaviors: Vec<Configured>,
     /// `[metrics]`.
     pub metrics: MetricsParams,
+    /// `[world]`: the plane, or (`wrap = true`) the field's domain as a torus.
+    pub space: Space,
     /// The file it came from.
     pub source: Source,
     /// The table it was read from (overrides applied).
@@ -243,6 +245,14 @@ fn parse(
         }
         None => MetricsParams { steady_state_fraction: 0.1, success_radius_m: 2.0 * swarm.avoid_range_m },
     };
+    let space = match r.table("world")? {
+        Some(mut t) => {
+            let wrap = t.bool_or("wrap", false)?;
+            t.finish()?;
+            if wrap { torus(field.domain()) } else { Space::Plane }
+        }
+        None => Space::Plane,
+    };
     r.finish()?;
     Ok(Scenario {
         name,
@@ -256,9 +266,15 @@ fn parse(
         initial,
         behaviors,
         metrics,
+        space,
         source: source.clone(),
         table: toml::Table::new(),
     })
+}
+
+/// The field's domain with opposite edges joined.
+fn torus(domain: &sans_field::Domain) -> Space {
+    Space::Torus { x0: domain.xmin, y0: domain.ymin, width: domain.width(), height: domain.height() }
 }
 
 fn read_swarm(t: &mut TableReader<'_>) -> Result<SwarmParams, ConfigError> {

@@ -1,14 +1,21 @@
 //! The deterministic stepper: one step of spec/model.md, stage by stage.
+//!
+//! The swarm's state is struct-of-arrays indexed by *slot*. Small swarms keep slots
+//! equal to robot numbers; large ones (the grid search) keep them in the grid's cell
+//! order, re-sorted whenever the grid is rebuilt, so that a robot's neighbours sit near
+//! it in memory and a row of cells is one run of slots. Robot numbers travel with the
+//! state (`robots`, and its inverse `slots`), so the coincident rule, the random draws
+//! and every output stay in robot terms.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
-use sans_behavior::{Avoid, Behavior, Neighbor, Neighbors, SwarmView, Weighting};
+use sans_behavior::{Avoid, Behavior, Neighbors, Records, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
 use crate::neighbors::{NeighborSearch, Pairs, Ranges, Searcher};
-use crate::observer::{Observer, Sample};
+use crate::observer::{Observer, Sample, permute};
 use crate::scenario::Scenario;
 
 /// From this many robots on, stages run across rayon's threads; below it the
@@ -21,24 +28,39 @@ pub const PARALLEL_MIN_ROBOTS: usize = 512;
 /// when an observer wants gradients.
 pub const FUSED_GRADIENT_MAX_ROBOTS: usize = 65_536;
 
-/// The read-only snapshot every robot decides from.
+/// Robots per block of the decision stage: a block's neighbour records are computed
+/// together, column by column (a loop that vectorises), and each behaviour then runs
+/// over the whole block ([`Behavior::add_weighted`]). A robot's result never depends on
+/// its block.
+pub const BLOCK_ROBOTS: usize = 64;
+
+/// The read-only snapshot every robot decides from at step `k`.
+#[allow(clippy::too_many_arguments, reason = "the state's arrays, borrowed one by one")]
 fn snapshot<'a>(
     scenario: &Scenario,
+    k: usize,
     positions: &'a [[f64; 2]],
     headings: &'a [f64],
     readings: &'a [f64],
+    bearings: &'a [[f64; 2]],
+    robots: &'a [u32],
     neighbors: &'a Neighbors,
-    time_s: f64,
 ) -> SwarmView<'a> {
+    let s = &scenario.swarm;
     SwarmView {
         positions,
         headings,
         readings,
+        bearings,
+        robots,
         neighbors,
-        avoid_range_m: scenario.swarm.avoid_range_m,
-        comm_range_m: scenario.swarm.comm_range_m,
-        time_s,
-        current: None,
+        space: scenario.space,
+        avoid_range_m: s.avoid_range_m,
+        comm_range_m: s.comm_range_m,
+        step: k,
+        time_s: k as f64 * scenario.dt_s,
+        seed: scenario.seed,
+        records: None,
     }
 }
 
@@ -51,36 +73,74 @@ pub struct RunSummary {
     pub samples: usize,
 }
 
+/// A block's working memory in the decision stage.
+#[derive(Debug, Default)]
+struct BlockScratch {
+    records: Records,
+    sums: Vec<[f64; 2]>,
+}
+
+/// Buffers a reorder moves the state through (one per element type).
+#[derive(Debug, Default)]
+struct Scratch {
+    pairs: Vec<[f64; 2]>,
+    singles: Vec<f64>,
+    wheels: Vec<[f64; 3]>,
+    numbers: Vec<u32>,
+    flags: Vec<bool>,
+}
+
 /// A swarm being stepped through one scenario.
 ///
 /// One call of [`Simulation::step`] runs the stages of spec/model.md in this order:
 ///
+/// 0. the slots are re-sorted into cell order when the neighbour grid is rebuilt
+///    (large swarms; no result depends on it);
 /// 1. **sense**: `s_i = F(p_i)` (`sense`);
 /// 2. **neighbours**: `N_i`, the robots within `R_s` (`find_neighbors`);
 /// 3. **behaviours** and 4. **conversion**: `V_i = K_o V_avoid,i + sum K_m V_m,i`, then
-///    `phi_i = atan2(V_i)` (`decide`);
+///    the bearing `V_i / |V_i|` (and `phi_i = atan2(V_i)` when an observer wants it)
+///    (`decide`);
 ///
 ///    sample `k` is recorded here, before the robots move;
-/// 5. **robot**: the bearing becomes a velocity through the robot model;
-/// 6. **integrate**: explicit Euler on that velocity (`actuate` does 5 and 6).
+/// 5. **robot**: the bearing becomes a velocity through the robot model, `v* = M_v V_i
+///    / |V_i|` (model.md's rounding freedom: no sine or cosine);
+/// 6. **integrate**: explicit Euler on that velocity, wrapped on a torus (`actuate`
+///    does 5 and 6).
 pub struct Simulation<'s> {
     scenario: &'s Scenario,
     k: usize,
     steps: usize,
     positions: Vec<[f64; 2]>,
+    /// The positions at the previous sample (from sample 1 on); the next move writes
+    /// into it, and the two are swapped.
+    previous: Vec<[f64; 2]>,
     headings: Vec<f64>,
+    /// Bearings as unit vectors: this step's once `decide` ran, else the last step's.
+    directions: Vec<[f64; 2]>,
+    /// The buffer `decide` writes into (then swapped with `directions`).
+    next_directions: Vec<[f64; 2]>,
+    /// `phi_i`, radians, kept only when an observer wants it.
     bearings: Vec<f64>,
+    wants_bearings: bool,
     wheels: Vec<[f64; 3]>,
     alive: Vec<bool>,
     values: Vec<f64>,
     /// `grad F(p_i)`, filled with the readings only when an observer wants it.
     gradients: Vec<[f64; 2]>,
+    /// The robot number in each slot, and each robot's slot (empty while equal).
+    robots: Vec<u32>,
+    slots: Vec<u32>,
+    /// Whether this step's reorder moved the slots.
+    reordered: bool,
     neighbors: Neighbors,
     /// What the search found about pairs (for the metrics).
     pairs: Pairs,
     searcher: Searcher,
     parallel: bool,
     decay: f64,
+    scratch: Scratch,
+    block: BlockScratch,
     stop: Option<&'s AtomicBool>,
 }
 
@@ -95,35 +155,58 @@ impl<'s> Simulation<'s> {
     #[must_use]
     pub fn with_search(scenario: &'s Scenario, search: NeighborSearch) -> Self {
         let n = scenario.swarm.count;
-        let (positions, headings) = scenario.initial.place(n, scenario.seed, scenario.field.domain());
+        let (mut positions, headings) = scenario.initial.place(n, scenario.seed, scenario.field.domain());
+        for p in &mut positions {
+            *p = scenario.space.wrap(*p);
+        }
         let decay = match &scenario.robot {
             RobotModel::Omnibot(bot) => bot.decay(scenario.dt_s),
             RobotModel::Point => 0.0,
         };
+        let directions: Vec<[f64; 2]> = headings
+            .iter()
+            .map(|&h| {
+                let (s, c) = libm::sincos(h);
+                [c, s]
+            })
+            .collect();
+        let searcher = Searcher::new(
+            search,
+            Ranges {
+                comm: scenario.swarm.comm_range_m,
+                close: 2.0 * scenario.swarm.robot_radius_m,
+                coincident: 1e-9 * scenario.swarm.avoid_range_m,
+            },
+            scenario.space,
+            scenario.swarm.speed_mps * scenario.dt_s,
+        );
+        let identity = || if searcher.uses_grid(n) { (0..n as u32).collect() } else { Vec::new() };
         Self {
             scenario,
             k: 0,
             steps: scenario.steps(),
-            bearings: headings.clone(),
+            previous: positions.clone(),
             positions,
+            next_directions: directions.clone(),
+            directions,
+            bearings: Vec::new(),
+            wants_bearings: false,
             headings,
             // Wheel states only for a robot model that has wheels.
             wheels: if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] },
             alive: vec![true; n],
             values: vec![0.0; n],
             gradients: Vec::new(),
+            robots: identity(),
+            slots: identity(),
+            reordered: false,
             neighbors: Neighbors::new(n),
             pairs: Pairs::default(),
-            searcher: Searcher::new(
-                search,
-                Ranges {
-                    comm: scenario.swarm.comm_range_m,
-                    close: 2.0 * scenario.swarm.robot_radius_m,
-                    coincident: 1e-9 * scenario.swarm.avoid_range_m,
-                },
-            ),
+            searcher,
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
+            scratch: Scratch::default(),
+            block: BlockScratch::default(),
             stop: None,
         }
     }
@@ -148,11 +231,18 @@ impl<'s> Simulation<'s> {
 
     /// Stages 1-4, the sample, then (unless this was the last sample) stages 5-6.
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), EngineError> {
-        // Large swarms let the metrics evaluate the gradient themselves (in parallel)
-        // rather than keep 16 more bytes per robot: the same numbers either way.
-        if self.k == 0 && self.positions.len() < FUSED_GRADIENT_MAX_ROBOTS && observer.wants_gradients() {
-            self.gradients = vec![[0.0; 2]; self.positions.len()];
+        if self.k == 0 {
+            // Large swarms let the metrics evaluate the gradient themselves (in
+            // parallel) rather than keep 16 more bytes per robot: the same numbers.
+            if self.positions.len() < FUSED_GRADIENT_MAX_ROBOTS && observer.wants_gradients() {
+                self.gradients = vec![[0.0; 2]; self.positions.len()];
+            }
+            self.wants_bearings = observer.wants_bearings();
+            if self.wants_bearings {
+                self.bearings.clone_from(&self.headings);
+            }
         }
+        self.reorder();
         self.sense()?;
         self.find_neighbors();
         self.decide()?;
@@ -168,8 +258,32 @@ impl<'s> Simulation<'s> {
         self.k as f64 * self.scenario.dt_s
     }
 
-    fn non_finite(&self, robot: usize, what: &'static str) -> EngineError {
+    /// An error naming robot number (not slot) of slot `i`.
+    fn non_finite(&self, i: usize, what: &'static str) -> EngineError {
+        let robot = if self.robots.is_empty() { i } else { self.robots[i] as usize };
         EngineError::NonFinite { step: self.k, robot, time_s: self.time(), what }
+    }
+
+    /// Stage 0: when the grid is rebuilt, every per-slot array follows the permutation
+    /// that puts the slots in cell order.
+    fn reorder(&mut self) {
+        let Some(order) = self.searcher.rebuild(&self.positions, &self.alive, self.parallel) else {
+            self.reordered = false;
+            return;
+        };
+        let s = &mut self.scratch;
+        permute(&mut self.positions, order, &mut s.pairs);
+        permute(&mut self.previous, order, &mut s.pairs);
+        permute(&mut self.directions, order, &mut s.pairs);
+        permute(&mut self.headings, order, &mut s.singles);
+        permute(&mut self.bearings, order, &mut s.singles);
+        permute(&mut self.wheels, order, &mut s.wheels);
+        permute(&mut self.alive, order, &mut s.flags);
+        permute(&mut self.robots, order, &mut s.numbers);
+        for (slot, &r) in self.robots.iter().enumerate() {
+            self.slots[r as usize] = slot as u32;
+        }
+        self.reordered = true;
     }
 
     /// Stage 1: `s_i = F(p_i)`, the true value (behaviours read it as it is: no
@@ -203,46 +317,89 @@ impl<'s> Simulation<'s> {
 
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) {
-        self.searcher.fill(&self.positions, &self.alive, &mut self.neighbors, &mut self.pairs, self.parallel);
+        let previous = (self.k > 0).then_some(self.previous.as_slice());
+        self.searcher.fill(&self.positions, previous, &self.alive, &mut self.neighbors, &mut self.pairs, self.parallel);
     }
 
     fn view(&self) -> SwarmView<'_> {
-        snapshot(self.scenario, &self.positions, &self.headings, &self.values, &self.neighbors, self.time())
+        snapshot(
+            self.scenario,
+            self.k,
+            &self.positions,
+            &self.headings,
+            &self.values,
+            &self.directions,
+            &self.robots,
+            &self.neighbors,
+        )
     }
 
-    /// Stages 3 and 4: each behaviour's weighted vector, summed avoidance first and then
-    /// in scenario order; the bearing keeps its previous value when the sum vanishes.
+    /// Stages 3 and 4, block by block: each behaviour's weighted vectors, summed
+    /// avoidance first and then in scenario order; a robot's bearing keeps its previous
+    /// value when the sum vanishes.
     fn decide(&mut self) -> Result<(), EngineError> {
-        // The view borrows the state the decision reads; the bearings it writes are apart.
-        let time_s = self.time();
-        let view = snapshot(self.scenario, &self.positions, &self.headings, &self.values, &self.neighbors, time_s);
+        // The view borrows the state the decision reads; what it writes is apart.
+        let view = snapshot(
+            self.scenario,
+            self.k,
+            &self.positions,
+            &self.headings,
+            &self.values,
+            &self.directions,
+            &self.robots,
+            &self.neighbors,
+        );
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
-        let alive = &self.alive;
-        // Each robot's neighbour records are computed once, into a per-task scratch
-        // buffer, and every behaviour of that robot reads them.
-        let decide_one = |scratch: &mut Vec<Neighbor>, (i, phi): (usize, &mut f64)| {
-            if !alive[i] {
-                return;
-            }
-            let view = view.deciding(i, scratch);
-            let mut v = avoid.apply(Avoid.vector(i, &view));
+        let (alive, last) = (&self.alive, &self.directions);
+        let decide_block = |scratch: &mut BlockScratch, ((b, dirs), phis): ((usize, &mut [[f64; 2]]), &mut [f64])| {
+            let start = b * BLOCK_ROBOTS;
+            let block = start..start + dirs.len();
+            scratch.records.fill(&view, block.clone());
+            let view = view.with_records(&scratch.records);
+            let sums = &mut scratch.sums;
+            sums.clear();
+            sums.resize(dirs.len(), [0.0; 2]);
+            Avoid.add_weighted(&view, avoid, sums);
             for b in behaviors {
-                let w = b.behavior.weighted(i, &view, b.weighting);
-                v[0] += w[0];
-                v[1] += w[1];
+                b.behavior.add_weighted(&view, b.weighting, sums);
             }
-            if (v[0] * v[0] + v[1] * v[1]).sqrt() > 1e-12 {
-                *phi = v[1].atan2(v[0]);
+            for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
+                *dir = last[i];
+                let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                if alive[i] && n > 1e-12 {
+                    *dir = [v[0] / n, v[1] / n];
+                    if let Some(phi) = phis.get_mut(k) {
+                        *phi = libm::atan2(v[1], v[0]);
+                    }
+                }
             }
         };
-        if self.parallel {
-            self.bearings.par_iter_mut().enumerate().for_each_init(Vec::new, decide_one);
-        } else {
-            let mut scratch = Vec::new();
-            self.bearings.iter_mut().enumerate().for_each(|item| decide_one(&mut scratch, item));
+        let (next, bearings) = (&mut self.next_directions, &mut self.bearings);
+        match (self.parallel, self.wants_bearings) {
+            (true, true) => next
+                .par_chunks_mut(BLOCK_ROBOTS)
+                .enumerate()
+                .zip(bearings.par_chunks_mut(BLOCK_ROBOTS))
+                .for_each_init(BlockScratch::default, decide_block),
+            (true, false) => next
+                .par_chunks_mut(BLOCK_ROBOTS)
+                .enumerate()
+                .map(|block| (block, <&mut [f64]>::default()))
+                .for_each_init(BlockScratch::default, decide_block),
+            (false, true) => {
+                let scratch = &mut self.block;
+                let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate().zip(bearings.chunks_mut(BLOCK_ROBOTS));
+                blocks.for_each(|block| decide_block(scratch, block));
+            }
+            (false, false) => {
+                let scratch = &mut self.block;
+                let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate();
+                blocks.for_each(|block| decide_block(scratch, (block, <&mut [f64]>::default())));
+            }
         }
-        match self.bearings.iter().position(|v| !v.is_finite()) {
+        std::mem::swap(&mut self.directions, &mut self.next_directions);
+        match self.directions.iter().position(|d| !(d[0].is_finite() && d[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "bearing command")),
             None => Ok(()),
         }
@@ -255,78 +412,102 @@ impl<'s> Simulation<'s> {
             last: self.steps,
             time_s: self.time(),
             positions: &self.positions,
+            previous_positions: (self.k > 0).then_some(self.previous.as_slice()),
             headings: &self.headings,
             values: &self.values,
-            bearings: &self.bearings,
             gradients: (!self.gradients.is_empty()).then_some(self.gradients.as_slice()),
+            directions: &self.directions,
+            bearings: self.wants_bearings.then_some(self.bearings.as_slice()),
             alive: &self.alive,
+            robots: &self.robots,
+            slots: &self.slots,
+            moved_from: self.reordered.then(|| self.searcher.order()),
             closest_pair_m: self.pairs.least_m,
-            touching_pairs: self.pairs.close(),
+            contact_onsets: self.pairs.onsets,
+            space: self.scenario.space,
             view: self.view(),
         }
     }
 
-    /// Stages 5 and 6: desired velocity `M_v (cos phi, sin phi)`, through the robot
-    /// model, then `p += dt v`, `theta += dt omega`.
+    /// Stages 5 and 6: desired velocity `v* = M_v V / |V|`, through the robot model,
+    /// then `p += dt v` (wrapped on a torus), `theta += dt omega`.
     fn actuate(&mut self) -> Result<(), EngineError> {
         let dt = self.scenario.dt_s;
         let speed = self.scenario.swarm.speed_mps;
+        let space = self.scenario.space;
         let robot = &self.scenario.robot;
         let decay = self.decay;
         let first = self.k == 0;
-        let alive = &self.alive;
-        let bearings = &self.bearings;
+        let (alive, directions) = (&self.alive, &self.directions);
         // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
-        let move_one = |i: usize, p: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
+        // Returns the squared length of the move.
+        let move_one = |i: usize, p: &[f64; 2], next: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
             if !alive[i] {
-                return;
+                *next = *p;
+                return 0.0;
             }
-            let (s, c) = bearings[i].sin_cos();
-            let v_star = [speed * c, speed * s];
+            let d = directions[i];
+            let v_star = [speed * d[0], speed * d[1]];
             let (v, omega) = match (robot, wheel) {
                 (RobotModel::Omnibot(bot), Some(w)) => bot.step(*theta, v_star, w, decay, first),
                 _ => (v_star, 0.0),
             };
-            p[0] += dt * v[0];
-            p[1] += dt * v[1];
+            let step = [dt * v[0], dt * v[1]];
+            *next = space.wrap([p[0] + step[0], p[1] + step[1]]);
             *theta += dt * omega;
+            step[0] * step[0] + step[1] * step[1]
         };
-        let (positions, headings) = (&mut self.positions, &mut self.headings);
-        match (self.wheels.is_empty(), self.parallel) {
-            (true, true) => {
-                positions.par_iter_mut().zip(headings).enumerate().for_each(|(i, (p, th))| move_one(i, p, th, None));
-            }
-            (true, false) => {
-                for (i, (p, th)) in positions.iter_mut().zip(headings).enumerate() {
-                    move_one(i, p, th, None);
-                }
-            }
-            (false, true) => {
-                let robots = positions.par_iter_mut().zip(headings).zip(&mut self.wheels);
-                robots.enumerate().for_each(|(i, ((p, th), w))| move_one(i, p, th, Some(w)));
-            }
-            (false, false) => {
-                for (i, ((p, th), w)) in positions.iter_mut().zip(headings).zip(&mut self.wheels).enumerate() {
-                    move_one(i, p, th, Some(w));
-                }
-            }
-        }
+        let (positions, next, headings) = (&self.positions, &mut self.previous, &mut self.headings);
+        let longest2 = match (self.wheels.is_empty(), self.parallel) {
+            (true, true) => next
+                .par_iter_mut()
+                .zip(headings)
+                .enumerate()
+                .map(|(i, (n, th))| move_one(i, &positions[i], n, th, None))
+                .reduce(|| 0.0, f64::max),
+            (true, false) => next
+                .iter_mut()
+                .zip(headings)
+                .enumerate()
+                .map(|(i, (n, th))| move_one(i, &positions[i], n, th, None))
+                .fold(0.0, f64::max),
+            (false, true) => next
+                .par_iter_mut()
+                .zip(headings)
+                .zip(&mut self.wheels)
+                .enumerate()
+                .map(|(i, ((n, th), w))| move_one(i, &positions[i], n, th, Some(w)))
+                .reduce(|| 0.0, f64::max),
+            (false, false) => next
+                .iter_mut()
+                .zip(headings)
+                .zip(&mut self.wheels)
+                .enumerate()
+                .map(|(i, ((n, th), w))| move_one(i, &positions[i], n, th, Some(w)))
+                .fold(0.0, f64::max),
+        };
+        std::mem::swap(&mut self.positions, &mut self.previous);
+        self.searcher.moved(longest2.sqrt());
         match self.positions.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "position")),
             None => Ok(()),
         }
     }
 
-    /// Current positions.
+    /// Current positions, in robot order.
     #[must_use]
-    pub fn positions(&self) -> &[[f64; 2]] {
-        &self.positions
+    pub fn positions(&self) -> Vec<[f64; 2]> {
+        self.in_robot_order(&self.positions)
     }
 
-    /// Current headings.
+    /// Current headings, in robot order.
     #[must_use]
-    pub fn headings(&self) -> &[f64] {
-        &self.headings
+    pub fn headings(&self) -> Vec<f64> {
+        self.in_robot_order(&self.headings)
+    }
+
+    fn in_robot_order<T: Copy>(&self, data: &[T]) -> Vec<T> {
+        if self.slots.is_empty() { data.to_vec() } else { self.slots.iter().map(|&s| data[s as usize]).collect() }
     }
 
     /// The next sample's index.

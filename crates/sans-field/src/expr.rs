@@ -66,13 +66,15 @@ impl Context for Vars {
         match identifier {
             "sqrt" => unary(f64::sqrt),
             "abs" => unary(f64::abs),
-            "exp" => unary(f64::exp),
-            "ln" => unary(f64::ln),
-            "log10" => unary(f64::log10),
-            "sin" => unary(f64::sin),
-            "cos" => unary(f64::cos),
-            "tan" => unary(f64::tan),
-            "atan2" => pair_arg(argument).map(|(y, x)| Value::Float(y.atan2(x))),
+            // Transcendentals from the pure-Rust `libm`, as everywhere in SANS: the same
+            // bits on every machine (model.md, "Rounding freedom").
+            "exp" => unary(libm::exp),
+            "ln" => unary(libm::log),
+            "log10" => unary(libm::log10),
+            "sin" => unary(libm::sin),
+            "cos" => unary(libm::cos),
+            "tan" => unary(libm::tan),
+            "atan2" => pair_arg(argument).map(|(y, x)| Value::Float(libm::atan2(y, x))),
             "min" => pair_arg(argument).map(|(a, b)| Value::Float(a.min(b))),
             "max" => pair_arg(argument).map(|(a, b)| Value::Float(a.max(b))),
             _ => Err(EvalexprError::FunctionIdentifierNotFound(identifier.to_string())),

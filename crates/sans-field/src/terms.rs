@@ -166,7 +166,9 @@ impl Term {
                 let dx = p[0] - center[0];
                 let dy = p[1] - center[1];
                 amplitude
-                    * (-(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]))).exp()
+                    * libm::exp(
+                        -(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1])),
+                    )
             }
             Term::Mound { amplitude, rolloff, center } => {
                 let dx = p[0] - center[0];
@@ -203,7 +205,7 @@ impl Term {
                 let dy = p[1] - center[1];
                 let sx2 = sigma_m[0] * sigma_m[0];
                 let sy2 = sigma_m[1] * sigma_m[1];
-                let g = amplitude * (-(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2))).exp();
+                let g = amplitude * libm::exp(-(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2)));
                 [-g * dx / sx2, -g * dy / sy2]
             }
             Term::Mound { amplitude, rolloff, center } => {

@@ -2,7 +2,8 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use sans_behavior::Goal;
-use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, pair_key};
+use sans_behavior::Space;
+use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, permute};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -19,7 +20,7 @@ struct ExtremumGoal {
     at: [f64; 2],
 }
 
-/// The contour a run seeks, with per-robot running state.
+/// The contour a run seeks, with per-robot running state (indexed by robot number).
 struct ContourGoal {
     value: f64,
     buffer: f64,
@@ -49,15 +50,12 @@ pub struct Accumulator {
     alignment_sum: f64,
     alignment_count: u64,
     min_distance_m: Option<f64>,
-    /// Pairs ever closer than `2 r`, as `i << 32 | j` with `i < j`, sorted.
-    collided: Vec<u64>,
-    /// This sample's colliding pairs from the all-pairs pass (ascending), merged into
-    /// `collided`.
-    colliding_now: Vec<u64>,
-    /// The merge's output buffer, swapped with `collided`.
-    merged: Vec<u64>,
-    last_positions: Vec<[f64; 2]>,
+    /// Contact onsets so far (model.md's collisions).
+    collisions: u64,
+    /// Each slot's robot's path so far, moved along when the slots change.
     path_m: Vec<f64>,
+    path_scratch: Vec<f64>,
+    space: Space,
     final_centroid: [f64; 2],
     connected_at_end: bool,
 }
@@ -112,11 +110,10 @@ impl Accumulator {
             alignment_sum: 0.0,
             alignment_count: 0,
             min_distance_m: None,
-            collided: Vec::new(),
-            colliding_now: Vec::new(),
-            merged: Vec::new(),
-            last_positions: Vec::new(),
+            collisions: 0,
             path_m: vec![0.0; scenario.swarm.count],
+            path_scratch: Vec::new(),
+            space: scenario.space,
             final_centroid: [0.0, 0.0],
             connected_at_end: false,
         }
@@ -128,12 +125,14 @@ impl Accumulator {
         let mut m = Metrics {
             rise_time_s: self.rise_time_s,
             min_pairwise_distance_m: self.min_distance_m,
-            collisions: self.collided.len() as u64,
+            collisions: self.collisions,
             connected_at_end: self.connected_at_end,
             path_length_m: mean(&self.path_m).unwrap_or(0.0),
             ..Metrics::default()
         };
         let mut success: Option<bool> = None;
+        // A centroid means nothing on a torus (model.md, "A wrapped world").
+        let torus = self.space.is_torus();
         let near = |p: [f64; 2]| dist(self.final_centroid, p) <= self.success_radius_m;
         if let Some(e) = &self.extremum {
             if self.tail_count > 0 {
@@ -142,7 +141,7 @@ impl Accumulator {
             if self.alignment_count > 0 {
                 m.gradient_alignment_error_rad = Some(self.alignment_sum / self.alignment_count as f64);
             }
-            success = Some(near(e.at));
+            success = (!torus).then(|| near(e.at));
         }
         if let Some(c) = &self.contour {
             let entered: Vec<usize> = (0..c.first_entry_s.len()).filter(|&i| c.first_entry_s[i].is_some()).collect();
@@ -156,16 +155,16 @@ impl Accumulator {
                     .map(|&i| 100.0 * c.samples_in_buffer[i] as f64 / c.samples_since_entry[i] as f64)
                     .collect();
                 m.percent_time_in_buffer = mean(&shares);
-                if let Some(comp) = c.component {
+                if let Some(comp) = c.component.filter(|_| !torus) {
                     let len = c.lines.components[comp].length;
                     let laps: Vec<f64> = entered.iter().map(|&i| c.progress[i].abs() / len).collect();
                     m.distance_along_contour = mean(&laps);
                 }
             }
             let ok = all_entered && m.percent_time_in_buffer.is_some_and(|p| p >= 50.0);
-            success = Some(success.unwrap_or(true) && ok);
+            success = if torus && self.extremum.is_some() { None } else { Some(success.unwrap_or(true) && ok) };
         }
-        if success.is_none() {
+        if success.is_none() && !torus {
             success = self.goto.map(near);
         }
         m.success = success;
@@ -189,7 +188,9 @@ impl Accumulator {
             self.tail_count += 1;
         }
         let (sign, field) = (e.sign, &self.field);
-        // The angle between robot i's bearing and the gradient, when it has one.
+        // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
+        // when it has one: `atan2(|b x g|, b . g)` (model.md's rounding freedom: one
+        // `atan2` instead of a sine, a cosine and an arc cosine).
         let angle = |i: usize| -> Option<f64> {
             if !s.alive[i] {
                 return None;
@@ -197,9 +198,8 @@ impl Accumulator {
             let g = s.gradients.map_or_else(|| field.gradient(s.positions[i]), |g| g[i]);
             let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
             (gn > 1e-12).then(|| {
-                let (sin, cos) = s.bearings[i].sin_cos();
-                let dot = sign * (cos * g[0] + sin * g[1]) / gn;
-                dot.clamp(-1.0, 1.0).acos()
+                let b = s.directions[i];
+                libm::atan2((b[0] * g[1] - b[1] * g[0]).abs(), sign * (b[0] * g[0] + b[1] * g[1]))
             })
         };
         let n = s.positions.len();
@@ -227,13 +227,14 @@ impl Accumulator {
         let mut any_in = false;
         for i in 0..n {
             let inside = s.alive[i] && (s.values[i] - c.value).abs() <= c.buffer;
-            if inside && c.first_entry_s[i].is_none() {
-                c.first_entry_s[i] = Some(s.time_s);
+            let r = s.robot(i);
+            if inside && c.first_entry_s[r].is_none() {
+                c.first_entry_s[r] = Some(s.time_s);
             }
             any_in |= inside;
-            if c.first_entry_s[i].is_some() {
-                c.samples_since_entry[i] += 1;
-                c.samples_in_buffer[i] += u64::from(inside);
+            if c.first_entry_s[r].is_some() {
+                c.samples_since_entry[r] += 1;
+                c.samples_in_buffer[r] += u64::from(inside);
             }
         }
         if c.component.is_none() && any_in {
@@ -242,11 +243,12 @@ impl Accumulator {
         let Some(comp) = c.component else { return };
         let line: &Polyline = &c.lines.components[comp];
         for i in 0..n {
-            if c.first_entry_s[i].is_none() {
+            let r = s.robot(i);
+            if c.first_entry_s[r].is_none() {
                 continue;
             }
             let (_, arc) = line.project(s.positions[i]);
-            if let Some(prev) = c.last_arc[i] {
+            if let Some(prev) = c.last_arc[r] {
                 let mut delta = arc - prev;
                 if line.closed {
                     if delta > 0.5 * line.length {
@@ -255,31 +257,38 @@ impl Accumulator {
                         delta += line.length;
                     }
                 }
-                c.progress[i] += delta;
+                c.progress[r] += delta;
             }
-            c.last_arc[i] = Some(arc);
+            c.last_arc[r] = Some(arc);
         }
     }
 
     fn observe_pairs(&mut self, s: &Sample<'_>) {
         let n = s.positions.len();
         // Pairs within the communication range come with the sample (the search found
-        // them): the least distance, and collisions when 2 r is inside that range.
-        let collisions_from_lists = self.collision_distance_m < self.comm_range_m;
+        // them): the least distance, and the contact onsets when 2 r is inside that range.
+        let onsets_from_lists = self.collision_distance_m < self.comm_range_m;
         let mut least = s.closest_pair_m;
-        if collisions_from_lists {
-            Self::merge_collisions(&mut self.collided, &mut self.merged, s.touching_pairs.iter());
+        if onsets_from_lists {
+            self.collisions += s.contact_onsets;
         }
-        // Farther pairs only matter when no pair is in range, or when collisions reach
+        // Farther pairs only matter when no pair is in range, or when contacts reach
         // beyond it: then every pair, for swarms small enough.
-        if (least.is_none() || !collisions_from_lists) && n <= ALL_PAIRS_MAX_ROBOTS {
+        if (least.is_none() || !onsets_from_lists) && n <= ALL_PAIRS_MAX_ROBOTS {
+            let space = self.space;
+            let d = |p: &[[f64; 2]], i: usize, j: usize| {
+                let o = space.offset(p[i], p[j]);
+                (o[0] * o[0] + o[1] * o[1]).sqrt()
+            };
             for i in 0..n {
                 for j in i + 1..n {
                     if s.alive[i] && s.alive[j] {
-                        let d = dist(s.positions[i], s.positions[j]);
-                        least = Some(least.map_or(d, |l: f64| l.min(d)));
-                        if d < self.collision_distance_m {
-                            self.colliding_now.push(pair_key(i, j));
+                        let now = d(s.positions, i, j);
+                        least = Some(least.map_or(now, |l: f64| l.min(now)));
+                        let touching = |d: f64| d < self.collision_distance_m;
+                        if !onsets_from_lists && touching(now) {
+                            let before = s.previous_positions.is_some_and(|p| touching(d(p, i, j)));
+                            self.collisions += u64::from(!before);
                         }
                     }
                 }
@@ -288,48 +297,22 @@ impl Accumulator {
         if let Some(l) = least {
             self.min_distance_m = Some(self.min_distance_m.map_or(l, |m| m.min(l)));
         }
-        Self::merge_collisions(&mut self.collided, &mut self.merged, self.colliding_now.drain(..));
-    }
-
-    /// Adds a sample's colliding pairs (`now`, ascending) to the distinct pairs seen
-    /// (`collided`, ascending): one streaming merge into `merged`, then swapped.
-    fn merge_collisions(collided: &mut Vec<u64>, merged: &mut Vec<u64>, now: impl Iterator<Item = u64>) {
-        let mut b = now.peekable();
-        if b.peek().is_none() {
-            return;
-        }
-        merged.clear();
-        let mut a = collided.iter().copied().peekable();
-        loop {
-            let next = match (a.peek(), b.peek()) {
-                (Some(&x), Some(&y)) if x < y => a.next(),
-                (Some(&x), Some(&y)) if y < x => b.next(),
-                (Some(_), Some(_)) => {
-                    b.next();
-                    a.next()
-                }
-                (Some(_), None) => a.next(),
-                (None, Some(_)) => b.next(),
-                (None, None) => break,
-            };
-            merged.extend(next);
-        }
-        debug_assert!(merged.is_sorted());
-        std::mem::swap(collided, merged);
     }
 
     fn observe_motion(&mut self, s: &Sample<'_>) {
-        if self.last_positions.is_empty() {
-            self.last_positions = s.positions.to_vec();
-        } else {
-            let step = |((path, last), p): ((&mut f64, &mut [f64; 2]), &[f64; 2])| {
-                *path += dist(*last, *p);
-                *last = *p;
+        if let Some(moved_from) = s.moved_from {
+            permute(&mut self.path_m, moved_from, &mut self.path_scratch);
+        }
+        if let Some(previous) = s.previous_positions {
+            let space = self.space;
+            let step = |((path, last), p): ((&mut f64, &[f64; 2]), &[f64; 2])| {
+                let o = space.offset(*last, *p);
+                *path += (o[0] * o[0] + o[1] * o[1]).sqrt();
             };
             if s.positions.len() < PARALLEL_MIN_ROBOTS {
-                self.path_m.iter_mut().zip(self.last_positions.iter_mut()).zip(s.positions).for_each(step);
+                self.path_m.iter_mut().zip(previous).zip(s.positions).for_each(step);
             } else {
-                self.path_m.par_iter_mut().zip(self.last_positions.par_iter_mut()).zip(s.positions).for_each(step);
+                self.path_m.par_iter_mut().zip(previous).zip(s.positions).for_each(step);
             }
         }
         if s.k == s.last {
@@ -342,6 +325,10 @@ impl Accumulator {
 impl Observer for Accumulator {
     fn wants_gradients(&self) -> bool {
         self.extremum.is_some()
+    }
+
+    fn wants_bearings(&self) -> bool {
+        false
     }
 
     fn observe(&mut self, s: &Sample<'_>) {

@@ -18,35 +18,35 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
     let mut acc = Accumulator::new(s);
     let last = s.steps();
     let neighbors = Neighbors::new(s.swarm.count);
+    let mut previous: Option<Vec<[f64; 2]>> = None;
     for k in 0..=last {
         let positions = path(k);
         let values: Vec<f64> = positions.iter().map(|p| s.field.value(*p)).collect();
         let zeros = vec![0.0; positions.len()];
+        let east = vec![[1.0, 0.0]; positions.len()];
         let alive = vec![true; positions.len()];
-        let view = SwarmView {
-            positions: &positions,
-            headings: &zeros,
-            readings: &values,
-            neighbors: &neighbors,
-            avoid_range_m: 10.0,
-            comm_range_m: 150.0,
-            time_s: k as f64 * s.dt_s,
-            current: None,
-        };
+        let view = SwarmView { headings: &zeros, bearings: &east, ..SwarmView::new(&positions, &values, &neighbors) };
         acc.observe(&Sample {
             k,
             last,
             time_s: k as f64 * s.dt_s,
             positions: &positions,
+            previous_positions: previous.as_deref(),
             headings: &zeros,
             values: &values,
             gradients: None,
-            bearings: &zeros,
+            directions: &east,
+            bearings: None,
             alive: &alive,
+            robots: &[],
+            slots: &[],
+            moved_from: None,
             closest_pair_m: None,
-            touching_pairs: sans_engine::PairKeys::default(),
+            contact_onsets: 0,
+            space: s.space,
             view,
         });
+        previous = Some(positions);
     }
     acc.finish()
 }
@@ -119,4 +119,19 @@ fn rise_time_and_steady_state_error_of_a_straight_climb() {
     assert!(m.steady_state_error.unwrap() < 1e-12);
     assert_eq!(m.success, Some(true));
     assert!((m.path_length_m - 200.0).abs() < 1e-9);
+}
+
+#[test]
+fn collisions_count_contact_onsets() {
+    // Two robots (radius 0.5) beyond the communication range of each other's contacts
+    // (R_s = 0.5 < 2 r, so the metrics test every pair): touching for samples 0-9,
+    // apart for 10-19, touching again from 20 on: two onsets, not 80 touching samples.
+    let text = "duration_s = 0.5\n[field]\npath = \"../../fields/single_source.toml\"\n[swarm]\ncount = 2\nspeed_mps = 1.0\ncomm_range_m = 0.5\n";
+    let s = Scenario::from_text(Path::new("test.toml"), text, &Registry::builtin()).unwrap();
+    let m = feed(&s, |k| {
+        let gap = if (10..20).contains(&k) { 3.0 } else { 0.6 };
+        vec![[0.0, 0.0], [gap, 0.0]]
+    });
+    assert_eq!(m.collisions, 2);
+    assert_eq!(m.min_pairwise_distance_m, Some(0.6));
 }

@@ -148,14 +148,14 @@ impl Observer for McapRecorder<'_> {
             return;
         }
         self.put(self.robots, t);
-        for i in 0..s.positions.len() {
+        for r in 0..s.len() {
             self.buf.clear();
-            let state = scene::robot_state(self.scenario, s, i);
+            let state = scene::robot_state(self.scenario, s, r);
             if let Err(e) = serde_json::to_writer(&mut self.buf, &state) {
                 self.error = Some(RecordError::new(&self.path, e));
                 return;
             }
-            self.put(self.robot_channels[i], t);
+            self.put(self.robot_channels[r], t);
         }
     }
 }

@@ -43,12 +43,13 @@ impl Observer for SamplesCsv {
         }
         // Display of f64 is the shortest string that reads back to the same bits.
         let mut cells: [String; 7] = Default::default();
-        for i in 0..s.positions.len() {
+        for r in 0..s.len() {
+            let i = s.slot(r);
             let values =
-                [s.time_s, 0.0, s.positions[i][0], s.positions[i][1], s.headings[i], s.values[i], s.bearings[i]];
+                [s.time_s, 0.0, s.positions[i][0], s.positions[i][1], s.headings[i], s.values[i], s.bearing(i)];
             for (c, (cell, v)) in cells.iter_mut().zip(values).enumerate() {
                 cell.clear();
-                let _ = if c == 1 { write!(cell, "{i}") } else { write!(cell, "{v}") };
+                let _ = if c == 1 { write!(cell, "{r}") } else { write!(cell, "{v}") };
             }
             if let Err(e) = self.writer.write_record(&cells) {
                 self.error = Some(RecordError::new(&self.path, e));

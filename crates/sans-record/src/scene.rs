@@ -204,14 +204,15 @@ impl SceneBuilder {
         let ts = timestamp(s.time_s);
         let with_trails = self.updates.is_multiple_of(TRAIL_EVERY) || s.k == s.last;
         self.updates += 1;
-        let mut entities = Vec::with_capacity(2 * s.positions.len());
-        for (i, p) in s.positions.iter().enumerate() {
-            let trail = &mut self.trails[i];
+        let mut entities = Vec::with_capacity(2 * s.len());
+        for (r, trail) in self.trails.iter_mut().enumerate() {
+            let i = s.slot(r);
+            let p = &s.positions[i];
             if trail.len() == TRAIL_SAMPLES {
                 trail.pop_front();
             }
             trail.push_back(*p);
-            let rgb = robot_color(i);
+            let rgb = robot_color(r);
             let alive = if s.alive[i] { 1.0 } else { 0.3 };
             let arrow = |yaw: f64, length: f64, rgb: [f64; 3]| ArrowPrimitive {
                 pose: Some(pose(*p, yaw)),
@@ -224,7 +225,7 @@ impl SceneBuilder {
             entities.push(SceneEntity {
                 timestamp: Some(ts),
                 frame_id: FRAME.to_string(),
-                id: format!("robot/{i}"),
+                id: format!("robot/{r}"),
                 spheres: vec![SpherePrimitive {
                     pose: Some(pose(*p, s.headings[i])),
                     size: Some(Vector3 { x: self.size_m, y: self.size_m, z: self.size_m }),
@@ -232,25 +233,25 @@ impl SceneBuilder {
                 }],
                 arrows: vec![
                     arrow(s.headings[i], 1.5 * self.size_m, [0.2, 0.2, 0.2]),
-                    arrow(s.bearings[i], 2.5 * self.size_m, rgb),
+                    arrow(s.bearing(i), 2.5 * self.size_m, rgb),
                 ],
                 ..SceneEntity::default()
             });
         }
         if with_trails {
-            for (i, trail) in self.trails.iter().enumerate() {
-                let alive = if s.alive[i] { 1.0 } else { 0.3 };
+            for (r, trail) in self.trails.iter().enumerate() {
+                let alive = if s.alive[s.slot(r)] { 1.0 } else { 0.3 };
                 entities.push(SceneEntity {
                     timestamp: Some(ts),
                     frame_id: FRAME.to_string(),
-                    id: format!("robot/{i}/trail"),
+                    id: format!("robot/{r}/trail"),
                     lines: vec![LinePrimitive {
                         r#type: line_primitive::Type::LineStrip as i32,
                         pose: Some(pose([0.0, 0.0], 0.0)),
                         thickness: 0.2 * self.size_m,
                         scale_invariant: false,
                         points: trail.iter().map(|q| point(*q)).collect(),
-                        color: Some(color(robot_color(i), 0.6 * alive)),
+                        color: Some(color(robot_color(r), 0.6 * alive)),
                         colors: Vec::new(),
                         indices: Vec::new(),
                     }],
@@ -262,8 +263,9 @@ impl SceneBuilder {
     }
 }
 
-/// Robot `i`'s plottable state at this sample.
-pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, i: usize) -> RobotState {
+/// Robot `r`'s plottable state at this sample (`r` a robot number, not a slot).
+pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, r: usize) -> RobotState {
+    let i = s.slot(r);
     let state = scenario.behaviors.iter().find_map(|b| b.behavior.state(i, &s.view)).unwrap_or(0);
     RobotState {
         t_s: s.time_s,
@@ -271,7 +273,7 @@ pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, i: usize) -> RobotState 
         y_m: s.positions[i][1],
         heading_rad: s.headings[i],
         value: s.values[i],
-        bearing_rad: s.bearings[i],
+        bearing_rad: s.bearing(i),
         state,
     }
 }

@@ -1,7 +1,8 @@
 //! Robot models for SANS (thesis section 2.1): how a bearing command becomes motion.
 //!
 //! Every behaviour ends in a bearing `phi`; the robot turns it into a desired world
-//! velocity `v* = M_v (cos phi, sin phi)` and then into the velocity it actually has:
+//! velocity `v* = M_v (cos phi, sin phi)` (the engine forms it as `M_v V / |V|`, model.md's
+//! rounding freedom) and then into the velocity it actually has:
 //! at once for the [`RobotModel::Point`] model, through three lagged omni-wheels for
 //! the [`Omnibot`] of the thesis's simulator.
 
@@ -94,8 +95,9 @@ impl Omnibot {
         let mut m = Matrix3::zeros();
         for k in 0..3 {
             let a = 2.0 * std::f64::consts::PI * k as f64 / 3.0;
-            m[(k, 0)] = -a.sin() / r;
-            m[(k, 1)] = a.cos() / r;
+            let (sin, cos) = libm::sincos(a);
+            m[(k, 0)] = -sin / r;
+            m[(k, 1)] = cos / r;
             m[(k, 2)] = l / r;
         }
         m
@@ -117,14 +119,19 @@ impl Omnibot {
     /// (yaw-rate command 0).
     #[must_use]
     pub fn wheel_command(&self, theta: f64, v_star: [f64; 2]) -> [f64; 3] {
-        let (s, c) = theta.sin_cos();
+        self.command_at(libm::sincos(theta), v_star)
+    }
+
+    /// [`Omnibot::wheel_command`] with `(sin theta, cos theta)` given.
+    fn command_at(&self, (s, c): (f64, f64), v_star: [f64; 2]) -> [f64; 3] {
         let bx = c * v_star[0] + s * v_star[1];
         let by = -s * v_star[0] + c * v_star[1];
         apply(&self.jinv, [bx, by, 0.0])
     }
 
     /// One step of the wheels: the lag (exact for a command held over the step, with
-    /// `decay = exp(-dt / tau)`), the optional limit, then the world velocity and yaw rate.
+    /// `decay = exp(-dt / tau)`), the optional limit, then the world velocity and yaw
+    /// rate. `sin theta` and `cos theta` are computed once (`libm`), for both frames.
     pub fn step(
         &self,
         theta: f64,
@@ -133,7 +140,8 @@ impl Omnibot {
         decay: f64,
         first_step: bool,
     ) -> ([f64; 2], f64) {
-        let cmd = self.wheel_command(theta, v_star);
+        let sc = libm::sincos(theta);
+        let cmd = self.command_at(sc, v_star);
         if first_step && self.start_at_speed {
             *wheels = cmd;
         }
@@ -145,14 +153,14 @@ impl Omnibot {
             wheels[k] = w;
         }
         let b = apply(&self.j, *wheels);
-        let (s, c) = theta.sin_cos();
+        let (s, c) = sc;
         ([c * b[0] - s * b[1], s * b[0] + c * b[1]], b[2])
     }
 
     /// `exp(-dt / tau)`, the per-step decay of the wheel lag.
     #[must_use]
     pub fn decay(&self, dt: f64) -> f64 {
-        (-dt / self.wheel_tau_s).exp()
+        libm::exp(-dt / self.wheel_tau_s)
     }
 }
 

@@ -105,7 +105,7 @@ fn draw(d: &Draw, seed: u64, key: usize) -> Value {
         Draw::Normal(mean, sd) => {
             let u1 = 1.0 - s.next_unit();
             let u2 = s.next_unit();
-            Value::Float(mean + sd * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos())
+            Value::Float(mean + sd * (-2.0 * libm::log(u1)).sqrt() * libm::cos(std::f64::consts::TAU * u2))
         }
     }
 }

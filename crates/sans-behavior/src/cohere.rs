@@ -1,0 +1,34 @@
+use sans_config::{ConfigError, TableReader};
+
+use crate::align::mean_over;
+use crate::behavior::{Behavior, Records, SwarmView, Weighting, add_each, block_records};
+
+/// Cohesion (Reynolds 1987; krABMaga's Flockers' "cohesion"): the mean over `j in N_i`
+/// of `p_j - p_i`, the offset to the neighbours' centroid (not unit vectors, unlike
+/// `attract`); zero for an empty `N_i` (model.md, "More behaviours").
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Cohere;
+
+impl Cohere {
+    fn mean_of(r: &Records, k: usize) -> [f64; 2] {
+        let m = r.range(k);
+        mean_over(r.dx[m.clone()].iter().zip(&r.dy[m]).map(|(&dx, &dy)| [dx, dy]))
+    }
+}
+
+impl Behavior for Cohere {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        let pi = view.positions[i];
+        mean_over(view.neighbor_indices(i).iter().map(|&j| view.space.offset(pi, view.positions[j as usize])))
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        let r = block_records(view);
+        add_each(sums, weighting, |k| Self::mean_of(r, k));
+    }
+}
+
+/// `kind = "cohere"`: no keys of its own.
+pub fn build(_: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    Ok(Box::new(Cohere))
+}

@@ -1,0 +1,20 @@
+use sans_config::{ConfigError, TableReader};
+
+use crate::behavior::{Behavior, SwarmView, Weighting};
+
+/// Momentum: `(cos phi_i, sin phi_i)`, the robot's own bearing from the previous step
+/// (initially its heading's), so a robot keeps going the way it went (model.md, "More
+/// behaviours").
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Momentum;
+
+impl Behavior for Momentum {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        view.bearings[i]
+    }
+}
+
+/// `kind = "momentum"`: no keys of its own.
+pub fn build(_: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
+    Ok(Box::new(Momentum))
+}

@@ -1,0 +1,89 @@
+//! Counter-based random draws: every draw is a pure function of its key
+//! `(seed, purpose, robot, step[, other robot])`, so no draw depends on the thread
+//! count, on the order robots are visited in, on another robot or on another purpose.
+//!
+//! The generator is Philox4x32-10 (Salmon, Moraes, Dror and Shaw, "Parallel random
+//! numbers: as easy as 1, 2, 3", SC 2011; the Random123 library's known answers are
+//! unit tests here): the 64-bit seed is its key (low word first) and the counter is
+//! `[robot, step, purpose, other]`, each 32 bits. One evaluation gives four 32-bit
+//! words; a uniform draw in `[0, 1)` is `(w1 << 32 | w0) >> 11` times `2^-53` (and the
+//! second from `w3, w2`). This layout is part of SANS's contract: changing it changes
+//! every noisy run, and is a breaking change.
+
+/// Philox4x32's round multipliers and key increments (Random123).
+const M0: u32 = 0xD251_1F53;
+const M1: u32 = 0xCD9E_8D57;
+const W0: u32 = 0x9E37_79B9;
+const W1: u32 = 0xBB67_AE85;
+
+/// Philox4x32-10 of `counter` under `key`.
+#[must_use]
+pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+    let [mut c0, mut c1, mut c2, mut c3] = counter;
+    let [mut k0, mut k1] = key;
+    for round in 0..10 {
+        if round > 0 {
+            k0 = k0.wrapping_add(W0);
+            k1 = k1.wrapping_add(W1);
+        }
+        let p0 = u64::from(M0) * u64::from(c0);
+        let p1 = u64::from(M1) * u64::from(c2);
+        (c0, c1, c2, c3) = ((p1 >> 32) as u32 ^ c1 ^ k0, p1 as u32, (p0 >> 32) as u32 ^ c3 ^ k1, p0 as u32);
+    }
+    [c0, c1, c2, c3]
+}
+
+/// Two uniform draws in `[0, 1)` for one key.
+#[must_use]
+pub fn uniforms(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) -> [f64; 2] {
+    let w = philox4x32([robot as u32, step as u32, purpose, other], [seed as u32, (seed >> 32) as u32]);
+    let unit = |hi: u32, lo: u32| ((u64::from(hi) << 32 | u64::from(lo)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    [unit(w[1], w[0]), unit(w[3], w[2])]
+}
+
+/// Purposes of the per-step draws (the counter's third word). The initial condition
+/// and a sweep's draws have their own ChaCha8 streams (`sans_engine`'s `rng`).
+pub mod purpose {
+    /// `wander`'s angle, per robot per step.
+    pub const WANDER: u32 = 3;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn random123_known_answers() {
+        assert_eq!(philox4x32([0; 4], [0; 2]), [0x6627_e8d5, 0xe169_c58d, 0xbc57_ac4c, 0x9b00_dbd8]);
+        assert_eq!(philox4x32([u32::MAX; 4], [u32::MAX; 2]), [0x408f_276d, 0x41c8_3b0e, 0xa20b_c7c6, 0x6d54_51fd]);
+        assert_eq!(
+            philox4x32([0x243f_6a88, 0x85a3_08d3, 0x1319_8a2e, 0x0370_7344], [0xa409_3822, 0x299f_31d0]),
+            [0xd16c_fe09, 0x94fd_cceb, 0x5001_e420, 0x2412_6ea1]
+        );
+    }
+
+    #[test]
+    fn draws_are_keyed_uniform_and_independent() {
+        let a = uniforms(7, purpose::WANDER, 5, 11, 0);
+        assert_eq!(a, uniforms(7, purpose::WANDER, 5, 11, 0));
+        for other in
+            [uniforms(8, 3, 5, 11, 0), uniforms(7, 4, 5, 11, 0), uniforms(7, 3, 6, 11, 0), uniforms(7, 3, 5, 12, 0)]
+        {
+            assert_ne!(a, other);
+        }
+        // Mean and variance of many draws: 1/2 and 1/12.
+        let n = 200_000;
+        let (mut sum, mut sq) = (0.0, 0.0);
+        for k in 0..n {
+            for u in uniforms(3, 9, k % 1000, k / 1000, 0) {
+                assert!((0.0..1.0).contains(&u));
+                sum += u;
+                sq += u * u;
+            }
+        }
+        let m = sum / (2 * n) as f64;
+        let var = sq / (2 * n) as f64 - m * m;
+        assert!((m - 0.5).abs() < 0.002, "{m}");
+        assert!((var - 1.0 / 12.0).abs() < 0.001, "{var}");
+    }
+}
