@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Records, SwarmView, Weighting, add_each, block_records};
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::records::add_block_means;
 
 /// Alignment (Reynolds 1987; krABMaga's Flockers calls it "consistency"): the mean over
 /// `j in N_i` of `(cos phi_j, sin phi_j)`, the bearing each neighbour broadcast in the
@@ -22,12 +23,6 @@ pub(crate) fn mean_over(xs: impl Iterator<Item = [f64; 2]>) -> [f64; 2] {
     if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
 }
 
-impl Align {
-    fn mean_of(r: &Records, k: usize, bearings: &[[f64; 2]]) -> [f64; 2] {
-        mean_over(r.index[r.range(k)].iter().map(|&j| bearings[j as usize]))
-    }
-}
-
 impl Behavior for Align {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         mean_over(view.neighbor_indices(i).iter().map(|&j| view.bearings[j as usize]))
@@ -35,7 +30,12 @@ impl Behavior for Align {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_each(sums, weighting, |k| Self::mean_of(r, k, view.bearings));
+        let b = view.bearings;
+        add_block_means(r, sums, weighting, |_, row| {
+            let j = |l: usize| b[r.index[row][l] as usize];
+            let (x, y) = ([j(0)[0], j(1)[0], j(2)[0], j(3)[0]], [j(0)[1], j(1)[1], j(2)[1], j(3)[1]]);
+            (wide::f64x4::new(x), wide::f64x4::new(y))
+        });
     }
 }
 

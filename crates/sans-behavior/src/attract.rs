@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting, add_each, block_records, unit_sum, unit_sum_of};
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records, unit_sum};
+use crate::records::{add_block_sums, unit_term};
 
 /// Attract, thesis Eq. 5-8: `sum over j in N_i of u_ij` (each term of unit length).
 #[derive(Debug, Clone, Copy, Default)]
@@ -13,7 +14,7 @@ impl Behavior for Attract {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_each(sums, weighting, |k| unit_sum_of(r, k));
+        add_block_sums(r, sums, weighting, |_, m| unit_term(r, m));
     }
 }
 

@@ -1,32 +1,20 @@
-use crate::behavior::{Behavior, Records, SwarmView, Weighting, add_each, block_records};
+use wide::f64x4;
+
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::records::add_block_sums;
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
 /// (R_a / d_ij)^4 * (-u_ij)`. Always on, with gain `swarm.avoid_gain`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Avoid;
 
-/// One neighbour's term, `(R_a / d)^4` as model.md pins it: `q = R_a / d; q2 = q * q;
-/// q2 * q2`.
+/// One neighbour's term, `(R_a / d)^4` with `1 / d` given: `q = R_a * (1 / d); q2 = q *
+/// q; q2 * q2` (model.md pins `q = R_a / d`; its rounding freedom allows the product).
 #[inline]
-fn magnitude(ra: f64, d: f64) -> f64 {
-    let q = ra / d;
+fn magnitude(ra: f64, inverse: f64) -> f64 {
+    let q = ra * inverse;
     let q2 = q * q;
     q2 * q2
-}
-
-impl Avoid {
-    fn sum_of(r: &Records, k: usize, ra: f64) -> [f64; 2] {
-        let m = r.range(k);
-        let mut v = [0.0, 0.0];
-        for ((&d, &ux), &uy) in r.distance[m.clone()].iter().zip(&r.ux[m.clone()]).zip(&r.uy[m]) {
-            if d < ra {
-                let w = magnitude(ra, d);
-                v[0] -= w * ux;
-                v[1] -= w * uy;
-            }
-        }
-        v
-    }
 }
 
 impl Behavior for Avoid {
@@ -35,7 +23,7 @@ impl Behavior for Avoid {
         let mut v = [0.0, 0.0];
         for n in view.neighbors_of(i) {
             if n.distance_m < ra {
-                let w = magnitude(ra, n.distance_m);
+                let w = magnitude(ra, 1.0 / n.distance_m);
                 v[0] -= w * n.unit[0];
                 v[1] -= w * n.unit[1];
             }
@@ -45,6 +33,15 @@ impl Behavior for Avoid {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_each(sums, weighting, |k| Self::sum_of(r, k, view.avoid_range_m));
+        let ra = view.avoid_range_m;
+        let ra4 = f64x4::splat(ra);
+        add_block_sums(r, sums, weighting, |_, m| {
+            // No branch on the (unpredictable) range test: a term beyond `R_a` is 0,
+            // and `v - 0 * u` is `v`, bit for bit; `v - w u` is `v + (-(w u))`.
+            let q = ra4 * r.inverse[m];
+            let q2 = q * q;
+            let w = r.distance[m].simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
+            (-(w * r.ux[m]), -(w * r.uy[m]))
+        });
     }
 }

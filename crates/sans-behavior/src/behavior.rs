@@ -9,6 +9,8 @@
 
 use std::ops::Range;
 
+pub use crate::records::Records;
+
 /// Where the robots live: the plane, or a torus (`[world] wrap = true`, model.md's "A
 /// wrapped world") on which every difference of two positions is the minimum image.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -112,7 +114,7 @@ impl Neighbor {
 
 /// `(d, dx / d, dy / d)` as every path computes it.
 #[inline]
-fn record(dx: f64, dy: f64) -> (f64, f64, f64) {
+pub(crate) fn record(dx: f64, dy: f64) -> (f64, f64, f64) {
     let d = (dx * dx + dy * dy).sqrt();
     let inv = 1.0 / d;
     (d, dx * inv, dy * inv)
@@ -120,7 +122,7 @@ fn record(dx: f64, dy: f64) -> (f64, f64, f64) {
 
 /// The unit vector toward a coincident robot `j`: `(+1, 0)` when `i < j`, else `(-1, 0)`.
 #[inline]
-fn coincident_unit(robot_i: u32, robot_j: u32) -> [f64; 2] {
+pub(crate) fn coincident_unit(robot_i: u32, robot_j: u32) -> [f64; 2] {
     if robot_i < robot_j { [1.0, 0.0] } else { [-1.0, 0.0] }
 }
 
@@ -176,134 +178,42 @@ impl Neighbors {
     }
 }
 
-/// The neighbour records of a block of consecutive slots, column by column: what the
-/// built-in behaviours read in tight loops (model.md's `d_ij`, `u_ij` and the offset
-/// `p_j - p_i`), computed once per step for every robot deciding.
-#[derive(Debug, Clone, Default)]
-pub struct Records {
-    start: usize,
-    /// Block-local starts: robot `start + k`'s records are `offsets[k]..offsets[k + 1]`.
-    offsets: Vec<u32>,
-    /// `j`'s slot.
-    pub index: Vec<u32>,
-    /// `p_j - p_i` (the minimum image on a torus), metres.
-    pub dx: Vec<f64>,
-    /// See `dx`.
-    pub dy: Vec<f64>,
-    /// `d_ij`, metres (never below `1e-9 * R_a`).
-    pub distance: Vec<f64>,
-    /// `u_ij`, x component.
-    pub ux: Vec<f64>,
-    /// `u_ij`, y component.
-    pub uy: Vec<f64>,
-}
-
-impl Records {
-    /// The slots the records are of.
-    #[must_use]
-    pub fn robots(&self) -> Range<usize> {
-        self.start..self.start + self.offsets.len().saturating_sub(1)
-    }
-
-    /// The records of the block's `k`-th robot (slot `start + k`), as a range of the columns.
-    #[inline]
-    #[must_use]
-    pub fn range(&self, k: usize) -> Range<usize> {
-        self.offsets[k] as usize..self.offsets[k + 1] as usize
-    }
-
-    /// Computes the records of slots `robots` from the view's positions and lists.
-    pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>) {
-        self.start = robots.start;
-        self.offsets.clear();
-        self.index.clear();
-        self.dx.clear();
-        self.dy.clear();
-        let positions = view.positions;
-        for i in robots {
-            self.offsets.push(self.index.len() as u32);
-            let pi = positions[i];
-            let list = view.neighbors.of(i);
-            self.index.extend_from_slice(list);
-            match view.space {
-                Space::Plane => {
-                    self.dx.extend(list.iter().map(|&j| positions[j as usize][0] - pi[0]));
-                    self.dy.extend(list.iter().map(|&j| positions[j as usize][1] - pi[1]));
-                }
-                space => {
-                    for &j in list {
-                        let o = space.offset(pi, positions[j as usize]);
-                        self.dx.push(o[0]);
-                        self.dy.push(o[1]);
-                    }
-                }
-            }
-        }
-        self.offsets.push(self.index.len() as u32);
-        // One pass over contiguous columns, no branch: it vectorises.
-        let n = self.index.len();
-        self.distance.resize(n, 0.0);
-        self.ux.resize(n, 0.0);
-        self.uy.resize(n, 0.0);
-        let mut least = f64::INFINITY;
-        for ((((d, ux), uy), &dx), &dy) in
-            self.distance.iter_mut().zip(&mut self.ux).zip(&mut self.uy).zip(&self.dx).zip(&self.dy)
-        {
-            (*d, *ux, *uy) = record(dx, dy);
-            least = least.min(*d);
-        }
-        // Coincident robots (rare): the floor distance and the direction by robot number.
-        let min_d = view.min_distance_m();
-        if least < min_d {
-            for k in 0..self.offsets.len() - 1 {
-                let ri = view.robot(self.start + k);
-                for m in self.range(k) {
-                    if !(self.distance[m] >= min_d) {
-                        let u = coincident_unit(ri, view.robot(self.index[m] as usize));
-                        (self.distance[m], self.ux[m], self.uy[m]) = (min_d, u[0], u[1]);
-                    }
-                }
-            }
-        }
-    }
-
-    fn iter(&self, k: usize) -> RecordIter<'_> {
-        RecordIter { records: self, at: self.range(k) }
-    }
-}
-
-/// One robot's records as [`Neighbor`]s.
-#[derive(Debug, Clone)]
-struct RecordIter<'a> {
-    records: &'a Records,
-    at: Range<usize>,
-}
-
-impl Iterator for RecordIter<'_> {
-    type Item = Neighbor;
-
-    #[inline]
-    fn next(&mut self) -> Option<Neighbor> {
-        let m = self.at.next()?;
-        let r = self.records;
-        Some(Neighbor { index: r.index[m], distance_m: r.distance[m], unit: [r.ux[m], r.uy[m]] })
-    }
-
-    fn size_hint(&self) -> (usize, Option<usize>) {
-        self.at.size_hint()
-    }
-}
-
 /// Robot `i`'s neighbours in their list's order, each with its distance and unit
 /// vector: read from the records of the block deciding, or computed from the positions
 /// as they are read (the same numbers either way).
 #[derive(Debug, Clone)]
 pub struct NeighborIter<'a>(Source<'a>);
 
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 enum Source<'a> {
     Computed { view: SwarmView<'a>, i: usize, slots: std::slice::Iter<'a, u32> },
-    Records(RecordIter<'a>),
+    Records(Box<dyn RecordIter<'a> + 'a>),
+}
+
+impl std::fmt::Debug for Source<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Source::Computed { .. } => "Computed",
+            Source::Records(_) => "Records",
+        })
+    }
+}
+
+/// A robot's records as [`Neighbor`]s (a boxed iterator, cloneable).
+trait RecordIter<'a>: ExactSizeIterator<Item = Neighbor> {
+    fn boxed_clone(&self) -> Box<dyn RecordIter<'a> + 'a>;
+}
+
+impl<'a, I: ExactSizeIterator<Item = Neighbor> + Clone + 'a> RecordIter<'a> for I {
+    fn boxed_clone(&self) -> Box<dyn RecordIter<'a> + 'a> {
+        Box::new(self.clone())
+    }
+}
+
+impl<'a> Clone for Box<dyn RecordIter<'a> + 'a> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
 }
 
 impl Iterator for NeighborIter<'_> {
@@ -407,7 +317,7 @@ impl<'a> SwarmView<'a> {
         if let Some(r) = self.records
             && r.robots().contains(&i)
         {
-            return NeighborIter(Source::Records(r.iter(i - r.start)));
+            return NeighborIter(Source::Records(Box::new(r.neighbors(i - r.robots().start))));
         }
         NeighborIter(Source::Computed { view: *self, i, slots: self.neighbors.of(i).iter() })
     }
@@ -571,20 +481,6 @@ pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     v
 }
 
-/// [`gradient_sum`] of the block's `k`-th robot, from the records' columns.
-#[inline]
-pub(crate) fn gradient_sum_of(r: &Records, k: usize, readings: &[f64]) -> [f64; 2] {
-    let m = r.range(k);
-    let si = readings[r.robots().start + k];
-    let mut v = [0.0, 0.0];
-    for ((&j, &ux), &uy) in r.index[m.clone()].iter().zip(&r.ux[m.clone()]).zip(&r.uy[m]) {
-        let ds = readings[j as usize] - si;
-        v[0] += ds * ux;
-        v[1] += ds * uy;
-    }
-    v
-}
-
 /// `sum over j in N_i of u_ij`, thesis Eq. 5-8.
 pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     let mut v = [0.0, 0.0];
@@ -595,30 +491,10 @@ pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     v
 }
 
-/// [`unit_sum`] of the block's `k`-th robot, from the records' columns.
-#[inline]
-pub(crate) fn unit_sum_of(r: &Records, k: usize) -> [f64; 2] {
-    let m = r.range(k);
-    let mut v = [0.0, 0.0];
-    for (&ux, &uy) in r.ux[m.clone()].iter().zip(&r.uy[m]) {
-        v[0] += ux;
-        v[1] += uy;
-    }
-    v
-}
-
 /// `-v`.
 #[inline]
 pub(crate) fn negated(v: [f64; 2]) -> [f64; 2] {
     [-v[0], -v[1]]
-}
-
-/// Adds `weighting` of `vector(k)` to `sums[k]` for each robot of the block.
-#[inline]
-pub(crate) fn add_each(sums: &mut [[f64; 2]], weighting: Weighting, mut vector: impl FnMut(usize) -> [f64; 2]) {
-    for (k, sum) in sums.iter_mut().enumerate() {
-        weighting.add_to(sum, vector(k));
-    }
 }
 
 #[cfg(test)]

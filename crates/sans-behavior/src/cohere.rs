@@ -1,20 +1,14 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::align::mean_over;
-use crate::behavior::{Behavior, Records, SwarmView, Weighting, add_each, block_records};
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::records::add_block_means;
 
 /// Cohesion (Reynolds 1987; krABMaga's Flockers' "cohesion"): the mean over `j in N_i`
 /// of `p_j - p_i`, the offset to the neighbours' centroid (not unit vectors, unlike
 /// `attract`); zero for an empty `N_i` (model.md, "More behaviours").
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Cohere;
-
-impl Cohere {
-    fn mean_of(r: &Records, k: usize) -> [f64; 2] {
-        let m = r.range(k);
-        mean_over(r.dx[m.clone()].iter().zip(&r.dy[m]).map(|(&dx, &dy)| [dx, dy]))
-    }
-}
 
 impl Behavior for Cohere {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
@@ -24,7 +18,7 @@ impl Behavior for Cohere {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_each(sums, weighting, |k| Self::mean_of(r, k));
+        add_block_means(r, sums, weighting, |_, row| (r.dx[row], r.dy[row]));
     }
 }
 

@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting, add_each, block_records, negated, unit_sum, unit_sum_of};
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records, negated, unit_sum};
+use crate::records::{block_sums, unit_term};
 
 /// Disperse (thesis 3.2.3): the opposite of attract, `-sum over j in N_i of u_ij`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -13,7 +14,7 @@ impl Behavior for Disperse {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_each(sums, weighting, |k| negated(unit_sum_of(r, k)));
+        block_sums(r, |_, m| unit_term(r, m), |k, v| weighting.add_to(&mut sums[k], negated(v)));
     }
 }
 

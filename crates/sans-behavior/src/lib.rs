@@ -21,6 +21,7 @@ mod find_min;
 mod goto;
 mod momentum;
 pub mod random;
+mod records;
 mod registry;
 mod wander;
 

@@ -189,67 +189,153 @@ struct Inputs<'a> {
     limits: Limits,
 }
 
+/// Candidates gathered into contiguous columns (their slots and coordinates), so the
+/// distance test is one loop over contiguous memory that vectorises. The robots of one
+/// grid cell share their candidates: the buffer is kept while they are scanned.
+#[derive(Debug)]
+struct Candidates {
+    /// What the buffer holds: a grid cell, or [`Candidates::NONE`].
+    key: usize,
+    /// Whether the slots are ascending (they are but on a torus, whose rows and
+    /// columns wrap around).
+    ascending: bool,
+    slots: Vec<u32>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// Squared distances to the robot being scanned.
+    d2: Vec<f64>,
+}
+
+impl Default for Candidates {
+    /// An empty buffer that holds no cell.
+    fn default() -> Self {
+        Self { key: Self::NONE, ascending: true, slots: Vec::new(), xs: Vec::new(), ys: Vec::new(), d2: Vec::new() }
+    }
+}
+
+impl Candidates {
+    /// A key no grid cell has.
+    const NONE: usize = usize::MAX;
+
+    fn start(&mut self, key: usize, ascending: bool) {
+        self.key = key;
+        self.ascending = ascending;
+        self.slots.clear();
+        self.xs.clear();
+        self.ys.clear();
+    }
+
+    /// Appends the consecutive slots `from..to`.
+    fn push_run(&mut self, positions: &[[f64; 2]], from: u32, to: u32) {
+        let run = &positions[from as usize..to as usize];
+        self.slots.extend(from..to);
+        self.xs.extend(run.iter().map(|p| p[0]));
+        self.ys.extend(run.iter().map(|p| p[1]));
+    }
+
+    /// Appends the slots of `list` that are alive.
+    fn push_list(&mut self, positions: &[[f64; 2]], list: &[u32], alive: &[bool]) {
+        for &j in list.iter().filter(|&&j| alive[j as usize]) {
+            self.slots.push(j);
+            self.xs.push(positions[j as usize][0]);
+            self.ys.push(positions[j as usize][1]);
+        }
+    }
+}
+
 impl Inputs<'_> {
-    /// Robot `i`'s candidates `js` (at most `count`) tested against `below` (exactly
-    /// `sqrt(d^2) < R` for the range `R` it was found for): those inside written to
-    /// `out` from `*len` on (advancing it; `out` grows as needed, and is longer than
-    /// `*len`). With `pairs`, the neighbour pairs `i < j` are folded into it.
-    #[inline]
-    #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
+    /// Robot `i`'s candidates `c` tested against `below` (exactly `sqrt(d^2) < R` for
+    /// the range `R` they were gathered for): those inside appended to `out[..*len]`
+    /// (advancing `*len`; `out` grows as needed, and is longer than `*len`). With
+    /// `pairs`, the neighbour pairs `i < j` are folded into it.
     fn scan(
         &self,
         i: usize,
-        js: impl Iterator<Item = u32>,
-        count: usize,
+        c: &mut Candidates,
         below: f64,
         out: &mut Vec<u32>,
         len: &mut usize,
         pairs: Option<&mut PairScan>,
     ) {
-        let pi = self.positions[i];
-        // Every candidate is written and the length advanced only for those in range:
-        // no branch on the (unpredictable) range test. The buffer is kept long enough
-        // rather than resized per robot (which would clear it each time).
-        let need = *len + count;
+        let count = c.slots.len();
+        // Room for the list and, past it, the close pairs' note. The buffer is kept long enough rather than resized per robot (which would
+        // clear it each time); it grows by an eighth, not doubled: the lists are most
+        // of a large swarm's memory, and their total changes little from step to step.
+        let need = *len + 2 * count;
         if out.len() < need {
-            // Grown by an eighth, not doubled: the lists are most of a large swarm's
-            // memory, and their total changes little from step to step.
             if out.capacity() < need {
                 out.reserve_exact(need + need / 8 - out.len());
             }
             out.resize(need, 0);
         }
-        let mut at = *len;
-        let Some(scan) = pairs else {
-            for j in js {
-                let inside = squared(self.space.offset(pi, self.positions[j as usize])) < below;
-                out[at] = j;
-                at += usize::from(inside & (j as usize != i) & self.alive[j as usize]);
+        // First every squared distance (a loop over contiguous columns that
+        // vectorises), then the list, written without a branch on the range test. Every
+        // candidate is alive (the buffers hold no other).
+        let pi = self.positions[i];
+        c.d2.resize(count, 0.0);
+        let (xs, ys, d2) = (&c.xs[..count], &c.ys[..count], &mut c.d2[..count]);
+        match self.space {
+            Space::Plane => {
+                for k in 0..count {
+                    let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
+                    d2[k] = dx * dx + dy * dy;
+                }
             }
-            *len = at;
-            return;
-        };
-        let mut least_d2 = scan.least_d2;
-        let close_below = self.limits.close_below;
-        for j in js {
-            let d2 = squared(self.space.offset(pi, self.positions[j as usize]));
-            let inside = (d2 < below) & self.alive[j as usize];
-            out[at] = j;
-            at += usize::from(inside & (j as usize != i));
-            // Each pair once, from its lower slot: `NaN` for any other candidate, which
-            // no comparison below lets through (bit arithmetic, not a branch: the range
-            // test is unpredictable).
-            let upper = u64::from(inside & (j as usize > i)).wrapping_neg();
-            let d2 = f64::from_bits(d2.to_bits() | (!upper & f64::NAN.to_bits()));
-            if d2 < least_d2 {
-                least_d2 = d2;
+            space => {
+                for k in 0..count {
+                    d2[k] = squared(space.offset(pi, [xs[k], ys[k]]));
+                }
             }
-            if d2 < close_below {
+        }
+        let at = *len;
+        let out = &mut out[at..at + 2 * count];
+        let (slots, me) = (&c.slots[..count], i as u32);
+        let close_below = self.limits.close_below.min(below);
+        let mut n = 0;
+        let mut close_at = count;
+        let mut least = pairs.as_ref().map_or(f64::INFINITY, |p| p.least_d2);
+        if c.ascending {
+            // Slots ascending: the robot itself sits at `own`, the pairs `i < j` after it.
+            let own = slots.partition_point(|&j| j < me);
+            let after = own + usize::from(slots.get(own) == Some(&me));
+            for (&j, &d) in slots[..own].iter().zip(&d2[..own]).chain(slots[after..].iter().zip(&d2[after..])) {
+                out[n] = j;
+                n += usize::from(d < below);
+            }
+            if pairs.is_some() {
+                // The least over candidate pairs is the least over neighbour pairs
+                // whenever there is one (the closest pair of all is then within R_s).
+                for (&j, &d) in slots[after..].iter().zip(&d2[after..]) {
+                    least = if d < least { d } else { least };
+                    out[close_at] = j;
+                    close_at += usize::from(d < close_below);
+                }
+            }
+        } else {
+            for (&j, &d) in slots.iter().zip(d2.iter()) {
+                out[n] = j;
+                n += usize::from((d < below) & (j != me));
+            }
+            if pairs.is_some() {
+                // Bit arithmetic, not a branch: a candidate that is not a pair `i < j`
+                // becomes `NaN`, which no comparison lets through.
+                for (&j, &d) in slots.iter().zip(d2.iter()) {
+                    let upper = u64::from(j > me).wrapping_neg();
+                    let d = f64::from_bits(d.to_bits() | (!upper & f64::NAN.to_bits()));
+                    least = if d < least { d } else { least };
+                    out[close_at] = j;
+                    close_at += usize::from(d < close_below);
+                }
+            }
+        }
+        *len = at + n;
+        if let Some(scan) = pairs {
+            scan.least_d2 = least;
+            // The close pairs (a few), noted past the list, are contacts; new ones count.
+            for &j in &out[count..close_at] {
                 scan.onsets += u64::from(!self.was_close(i, j as usize));
             }
         }
-        *len = at;
-        scan.least_d2 = least_d2;
     }
 
     /// Whether slots `i` and `j` were close at the previous sample.
@@ -414,7 +500,8 @@ impl Searcher {
                 candidates = Neighbors::new(positions.len());
             }
             let build = |chunk: &mut NeighborChunk| {
-                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, None));
+                let mut c = Candidates::default();
+                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, &mut c, None));
             };
             if parallel {
                 candidates.chunks.par_iter_mut().for_each(build);
@@ -428,15 +515,22 @@ impl Searcher {
         let below = inputs.limits.in_range_below;
         let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
             *scan = PairScan::default();
+            let mut c = Candidates::default();
+            if !grid {
+                // All pairs: every robot alive is every robot's candidate.
+                let all: Vec<u32> = (0..positions.len() as u32).collect();
+                c.start(0, true);
+                c.push_list(positions, &all, alive);
+            }
             fill_chunk(chunk, &inputs, |i, out, len| {
                 if !grid {
-                    let all = (0..positions.len() as u32).filter(|&j| alive[j as usize]);
-                    inputs.scan(i, all, positions.len(), below, out, len, Some(scan));
+                    inputs.scan(i, &mut c, below, out, len, Some(scan));
                 } else if this.skin_m > 0.0 {
-                    let c = this.candidates.of(i);
-                    inputs.scan(i, c.iter().copied(), c.len(), below, out, len, Some(scan));
+                    c.start(Candidates::NONE, !inputs.space.is_torus());
+                    c.push_list(positions, this.candidates.of(i), alive);
+                    inputs.scan(i, &mut c, below, out, len, Some(scan));
                 } else {
-                    this.grid_scan(i, &inputs, below, out, len, Some(scan));
+                    this.grid_scan(i, &inputs, below, out, len, &mut c, Some(scan));
                 }
             });
         };
@@ -449,12 +543,28 @@ impl Searcher {
         // `sqrt` and the coincident robots' floor are monotone: the least distance is
         // the least squared distance's.
         let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
-        pairs.least_m = (least_d2 < f64::INFINITY).then(|| least_d2.sqrt().max(self.limits.coincident));
+        let any = neighbors.chunks.iter().any(|c| !c.items.is_empty());
+        pairs.least_m = any.then(|| least_d2.sqrt().max(self.limits.coincident));
         pairs.onsets = pairs.chunks.iter().map(|c| c.onsets).sum();
+        if std::env::var("SANS_DEBUG").is_ok() {
+            let n = positions.len() as f64;
+            eprintln!(
+                "nbrs {:.1} cand {:.1} skin {} reach {} cells {}x{} per {:.2}",
+                neighbors.total() as f64 / n,
+                self.candidates.total() as f64 / n,
+                self.skin_m,
+                self.grid.reach,
+                self.grid.nx,
+                self.grid.ny,
+                n / (self.grid.nx * self.grid.ny) as f64
+            );
+        }
     }
 
-    /// Robot `i`'s candidates from the cells around its own: each row of cells is one
-    /// or (wrapping around a torus) two runs of consecutive slots.
+    /// Robot `i`'s candidates from the cells around its own (each row of cells is one
+    /// or, wrapping around a torus, two runs of consecutive slots), gathered once for
+    /// all the robots of a cell.
+    #[allow(clippy::too_many_arguments, reason = "the scan's state, passed through")]
     fn grid_scan(
         &self,
         i: usize,
@@ -462,17 +572,22 @@ impl Searcher {
         below: f64,
         out: &mut Vec<u32>,
         len: &mut usize,
-        mut pairs: Option<&mut PairScan>,
+        c: &mut Candidates,
+        pairs: Option<&mut PairScan>,
     ) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
-        for row in g.rows(cy) {
-            for (x0, x1) in g.columns(cx) {
-                let from = self.cell_start[row * g.nx + x0];
-                let to = self.cell_start[row * g.nx + x1 + 1];
-                inputs.scan(i, from..to, (to - from) as usize, below, out, len, pairs.as_deref_mut());
+        let cell = cy * g.nx + cx;
+        if c.key != cell {
+            c.start(cell, !g.wrap);
+            for row in g.rows(cy) {
+                for (x0, x1) in g.columns(cx) {
+                    let (from, to) = (self.cell_start[row * g.nx + x0], self.cell_start[row * g.nx + x1 + 1]);
+                    c.push_run(inputs.positions, from, to);
+                }
             }
         }
+        inputs.scan(i, c, below, out, len, pairs);
     }
 }
 

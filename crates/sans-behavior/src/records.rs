@@ -1,0 +1,252 @@
+//! The neighbour records of a block of robots, laid out for four-wide arithmetic.
+//!
+//! The engine decides a block of consecutive slots at a time. Their records (each
+//! neighbour's slot, offset, distance, `1 / d` and unit vector) are computed together,
+//! column by column, in one loop over contiguous memory, and stored *interleaved in
+//! groups of [`LANES`] robots*: row `r` of a group holds the `r`-th neighbour of each
+//! of its four robots side by side. A behaviour then sums one row at a time with one
+//! four-wide addition ([`block_sums`]): each lane adds its own robot's terms in its
+//! list's order, so every sum has the bits of a plain loop over that robot's list, and
+//! the four chains of additions run side by side instead of one after the other.
+//!
+//! `wide`'s `f64x4` is four lanes on every target (two SSE2 halves, or one AVX
+//! register when compiled for it); its additions, products, quotients and square
+//! roots are correctly rounded in each lane, so the lane count changes no bit.
+
+use std::ops::Range;
+
+use wide::f64x4;
+
+use crate::behavior::{Neighbor, SwarmView, Weighting, coincident_unit};
+
+/// Robots per group: the lanes of the four-wide arithmetic.
+pub const LANES: usize = 4;
+
+/// Offsets in padding rows: far enough that the distance is never coincident, finite
+/// so that every padded term stays finite (and is masked out).
+const PAD: f64 = 1e150;
+
+/// The neighbour records of a block of consecutive slots (see the module's text): each
+/// column is a list of rows, a row the four lanes of a group. Record `m` (as
+/// [`Records::of`] gives it) is lane `m % 4` of row `m / 4` ([`Records::at`]).
+#[derive(Debug, Clone, Default)]
+pub struct Records {
+    start: usize,
+    /// Records per robot of the block.
+    counts: Vec<u32>,
+    /// First row of each group, one more entry than groups.
+    rows: Vec<u32>,
+    /// `j`'s slot (in padding: the robot's own slot).
+    pub index: Vec<[u32; LANES]>,
+    /// `p_j - p_i` (the minimum image on a torus), metres.
+    pub dx: Vec<f64x4>,
+    /// See `dx`.
+    pub dy: Vec<f64x4>,
+    /// `d_ij`, metres (never below `1e-9 * R_a`).
+    pub distance: Vec<f64x4>,
+    /// `1 / d_ij`.
+    pub inverse: Vec<f64x4>,
+    /// `u_ij`, x component.
+    pub ux: Vec<f64x4>,
+    /// `u_ij`, y component.
+    pub uy: Vec<f64x4>,
+}
+
+impl Records {
+    /// The slots the records are of.
+    #[must_use]
+    pub fn robots(&self) -> Range<usize> {
+        self.start..self.start + self.counts.len()
+    }
+
+    /// How many records the block's `k`-th robot (slot `start + k`) has.
+    #[inline]
+    #[must_use]
+    pub fn count(&self, k: usize) -> usize {
+        self.counts[k] as usize
+    }
+
+    /// Where the block's `k`-th robot's records are in the columns, in its list's order.
+    #[inline]
+    pub fn of(&self, k: usize) -> impl ExactSizeIterator<Item = usize> + Clone + use<> {
+        let first = self.rows[k / LANES] as usize * LANES + k % LANES;
+        (0..self.count(k)).map(move |r| first + r * LANES)
+    }
+
+    /// Record `m` of `column`.
+    #[inline]
+    #[must_use]
+    pub fn at(column: &[f64x4], m: usize) -> f64 {
+        column[m / LANES].as_array()[m % LANES]
+    }
+
+    /// Record `m`'s neighbour slot.
+    #[inline]
+    #[must_use]
+    pub fn slot(&self, m: usize) -> u32 {
+        self.index[m / LANES][m % LANES]
+    }
+
+    fn set(column: &mut [f64x4], m: usize, x: f64) {
+        column[m / LANES].as_mut_array()[m % LANES] = x;
+    }
+
+    /// Computes the records of slots `robots` from the view's positions and lists.
+    pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>) {
+        self.start = robots.start;
+        self.counts.clear();
+        self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32));
+        self.rows.clear();
+        self.rows.push(0);
+        for group in self.counts.chunks(LANES) {
+            let last = self.rows[self.rows.len() - 1];
+            self.rows.push(last + group.iter().copied().max().unwrap_or(0));
+        }
+        let total = self.rows[self.rows.len() - 1] as usize;
+        for column in [&mut self.dx, &mut self.dy] {
+            column.clear();
+            column.resize(total, f64x4::splat(PAD));
+        }
+        self.index.clear();
+        self.index.resize(total, [0; LANES]);
+        let positions = view.positions;
+        for (k, i) in robots.enumerate() {
+            let (pi, lane) = (positions[i], k % LANES);
+            let (first, end) = (self.rows[k / LANES] as usize, self.rows[k / LANES + 1] as usize);
+            let list = view.neighbors.of(i);
+            for row in &mut self.index[first + list.len()..end] {
+                row[lane] = i as u32;
+            }
+            for (r, &j) in list.iter().enumerate() {
+                let o = view.space.offset(pi, positions[j as usize]);
+                self.index[first + r][lane] = j;
+                self.dx[first + r].as_mut_array()[lane] = o[0];
+                self.dy[first + r].as_mut_array()[lane] = o[1];
+            }
+        }
+        for column in [&mut self.distance, &mut self.inverse, &mut self.ux, &mut self.uy] {
+            column.resize(total, f64x4::ZERO);
+        }
+        for row in 0..total {
+            let (x, y) = (self.dx[row], self.dy[row]);
+            let d = (x * x + y * y).sqrt();
+            let inv = f64x4::ONE / d;
+            (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) = (d, inv, x * inv, y * inv);
+        }
+        // Coincident robots (rare): the floor distance and the direction by robot number.
+        let min_d = view.min_distance_m();
+        let below = self.distance.iter().fold(f64x4::ZERO, |any, d| any | d.simd_lt(f64x4::splat(min_d)));
+        if below.any() {
+            for k in 0..self.counts.len() {
+                let ri = view.robot(self.start + k);
+                for m in self.of(k) {
+                    if Self::at(&self.distance, m) < min_d {
+                        let u = coincident_unit(ri, view.robot(self.slot(m) as usize));
+                        Self::set(&mut self.distance, m, min_d);
+                        Self::set(&mut self.inverse, m, 1.0 / min_d);
+                        Self::set(&mut self.ux, m, u[0]);
+                        Self::set(&mut self.uy, m, u[1]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The block's `k`-th robot's records as [`Neighbor`]s.
+    pub(crate) fn neighbors(&self, k: usize) -> impl ExactSizeIterator<Item = Neighbor> + Clone + '_ {
+        self.of(k).map(|m| Neighbor {
+            index: self.slot(m),
+            distance_m: Self::at(&self.distance, m),
+            unit: [Self::at(&self.ux, m), Self::at(&self.uy, m)],
+        })
+    }
+
+    /// Four lanes of `data` at row `row`'s neighbours (`data[index[row][l]]`).
+    #[inline]
+    #[must_use]
+    pub fn gather(&self, data: &[f64], row: usize) -> f64x4 {
+        let j = self.index[row];
+        f64x4::new([data[j[0] as usize], data[j[1] as usize], data[j[2] as usize], data[j[3] as usize]])
+    }
+
+    /// Four lanes of `data` at the group's own robots (`data[start + 4 g + l]`; lanes
+    /// past the block's end read its last robot's).
+    #[inline]
+    #[must_use]
+    pub fn own(&self, data: &[f64], group: usize) -> f64x4 {
+        let last = self.start + self.counts.len() - 1;
+        let at = |l: usize| data[(self.start + group * LANES + l).min(last)];
+        f64x4::new([at(0), at(1), at(2), at(3)])
+    }
+}
+
+/// For each robot `k` of the block, the sum over its records of `term`, in its list's
+/// order, handed to `each(k, sum)`. `term(group, row)` gives the x and y parts of the
+/// four lanes of row `row`; lanes past their robot's last
+/// record add `+0` in its place, which leaves a sum as it is (a sum that starts at `+0`
+/// is never `-0`), so each lane's sum is bit for bit a plain loop's.
+#[inline]
+pub(crate) fn block_sums(
+    r: &Records,
+    term: impl Fn(usize, usize) -> (f64x4, f64x4),
+    mut each: impl FnMut(usize, [f64; 2]),
+) {
+    for (group, counts) in r.counts.chunks(LANES).enumerate() {
+        let mut c = [0.0; LANES];
+        for (c, &n) in c.iter_mut().zip(counts) {
+            *c = f64::from(n);
+        }
+        let counts4 = f64x4::new(c);
+        let (mut x, mut y) = (f64x4::ZERO, f64x4::ZERO);
+        let first = r.rows[group] as usize;
+        for row in first..r.rows[group + 1] as usize {
+            let (tx, ty) = term(group, row);
+            let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
+            x += live.select(tx, f64x4::ZERO);
+            y += live.select(ty, f64x4::ZERO);
+        }
+        let (x, y) = (x.to_array(), y.to_array());
+        for l in 0..counts.len() {
+            each(group * LANES + l, [x[l], y[l]]);
+        }
+    }
+}
+
+/// Adds `weighting` of each block robot's [`block_sums`] of `term` to `sums`.
+#[inline]
+pub(crate) fn add_block_sums(
+    r: &Records,
+    sums: &mut [[f64; 2]],
+    weighting: Weighting,
+    term: impl Fn(usize, usize) -> (f64x4, f64x4),
+) {
+    block_sums(r, term, |k, v| weighting.add_to(&mut sums[k], v));
+}
+
+/// Adds `weighting` of each block robot's mean of `term` over its records to `sums`:
+/// the sum in list order ([`block_sums`]), then divided by the count (zero for none).
+pub(crate) fn add_block_means(
+    r: &Records,
+    sums: &mut [[f64; 2]],
+    weighting: Weighting,
+    term: impl Fn(usize, usize) -> (f64x4, f64x4),
+) {
+    block_sums(r, term, |k, v| {
+        let n = r.count(k);
+        let mean = if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] };
+        weighting.add_to(&mut sums[k], mean);
+    });
+}
+
+/// The `u_ij` of a row.
+#[inline]
+pub(crate) fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
+    (r.ux[row], r.uy[row])
+}
+
+/// The `(s_j - s_i) u_ij` of a row of group `group`.
+#[inline]
+pub(crate) fn gradient_term(r: &Records, readings: &[f64], group: usize, row: usize) -> (f64x4, f64x4) {
+    let ds = r.gather(readings, row) - r.own(readings, group);
+    (ds * r.ux[row], ds * r.uy[row])
+}
