@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum};
-use crate::records::{block_sums, gradient_term};
+use crate::records::gradient_sums;
 
 /// Which way a robot on the contour turns from the estimated gradient.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,14 +62,10 @@ impl Behavior for Contour {
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
         let start = view.block().start;
-        block_sums(
-            r,
-            |k, m| gradient_term(r, view.readings, k, m),
-            |k, g| {
-                let e = view.readings[start + k] - self.value;
-                self.weighting(e, weighting).add_to(&mut sums[k], self.branch(e, g));
-            },
-        );
+        gradient_sums(r, view.readings, |k, g| {
+            let e = view.readings[start + k] - self.value;
+            self.weighting(e, weighting).add_to(&mut sums[k], self.branch(e, g));
+        });
     }
 
     fn goal(&self) -> Goal {

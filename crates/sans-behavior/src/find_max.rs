@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum};
-use crate::records::{add_block_sums, gradient_term};
+use crate::records::gradient_sums;
 
 /// Find max, thesis Eq. 10: `sum over j in N_i of (s_j - s_i) * u_ij`, which points
 /// up the swarm's estimate of the gradient.
@@ -15,7 +15,7 @@ impl Behavior for FindMax {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_block_sums(r, sums, weighting, |k, m| gradient_term(r, view.readings, k, m));
+        gradient_sums(r, view.readings, |k, v| weighting.add_to(&mut sums[k], v));
     }
 
     fn goal(&self) -> Goal {

@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum, negated};
-use crate::records::{block_sums, gradient_term};
+use crate::records::gradient_sums;
 
 /// Find min (thesis 3.3.2): `-find_max`, down the estimated gradient.
 #[derive(Debug, Clone, Copy, Default)]
@@ -14,8 +14,7 @@ impl Behavior for FindMin {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        let term = |k, m| gradient_term(r, view.readings, k, m);
-        block_sums(r, term, |k, v| weighting.add_to(&mut sums[k], negated(v)));
+        gradient_sums(r, view.readings, |k, v| weighting.add_to(&mut sums[k], negated(v)));
     }
 
     fn goal(&self) -> Goal {

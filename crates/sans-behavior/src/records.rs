@@ -17,7 +17,7 @@ use std::ops::Range;
 
 use wide::f64x4;
 
-use crate::behavior::{Neighbor, SwarmView, Weighting, coincident_unit};
+use crate::behavior::{Neighbor, Space, SwarmView, Weighting, coincident_unit};
 
 /// Robots per group: the lanes of the four-wide arithmetic.
 pub const LANES: usize = 4;
@@ -109,19 +109,30 @@ impl Records {
         }
         self.index.clear();
         self.index.resize(total, [0; LANES]);
-        let positions = view.positions;
+        let (positions, space) = (view.positions, view.space);
         for (k, i) in robots.enumerate() {
             let (pi, lane) = (positions[i], k % LANES);
             let (first, end) = (self.rows[k / LANES] as usize, self.rows[k / LANES + 1] as usize);
             let list = view.neighbors.of(i);
-            for row in &mut self.index[first + list.len()..end] {
+            let (index, dx, dy) = (&mut self.index[first..end], &mut self.dx[first..end], &mut self.dy[first..end]);
+            for row in &mut index[list.len()..] {
                 row[lane] = i as u32;
             }
-            for (r, &j) in list.iter().enumerate() {
-                let o = view.space.offset(pi, positions[j as usize]);
-                self.index[first + r][lane] = j;
-                self.dx[first + r].as_mut_array()[lane] = o[0];
-                self.dy[first + r].as_mut_array()[lane] = o[1];
+            let rows = index.iter_mut().zip(dx.iter_mut()).zip(dy.iter_mut()).zip(list);
+            if let Space::Plane = space {
+                for (((index, dx), dy), &j) in rows {
+                    let pj = positions[j as usize];
+                    index[lane] = j;
+                    dx.as_mut_array()[lane] = pj[0] - pi[0];
+                    dy.as_mut_array()[lane] = pj[1] - pi[1];
+                }
+            } else {
+                for (((index, dx), dy), &j) in rows {
+                    let o = space.offset(pi, positions[j as usize]);
+                    index[lane] = j;
+                    dx.as_mut_array()[lane] = o[0];
+                    dy.as_mut_array()[lane] = o[1];
+                }
             }
         }
         for column in [&mut self.distance, &mut self.inverse, &mut self.ux, &mut self.uy] {
@@ -189,25 +200,38 @@ impl Records {
 pub(crate) fn block_sums(
     r: &Records,
     term: impl Fn(usize, usize) -> (f64x4, f64x4),
+    each: impl FnMut(usize, [f64; 2]),
+) {
+    block_sums_with(r, |g| g, |&g, row| term(g, row), each);
+}
+
+/// [`block_sums`] with a value `group(g)` computed once per group and handed to
+/// `term(&value, row)`.
+#[inline]
+pub(crate) fn block_sums_with<G>(
+    r: &Records,
+    group: impl Fn(usize) -> G,
+    term: impl Fn(&G, usize) -> (f64x4, f64x4),
     mut each: impl FnMut(usize, [f64; 2]),
 ) {
-    for (group, counts) in r.counts.chunks(LANES).enumerate() {
+    for (g, counts) in r.counts.chunks(LANES).enumerate() {
+        let value = group(g);
         let mut c = [0.0; LANES];
         for (c, &n) in c.iter_mut().zip(counts) {
             *c = f64::from(n);
         }
         let counts4 = f64x4::new(c);
         let (mut x, mut y) = (f64x4::ZERO, f64x4::ZERO);
-        let first = r.rows[group] as usize;
-        for row in first..r.rows[group + 1] as usize {
-            let (tx, ty) = term(group, row);
+        let first = r.rows[g] as usize;
+        for row in first..r.rows[g + 1] as usize {
+            let (tx, ty) = term(&value, row);
             let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
             x += live.select(tx, f64x4::ZERO);
             y += live.select(ty, f64x4::ZERO);
         }
         let (x, y) = (x.to_array(), y.to_array());
         for l in 0..counts.len() {
-            each(group * LANES + l, [x[l], y[l]]);
+            each(g * LANES + l, [x[l], y[l]]);
         }
     }
 }
@@ -244,9 +268,17 @@ pub(crate) fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
     (r.ux[row], r.uy[row])
 }
 
-/// The `(s_j - s_i) u_ij` of a row of group `group`.
+/// For each robot of the block, `sum over j of (s_j - s_i) u_ij` ([`block_sums`]),
+/// handed to `each(k, sum)`.
 #[inline]
-pub(crate) fn gradient_term(r: &Records, readings: &[f64], group: usize, row: usize) -> (f64x4, f64x4) {
-    let ds = r.gather(readings, row) - r.own(readings, group);
-    (ds * r.ux[row], ds * r.uy[row])
+pub(crate) fn gradient_sums(r: &Records, readings: &[f64], each: impl FnMut(usize, [f64; 2])) {
+    block_sums_with(
+        r,
+        |g| r.own(readings, g),
+        |si, row| {
+            let ds = r.gather(readings, row) - *si;
+            (ds * r.ux[row], ds * r.uy[row])
+        },
+        each,
+    );
 }

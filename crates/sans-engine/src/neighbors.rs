@@ -196,20 +196,15 @@ struct Inputs<'a> {
 struct Candidates {
     /// What the buffer holds: a grid cell, or [`Candidates::NONE`].
     key: usize,
-    /// Whether the slots are ascending (they are but on a torus, whose rows and
-    /// columns wrap around).
-    ascending: bool,
     slots: Vec<u32>,
     xs: Vec<f64>,
     ys: Vec<f64>,
-    /// Squared distances to the robot being scanned.
-    d2: Vec<f64>,
 }
 
 impl Default for Candidates {
     /// An empty buffer that holds no cell.
     fn default() -> Self {
-        Self { key: Self::NONE, ascending: true, slots: Vec::new(), xs: Vec::new(), ys: Vec::new(), d2: Vec::new() }
+        Self { key: Self::NONE, slots: Vec::new(), xs: Vec::new(), ys: Vec::new() }
     }
 }
 
@@ -217,9 +212,8 @@ impl Candidates {
     /// A key no grid cell has.
     const NONE: usize = usize::MAX;
 
-    fn start(&mut self, key: usize, ascending: bool) {
+    fn start(&mut self, key: usize) {
         self.key = key;
-        self.ascending = ascending;
         self.slots.clear();
         self.xs.clear();
         self.ys.clear();
@@ -268,66 +262,29 @@ impl Inputs<'_> {
             }
             out.resize(need, 0);
         }
-        // First every squared distance (a loop over contiguous columns that
-        // vectorises), then the list, written without a branch on the range test. Every
-        // candidate is alive (the buffers hold no other).
+        // One loop of a fixed length for all the robots of a cell (so its end is
+        // predicted), with no branch on the unpredictable range test: every candidate
+        // is written and the length advanced by the test. Every candidate is alive
+        // (the buffers hold no other).
         let pi = self.positions[i];
-        c.d2.resize(count, 0.0);
-        let (xs, ys, d2) = (&c.xs[..count], &c.ys[..count], &mut c.d2[..count]);
-        match self.space {
-            Space::Plane => {
-                for k in 0..count {
-                    let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
-                    d2[k] = dx * dx + dy * dy;
-                }
-            }
-            space => {
-                for k in 0..count {
-                    d2[k] = squared(space.offset(pi, [xs[k], ys[k]]));
-                }
-            }
-        }
         let at = *len;
         let out = &mut out[at..at + 2 * count];
-        let (slots, me) = (&c.slots[..count], i as u32);
+        let (slots, xs, ys, me) = (&c.slots[..count], &c.xs[..count], &c.ys[..count], i as u32);
         let close_below = self.limits.close_below.min(below);
-        let mut n = 0;
-        let mut close_at = count;
         let mut least = pairs.as_ref().map_or(f64::INFINITY, |p| p.least_d2);
-        if c.ascending {
-            // Slots ascending: the robot itself sits at `own`, the pairs `i < j` after it.
-            let own = slots.partition_point(|&j| j < me);
-            let after = own + usize::from(slots.get(own) == Some(&me));
-            for (&j, &d) in slots[..own].iter().zip(&d2[..own]).chain(slots[after..].iter().zip(&d2[after..])) {
-                out[n] = j;
-                n += usize::from(d < below);
+        let (n, close_at) = match self.space {
+            Space::Plane => {
+                let d2 = |k: usize| {
+                    let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
+                    dx * dx + dy * dy
+                };
+                compact(slots, me, d2, below, close_below, pairs.is_some(), &mut least, out)
             }
-            if pairs.is_some() {
-                // The least over candidate pairs is the least over neighbour pairs
-                // whenever there is one (the closest pair of all is then within R_s).
-                for (&j, &d) in slots[after..].iter().zip(&d2[after..]) {
-                    least = if d < least { d } else { least };
-                    out[close_at] = j;
-                    close_at += usize::from(d < close_below);
-                }
+            space => {
+                let d2 = |k: usize| squared(space.offset(pi, [xs[k], ys[k]]));
+                compact(slots, me, d2, below, close_below, pairs.is_some(), &mut least, out)
             }
-        } else {
-            for (&j, &d) in slots.iter().zip(d2.iter()) {
-                out[n] = j;
-                n += usize::from((d < below) & (j != me));
-            }
-            if pairs.is_some() {
-                // Bit arithmetic, not a branch: a candidate that is not a pair `i < j`
-                // becomes `NaN`, which no comparison lets through.
-                for (&j, &d) in slots.iter().zip(d2.iter()) {
-                    let upper = u64::from(j > me).wrapping_neg();
-                    let d = f64::from_bits(d.to_bits() | (!upper & f64::NAN.to_bits()));
-                    least = if d < least { d } else { least };
-                    out[close_at] = j;
-                    close_at += usize::from(d < close_below);
-                }
-            }
-        }
+        };
         *len = at + n;
         if let Some(scan) = pairs {
             scan.least_d2 = least;
@@ -342,6 +299,50 @@ impl Inputs<'_> {
     fn was_close(&self, i: usize, j: usize) -> bool {
         self.previous.is_some_and(|p| squared(self.space.offset(p[i], p[j])) < self.limits.close_below)
     }
+}
+
+/// The loop of [`Inputs::scan`]: candidate `k` is slot `slots[k]` at squared distance
+/// `d2(k)`; those within `below` (but `me`) are written to `out` from 0, and with
+/// `with_pairs` the pairs `me < j` are folded into `least` and the close ones noted in
+/// `out` from `slots.len()` on. Returns the list's length and the notes' end.
+#[inline]
+#[allow(clippy::too_many_arguments, reason = "the scan's state, passed through")]
+#[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
+fn compact(
+    slots: &[u32],
+    me: u32,
+    d2: impl Fn(usize) -> f64,
+    below: f64,
+    close_below: f64,
+    with_pairs: bool,
+    least: &mut f64,
+    out: &mut [u32],
+) -> (usize, usize) {
+    let count = slots.len();
+    let (mut n, mut close_at) = (0, count);
+    if !with_pairs {
+        for (k, &j) in slots.iter().enumerate() {
+            out[n] = j;
+            n += usize::from((d2(k) < below) & (j != me));
+        }
+        return (n, close_at);
+    }
+    let mut low = *least;
+    for (k, &j) in slots.iter().enumerate() {
+        let d = d2(k);
+        out[n] = j;
+        n += usize::from((d < below) & (j != me));
+        // A candidate that is not a pair `me < j` becomes `NaN`, which no comparison
+        // lets through. The least over candidate pairs is the least over neighbour
+        // pairs whenever there is one (the closest pair of all is then within `R_s`).
+        let upper = u64::from(j > me).wrapping_neg();
+        let d = f64::from_bits(d.to_bits() | (!upper & f64::NAN.to_bits()));
+        low = if d < low { d } else { low };
+        out[close_at] = j;
+        close_at += usize::from(d < close_below);
+    }
+    *least = low;
+    (n, close_at)
 }
 
 impl Searcher {
@@ -519,14 +520,14 @@ impl Searcher {
             if !grid {
                 // All pairs: every robot alive is every robot's candidate.
                 let all: Vec<u32> = (0..positions.len() as u32).collect();
-                c.start(0, true);
+                c.start(0);
                 c.push_list(positions, &all, alive);
             }
             fill_chunk(chunk, &inputs, |i, out, len| {
                 if !grid {
                     inputs.scan(i, &mut c, below, out, len, Some(scan));
                 } else if this.skin_m > 0.0 {
-                    c.start(Candidates::NONE, !inputs.space.is_torus());
+                    c.start(Candidates::NONE);
                     c.push_list(positions, this.candidates.of(i), alive);
                     inputs.scan(i, &mut c, below, out, len, Some(scan));
                 } else {
@@ -546,19 +547,6 @@ impl Searcher {
         let any = neighbors.chunks.iter().any(|c| !c.items.is_empty());
         pairs.least_m = any.then(|| least_d2.sqrt().max(self.limits.coincident));
         pairs.onsets = pairs.chunks.iter().map(|c| c.onsets).sum();
-        if std::env::var("SANS_DEBUG").is_ok() {
-            let n = positions.len() as f64;
-            eprintln!(
-                "nbrs {:.1} cand {:.1} skin {} reach {} cells {}x{} per {:.2}",
-                neighbors.total() as f64 / n,
-                self.candidates.total() as f64 / n,
-                self.skin_m,
-                self.grid.reach,
-                self.grid.nx,
-                self.grid.ny,
-                n / (self.grid.nx * self.grid.ny) as f64
-            );
-        }
     }
 
     /// Robot `i`'s candidates from the cells around its own (each row of cells is one
@@ -579,7 +567,7 @@ impl Searcher {
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
         let cell = cy * g.nx + cx;
         if c.key != cell {
-            c.start(cell, !g.wrap);
+            c.start(cell);
             for row in g.rows(cy) {
                 for (x0, x1) in g.columns(cx) {
                     let (from, to) = (self.cell_start[row * g.nx + x0], self.cell_start[row * g.nx + x1 + 1]);

@@ -242,33 +242,13 @@ impl<'s> Simulation<'s> {
                 self.bearings.clone_from(&self.headings);
             }
         }
-        let t = std::time::Instant::now();
         self.reorder();
-        let t1 = t.elapsed().as_secs_f64();
         self.sense()?;
-        let t2 = t.elapsed().as_secs_f64();
         self.find_neighbors();
-        let t3 = t.elapsed().as_secs_f64();
         self.decide()?;
-        let t4 = t.elapsed().as_secs_f64();
         observer.observe(&self.sample());
-        let t5 = t.elapsed().as_secs_f64();
         if self.k < self.steps {
             self.actuate()?;
-        }
-        let t6 = t.elapsed().as_secs_f64();
-        if std::env::var("SANS_TIME").is_ok() {
-            let n = self.positions.len() as f64 * 1e-9;
-            eprintln!(
-                "ns/robot: reorder {:.0} sense {:.0} nbrs {:.0} decide {:.0} observe {:.0} move {:.0} total {:.0}",
-                t1 / n,
-                (t2 - t1) / n,
-                (t3 - t2) / n,
-                (t4 - t3) / n,
-                (t5 - t4) / n,
-                (t6 - t5) / n,
-                t6 / n
-            );
         }
         self.k += 1;
         Ok(())
