@@ -28,7 +28,9 @@ fn every_shipped_field_loads_and_has_extrema_inside_its_domain() {
         let field = Field::load(&f).unwrap_or_else(|e| panic!("{e}"));
         let (max, min) = (field.global_max(), field.global_min());
         assert!(field.domain().contains(max.at) && field.domain().contains(min.at), "{}", f.display());
-        assert!(max.value > min.value, "{}", f.display());
+        // Every shipped field but the flat one has something to find.
+        let flat = f.ends_with("flat.toml");
+        assert!(if flat { max.value == min.value } else { max.value > min.value }, "{}", f.display());
         let mid = [
             f64::midpoint(field.domain().xmin, field.domain().xmax),
             f64::midpoint(field.domain().ymin, field.domain().ymax),

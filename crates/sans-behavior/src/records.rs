@@ -163,6 +163,45 @@ impl Records {
         }
     }
 
+    /// The least `d_ij` over the block's records (infinite when there are none): with
+    /// every block's, the least distance between two neighbours.
+    #[must_use]
+    pub fn least_distance(&self) -> f64 {
+        let least = self.distance.iter().fold(f64x4::splat(f64::INFINITY), |m, d| m.fast_min(*d));
+        least.to_array().into_iter().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Counts the pairs `(i, j)` with `i < j` (slots) among the records with `d_ij <
+    /// below` for which `new(i, j)` holds (each pair once: from its lower slot), row by
+    /// row; `new` is also asked of other pairs in such rows (its answer is then unused).
+    pub fn count_pairs_closer_than(&self, below: f64, mut new: impl FnMut(usize, usize) -> bool) -> u64 {
+        let b = f64x4::splat(below);
+        let mut count = 0;
+        for (g, counts) in self.counts.chunks(LANES).enumerate() {
+            let mut c = [0.0; LANES];
+            let mut own = [0u32; LANES];
+            for (l, &n) in counts.iter().enumerate() {
+                c[l] = f64::from(n);
+                own[l] = (self.start + g * LANES + l) as u32;
+            }
+            let counts4 = f64x4::new(c);
+            let first = self.rows[g] as usize;
+            for row in first..self.rows[g + 1] as usize {
+                let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
+                let mask = (self.distance[row].simd_lt(b) & live).to_bitmask();
+                if mask != 0 {
+                    // Every lane asked, without a branch on the (unpredictable) tests.
+                    for lane in 0..LANES {
+                        let (i, j) = (own[lane], self.index[row][lane]);
+                        let pair = ((mask >> lane) & 1 == 1) & (j > i);
+                        count += u64::from(pair & new(i as usize, j as usize));
+                    }
+                }
+            }
+        }
+        count
+    }
+
     /// The block's `k`-th robot's records as [`Neighbor`]s.
     pub(crate) fn neighbors(&self, k: usize) -> impl ExactSizeIterator<Item = Neighbor> + Clone + '_ {
         self.of(k).map(|m| Neighbor {

@@ -15,10 +15,6 @@
 //! slot order within a cell), fixed by the positions alone, so neither search depends
 //! on the thread count, and sums over a grid list agree with the reference to rounding,
 //! as model.md allows. The exact test is the same everywhere, so the sets never change.
-//!
-//! While it tests distances the search also finds, for the metrics, the least distance
-//! between neighbours and the contact onsets: neighbour pairs closer than the robots'
-//! diameter that were not at the previous sample (model.md's collisions).
 
 use rayon::prelude::*;
 use sans_behavior::{NeighborChunk, Neighbors, Space};
@@ -98,29 +94,17 @@ struct GridShape {
     wrap: bool,
 }
 
-/// A search's squared-distance thresholds, from its [`Ranges`].
+/// A search's squared-distance threshold.
 #[derive(Debug, Default, Clone, Copy)]
 struct Limits {
     /// `d^2 < in_range_below` exactly when `sqrt(d^2) < R_s`.
     in_range_below: f64,
-    /// `d^2 < close_below` exactly when the pair is close (see [`Ranges`]).
-    close_below: f64,
-    /// `1e-9 * R_a`, the least distance a pair can have.
-    coincident: f64,
-}
-
-impl Limits {
-    fn new(ranges: Ranges) -> Self {
-        // A pair is close when `max(d, 1e-9 R_a) < 2 r` (`Neighbor::at`'s distance).
-        let close_below = if ranges.coincident < ranges.close { sqrt_below(ranges.close) } else { f64::NEG_INFINITY };
-        Limits { in_range_below: sqrt_below(ranges.comm), close_below, coincident: ranges.coincident }
-    }
 }
 
 /// The least `x` with `sqrt(x) >= r`: for every `x`, `sqrt(x) < r` exactly when
 /// `x < sqrt_below(r)` (the square root is correctly rounded, so monotone), which
 /// decides a range test on squared distances without a square root.
-fn sqrt_below(r: f64) -> f64 {
+pub(crate) fn sqrt_below(r: f64) -> f64 {
     let mut x = r * r;
     if x.sqrt() >= r {
         while x.next_down().sqrt() >= r {
@@ -139,54 +123,18 @@ fn squared(o: [f64; 2]) -> f64 {
     o[0] * o[0] + o[1] * o[1]
 }
 
-/// The distances a search needs: `R_s`, the distance under which a pair counts as
-/// close (`2 r`: the robots touch), and `1e-9 * R_a` (coincident robots count as this
-/// far apart, so a pair is close when `max(d, 1e-9 R_a) < 2 r`).
+/// The distance a search needs: `R_s`.
 #[derive(Debug, Default, Clone, Copy)]
 pub(crate) struct Ranges {
     /// `R_s`, metres.
     pub comm: f64,
-    /// `2 r`, metres.
-    pub close: f64,
-    /// `1e-9 * R_a`, metres.
-    pub coincident: f64,
-}
-
-/// One chunk's pairs `i < j` of neighbours: the least squared distance, and how many
-/// close pairs were not close at the previous sample.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct PairScan {
-    least_d2: f64,
-    onsets: u64,
-}
-
-impl Default for PairScan {
-    fn default() -> Self {
-        Self { least_d2: f64::INFINITY, onsets: 0 }
-    }
-}
-
-/// What the neighbour search found about pairs of neighbours, the whole swarm's: the
-/// metrics read it (least pairwise distance, collisions) without a second pass.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Pairs {
-    chunks: Vec<PairScan>,
-    /// The least `d_ij` over neighbour pairs (`Neighbor::at`'s distance), `None` when no
-    /// robot has a neighbour.
-    pub least_m: Option<f64>,
-    /// Neighbour pairs closer than the close distance that were not at the previous
-    /// sample (every close pair at sample 0).
-    pub onsets: u64,
 }
 
 /// Everything a chunk fill reads.
 struct Inputs<'a> {
     positions: &'a [[f64; 2]],
-    /// The positions at the previous sample, in the same slots (`None` at sample 0).
-    previous: Option<&'a [[f64; 2]]>,
     alive: &'a [bool],
     space: Space,
-    limits: Limits,
 }
 
 /// Candidates gathered into contiguous columns (their slots and coordinates), so the
@@ -240,22 +188,13 @@ impl Candidates {
 impl Inputs<'_> {
     /// Robot `i`'s candidates `c` tested against `below` (exactly `sqrt(d^2) < R` for
     /// the range `R` they were gathered for): those inside appended to `out[..*len]`
-    /// (advancing `*len`; `out` grows as needed, and is longer than `*len`). With
-    /// `pairs`, the neighbour pairs `i < j` are folded into it.
-    fn scan(
-        &self,
-        i: usize,
-        c: &mut Candidates,
-        below: f64,
-        out: &mut Vec<u32>,
-        len: &mut usize,
-        pairs: Option<&mut PairScan>,
-    ) {
+    /// (advancing `*len`; `out` grows as needed, and is longer than `*len`).
+    fn scan(&self, i: usize, c: &Candidates, below: f64, out: &mut Vec<u32>, len: &mut usize) {
         let count = c.slots.len();
-        // Room for the list and, past it, the close pairs' note. The buffer is kept long enough rather than resized per robot (which would
+        // The buffer is kept long enough rather than resized per robot (which would
         // clear it each time); it grows by an eighth, not doubled: the lists are most
         // of a large swarm's memory, and their total changes little from step to step.
-        let need = *len + 2 * count;
+        let need = *len + count;
         if out.len() < need {
             if out.capacity() < need {
                 out.reserve_exact(need + need / 8 - out.len());
@@ -268,87 +207,37 @@ impl Inputs<'_> {
         // (the buffers hold no other).
         let pi = self.positions[i];
         let at = *len;
-        let out = &mut out[at..at + 2 * count];
+        let out = &mut out[at..at + count];
         let (slots, xs, ys, me) = (&c.slots[..count], &c.xs[..count], &c.ys[..count], i as u32);
-        let close_below = self.limits.close_below.min(below);
-        let mut least = pairs.as_ref().map_or(f64::INFINITY, |p| p.least_d2);
-        let (n, close_at) = match self.space {
-            Space::Plane => {
-                let d2 = |k: usize| {
-                    let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
-                    dx * dx + dy * dy
-                };
-                compact(slots, me, d2, below, close_below, pairs.is_some(), &mut least, out)
-            }
-            space => {
-                let d2 = |k: usize| squared(space.offset(pi, [xs[k], ys[k]]));
-                compact(slots, me, d2, below, close_below, pairs.is_some(), &mut least, out)
-            }
+        let n = match self.space {
+            Space::Plane => compact(slots, me, below, out, |k| {
+                let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
+                dx * dx + dy * dy
+            }),
+            space => compact(slots, me, below, out, |k| squared(space.offset(pi, [xs[k], ys[k]]))),
         };
         *len = at + n;
-        if let Some(scan) = pairs {
-            scan.least_d2 = least;
-            // The close pairs (a few), noted past the list, are contacts; new ones count.
-            for &j in &out[count..close_at] {
-                scan.onsets += u64::from(!self.was_close(i, j as usize));
-            }
-        }
-    }
-
-    /// Whether slots `i` and `j` were close at the previous sample.
-    fn was_close(&self, i: usize, j: usize) -> bool {
-        self.previous.is_some_and(|p| squared(self.space.offset(p[i], p[j])) < self.limits.close_below)
     }
 }
 
 /// The loop of [`Inputs::scan`]: candidate `k` is slot `slots[k]` at squared distance
-/// `d2(k)`; those within `below` (but `me`) are written to `out` from 0, and with
-/// `with_pairs` the pairs `me < j` are folded into `least` and the close ones noted in
-/// `out` from `slots.len()` on. Returns the list's length and the notes' end.
+/// `d2(k)`; those within `below` (but `me`) are written to `out` from 0. Returns how many.
 #[inline]
-#[allow(clippy::too_many_arguments, reason = "the scan's state, passed through")]
 #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
-fn compact(
-    slots: &[u32],
-    me: u32,
-    d2: impl Fn(usize) -> f64,
-    below: f64,
-    close_below: f64,
-    with_pairs: bool,
-    least: &mut f64,
-    out: &mut [u32],
-) -> (usize, usize) {
-    let count = slots.len();
-    let (mut n, mut close_at) = (0, count);
-    if !with_pairs {
-        for (k, &j) in slots.iter().enumerate() {
-            out[n] = j;
-            n += usize::from((d2(k) < below) & (j != me));
-        }
-        return (n, close_at);
-    }
-    let mut low = *least;
+fn compact(slots: &[u32], me: u32, below: f64, out: &mut [u32], d2: impl Fn(usize) -> f64) -> usize {
+    let mut n = 0;
     for (k, &j) in slots.iter().enumerate() {
-        let d = d2(k);
         out[n] = j;
-        n += usize::from((d < below) & (j != me));
-        // A candidate that is not a pair `me < j` becomes `NaN`, which no comparison
-        // lets through. The least over candidate pairs is the least over neighbour
-        // pairs whenever there is one (the closest pair of all is then within `R_s`).
-        let upper = u64::from(j > me).wrapping_neg();
-        let d = f64::from_bits(d.to_bits() | (!upper & f64::NAN.to_bits()));
-        low = if d < low { d } else { low };
-        out[close_at] = j;
-        close_at += usize::from(d < close_below);
+        n += usize::from((d2(k) < below) & (j != me));
     }
-    *least = low;
-    (n, close_at)
+    n
 }
 
 impl Searcher {
     /// A search for robots that move at most `step_m` metres a step.
     pub(crate) fn new(mode: NeighborSearch, ranges: Ranges, space: Space, step_m: f64) -> Self {
-        Self { mode, ranges, limits: Limits::new(ranges), space, step_m, ..Self::default() }
+        let limits = Limits { in_range_below: sqrt_below(ranges.comm) };
+        Self { mode, ranges, limits, space, step_m, ..Self::default() }
     }
 
     /// Whether this search keeps the robots in cell order (the grid) for `count` robots.
@@ -480,18 +369,9 @@ impl Searcher {
     }
 
     /// Fills every robot's neighbour list for the current positions (in the order the
-    /// last rebuild left the slots in), and `pairs`; `previous` are the positions at
-    /// the previous sample, in the same slots.
-    pub(crate) fn fill(
-        &mut self,
-        positions: &[[f64; 2]],
-        previous: Option<&[[f64; 2]]>,
-        alive: &[bool],
-        neighbors: &mut Neighbors,
-        pairs: &mut Pairs,
-        parallel: bool,
-    ) {
-        let inputs = Inputs { positions, previous, alive, space: self.space, limits: self.limits };
+    /// last rebuild left the slots in).
+    pub(crate) fn fill(&mut self, positions: &[[f64; 2]], alive: &[bool], neighbors: &mut Neighbors, parallel: bool) {
+        let inputs = Inputs { positions, alive, space: self.space };
         let grid = self.uses_grid(positions.len());
         if grid && self.skin_m > 0.0 && self.fresh {
             // Just rebuilt: the candidates within `R_s + skin`, from the cells.
@@ -502,7 +382,7 @@ impl Searcher {
             }
             let build = |chunk: &mut NeighborChunk| {
                 let mut c = Candidates::default();
-                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, &mut c, None));
+                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, &mut c));
             };
             if parallel {
                 candidates.chunks.par_iter_mut().for_each(build);
@@ -513,9 +393,8 @@ impl Searcher {
         }
         self.fresh = false;
         let this = &*self;
-        let below = inputs.limits.in_range_below;
-        let fill = |(chunk, scan): (&mut NeighborChunk, &mut PairScan)| {
-            *scan = PairScan::default();
+        let below = self.limits.in_range_below;
+        let fill = |chunk: &mut NeighborChunk| {
             let mut c = Candidates::default();
             if !grid {
                 // All pairs: every robot alive is every robot's candidate.
@@ -525,34 +404,26 @@ impl Searcher {
             }
             fill_chunk(chunk, &inputs, |i, out, len| {
                 if !grid {
-                    inputs.scan(i, &mut c, below, out, len, Some(scan));
+                    inputs.scan(i, &c, below, out, len);
                 } else if this.skin_m > 0.0 {
                     c.start(Candidates::NONE);
                     c.push_list(positions, this.candidates.of(i), alive);
-                    inputs.scan(i, &mut c, below, out, len, Some(scan));
+                    inputs.scan(i, &c, below, out, len);
                 } else {
-                    this.grid_scan(i, &inputs, below, out, len, &mut c, Some(scan));
+                    this.grid_scan(i, &inputs, below, out, len, &mut c);
                 }
             });
         };
-        pairs.chunks.resize_with(neighbors.chunks.len(), PairScan::default);
         if parallel {
-            neighbors.chunks.par_iter_mut().zip(pairs.chunks.par_iter_mut()).for_each(fill);
+            neighbors.chunks.par_iter_mut().for_each(fill);
         } else {
-            neighbors.chunks.iter_mut().zip(pairs.chunks.iter_mut()).for_each(fill);
+            neighbors.chunks.iter_mut().for_each(fill);
         }
-        // `sqrt` and the coincident robots' floor are monotone: the least distance is
-        // the least squared distance's.
-        let least_d2 = pairs.chunks.iter().map(|c| c.least_d2).fold(f64::INFINITY, f64::min);
-        let any = neighbors.chunks.iter().any(|c| !c.items.is_empty());
-        pairs.least_m = any.then(|| least_d2.sqrt().max(self.limits.coincident));
-        pairs.onsets = pairs.chunks.iter().map(|c| c.onsets).sum();
     }
 
     /// Robot `i`'s candidates from the cells around its own (each row of cells is one
     /// or, wrapping around a torus, two runs of consecutive slots), gathered once for
     /// all the robots of a cell.
-    #[allow(clippy::too_many_arguments, reason = "the scan's state, passed through")]
     fn grid_scan(
         &self,
         i: usize,
@@ -561,7 +432,6 @@ impl Searcher {
         out: &mut Vec<u32>,
         len: &mut usize,
         c: &mut Candidates,
-        pairs: Option<&mut PairScan>,
     ) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
@@ -575,7 +445,7 @@ impl Searcher {
                 }
             }
         }
-        inputs.scan(i, c, below, out, len, pairs);
+        inputs.scan(i, c, below, out, len);
     }
 }
 

@@ -14,7 +14,7 @@ use sans_behavior::{Avoid, Behavior, Neighbors, Records, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
-use crate::neighbors::{NeighborSearch, Pairs, Ranges, Searcher};
+use crate::neighbors::{NeighborSearch, Ranges, Searcher, sqrt_below};
 use crate::observer::{Observer, Sample, permute};
 use crate::scenario::Scenario;
 
@@ -71,6 +71,32 @@ pub struct RunSummary {
     pub steps: usize,
     /// Samples handed to observers, `K + 1`.
     pub samples: usize,
+}
+
+/// What a step found about pairs of neighbours, for the metrics (from the neighbour
+/// records, so with no second pass over the lists).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pairs {
+    /// The least `d_ij` over neighbour pairs (`Neighbor::at`'s distance), infinite when
+    /// no robot has a neighbour.
+    least_m: f64,
+    /// Neighbour pairs closer than `2 r` that were not at the previous sample (every
+    /// such pair at sample 0): model.md's contact onsets.
+    onsets: u64,
+}
+
+impl Pairs {
+    const NONE: Pairs = Pairs { least_m: f64::INFINITY, onsets: 0 };
+
+    fn and(self, other: Pairs) -> Pairs {
+        Pairs { least_m: self.least_m.min(other.least_m), onsets: self.onsets + other.onsets }
+    }
+}
+
+/// `d^2 < close_below` exactly when `max(d, 1e-9 R_a) < 2 r`: the robots touch.
+fn close_below(scenario: &Scenario) -> f64 {
+    let (close, coincident) = (2.0 * scenario.swarm.robot_radius_m, 1e-9 * scenario.swarm.avoid_range_m);
+    if coincident < close { sqrt_below(close) } else { f64::NEG_INFINITY }
 }
 
 /// A block's working memory in the decision stage.
@@ -134,8 +160,10 @@ pub struct Simulation<'s> {
     /// Whether this step's reorder moved the slots.
     reordered: bool,
     neighbors: Neighbors,
-    /// What the search found about pairs (for the metrics).
+    /// What the step found about pairs (for the metrics).
     pairs: Pairs,
+    /// `d^2 < close_below` exactly when `max(d, 1e-9 R_a) < 2 r` (the pair touches).
+    close_below: f64,
     searcher: Searcher,
     parallel: bool,
     decay: f64,
@@ -172,11 +200,7 @@ impl<'s> Simulation<'s> {
             .collect();
         let searcher = Searcher::new(
             search,
-            Ranges {
-                comm: scenario.swarm.comm_range_m,
-                close: 2.0 * scenario.swarm.robot_radius_m,
-                coincident: 1e-9 * scenario.swarm.avoid_range_m,
-            },
+            Ranges { comm: scenario.swarm.comm_range_m },
             scenario.space,
             scenario.swarm.speed_mps * scenario.dt_s,
         );
@@ -201,7 +225,8 @@ impl<'s> Simulation<'s> {
             slots: identity(),
             reordered: false,
             neighbors: Neighbors::new(n),
-            pairs: Pairs::default(),
+            pairs: Pairs::NONE,
+            close_below: close_below(scenario),
             searcher,
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
@@ -317,8 +342,7 @@ impl<'s> Simulation<'s> {
 
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) {
-        let previous = (self.k > 0).then_some(self.previous.as_slice());
-        self.searcher.fill(&self.positions, previous, &self.alive, &mut self.neighbors, &mut self.pairs, self.parallel);
+        self.searcher.fill(&self.positions, &self.alive, &mut self.neighbors, self.parallel);
     }
 
     fn view(&self) -> SwarmView<'_> {
@@ -352,10 +376,24 @@ impl<'s> Simulation<'s> {
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let (alive, last) = (&self.alive, &self.directions);
+        let (close, space) = (2.0 * self.scenario.swarm.robot_radius_m, view.space);
+        let close_below = self.close_below;
+        let previous = (self.k > 0).then_some(self.previous.as_slice());
         let decide_block = |scratch: &mut BlockScratch, ((b, dirs), phis): ((usize, &mut [[f64; 2]]), &mut [f64])| {
             let start = b * BLOCK_ROBOTS;
             let block = start..start + dirs.len();
             scratch.records.fill(&view, block.clone());
+            // The pairs, for the metrics: each close pair once, from its lower slot, new
+            // when it was not close at the previous sample.
+            let r = &scratch.records;
+            let onsets = match previous {
+                None => r.count_pairs_closer_than(close, |_, _| true),
+                Some(p) => r.count_pairs_closer_than(close, |i, j| {
+                    let o = space.offset(p[i], p[j]);
+                    !(o[0] * o[0] + o[1] * o[1] < close_below)
+                }),
+            };
+            let pairs = Pairs { least_m: r.least_distance(), onsets };
             let view = view.with_records(&scratch.records);
             let sums = &mut scratch.sums;
             sums.clear();
@@ -374,30 +412,38 @@ impl<'s> Simulation<'s> {
                     }
                 }
             }
+            pairs
         };
         let (next, bearings) = (&mut self.next_directions, &mut self.bearings);
-        match (self.parallel, self.wants_bearings) {
+        // The least distance and the onset count do not depend on the order blocks
+        // are combined in.
+        let pairs = match (self.parallel, self.wants_bearings) {
             (true, true) => next
                 .par_chunks_mut(BLOCK_ROBOTS)
                 .enumerate()
                 .zip(bearings.par_chunks_mut(BLOCK_ROBOTS))
-                .for_each_init(BlockScratch::default, decide_block),
+                .map_init(BlockScratch::default, decide_block)
+                .reduce(|| Pairs::NONE, Pairs::and),
             (true, false) => next
                 .par_chunks_mut(BLOCK_ROBOTS)
                 .enumerate()
                 .map(|block| (block, <&mut [f64]>::default()))
-                .for_each_init(BlockScratch::default, decide_block),
+                .map_init(BlockScratch::default, decide_block)
+                .reduce(|| Pairs::NONE, Pairs::and),
             (false, true) => {
                 let scratch = &mut self.block;
                 let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate().zip(bearings.chunks_mut(BLOCK_ROBOTS));
-                blocks.for_each(|block| decide_block(scratch, block));
+                blocks.map(|block| decide_block(scratch, block)).fold(Pairs::NONE, Pairs::and)
             }
             (false, false) => {
                 let scratch = &mut self.block;
                 let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate();
-                blocks.for_each(|block| decide_block(scratch, (block, <&mut [f64]>::default())));
+                blocks
+                    .map(|block| decide_block(scratch, (block, <&mut [f64]>::default())))
+                    .fold(Pairs::NONE, Pairs::and)
             }
-        }
+        };
+        self.pairs = pairs;
         std::mem::swap(&mut self.directions, &mut self.next_directions);
         match self.directions.iter().position(|d| !(d[0].is_finite() && d[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "bearing command")),
@@ -422,7 +468,7 @@ impl<'s> Simulation<'s> {
             robots: &self.robots,
             slots: &self.slots,
             moved_from: self.reordered.then(|| self.searcher.order()),
-            closest_pair_m: self.pairs.least_m,
+            closest_pair_m: (self.pairs.least_m < f64::INFINITY).then_some(self.pairs.least_m),
             contact_onsets: self.pairs.onsets,
             space: self.scenario.space,
             view: self.view(),
