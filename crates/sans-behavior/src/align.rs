@@ -24,6 +24,10 @@ pub(crate) fn mean_over(xs: impl Iterator<Item = [f64; 2]>) -> [f64; 2] {
 }
 
 impl Behavior for Align {
+    fn reads_unit_vectors(&self) -> bool {
+        false
+    }
+
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         mean_over(view.neighbor_indices(i).iter().map(|&j| view.bearings[j as usize]))
     }

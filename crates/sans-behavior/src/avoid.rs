@@ -1,6 +1,6 @@
 use wide::f64x4;
 
-use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::behavior::{Behavior, SwarmView, Weighting, block_records, sqrt_below};
 use crate::records::add_block_sums;
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
@@ -33,15 +33,29 @@ impl Behavior for Avoid {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        let ra = view.avoid_range_m;
-        let ra4 = f64x4::splat(ra);
-        add_block_sums(r, sums, weighting, |_, m| {
-            // No branch on the (unpredictable) range test: a term beyond `R_a` is 0,
-            // and `v - 0 * u` is `v`, bit for bit; `v - w u` is `v + (-(w u))`.
-            let q = ra4 * r.inverse[m];
+        let ra4 = f64x4::splat(view.avoid_range_m);
+        // No branch on the (unpredictable) range test: a term beyond `R_a` is 0, and
+        // `v - 0 * u` is `v`, bit for bit; `v - w u` is `v + (-(w u))`.
+        let term = |[d, inv, ux, uy]: [f64x4; 4]| {
+            let q = ra4 * inv;
             let q2 = q * q;
-            let w = r.distance[m].simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
-            (-(w * r.ux[m]), -(w * r.uy[m]))
-        });
+            let w = d.simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
+            (-(w * ux), -(w * uy))
+        };
+        if r.has_units() {
+            add_block_sums(r, sums, weighting, |_, m| term([r.distance[m], r.inverse[m], r.ux[m], r.uy[m]]));
+        } else {
+            // No other behaviour needs the unit vectors: they are computed for the rows
+            // with a neighbour within `R_a` only (`d^2 < sqrt_below(R_a)` exactly when `d <
+            // R_a`), as the records would have them; other rows add nothing.
+            let within = f64x4::splat(sqrt_below(view.avoid_range_m));
+            add_block_sums(r, sums, weighting, |g, row| {
+                if r.d2[row].simd_lt(within).any() {
+                    term(r.units_of_row(view, g, row))
+                } else {
+                    (f64x4::ZERO, f64x4::ZERO)
+                }
+            });
+        }
     }
 }

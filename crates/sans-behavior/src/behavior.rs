@@ -31,9 +31,11 @@ pub enum Space {
     },
 }
 
-/// `d` reduced into `[-w/2, w/2)`, for `|d| < 1.5 w` (two positions in the domain).
+/// `d` reduced into `[-w/2, w/2)`, for `|d| < 1.5 w` (two positions in the domain): on
+/// a torus of width `w`, the shortest of the differences `d + n w`.
 #[inline]
-fn minimum_image(d: f64, w: f64) -> f64 {
+#[must_use]
+pub fn minimum_image(d: f64, w: f64) -> f64 {
     let h = 0.5 * w;
     if d >= h {
         d - w
@@ -110,6 +112,24 @@ impl Neighbor {
             Neighbor { index: slot_j, distance_m: d, unit: [ux, uy] }
         }
     }
+}
+
+/// The least `x` with `sqrt(x) >= r`: for every `x`, `sqrt(x) < r` exactly when
+/// `x < sqrt_below(r)` (the square root is correctly rounded, so monotone), which
+/// decides a range test on squared distances without a square root.
+#[must_use]
+pub fn sqrt_below(r: f64) -> f64 {
+    let mut x = r * r;
+    if x.sqrt() >= r {
+        while x.next_down().sqrt() >= r {
+            x = x.next_down();
+        }
+    } else {
+        while x.sqrt() < r {
+            x = x.next_up();
+        }
+    }
+    x
 }
 
 /// `(d, dx / d, dy / d)` as every path computes it.
@@ -315,6 +335,7 @@ impl<'a> SwarmView<'a> {
     #[must_use]
     pub fn neighbors_of(&self, i: usize) -> NeighborIter<'a> {
         if let Some(r) = self.records
+            && r.has_units()
             && r.robots().contains(&i)
         {
             return NeighborIter(Source::Records(Box::new(r.neighbors(i - r.robots().start))));
@@ -445,6 +466,13 @@ pub trait Behavior: Send + Sync {
             sum[0] += w[0];
             sum[1] += w[1];
         }
+    }
+
+    /// Whether the behaviour reads the neighbours' distances or unit vectors (`d_ij`,
+    /// `u_ij`). When no behaviour of a scenario does, the engine does not compute them
+    /// for every neighbour (a square root and a division each). The default is `true`.
+    fn reads_unit_vectors(&self) -> bool {
+        true
     }
 
     /// What the behaviour steers toward, for the metrics.

@@ -11,6 +11,10 @@ use crate::records::add_block_means;
 pub struct Cohere;
 
 impl Behavior for Cohere {
+    fn reads_unit_vectors(&self) -> bool {
+        false
+    }
+
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let pi = view.positions[i];
         mean_over(view.neighbor_indices(i).iter().map(|&j| view.space.offset(pi, view.positions[j as usize])))

@@ -11,6 +11,10 @@ pub struct GoTo {
 }
 
 impl Behavior for GoTo {
+    fn reads_unit_vectors(&self) -> bool {
+        false
+    }
+
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         // On a torus the goal is taken into the domain, then the minimum image.
         view.space.offset(view.positions[i], view.space.wrap(self.goal))

@@ -30,7 +30,7 @@ pub use attract::Attract;
 pub use avoid::Avoid;
 pub use behavior::{
     Behavior, CHUNK_ROBOTS, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, Records, Space, SwarmView,
-    Weighting, normalized,
+    Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cohere::Cohere;
 pub use contour::{Contour, Turn};

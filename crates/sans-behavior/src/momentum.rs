@@ -9,6 +9,10 @@ use crate::behavior::{Behavior, SwarmView, Weighting};
 pub struct Momentum;
 
 impl Behavior for Momentum {
+    fn reads_unit_vectors(&self) -> bool {
+        false
+    }
+
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         view.bearings[i]
     }

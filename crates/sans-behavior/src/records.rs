@@ -42,6 +42,11 @@ pub struct Records {
     pub dx: Vec<f64x4>,
     /// See `dx`.
     pub dy: Vec<f64x4>,
+    /// `dx^2 + dy^2`.
+    pub d2: Vec<f64x4>,
+    /// Whether the columns below are computed (only when a behaviour reads them,
+    /// [`crate::Behavior::reads_unit_vectors`]; else they are stale).
+    units: bool,
     /// `d_ij`, metres (never below `1e-9 * R_a`).
     pub distance: Vec<f64x4>,
     /// `1 / d_ij`.
@@ -91,8 +96,17 @@ impl Records {
         column[m / LANES].as_mut_array()[m % LANES] = x;
     }
 
-    /// Computes the records of slots `robots` from the view's positions and lists.
-    pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>) {
+    /// Whether `distance`, `inverse`, `ux` and `uy` are computed.
+    #[must_use]
+    pub fn has_units(&self) -> bool {
+        self.units
+    }
+
+    /// Computes the records of slots `robots` from the view's positions and lists: the
+    /// slots, offsets and squared distances, and with `units` the distances, their
+    /// inverses and the unit vectors.
+    pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>, units: bool) {
+        self.units = units;
         self.start = robots.start;
         self.counts.clear();
         self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32));
@@ -135,12 +149,17 @@ impl Records {
                 }
             }
         }
+        self.d2.clear();
+        self.d2.extend(self.dx.iter().zip(&self.dy).map(|(&x, &y)| x * x + y * y));
+        if !units {
+            return;
+        }
         for column in [&mut self.distance, &mut self.inverse, &mut self.ux, &mut self.uy] {
             column.resize(total, f64x4::ZERO);
         }
         for row in 0..total {
             let (x, y) = (self.dx[row], self.dy[row]);
-            let d = (x * x + y * y).sqrt();
+            let d = self.d2[row].sqrt();
             let inv = f64x4::ONE / d;
             (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) = (d, inv, x * inv, y * inv);
         }
@@ -163,18 +182,42 @@ impl Records {
         }
     }
 
-    /// The least `d_ij` over the block's records (infinite when there are none): with
-    /// every block's, the least distance between two neighbours.
+    /// Row `row`'s distances, inverses and unit vectors, computed from its offsets as
+    /// [`Records::fill`] computes them with `units` (for a behaviour that needs them in
+    /// a few rows only): the coincident lanes (rare) take the floor distance and the
+    /// direction by robot number.
     #[must_use]
-    pub fn least_distance(&self) -> f64 {
-        let least = self.distance.iter().fold(f64x4::splat(f64::INFINITY), |m, d| m.fast_min(*d));
+    pub fn units_of_row(&self, view: &SwarmView<'_>, group: usize, row: usize) -> [f64x4; 4] {
+        let (x, y) = (self.dx[row], self.dy[row]);
+        let mut d = self.d2[row].sqrt();
+        let mut inv = f64x4::ONE / d;
+        let (mut ux, mut uy) = (x * inv, y * inv);
+        let min_d = view.min_distance_m();
+        let coincident = d.simd_lt(f64x4::splat(min_d)).to_bitmask();
+        if coincident != 0 {
+            let (dd, ii, xx, yy) = (d.as_mut_array(), inv.as_mut_array(), ux.as_mut_array(), uy.as_mut_array());
+            for lane in (0..LANES).filter(|l| coincident & (1 << l) != 0) {
+                let k = group * LANES + lane;
+                let ri = view.robot(self.start + k.min(self.counts.len() - 1));
+                let u = coincident_unit(ri, view.robot(self.index[row][lane] as usize));
+                (dd[lane], ii[lane], xx[lane], yy[lane]) = (min_d, 1.0 / min_d, u[0], u[1]);
+            }
+        }
+        [d, inv, ux, uy]
+    }
+
+    /// The least `dx^2 + dy^2` over the block's records (infinite when there are
+    /// none): with every block's, the least distance between two neighbours, squared.
+    #[must_use]
+    pub fn least_squared(&self) -> f64 {
+        let least = self.d2.iter().fold(f64x4::splat(f64::INFINITY), |m, d| m.fast_min(*d));
         least.to_array().into_iter().fold(f64::INFINITY, f64::min)
     }
 
-    /// Counts the pairs `(i, j)` with `i < j` (slots) among the records with `d_ij <
-    /// below` for which `new(i, j)` holds (each pair once: from its lower slot), row by
+    /// Counts the pairs `(i, j)` with `i < j` (slots) among the records with `dx^2 +
+    /// dy^2 < below` for which `new(i, j)` holds (each pair once: from its lower slot), row by
     /// row; `new` is also asked of other pairs in such rows (its answer is then unused).
-    pub fn count_pairs_closer_than(&self, below: f64, mut new: impl FnMut(usize, usize) -> bool) -> u64 {
+    pub fn count_pairs_within(&self, below: f64, mut new: impl FnMut(usize, usize) -> bool) -> u64 {
         let b = f64x4::splat(below);
         let mut count = 0;
         for (g, counts) in self.counts.chunks(LANES).enumerate() {
@@ -188,7 +231,7 @@ impl Records {
             let first = self.rows[g] as usize;
             for row in first..self.rows[g + 1] as usize {
                 let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
-                let mask = (self.distance[row].simd_lt(b) & live).to_bitmask();
+                let mask = (self.d2[row].simd_lt(b) & live).to_bitmask();
                 if mask != 0 {
                     // Every lane asked, without a branch on the (unpredictable) tests.
                     for lane in 0..LANES {

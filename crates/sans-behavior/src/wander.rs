@@ -11,6 +11,10 @@ use crate::random::{purpose, uniforms};
 pub struct Wander;
 
 impl Behavior for Wander {
+    fn reads_unit_vectors(&self) -> bool {
+        false
+    }
+
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let [u, _] = uniforms(view.seed, purpose::WANDER, view.robot(i) as usize, view.step, 0);
         let (s, c) = libm::sincos(std::f64::consts::TAU * u);

@@ -17,7 +17,7 @@
 //! as model.md allows. The exact test is the same everywhere, so the sets never change.
 
 use rayon::prelude::*;
-use sans_behavior::{NeighborChunk, Neighbors, Space};
+use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
 /// Which neighbour search a simulation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -99,28 +99,6 @@ struct GridShape {
 struct Limits {
     /// `d^2 < in_range_below` exactly when `sqrt(d^2) < R_s`.
     in_range_below: f64,
-}
-
-/// The least `x` with `sqrt(x) >= r`: for every `x`, `sqrt(x) < r` exactly when
-/// `x < sqrt_below(r)` (the square root is correctly rounded, so monotone), which
-/// decides a range test on squared distances without a square root.
-pub(crate) fn sqrt_below(r: f64) -> f64 {
-    let mut x = r * r;
-    if x.sqrt() >= r {
-        while x.next_down().sqrt() >= r {
-            x = x.next_down();
-        }
-    } else {
-        while x.sqrt() < r {
-            x = x.next_up();
-        }
-    }
-    x
-}
-
-#[inline]
-fn squared(o: [f64; 2]) -> f64 {
-    o[0] * o[0] + o[1] * o[1]
 }
 
 /// The distance a search needs: `R_s`.
@@ -214,7 +192,10 @@ impl Inputs<'_> {
                 let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
                 dx * dx + dy * dy
             }),
-            space => compact(slots, me, below, out, |k| squared(space.offset(pi, [xs[k], ys[k]]))),
+            Space::Torus { width, height, .. } => compact(slots, me, below, out, |k| {
+                let (dx, dy) = (minimum_image(xs[k] - pi[0], width), minimum_image(ys[k] - pi[1], height));
+                dx * dx + dy * dy
+            }),
         };
         *len = at + n;
     }

@@ -10,11 +10,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
-use sans_behavior::{Avoid, Behavior, Neighbors, Records, SwarmView, Weighting};
+use sans_behavior::{Avoid, Behavior, Neighbors, Records, SwarmView, Weighting, sqrt_below};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
-use crate::neighbors::{NeighborSearch, Ranges, Searcher, sqrt_below};
+use crate::neighbors::{NeighborSearch, Ranges, Searcher};
 use crate::observer::{Observer, Sample, permute};
 use crate::scenario::Scenario;
 
@@ -164,6 +164,8 @@ pub struct Simulation<'s> {
     pairs: Pairs,
     /// `d^2 < close_below` exactly when `max(d, 1e-9 R_a) < 2 r` (the pair touches).
     close_below: f64,
+    /// Whether a behaviour reads the neighbours' distances and unit vectors.
+    units: bool,
     searcher: Searcher,
     parallel: bool,
     decay: f64,
@@ -227,6 +229,7 @@ impl<'s> Simulation<'s> {
             neighbors: Neighbors::new(n),
             pairs: Pairs::NONE,
             close_below: close_below(scenario),
+            units: scenario.behaviors.iter().any(|b| b.behavior.reads_unit_vectors()),
             searcher,
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
@@ -376,24 +379,28 @@ impl<'s> Simulation<'s> {
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let (alive, last) = (&self.alive, &self.directions);
-        let (close, space) = (2.0 * self.scenario.swarm.robot_radius_m, view.space);
-        let close_below = self.close_below;
+        let (close_below, min_d, space) = (self.close_below, view.min_distance_m(), view.space);
+        let units = self.units;
         let previous = (self.k > 0).then_some(self.previous.as_slice());
         let decide_block = |scratch: &mut BlockScratch, ((b, dirs), phis): ((usize, &mut [[f64; 2]]), &mut [f64])| {
             let start = b * BLOCK_ROBOTS;
             let block = start..start + dirs.len();
-            scratch.records.fill(&view, block.clone());
+            scratch.records.fill(&view, block.clone(), units);
             // The pairs, for the metrics: each close pair once, from its lower slot, new
             // when it was not close at the previous sample.
             let r = &scratch.records;
             let onsets = match previous {
-                None => r.count_pairs_closer_than(close, |_, _| true),
-                Some(p) => r.count_pairs_closer_than(close, |i, j| {
+                // Robots without size never touch.
+                _ if close_below == f64::NEG_INFINITY => 0,
+                None => r.count_pairs_within(close_below, |_, _| true),
+                Some(p) => r.count_pairs_within(close_below, |i, j| {
                     let o = space.offset(p[i], p[j]);
                     !(o[0] * o[0] + o[1] * o[1] < close_below)
                 }),
             };
-            let pairs = Pairs { least_m: r.least_distance(), onsets };
+            let least = r.least_squared();
+            let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { least };
+            let pairs = Pairs { least_m, onsets };
             let view = view.with_records(&scratch.records);
             let sums = &mut scratch.sums;
             sums.clear();
