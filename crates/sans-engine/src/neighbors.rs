@@ -527,3 +527,144 @@ fn fill_chunk(
     chunk.offsets[n] = len as u32;
     chunk.items.truncate(len);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each robot's neighbours as robot numbers, in the search's order: the positions
+    /// are put in the order the search asks for (as the stepper does), then searched.
+    fn lists(mode: NeighborSearch, positions: &[[f64; 2]], comm: f64, space: Space) -> Vec<Vec<u32>> {
+        let n = positions.len();
+        let alive = vec![true; n];
+        let mut searcher = Searcher::new(mode, Ranges { comm }, space, 0.0);
+        let mut slots: Vec<[f64; 2]> = positions.to_vec();
+        let mut robots: Vec<u32> = (0..n as u32).collect();
+        if let Some(order) = searcher.rebuild(&slots, &alive, false) {
+            slots = order.iter().map(|&o| positions[o as usize]).collect();
+            robots = order.to_vec();
+        }
+        let mut neighbors = Neighbors::new(n);
+        searcher.fill(&slots, &alive, &mut neighbors, false);
+        let mut by_robot = vec![Vec::new(); n];
+        for (slot, &r) in robots.iter().enumerate() {
+            by_robot[r as usize] = neighbors.of(slot).iter().map(|&j| robots[j as usize]).collect();
+        }
+        by_robot
+    }
+
+    fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
+        lists.iter_mut().for_each(|l| l.sort_unstable());
+        lists
+    }
+
+    #[test]
+    fn the_grid_finds_the_sets_all_pairs_finds() {
+        let mut s = crate::rng::UnitStream::new(3, 9, 0);
+        let positions: Vec<[f64; 2]> = (0..700).map(|_| [100.0 * s.next_unit(), 60.0 * s.next_unit()]).collect();
+        let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 100.0, height: 60.0 };
+        for space in [Space::Plane, torus] {
+            for range in [0.5, 3.0, 7.5, 29.0, 200.0] {
+                let all = lists(NeighborSearch::AllPairs, &positions, range, space);
+                assert!(all.iter().all(|l| l.is_sorted()), "all pairs lists ascending");
+                assert_eq!(
+                    sorted(lists(NeighborSearch::Grid, &positions, range, space)),
+                    all,
+                    "{space:?} range {range}"
+                );
+                // Against the definition, pair by pair.
+                for (i, l) in all.iter().enumerate() {
+                    let want: Vec<u32> = (0..700u32)
+                        .filter(|&j| {
+                            let o = space.offset(positions[i], positions[j as usize]);
+                            j as usize != i && (o[0] * o[0] + o[1] * o[1]).sqrt() < range
+                        })
+                        .collect();
+                    assert_eq!(l, &want, "{space:?} range {range} robot {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_misses_no_neighbour_at_the_edge_of_the_range() {
+        // Robots around a centre one, one ulp inside and outside R_s in 720 directions,
+        // the centre moved across a cell: every inside one is found.
+        let r = 5.0_f64;
+        for shift in 0..12 {
+            let centre = [37.0 + 0.21 * f64::from(shift), -12.0 + 0.17 * f64::from(shift)];
+            let mut positions = vec![centre];
+            for k in 0..720 {
+                let (s, c) = (f64::from(k) * std::f64::consts::TAU / 720.0).sin_cos();
+                for d in [r.next_down(), r.next_up(), r * (1.0 - 1e-15)] {
+                    positions.push([centre[0] + d * c, centre[1] + d * s]);
+                }
+            }
+            let grid = sorted(lists(NeighborSearch::Grid, &positions, r, Space::Plane));
+            let all = lists(NeighborSearch::AllPairs, &positions, r, Space::Plane);
+            assert_eq!(grid, all, "shift {shift}");
+            assert!(all[0].len() > 700, "{}", all[0].len());
+        }
+    }
+
+    #[test]
+    fn a_grid_list_is_in_cell_order() {
+        // Robot 0 in the middle, 1 in its cell, 2 in the row of cells below: the grid
+        // lists 2 first (ascending order would list 1 first).
+        let mut positions = vec![[10.0, 10.0], [11.0, 10.5], [10.5, 7.0]];
+        positions.extend((0..80).map(|k| [f64::from(k % 9) * 2.5, f64::from(k / 9) * 2.5]));
+        let l = &lists(NeighborSearch::Grid, &positions, 5.0, Space::Plane)[0];
+        let (p1, p2) = (l.iter().position(|&j| j == 1), l.iter().position(|&j| j == 2));
+        assert!(p2.unwrap() < p1.unwrap(), "{l:?}");
+    }
+
+    #[test]
+    fn a_small_torus_lists_each_neighbour_once() {
+        // A torus narrower than the cells scanned around a robot: every column and row
+        // is scanned once, not twice.
+        let positions: Vec<[f64; 2]> =
+            (0..90).map(|k| [f64::from(k % 10) * 0.9 + 0.05, f64::from(k / 10) * 1.1]).collect();
+        let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 9.0, height: 9.9 };
+        let grid = lists(NeighborSearch::Grid, &positions, 4.0, torus);
+        for l in &grid {
+            let mut d = l.clone();
+            d.sort_unstable();
+            d.dedup();
+            assert_eq!(d.len(), l.len(), "{l:?}");
+        }
+        assert_eq!(sorted(grid), lists(NeighborSearch::AllPairs, &positions, 4.0, torus));
+    }
+
+    #[test]
+    fn the_range_test_is_sqrt_d_below_r_exactly() {
+        // Points straddling R_s by one ulp of the distance either way.
+        let r = 5.0_f64;
+        let below = sqrt_below(r);
+        for k in 0..2000 {
+            let a = 0.0007 * f64::from(k);
+            let (c, s) = a.sin_cos();
+            for d in [r, r.next_down(), r.next_up(), r * (1.0 - 1e-10), r * (1.0 + 1e-10)] {
+                let (dx, dy) = (d * c, d * s);
+                let d2 = dx * dx + dy * dy;
+                assert_eq!(d2 < below, d2.sqrt() < r, "{k} {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_slow_swarm_keeps_candidates_within_a_skin() {
+        // Robots that move 0.05 m a step with R_s = 12: a skin pays, and the lists are
+        // still exactly the robots within R_s.
+        let mut s = crate::rng::UnitStream::new(1, 9, 0);
+        let positions: Vec<[f64; 2]> = (0..600).map(|_| [200.0 * s.next_unit(), 200.0 * s.next_unit()]).collect();
+        let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 12.0 }, Space::Plane, 0.05);
+        let alive = vec![true; 600];
+        assert!(searcher.rebuild(&positions, &alive, false).is_some());
+        assert!(searcher.skin_m > 0.0, "{}", searcher.skin_m);
+        // Not due again until the robots may have moved half the skin.
+        searcher.moved(0.05);
+        assert!(searcher.rebuild(&positions, &alive, false).is_none());
+        searcher.moved(searcher.skin_m);
+        assert!(searcher.rebuild(&positions, &alive, false).is_some());
+    }
+}

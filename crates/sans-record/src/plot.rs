@@ -9,7 +9,7 @@ use std::sync::Once;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
-use sans_behavior::Goal;
+use sans_behavior::{Goal, Space};
 use sans_engine::Scenario;
 
 use crate::RecordError;
@@ -289,6 +289,25 @@ fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) ->
     Ok(())
 }
 
+/// Robots named in a trajectories picture's legend.
+const LEGEND_ROBOTS: usize = 12;
+
+/// A path cut where it wraps around a torus (a step longer than half the domain), so
+/// no line crosses the picture; on the plane, the path whole.
+fn unwrapped_pieces(scenario: &Scenario, pts: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces = vec![Vec::new()];
+    for (k, &p) in pts.iter().enumerate() {
+        if let (Space::Torus { width, height, .. }, Some(&q)) =
+            (scenario.space, k.checked_sub(1).and_then(|k| pts.get(k)))
+            && ((p.0 - q.0).abs() > 0.5 * width || (p.1 - q.1).abs() > 0.5 * height)
+        {
+            pieces.push(Vec::new());
+        }
+        pieces.last_mut().expect("a piece").push(p);
+    }
+    pieces
+}
+
 /// (a) The trajectories over the field's heatmap with contour lines, start (x) and
 /// end (o) markers and the desired contour highlighted.
 pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<PixelMap, RecordError> {
@@ -308,11 +327,22 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     for i in 0..n {
         let rgb = robot_rgb(i);
         let pts: Vec<(f64, f64)> = trace.positions.iter().map(|ps| (ps[i][0], ps[i][1])).collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), rgb.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(format!("robot {i}"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
+        let mut pieces = unwrapped_pieces(scenario, &pts).into_iter();
+        let first = chart
+            .draw_series(LineSeries::new(pieces.next().unwrap_or_default(), rgb.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+        // The legend names the first robots only: it has room for about twenty lines.
+        if i < LEGEND_ROBOTS {
+            let label = if i + 1 == LEGEND_ROBOTS && n > LEGEND_ROBOTS {
+                format!("robot {i}, ...")
+            } else {
+                format!("robot {i}")
+            };
+            first.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
+        }
+        for piece in pieces {
+            chart.draw_series(LineSeries::new(piece, rgb.stroke_width(2))).map_err(|e| err(&e))?;
+        }
         let (start, end) = (pts[0], pts[pts.len() - 1]);
         chart.draw_series(std::iter::once(Cross::new(start, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
         chart.draw_series(std::iter::once(Circle::new(end, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
@@ -456,7 +486,9 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
         for i in 0..n {
             let rgb = robot_rgb(i);
             let trail: Vec<(f64, f64)> = trace.positions[first..=k].iter().map(|ps| (ps[i][0], ps[i][1])).collect();
-            chart.draw_series(LineSeries::new(trail, rgb.stroke_width(2))).map_err(|e| err(&e))?;
+            for piece in unwrapped_pieces(scenario, &trail) {
+                chart.draw_series(LineSeries::new(piece, rgb.stroke_width(2))).map_err(|e| err(&e))?;
+            }
             let p = trace.positions[k][i];
             chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 6, rgb.filled()))).map_err(|e| err(&e))?;
             chart
