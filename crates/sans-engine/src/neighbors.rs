@@ -70,6 +70,8 @@ pub(crate) struct Searcher {
     fresh: bool,
     /// Each slot's candidates, when the skin is not 0.
     candidates: Neighbors,
+    /// The chunks' candidate buffers.
+    buffers: Vec<Candidates>,
     grid: GridShape,
     /// The cell of each slot (before the sort), then reused as the sort's scratch.
     cell_of: Vec<u32>,
@@ -151,6 +153,15 @@ impl Candidates {
         self.slots.extend(from..to);
         self.xs.extend(run.iter().map(|p| p[0]));
         self.ys.extend(run.iter().map(|p| p[1]));
+    }
+
+    /// Appends every slot that is alive.
+    fn push_alive(&mut self, positions: &[[f64; 2]], alive: &[bool]) {
+        for (j, (p, _)) in positions.iter().zip(alive).enumerate().filter(|(_, (_, a))| **a) {
+            self.slots.push(j as u32);
+            self.xs.push(p[0]);
+            self.ys.push(p[1]);
+        }
     }
 
     /// Appends the slots of `list` that are alive.
@@ -354,6 +365,9 @@ impl Searcher {
     pub(crate) fn fill(&mut self, positions: &[[f64; 2]], alive: &[bool], neighbors: &mut Neighbors, parallel: bool) {
         let inputs = Inputs { positions, alive, space: self.space };
         let grid = self.uses_grid(positions.len());
+        // One candidate buffer per chunk, kept from step to step.
+        let mut buffers = std::mem::take(&mut self.buffers);
+        buffers.resize_with(neighbors.chunks.len(), Candidates::default);
         if grid && self.skin_m > 0.0 && self.fresh {
             // Just rebuilt: the candidates within `R_s + skin`, from the cells.
             let mut candidates = std::mem::take(&mut self.candidates);
@@ -361,27 +375,26 @@ impl Searcher {
             if candidates.chunks.len() != neighbors.chunks.len() {
                 candidates = Neighbors::new(positions.len());
             }
-            let build = |chunk: &mut NeighborChunk| {
-                let mut c = Candidates::default();
-                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, &mut c));
+            let build = |(chunk, c): (&mut NeighborChunk, &mut Candidates)| {
+                c.key = Candidates::NONE;
+                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
             };
             if parallel {
-                candidates.chunks.par_iter_mut().for_each(build);
+                candidates.chunks.par_iter_mut().zip(buffers.par_iter_mut()).for_each(build);
             } else {
-                candidates.chunks.iter_mut().for_each(build);
+                candidates.chunks.iter_mut().zip(buffers.iter_mut()).for_each(build);
             }
             self.candidates = candidates;
         }
         self.fresh = false;
         let this = &*self;
         let below = self.limits.in_range_below;
-        let fill = |chunk: &mut NeighborChunk| {
-            let mut c = Candidates::default();
+        let fill = |(chunk, c): (&mut NeighborChunk, &mut Candidates)| {
+            c.key = Candidates::NONE;
             if !grid {
                 // All pairs: every robot alive is every robot's candidate.
-                let all: Vec<u32> = (0..positions.len() as u32).collect();
                 c.start(0);
-                c.push_list(positions, &all, alive);
+                c.push_alive(positions, alive);
             }
             fill_chunk(chunk, &inputs, |i, out, len| {
                 if !grid {
@@ -391,15 +404,16 @@ impl Searcher {
                     c.push_list(positions, this.candidates.of(i), alive);
                     inputs.scan(i, &c, below, out, len);
                 } else {
-                    this.grid_scan(i, &inputs, below, out, len, &mut c);
+                    this.grid_scan(i, &inputs, below, out, len, c);
                 }
             });
         };
         if parallel {
-            neighbors.chunks.par_iter_mut().for_each(fill);
+            neighbors.chunks.par_iter_mut().zip(buffers.par_iter_mut()).for_each(fill);
         } else {
-            neighbors.chunks.iter_mut().for_each(fill);
+            neighbors.chunks.iter_mut().zip(buffers.iter_mut()).for_each(fill);
         }
+        self.buffers = buffers;
     }
 
     /// Robot `i`'s candidates from the cells around its own (each row of cells is one
