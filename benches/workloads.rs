@@ -1,5 +1,6 @@
-//! Issue 6's workloads: the thesis run (W1), large swarms (W2), the flocking peer
-//! workload (W3), thread scaling, and the bare neighbour loop beside the full step.
+//! The speed workloads: the thesis run (W1), large swarms (W2), the peer model (W3:
+//! krABMaga's Flockers as `scenarios/boids.toml`; `benches/peers/run.py` times it beside
+//! krABMaga itself), thread scaling, and the bare neighbour loop beside the full step.
 //!
 //! `cargo bench --bench workloads`; figures in BENCHMARKS.md.
 
@@ -36,13 +37,25 @@ fn w2(n: usize, steps: usize) -> Scenario {
     ))
 }
 
-/// W3: flocking (attract + goto + avoid) at 0.1 robots per square metre, 10 m range.
+/// W3: the peer model, `scenarios/boids.toml` with `n` birds for `steps` steps on a flat
+/// torus of the same density (0.1 per square metre), as benches/peers/run.py scales it.
 fn w3(n: usize, steps: usize) -> Scenario {
     let side = (n as f64 / 0.1).sqrt();
-    scenario(&format!(
-        "duration_s = {steps}.0\ndt_s = 1.0\n[field]\npath = \"../fields/testbed_sink.toml\"\n[swarm]\ncount = {n}\nspeed_mps = 1.0\ncomm_range_m = 10.0\navoid_range_m = 2.0\n[robot]\nmodel = \"point\"\n[initial]\nkind = \"random\"\nbox = [0.0, {side}, 0.0, {side}]\n[[behavior]]\nkind = \"attract\"\n[[behavior]]\nkind = \"goto\"\ngoal = [{g}, {g}]\n",
-        g = side / 2.0
-    ))
+    let dir = std::env::temp_dir().join(format!("sans-bench-w3-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let field = dir.join(format!("flat_{n}.toml"));
+    std::fs::write(
+        &field,
+        format!("domain = [0.0, {side}, 0.0, {side}]\n[[term]]\nkind = \"plane\"\ngradient = [0.0, 0.0]\n"),
+    )
+    .expect("writes the field");
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/boids.toml"));
+    let text = std::fs::read_to_string(path)
+        .expect("the shipped boids")
+        .replace("count = 1000", &format!("count = {n}"))
+        .replace("duration_s = 200.0", &format!("duration_s = {steps}.0"))
+        .replace("\"../fields/flat.toml\"", &format!("{:?}", field.display().to_string()));
+    Scenario::from_text(path, &text, &Registry::builtin()).expect("the scaled boids is valid")
 }
 
 fn w1(c: &mut Criterion) {
@@ -94,9 +107,9 @@ fn w2_scaling(c: &mut Criterion) {
 }
 
 fn w3_flocking(c: &mut Criterion) {
-    let mut g = c.benchmark_group("w3_flocking");
+    let mut g = c.benchmark_group("w3_boids");
     g.sample_size(10);
-    for (n, steps) in [(1_000, 200), (128_000, 5)] {
+    for (n, steps) in [(1_000, 200), (128_000, 10)] {
         let s = w3(n, steps);
         g.throughput(Throughput::Elements((n * steps) as u64));
         let p = pool(1);

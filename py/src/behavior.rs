@@ -143,8 +143,9 @@ struct PythonBehavior {
 
 impl PythonBehavior {
     fn call(&self, py: Python<'_>, i: usize, view: &SwarmView<'_>) -> PyResult<[f64; 2]> {
+        // Python sees robot numbers, never the engine's storage slots.
         let v = Py::new(py, PyView::new(py, i, view))?;
-        let out = self.obj.bind(py).call_method1(intern!(py, "vector"), (i, v))?;
+        let out = self.obj.bind(py).call_method1(intern!(py, "vector"), (view.robot(i), v))?;
         let bad = || {
             BehaviorError::new_err(format!(
                 "vector() returned {}: expected two finite numbers (vx, vy)",
@@ -168,8 +169,12 @@ impl Behavior for PythonBehavior {
         Python::attach(|py| match self.call(py, i, view) {
             Ok(v) => v,
             Err(e) => {
-                let message =
-                    format!("{FAILURE_PREFIX}`{}` failed at robot {i}, t = {} s: {e}", self.kind, view.time_s);
+                let message = format!(
+                    "{FAILURE_PREFIX}`{}` failed at robot {}, t = {} s: {e}",
+                    self.kind,
+                    view.robot(i),
+                    view.time_s
+                );
                 *LAST_ERROR.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
                 // Unwinds to the run (or the sweep's row) without the panic hook's noise.
                 std::panic::resume_unwind(Box::new(message))
