@@ -563,7 +563,7 @@ mod tests {
         let robots = [4, 2, 0, 1, 3];
         let view = SwarmView { robots: &robots, avoid_range_m: 2.0, ..SwarmView::new(&positions, &[0.0; 5], &n) };
         let mut records = Records::default();
-        records.fill(&view, 1..4);
+        records.fill(&view, 1..4, true);
         let with = view.with_records(&records);
         for i in 0..positions.len() {
             let computed: Vec<Neighbor> = view.neighbors_of(i).collect();

@@ -42,7 +42,7 @@ pub fn uniforms(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) 
 }
 
 /// Purposes of the per-step draws (the counter's third word). The initial condition
-/// and a sweep's draws have their own ChaCha8 streams (`sans_engine`'s `rng`).
+/// and a sweep's draws have their own `ChaCha8` streams (`sans_engine`'s `rng`).
 pub mod purpose {
     /// `wander`'s angle, per robot per step.
     pub const WANDER: u32 = 3;

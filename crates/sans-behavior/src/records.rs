@@ -234,10 +234,9 @@ impl Records {
                 let mask = (self.d2[row].simd_lt(b) & live).to_bitmask();
                 if mask != 0 {
                     // Every lane asked, without a branch on the (unpredictable) tests.
-                    for lane in 0..LANES {
-                        let (i, j) = (own[lane], self.index[row][lane]);
-                        let pair = ((mask >> lane) & 1 == 1) & (j > i);
-                        count += u64::from(pair & new(i as usize, j as usize));
+                    for (lane, (&i, &j)) in own.iter().zip(&self.index[row]).enumerate() {
+                        let pair = u8::from((mask >> lane) & 1 == 1) & u8::from(j > i);
+                        count += u64::from(pair & u8::from(new(i as usize, j as usize)));
                     }
                 }
             }

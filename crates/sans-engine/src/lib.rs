@@ -17,7 +17,7 @@ mod stepper;
 pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
 pub use neighbors::{GRID_MIN_ROBOTS, NeighborSearch};
-pub use observer::{Observer, Sample, permute};
+pub use observer::{Observer, Sample, permute, permute_in_place};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams};
 pub use stepper::{BLOCK_ROBOTS, PARALLEL_MIN_ROBOTS, RunSummary, Simulation};

@@ -73,7 +73,7 @@ pub(crate) struct Searcher {
     /// The chunks' candidate buffers.
     buffers: Vec<Candidates>,
     grid: GridShape,
-    /// The cell of each slot (before the sort), then reused as the sort's scratch.
+    /// The cell of each slot, while sorting.
     cell_of: Vec<u32>,
     /// The first slot of each cell, one more entry than cells.
     cell_start: Vec<u32>,
@@ -255,7 +255,7 @@ impl Searcher {
             return None;
         }
         // `2 * drift <= skin`: no two robots came more than the skin closer.
-        if self.built && !(2.0 * self.drift_m > self.skin_m) {
+        if self.built && 2.0 * self.drift_m <= self.skin_m {
             return None;
         }
         self.drift_m = 0.0;
@@ -316,7 +316,7 @@ impl Searcher {
                 return REBUILD_PER_ROBOT + rho * cells_area(r);
             }
             let period = (f * rs / (2.0 * self.step_m)).floor();
-            if !(period >= 2.0) {
+            if period.is_nan() || period < 2.0 {
                 return f64::INFINITY;
             }
             rho * std::f64::consts::PI * r * r + (REBUILD_PER_ROBOT + rho * cells_area(r)) / period
@@ -358,6 +358,8 @@ impl Searcher {
         }
         self.cell_start[0] = 0;
         self.cell_start.truncate(cells + 1);
+        // Not kept between rebuilds: 4 bytes a robot.
+        self.cell_of = Vec::new();
     }
 
     /// Fills every robot's neighbour list for the current positions (in the order the
@@ -398,11 +400,11 @@ impl Searcher {
             }
             fill_chunk(chunk, &inputs, |i, out, len| {
                 if !grid {
-                    inputs.scan(i, &c, below, out, len);
+                    inputs.scan(i, c, below, out, len);
                 } else if this.skin_m > 0.0 {
                     c.start(Candidates::NONE);
                     c.push_list(positions, this.candidates.of(i), alive);
-                    inputs.scan(i, &c, below, out, len);
+                    inputs.scan(i, c, below, out, len);
                 } else {
                     this.grid_scan(i, &inputs, below, out, len, c);
                 }
@@ -568,7 +570,9 @@ mod tests {
     }
 
     fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {
-        lists.iter_mut().for_each(|l| l.sort_unstable());
+        for l in &mut lists {
+            l.sort_unstable();
+        }
         lists
     }
 

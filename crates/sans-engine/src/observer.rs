@@ -31,13 +31,14 @@ pub struct Sample<'a> {
     /// Bearing commands as unit vectors `(cos phi_i, sin phi_i)`.
     pub directions: &'a [[f64; 2]],
     /// Bearing commands `phi_i`, radians, when an observer asked for them
-    /// ([`Observer::wants_bearings`]); [`Sample::bearing`] reads them either way.
+    /// ([`Observer::wants_samples`]); [`Sample::bearing`] reads them either way.
     pub bearings: Option<&'a [f64]>,
     /// Which robots are alive.
     pub alive: &'a [bool],
     /// The robot number in each slot; empty when slots are robot numbers.
     pub robots: &'a [u32],
-    /// Each robot's slot; empty when slots are robot numbers.
+    /// Each robot's slot; empty when slots are robot numbers, or when no observer asked
+    /// for it ([`Observer::wants_samples`]; [`Sample::slot`] then searches `robots`).
     pub slots: &'a [u32],
     /// When the slots changed since the previous sample: for each slot, the slot its
     /// robot had at the previous sample.
@@ -66,7 +67,12 @@ impl Sample<'_> {
     #[inline]
     #[must_use]
     pub fn slot(&self, r: usize) -> usize {
-        if self.slots.is_empty() { r } else { self.slots[r] as usize }
+        match (self.slots.is_empty(), self.robots.is_empty()) {
+            (false, _) => self.slots[r] as usize,
+            (true, true) => r,
+            // Slots kept in cell order but their inverse not asked for: a search.
+            (true, false) => self.robots.iter().position(|&x| x as usize == r).unwrap_or(r),
+        }
     }
 
     /// `phi` of the robot in slot `i`, radians: the stepper's, or `atan2` of its
@@ -104,6 +110,33 @@ pub fn permute<T: Copy + Send + Sync>(data: &mut Vec<T>, moved_from: &[u32], scr
     std::mem::swap(data, scratch);
 }
 
+/// [`permute`] without a second buffer: the permutation's cycles are followed, one
+/// bit per slot marking the slots done.
+pub fn permute_in_place<T: Copy>(data: &mut [T], moved_from: &[u32]) {
+    if data.is_empty() {
+        return;
+    }
+    let mut done = vec![0u64; data.len().div_ceil(64)];
+    for start in 0..data.len() {
+        if done[start / 64] >> (start % 64) & 1 == 1 {
+            continue;
+        }
+        // Slot `s` takes what slot `moved_from[s]` held: walk the cycle from `start`.
+        let first = data[start];
+        let mut s = start;
+        loop {
+            done[s / 64] |= 1 << (s % 64);
+            let from = moved_from[s] as usize;
+            if from == start {
+                data[s] = first;
+                break;
+            }
+            data[s] = data[from];
+            s = from;
+        }
+    }
+}
+
 /// Receives every sample of a run, in order.
 pub trait Observer {
     /// Called for sample `k = 0, 1, ..., K`.
@@ -115,9 +148,11 @@ pub trait Observer {
         false
     }
 
-    /// Whether samples should carry the bearings `phi_i` in radians (one `atan2` per
-    /// robot per step); the directions are always there. Asked once, before sample 0.
-    fn wants_bearings(&self) -> bool {
+    /// Whether samples should carry what a writer of samples in robot order needs: the
+    /// bearings `phi_i` in radians (one `atan2` per robot per step; the unit bearings
+    /// are always there) and each robot's slot ([`Sample::slots`]). Asked once, before
+    /// sample 0.
+    fn wants_samples(&self) -> bool {
         true
     }
 }
@@ -133,8 +168,8 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
         self.0.wants_gradients() || self.1.wants_gradients()
     }
 
-    fn wants_bearings(&self) -> bool {
-        self.0.wants_bearings() || self.1.wants_bearings()
+    fn wants_samples(&self) -> bool {
+        self.0.wants_samples() || self.1.wants_samples()
     }
 }
 
@@ -142,7 +177,37 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
 impl Observer for () {
     fn observe(&mut self, _: &Sample<'_>) {}
 
-    fn wants_bearings(&self) -> bool {
+    fn wants_samples(&self) -> bool {
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn permuting_in_place_moves_the_data_as_the_gather_does() {
+        let mut s = crate::rng::UnitStream::new(4, 9, 0);
+        for n in [1usize, 2, 7, 64, 1000, 5000] {
+            // A random permutation (Fisher-Yates), and a nearly local one.
+            let mut random: Vec<u32> = (0..n as u32).collect();
+            for i in (1..n).rev() {
+                random.swap(i, (s.next_unit() * (i + 1) as f64) as usize);
+            }
+            let mut local: Vec<u32> = (0..n as u32).collect();
+            for i in (0..n.saturating_sub(1)).step_by(3) {
+                local.swap(i, i + 1);
+            }
+            for order in [random, local] {
+                let data: Vec<f64> = (0..n).map(|i| i as f64 * 1.5).collect();
+                let (mut gathered, mut scratch) = (data.clone(), Vec::new());
+                permute(&mut gathered, &order, &mut scratch);
+                let mut in_place = data.clone();
+                permute_in_place(&mut in_place, &order);
+                assert_eq!(in_place, gathered, "{n}");
+                assert!(gathered.iter().zip(&order).all(|(g, &o)| *g == data[o as usize]));
+            }
+        }
     }
 }

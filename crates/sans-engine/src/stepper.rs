@@ -133,6 +133,7 @@ struct Scratch {
 ///    / |V_i|` (model.md's rounding freedom: no sine or cosine);
 /// 6. **integrate**: explicit Euler on that velocity, wrapped on a torus (`actuate`
 ///    does 5 and 6).
+#[allow(clippy::struct_excessive_bools, reason = "independent settings of one run, fixed at its start")]
 pub struct Simulation<'s> {
     scenario: &'s Scenario,
     k: usize,
@@ -148,7 +149,7 @@ pub struct Simulation<'s> {
     next_directions: Vec<[f64; 2]>,
     /// `phi_i`, radians, kept only when an observer wants it.
     bearings: Vec<f64>,
-    wants_bearings: bool,
+    wants_samples: bool,
     wheels: Vec<[f64; 3]>,
     alive: Vec<bool>,
     values: Vec<f64>,
@@ -169,7 +170,6 @@ pub struct Simulation<'s> {
     searcher: Searcher,
     parallel: bool,
     decay: f64,
-    scratch: Scratch,
     block: BlockScratch,
     stop: Option<&'s AtomicBool>,
 }
@@ -216,7 +216,7 @@ impl<'s> Simulation<'s> {
             next_directions: directions.clone(),
             directions,
             bearings: Vec::new(),
-            wants_bearings: false,
+            wants_samples: false,
             headings,
             // Wheel states only for a robot model that has wheels.
             wheels: if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] },
@@ -224,7 +224,7 @@ impl<'s> Simulation<'s> {
             values: vec![0.0; n],
             gradients: Vec::new(),
             robots: identity(),
-            slots: identity(),
+            slots: Vec::new(),
             reordered: false,
             neighbors: Neighbors::new(n),
             pairs: Pairs::NONE,
@@ -233,7 +233,6 @@ impl<'s> Simulation<'s> {
             searcher,
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
-            scratch: Scratch::default(),
             block: BlockScratch::default(),
             stop: None,
         }
@@ -265,9 +264,11 @@ impl<'s> Simulation<'s> {
             if self.positions.len() < FUSED_GRADIENT_MAX_ROBOTS && observer.wants_gradients() {
                 self.gradients = vec![[0.0; 2]; self.positions.len()];
             }
-            self.wants_bearings = observer.wants_bearings();
-            if self.wants_bearings {
+            self.wants_samples = observer.wants_samples();
+            if self.wants_samples {
                 self.bearings.clone_from(&self.headings);
+                // Slots start as robot numbers: their inverse is the same list.
+                self.slots.clone_from(&self.robots);
             }
         }
         self.reorder();
@@ -299,7 +300,9 @@ impl<'s> Simulation<'s> {
             self.reordered = false;
             return;
         };
-        let s = &mut self.scratch;
+        // The buffers live for the reorder only: at a million robots they are tens of
+        // megabytes, and the state is at its largest while they do.
+        let s = &mut Scratch::default();
         permute(&mut self.positions, order, &mut s.pairs);
         permute(&mut self.previous, order, &mut s.pairs);
         permute(&mut self.directions, order, &mut s.pairs);
@@ -308,8 +311,11 @@ impl<'s> Simulation<'s> {
         permute(&mut self.wheels, order, &mut s.wheels);
         permute(&mut self.alive, order, &mut s.flags);
         permute(&mut self.robots, order, &mut s.numbers);
-        for (slot, &r) in self.robots.iter().enumerate() {
-            self.slots[r as usize] = slot as u32;
+        if self.wants_samples {
+            self.slots.resize(self.robots.len(), 0);
+            for (slot, &r) in self.robots.iter().enumerate() {
+                self.slots[r as usize] = slot as u32;
+            }
         }
         self.reordered = true;
     }
@@ -395,7 +401,7 @@ impl<'s> Simulation<'s> {
                 None => r.count_pairs_within(close_below, |_, _| true),
                 Some(p) => r.count_pairs_within(close_below, |i, j| {
                     let o = space.offset(p[i], p[j]);
-                    !(o[0] * o[0] + o[1] * o[1] < close_below)
+                    o[0] * o[0] + o[1] * o[1] >= close_below
                 }),
             };
             let least = r.least_squared();
@@ -424,7 +430,7 @@ impl<'s> Simulation<'s> {
         let (next, bearings) = (&mut self.next_directions, &mut self.bearings);
         // The least distance and the onset count do not depend on the order blocks
         // are combined in.
-        let pairs = match (self.parallel, self.wants_bearings) {
+        let pairs = match (self.parallel, self.wants_samples) {
             (true, true) => next
                 .par_chunks_mut(BLOCK_ROBOTS)
                 .enumerate()
@@ -470,7 +476,7 @@ impl<'s> Simulation<'s> {
             values: &self.values,
             gradients: (!self.gradients.is_empty()).then_some(self.gradients.as_slice()),
             directions: &self.directions,
-            bearings: self.wants_bearings.then_some(self.bearings.as_slice()),
+            bearings: self.wants_samples.then_some(self.bearings.as_slice()),
             alive: &self.alive,
             robots: &self.robots,
             slots: &self.slots,

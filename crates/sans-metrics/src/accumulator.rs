@@ -3,7 +3,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use sans_behavior::Goal;
 use sans_behavior::Space;
-use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, permute};
+use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, permute_in_place};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -54,7 +54,6 @@ pub struct Accumulator {
     collisions: u64,
     /// Each slot's robot's path so far, moved along when the slots change.
     path_m: Vec<f64>,
-    path_scratch: Vec<f64>,
     space: Space,
     final_centroid: [f64; 2],
     connected_at_end: bool,
@@ -112,7 +111,6 @@ impl Accumulator {
             min_distance_m: None,
             collisions: 0,
             path_m: vec![0.0; scenario.swarm.count],
-            path_scratch: Vec::new(),
             space: scenario.space,
             final_centroid: [0.0, 0.0],
             connected_at_end: false,
@@ -301,7 +299,7 @@ impl Accumulator {
 
     fn observe_motion(&mut self, s: &Sample<'_>) {
         if let Some(moved_from) = s.moved_from {
-            permute(&mut self.path_m, moved_from, &mut self.path_scratch);
+            permute_in_place(&mut self.path_m, moved_from);
         }
         if let Some(previous) = s.previous_positions {
             let space = self.space;
@@ -327,7 +325,7 @@ impl Observer for Accumulator {
         self.extremum.is_some()
     }
 
-    fn wants_bearings(&self) -> bool {
+    fn wants_samples(&self) -> bool {
         false
     }
 
