@@ -371,17 +371,10 @@ impl<'s> Simulation<'s> {
     /// avoidance first and then in scenario order; a robot's bearing keeps its previous
     /// value when the sum vanishes.
     fn decide(&mut self) -> Result<(), EngineError> {
-        // The view borrows the state the decision reads; what it writes is apart.
-        let view = snapshot(
-            self.scenario,
-            self.k,
-            &self.positions,
-            &self.headings,
-            &self.values,
-            &self.directions,
-            &self.robots,
-            &self.neighbors,
-        );
+        // What the decision writes is taken out while the view borrows the rest.
+        let (mut next, mut bearings) = (std::mem::take(&mut self.next_directions), std::mem::take(&mut self.bearings));
+        let mut scratch = std::mem::take(&mut self.block);
+        let view = self.view();
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let (alive, last) = (&self.alive, &self.directions);
@@ -427,7 +420,6 @@ impl<'s> Simulation<'s> {
             }
             pairs
         };
-        let (next, bearings) = (&mut self.next_directions, &mut self.bearings);
         // The least distance and the onset count do not depend on the order blocks
         // are combined in.
         let pairs = match (self.parallel, self.wants_samples) {
@@ -444,20 +436,19 @@ impl<'s> Simulation<'s> {
                 .map_init(BlockScratch::default, decide_block)
                 .reduce(|| Pairs::NONE, Pairs::and),
             (false, true) => {
-                let scratch = &mut self.block;
                 let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate().zip(bearings.chunks_mut(BLOCK_ROBOTS));
-                blocks.map(|block| decide_block(scratch, block)).fold(Pairs::NONE, Pairs::and)
+                blocks.map(|block| decide_block(&mut scratch, block)).fold(Pairs::NONE, Pairs::and)
             }
             (false, false) => {
-                let scratch = &mut self.block;
                 let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate();
                 blocks
-                    .map(|block| decide_block(scratch, (block, <&mut [f64]>::default())))
+                    .map(|block| decide_block(&mut scratch, (block, <&mut [f64]>::default())))
                     .fold(Pairs::NONE, Pairs::and)
             }
         };
-        self.pairs = pairs;
-        std::mem::swap(&mut self.directions, &mut self.next_directions);
+        (self.pairs, self.block, self.bearings) = (pairs, scratch, bearings);
+        // This step's bearings become the current ones; the last step's buffer is next.
+        self.next_directions = std::mem::replace(&mut self.directions, next);
         match self.directions.iter().position(|d| !(d[0].is_finite() && d[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "bearing command")),
             None => Ok(()),

@@ -298,7 +298,8 @@ impl Accumulator {
     }
 
     fn observe_motion(&mut self, s: &Sample<'_>) {
-        if let Some(moved_from) = s.moved_from {
+        // Nothing is accumulated before sample 0, whose slots may be any order.
+        if let Some(moved_from) = s.moved_from.filter(|_| s.k > 0) {
             permute_in_place(&mut self.path_m, moved_from);
         }
         if let Some(previous) = s.previous_positions {
