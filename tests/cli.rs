@@ -48,7 +48,7 @@ fn run_writes_samples_and_metrics_and_refuses_a_used_folder() {
     assert!(stdout.contains("rise_time_s") && stdout.contains(&format!("wrote {}", out.display())), "{stdout}");
     let samples = std::fs::read_to_string(out.join("samples.csv")).unwrap();
     let mut lines = samples.lines();
-    assert_eq!(lines.next(), Some("t_s,robot,x_m,y_m,heading_rad,value,bearing_rad"));
+    assert_eq!(lines.next(), Some("t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working"));
     assert_eq!(samples.lines().count(), 1 + 3 * 101);
     let first: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(first[..3], ["0", "0", "10"]);

@@ -28,6 +28,8 @@ struct Trace {
     headings: Vec<f64>,
     values: Vec<f64>,
     bearings: Vec<f64>,
+    readings: Vec<f64>,
+    working: Vec<bool>,
 }
 
 impl Observer for Trace {
@@ -44,6 +46,8 @@ impl Observer for Trace {
             self.headings.push(s.headings[i]);
             self.values.push(s.values[i]);
             self.bearings.push(s.bearing(i));
+            self.readings.push(s.view.readings[i]);
+            self.working.push(s.alive[i]);
         }
     }
 }
@@ -119,6 +123,8 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
     d.set_item("heading", Array2::from_shape_vec((samples, n), trace.headings).map_err(shape_err)?.into_pyarray(py))?;
     d.set_item("values", Array2::from_shape_vec((samples, n), trace.values).map_err(shape_err)?.into_pyarray(py))?;
     d.set_item("bearing", Array2::from_shape_vec((samples, n), trace.bearings).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("readings", Array2::from_shape_vec((samples, n), trace.readings).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("working", Array2::from_shape_vec((samples, n), trace.working).map_err(shape_err)?.into_pyarray(py))?;
     d.set_item("metrics", metrics_dict(py, &metrics)?)?;
     Ok(d)
 }

@@ -31,8 +31,11 @@ def test_arrays_have_the_documented_shapes():
     k, n = run.scenario.steps, run.scenario.count
     assert run.t.shape == (k + 1,)
     assert run.positions.shape == (k + 1, n, 2)
-    for a in (run.heading, run.values, run.bearing):
+    for a in (run.heading, run.values, run.bearing, run.readings):
         assert a.shape == (k + 1, n) and a.dtype == np.float64
+    assert run.working.shape == (k + 1, n) and run.working.dtype == np.bool_ and run.working.all()
+    # No sensor model: the readings the behaviours used are the true values.
+    assert np.array_equal(run.readings, run.values)
     assert run.t[1] == pytest.approx(run.scenario.dt_s)
     thinned = sans.run(run.scenario, every=10)
     assert np.array_equal(thinned.positions, run.positions[::10])

@@ -7,8 +7,14 @@ use sans_engine::{Observer, Sample};
 
 use crate::RecordError;
 
-/// `samples.csv`: `t_s,robot,x_m,y_m,heading_rad,value,bearing_rad`, one row per robot
-/// per kept sample (every `every`-th), floats in shortest round-trip form.
+/// samples.csv's columns, in order (spec/files.md).
+pub const COLUMNS: [&str; 9] =
+    ["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad", "reading", "working"];
+
+/// `samples.csv`: `t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working`, one
+/// row per robot per kept sample (every `every`-th), in robot order, floats in shortest
+/// round-trip form; `value` is the true field value, `reading` what the robot's
+/// behaviours used (the same, as no sensor model is configured), `working` 1 or 0.
 pub struct SamplesCsv {
     path: PathBuf,
     every: usize,
@@ -21,9 +27,7 @@ impl SamplesCsv {
     pub fn create(path: &Path, every: usize) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|e| RecordError::new(path, e))?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
-        writer
-            .write_record(["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad"])
-            .map_err(|e| RecordError::new(path, e))?;
+        writer.write_record(COLUMNS).map_err(|e| RecordError::new(path, e))?;
         Ok(Self { path: path.to_path_buf(), every: every.max(1), writer, error: None })
     }
 
@@ -42,14 +46,18 @@ impl Observer for SamplesCsv {
             return;
         }
         // Display of f64 is the shortest string that reads back to the same bits.
-        let mut cells: [String; 7] = Default::default();
+        let mut cells: [String; 9] = Default::default();
         for r in 0..s.len() {
             let i = s.slot(r);
-            let values =
-                [s.time_s, 0.0, s.positions[i][0], s.positions[i][1], s.headings[i], s.values[i], s.bearing(i)];
+            let p = s.positions[i];
+            let values = [s.time_s, 0.0, p[0], p[1], s.headings[i], s.values[i], s.bearing(i), s.view.readings[i], 0.0];
             for (c, (cell, v)) in cells.iter_mut().zip(values).enumerate() {
                 cell.clear();
-                let _ = if c == 1 { write!(cell, "{r}") } else { write!(cell, "{v}") };
+                let _ = match c {
+                    1 => write!(cell, "{r}"),
+                    8 => write!(cell, "{}", u8::from(s.alive[i])),
+                    _ => write!(cell, "{v}"),
+                };
             }
             if let Err(e) = self.writer.write_record(&cells) {
                 self.error = Some(RecordError::new(&self.path, e));

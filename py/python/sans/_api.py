@@ -18,7 +18,7 @@ from ._sans import Scenario, Sweep
 PathLike = str | os.PathLike[str]
 
 #: samples.csv's columns, in order (``Run.to_pandas`` gives the same).
-SAMPLE_COLUMNS = ["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad"]
+SAMPLE_COLUMNS = ["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad", "reading", "working"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +39,11 @@ class Run:
         True field values at the robots, shape (S, N).
     bearing : numpy.ndarray
         Bearing commands, shape (S, N), radians.
+    readings : numpy.ndarray
+        The readings the robots' behaviours used, shape (S, N) (the true values, as no
+        sensor model is configured).
+    working : numpy.ndarray
+        Whether each robot works, shape (S, N), bool.
     metrics : dict
         The run's metrics by the names runs.csv uses (``None`` where undefined).
     every : int
@@ -51,6 +56,8 @@ class Run:
     heading: np.ndarray
     values: np.ndarray
     bearing: np.ndarray
+    readings: np.ndarray
+    working: np.ndarray
     metrics: dict[str, Any] = field(default_factory=dict)
     every: int = 1
 
@@ -62,7 +69,7 @@ class Run:
         >>> run = sans.run("scenarios/goto.toml")
         >>> df = run.to_pandas()
         >>> list(df.columns)
-        ['t_s', 'robot', 'x_m', 'y_m', 'heading_rad', 'value', 'bearing_rad']
+        ['t_s', 'robot', 'x_m', 'y_m', 'heading_rad', 'value', 'bearing_rad', 'reading', 'working']
         >>> len(df) == run.positions.shape[0] * run.positions.shape[1]
         True
         """
@@ -76,6 +83,8 @@ class Run:
                 "heading_rad": self.heading.ravel(),
                 "value": self.values.ravel(),
                 "bearing_rad": self.bearing.ravel(),
+                "reading": self.readings.ravel(),
+                "working": self.working.ravel().astype(np.int64),
             },
             columns=SAMPLE_COLUMNS,
         )
@@ -151,6 +160,8 @@ def run(scenario: Scenario | PathLike, *, every: int = 1) -> Run:
         heading=arrays["heading"],
         values=arrays["values"],
         bearing=arrays["bearing"],
+        readings=arrays["readings"],
+        working=arrays["working"],
         metrics=arrays["metrics"],
         every=every,
     )
