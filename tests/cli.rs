@@ -184,11 +184,12 @@ fn a_run_that_goes_non_finite_exits_one_naming_step_and_robot() {
     let dir = temp("nonfinite");
     std::fs::write(
         dir.join("f.toml"),
-        "domain = [-10.0, 10.0, -10.0, 10.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 10.1)\"\n",
+        // Finite in its domain (so it loads), not finite left of x = -10.5.
+        "domain = [-10.0, 10.0, -10.0, 10.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x + 10.5)\"\n",
     )
     .unwrap();
     let body = format!(
-        "duration_s = 2.0\n[field]\npath = \"{}\"\n[swarm]\ncount = 2\nspeed_mps = 1.0\n[initial]\nkind = \"manual\"\npositions = [[11.0, 0.0], [10.5, 0.0]]\n[[behavior]]\nkind = \"goto\"\ngoal = [0.0, 0.0]\n",
+        "duration_s = 2.0\n[field]\npath = \"{}\"\n[swarm]\ncount = 2\nspeed_mps = 1.0\n[initial]\nkind = \"manual\"\npositions = [[-9.0, 0.0], [-9.5, 0.0]]\n[[behavior]]\nkind = \"goto\"\ngoal = [-30.0, 0.0]\n",
         dir.join("f.toml").display()
     );
     std::fs::write(dir.join("s.toml"), body).unwrap();

@@ -152,10 +152,11 @@ fn a_failing_run_is_a_row_and_the_others_are_intact() {
     let dir = temp("failing");
     std::fs::create_dir_all(&dir).unwrap();
     let fields = Path::new(ROOT).join("fields").display().to_string();
-    // ln(x - 4) is undefined left of x = 4: robots that start there fail at once.
+    // ln(x - 4) is undefined left of x = 4, outside the field's domain (so it loads):
+    // robots that start there fail at once.
     std::fs::write(
         dir.join("f.toml"),
-        "domain = [-20.0, 20.0, -20.0, 20.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 4)\"\n",
+        "domain = [5.0, 20.0, -20.0, 20.0]\n[[term]]\nkind = \"expr\"\nexpr = \"ln(x - 4)\"\n",
     )
     .unwrap();
     std::fs::write(

@@ -109,7 +109,7 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
         let mut trace = Trace { every, robots, ..Trace::default() };
         let mut metrics = Accumulator::new(&s);
         simulation(&s, stop).run(&mut (&mut metrics, &mut trace))?;
-        Ok((trace, metrics.finish()))
+        Ok((trace, metrics.finish().check_finite()?))
     })?;
     let samples = trace.t.len();
     let n = trace.robots;
@@ -151,7 +151,7 @@ pub fn write_mcap<'py>(
         };
         let mut metrics = Accumulator::new(&s);
         simulation(&s, stop).run(&mut (&mut metrics, &mut mcap))?;
-        let metrics = metrics.finish();
+        let metrics = metrics.finish().check_finite()?;
         let written = mcap.finish(&metrics).and_then(|()| sans_record::run::publish(&path)).map_err(|e| e.to_string());
         Ok(written.map(|_| metrics))
     })?;

@@ -36,6 +36,14 @@ pub enum EngineError {
         /// Which quantity (`position`, `reading`, `bearing command`).
         what: &'static str,
     },
+    /// A metric came out infinite or NaN (a quantity overflowed over the run).
+    #[error("the metric `{metric}` came out {value} (a quantity overflowed over the run)")]
+    NonFiniteMetric {
+        /// The metric's name, as metrics.json spells it.
+        metric: &'static str,
+        /// What it came out as.
+        value: f64,
+    },
     /// A run was asked to stop (Ctrl-C).
     #[error("interrupted at step {step}")]
     Interrupted {

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use sans_behavior::{Configured, Goal, Registry, Space};
 use sans_config::{ConfigError, Source, TableReader};
-use sans_field::Field;
+use sans_field::{Field, MAX_COORDINATE_M};
 use sans_robot::{Omnibot, RobotModel};
 
 use crate::error::ScenarioError;
@@ -312,13 +312,28 @@ fn read_robot(t: &mut TableReader<'_>, source: &Source) -> Result<RobotModel, Sc
         .map_err(|e| ScenarioError::Robot { path: source.path().display().to_string(), source: e })
 }
 
+/// An error unless every coordinate is within [`MAX_COORDINATE_M`] (squared distances
+/// between such starts stay finite).
+fn within_world(t: &TableReader<'_>, key: &str, coordinates: &[f64]) -> Result<(), ConfigError> {
+    match coordinates.iter().find(|c| !sans_field::within(**c, MAX_COORDINATE_M)) {
+        Some(c) => Err(t.error(
+            key,
+            format!("expected starts within +-{MAX_COORDINATE_M:e} m of the origin (distances must stay finite), found a coordinate of {c:?}"),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, ConfigError> {
     match t.choice("kind", &["circle", "manual", "random"], "circle")? {
-        "circle" => Ok(Initial::Circle {
-            radius_m: t.non_negative("radius_m", 5.0)?,
-            center: t.array("center")?.unwrap_or([5.0, 5.0]),
-            rotation_rad: t.f64_or("rotation_rad", 0.0)?,
-        }),
+        "circle" => {
+            let radius_m = t.non_negative("radius_m", 5.0)?;
+            let center = t.array("center")?.unwrap_or([5.0, 5.0]);
+            within_world(t, "center", &center)?;
+            let reach = [center[0].abs() + radius_m, center[1].abs() + radius_m];
+            within_world(t, if t.raw_value("radius_m").is_some() { "radius_m" } else { "center" }, &reach)?;
+            Ok(Initial::Circle { radius_m, center, rotation_rad: t.f64_or("rotation_rad", 0.0)? })
+        }
         "manual" => {
             let positions = t.points("positions")?.ok_or_else(|| {
                 t.table_error(format!("missing key `{}`: expected {count} [x, y] pairs", t.path_of("positions")))
@@ -329,6 +344,7 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
                     format!("expected exactly swarm.count = {count} positions, found {}", positions.len()),
                 ));
             }
+            within_world(t, "positions", &positions.concat())?;
             let headings_rad = t.list("headings_rad")?;
             if let Some(h) = &headings_rad
                 && h.len() != count
@@ -344,6 +360,9 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
         }
         _ => {
             let area = t.array::<4>("box")?;
+            if let Some(b) = &area {
+                within_world(t, "box", b)?;
+            }
             if let Some([xmin, xmax, ymin, ymax]) = area
                 && (xmax < xmin || ymax < ymin)
             {

@@ -14,7 +14,14 @@ pub struct Extremum {
 
 /// Nodes per side of the coarse grid: fine enough to put one node on each of the
 /// thesis field's features (the narrowest, the trench, is ~30 m wide on a 600 m domain).
-const COARSE: usize = 241;
+/// Odd, so the domain's centre lines are on it; a field is checked on it at load.
+pub(crate) const COARSE: usize = 241;
+
+/// Node `(i, j)` of the coarse grid over `d` (`0..COARSE` each; the last is the edge).
+pub(crate) fn coarse_node(d: &crate::field::Domain, i: usize, j: usize) -> [f64; 2] {
+    let n = COARSE - 1;
+    [d.xmin + d.width() * i as f64 / n as f64, d.ymin + d.height() * j as f64 / n as f64]
+}
 /// Candidates refined after the coarse pass.
 const CANDIDATES: usize = 12;
 /// The refinement stops once its step is below this, metres.
@@ -40,9 +47,7 @@ pub fn local(field: &Field, sign: f64) -> Vec<Extremum> {
         return best;
     }
     let n = COARSE;
-    let pos = |i: usize, j: usize| {
-        [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64]
-    };
+    let pos = |i: usize, j: usize| coarse_node(&d, i, j);
     let values: Vec<f64> = (0..n * n).map(|k| sign * field.value(pos(k % n, k / n))).collect();
     let mut candidates = Vec::new();
     for j in 0..n {
@@ -170,9 +175,7 @@ pub fn critical_points(field: &Field) -> Vec<Critical> {
     }
     let d = *field.domain();
     let n = COARSE;
-    let pos = |i: usize, j: usize| {
-        [d.xmin + d.width() * i as f64 / (n - 1) as f64, d.ymin + d.height() * j as f64 / (n - 1) as f64]
-    };
+    let pos = |i: usize, j: usize| coarse_node(&d, i, j);
     let g2: Vec<f64> = (0..n * n)
         .map(|k| {
             let g = field.gradient(pos(k % n, k / n));

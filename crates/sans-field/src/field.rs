@@ -98,6 +98,11 @@ impl Field {
         self
     }
 
+    /// What the field is made of, taken out.
+    pub(crate) fn into_kind(self) -> FieldKind {
+        self.kind
+    }
+
     /// The field's name.
     #[must_use]
     pub fn name(&self) -> &str {

@@ -33,6 +33,10 @@ impl Grid {
             if let Some(c) = row.iter().position(|v| !v.is_finite()) {
                 return Err(format!("row {}, column {}: value {} is not finite", r + 1, c + 1, row[c]));
             }
+            let max = crate::load::MAX_ABS_VALUE;
+            if let Some(c) = row.iter().position(|v| v.abs() > max) {
+                return Err(format!("row {}, column {}: value {} is beyond +-{max:e}", r + 1, c + 1, row[c]));
+            }
             values.extend_from_slice(row);
         }
         Ok(Self { nx, ny, values })

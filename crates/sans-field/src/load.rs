@@ -30,8 +30,18 @@ impl Field {
         if xmax <= xmin || ymax <= ymin {
             return Err(r.error("domain", format!("expected [xmin, xmax, ymin, ymax] with xmin < xmax and ymin < ymax, found [{xmin}, {xmax}, {ymin}, {ymax}]")).into());
         }
+        if [xmin, xmax, ymin, ymax].iter().any(|b| !within(*b, MAX_COORDINATE_M)) {
+            return Err(r
+                .error("domain", format!("expected bounds within +-{MAX_COORDINATE_M:e} m (distances in it must stay finite), found [{xmin:?}, {xmax:?}, {ymin:?}, {ymax:?}]"))
+                .into());
+        }
         let domain = Domain { xmin, xmax, ymin, ymax };
         let offset = r.f64_or("offset", 0.0)?;
+        if !within(offset, MAX_ABS_VALUE) {
+            return Err(r
+                .error("offset", format!("expected a value within +-{MAX_ABS_VALUE:e}, found {offset:?}"))
+                .into());
+        }
         let terms = r.tables("term")?;
         let grid = r.table("grid")?;
         let kind = match (terms.is_empty(), grid) {
@@ -40,8 +50,19 @@ impl Field {
             }
             (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
             (true, Some(g)) => FieldKind::Grid(read_grid(g)?),
-            (false, None) => FieldKind::Terms(terms.into_iter().map(read_term).collect::<Result<_, _>>()?),
+            (false, None) => {
+                FieldKind::Terms(terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?)
+            }
         };
+        // The whole field too: terms that are each finite can still overflow together.
+        let whole = Field::new("", domain, offset, kind);
+        if let Some(bad) = first_bad_node(&domain, |p| {
+            let (v, g) = whole.value_and_gradient(p);
+            (v, g)
+        }) {
+            return Err(r.table_error(format!("the field {bad}")).into());
+        }
+        let kind = whole.into_kind();
         let global_max = r.table("global_max")?.map(read_extremum).transpose()?;
         let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
         r.finish()?;
@@ -70,6 +91,11 @@ fn read_grid(mut r: TableReader<'_>) -> Result<Grid, FieldError> {
     let grid = if is_png {
         let min = r.req_f64("min")?;
         let max = r.req_f64("max")?;
+        for (key, v) in [("min", min), ("max", max)] {
+            if !within(v, MAX_ABS_VALUE) {
+                return Err(r.error(key, format!("expected a value within +-{MAX_ABS_VALUE:e}, found {v:?}")).into());
+            }
+        }
         if !path.exists() {
             return Err(r.error("path", format!("grid file {} does not exist", path.display())).into());
         }
@@ -84,7 +110,45 @@ fn read_grid(mut r: TableReader<'_>) -> Result<Grid, FieldError> {
     Ok(grid)
 }
 
-fn read_term(mut r: TableReader<'_>) -> Result<Term, FieldError> {
+/// The largest magnitude a field may take in its domain: a mean over up to 10^8 robots
+/// then stays finite.
+pub const MAX_ABS_VALUE: f64 = 1e300;
+/// The largest magnitude of a coordinate SANS accepts (a domain's bounds, a start):
+/// squared distances between such points stay finite.
+pub const MAX_COORDINATE_M: f64 = 1e150;
+
+/// Whether `v` is finite and at most `bound` in size.
+pub fn within(v: f64, bound: f64) -> bool {
+    v.is_finite() && v.abs() <= bound
+}
+
+/// Where a field (or a term) is not usable, if anywhere: the first node of the extrema
+/// search's 241 by 241 grid over the domain (its edges and centre lines among them) where
+/// the value is not finite or beyond [`MAX_ABS_VALUE`], or the gradient is not finite.
+fn first_bad_node(domain: &Domain, at: impl Fn([f64; 2]) -> (f64, [f64; 2])) -> Option<String> {
+    let n = crate::extrema::COARSE;
+    for j in 0..n {
+        for i in 0..n {
+            let p = crate::extrema::coarse_node(domain, i, j);
+            let (v, g) = at(p);
+            if !within(v, MAX_ABS_VALUE) {
+                return Some(format!(
+                    "is {v} at ({}, {}), inside the domain: expected finite values within +-{MAX_ABS_VALUE:e} everywhere in it",
+                    p[0], p[1]
+                ));
+            }
+            if !(g[0].is_finite() && g[1].is_finite()) {
+                return Some(format!(
+                    "has the gradient ({}, {}) at ({}, {}), inside the domain: expected a finite gradient everywhere in it",
+                    g[0], g[1], p[0], p[1]
+                ));
+            }
+        }
+    }
+    None
+}
+
+fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<Term, FieldError> {
     let kind = r.choice("kind", &TERM_KINDS, "")?;
     let term = match kind {
         "gaussian" => {
@@ -112,6 +176,9 @@ fn read_term(mut r: TableReader<'_>) -> Result<Term, FieldError> {
                 .into());
         }
     };
+    if let Some(bad) = first_bad_node(domain, |p| term.value_and_gradient(p)) {
+        return Err(r.error("kind", format!("this `{kind}` term {bad}")).into());
+    }
     r.finish()?;
     Ok(term)
 }

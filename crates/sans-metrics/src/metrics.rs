@@ -31,6 +31,17 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    /// These metrics, or the error that names the first one that is not finite: a run
+    /// whose metric overflowed failed, it does not report a silent `null` or `inf`.
+    pub fn check_finite(self) -> Result<Self, sans_engine::EngineError> {
+        match Self::NAMES.iter().zip(self.values()).find(|(_, v)| v.is_some_and(|v| !v.is_finite())) {
+            Some((metric, value)) => {
+                Err(sans_engine::EngineError::NonFiniteMetric { metric, value: value.unwrap_or(f64::NAN) })
+            }
+            None => Ok(self),
+        }
+    }
+
     /// The metric names, in the order they are written.
     pub const NAMES: [&'static str; 11] = [
         "rise_time_s",

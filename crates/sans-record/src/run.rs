@@ -97,13 +97,13 @@ pub fn run_to_dir_observed(
     let metrics = match record {
         Record::None => {
             Simulation::new(scenario).run(&mut (&mut metrics, extra))?;
-            metrics.finish()
+            metrics.finish().check_finite()?
         }
         Record::Every(every) => {
             let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
             Simulation::new(scenario).run(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
-            let metrics = metrics.finish();
+            let metrics = metrics.finish().check_finite()?;
             samples.finish()?;
             mcap.finish(&metrics)?;
             files.push(publish(&samples_path)?);
@@ -141,5 +141,5 @@ pub fn metrics_until(
         sim = sim.with_stop_flag(flag);
     }
     sim.run(&mut metrics)?;
-    Ok(metrics.finish())
+    metrics.finish().check_finite()
 }

@@ -41,12 +41,16 @@ pub fn plot_metrics(
                 let label = label.join(", ");
                 let (lo, hi) = s.ci95.unwrap_or((s.mean, s.mean));
                 let entry = (x.unwrap_or(0.0), s.mean, lo, hi);
+                // Nothing infinite on an axis (an axis to infinity is never drawn).
+                if ![entry.0, entry.1, entry.2, entry.3].iter().all(|v| v.is_finite()) {
+                    continue;
+                }
                 match series.iter_mut().find(|(l, _)| *l == label) {
                     Some((_, v)) => v.push(entry),
                     None => series.push((label, vec![entry])),
                 }
             }
-            if series.is_empty() {
+            if series.is_empty() || !spans_are_finite(&series) {
                 continue;
             }
             std::fs::create_dir_all(&dir).map_err(|e| SweepError::output(&dir, e))?;
@@ -58,6 +62,17 @@ pub fn plot_metrics(
         }
     }
     Ok(files)
+}
+
+/// Whether the points' extent (and so the axes) is finite: values near the largest
+/// numbers can be finite while their differences are not.
+fn spans_are_finite(series: &[Series]) -> bool {
+    let all = || series.iter().flat_map(|(_, v)| v.iter());
+    let span = |f: fn(&(f64, f64, f64, f64)) -> f64| {
+        let (lo, hi) = all().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        (hi - lo).is_finite()
+    };
+    span(|p| p.0) && span(|p| p.2) && span(|p| p.3) && span(|p| p.3 - p.2)
 }
 
 fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(), String> {

@@ -1,0 +1,125 @@
+//! Bad input that used to get through as "ok" (issue 12): fields that are not finite in
+//! their domain, domains, offsets and starts that overflow, runs whose metrics overflow.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn sans(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sans")).args(args).current_dir(ROOT).output().unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sans-bad-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `sans validate` on a scenario of 3 robots on the field `field` (the text of a field
+/// file); returns the exit status and stderr.
+fn validate_field(dir: &Path, field: &str) -> (Option<i32>, String) {
+    std::fs::write(dir.join("f.toml"), field).unwrap();
+    let scenario = "duration_s = 1.0\n[field]\npath = \"f.toml\"\n[swarm]\ncount = 3\nspeed_mps = 1.0\n[[behavior]]\nkind = \"find_max\"\n";
+    std::fs::write(dir.join("s.toml"), scenario).unwrap();
+    let o = sans(&["validate", dir.join("s.toml").to_str().unwrap()]);
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+const DOMAIN: &str = "domain = [-300.0, 300.0, -300.0, 300.0]\n";
+
+#[test]
+fn fields_that_are_not_finite_somewhere_in_their_domain_are_refused_with_where_and_what() {
+    let dir = temp("fields");
+    let cases = [
+        ("kind = \"expr\"\nexpr = \"1 / x\"", "is inf at (0, "),
+        ("kind = \"expr\"\nexpr = \"(x - x) / (x - x)\"", "is NaN at"),
+        ("kind = \"expr\"\nexpr = \"sqrt(x)\"", "is NaN at (-300, "),
+        ("kind = \"expr\"\nexpr = \"ln(x * x)\"", "is -inf at (0, "),
+        ("kind = \"expr\"\nexpr = \"10 ^ 400 + x\"", "is inf at"),
+        ("kind = \"plane\"\ngradient = [1e306, 0.0]", "is -inf at (-300, "),
+        ("kind = \"gaussian\"\namplitude = 1.0\ncenter = [0.0, 0.0]\nsigma_m = [1e-300, 1e-300]", "gradient (NaN"),
+    ];
+    for (term, want) in cases {
+        let (code, err) = validate_field(&dir, &format!("{DOMAIN}[[term]]\n{term}\n"));
+        assert_eq!(code, Some(2), "{term}: {err}");
+        assert!(err.contains("f.toml:3:1: key `term[0].kind`") && err.contains(want), "{term}: {err}");
+        assert!(err.contains("inside the domain"), "{err}");
+    }
+    // Terms each finite can overflow together: the whole field is checked too.
+    let two = format!(
+        "{DOMAIN}[[term]]\nkind = \"plane\"\ngradient = [3e297, 0.0]\n[[term]]\nkind = \"plane\"\ngradient = [3e297, 0.0]\n"
+    );
+    let (code, err) = validate_field(&dir, &two);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("the field is") && err.contains("within +-1e300"), "{err}");
+    // A grid of finite values is fine; the shipped fields all load.
+    let (code, err) = validate_field(&dir, &format!("{DOMAIN}[[term]]\nkind = \"expr\"\nexpr = \"sqrt(x * x + 1)\"\n"));
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn domains_and_offsets_that_overflow_are_refused_naming_the_key() {
+    let dir = temp("domains");
+    let term = "[[term]]\nkind = \"plane\"\ngradient = [1.0, 0.0]\n";
+    let (code, err) = validate_field(&dir, &format!("domain = [-1e308, 1e308, -300.0, 300.0]\n{term}"));
+    assert_eq!(code, Some(2));
+    assert!(err.contains("key `domain`") && err.contains("-1e308"), "{err}");
+    let (code, err) = validate_field(&dir, &format!("{DOMAIN}offset = -1e308\n{term}"));
+    assert_eq!(code, Some(2));
+    assert!(err.contains("key `offset`") && err.contains("within +-1e300"), "{err}");
+}
+
+#[test]
+fn starts_that_overflow_are_refused_naming_the_key() {
+    let dir = temp("starts");
+    let cases = [
+        ("kind = \"circle\"\nradius_m = 1e308", "initial.radius_m"),
+        ("kind = \"circle\"\ncenter = [1e151, 0.0]", "initial.center"),
+        ("kind = \"manual\"\npositions = [[1e200, 0.0], [0.0, 0.0], [1.0, 1.0]]", "initial.positions"),
+        ("kind = \"random\"\nbox = [-1e300, 1e300, 0.0, 1.0]", "initial.box"),
+    ];
+    for (initial, key) in cases {
+        let text = format!(
+            "duration_s = 1.0\n[field]\npath = \"{ROOT}/fields/complex.toml\"\n[swarm]\ncount = 3\nspeed_mps = 1.0\n[initial]\n{initial}\n"
+        );
+        std::fs::write(dir.join("s.toml"), text).unwrap();
+        let o = sans(&["validate", dir.join("s.toml").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(&format!("key `{key}`")) && err.contains("within +-1e150 m"), "{err}");
+    }
+}
+
+const FAST: &str = "name = \"fast\"\nduration_s = 1.0\n[field]\npath = \"ROOT/fields/complex.toml\"\n[swarm]\ncount = 3\nspeed_mps = SPEED\n[robot]\nmodel = \"point\"\n[[behavior]]\nkind = \"attract\"\n";
+
+#[test]
+fn a_run_whose_metric_overflows_fails_and_names_it() {
+    let dir = temp("overflow");
+    std::fs::write(dir.join("s.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1e300")).unwrap();
+    let out = dir.join("out");
+    let o = sans(&["run", dir.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--record", "none"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("the metric `path_length_m` came out inf"), "{err}");
+    assert!(!out.join("metrics.json").exists(), "no metrics.json that looks complete");
+}
+
+#[test]
+fn a_sweep_fails_the_run_that_overflows_and_its_summary_and_plots_stay_finite() {
+    let dir = temp("sweep");
+    std::fs::write(dir.join("base.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1.0")).unwrap();
+    let sweep = "name = \"overflow\"\n[sweep]\nbase = [\"base.toml\"]\nreplicas = 1\nseed = 1\nrecord = \"none\"\n[sweep.vary]\n\"swarm.speed_mps\" = [1.0, 2.0, 1e300]\n";
+    std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let failed: Vec<&str> = runs.lines().filter(|l| l.contains(",failed,")).collect();
+    assert_eq!(failed.len(), 1, "{runs}");
+    assert!(failed[0].starts_with("base-p0002-r000,") && failed[0].contains("path_length_m"), "{}", failed[0]);
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert!(!summary.contains("NaN") && !summary.contains("inf"), "{summary}");
+    assert!(out.join("plots").join("path_length_m_vs_swarm_speed_mps.png").exists());
+}
