@@ -123,3 +123,134 @@ fn a_sweep_fails_the_run_that_overflows_and_its_summary_and_plots_stay_finite() 
     assert!(!summary.contains("NaN") && !summary.contains("inf"), "{summary}");
     assert!(out.join("plots").join("path_length_m_vs_swarm_speed_mps.png").exists());
 }
+
+// Limits (issue 12, part 2): what would take the machine down is refused up front,
+// with the figures, before any output is made.
+
+fn scenario_of(dir: &Path, count: usize, initial: &str) -> PathBuf {
+    let text = format!(
+        "duration_s = 1.0\n[field]\npath = \"{ROOT}/fields/flat.toml\"\n[swarm]\ncount = {count}\nspeed_mps = 1.0\n[initial]\n{initial}\n[[behavior]]\nkind = \"wander\"\n"
+    );
+    let path = dir.join(format!("s{count}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn thread_counts_of_zero_or_far_past_the_cores_are_refused_before_any_output() {
+    let dir = temp("threads");
+    let s = scenario_of(&dir, 3, "kind = \"circle\"");
+    let out = dir.join("out");
+    for (flag, n, want) in [
+        ("--threads", "0", "--threads: expected at least 1 thread, found 0"),
+        ("--threads", "1000000", "--threads: expected at most"),
+    ] {
+        let o = sans(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), flag, n]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(want), "{err}");
+        assert!(!out.exists(), "nothing written");
+    }
+    for n in ["0", "1000000"] {
+        let o = sans(&["sweep", "scenarios/avoid.toml", "--out", out.to_str().unwrap(), "--jobs", n]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("--jobs: expected at"), "{err}");
+        assert!(!out.exists(), "nothing written");
+    }
+}
+
+#[test]
+fn sweeps_too_large_to_plan_are_refused_naming_the_key() {
+    let dir = temp("plan");
+    std::fs::write(dir.join("base.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1.0")).unwrap();
+    let cases = [
+        ("replicas = 100000000\n", "", "key `sweep.replicas`", "1.000e8 runs"),
+        (
+            "replicas = 1\n",
+            "\"swarm.speed_mps\" = { from = 1.0, to = 1e9, step = 1.0 }\n",
+            "key `sweep.vary.swarm.speed_mps`",
+            "1000000000 values",
+        ),
+        (
+            "replicas = 10\n",
+            "\"swarm.speed_mps\" = { from = 1.0, to = 1000.0, step = 1.0 }\n\"swarm.count\" = { from = 1, to = 2000, step = 1 }\n",
+            "key `sweep.vary`",
+            "2.000e7 runs",
+        ),
+    ];
+    for (replicas, vary, key, figure) in cases {
+        let sweep =
+            format!("name = \"big\"\n[sweep]\nbase = [\"base.toml\"]\n{replicas}seed = 1\n[sweep.vary]\n{vary}");
+        std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
+        let o = sans(&["validate", dir.join("sweep.toml").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("sweep.toml:") && err.contains(key) && err.contains(figure), "{err}");
+    }
+}
+
+#[test]
+fn grid_files_that_are_devices_folders_or_too_large_are_refused() {
+    let dir = temp("grids");
+    let field = |path: &str| format!("{DOMAIN}[grid]\npath = \"{path}\"\n");
+    let big = dir.join("big.csv");
+    let file = std::fs::File::create(&big).unwrap();
+    file.set_len(300 << 20).unwrap(); // sparse: takes no disk
+    let folder = dir.join("folder.csv");
+    std::fs::create_dir_all(&folder).unwrap();
+    for (path, want) in [
+        ("/dev/zero".to_string(), "found a folder, a device or a pipe"),
+        (folder.display().to_string(), "found a folder, a device or a pipe"),
+        (big.display().to_string(), "the grid file is 314572800 bytes, more than the 268435456"),
+    ] {
+        let (code, err) = validate_field(&dir, &field(&path));
+        assert_eq!(code, Some(2), "{path}: {err}");
+        assert!(err.contains(&path) && err.contains(want), "{path}: {err}");
+    }
+}
+
+#[test]
+fn swarms_too_dense_or_too_large_for_the_machine_are_refused_with_the_figures() {
+    let dir = temp("large");
+    // 30,000 robots within a metre of each other would list 9e8 neighbours at the start.
+    let dense = scenario_of(&dir, 30_000, "kind = \"circle\"\nradius_m = 0.5");
+    let out = dir.join("out");
+    let o = sans(&["run", dense.to_str().unwrap(), "--out", out.to_str().unwrap(), "--record", "none"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("30000 robots this close together") && err.contains("more than the 536870912"), "{err}");
+    assert!(!out.exists(), "nothing written");
+    // Under a 1 GB address-space limit, 5 million robots (1280 MB at least) do not fit.
+    let large = scenario_of(&dir, 5_000_000, "kind = \"random\"");
+    let command = format!(
+        "ulimit -v 1000000 && exec '{}' run '{}' --out '{}' --record none",
+        env!("CARGO_BIN_EXE_sans"),
+        large.display(),
+        out.display()
+    );
+    let o = Command::new("bash").args(["-c", &command]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("5000000 robots need at least 1280 MB, and") && err.contains("MB are available"), "{err}");
+    assert!(!out.exists(), "nothing written");
+}
+
+#[test]
+fn validate_checks_sweep_files_and_every_run_they_plan() {
+    let o = sans(&["validate", "scenarios/avoid.toml"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("ok: sweep `avoid-range`, 3 base(s) x 5 grid point(s) x 20 replica(s) = 300 runs"), "{out}");
+    let dir = temp("validate-sweep");
+    std::fs::write(dir.join("base.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1.0")).unwrap();
+    let sweep = "name = \"bad-point\"\n[sweep]\nbase = [\"base.toml\"]\nreplicas = 2\nseed = 1\n[sweep.vary]\n\"swarm.speed_mps\" = [1.0, -2.0, -3.0]\n";
+    std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
+    let o = sans(&["validate", dir.join("sweep.toml").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("swarm.speed_mps") && err.contains("base-p0001-r000") && err.contains("3 more of its 6 runs"),
+        "{err}"
+    );
+}

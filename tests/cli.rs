@@ -220,12 +220,13 @@ fn validate_and_field_info_report_what_they_read() {
 
 #[test]
 fn a_sweep_file_given_to_run_says_what_it_is() {
-    for cmd in ["run", "validate"] {
-        let o = sans(&[cmd, "scenarios/avoid.toml"]);
-        assert_eq!(o.status.code(), Some(2));
-        let (_, stderr) = text(&o);
-        assert!(stderr.contains("this is a sweep file") && stderr.contains("sans sweep"), "{stderr}");
-    }
+    let o = sans(&["run", "scenarios/avoid.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    let (_, stderr) = text(&o);
+    assert!(stderr.contains("this is a sweep file") && stderr.contains("sans sweep"), "{stderr}");
+    // `validate` checks it as the sweep it is (tests/bad_input.rs).
+    let o = sans(&["validate", "scenarios/avoid.toml"]);
+    assert_eq!(o.status.code(), Some(0));
 }
 
 #[test]

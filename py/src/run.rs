@@ -89,8 +89,10 @@ pub fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-fn simulation<'s>(scenario: &'s Scenario, stop: &'s AtomicBool) -> Simulation<'s> {
-    Simulation::new(scenario).with_stop_flag(stop)
+/// The run's simulation, once what it needs is checked against what there is.
+fn simulation<'s>(scenario: &'s Scenario, stop: &'s AtomicBool) -> Result<Simulation<'s>, EngineError> {
+    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
+    Ok(Simulation::new(scenario).with_stop_flag(stop))
 }
 
 /// Runs a scenario keeping every `every`-th sample: a dict of numpy arrays `t` [S],
@@ -108,7 +110,7 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
     let (trace, metrics) = guarded(py, move |stop| {
         let mut trace = Trace { every, robots, ..Trace::default() };
         let mut metrics = Accumulator::new(&s);
-        simulation(&s, stop).run(&mut (&mut metrics, &mut trace))?;
+        simulation(&s, stop)?.run(&mut (&mut metrics, &mut trace))?;
         Ok((trace, metrics.finish().check_finite()?))
     })?;
     let samples = trace.t.len();
@@ -150,7 +152,7 @@ pub fn write_mcap<'py>(
             Err(e) => return Ok(Err(e.to_string())),
         };
         let mut metrics = Accumulator::new(&s);
-        simulation(&s, stop).run(&mut (&mut metrics, &mut mcap))?;
+        simulation(&s, stop)?.run(&mut (&mut metrics, &mut mcap))?;
         let metrics = metrics.finish().check_finite()?;
         let written = mcap.finish(&metrics).and_then(|()| sans_record::run::publish(&path)).map_err(|e| e.to_string());
         Ok(written.map(|_| metrics))

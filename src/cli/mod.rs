@@ -50,9 +50,10 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Check a scenario file (and the field it names) without running it.
+    /// Check a scenario file (and the field it names), or a sweep file and its bases,
+    /// without running anything.
     Validate {
-        /// The scenario file.
+        /// The scenario or sweep file.
         scenario: PathBuf,
     },
     /// Inspect field files.

@@ -48,10 +48,19 @@ pub struct RunArgs {
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Input(e.to_string()))?;
-    let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
+    // Every flag is checked before the output folder is touched (`--force` replaces it).
     if !(args.live_speed.is_finite() && args.live_speed > 0.0) {
         return Err(Failure::Input(format!("--live-speed must be a number greater than 0, found {}", args.live_speed)));
     }
+    if args.plot && args.record == Record::None {
+        return Err(Failure::Input("--plot needs the samples: drop --record none".to_string()));
+    }
+    if let Some(n) = args.threads {
+        sans::engine::check_thread_count(n).map_err(|e| Failure::Input(format!("--threads: {e}")))?;
+    }
+    sans::engine::resources::check(&scenario)
+        .map_err(|e| Failure::Input(format!("{}: {e}", args.scenario.display())))?;
+    let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
     let mut live = if args.live {
         let every = match args.record {
             Record::Every(k) => k,
@@ -76,7 +85,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     };
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n)
             .build()
             .map_err(|e| Failure::Input(format!("cannot start {n} threads: {e}")))?
             .install(job),
@@ -90,9 +99,6 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             print!("{}", output::metrics_table(&out.metrics));
             let mut files = out.files;
             if args.plot {
-                if args.record == sans::run::Record::None {
-                    return Err(Failure::Input("--plot needs the samples: drop --record none".to_string()));
-                }
                 files.extend(
                     sans::record::plot::plot_run(&scenario, &dir, &dir).map_err(|e| Failure::Run(e.to_string()))?,
                 );

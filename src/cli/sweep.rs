@@ -83,6 +83,10 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         }
         spec.replicas = r;
     }
+    // Checked before the output folder is made (run_sweep checks it again).
+    if let Some(n) = args.jobs {
+        sans::engine::check_thread_count(n).map_err(|e| Failure::Input(format!("--jobs: {e}")))?;
+    }
     let out = match (&args.out, args.resume) {
         (Some(d), true) => d.clone(),
         (d, _) => output::prepare(d.as_deref(), &spec.name, args.force)?,

@@ -44,6 +44,21 @@ pub enum EngineError {
         /// What it came out as.
         value: f64,
     },
+    /// The neighbour lists of one step would hold more entries than SANS allows.
+    #[error(
+        "at step {step} (t = {time_s} s) the neighbour lists would hold more than {limit} entries (each pair twice): the swarm is too dense for its communication range"
+    )]
+    TooManyNeighbors {
+        /// The step.
+        step: usize,
+        /// Its time.
+        time_s: f64,
+        /// The entries allowed (`MAX_NEIGHBOR_ENTRIES`).
+        limit: usize,
+    },
+    /// The run would not fit (memory, neighbour lists): refused before it started.
+    #[error("{0}")]
+    TooLarge(String),
     /// A run was asked to stop (Ctrl-C).
     #[error("interrupted at step {step}")]
     Interrupted {

@@ -16,6 +16,8 @@
 //! on the thread count, and sums over a grid list agree with the reference to rounding,
 //! as model.md allows. The exact test is the same everywhere, so the sets never change.
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use rayon::prelude::*;
 use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
@@ -72,6 +74,8 @@ pub(crate) struct Searcher {
     candidates: Neighbors,
     /// The chunks' candidate buffers.
     buffers: Vec<Candidates>,
+    /// The most entries one fill may list ([`MAX_NEIGHBOR_ENTRIES`]; less in tests).
+    max_entries: usize,
     grid: GridShape,
     /// The cell of each slot, while sorting.
     cell_of: Vec<u32>,
@@ -110,11 +114,20 @@ pub(crate) struct Ranges {
     pub comm: f64,
 }
 
+/// The most entries the neighbour lists of one step may hold together (each pair twice):
+/// 2^29, 2 GiB of lists. A swarm that would list more fails its run, it is not left to
+/// exhaust the memory.
+pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
+
 /// Everything a chunk fill reads.
 struct Inputs<'a> {
     positions: &'a [[f64; 2]],
     alive: &'a [bool],
     space: Space,
+    /// Entries the lists may still take this step (of [`MAX_NEIGHBOR_ENTRIES`]).
+    left: &'a AtomicUsize,
+    /// Set once a robot's list would pass what is left.
+    over: &'a AtomicBool,
 }
 
 /// Candidates gathered into contiguous columns (their slots and coordinates), so the
@@ -180,6 +193,10 @@ impl Inputs<'_> {
     /// (advancing `*len`; `out` grows as needed, and is longer than `*len`).
     fn scan(&self, i: usize, c: &Candidates, below: f64, out: &mut Vec<u32>, len: &mut usize) {
         let count = c.slots.len();
+        // Past the budget nothing more is listed (the fill then fails the step).
+        if self.over.load(Ordering::Relaxed) {
+            return;
+        }
         // The buffer is kept long enough rather than resized per robot (which would
         // clear it each time); it grows by an eighth, not doubled: the lists are most
         // of a large swarm's memory, and their total changes little from step to step.
@@ -209,6 +226,9 @@ impl Inputs<'_> {
             }),
         };
         *len = at + n;
+        if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(n)).is_err() {
+            self.over.store(true, Ordering::Relaxed);
+        }
     }
 }
 
@@ -229,7 +249,7 @@ impl Searcher {
     /// A search for robots that move at most `step_m` metres a step.
     pub(crate) fn new(mode: NeighborSearch, ranges: Ranges, space: Space, step_m: f64) -> Self {
         let limits = Limits { in_range_below: sqrt_below(ranges.comm) };
-        Self { mode, ranges, limits, space, step_m, ..Self::default() }
+        Self { mode, ranges, limits, space, step_m, max_entries: MAX_NEIGHBOR_ENTRIES, ..Self::default() }
     }
 
     /// Whether this search keeps the robots in cell order (the grid) for `count` robots.
@@ -364,8 +384,20 @@ impl Searcher {
 
     /// Fills every robot's neighbour list for the current positions (in the order the
     /// last rebuild left the slots in).
-    pub(crate) fn fill(&mut self, positions: &[[f64; 2]], alive: &[bool], neighbors: &mut Neighbors, parallel: bool) {
-        let inputs = Inputs { positions, alive, space: self.space };
+    ///
+    /// Fails with the number of entries allowed when the lists would hold more than
+    /// [`MAX_NEIGHBOR_ENTRIES`] together (scanning stops there: the lists pass the bound
+    /// by at most one robot's candidates a chunk).
+    pub(crate) fn fill(
+        &mut self,
+        positions: &[[f64; 2]],
+        alive: &[bool],
+        neighbors: &mut Neighbors,
+        parallel: bool,
+    ) -> Result<(), usize> {
+        let left = AtomicUsize::new(self.max_entries);
+        let over = AtomicBool::new(false);
+        let inputs = Inputs { positions, alive, space: self.space, left: &left, over: &over };
         let grid = self.uses_grid(positions.len());
         // One candidate buffer per chunk, kept from step to step.
         let mut buffers = std::mem::take(&mut self.buffers);
@@ -374,6 +406,9 @@ impl Searcher {
             // Just rebuilt: the candidates within `R_s + skin`, from the cells.
             let mut candidates = std::mem::take(&mut self.candidates);
             let (this, below) = (&*self, self.candidate_below);
+            // The candidates have a budget of their own, as large.
+            let (left, over) = (AtomicUsize::new(self.max_entries), &over);
+            let inputs = Inputs { left: &left, over, ..inputs };
             if candidates.chunks.len() != neighbors.chunks.len() {
                 candidates = Neighbors::new(positions.len());
             }
@@ -416,6 +451,7 @@ impl Searcher {
             neighbors.chunks.iter_mut().zip(buffers.iter_mut()).for_each(fill);
         }
         self.buffers = buffers;
+        if over.load(Ordering::Relaxed) { Err(self.max_entries) } else { Ok(()) }
     }
 
     /// Robot `i`'s candidates from the cells around its own (each row of cells is one
@@ -561,12 +597,41 @@ mod tests {
             robots = order.to_vec();
         }
         let mut neighbors = Neighbors::new(n);
-        searcher.fill(&slots, &alive, &mut neighbors, false);
+        searcher.fill(&slots, &alive, &mut neighbors, false).expect("within the bound");
         let mut by_robot = vec![Vec::new(); n];
         for (slot, &r) in robots.iter().enumerate() {
             by_robot[r as usize] = neighbors.of(slot).iter().map(|&j| robots[j as usize]).collect();
         }
         by_robot
+    }
+
+    #[test]
+    fn a_fill_past_the_entry_budget_fails_and_one_within_it_does_not() {
+        // 40 robots within range of each other: 40 * 39 = 1560 entries.
+        let positions: Vec<[f64; 2]> = (0..40).map(|i| [f64::from(i) * 0.1, 0.0]).collect();
+        let alive = vec![true; positions.len()];
+        for mode in [NeighborSearch::AllPairs, NeighborSearch::Grid] {
+            for parallel in [false, true] {
+                for (budget, fits, step_m) in
+                    [(1560, true, 0.0), (1560, true, 0.5), (1000, false, 0.0), (0, false, 0.5)]
+                {
+                    let mut searcher = Searcher::new(mode, Ranges { comm: 10.0 }, Space::Plane, step_m);
+                    searcher.max_entries = budget;
+                    let mut slots = positions.clone();
+                    if let Some(order) = searcher.rebuild(&slots, &alive, parallel) {
+                        slots = order.iter().map(|&o| positions[o as usize]).collect();
+                    }
+                    let mut neighbors = Neighbors::new(slots.len());
+                    let got = searcher.fill(&slots, &alive, &mut neighbors, parallel);
+                    assert_eq!(got.is_ok(), fits, "{mode:?} parallel {parallel} budget {budget} step {step_m}");
+                    if fits {
+                        assert!((0..slots.len()).all(|i| neighbors.of(i).len() == 39));
+                    } else {
+                        assert_eq!(got, Err(budget));
+                    }
+                }
+            }
+        }
     }
 
     fn sorted(mut lists: Vec<Vec<u32>>) -> Vec<Vec<u32>> {

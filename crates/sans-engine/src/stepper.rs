@@ -273,7 +273,7 @@ impl<'s> Simulation<'s> {
         }
         self.reorder();
         self.sense()?;
-        self.find_neighbors();
+        self.find_neighbors()?;
         self.decide()?;
         observer.observe(&self.sample());
         if self.k < self.steps {
@@ -350,8 +350,10 @@ impl<'s> Simulation<'s> {
     }
 
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
-    fn find_neighbors(&mut self) {
-        self.searcher.fill(&self.positions, &self.alive, &mut self.neighbors, self.parallel);
+    fn find_neighbors(&mut self) -> Result<(), EngineError> {
+        self.searcher
+            .fill(&self.positions, &self.alive, &mut self.neighbors, self.parallel)
+            .map_err(|limit| EngineError::TooManyNeighbors { step: self.k, time_s: self.time(), limit })
     }
 
     fn view(&self) -> SwarmView<'_> {

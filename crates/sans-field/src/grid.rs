@@ -17,6 +17,28 @@ pub struct Grid {
     values: Vec<f64>,
 }
 
+/// The largest grid file SANS reads: 256 MiB (a CSV of some 10^7 nodes).
+pub const MAX_GRID_FILE_BYTES: u64 = 256 << 20;
+
+/// Opens a grid file for reading: a regular file of at most [`MAX_GRID_FILE_BYTES`]
+/// (not a folder, a device such as `/dev/zero` or a pipe), read no further than that.
+fn open_bounded(path: &Path) -> Result<std::io::Take<std::fs::File>, FieldError> {
+    use std::io::Read as _;
+    let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read grid: {e}")))?;
+    if !meta.is_file() {
+        return Err(err("expected a grid file (CSV or PNG), found a folder, a device or a pipe".to_string()));
+    }
+    if meta.len() > MAX_GRID_FILE_BYTES {
+        return Err(err(format!(
+            "the grid file is {} bytes, more than the {MAX_GRID_FILE_BYTES} SANS reads",
+            meta.len()
+        )));
+    }
+    let file = std::fs::File::open(path).map_err(|e| err(format!("cannot read grid: {e}")))?;
+    Ok(file.take(MAX_GRID_FILE_BYTES))
+}
+
 impl Grid {
     /// A grid from rows listed top (`y = ymax`) first, as files and images are.
     pub fn from_rows_top_first(rows: &[Vec<f64>]) -> Result<Self, String> {
@@ -45,12 +67,9 @@ impl Grid {
     /// Reads a CSV of numbers (no header, every row the same length).
     pub fn read_csv(path: &Path) -> Result<Self, FieldError> {
         let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| err(format!("cannot read grid: {e}")))?;
+        let file = open_bounded(path)?;
+        let mut reader =
+            csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(file);
         let mut rows = Vec::new();
         for (r, record) in reader.records().enumerate() {
             let record = record.map_err(|e| err(format!("cannot read grid: {e}")))?;
@@ -70,7 +89,7 @@ impl Grid {
     /// Reads an 8- or 16-bit grayscale PNG; black is `min`, white is `max`.
     pub fn read_png(path: &Path, min: f64, max: f64) -> Result<Self, FieldError> {
         let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
-        let file = std::fs::File::open(path).map_err(|e| err(format!("cannot read grid: {e}")))?;
+        let file = open_bounded(path)?;
         let decoder = png::Decoder::new(std::io::BufReader::new(file));
         let mut reader = decoder.read_info().map_err(|e| err(format!("not a readable PNG: {e}")))?;
         let size = reader.output_buffer_size().ok_or_else(|| err("PNG is too large".to_string()))?;

@@ -87,6 +87,7 @@ pub fn run_to_dir_observed(
     record: Record,
     extra: &mut dyn sans_engine::Observer,
 ) -> Result<RunOutput, RunError> {
+    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario.to_standalone_toml())
         .map_err(|e| RecordError { path: scenario_path.clone(), message: e.to_string() })?;
@@ -135,6 +136,7 @@ pub fn metrics_until(
     scenario: &Scenario,
     stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Metrics, EngineError> {
+    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let mut metrics = Accumulator::new(scenario);
     let mut sim = Simulation::new(scenario);
     if let Some(flag) = stop {

@@ -171,6 +171,9 @@ pub fn run_sweep(
     options: &SweepOptions,
     progress: &dyn Progress,
 ) -> Result<SweepOutcome, SweepError> {
+    if let Some(n) = options.jobs {
+        sans_engine::check_thread_count(n).map_err(|e| SweepError::Input(format!("--jobs: {e}")))?;
+    }
     let all = plan(spec);
     let total_runs = all.len();
     let runs = owned_runs(all, options.shard);
@@ -238,7 +241,7 @@ pub fn run_sweep(
     };
     match options.jobs {
         Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n)
             .build()
             .map_err(|e| SweepError::Input(format!("cannot start {n} threads: {e}")))?
             .install(work),

@@ -75,6 +75,11 @@ pub struct SweepSpec {
 
 const RECORD: [&str; 4] = ["none", "failures", "first-replica", "all"];
 
+/// The most values one varied key may take (a `{ from, to, step }` range included).
+pub const MAX_VALUES_PER_KEY: usize = 1_000_000;
+/// The most runs one sweep may have: its whole plan is made before any run.
+pub const MAX_RUNS: usize = 10_000_000;
+
 impl SweepSpec {
     /// Reads and checks a sweep file; bases are read relative to it.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
@@ -137,6 +142,19 @@ impl SweepSpec {
                 }
             }
             per.finish()?;
+        }
+        // The whole plan is made before any run: refuse one that would not fit.
+        let runs =
+            grid.iter().try_fold(replicas.saturating_mul(bases.len()), |n, (_, values)| n.checked_mul(values.len()));
+        if runs.is_none_or(|n| n > MAX_RUNS) {
+            let points: f64 = grid.iter().map(|(_, v)| v.len() as f64).product();
+            let total = bases.len() as f64 * replicas as f64 * points;
+            return Err(s
+                .error(
+                    if points <= 1.0 { "replicas" } else { "vary" },
+                    format!("this sweep has {total:.3e} runs, more than the {MAX_RUNS} one sweep may have (its plan is made before any run): split it into several sweeps"),
+                )
+                .into());
         }
         s.finish()?;
         r.finish()?;
@@ -252,7 +270,19 @@ fn read_vary(mut v: TableReader<'_>) -> Result<Vary, SweepError> {
                             )
                             .into());
                     }
-                    let n = ((b - a) / h + 1e-9).floor() as usize + 1;
+                    let n = (b - a) / h + 1e-9;
+                    if n.is_nan() || n >= MAX_VALUES_PER_KEY as f64 {
+                        return Err(v
+                            .error(
+                                &key,
+                                format!(
+                                    "this range has {:.0} values, more than the {MAX_VALUES_PER_KEY} a key may have",
+                                    n.floor() + 1.0
+                                ),
+                            )
+                            .into());
+                    }
+                    let n = n.floor() as usize + 1;
                     let values = (0..n)
                         .map(|k| {
                             if ints {

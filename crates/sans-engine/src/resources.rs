@@ -1,0 +1,104 @@
+//! What a run will need, against what the machine has, checked before the run starts:
+//! a swarm too large for the memory, or so dense that its neighbour lists would pass
+//! [`MAX_NEIGHBOR_ENTRIES`], is refused with the figures instead of failing to allocate.
+
+use crate::neighbors::MAX_NEIGHBOR_ENTRIES;
+use crate::scenario::Scenario;
+
+/// Memory a robot takes at a modest density, bytes: its state, its neighbour list (a
+/// dozen neighbours) and its metrics (measured: 199 bytes at W2's density, BENCHMARKS.md).
+pub const BYTES_PER_ROBOT: u64 = 256;
+
+/// What a run will need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Needs {
+    /// Bytes, at least.
+    pub bytes: u64,
+    /// Neighbour-list entries at the first step, at least (each pair twice).
+    pub entries: u64,
+}
+
+/// A lower bound of what `scenario` will need: [`BYTES_PER_ROBOT`] a robot, and the
+/// neighbour-list entries of the pairs at the start that share a square of side `R_s /
+/// sqrt(2)` (two robots in one are always in range), four bytes each.
+#[must_use]
+pub fn needs(scenario: &Scenario) -> Needs {
+    let n = scenario.swarm.count as u64;
+    let bytes = n.saturating_mul(BYTES_PER_ROBOT);
+    // Placing a swarm that does not fit would itself exhaust the memory: the pairs are
+    // counted only for swarms that fit.
+    if available_memory().is_some_and(|have| bytes > have) {
+        return Needs { bytes, entries: 0 };
+    }
+    let (positions, _) = scenario.initial.place(scenario.swarm.count, scenario.seed, scenario.field.domain());
+    let side = scenario.swarm.comm_range_m / std::f64::consts::SQRT_2 * (1.0 - 1e-9);
+    let mut cells: Vec<(i64, i64)> =
+        positions.iter().map(|p| ((p[0] / side).floor() as i64, (p[1] / side).floor() as i64)).collect();
+    cells.sort_unstable();
+    let mut entries = 0u64;
+    for run in cells.chunk_by(|a, b| a == b) {
+        let k = run.len() as u64;
+        entries = entries.saturating_add(k * (k - 1));
+    }
+    Needs { bytes: bytes.saturating_add(entries.saturating_mul(4)), entries }
+}
+
+/// The memory this process may still use, bytes, where the system says: the least of
+/// the memory available (`/proc/meminfo`), the address-space limit (`RLIMIT_AS`, from
+/// `/proc/self/limits`, less the address space taken) and the control group's limit less its use (cgroup v2 or v1).
+/// `None` where none of them can be read.
+#[must_use]
+pub fn available_memory() -> Option<u64> {
+    let read = |path: &str| std::fs::read_to_string(path).ok();
+    let number = |text: Option<String>| text.and_then(|t| t.trim().parse::<u64>().ok());
+    let mut limits: Vec<u64> = Vec::new();
+    if let Some(info) = read("/proc/meminfo") {
+        let kib = info
+            .lines()
+            .find_map(|l| l.strip_prefix("MemAvailable:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok());
+        limits.extend(kib.map(|k| k * 1024));
+    }
+    if let Some(text) = read("/proc/self/limits") {
+        // "Max address space  <soft>  <hard>  bytes"
+        let soft = text.lines().find(|l| l.starts_with("Max address space")).and_then(|l| {
+            l.trim_start_matches("Max address space").split_whitespace().next().and_then(|v| v.parse::<u64>().ok())
+        });
+        // The limit counts the address space already taken.
+        let taken = read("/proc/self/status").and_then(|status| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix("VmSize:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        });
+        limits.extend(soft.map(|s| s.saturating_sub(taken.unwrap_or(0) * 1024)));
+    }
+    let v2 = number(read("/sys/fs/cgroup/memory.max")).map(|max| (max, number(read("/sys/fs/cgroup/memory.current"))));
+    let v1 = number(read("/sys/fs/cgroup/memory/memory.limit_in_bytes"))
+        .map(|max| (max, number(read("/sys/fs/cgroup/memory/memory.usage_in_bytes"))));
+    if let Some((max, used)) = v2.or(v1) {
+        limits.push(max.saturating_sub(used.unwrap_or(0)));
+    }
+    limits.into_iter().min()
+}
+
+/// An error with the figures when `scenario` will not fit: its neighbour lists would
+/// pass [`MAX_NEIGHBOR_ENTRIES`] from the first step, or it needs more memory than there is.
+pub fn check(scenario: &Scenario) -> Result<(), String> {
+    let needs = needs(scenario);
+    if needs.entries > MAX_NEIGHBOR_ENTRIES as u64 {
+        return Err(format!(
+            "{} robots this close together (comm_range_m = {}) would list at least {} neighbours at the start, more than the {MAX_NEIGHBOR_ENTRIES} SANS allows: fewer robots, a shorter range or a wider start",
+            scenario.swarm.count, scenario.swarm.comm_range_m, needs.entries
+        ));
+    }
+    match available_memory() {
+        Some(have) if needs.bytes > have => Err(format!(
+            "{} robots need at least {} MB, and {} MB are available (the memory available, the address-space limit and the control group's, the least of them)",
+            scenario.swarm.count,
+            needs.bytes / 1_000_000,
+            have / 1_000_000
+        )),
+        _ => Ok(()),
+    }
+}
