@@ -254,3 +254,111 @@ fn validate_checks_sweep_files_and_every_run_they_plan() {
         "{err}"
     );
 }
+
+// Messages that name the key (issue 12, part 3).
+
+#[test]
+fn parse_errors_name_the_key_and_say_what_was_expected() {
+    let dir = temp("parse");
+    let base = FAST.replace("ROOT", ROOT).replace("SPEED", "1.0");
+    let cases = [
+        (format!("duration_s = 2.0\n{base}"), ":3:1: key `duration_s`: this key is written twice in its table"),
+        (format!("{base}[swarm]\nradius_m = 1.0\n"), "key `swarm`: this table is written twice"),
+        (
+            base.replace("count = 3", "count = 18446744073709551615"),
+            "key `swarm.count`: expected an integer from -9223372036854775808 to 9223372036854775807, found `18446744073709551615`",
+        ),
+        (base.replace("count = 3", "count = -99999999999999999999999"), "key `swarm.count`: expected an integer from"),
+        (base.replace("count = 3", "count = 99999999999999999999999"), "found `99999999999999999999999`"),
+        (base.replace("speed_mps = 1.0", "speed_mps = 1e400"), "key `swarm.speed_mps`: expected a finite number"),
+        (
+            base.replace("kind = \"attract\"", "kind = \"attract\"\ngain = [\n  1.0,\n  1e999,\n]"),
+            "key `behavior[0].gain`: expected a finite number",
+        ),
+        (
+            base.replace("fields/complex.toml", "fields"),
+            "key `field.path`: expected a field file (TOML), found a folder",
+        ),
+    ];
+    for (text, want) in cases {
+        std::fs::write(dir.join("s.toml"), &text).unwrap();
+        let o = sans(&["validate", dir.join("s.toml").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("s.toml:") && err.contains(want), "want {want}\n got {err}");
+    }
+    for file in ["/dev/zero", "fields"] {
+        let o = sans(&["validate", file]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(&format!("{file}: expected a TOML file, found a folder, a device or a pipe")), "{err}");
+    }
+}
+
+#[test]
+fn sweeps_refuse_a_base_that_is_a_sweep_and_a_seed_they_would_override() {
+    let dir = temp("sweep-keys");
+    std::fs::write(dir.join("base.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1.0")).unwrap();
+    let head = "name = \"s\"\n[sweep]\nreplicas = 1\nseed = 1\n";
+    let cases = [
+        (format!("{head}base = [\"{ROOT}/scenarios/avoid.toml\"]\n"), "key `sweep.base`", "avoid.toml is a sweep file"),
+        (
+            format!("{head}base = [\"base.toml\"]\n[sweep.vary]\nseed = [1, 2]\n"),
+            "key `sweep.vary.seed`",
+            "derives each run's seed",
+        ),
+        (
+            format!("{head}base = [\"base.toml\"]\n[sweep.set]\nseed = 3\n"),
+            "key `sweep.set.seed`",
+            "derives each run's seed",
+        ),
+        (
+            format!("{head}base = [\"base.toml\"]\n[sweep.base_set.base]\nseed = 3\n"),
+            "key `sweep.base_set.base.seed`",
+            "derives each run's seed",
+        ),
+    ];
+    for (text, key, want) in cases {
+        std::fs::write(dir.join("sweep.toml"), &text).unwrap();
+        let o = sans(&["validate", dir.join("sweep.toml").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("sweep.toml:") && err.contains(key) && err.contains(want), "{key}: {err}");
+    }
+    let out = dir.join("out");
+    let o = sans(&["sweep", "scenarios/avoid.toml", "--set", "seed=4", "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--set seed: a sweep derives each run's seed"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn plot_of_an_unrecorded_run_and_out_naming_a_file_say_so() {
+    let dir = temp("plot-out");
+    std::fs::write(dir.join("s.toml"), FAST.replace("ROOT", ROOT).replace("SPEED", "1.0")).unwrap();
+    let run = dir.join("run");
+    let o = sans(&["run", dir.join("s.toml").to_str().unwrap(), "--out", run.to_str().unwrap(), "--record", "none"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = sans(&["plot", run.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot read") && err.contains("it was run with `--record none`"), "{err}");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "keep me").unwrap();
+    let f = file.to_str().unwrap();
+    let s = dir.join("s.toml");
+    for args in [
+        vec!["run", s.to_str().unwrap(), "--out", f],
+        vec!["run", s.to_str().unwrap(), "--out", f, "--force"],
+        vec!["sweep", "scenarios/avoid.toml", "--out", f],
+        vec!["sweep", "scenarios/avoid.toml", "--out", f, "--resume"],
+        vec!["merge", run.to_str().unwrap(), "--out", f, "--force"],
+    ] {
+        let o = sans(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("expected a folder, found a file"), "{args:?}: {err}");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me", "{args:?}");
+    }
+}

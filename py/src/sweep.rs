@@ -66,7 +66,7 @@ impl PySweep {
         for (k, v) in set.into_iter().flat_map(PyDictMethods::iter) {
             let key: String = k.extract()?;
             let value = to_toml(&v, &key)?;
-            spec.cli_set.push((key, value));
+            spec.set_override(&key, value).map_err(|e| ConfigError::new_err(format!("set: {e}")))?;
         }
         if let Some(r) = replicas {
             if r == 0 {

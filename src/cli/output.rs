@@ -26,11 +26,24 @@ pub fn default_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// `--out` names a folder: one that is a file (or a device) is refused, `--force` or
+/// not, and never replaced.
+pub fn not_a_file(d: &Path) -> Result<(), Failure> {
+    if d.exists() && !d.is_dir() {
+        return Err(Failure::Input(format!(
+            "--out {}: expected a folder, found a file (or a device): name a folder to write the outputs in",
+            d.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Makes the output folder: an explicit one that exists and is not empty is refused
 /// unless `force`, which replaces it.
 pub fn prepare(explicit: Option<&Path>, name: &str, force: bool) -> Result<PathBuf, Failure> {
     let dir = match explicit {
         Some(d) => {
+            not_a_file(d)?;
             let used = d.exists() && std::fs::read_dir(d).map_or(true, |mut it| it.next().is_some());
             if used {
                 if !force {

@@ -75,7 +75,8 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let input = |e: SweepError| Failure::Input(e.to_string());
     let mut spec = SweepSpec::load(&args.sweep).map_err(input)?;
     for s in &args.set {
-        spec.cli_set.push(parse_set(s)?);
+        let (key, value) = parse_set(s)?;
+        spec.set_override(&key, value).map_err(|e| Failure::Input(format!("--set {e}")))?;
     }
     if let Some(r) = args.replicas {
         if r == 0 {
@@ -88,7 +89,10 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         sans::engine::check_thread_count(n).map_err(|e| Failure::Input(format!("--jobs: {e}")))?;
     }
     let out = match (&args.out, args.resume) {
-        (Some(d), true) => d.clone(),
+        (Some(d), true) => {
+            output::not_a_file(d)?;
+            d.clone()
+        }
         (d, _) => output::prepare(d.as_deref(), &spec.name, args.force)?,
     };
     let bar = std::io::stderr().is_terminal().then(|| {

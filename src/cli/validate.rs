@@ -34,9 +34,9 @@ pub fn validate(path: &Path) -> Result<(), Failure> {
 /// Whether `path` reads as TOML with a `[sweep]` table (anything else is left to the
 /// scenario loader, whose errors name the file, line and key).
 fn is_sweep_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    sans::config::Source::read(path)
         .ok()
-        .and_then(|text| text.parse::<toml::Table>().ok())
+        .and_then(|source| source.text().parse::<toml::Table>().ok())
         .is_some_and(|table| table.contains_key("sweep"))
 }
 

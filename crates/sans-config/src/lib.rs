@@ -15,6 +15,10 @@ pub use suggest::suggest;
 
 use std::path::{Path, PathBuf};
 
+/// The largest configuration file SANS reads: 64 MiB (a scenario that lists a million
+/// starting positions is some 40 MB).
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+
 /// The text of one configuration file and where it came from.
 #[derive(Debug, Clone)]
 pub struct Source {
@@ -23,8 +27,21 @@ pub struct Source {
 }
 
 impl Source {
-    /// Reads a file; a missing or unreadable file is an error that names the path.
+    /// Reads a file; a missing or unreadable file, a folder or device, or one over
+    /// [`MAX_FILE_BYTES`] is an error that names the path.
     pub fn read(path: &Path) -> Result<Self, ConfigError> {
+        match std::fs::metadata(path) {
+            Ok(meta) if !meta.is_file() => {
+                return Err(ConfigError::new(path, "expected a TOML file, found a folder, a device or a pipe"));
+            }
+            Ok(meta) if meta.len() > MAX_FILE_BYTES => {
+                return Err(ConfigError::new(
+                    path,
+                    format!("the file is {} bytes, more than the {MAX_FILE_BYTES} a SANS file may have", meta.len()),
+                ));
+            }
+            _ => {}
+        }
         match std::fs::read_to_string(path) {
             Ok(text) => Ok(Self { path: path.to_path_buf(), text }),
             Err(err) => Err(ConfigError::new(path, format!("cannot read file: {err}"))),
@@ -60,15 +77,38 @@ impl Source {
         if written.is_absolute() { written.to_path_buf() } else { self.dir().join(written) }
     }
 
-    /// Parses the text as a TOML table; a syntax error names the line and column.
+    /// Parses the text as a TOML table; a syntax error names the line and column, and
+    /// the key where the line has one, in SANS's words where the parser's are obscure.
     pub fn table(&self) -> Result<toml::Table, ConfigError> {
         self.text.parse::<toml::Table>().map_err(|err| {
-            let mut out = ConfigError::new(&self.path, err.message().trim().to_string());
-            if let Some(span) = err.span() {
-                let (line, column) = locate::line_column(&self.text, span.start);
-                out = out.at(line, column);
+            let message = err.message().trim();
+            let Some(span) = err.span() else { return ConfigError::new(&self.path, message.to_string()) };
+            let written = self.text.get(span.clone()).unwrap_or("").trim();
+            let key = locate::key_at(&self.text, span.start);
+            let is_table = self.text[span.start.min(self.text.len())..].trim_start().starts_with('[')
+                || self.text[..span.start.min(self.text.len())].trim_end().ends_with('[');
+            let message = if message.starts_with("duplicate key") {
+                if is_table {
+                    "this table is written twice: write each table once, with all its keys".to_string()
+                } else {
+                    "this key is written twice in its table: write each key once".to_string()
+                }
+            } else if message.contains("u64 value was too large")
+                || message.contains("as i128")
+                || message.contains("integer number overflowed")
+            {
+                format!("expected an integer from {} to {}, found `{written}`", i64::MIN, i64::MAX)
+            } else if message.contains("floating-point number overflowed") {
+                format!("expected a finite number (at most {:e} in size), found `{written}`", f64::MAX)
+            } else {
+                message.to_string()
+            };
+            let (line, column) = locate::line_column(&self.text, span.start);
+            let out = ConfigError::new(&self.path, message).at(line, column);
+            match key {
+                Some(key) => out.with_key(key),
+                None => out,
             }
-            out
         })
     }
 

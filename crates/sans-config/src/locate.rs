@@ -68,9 +68,92 @@ pub fn key_offset(text: &str, key: &str) -> Option<usize> {
     found
 }
 
+/// A table header line (`[swarm]`, `[[behavior]]`, after a comment is cut): its dotted
+/// name, and whether it is an array of tables.
+fn header(line: &str) -> Option<(String, bool)> {
+    let line = line.trim_start();
+    let array = line.starts_with("[[");
+    let inner = line.strip_prefix(if array { "[[" } else { "[" })?;
+    let end = inner.find(']')?;
+    // Nothing but a comment after it (a line of a multi-line array, `[1.0, 2.0],`, is
+    // not a header), and a name of key characters.
+    let rest = inner[end..].trim_start_matches(']').trim();
+    let key_chars = |c: char| c.is_alphanumeric() || "_-.\"' ".contains(c);
+    if !(rest.is_empty() || rest.starts_with('#'))
+        || !inner[..end].chars().all(key_chars)
+        || inner[..end].trim().is_empty()
+    {
+        return None;
+    }
+    let name: String =
+        inner[..end].split('.').map(|p| p.trim().trim_matches(['"', '\''])).collect::<Vec<_>>().join(".");
+    Some((name, array))
+}
+
+/// The key written at `key = ...` on a line, quotes dropped (`"swarm.count" = [..]` is
+/// the key `swarm.count`).
+fn assigned(line: &str) -> Option<String> {
+    let line = line.trim_start();
+    if line.starts_with('#') || line.starts_with('[') {
+        return None;
+    }
+    let eq = line.find('=')?;
+    let key: Vec<&str> = line[..eq].split('.').map(|p| p.trim().trim_matches(['"', '\''])).collect();
+    (!key.iter().any(|p| p.is_empty())).then(|| key.join("."))
+}
+
+/// The dotted key (`swarm.count`, `behavior[1].gain`) whose line holds byte `offset`:
+/// for a table header, the table; otherwise the key assigned on that line or, inside a
+/// value written over several lines, on the nearest line above. Found from the text
+/// alone, for errors in files that do not parse.
+pub fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let line_of = text[..offset].matches('\n').count();
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line_of).copied().unwrap_or("");
+    // The table the line is in, with the index of an array of tables.
+    let table_at = |upto: usize| -> Option<String> {
+        let (at, (name, array)) =
+            lines[..upto].iter().enumerate().rev().find_map(|(i, l)| header(l).map(|h| (i, h)))?;
+        if !array {
+            return Some(name);
+        }
+        let index = lines[..at].iter().filter(|l| header(l).is_some_and(|(n, a)| a && n == name)).count();
+        Some(format!("{name}[{index}]"))
+    };
+    if header(here).is_some() {
+        return table_at(line_of + 1);
+    }
+    let (at, key) = lines[..=line_of.min(lines.len().saturating_sub(1))]
+        .iter()
+        .enumerate()
+        .rev()
+        .take_while(|(_, l)| header(l).is_none())
+        .find_map(|(i, l)| assigned(l).map(|k| (i, k)))?;
+    Some(match table_at(at) {
+        Some(table) => format!("{table}.{key}"),
+        None => key,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_key_of_a_line_is_found_from_the_text() {
+        let text = "name = 'a'\n[swarm]\ncount = 5\n[[behavior]]\nkind = 'goto'\n[[behavior]]\nkind = 'x'\npositions = [\n  [1.0, 2.0],\n]\n[sweep.vary]\n\"swarm.count\" = [1]\n";
+        let at = |needle: &str| key_at(text, text.find(needle).unwrap());
+        assert_eq!(at("name").as_deref(), Some("name"));
+        assert_eq!(at("count = 5").as_deref(), Some("swarm.count"));
+        assert_eq!(at("5").as_deref(), Some("swarm.count"));
+        assert_eq!(at("'goto'").as_deref(), Some("behavior[0].kind"));
+        assert_eq!(at("'x'").as_deref(), Some("behavior[1].kind"));
+        assert_eq!(at("[1.0").as_deref(), Some("behavior[1].positions"));
+        assert_eq!(at("[[behavior]]\nkind = 'x'").as_deref(), Some("behavior[1]"));
+        assert_eq!(at("[sweep").as_deref(), Some("sweep.vary"));
+        assert_eq!(at("[1]").as_deref(), Some("sweep.vary.swarm.count"));
+    }
 
     const DOC: &str =
         "name = 'a'\n[swarm]\ncount = 5\n\n[[behavior]]\nkind = 'goto'\n\n[[behavior]]\nkind = 'attract'\ngain = 2.0\n";

@@ -208,6 +208,14 @@ fn parse(
     if !field_path.exists() {
         return Err(field_t.error("path", format!("field file {} does not exist", field_path.display())).into());
     }
+    if !field_path.is_file() {
+        return Err(field_t
+            .error(
+                "path",
+                format!("expected a field file (TOML), found a folder or a device: {}", field_path.display()),
+            )
+            .into());
+    }
     field_t.finish()?;
     let field = fields.get(&field_path)?;
 

@@ -51,7 +51,7 @@ pub struct Trace {
 impl Trace {
     /// Reads `samples.csv`.
     pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
-        let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
+        let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
         let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
         let mut trace = Trace::default();
         for (line, record) in reader.records().enumerate() {
@@ -535,7 +535,14 @@ fn cube_index(px: &[u8]) -> u8 {
 /// `sans plot`: the three pictures of a run folder (its `scenario.toml` and
 /// `samples.csv`), written into `out` (default: the run folder).
 pub fn plot_run(scenario: &Scenario, run_dir: &Path, out: &Path) -> Result<Vec<PathBuf>, RecordError> {
-    let trace = Trace::read_csv(&run_dir.join("samples.csv"))?;
+    let samples = run_dir.join("samples.csv");
+    if !samples.exists() {
+        return Err(RecordError::reading(
+            &samples,
+            "the run has no samples to plot (it was run with `--record none`): run it again without it",
+        ));
+    }
+    let trace = Trace::read_csv(&samples)?;
     let files = [out.join("trajectories.png"), out.join("values.png"), out.join("run.gif")];
     plot_trajectories(scenario, &trace, &files[0])?;
     plot_values(scenario, &trace, &files[1])?;

@@ -69,8 +69,7 @@ pub fn partial(path: &Path) -> PathBuf {
 
 /// Renames a completed `<name>.partial` to `<name>`.
 pub fn publish(path: &Path) -> Result<PathBuf, RecordError> {
-    std::fs::rename(partial(path), path)
-        .map_err(|e| RecordError { path: path.to_path_buf(), message: e.to_string() })?;
+    std::fs::rename(partial(path), path).map_err(|e| RecordError::new(path, e))?;
     Ok(path.to_path_buf())
 }
 
@@ -89,8 +88,7 @@ pub fn run_to_dir_observed(
 ) -> Result<RunOutput, RunError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let scenario_path = dir.join("scenario.toml");
-    std::fs::write(&scenario_path, scenario.to_standalone_toml())
-        .map_err(|e| RecordError { path: scenario_path.clone(), message: e.to_string() })?;
+    std::fs::write(&scenario_path, scenario.to_standalone_toml()).map_err(|e| RecordError::new(&scenario_path, e))?;
     let mut files = vec![scenario_path];
     let mut metrics = Accumulator::new(scenario);
     let samples_path = dir.join("samples.csv");

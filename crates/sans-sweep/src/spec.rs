@@ -110,6 +110,7 @@ impl SweepSpec {
             Some(t) => {
                 let mut out = Vec::new();
                 for k in t.keys() {
+                    refuse_seed(&t, &k)?;
                     match t.raw_value(&k) {
                         Some(Value::Table(_)) => {
                             return Err(t
@@ -135,6 +136,7 @@ impl SweepSpec {
                 };
                 if let Some(t) = per.table(&name)? {
                     for k in t.keys() {
+                        refuse_seed(&t, &k)?;
                         if let Some(v) = t.raw_value(&k) {
                             base_set.push((b, k, v.clone()));
                         }
@@ -177,6 +179,16 @@ impl SweepSpec {
     /// Every varied key: grid keys, then draw keys.
     pub fn varied_keys(&self) -> Vec<String> {
         self.grid.iter().map(|(k, _)| k.clone()).chain(self.draws.iter().map(|(k, _)| k.clone())).collect()
+    }
+
+    /// Adds an override of every base from outside the file (`--set key=value`, Python's
+    /// `set`), applied after the file's; `seed` is refused ([`SEED_IS_DERIVED`]).
+    pub fn set_override(&mut self, key: &str, value: Value) -> Result<(), String> {
+        if key == "seed" {
+            return Err(format!("seed: {SEED_IS_DERIVED}"));
+        }
+        self.cli_set.push((key.to_string(), value));
+        Ok(())
     }
 
     /// Grid points per base: the product of the grid dimensions' lengths.
@@ -228,6 +240,14 @@ fn read_bases(s: &mut TableReader<'_>) -> Result<Vec<Base>, SweepError> {
         }
         let source = Source::read(&path)?;
         let table = source.table()?;
+        if table.contains_key("sweep") {
+            return Err(s
+                .error(
+                    "base",
+                    format!("{} is a sweep file (it has a [sweep] table): expected a scenario", path.display()),
+                )
+                .into());
+        }
         let name = path.file_stem().map_or_else(|| w.clone(), |n| n.to_string_lossy().into_owned());
         if bases.iter().any(|b: &Base| b.name == name) {
             return Err(s.error("base", format!("two bases are named `{name}`")).into());
@@ -235,6 +255,18 @@ fn read_bases(s: &mut TableReader<'_>) -> Result<Vec<Base>, SweepError> {
         bases.push(Base { name, path, source, table });
     }
     Ok(bases)
+}
+
+/// Why a sweep refuses to vary, draw or set `seed`.
+pub const SEED_IS_DERIVED: &str = "a sweep derives each run's seed from `[sweep] seed`, its grid point and its replica: set `seed` in [sweep], or more `replicas` for more seeds";
+
+/// Each run's seed is derived from `[sweep] seed`, its point and its replica: a `seed`
+/// varied, drawn or set would be overridden (and written twice in runs.csv).
+fn refuse_seed(t: &TableReader<'_>, key: &str) -> Result<(), SweepError> {
+    if key == "seed" {
+        return Err(t.error(key, SEED_IS_DERIVED).into());
+    }
+    Ok(())
 }
 
 fn number(v: &Value) -> Option<f64> {
@@ -252,6 +284,7 @@ fn read_vary(mut v: TableReader<'_>) -> Result<Vary, SweepError> {
     let mut draws = Vec::new();
     let keys: Vec<String> = v.keys().collect();
     for key in keys {
+        refuse_seed(&v, &key)?;
         let value = v.raw(&key).cloned().unwrap_or(Value::Boolean(false));
         match value {
             Value::Array(items) if !items.is_empty() => grid.push((key, items)),
