@@ -270,3 +270,152 @@ fn bad_sweeps_are_refused_before_anything_runs() {
         assert!(!out.join("runs.csv").exists());
     }
 }
+
+// Sweep promises (issue 12, part 4).
+
+/// A sweep folder with `base.toml` (3 robots attracting on the thesis field, 1 s) and
+/// `sweep.toml` of `sweep` (the text after `[sweep] base = ...`).
+fn sweep_dir(name: &str, sweep: &str) -> PathBuf {
+    let dir = temp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("base.toml"),
+        format!("duration_s = 1.0\n[field]\npath = \"{ROOT}/fields/complex.toml\"\n[swarm]\ncount = 3\nspeed_mps = 1.0\n[[behavior]]\nkind = \"attract\"\n"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("sweep.toml"), format!("name = \"{name}\"\n[sweep]\nbase = [\"base.toml\"]\n{sweep}"))
+        .unwrap();
+    dir
+}
+
+#[test]
+fn a_bad_grid_point_or_draw_is_failed_rows_and_the_other_runs_go_on() {
+    let dir = sweep_dir("bad-point", "replicas = 2\nseed = 1\n[sweep.vary]\n\"swarm.count\" = [0, 3]\n");
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = runs_csv(&out);
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    assert!(rows[..2].iter().all(|r| r.contains(",failed,") && r.contains("key `swarm.count`")), "{text}");
+    assert!(rows[2..].iter().all(|r| r.contains(",ok,")), "{text}");
+    // A normal draw that comes out negative fails its run only.
+    let dir =
+        sweep_dir("bad-draw", "replicas = 12\nseed = 1\n[sweep.vary]\n\"swarm.speed_mps\" = { normal = [0.5, 1.0] }\n");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = runs_csv(&out);
+    let failed = text.lines().filter(|r| r.contains(",failed,")).count();
+    let ok = text.lines().filter(|r| r.contains(",ok,")).count();
+    assert!(failed > 0 && ok > 0 && failed + ok == 12, "{text}");
+    assert!(text.lines().filter(|r| r.contains(",failed,")).all(|r| r.contains("swarm.speed_mps")), "{text}");
+    // Where no run is valid, nothing runs.
+    let dir = sweep_dir("all-bad", "replicas = 2\nseed = 1\n[sweep.vary]\n\"swarm.count\" = [0, -1]\n");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("swarm.count") && err.contains("every other run of the 4"), "{err}");
+    assert!(!out.join("runs.csv").exists());
+}
+
+#[test]
+fn a_second_sweep_on_a_folder_in_use_is_refused() {
+    // Long enough to be running when the second starts: 400 robots for 500 s.
+    let dir = sweep_dir("locked", "replicas = 4\nseed = 1\n");
+    let base = std::fs::read_to_string(dir.join("base.toml")).unwrap();
+    std::fs::write(
+        dir.join("base.toml"),
+        base.replace("count = 3", "count = 400").replace("duration_s = 1.0", "duration_s = 500.0"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let mut first = Command::new(env!("CARGO_BIN_EXE_sans"))
+        .args(["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !out.join("runs.journal.csv").exists() {
+        assert!(started.elapsed().as_secs() < 60, "the first sweep never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let journal = std::fs::read(out.join("runs.journal.csv")).unwrap();
+    let file = dir.join("sweep.toml");
+    for extra in [&["--resume"][..], &["--force"]] {
+        let mut args = vec!["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = sans(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains("in use by") && err.contains("sweep"), "{extra:?}: {err}");
+    }
+    assert!(first.try_wait().unwrap().is_none(), "the first sweep was still running: the check meant something");
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // The first's journal was not touched by the refused ones.
+    assert!(std::fs::read(out.join("runs.journal.csv")).unwrap().starts_with(&journal));
+    // Once it is gone, the folder can be resumed.
+    let o = sans(&[
+        "sweep",
+        dir.join("sweep.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+        "--set",
+        "duration_s=1.0",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "another sweep (other settings): refused as before, not as in use");
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("in use"));
+}
+
+/// `sans sweep FILE --out OUT --resume` with files limited to 1 KiB (`ulimit -f 1`,
+/// SIGXFSZ ignored, so a write past it fails with EFBIG, as on a full disk).
+fn sweep_with_a_full_disk(file: &Path, out: &Path) -> Output {
+    let command = format!(
+        "trap '' XFSZ && ulimit -f 1 && exec '{}' sweep '{}' --out '{}' --resume",
+        env!("CARGO_BIN_EXE_sans"),
+        file.display(),
+        out.display()
+    );
+    Command::new("bash").args(["-c", &command]).output().unwrap()
+}
+
+#[test]
+fn outputs_that_cannot_be_written_are_not_failed_runs_and_resume_redoes_them() {
+    // The journal fills up (40 rows of some 100 bytes).
+    let sweep = "replicas = 20\nseed = 1\nrecord = \"none\"\n[sweep.vary]\n\"swarm.speed_mps\" = [1.0, 2.0]\n";
+    let clean_dir = sweep_dir("full-clean", sweep);
+    let clean = clean_dir.join("out");
+    let o = sans(&["sweep", clean_dir.join("sweep.toml").to_str().unwrap(), "--out", clean.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = sweep_dir("full", sweep);
+    let (file, out) = (dir.join("sweep.toml"), dir.join("out"));
+    let o = sweep_with_a_full_disk(&file, &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("runs.journal.csv")
+            && err.contains("of 40 runs are done")
+            && err.contains("--resume to do the rest"),
+        "{err}"
+    );
+    let journal = std::fs::read_to_string(out.join("runs.journal.csv")).unwrap();
+    assert!(!journal.contains("failed"), "no spurious failed rows: {journal}");
+    let o = sans(&["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(runs_csv(&out), runs_csv(&clean));
+    // Recordings that cannot be written (samples.csv is some 4.5 KB).
+    let sweep = "replicas = 3\nseed = 1\nrecord = \"all\"\n[sweep.vary]\n\"swarm.speed_mps\" = [1.0, 2.0]\n";
+    let dir = sweep_dir("full-recordings", sweep);
+    let (file, out) = (dir.join("sweep.toml"), dir.join("out"));
+    let o = sweep_with_a_full_disk(&file, &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("0 of 6 runs are done"), "{err}");
+    let o = sans(&["sweep", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = runs_csv(&out);
+    assert_eq!(text.lines().filter(|l| l.contains(",ok,")).count(), 6, "{text}");
+    assert!(out.join("runs").join("base-p0001-r002").join("samples.csv").exists());
+}

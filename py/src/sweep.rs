@@ -20,7 +20,7 @@ use crate::errors::{self, ConfigError};
 use crate::interrupt::interruptible;
 
 /// One run as a task: `(plan index, base path, standalone scenario TOML, behaviour kinds)`.
-type Task = (usize, String, String, Vec<String>);
+type Task = (usize, String, Option<String>, Vec<String>);
 
 /// A sweep file, read and checked as `sans sweep` reads it.
 ///
@@ -40,7 +40,7 @@ fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
         SweepError::Config(c) => errors::config(py, c),
         SweepError::Input(m) => ConfigError::new_err(m.clone()),
         SweepError::Interrupted { .. } => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
-        SweepError::Output { .. } => errors::SweepError::new_err(e.to_string()),
+        SweepError::Output { .. } | SweepError::Unwritten { .. } => errors::SweepError::new_err(e.to_string()),
     }
 }
 
@@ -117,30 +117,59 @@ impl PySweep {
     /// The runs as self-contained tasks, in plan order: `(index, path, scenario_toml,
     /// kinds)`, where `scenario_toml` is the run's scenario as a standalone file (its
     /// overrides and seed applied, its field path absolute), `path` names it in errors
-    /// and `kinds` are its behaviours' kinds (which Python behaviours it needs).
+    /// and `kinds` are its behaviours' kinds (which Python behaviours it needs). A run
+    /// whose overrides make it invalid has `scenario_toml` `None`: it is a failed row,
+    /// which `finish` writes when given `None` for it. A sweep with no valid run is
+    /// refused (`ConfigError`), as `run` refuses it.
     fn tasks(&self, py: Python<'_>) -> PyResult<Vec<Task>> {
         let registry = registry();
         let fields = FieldCache::default();
         let spec = &self.spec;
         py.detach(|| {
-            plan(spec)
+            let runs = plan(spec);
+            let mut first_error = None;
+            let tasks: Vec<Task> = runs
                 .iter()
                 .map(|run| {
-                    let scenario = scenario_of(spec, run, &registry, &fields)?;
-                    let kinds = scenario.behaviors.iter().map(|b| b.kind.clone()).collect();
                     let path = spec.bases[run.base].path.display().to_string();
-                    Ok((run.index, path, scenario.to_standalone_toml(), kinds))
+                    match scenario_of(spec, run, &registry, &fields) {
+                        Ok(scenario) => {
+                            let kinds = scenario.behaviors.iter().map(|b| b.kind.clone()).collect();
+                            (run.index, path, Some(scenario.to_standalone_toml()), kinds)
+                        }
+                        Err(e) => {
+                            first_error.get_or_insert(e);
+                            (run.index, path, None, Vec::new())
+                        }
+                    }
                 })
-                .collect::<Result<Vec<Task>, SweepError>>()
+                .collect();
+            match first_error {
+                Some(e) if tasks.iter().all(|t| t.2.is_none()) => Err(e),
+                _ => Ok(tasks),
+            }
         })
         .map_err(|e| sweep_error(py, &e))
     }
 
-    /// Joins the tasks' results (`run_task`'s cells, in plan order) into runs.csv's
-    /// text; with `out`, also writes runs.csv, summary.csv and the plots there.
+    /// Joins the tasks' results (`run_task`'s cells, in plan order; `None` for a task
+    /// without a scenario, whose failure is written as a local sweep writes it) into
+    /// runs.csv's text; with `out`, also writes runs.csv, summary.csv and the plots there.
     #[pyo3(signature = (results, out = None))]
-    fn finish(&self, py: Python<'_>, results: Vec<Vec<String>>, out: Option<PathBuf>) -> PyResult<String> {
+    fn finish(&self, py: Python<'_>, results: Vec<Option<Vec<String>>>, out: Option<PathBuf>) -> PyResult<String> {
         let runs = plan(&self.spec);
+        let (registry, fields) = (registry(), FieldCache::default());
+        let results: Vec<Vec<String>> = runs
+            .iter()
+            .zip(results)
+            .map(|(run, cells)| {
+                cells.unwrap_or_else(|| {
+                    let error = scenario_of(&self.spec, run, &registry, &fields)
+                        .map_or_else(|e| e.to_string(), |_| "no result was given for this run".to_string());
+                    result_cells(&Err(error))
+                })
+            })
+            .collect();
         if results.len() != runs.len() {
             return Err(errors::SweepError::new_err(format!(
                 "finish: expected {} results (one per run), found {}",

@@ -1,4 +1,5 @@
 import concurrent.futures as cf
+import pathlib
 
 import pandas as pd
 import pytest
@@ -54,3 +55,30 @@ def test_a_failing_run_keeps_the_other_rows():
     assert joined["status"].tolist().count("failed") == 1
     assert (joined["status"] == "ok").sum() == len(tasks) - 1
     assert "speed_mps_typo" in joined.loc[joined["status"] == "failed", "error"].iloc[0]
+
+
+def test_a_bad_grid_point_is_failed_rows_locally_and_on_an_executor(tmp_path):
+    (tmp_path / "base.toml").write_text(
+        'duration_s = 1.0\n[field]\npath = "{}"\n[swarm]\ncount = 3\nspeed_mps = 1.0\n[[behavior]]\nkind = "attract"\n'.format(
+            pathlib.Path("fields/complex.toml").resolve().as_posix()
+        )
+    )
+    (tmp_path / "sweep.toml").write_text(
+        'name = "bad-point"\n[sweep]\nbase = ["base.toml"]\nreplicas = 2\nseed = 1\n[sweep.vary]\n"swarm.count" = [0, 3]\n'
+    )
+    local = sans.sweep(tmp_path / "sweep.toml")
+    assert local["status"].tolist() == ["failed", "failed", "ok", "ok"]
+    assert local["error"].iloc[0].count("key `swarm.count`") == 1
+    tasks = sans.Sweep.load(str(tmp_path / "sweep.toml")).tasks()
+    assert [t[2] is None for t in tasks] == [True, True, False, False]
+    with cf.ThreadPoolExecutor(max_workers=2) as ex:
+        remote = sans.sweep(tmp_path / "sweep.toml", executor=ex)
+    pd.testing.assert_frame_equal(remote, local)
+    # With no valid run, nothing runs.
+    (tmp_path / "sweep.toml").write_text(
+        'name = "all-bad"\n[sweep]\nbase = ["base.toml"]\nreplicas = 1\nseed = 1\n[sweep.vary]\n"swarm.count" = [0, -1]\n'
+    )
+    with pytest.raises(sans.ConfigError, match="swarm.count"):
+        sans.sweep(tmp_path / "sweep.toml")
+    with pytest.raises(sans.ConfigError, match="swarm.count"):
+        sans.Sweep.load(str(tmp_path / "sweep.toml")).tasks()

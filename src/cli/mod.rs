@@ -78,6 +78,9 @@ pub enum Failure {
     Input(String),
     /// The run started and failed (exit 1).
     Run(String),
+    /// An output could not be written, a full disk say (exit 3): for a sweep, the runs
+    /// not in its journal are redone by `--resume`.
+    Output(String),
 }
 
 pub fn main() -> ExitCode {
@@ -99,6 +102,10 @@ pub fn main() -> ExitCode {
         Err(Failure::Run(message)) => {
             eprintln!("error: {message}");
             ExitCode::from(1)
+        }
+        Err(Failure::Output(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(3)
         }
     }
 }

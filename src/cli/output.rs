@@ -52,6 +52,12 @@ pub fn prepare(explicit: Option<&Path>, name: &str, force: bool) -> Result<PathB
                         d.display()
                     )));
                 }
+                if sans::sweep::execute::folder_in_use(d) {
+                    return Err(Failure::Input(format!(
+                        "output folder {} is in use by a sweep that is running: --force does not replace it",
+                        d.display()
+                    )));
+                }
                 std::fs::remove_dir_all(d)
                     .map_err(|e| Failure::Input(format!("cannot replace {}: {e}", d.display())))?;
             }

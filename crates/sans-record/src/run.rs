@@ -86,6 +86,38 @@ pub fn run_to_dir_observed(
     record: Record,
     extra: &mut dyn sans_engine::Observer,
 ) -> Result<RunOutput, RunError> {
+    run_in(scenario, dir, record, extra, None)
+}
+
+/// Like [`run_to_dir`], stopping with [`EngineError::Interrupted`] once `stop` is set
+/// (the files of a run stopped early are left `.partial`).
+pub fn run_to_dir_until(
+    scenario: &Scenario,
+    dir: &Path,
+    record: Record,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<RunOutput, RunError> {
+    run_in(scenario, dir, record, &mut (), stop)
+}
+
+/// The simulation of `scenario`, stopping once `stop` is set.
+fn simulation<'s>(scenario: &'s Scenario, stop: Option<&'s std::sync::atomic::AtomicBool>) -> Simulation<'s> {
+    let sim = Simulation::new(scenario);
+    match stop {
+        Some(flag) => sim.with_stop_flag(flag),
+        None => sim,
+    }
+}
+
+/// The drive loop: checks what the run needs, then runs it into `dir`, every sample
+/// handed to the metrics, the recorders `record` asks for and `extra`.
+fn run_in(
+    scenario: &Scenario,
+    dir: &Path,
+    record: Record,
+    extra: &mut dyn sans_engine::Observer,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<RunOutput, RunError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario.to_standalone_toml()).map_err(|e| RecordError::new(&scenario_path, e))?;
@@ -95,13 +127,13 @@ pub fn run_to_dir_observed(
     let mcap_path = dir.join("run.mcap");
     let metrics = match record {
         Record::None => {
-            Simulation::new(scenario).run(&mut (&mut metrics, extra))?;
+            simulation(scenario, stop).run(&mut (&mut metrics, extra))?;
             metrics.finish().check_finite()?
         }
         Record::Every(every) => {
             let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            Simulation::new(scenario).run(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
+            simulation(scenario, stop).run(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
             let metrics = metrics.finish().check_finite()?;
             samples.finish()?;
             mcap.finish(&metrics)?;
@@ -136,10 +168,6 @@ pub fn metrics_until(
 ) -> Result<Metrics, EngineError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let mut metrics = Accumulator::new(scenario);
-    let mut sim = Simulation::new(scenario);
-    if let Some(flag) = stop {
-        sim = sim.with_stop_flag(flag);
-    }
-    sim.run(&mut metrics)?;
+    simulation(scenario, stop).run(&mut metrics)?;
     metrics.finish().check_finite()
 }

@@ -20,6 +20,17 @@ pub enum SweepError {
         /// Runs in the sweep (or shard).
         runs: usize,
     },
+    /// Outputs could not be written (a full disk) partway through: the runs whose rows
+    /// are in the journal are kept, the others are redone by `--resume`.
+    #[error("{error}: {done} of {runs} runs are done; make room and run it again with --resume to do the rest")]
+    Unwritten {
+        /// The first write that failed.
+        error: Box<SweepError>,
+        /// Runs whose rows are in the journal.
+        done: usize,
+        /// Runs in the sweep (or shard).
+        runs: usize,
+    },
     /// An output folder or file could not be written.
     #[error("{}: {message}", path.display())]
     Output {

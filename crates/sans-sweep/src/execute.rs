@@ -11,7 +11,7 @@ use sans_behavior::Registry;
 use sans_engine::FieldCache;
 use sans_engine::{EngineError, Scenario};
 use sans_metrics::Metrics;
-use sans_record::run::{Record, metrics_until, run_to_dir};
+use sans_record::run::{Record, RunError, metrics_until, run_to_dir_until};
 
 use crate::output::{self, header, row};
 use crate::plan::{RunPlan, plan, scenario_of};
@@ -71,8 +71,12 @@ pub fn owned_runs(all: Vec<RunPlan>, shard: Option<(usize, usize)>) -> Vec<RunPl
     }
 }
 
-/// Complete rows of a journal, by run id; a line cut short by a kill is ignored.
+/// Complete rows of a journal, by run id; a line cut short by a kill (or a full disk)
+/// is ignored. A journal that is not a regular file (a device) is not read.
 fn read_journal(path: &Path, columns: usize) -> BTreeMap<String, Vec<String>> {
+    if !path.is_file() {
+        return BTreeMap::new();
+    }
     let Ok(text) = std::fs::read_to_string(path) else { return BTreeMap::new() };
     let complete = match text.rfind('\n') {
         Some(i) => &text[..=i],
@@ -130,8 +134,21 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     format!("panic: {}", what.unwrap_or_else(|| "unknown".to_string()))
 }
 
-/// One run, with every failure (input error, non-finite state, panic) turned into a
-/// message; `Ok(None)` when `stop` ended it early.
+/// How one run of a sweep ended.
+enum RunEnd {
+    /// It finished: a row with its metrics.
+    Done(Metrics),
+    /// It failed (bad input under an override, a non-finite state, a panic): a row
+    /// with the message.
+    Failed(String),
+    /// `stop` ended it early: no row (a resume redoes it).
+    Stopped,
+    /// An output could not be written (a full disk): no row, so a resume redoes it, and
+    /// the sweep starts no more runs.
+    Unwritten(SweepError),
+}
+
+/// One run, every failure turned into a [`RunEnd`].
 fn run_one(
     spec: &SweepSpec,
     run: &RunPlan,
@@ -139,29 +156,75 @@ fn run_one(
     fields: &FieldCache,
     out: &Path,
     stop: Option<&AtomicBool>,
-) -> Result<Option<Metrics>, String> {
-    let go = || -> Result<Option<Metrics>, String> {
-        let scenario = scenario_of(spec, run, registry, fields).map_err(|e| e.to_string())?;
-        let dir = out.join("runs").join(&run.id);
-        let result = if recorded(spec.record, run, false) {
-            std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-            run_to_dir(&scenario, &dir, Record::Every(spec.record_every))
-                .map(|o| Some(o.metrics))
-                .map_err(|e| e.to_string())
-        } else {
-            run_metrics(&scenario, stop)
+) -> RunEnd {
+    let go = || -> RunEnd {
+        let scenario = match scenario_of(spec, run, registry, fields) {
+            Ok(s) => s,
+            Err(e) => return RunEnd::Failed(e.to_string()),
         };
-        if result.is_err() && recorded(spec.record, run, true) {
+        let dir = out.join("runs").join(&run.id);
+        let end = if recorded(spec.record, run, false) {
+            if let Err(e) = std::fs::create_dir_all(&dir) {
+                return RunEnd::Unwritten(SweepError::output(&dir, e));
+            }
+            match run_to_dir_until(&scenario, &dir, Record::Every(spec.record_every), stop) {
+                Ok(o) => RunEnd::Done(o.metrics),
+                Err(RunError::Engine(EngineError::Interrupted { .. })) => RunEnd::Stopped,
+                Err(e @ RunError::Engine(_)) => RunEnd::Failed(e.to_string()),
+                Err(RunError::Record(e)) => RunEnd::Unwritten(SweepError::output(&e.path, e.message)),
+            }
+        } else {
+            match run_metrics(&scenario, stop) {
+                Ok(Some(m)) => RunEnd::Done(m),
+                Ok(None) => RunEnd::Stopped,
+                Err(e) => RunEnd::Failed(e),
+            }
+        };
+        if matches!(end, RunEnd::Failed(_)) && recorded(spec.record, run, true) {
             // The exact scenario of a failed run, to rerun it alone.
-            let _ = std::fs::create_dir_all(&dir);
-            let _ = std::fs::write(dir.join("scenario.toml"), scenario.to_standalone_toml());
+            let path = dir.join("scenario.toml");
+            if let Err(e) =
+                std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(&path, scenario.to_standalone_toml()))
+            {
+                return RunEnd::Unwritten(SweepError::output(&path, e));
+            }
         }
-        result
+        end
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
-        Ok(r) => r,
-        Err(payload) => Err(panic_message(payload.as_ref())),
+        Ok(end) => end,
+        Err(payload) => RunEnd::Failed(panic_message(payload.as_ref())),
     }
+}
+
+/// The lock file that keeps two sweeps out of one folder.
+pub const LOCK: &str = "sweep.lock";
+
+/// Locks `out` for this sweep (an advisory lock on `out/sweep.lock`, released when the
+/// returned file is dropped or the process ends, a kill included): a second sweep on the
+/// same folder is refused while the first runs.
+pub fn lock_folder(out: &Path) -> Result<std::fs::File, SweepError> {
+    let path = out.join(LOCK);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| SweepError::output(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::Input(format!(
+            "{} is in use by another sweep (it holds {LOCK}): wait for it to finish, or give this one another --out",
+            out.display()
+        ))),
+        Err(std::fs::TryLockError::Error(e)) => Err(SweepError::output(&path, e)),
+    }
+}
+
+/// Whether `out` is locked by a sweep that is running now.
+#[must_use]
+pub fn folder_in_use(out: &Path) -> bool {
+    std::fs::File::open(out.join(LOCK)).is_ok_and(|f| matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock)))
 }
 
 /// Runs a sweep (or one shard of it) into `options.out`.
@@ -178,12 +241,18 @@ pub fn run_sweep(
     let total_runs = all.len();
     let runs = owned_runs(all, options.shard);
     let fields = FieldCache::default();
-    // Every run's scenario is checked before anything runs: bad input runs nothing.
-    for run in &runs {
-        scenario_of(spec, run, registry, &fields)?;
+    // Every run's scenario is checked before anything runs: a run whose overrides make
+    // it invalid is a failed row, but a sweep where no run is valid runs nothing.
+    let mut errors = runs.iter().filter_map(|run| scenario_of(spec, run, registry, &fields).err());
+    if let Some(first) = errors.next() {
+        let bad = 1 + errors.count();
+        if bad == runs.len() {
+            return Err(SweepError::Input(format!("{first} (and every other run of the {bad} is not valid either)")));
+        }
     }
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
+    let _lock = lock_folder(out)?;
     let manifest_text = manifest(spec, options.shard, runs.len(), total_runs);
     let manifest_path = out.join(MANIFEST);
     if options.resume && manifest_path.exists() {
@@ -216,27 +285,34 @@ pub fn run_sweep(
     let finished = AtomicUsize::new(done.len());
     let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
     progress.update(done.len(), runs.len());
+    // Set at the first output that cannot be written: no more runs start.
+    let unwritable = AtomicBool::new(false);
+    let fail_writing = |e: SweepError| {
+        unwritable.store(true, Ordering::Relaxed);
+        write_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get_or_insert(e);
+    };
     let work = || {
         todo.par_iter().with_max_len(1).for_each(|run| {
             let stop = options.stop.as_deref();
-            if stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            if stop.is_some_and(|f| f.load(Ordering::Relaxed)) || unwritable.load(Ordering::Relaxed) {
                 return;
             }
             let result = match run_one(spec, run, registry, &fields, out, stop) {
-                Ok(None) => return,
-                Ok(Some(m)) => Ok(m),
-                Err(e) => Err(e),
+                RunEnd::Done(m) => Ok(m),
+                RunEnd::Failed(e) => Err(e),
+                RunEnd::Stopped => return,
+                RunEnd::Unwritten(e) => return fail_writing(e),
             };
             let bytes = output::line(&row(spec, run, &result));
             let mut file = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             // One write per whole line, flushed, so a kill never leaves half a row that
             // looks complete (a cut line has no newline or too few cells, and is redone).
-            if let Err(e) = file.write_all(&bytes).and_then(|()| file.flush()) {
-                *write_error.lock().unwrap_or_else(std::sync::PoisonError::into_inner) =
-                    Some(SweepError::output(&journal_path, e));
-            }
+            let written = file.write_all(&bytes).and_then(|()| file.flush());
             drop(file);
-            progress.update(finished.fetch_add(1, Ordering::SeqCst) + 1, runs.len());
+            match written {
+                Ok(()) => progress.update(finished.fetch_add(1, Ordering::SeqCst) + 1, runs.len()),
+                Err(e) => fail_writing(SweepError::output(&journal_path, e)),
+            }
         });
     };
     match options.jobs {
@@ -248,7 +324,8 @@ pub fn run_sweep(
         None => work(),
     }
     if let Some(e) = write_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
-        return Err(e);
+        let done = finished.load(Ordering::SeqCst);
+        return Err(SweepError::Unwritten { error: Box::new(e), done, runs: runs.len() });
     }
     let mut rows: Vec<Vec<String>> = read_journal(&journal_path, header.len()).into_values().collect();
     if options.stop.as_deref().is_some_and(|f| f.load(Ordering::Relaxed)) && rows.len() < runs.len() {
@@ -284,4 +361,32 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
         return Err(bad());
     }
     Ok((k, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_locked_folder_is_refused_until_its_lock_is_dropped() {
+        let dir = std::env::temp_dir().join(format!("sans-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(!folder_in_use(&dir));
+        let lock = lock_folder(&dir).unwrap();
+        assert!(folder_in_use(&dir));
+        let err = lock_folder(&dir).unwrap_err().to_string();
+        assert!(err.contains("is in use by another sweep"), "{err}");
+        drop(lock);
+        assert!(!folder_in_use(&dir));
+        assert!(lock_folder(&dir).is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn shard_specs_are_checked() {
+        assert_eq!(parse_shard("2/3"), Ok((2, 3)));
+        for bad in ["0/3", "4/3", "1/0", "x/2", "3"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
 }

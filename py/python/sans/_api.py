@@ -258,14 +258,18 @@ def sweep(
         return _frame(sweep.run(out_dir, jobs, resume))
     # Each task carries the Python behaviours its run uses (they must pickle).
     registered = _sans.registered_behaviors()
+    # A run whose overrides make it invalid has no scenario: finish writes its failed row.
     futures = [
-        executor.submit(_sweep_task, {k: registered[k] for k in kinds if k in registered}, path, text)
+        None
+        if text is None
+        else executor.submit(_sweep_task, {k: registered[k] for k in kinds if k in registered}, path, text)
         for _, path, text, kinds in sweep.tasks()
     ]
     try:
-        results = [f.result() for f in futures]
+        results = [None if f is None else f.result() for f in futures]
     except BaseException:
         for f in futures:
-            f.cancel()
+            if f is not None:
+                f.cancel()
         raise
     return _frame(sweep.finish(results, out_dir))
