@@ -95,3 +95,63 @@ fn a_websocket_client_sees_the_robots_move() {
     let last = received[received.len() - 1].1.entities[0].spheres[0].pose.unwrap().position.unwrap();
     assert!((first.x - last.x).hypot(first.y - last.y) > 0.5);
 }
+
+/// Lichtblick and older Foxglove Studio ask for `foxglove.websocket.v1`: they connect,
+/// and see every robot in the `/swarm` point cloud.
+#[test]
+fn a_client_asking_for_foxglove_websocket_v1_connects_and_sees_the_swarm() {
+    use foxglove::messages::PointCloud;
+    let port = free_port();
+    let out = std::env::temp_dir().join(format!("sans-live-legacy-{}", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
+        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", "none"])
+        .args(["--live", "--live-port", &port.to_string(), "--live-speed", "15"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.contains(&format!("ws://127.0.0.1:{port}")), "{first}");
+    let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
+    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.websocket.v1".parse().unwrap());
+    let (mut socket, response) = connect(request).unwrap();
+    assert_eq!(response.headers()["sec-websocket-protocol"], "foxglove.websocket.v1");
+    let mut clouds: Vec<PointCloud> = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline && clouds.len() < 5 {
+        let Ok(message) = socket.read() else { break };
+        match message {
+            Message::Text(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if v["op"] == "advertise" {
+                    for ch in v["channels"].as_array().unwrap() {
+                        if ch["topic"] == "/swarm" {
+                            assert_eq!(ch["schemaName"], "foxglove.PointCloud");
+                            let sub = serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 3, "channelId": ch["id"]}]});
+                            socket.send(Message::Text(sub.to_string().into())).unwrap();
+                        }
+                    }
+                }
+            }
+            Message::Binary(bytes) if bytes.first() == Some(&1) => {
+                assert_eq!(u32::from_le_bytes(bytes[1..5].try_into().unwrap()), 3);
+                clouds.push(PointCloud::decode(&bytes[13..]).unwrap());
+            }
+            Message::Close(_) => break,
+            _ => {}
+        }
+    }
+    drop(socket);
+    assert!(child.wait().unwrap().success());
+    assert!(clouds.len() >= 5, "only {} point clouds arrived", clouds.len());
+    for cloud in &clouds {
+        assert_eq!(cloud.point_stride, 32);
+        assert_eq!(cloud.data.len(), 3 * 32, "one point per robot");
+        let names: Vec<&str> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["x", "y", "z", "value", "heading_rad", "bearing_rad", "robot", "working"]);
+        let robots: Vec<u32> =
+            (0..3).map(|r| u32::from_le_bytes(cloud.data[r * 32 + 24..r * 32 + 28].try_into().unwrap())).collect();
+        assert_eq!(robots, [0, 1, 2]);
+    }
+}

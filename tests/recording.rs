@@ -38,7 +38,7 @@ fn robots_in_the_recording_are_the_samples() {
     assert!(!summary.chunk_indexes.is_empty());
     assert!(summary.chunk_indexes.iter().all(|c| c.compression == "lz4"), "chunks are lz4-compressed");
     let topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
-    for t in ["/scenario", "/field", "/contour", "/robots", "/robot/0", "/robot/4", "/metrics"] {
+    for t in ["/scenario", "/field", "/contour", "/swarm", "/robots", "/robot/0", "/robot/4", "/metrics"] {
         assert!(topics.iter().any(|x| x == t), "missing topic {t}: {topics:?}");
     }
     let rows = samples(&dir);
@@ -134,4 +134,52 @@ fn the_run_folder_reruns_itself() {
     let first = run("scenarios/flock.toml", "first", &[]);
     let again = run(first.join("scenario.toml").to_str().unwrap(), "again", &[]);
     assert_eq!(std::fs::read(first.join("samples.csv")).unwrap(), std::fs::read(again.join("samples.csv")).unwrap());
+}
+
+/// More robots than MCAP has channel ids (65,536): the recording holds every robot in
+/// the `/swarm` point cloud, one message a recorded sample, and no per-robot channels.
+#[test]
+fn a_swarm_of_70000_robots_records_as_a_point_cloud() {
+    use foxglove::messages::PointCloud;
+    let dir = std::env::temp_dir().join(format!("sans-rec-{}-large", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("large.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "duration_s = 0.3\ndt_s = 0.1\n[field]\npath = \"{}/fields/flat.toml\"\n[swarm]\ncount = 70000\nspeed_mps = 1.0\ncomm_range_m = 2.0\n[initial]\nkind = \"random\"\n[[behavior]]\nkind = \"wander\"\n",
+            env!("CARGO_MANIFEST_DIR")
+        ),
+    )
+    .unwrap();
+    let out = run(scenario.to_str().unwrap(), "large-out", &["--record", "every=2"]);
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("indexed");
+    let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();
+    assert!(topics.contains(&"/swarm") && topics.contains(&"/metrics"), "{topics:?}");
+    assert!(!topics.iter().any(|t| t.starts_with("/robot")), "no per-robot channels: {topics:?}");
+    let rows = samples(&out);
+    let mut clouds = 0;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = message.unwrap();
+        if m.channel.topic != "/swarm" {
+            continue;
+        }
+        assert_eq!(m.channel.schema.as_ref().unwrap().name, "foxglove.PointCloud");
+        let cloud = PointCloud::decode(&m.data[..]).unwrap();
+        assert_eq!(cloud.data.len(), 70_000 * 32);
+        for r in [0, 1, 65_536, 69_999] {
+            let at = |offset: usize| &cloud.data[r * 32 + offset..r * 32 + offset + 4];
+            let (t, robot, x, y) = rows[clouds * 70_000 + r];
+            assert_eq!((t * 1e9).round() as u64, m.log_time);
+            assert_eq!(robot, r);
+            assert_eq!(u32::from_le_bytes(at(24).try_into().unwrap()) as usize, r);
+            assert_eq!(f32::from_le_bytes(at(0).try_into().unwrap()), x as f32);
+            assert_eq!(f32::from_le_bytes(at(4).try_into().unwrap()), y as f32);
+        }
+        clouds += 1;
+    }
+    // 0.3 s at dt 0.1 is 4 samples; every 2nd kept: 2.
+    assert_eq!(clouds, 2);
+    assert_eq!(rows.len(), 2 * 70_000);
 }

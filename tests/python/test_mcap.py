@@ -77,3 +77,28 @@ def test_the_field_and_the_contour_are_published_once(run):
     assert 'name = "contour-complex"' in scenario.message
     metrics = next(d for t, _, d in topics if t == "/metrics")
     assert metrics["percent_time_in_buffer"] > 50
+
+
+def test_the_swarm_point_cloud_holds_every_robot(run):
+    """`/swarm` decodes with Foxglove's published PointCloud schema: one point per robot,
+    in robot order, positions the samples' as 32-bit floats."""
+    import struct
+
+    from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+
+    folder = run("scenarios/contour_complex.toml", "--record", "every=50")
+    rows = samples(folder)
+    n = len({r[1] for r in rows})
+    with open(folder / "run.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=FACTORIES)
+        clouds = [(m.log_time, PointCloud.FromString(m.data)) for _, _, m, _ in reader.iter_decoded_messages(topics=["/swarm"])]
+    assert len(clouds) * n == len(rows)
+    for k, (log_time, cloud) in enumerate(clouds):
+        assert cloud.frame_id == "world" and cloud.point_stride == 32
+        assert [f.name for f in cloud.fields] == ["x", "y", "z", "value", "heading_rad", "bearing_rad", "robot", "working"]
+        for i in range(n):
+            x, y, z, value = struct.unpack_from("<4f", cloud.data, 32 * i)
+            robot, working = struct.unpack_from("<IB", cloud.data, 32 * i + 24)
+            t, r, xs, ys, vs = rows[k * n + i]
+            assert round(t * 1e9) == log_time and robot == r == i and working == 1 and z == 0.0
+            assert (x, y, value) == tuple(struct.unpack("<3f", struct.pack("<3f", xs, ys, vs)))

@@ -19,15 +19,20 @@ pub struct McapRecorder<'s> {
     scenario: &'s Scenario,
     every: usize,
     writer: Option<mcap::Writer<BufWriter<File>>>,
-    robots: u16,
-    robot_channels: Vec<u16>,
+    swarm: u16,
+    /// `/robots` and `/robot/<i>`, with the scene's trails, for swarms recorded robot
+    /// by robot ([`scene::per_robot`]).
+    per_robot: Option<(u16, Vec<u16>, SceneBuilder)>,
     metrics_channel: u16,
     sequence: u32,
-    scene: SceneBuilder,
     buf: Vec<u8>,
     last_time_ns: u64,
     error: Option<RecordError>,
 }
+
+/// The channels a recording opens: `/swarm`, the per-robot ones (`/robots` and
+/// `/robot/<i>`) where the swarm is small, `/metrics`; and the last sequence number.
+type Opened = (u16, Option<(u16, Vec<u16>)>, u16, u32);
 
 fn schema_of<T: Encode>(w: &mut mcap::Writer<BufWriter<File>>) -> Result<u16, mcap::McapError> {
     let s = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("unknown", "protobuf", Vec::new()));
@@ -56,10 +61,11 @@ impl<'s> McapRecorder<'s> {
             .library(format!("sans {}", env!("CARGO_PKG_VERSION")));
         let mut w = options.create(BufWriter::new(file)).map_err(|e| err(&e))?;
         let none = BTreeMap::new();
-        let mut open = || -> Result<(u16, Vec<u16>, u16, u32), mcap::McapError> {
+        let mut open = || -> Result<Opened, mcap::McapError> {
             let log_schema = schema_of::<foxglove::messages::Log>(&mut w)?;
             let grid_schema = schema_of::<foxglove::messages::Grid>(&mut w)?;
             let scene_schema = schema_of::<foxglove::messages::SceneUpdate>(&mut w)?;
+            let cloud_schema = schema_of::<foxglove::messages::PointCloud>(&mut w)?;
             let state_schema = w.add_schema("sans.RobotState", "jsonschema", scene::ROBOT_STATE_SCHEMA.as_bytes())?;
             let metrics_schema = w.add_schema("sans.Metrics", "jsonschema", scene::METRICS_SCHEMA.as_bytes())?;
             let scenario_ch = w.add_channel(log_schema, "/scenario", "protobuf", &none)?;
@@ -69,10 +75,16 @@ impl<'s> McapRecorder<'s> {
                 Some(_) => Some(w.add_channel(scene_schema, "/contour", "protobuf", &none)?),
                 None => None,
             };
-            let robots = w.add_channel(scene_schema, "/robots", "protobuf", &none)?;
-            let robot_channels = (0..scenario.swarm.count)
-                .map(|i| w.add_channel(state_schema, &format!("/robot/{i}"), "json", &none))
-                .collect::<Result<Vec<_>, _>>()?;
+            let swarm = w.add_channel(cloud_schema, "/swarm", "protobuf", &none)?;
+            let per_robot = if scene::per_robot(scenario.swarm.count) {
+                let robots = w.add_channel(scene_schema, "/robots", "protobuf", &none)?;
+                let channels = (0..scenario.swarm.count)
+                    .map(|i| w.add_channel(state_schema, &format!("/robot/{i}"), "json", &none))
+                    .collect::<Result<Vec<_>, _>>()?;
+                Some((robots, channels))
+            } else {
+                None
+            };
             let metrics_channel = w.add_channel(metrics_schema, "/metrics", "json", &none)?;
             let mut seq = 0;
             let mut put = |w: &mut mcap::Writer<BufWriter<File>>, channel_id: u16, data: &[u8]| {
@@ -92,19 +104,18 @@ impl<'s> McapRecorder<'s> {
                 encode(&scene::contour_scene(&lines, scenario.field.domain().width()), &mut buf)?;
                 put(&mut w, ch, &buf)?;
             }
-            Ok((robots, robot_channels, metrics_channel, seq))
+            Ok((swarm, per_robot, metrics_channel, seq))
         };
-        let (robots, robot_channels, metrics_channel, sequence) = open().map_err(|e| err(&e))?;
+        let (swarm, per_robot, metrics_channel, sequence) = open().map_err(|e| err(&e))?;
         Ok(Self {
             path: path.to_path_buf(),
             scenario,
             every: every.max(1),
             writer: Some(w),
-            robots,
-            robot_channels,
+            swarm,
+            per_robot: per_robot.map(|(robots, channels)| (robots, channels, SceneBuilder::new(scenario))),
             metrics_channel,
             sequence,
-            scene: SceneBuilder::new(scenario),
             buf: Vec::new(),
             last_time_ns: 0,
             error: None,
@@ -142,20 +153,26 @@ impl Observer for McapRecorder<'_> {
         }
         let t = scene::nanos(s.time_s);
         self.last_time_ns = t;
-        let scene = self.scene.robots(s);
-        if let Err(e) = encode(&scene, &mut self.buf) {
+        if let Err(e) = encode(&scene::swarm_cloud(s), &mut self.buf) {
             self.error = Some(RecordError::new(&self.path, e));
             return;
         }
-        self.put(self.robots, t);
-        for r in 0..s.len() {
+        self.put(self.swarm, t);
+        let Some((robots, channels, builder)) = self.per_robot.as_mut() else { return };
+        let (robots, channels) = (*robots, channels.clone());
+        if let Err(e) = encode(&builder.robots(s), &mut self.buf) {
+            self.error = Some(RecordError::new(&self.path, e));
+            return;
+        }
+        self.put(robots, t);
+        for (r, channel) in channels.into_iter().enumerate() {
             self.buf.clear();
             let state = scene::robot_state(self.scenario, s, r);
             if let Err(e) = serde_json::to_writer(&mut self.buf, &state) {
                 self.error = Some(RecordError::new(&self.path, e));
                 return;
             }
-            self.put(self.robot_channels[r], t);
+            self.put(channel, t);
         }
     }
 }

@@ -6,8 +6,8 @@
 use std::collections::VecDeque;
 
 use foxglove::messages::{
-    ArrowPrimitive, Color, Grid, LinePrimitive, Log, PackedElementField, Point3, Pose, Quaternion, SceneEntity,
-    SceneUpdate, SpherePrimitive, Timestamp, Vector2, Vector3, line_primitive, log, packed_element_field,
+    ArrowPrimitive, Color, Grid, LinePrimitive, Log, PackedElementField, Point3, PointCloud, Pose, Quaternion,
+    SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector2, Vector3, line_primitive, log, packed_element_field,
 };
 use sans_engine::{Sample, Scenario};
 use sans_field::{Contours, Field, FieldKind};
@@ -23,18 +23,76 @@ pub const TRAIL_EVERY: usize = 5;
 /// Columns (and rows) of the field's grid message for an analytic field.
 pub const FIELD_GRID_CELLS: usize = 120;
 
+/// The largest swarm recorded robot by robot (`/robots` entities and `/robot/<i>`
+/// channels); a larger one has only the `/swarm` point cloud, which holds every robot
+/// in one message a sample (MCAP's channel ids are 16 bits, and a scene of a million
+/// entities is more than a viewer draws).
+pub const PER_ROBOT_MAX: usize = 1000;
+
+/// Whether a swarm of `count` robots is recorded robot by robot ([`PER_ROBOT_MAX`]).
+#[must_use]
+pub fn per_robot(count: usize) -> bool {
+    count <= PER_ROBOT_MAX
+}
+
 /// The topics SANS writes, with what each holds (the README lists them too).
-pub const TOPICS: [(&str, &str); 6] = [
+pub const TOPICS: [(&str, &str); 7] = [
     ("/scenario", "foxglove.Log: the scenario file's text, at t = 0"),
     ("/field", "foxglove.Grid: the field's values (`value`), published once at t = 0"),
     ("/contour", "foxglove.SceneUpdate: the desired contour as lines, at t = 0 (contour runs)"),
     (
-        "/robots",
-        "foxglove.SceneUpdate: per robot `robot/<i>` (a sphere, heading and bearing arrows) and its trail `robot/<i>/trail`",
+        "/swarm",
+        "foxglove.PointCloud: every robot, one point each (x, y, z, value, heading_rad, bearing_rad, robot, working), any swarm size",
     ),
-    ("/robot/<i>", "JSON: robot i's t_s, x_m, y_m, heading_rad, value, bearing_rad, state"),
+    (
+        "/robots",
+        "foxglove.SceneUpdate: per robot `robot/<i>` (a sphere, heading and bearing arrows) and its trail `robot/<i>/trail` (swarms of up to 1000)",
+    ),
+    ("/robot/<i>", "JSON: robot i's t_s, x_m, y_m, heading_rad, value, bearing_rad, state (swarms of up to 1000)"),
     ("/metrics", "JSON: the final metrics, at the last sample's time"),
 ];
+
+/// The fields of a `/swarm` point, in order: name, type, byte offset.
+const SWARM_FIELDS: [(&str, packed_element_field::NumericType, u32); 8] = [
+    ("x", packed_element_field::NumericType::Float32, 0),
+    ("y", packed_element_field::NumericType::Float32, 4),
+    ("z", packed_element_field::NumericType::Float32, 8),
+    ("value", packed_element_field::NumericType::Float32, 12),
+    ("heading_rad", packed_element_field::NumericType::Float32, 16),
+    ("bearing_rad", packed_element_field::NumericType::Float32, 20),
+    ("robot", packed_element_field::NumericType::Uint32, 24),
+    ("working", packed_element_field::NumericType::Uint8, 28),
+];
+
+/// Bytes per `/swarm` point (the last three pad it to a multiple of four).
+pub const SWARM_POINT_BYTES: usize = 32;
+
+/// Every robot at this sample as one point cloud, in robot order: positions, values
+/// and angles as 32-bit floats (for viewing; samples.csv keeps every bit), the robot's
+/// number and whether it is working. Foxglove colours the points by any field.
+pub fn swarm_cloud(s: &Sample<'_>) -> PointCloud {
+    let mut data = Vec::with_capacity(SWARM_POINT_BYTES * s.len());
+    for r in 0..s.len() {
+        let i = s.slot(r);
+        let [x, y] = s.positions[i];
+        for v in [x, y, 0.0, s.values[i], s.headings[i], s.bearing(i)] {
+            data.extend_from_slice(&(v as f32).to_le_bytes());
+        }
+        data.extend_from_slice(&(r as u32).to_le_bytes());
+        data.extend_from_slice(&[u8::from(s.alive[i]), 0, 0, 0]);
+    }
+    PointCloud {
+        timestamp: Some(timestamp(s.time_s)),
+        frame_id: FRAME.to_string(),
+        pose: Some(pose([0.0, 0.0], 0.0)),
+        point_stride: SWARM_POINT_BYTES as u32,
+        fields: SWARM_FIELDS
+            .iter()
+            .map(|&(name, kind, offset)| PackedElementField { name: name.to_string(), offset, r#type: kind as i32 })
+            .collect(),
+        data: data.into(),
+    }
+}
 
 /// Simulation time in nanoseconds, the log time of every message.
 pub fn nanos(time_s: f64) -> u64 {

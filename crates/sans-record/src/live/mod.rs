@@ -5,12 +5,15 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use foxglove::messages::{Grid, Log, SceneUpdate};
+use foxglove::messages::{Grid, Log, PointCloud, SceneUpdate};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
 use sans_engine::{Observer, Sample, Scenario};
 
 use crate::scene::{self, SceneBuilder};
+
+mod gateway;
+pub use gateway::LEGACY_SUBPROTOCOL;
 
 /// How the live server runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,18 +22,18 @@ pub struct LiveOptions {
     pub port: u16,
     /// Simulated seconds per wall-clock second (1: real time).
     pub speed: f64,
-    /// Wait for a client to subscribe to `/robots` before the run starts.
+    /// Wait for a client to subscribe to `/robots` or `/swarm` before the run starts.
     pub wait_for_client: bool,
     /// Serve every `every`-th sample.
     pub every: usize,
 }
 
-/// Notes the first subscription to `/robots`.
+/// Notes the first subscription to `/robots` or `/swarm`.
 struct Subscribed(Arc<AtomicBool>);
 
 impl ServerListener for Subscribed {
     fn on_subscribe(&self, _client: Client, channel: ChannelView) {
-        if channel.topic() == "/robots" {
+        if channel.topic() == "/robots" || channel.topic() == "/swarm" {
             self.0.store(true, Ordering::SeqCst);
         }
     }
@@ -50,12 +53,15 @@ pub struct LiveError {
 pub struct LiveServer<'s> {
     scenario: &'s Scenario,
     handle: Option<WebSocketServerHandle>,
-    robots: Channel<SceneUpdate>,
-    states: Vec<Arc<RawChannel>>,
+    /// The public port, in front of the SDK's server.
+    gateway: Option<gateway::Gateway>,
+    swarm: Channel<PointCloud>,
+    /// `/robots` and `/robot/<i>`, with the scene's trails, for swarms served robot by
+    /// robot ([`scene::per_robot`]).
+    per_robot: Option<(Channel<SceneUpdate>, Vec<Arc<RawChannel>>, SceneBuilder)>,
     field: Channel<Grid>,
     contour: Channel<SceneUpdate>,
     log: Channel<Log>,
-    scene: SceneBuilder,
     options: LiveOptions,
     start: Option<Instant>,
     next_static_s: f64,
@@ -74,31 +80,37 @@ impl<'s> LiveServer<'s> {
         let subscribed = Arc::new(AtomicBool::new(false));
         let handle = WebSocketServer::new()
             .name(format!("sans {}", scenario.name))
-            .bind("127.0.0.1", options.port)
+            .bind("127.0.0.1", 0)
             .context(&context)
             .listener(Arc::new(Subscribed(Arc::clone(&subscribed))))
             .start_blocking()
             .map_err(|e| err(e.to_string()))?;
+        let gateway = gateway::Gateway::start(options.port, handle.port()).map_err(|e| err(e.to_string()))?;
         let state_schema = Schema::new("sans.RobotState", "jsonschema", scene::ROBOT_STATE_SCHEMA.as_bytes().to_vec());
-        let states = (0..scenario.swarm.count)
-            .map(|i| {
-                context
-                    .channel_builder(format!("/robot/{i}"))
-                    .message_encoding("json")
-                    .schema(state_schema.clone())
-                    .build_raw()
-                    .map_err(|e| err(e.to_string()))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let per_robot = if scene::per_robot(scenario.swarm.count) {
+            let states = (0..scenario.swarm.count)
+                .map(|i| {
+                    context
+                        .channel_builder(format!("/robot/{i}"))
+                        .message_encoding("json")
+                        .schema(state_schema.clone())
+                        .build_raw()
+                        .map_err(|e| err(e.to_string()))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Some((context.channel_builder("/robots").build(), states, SceneBuilder::new(scenario)))
+        } else {
+            None
+        };
         let server = Self {
             scenario,
-            robots: context.channel_builder("/robots").build(),
+            swarm: context.channel_builder("/swarm").build(),
+            per_robot,
             field: context.channel_builder("/field").build(),
             contour: context.channel_builder("/contour").build(),
             log: context.channel_builder("/scenario").build(),
-            states,
             handle: Some(handle),
-            scene: SceneBuilder::new(scenario),
+            gateway: Some(gateway),
             options,
             start: None,
             next_static_s: 0.0,
@@ -117,7 +129,7 @@ impl<'s> LiveServer<'s> {
 
     /// The port the server listens on.
     pub fn port(&self) -> u16 {
-        self.handle.as_ref().map_or(0, WebSocketServerHandle::port)
+        self.gateway.as_ref().map_or(0, gateway::Gateway::port)
     }
 
     /// The scenario, the field and the contour: sent at the start and every few
@@ -133,6 +145,7 @@ impl<'s> LiveServer<'s> {
 
     /// Stops the server.
     pub fn stop(mut self) {
+        self.gateway.take();
         if let Some(h) = self.handle.take() {
             let _ = h.stop();
         }
@@ -154,10 +167,13 @@ impl Observer for LiveServer<'_> {
             self.publish_static(t);
             self.next_static_s = s.time_s + 5.0;
         }
-        self.robots.log_with_time(&self.scene.robots(s), t);
-        for (i, ch) in self.states.iter().enumerate() {
-            if let Ok(json) = serde_json::to_vec(&scene::robot_state(self.scenario, s, i)) {
-                ch.log_with_meta(&json, PartialMetadata::with_log_time(t));
+        self.swarm.log_with_time(&scene::swarm_cloud(s), t);
+        if let Some((robots, states, builder)) = self.per_robot.as_mut() {
+            robots.log_with_time(&builder.robots(s), t);
+            for (i, ch) in states.iter().enumerate() {
+                if let Ok(json) = serde_json::to_vec(&scene::robot_state(self.scenario, s, i)) {
+                    ch.log_with_meta(&json, PartialMetadata::with_log_time(t));
+                }
             }
         }
         if let Some(h) = &self.handle {
