@@ -362,3 +362,22 @@ fn plot_of_an_unrecorded_run_and_out_naming_a_file_say_so() {
         assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me", "{args:?}");
     }
 }
+
+#[test]
+fn a_point_robot_refuses_wheel_keys() {
+    let dir = temp("point-wheels");
+    let base = FAST.replace("ROOT", ROOT).replace("SPEED", "1.0");
+    for key in ["wheel_radius_m = 0.03", "wheel_base_m = 0.1", "wheel_tau_s = 2.0", "wheel_max_radps = 5.0"] {
+        std::fs::write(dir.join("s.toml"), base.replace("model = \"point\"", &format!("model = \"point\"\n{key}")))
+            .unwrap();
+        let o = sans(&["validate", dir.join("s.toml").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        let name = key.split(' ').next().unwrap();
+        assert!(err.contains(&format!("s.toml:10:1: key `robot.{name}`: a point robot has no wheels")), "{err}");
+    }
+    // The omnibot takes them.
+    let omni = base.replace("model = \"point\"", "model = \"omnibot\"\nwheel_tau_s = 2.0");
+    std::fs::write(dir.join("s.toml"), omni).unwrap();
+    assert_eq!(sans(&["validate", dir.join("s.toml").to_str().unwrap()]).status.code(), Some(0));
+}

@@ -229,7 +229,7 @@ fn every_shipped_sweep_runs_cut_down() {
         .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 6, "{files:?}");
+    assert_eq!(files.len(), 8, "{files:?}");
     for f in files {
         let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
         let o = sans(&[
@@ -418,4 +418,48 @@ fn outputs_that_cannot_be_written_are_not_failed_runs_and_resume_redoes_them() {
     let text = runs_csv(&out);
     assert_eq!(text.lines().filter(|l| l.contains(",ok,")).count(), 6, "{text}");
     assert!(out.join("runs").join("base-p0001-r002").join("samples.csv").exists());
+}
+
+/// Thesis Table 10's manual and random rows: the manual starts are the positions the
+/// file lists, the random ones differ run to run and lie in the field.
+#[test]
+fn table_10s_manual_and_random_starts_are_what_they_say() {
+    let first_positions = |dir: &Path| -> Vec<(f64, f64)> {
+        let mut r = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
+        r.records()
+            .map(|x| x.unwrap())
+            .take_while(|x| &x[0] == "0")
+            .map(|x| (x[2].parse().unwrap(), x[3].parse().unwrap()))
+            .collect()
+    };
+    let out = temp("table10-manual");
+    let o =
+        sans(&["sweep", "scenarios/initial_manual.toml", "--out", out.to_str().unwrap(), "--set", "duration_s=1.0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let starts = first_positions(&out.join("runs").join("max_complex-p0000-r000"));
+    assert_eq!(starts, [(-220.0, -180.0), (-160.0, -240.0), (-250.0, -110.0), (-120.0, -150.0), (-190.0, -60.0)]);
+    let starts = first_positions(&out.join("runs").join("max_complex-p0001-r000"));
+    assert!(starts.iter().all(|&(x, y)| x > 0.0 && y < 0.0), "bottom right: {starts:?}");
+    let out = temp("table10-random");
+    let o = sans(&[
+        "sweep",
+        "scenarios/initial_random.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "duration_s=1.0",
+        "--replicas",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // record = "first-replica": replica 0 is recorded; its start is spread over the field.
+    let starts = first_positions(&out.join("runs").join("max_complex-p0000-r000"));
+    assert_eq!(starts.len(), 5);
+    assert!(starts.iter().all(|&(x, y)| x.abs() <= 300.0 && y.abs() <= 300.0));
+    let spread = starts.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max)
+        - starts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    assert!(spread > 50.0, "random over the whole field, not a circle: {starts:?}");
+    let text = runs_csv(&out);
+    let seeds: std::collections::BTreeSet<&str> = text.lines().skip(1).map(|l| l.split(',').nth(4).unwrap()).collect();
+    assert_eq!(seeds.len(), 3, "each replica another seed, so another start");
 }

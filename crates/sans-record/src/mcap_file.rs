@@ -20,6 +20,7 @@ pub struct McapRecorder<'s> {
     every: usize,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     swarm: u16,
+    cloud: scene::SwarmCloud,
     /// `/robots` and `/robot/<i>`, with the scene's trails, for swarms recorded robot
     /// by robot ([`scene::per_robot`]).
     per_robot: Option<(u16, Vec<u16>, SceneBuilder)>,
@@ -113,6 +114,7 @@ impl<'s> McapRecorder<'s> {
             every: every.max(1),
             writer: Some(w),
             swarm,
+            cloud: scene::SwarmCloud::default(),
             per_robot: per_robot.map(|(robots, channels)| (robots, channels, SceneBuilder::new(scenario))),
             metrics_channel,
             sequence,
@@ -153,7 +155,7 @@ impl Observer for McapRecorder<'_> {
         }
         let t = scene::nanos(s.time_s);
         self.last_time_ns = t;
-        if let Err(e) = encode(&scene::swarm_cloud(s), &mut self.buf) {
+        if let Err(e) = encode(self.cloud.at(s), &mut self.buf) {
             self.error = Some(RecordError::new(&self.path, e));
             return;
         }

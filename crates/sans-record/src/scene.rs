@@ -67,30 +67,44 @@ const SWARM_FIELDS: [(&str, packed_element_field::NumericType, u32); 8] = [
 /// Bytes per `/swarm` point (the last three pad it to a multiple of four).
 pub const SWARM_POINT_BYTES: usize = 32;
 
-/// Every robot at this sample as one point cloud, in robot order: positions, values
-/// and angles as 32-bit floats (for viewing; samples.csv keeps every bit), the robot's
-/// number and whether it is working. Foxglove colours the points by any field.
-pub fn swarm_cloud(s: &Sample<'_>) -> PointCloud {
-    let mut data = Vec::with_capacity(SWARM_POINT_BYTES * s.len());
-    for r in 0..s.len() {
-        let i = s.slot(r);
-        let [x, y] = s.positions[i];
-        for v in [x, y, 0.0, s.values[i], s.headings[i], s.bearing(i)] {
-            data.extend_from_slice(&(v as f32).to_le_bytes());
-        }
-        data.extend_from_slice(&(r as u32).to_le_bytes());
-        data.extend_from_slice(&[u8::from(s.alive[i]), 0, 0, 0]);
+/// The `/swarm` point clouds: every robot at a sample as one cloud, in robot order:
+/// positions, values and angles as 32-bit floats (for viewing; samples.csv keeps every
+/// bit), the robot's number and whether it is working. Foxglove colours the points by
+/// any field. The message's fields are made once, its data each sample.
+pub struct SwarmCloud(PointCloud);
+
+impl Default for SwarmCloud {
+    fn default() -> Self {
+        Self(PointCloud {
+            timestamp: None,
+            frame_id: FRAME.to_string(),
+            pose: Some(pose([0.0, 0.0], 0.0)),
+            point_stride: SWARM_POINT_BYTES as u32,
+            fields: SWARM_FIELDS
+                .iter()
+                .map(|&(name, kind, offset)| PackedElementField { name: name.to_string(), offset, r#type: kind as i32 })
+                .collect(),
+            data: Vec::new().into(),
+        })
     }
-    PointCloud {
-        timestamp: Some(timestamp(s.time_s)),
-        frame_id: FRAME.to_string(),
-        pose: Some(pose([0.0, 0.0], 0.0)),
-        point_stride: SWARM_POINT_BYTES as u32,
-        fields: SWARM_FIELDS
-            .iter()
-            .map(|&(name, kind, offset)| PackedElementField { name: name.to_string(), offset, r#type: kind as i32 })
-            .collect(),
-        data: data.into(),
+}
+
+impl SwarmCloud {
+    /// The cloud of this sample.
+    pub fn at(&mut self, s: &Sample<'_>) -> &PointCloud {
+        let mut data = Vec::with_capacity(SWARM_POINT_BYTES * s.len());
+        for r in 0..s.len() {
+            let i = s.slot(r);
+            let [x, y] = s.positions[i];
+            for v in [x, y, 0.0, s.values[i], s.headings[i], s.bearing(i)] {
+                data.extend_from_slice(&(v as f32).to_le_bytes());
+            }
+            data.extend_from_slice(&(r as u32).to_le_bytes());
+            data.extend_from_slice(&[u8::from(s.alive[i]), 0, 0, 0]);
+        }
+        self.0.timestamp = Some(timestamp(s.time_s));
+        self.0.data = data.into();
+        &self.0
     }
 }
 

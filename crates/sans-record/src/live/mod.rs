@@ -56,6 +56,7 @@ pub struct LiveServer<'s> {
     /// The public port, in front of the SDK's server.
     gateway: Option<gateway::Gateway>,
     swarm: Channel<PointCloud>,
+    cloud: scene::SwarmCloud,
     /// `/robots` and `/robot/<i>`, with the scene's trails, for swarms served robot by
     /// robot ([`scene::per_robot`]).
     per_robot: Option<(Channel<SceneUpdate>, Vec<Arc<RawChannel>>, SceneBuilder)>,
@@ -105,6 +106,7 @@ impl<'s> LiveServer<'s> {
         let server = Self {
             scenario,
             swarm: context.channel_builder("/swarm").build(),
+            cloud: scene::SwarmCloud::default(),
             per_robot,
             field: context.channel_builder("/field").build(),
             contour: context.channel_builder("/contour").build(),
@@ -167,7 +169,7 @@ impl Observer for LiveServer<'_> {
             self.publish_static(t);
             self.next_static_s = s.time_s + 5.0;
         }
-        self.swarm.log_with_time(&scene::swarm_cloud(s), t);
+        self.swarm.log_with_time(self.cloud.at(s), t);
         if let Some((robots, states, builder)) = self.per_robot.as_mut() {
             robots.log_with_time(&builder.robots(s), t);
             for (i, ch) in states.iter().enumerate() {
