@@ -305,10 +305,10 @@ const WHEEL_KEYS: [&str; 4] = ["wheel_radius_m", "wheel_base_m", "wheel_tau_s", 
 
 fn read_robot(t: &mut TableReader<'_>, source: &Source) -> Result<RobotModel, ScenarioError> {
     let model = t.choice("model", &["point", "omnibot"], "omnibot")?;
-    if model == "point" {
-        if let Some(key) = WHEEL_KEYS.iter().find(|k| t.raw_value(k).is_some()) {
-            return Err(t.error(key, "a point robot has no wheels: drop the key, or set model = \"omnibot\"").into());
-        }
+    if model == "point"
+        && let Some(key) = WHEEL_KEYS.iter().find(|k| t.raw_value(k).is_some())
+    {
+        return Err(t.error(key, "a point robot has no wheels: drop the key, or set model = \"omnibot\"").into());
     }
     let r = t.positive("wheel_radius_m", Some(0.03))?;
     let l = t.positive("wheel_base_m", Some(0.1))?;
