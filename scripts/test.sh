@@ -7,6 +7,14 @@ cd "$(dirname "$0")/.."
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 
+echo "== cargo machete (no unused dependencies)"
+# A pinned cargo-machete, built once into target/tools (about 1.5 min).
+MACHETE_VERSION=0.9.2
+if ! target/tools/bin/cargo-machete --version 2>/dev/null | grep -q "$MACHETE_VERSION"; then
+  cargo install --quiet --locked cargo-machete --version "$MACHETE_VERSION" --root target/tools
+fi
+target/tools/bin/cargo-machete
+
 echo "== cargo clippy (pedantic, warnings are errors)"
 cargo clippy --workspace --all-targets --release --locked -- -D warnings
 

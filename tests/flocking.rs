@@ -8,15 +8,7 @@ use sans::engine::NeighborSearch;
 
 /// Lists with every other robot in range, in ascending order.
 fn everyone(n: usize) -> Neighbors {
-    let mut neighbors = Neighbors::new(n);
-    let chunk = &mut neighbors.chunks[0];
-    chunk.items.clear();
-    for i in 0..n {
-        chunk.offsets[i] = chunk.items.len() as u32;
-        chunk.items.extend((0..n as u32).filter(|&j| j as usize != i));
-    }
-    chunk.offsets[n] = chunk.items.len() as u32;
-    neighbors
+    Neighbors::all_pairs(n)
 }
 
 #[test]

@@ -59,3 +59,34 @@ impl Behavior for Avoid {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Neighbors;
+    use crate::behavior::testing::{assert_block_agrees, assert_close, view};
+
+    #[test]
+    fn avoid_pushes_away_from_neighbours_inside_the_range_only() {
+        // R_a = 2: robot 1 at 1 m (inside), robot 2 at 4 m (outside), robot 3 at 0.5 m.
+        let positions = [[0.0, 0.0], [1.0, 0.0], [0.0, 4.0], [0.0, -0.5]];
+        let n = Neighbors::all_pairs(positions.len());
+        let v = view(&positions, &[0.0; 4], &n, 2.0);
+        // (2/1)^4 = 16 away from robot 1 (west), (2/0.5)^4 = 256 away from robot 3 (north).
+        assert_close(Avoid.vector(0, &v), [-16.0, 256.0]);
+        // Robot 2 has no one within 2 m.
+        assert_eq!(Avoid.vector(2, &v), [0.0, 0.0]);
+        // The block path, with and without the unit vectors other behaviours need.
+        assert_block_agrees(&Avoid, &v, Weighting { gain: 100.0, normalize: false });
+    }
+
+    #[test]
+    fn coincident_robots_are_pushed_apart_along_x() {
+        let positions = [[1.0, 1.0], [1.0, 1.0]];
+        let n = Neighbors::all_pairs(2);
+        let v = view(&positions, &[0.0; 2], &n, 1.0);
+        let (a, b) = (Avoid.vector(0, &v), Avoid.vector(1, &v));
+        assert!(a[0] < 0.0 && b[0] > 0.0 && a[1] == 0.0 && b[1] == 0.0, "{a:?} {b:?}");
+        assert!(a[0].is_finite() && b[0].is_finite());
+    }
+}

@@ -183,6 +183,41 @@ impl Neighbors {
         Self { chunks }
     }
 
+    /// Lists given slot by slot (`lists[i]` is slot `i`'s neighbours, in the order a
+    /// behaviour is to read them), laid out in chunks as a search lays them: for tests
+    /// of a behaviour, and for callers with lists of their own.
+    ///
+    /// # Panics
+    ///
+    /// If a list names a slot out of range.
+    #[must_use]
+    pub fn from_lists(lists: &[Vec<u32>]) -> Self {
+        let mut out = Self::new(lists.len());
+        for chunk in &mut out.chunks {
+            chunk.items.clear();
+            for (local, list) in lists[chunk.start..chunk.start + chunk.offsets.len() - 1].iter().enumerate() {
+                assert!(
+                    list.iter().all(|&j| (j as usize) < lists.len()),
+                    "slot {}: a neighbour out of range",
+                    chunk.start + local
+                );
+                chunk.offsets[local] = chunk.items.len() as u32;
+                chunk.items.extend_from_slice(list);
+            }
+            let n = chunk.offsets.len() - 1;
+            chunk.offsets[n] = chunk.items.len() as u32;
+        }
+        out
+    }
+
+    /// Lists where every robot of `count` is every other's neighbour, in ascending order
+    /// (the all-pairs search's order when all are in range).
+    #[must_use]
+    pub fn all_pairs(count: usize) -> Self {
+        let lists: Vec<Vec<u32>> = (0..count as u32).map(|i| (0..count as u32).filter(|&j| j != i).collect()).collect();
+        Self::from_lists(&lists)
+    }
+
     /// The neighbours' slots of the robot in slot `i`, in the search's order.
     #[must_use]
     pub fn of(&self, i: usize) -> &[u32] {
@@ -525,6 +560,52 @@ pub(crate) fn negated(v: [f64; 2]) -> [f64; 2] {
     [-v[0], -v[1]]
 }
 
+/// What the behaviours' unit tests share: a small swarm's view, and the check that a
+/// behaviour's block path (the records, four robots wide, as the stepper runs it)
+/// gives its per-robot vector.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::{Behavior, Neighbors, SwarmView, Weighting};
+    use crate::records::Records;
+
+    /// A view of robots at `positions` reading `readings`, each in range of every other,
+    /// with `R_a = avoid_range_m`; bearings east.
+    pub(crate) fn view<'a>(
+        positions: &'a [[f64; 2]],
+        readings: &'a [f64],
+        neighbors: &'a Neighbors,
+        avoid_range_m: f64,
+    ) -> SwarmView<'a> {
+        static EAST: [[f64; 2]; 16] = [[1.0, 0.0]; 16];
+        SwarmView {
+            avoid_range_m,
+            bearings: &EAST[..positions.len()],
+            ..SwarmView::new(positions, readings, neighbors)
+        }
+    }
+
+    /// Asserts that `b`'s block sums over every robot of `view` equal its `weighted`
+    /// vectors to 1e-12 (the rounding model.md allows between the two).
+    pub(crate) fn assert_block_agrees(b: &dyn Behavior, view: &SwarmView<'_>, weighting: Weighting) {
+        let mut records = Records::default();
+        records.fill(view, 0..view.len(), b.reads_unit_vectors());
+        let with = view.with_records(&records);
+        let mut sums = vec![[0.0; 2]; view.len()];
+        b.add_weighted(&with, weighting, &mut sums);
+        for (i, got) in sums.iter().enumerate() {
+            let want = b.weighted(i, view, weighting);
+            let close = (got[0] - want[0]).abs() <= 1e-12 * (1.0 + want[0].abs())
+                && (got[1] - want[1]).abs() <= 1e-12 * (1.0 + want[1].abs());
+            assert!(close, "robot {i}: block {got:?}, per robot {want:?}");
+        }
+    }
+
+    /// Asserts `a` is `b` to 1e-12.
+    pub(crate) fn assert_close(a: [f64; 2], b: [f64; 2]) {
+        assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12, "{a:?} != {b:?}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -550,16 +631,24 @@ mod tests {
     }
 
     #[test]
+    fn lists_given_by_hand_read_back_across_chunks() {
+        let count = CHUNK_ROBOTS + 3;
+        let lists: Vec<Vec<u32>> =
+            (0..count as u32).map(|i| vec![(i + 1) % count as u32, (i + 7) % count as u32]).collect();
+        let n = Neighbors::from_lists(&lists);
+        assert_eq!(n.chunks.len(), 2);
+        for (i, list) in lists.iter().enumerate() {
+            assert_eq!(n.of(i), &list[..], "slot {i}");
+        }
+        assert_eq!(n.total(), 2 * count);
+        let all = Neighbors::all_pairs(4);
+        assert_eq!((all.of(0), all.of(3)), (&[1, 2, 3][..], &[0, 1, 2][..]));
+    }
+
+    #[test]
     fn records_and_computed_neighbours_agree_bit_for_bit() {
         let positions = [[0.0, 0.0], [1.0, 2.0], [1.0, 2.0], [-3.0, 0.5], [0.0, 1e-12]];
-        let mut n = Neighbors::new(positions.len());
-        let chunk = &mut n.chunks[0];
-        chunk.items.clear();
-        for i in 0..positions.len() {
-            chunk.offsets[i] = chunk.items.len() as u32;
-            chunk.items.extend((0..positions.len() as u32).filter(|&j| j as usize != i));
-        }
-        chunk.offsets[positions.len()] = chunk.items.len() as u32;
+        let n = Neighbors::all_pairs(positions.len());
         let robots = [4, 2, 0, 1, 3];
         let view = SwarmView { robots: &robots, avoid_range_m: 2.0, ..SwarmView::new(&positions, &[0.0; 5], &n) };
         let mut records = Records::default();

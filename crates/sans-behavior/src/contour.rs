@@ -98,3 +98,41 @@ pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavio
         Weighting { gain: r.f64_or("seek_gain", base.gain)?, normalize: r.bool_or("seek_normalize", base.normalize)? };
     Ok(Box::new(Contour { value, buffer, turn, seek: Some(seek) }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Neighbors;
+    use crate::behavior::testing::{assert_block_agrees, assert_close, view};
+
+    #[test]
+    fn contour_descends_ascends_or_turns_by_its_branch() {
+        // Find-max points east (+2, 0) for every robot: readings rise with x.
+        let positions = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]];
+        let n = Neighbors::from_lists(&[vec![1], vec![2], vec![1]]);
+        let readings = [10.0, 12.0, 14.0];
+        let v = view(&positions, &readings, &n, 1.0);
+        let c = |value: f64, turn: Turn| Contour { value, buffer: 1.0, turn, seek: None };
+        // Below the buffer (e = 10 - 20 < -1): up the gradient.
+        assert_close(c(20.0, Turn::Left).vector(0, &v), [2.0, 0.0]);
+        // Above it (e = 10 - 5 > 1): down.
+        assert_close(c(5.0, Turn::Left).vector(0, &v), [-2.0, 0.0]);
+        // In it: along the contour, +pi/2 (north) for left, -pi/2 for right.
+        assert_close(c(10.5, Turn::Left).vector(0, &v), [0.0, 2.0]);
+        assert_close(c(10.5, Turn::Right).vector(0, &v), [0.0, -2.0]);
+        assert_eq!(
+            [c(20.0, Turn::Left).state(0, &v), c(5.0, Turn::Left).state(0, &v), c(10.5, Turn::Left).state(0, &v)],
+            [Some(-1), Some(1), Some(0)]
+        );
+        // The seeking branches may be weighted apart from the "on" branch.
+        let seek = Contour { seek: Some(Weighting { gain: 3.0, normalize: true }), ..c(20.0, Turn::Left) };
+        assert_close(seek.weighted(0, &v, Weighting::default()), [3.0, 0.0]);
+        assert_close(
+            seek.weighted(0, &view(&positions, &[19.5, 21.0, 23.0], &n, 1.0), Weighting::default()),
+            [0.0, 1.5],
+        );
+        for b in [c(12.0, Turn::Left), c(12.0, Turn::Right), seek] {
+            assert_block_agrees(&b, &v, Weighting { gain: 2.0, normalize: false });
+        }
+    }
+}
