@@ -72,3 +72,57 @@ fn an_unregistered_kind_is_refused_with_the_known_ones() {
     let err = Scenario::from_text(Path::new("scenarios/orbit.toml"), &typo, &registry).unwrap_err().to_string();
     assert!(err.contains("did you mean `center`?"), "{err}");
 }
+
+/// Fails for robot 1 from step `from` on, through the view: a failure as a value.
+struct Flaky {
+    from: usize,
+}
+
+impl Behavior for Flaky {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        if view.robot(i) == 1 && view.step >= self.from {
+            let cause = std::sync::Arc::new(std::io::Error::other(format!("no reading at step {}", view.step)));
+            let failure = sans::behavior::Failure {
+                kind: "flaky".into(),
+                robot: 1,
+                message: "no reading".into(),
+                cause: Some(sans::behavior::Cause(cause)),
+            };
+            assert!(view.fail(failure), "a run's view has somewhere to report");
+        }
+        [1.0, 0.0]
+    }
+}
+
+#[test]
+fn a_behaviour_that_fails_ends_its_run_with_the_failure_as_a_value() {
+    let mut registry = Registry::builtin();
+    registry.register("flaky", |r: &mut TableReader<'_>, _: Weighting| {
+        Ok(Box::new(Flaky { from: r.count("from", 0, Some(0))? as usize }) as Box<dyn Behavior>)
+    });
+    let text = |from: usize| {
+        TEXT.replace("count = 1", "count = 3")
+            .replace("positions = [[10.0, 0.0]]", "positions = [[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]]")
+            .replace("kind = \"orbit\"\n    center = [0.0, 0.0]", &format!("kind = \"flaky\"\n    from = {from}"))
+    };
+    let (early, late) = (
+        Scenario::from_text(Path::new("scenarios/a.toml"), &text(3), &registry).unwrap(),
+        Scenario::from_text(Path::new("scenarios/b.toml"), &text(150), &registry).unwrap(),
+    );
+    // Two runs at once, each with its own failure.
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| sans::run::metrics_only(&early));
+        let b = s.spawn(|| sans::run::metrics_only(&late));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    for (result, step) in [(a, 3), (b, 150)] {
+        let Err(sans::engine::EngineError::Behavior { step: at, failure, .. }) = &result else {
+            panic!("expected a behaviour failure, got {result:?}")
+        };
+        assert_eq!((*at, failure.kind.as_str(), failure.robot), (step, "flaky", 1));
+        let cause = failure.cause.as_ref().unwrap().0.to_string();
+        assert_eq!(cause, format!("no reading at step {step}"));
+        let message = result.as_ref().unwrap_err().to_string();
+        assert!(message.starts_with(&format!("behaviour `flaky` failed at robot 1, step {step}")), "{message}");
+    }
+}

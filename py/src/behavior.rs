@@ -7,7 +7,7 @@
 //! the call. A Python error, or a result that is not two finite numbers, stops the run
 //! with `BehaviorError`.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
@@ -15,17 +15,15 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sans_behavior::{Behavior, Registry, SwarmView, Weighting};
+use sans_behavior::{Behavior, Cause, Failure, Registry, SwarmView, Weighting};
 use sans_config::{ConfigError, TableReader};
+use sans_engine::EngineError;
 
 use crate::convert::to_py;
 use crate::errors::BehaviorError;
 
 /// The registered Python behaviours, in registration order.
 static PYTHON_BEHAVIORS: Mutex<Vec<(String, Py<PyAny>)>> = Mutex::new(Vec::new());
-
-/// The Python error behind the last failed Python behaviour call, for `__cause__`.
-static LAST_ERROR: Mutex<Option<PyErr>> = Mutex::new(None);
 
 /// Marks a panic payload as a Python behaviour's failure.
 pub const FAILURE_PREFIX: &str = "Python behaviour ";
@@ -169,31 +167,47 @@ impl Behavior for PythonBehavior {
         Python::attach(|py| match self.call(py, i, view) {
             Ok(v) => v,
             Err(e) => {
-                let message = format!(
-                    "{FAILURE_PREFIX}`{}` failed at robot {}, t = {} s: {e}",
+                let message = e.to_string();
+                // The run stops after this step with the failure as its error, the
+                // Python exception kept as its cause (each run has its own report).
+                let failure =
+                    Failure { kind: self.kind.clone(), robot: view.robot(i), message, cause: Some(Cause(Arc::new(e))) };
+                if view.fail(failure) {
+                    return [0.0, 0.0];
+                }
+                // A view made outside a run has nowhere to report: unwind to the caller
+                // without the panic hook's noise.
+                std::panic::resume_unwind(Box::new(format!(
+                    "{FAILURE_PREFIX}`{}` failed at robot {}, t = {} s",
                     self.kind,
                     view.robot(i),
                     view.time_s
-                );
-                *LAST_ERROR.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
-                // Unwinds to the run (or the sweep's row) without the panic hook's noise.
-                std::panic::resume_unwind(Box::new(message))
+                )))
             }
         })
     }
 }
 
-/// The error a run raises for a caught panic: a `BehaviorError` (with the Python
-/// error as its cause) for a Python behaviour's failure, else an internal error.
-pub fn panic_error(py: Python<'_>, payload: &(dyn std::any::Any + Send)) -> PyErr {
+/// The Python error a run's failure raises: a `BehaviorError` with the Python exception
+/// as its `__cause__` for a Python behaviour's failure, else `RunError`.
+pub fn engine_error(py: Python<'_>, e: &EngineError) -> PyErr {
+    let EngineError::Behavior { failure, .. } = e else { return crate::errors::engine(e) };
+    let err = BehaviorError::new_err(format!("{FAILURE_PREFIX}{}", e.to_string().trim_start_matches("behaviour ")));
+    let cause =
+        failure.cause.as_ref().and_then(|c| (&*c.0 as &(dyn std::error::Error + 'static)).downcast_ref::<PyErr>());
+    if let Some(cause) = cause {
+        err.set_cause(py, Some(cause.clone_ref(py)));
+    }
+    err
+}
+
+/// The error a run raises for a caught panic: an internal error (a Python behaviour's
+/// failure is a value, [`engine_error`], never a panic inside a run).
+pub fn panic_error(payload: &(dyn std::any::Any + Send)) -> PyErr {
     let message = sans_sweep::execute::panic_message(payload);
     let message = message.trim_start_matches("panic: ").to_string();
     if message.starts_with(FAILURE_PREFIX) {
-        let err = BehaviorError::new_err(message);
-        if let Some(cause) = LAST_ERROR.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take() {
-            err.set_cause(py, Some(cause));
-        }
-        return err;
+        return BehaviorError::new_err(message);
     }
     crate::errors::SansError::new_err(format!("internal error: {message}"))
 }

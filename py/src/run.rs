@@ -13,8 +13,8 @@ use sans_engine::{EngineError, Observer, Sample, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::McapRecorder;
 
-use crate::behavior::panic_error;
-use crate::errors::{self, RunError};
+use crate::behavior::{engine_error, panic_error};
+use crate::errors::RunError;
 use crate::interrupt::interruptible;
 use crate::scenario::PyScenario;
 
@@ -66,8 +66,8 @@ fn guarded<T: Send + 'static>(
         interruptible(py, &stop, move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| go(&flag))))?;
     match outcome {
         Ok(Ok(v)) => Ok(v),
-        Ok(Err(e)) => Err(errors::engine(&e)),
-        Err(payload) => Err(panic_error(py, payload.as_ref())),
+        Ok(Err(e)) => Err(engine_error(py, &e)),
+        Err(payload) => Err(panic_error(payload.as_ref())),
     }
 }
 

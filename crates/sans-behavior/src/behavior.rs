@@ -297,6 +297,55 @@ impl Iterator for NeighborIter<'_> {
 
 impl ExactSizeIterator for NeighborIter<'_> {}
 
+/// Why a behaviour could not give robot `robot` a vector this step (a Python
+/// behaviour's exception, say): reported through [`SwarmView::fail`], it ends the run
+/// as a value, [`Failure`] in the engine's error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// The behaviour's `kind`.
+    pub kind: String,
+    /// The robot number.
+    pub robot: u32,
+    /// What went wrong.
+    pub message: String,
+    /// The error behind it, for a caller that knows its type (Python's exception).
+    pub cause: Option<Cause>,
+}
+
+/// The error behind a [`Failure`], shared; two causes are equal when they are the same
+/// error.
+#[derive(Clone)]
+pub struct Cause(pub std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl PartialEq for Cause {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+impl std::fmt::Debug for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Cause({})", self.0)
+    }
+}
+
+/// Where the behaviours of one run report failures during a step (each run has its
+/// own); the first report stands.
+#[derive(Debug, Default)]
+pub struct Failures(std::sync::Mutex<Option<Failure>>);
+
+impl Failures {
+    /// Records `failure` unless one is recorded already.
+    pub fn report(&self, failure: Failure) {
+        self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner).get_or_insert(failure);
+    }
+
+    /// The failure recorded, if any, leaving none.
+    pub fn take(&self) -> Option<Failure> {
+        self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take()
+    }
+}
+
 /// What every robot knows at one step: the snapshot all robots decide from, indexed by
 /// slot.
 ///
@@ -334,6 +383,9 @@ pub struct SwarmView<'a> {
     /// The neighbour records of the block of robots deciding (`None` elsewhere):
     /// [`SwarmView::neighbors_of`] reads them instead of recomputing.
     pub records: Option<&'a Records>,
+    /// Where a behaviour reports that it failed ([`SwarmView::fail`]); `None` outside a
+    /// run.
+    pub failures: Option<&'a Failures>,
 }
 
 impl<'a> SwarmView<'a> {
@@ -356,6 +408,20 @@ impl<'a> SwarmView<'a> {
             time_s: 0.0,
             seed: 0,
             records: None,
+            failures: None,
+        }
+    }
+
+    /// Reports that a behaviour failed at this step: the run stops after the step with
+    /// `failure` as its error. Returns `false` where there is no run to stop (a view
+    /// made by hand), and the caller must fail some other way.
+    pub fn fail(&self, failure: Failure) -> bool {
+        match self.failures {
+            Some(f) => {
+                f.report(failure);
+                true
+            }
+            None => false,
         }
     }
 

@@ -59,6 +59,16 @@ pub enum EngineError {
     /// The run would not fit (memory, neighbour lists): refused before it started.
     #[error("{0}")]
     TooLarge(String),
+    /// A behaviour could not decide for a robot (a Python behaviour raised).
+    #[error("behaviour `{}` failed at robot {}, step {step} (t = {time_s} s): {}", failure.kind, failure.robot, failure.message)]
+    Behavior {
+        /// The step.
+        step: usize,
+        /// Its time.
+        time_s: f64,
+        /// What failed, with its cause.
+        failure: sans_behavior::Failure,
+    },
     /// A run was asked to stop (Ctrl-C).
     #[error("interrupted at step {step}")]
     Interrupted {

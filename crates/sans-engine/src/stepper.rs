@@ -10,7 +10,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
-use sans_behavior::{Avoid, Behavior, Neighbors, Records, SwarmView, Weighting, sqrt_below};
+use sans_behavior::{Avoid, Behavior, Failures, Neighbors, Records, SwarmView, Weighting, sqrt_below};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
@@ -61,6 +61,7 @@ fn snapshot<'a>(
         time_s: k as f64 * scenario.dt_s,
         seed: scenario.seed,
         records: None,
+        failures: None,
     }
 }
 
@@ -136,6 +137,8 @@ struct Scratch {
 #[allow(clippy::struct_excessive_bools, reason = "independent settings of one run, fixed at its start")]
 pub struct Simulation<'s> {
     scenario: &'s Scenario,
+    /// Where this run's behaviours report a failure during a step.
+    failures: Failures,
     k: usize,
     steps: usize,
     positions: Vec<[f64; 2]>,
@@ -234,6 +237,7 @@ impl<'s> Simulation<'s> {
             parallel: n >= PARALLEL_MIN_ROBOTS,
             decay,
             block: BlockScratch::default(),
+            failures: Failures::default(),
             stop: None,
         }
     }
@@ -376,7 +380,7 @@ impl<'s> Simulation<'s> {
         // What the decision writes is taken out while the view borrows the rest.
         let (mut next, mut bearings) = (std::mem::take(&mut self.next_directions), std::mem::take(&mut self.bearings));
         let mut scratch = std::mem::take(&mut self.block);
-        let view = self.view();
+        let view = SwarmView { failures: Some(&self.failures), ..self.view() };
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let (alive, last) = (&self.alive, &self.directions);
@@ -449,6 +453,11 @@ impl<'s> Simulation<'s> {
             }
         };
         (self.pairs, self.block, self.bearings) = (pairs, scratch, bearings);
+        // A behaviour that could not decide (a Python exception) ends the run here.
+        if let Some(failure) = self.failures.take() {
+            self.next_directions = next;
+            return Err(EngineError::Behavior { step: self.k, time_s: self.time(), failure });
+        }
         // This step's bearings become the current ones; the last step's buffer is next.
         self.next_directions = std::mem::replace(&mut self.directions, next);
         match self.directions.iter().position(|d| !(d[0].is_finite() && d[1].is_finite())) {
