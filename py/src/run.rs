@@ -9,48 +9,14 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sans_engine::{EngineError, Observer, Sample, Scenario, Simulation};
+use sans_engine::{EngineError, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
-use sans_record::McapRecorder;
+use sans_record::{McapRecorder, TraceRecorder};
 
 use crate::behavior::{engine_error, panic_error};
 use crate::errors::RunError;
 use crate::interrupt::interruptible;
 use crate::scenario::PyScenario;
-
-/// Every kept sample, flattened sample-major.
-#[derive(Default)]
-struct Trace {
-    every: usize,
-    robots: usize,
-    t: Vec<f64>,
-    positions: Vec<f64>,
-    headings: Vec<f64>,
-    values: Vec<f64>,
-    bearings: Vec<f64>,
-    readings: Vec<f64>,
-    working: Vec<bool>,
-}
-
-impl Observer for Trace {
-    fn observe(&mut self, s: &Sample<'_>) {
-        // The samples `--record every=K` keeps.
-        if !s.k.is_multiple_of(self.every) {
-            return;
-        }
-        self.t.push(s.time_s);
-        // In robot order (the engine may store large swarms in space order).
-        let slots = (0..s.len()).map(|r| s.slot(r));
-        for i in slots {
-            self.positions.extend(s.positions[i]);
-            self.headings.push(s.headings[i]);
-            self.values.push(s.values[i]);
-            self.bearings.push(s.bearing(i));
-            self.readings.push(s.view.readings[i]);
-            self.working.push(s.alive[i]);
-        }
-    }
-}
 
 /// A run's outcome on the worker thread: the engine's error, or a caught panic.
 type Outcome<T> = Result<Result<T, EngineError>, Box<dyn std::any::Any + Send>>;
@@ -74,17 +40,13 @@ fn guarded<T: Send + 'static>(
 /// The metrics as a dict: floats, bools, an int for `collisions`, `None` where undefined.
 pub fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("rise_time_s", m.rise_time_s)?;
-    d.set_item("steady_state_error", m.steady_state_error)?;
-    d.set_item("time_to_contour_s", m.time_to_contour_s)?;
-    d.set_item("percent_time_in_buffer", m.percent_time_in_buffer)?;
-    d.set_item("distance_along_contour", m.distance_along_contour)?;
-    d.set_item("success", m.success)?;
-    d.set_item("min_pairwise_distance_m", m.min_pairwise_distance_m)?;
-    d.set_item("collisions", m.collisions)?;
-    d.set_item("connected_at_end", m.connected_at_end)?;
-    d.set_item("path_length_m", m.path_length_m)?;
-    d.set_item("gradient_alignment_error_rad", m.gradient_alignment_error_rad)?;
+    for (name, value) in m.entries() {
+        match value {
+            sans_metrics::Value::Number(x) => d.set_item(name, x)?,
+            sans_metrics::Value::Flag(b) => d.set_item(name, b)?,
+            sans_metrics::Value::Count(n) => d.set_item(name, n)?,
+        }
+    }
     debug_assert_eq!(d.len(), Metrics::NAMES.len());
     Ok(d)
 }
@@ -108,25 +70,24 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
     let robots = scenario.swarm.count;
     let s = Arc::clone(&scenario);
     let (trace, metrics) = guarded(py, move |stop| {
-        let mut trace = Trace { every, robots, ..Trace::default() };
+        let mut recorder = TraceRecorder::new(every);
         let mut metrics = Accumulator::new(&s);
-        simulation(&s, stop)?.run(&mut (&mut metrics, &mut trace))?;
-        Ok((trace, metrics.finish().check_finite()?))
+        simulation(&s, stop)?.run(&mut (&mut metrics, &mut recorder))?;
+        Ok((recorder.trace, metrics.finish().check_finite()?))
     })?;
-    let samples = trace.t.len();
-    let n = trace.robots;
+    let (samples, n) = (trace.samples(), robots);
     let shape_err = |e: numpy::ndarray::ShapeError| RunError::new_err(e.to_string());
     let d = PyDict::new(py);
-    d.set_item("t", Array1::from_vec(trace.t).into_pyarray(py))?;
-    d.set_item(
-        "positions",
-        Array3::from_shape_vec((samples, n, 2), trace.positions).map_err(shape_err)?.into_pyarray(py),
-    )?;
-    d.set_item("heading", Array2::from_shape_vec((samples, n), trace.headings).map_err(shape_err)?.into_pyarray(py))?;
-    d.set_item("values", Array2::from_shape_vec((samples, n), trace.values).map_err(shape_err)?.into_pyarray(py))?;
-    d.set_item("bearing", Array2::from_shape_vec((samples, n), trace.bearings).map_err(shape_err)?.into_pyarray(py))?;
-    d.set_item("readings", Array2::from_shape_vec((samples, n), trace.readings).map_err(shape_err)?.into_pyarray(py))?;
-    d.set_item("working", Array2::from_shape_vec((samples, n), trace.working).map_err(shape_err)?.into_pyarray(py))?;
+    let flat = |rows: Vec<Vec<f64>>| Array2::from_shape_vec((samples, n), rows.concat()).map_err(shape_err);
+    let positions: Vec<f64> = trace.positions.concat().into_flattened();
+    d.set_item("t", Array1::from_vec(trace.times).into_pyarray(py))?;
+    d.set_item("positions", Array3::from_shape_vec((samples, n, 2), positions).map_err(shape_err)?.into_pyarray(py))?;
+    d.set_item("heading", flat(trace.headings)?.into_pyarray(py))?;
+    d.set_item("values", flat(trace.values)?.into_pyarray(py))?;
+    d.set_item("bearing", flat(trace.bearings)?.into_pyarray(py))?;
+    d.set_item("readings", flat(trace.readings)?.into_pyarray(py))?;
+    let working = Array2::from_shape_vec((samples, n), trace.working.concat()).map_err(shape_err)?;
+    d.set_item("working", working.into_pyarray(py))?;
     d.set_item("metrics", metrics_dict(py, &metrics)?)?;
     Ok(d)
 }

@@ -12,29 +12,26 @@ pub fn scenario(text: &str) -> Scenario {
     Scenario::from_text(Path::new("scenarios/test.toml"), text, &Registry::builtin()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Every sample of a run, kept.
+/// Every sample of a run, kept: SANS's own [`sans::record::Trace`] (positions, headings,
+/// values, bearings by robot), with each sample's neighbour lists as robot numbers.
 #[derive(Default, Debug, Clone, PartialEq)]
 pub struct Trace {
-    pub positions: Vec<Vec<[f64; 2]>>,
-    pub headings: Vec<Vec<f64>>,
-    pub values: Vec<Vec<f64>>,
-    pub bearings: Vec<Vec<f64>>,
+    pub run: sans::record::Trace,
     pub neighbors: Vec<Vec<Vec<u32>>>,
 }
 
-/// Robot `r`'s entries of a per-slot array, in robot order.
-fn by_robot<T: Copy>(s: &Sample<'_>, data: &[T]) -> Vec<T> {
-    (0..s.len()).map(|r| data[s.slot(r)]).collect()
+impl std::ops::Deref for Trace {
+    type Target = sans::record::Trace;
+
+    fn deref(&self) -> &sans::record::Trace {
+        &self.run
+    }
 }
 
 impl Observer for Trace {
     fn observe(&mut self, s: &Sample<'_>) {
-        // Everything in robot terms: positions by robot number, neighbour lists as robot
-        // numbers (in the search's order).
-        self.positions.push(by_robot(s, s.positions));
-        self.headings.push(by_robot(s, s.headings));
-        self.values.push(by_robot(s, s.values));
-        self.bearings.push((0..s.len()).map(|r| s.bearing(s.slot(r))).collect());
+        self.run.push(s);
+        // Neighbour lists as robot numbers, in the search's order.
         self.neighbors.push(
             (0..s.len())
                 .map(|r| s.view.neighbor_indices(s.slot(r)).iter().map(|&j| s.robot(j as usize) as u32).collect())

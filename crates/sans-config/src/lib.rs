@@ -10,6 +10,7 @@ mod reader;
 mod suggest;
 
 pub use error::ConfigError;
+pub use locate::{Segment, segments};
 pub use reader::TableReader;
 pub use suggest::suggest;
 

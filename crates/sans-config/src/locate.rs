@@ -13,33 +13,43 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// Splits `behavior[1].gain` into `["behavior", "[1]", "gain"]`-like segments.
-enum Segment<'a> {
+/// One part of a dotted key: `behavior[1].gain` is `Key("behavior")`, `Index(1)`,
+/// `Key("gain")`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Segment<'a> {
+    /// A table's key.
     Key(&'a str),
+    /// A list's item.
     Index(usize),
 }
 
-fn segments(key: &str) -> Option<Vec<Segment<'_>>> {
+/// Splits a dotted key (`swarm.count`, `behavior[1].gain`) into its segments: the one
+/// parser of the keys scenarios, sweeps and error messages name.
+pub fn segments(key: &str) -> Result<Vec<Segment<'_>>, String> {
     let mut out = Vec::new();
     for part in key.split('.') {
-        let (name, rest) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
+        let (name, rest) = part.find('[').map_or((part, ""), |i| (&part[..i], &part[i..]));
+        if name.is_empty() && rest.is_empty() {
+            return Err(format!("`{key}`: an empty part"));
+        }
         if !name.is_empty() {
             out.push(Segment::Key(name));
         }
         for index in rest.split('[').filter(|s| !s.is_empty()) {
-            out.push(Segment::Index(index.trim_end_matches(']').parse().ok()?));
+            let i = index
+                .strip_suffix(']')
+                .and_then(|i| i.parse().ok())
+                .ok_or_else(|| format!("`{key}`: `[{index}` is not an index"))?;
+            out.push(Segment::Index(i));
         }
     }
-    Some(out)
+    Ok(out)
 }
 
 /// Byte offset of the key named by a dotted path, or of the deepest part of it that exists.
 pub fn key_offset(text: &str, key: &str) -> Option<usize> {
     let root = DeTable::parse(text).ok()?;
-    let segs = segments(key)?;
+    let segs = segments(key).ok()?;
     let mut table: &DeTable<'_> = root.get_ref();
     let mut found: Option<usize> = None;
     let mut value: Option<&Spanned<DeValue<'_>>> = None;
@@ -157,6 +167,17 @@ mod tests {
 
     const DOC: &str =
         "name = 'a'\n[swarm]\ncount = 5\n\n[[behavior]]\nkind = 'goto'\n\n[[behavior]]\nkind = 'attract'\ngain = 2.0\n";
+
+    #[test]
+    fn dotted_keys_split_into_keys_and_indices() {
+        use Segment::{Index, Key};
+        assert_eq!(segments("swarm.count"), Ok(vec![Key("swarm"), Key("count")]));
+        assert_eq!(segments("behavior[1].gain"), Ok(vec![Key("behavior"), Index(1), Key("gain")]));
+        assert_eq!(segments("a[0][2]"), Ok(vec![Key("a"), Index(0), Index(2)]));
+        for bad in ["a..b", "a[x]", "a[1", ""] {
+            assert!(segments(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn finds_nested_and_array_keys() {

@@ -9,4 +9,4 @@ mod accumulator;
 mod metrics;
 
 pub use accumulator::Accumulator;
-pub use metrics::Metrics;
+pub use metrics::{Metrics, Value};

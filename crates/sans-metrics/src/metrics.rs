@@ -57,23 +57,77 @@ impl Metrics {
         "gradient_alignment_error_rad",
     ];
 
+    /// Each metric by name, typed as `metrics.json` writes it, in [`Metrics::NAMES`]'s
+    /// order: the one list every writer (runs.csv, the CLI's table, Python's dict) reads.
+    #[must_use]
+    pub fn entries(&self) -> [(&'static str, Value); 11] {
+        let typed = [
+            Value::Number(self.rise_time_s),
+            Value::Number(self.steady_state_error),
+            Value::Number(self.time_to_contour_s),
+            Value::Number(self.percent_time_in_buffer),
+            Value::Number(self.distance_along_contour),
+            Value::Flag(self.success),
+            Value::Number(self.min_pairwise_distance_m),
+            Value::Count(self.collisions),
+            Value::Flag(Some(self.connected_at_end)),
+            Value::Number(Some(self.path_length_m)),
+            Value::Number(self.gradient_alignment_error_rad),
+        ];
+        let mut k = 0;
+        typed.map(|v| {
+            k += 1;
+            (Self::NAMES[k - 1], v)
+        })
+    }
+
     /// Each metric as a number (booleans as 0 or 1), `None` where undefined: the form
     /// sweeps average.
     #[must_use]
     pub fn values(&self) -> [Option<f64>; 11] {
-        let b = |x: bool| if x { 1.0 } else { 0.0 };
-        [
-            self.rise_time_s,
-            self.steady_state_error,
-            self.time_to_contour_s,
-            self.percent_time_in_buffer,
-            self.distance_along_contour,
-            self.success.map(b),
-            self.min_pairwise_distance_m,
-            Some(self.collisions as f64),
-            Some(b(self.connected_at_end)),
-            Some(self.path_length_m),
-            self.gradient_alignment_error_rad,
-        ]
+        self.entries().map(|(_, v)| v.number())
+    }
+}
+
+/// One metric's value, as `metrics.json` types it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// A measurement, `None` where it does not apply.
+    Number(Option<f64>),
+    /// A yes or no, `None` where it does not apply.
+    Flag(Option<bool>),
+    /// A count.
+    Count(u64),
+}
+
+impl Value {
+    /// As a number: booleans as 0 or 1, counts as floats.
+    #[must_use]
+    pub fn number(self) -> Option<f64> {
+        match self {
+            Value::Number(x) => x,
+            Value::Flag(b) => b.map(|b| if b { 1.0 } else { 0.0 }),
+            Value::Count(n) => Some(n as f64),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_names_are_the_json_keys_in_order() {
+        let json = serde_json::to_value(Metrics::default()).unwrap();
+        let keys: Vec<&str> = json.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut names = Metrics::NAMES.to_vec();
+        names.sort_unstable();
+        let mut sorted = keys.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, names, "every field is a metric of NAMES");
+        let m = Metrics { collisions: 3, connected_at_end: true, success: Some(false), ..Metrics::default() };
+        let e = m.entries();
+        assert_eq!(e[7], ("collisions", Value::Count(3)));
+        assert_eq!((e[5].1.number(), e[8].1.number()), (Some(0.0), Some(1.0)));
     }
 }

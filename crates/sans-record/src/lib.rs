@@ -9,8 +9,10 @@ pub mod plot;
 pub mod run;
 mod samples;
 pub mod scene;
+mod trace;
 
 pub use error::RecordError;
 pub use mcap_file::McapRecorder;
 pub use metrics_json::{MetricsFile, write_metrics_json};
 pub use samples::SamplesCsv;
+pub use trace::{Trace, TraceRecorder};

@@ -37,53 +37,7 @@ pub fn register_font() {
     });
 }
 
-/// A run's recorded samples, read back from `samples.csv`.
-#[derive(Debug, Clone, Default)]
-pub struct Trace {
-    /// `t_k` of each recorded sample.
-    pub times: Vec<f64>,
-    /// Positions, per sample then robot.
-    pub positions: Vec<Vec<[f64; 2]>>,
-    /// True field values, per sample then robot.
-    pub values: Vec<Vec<f64>>,
-}
-
-impl Trace {
-    /// Reads `samples.csv`.
-    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
-        let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
-        let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
-        let mut trace = Trace::default();
-        for (line, record) in reader.records().enumerate() {
-            let record = record.map_err(|e| err(&e))?;
-            let num = |c: usize| -> Result<f64, RecordError> {
-                record
-                    .get(c)
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| err(&format!("row {}: column {} is not a number", line + 2, c + 1)))
-            };
-            let (t, robot) = (num(0)?, num(1)? as usize);
-            if robot == 0 {
-                trace.times.push(t);
-                trace.positions.push(Vec::new());
-                trace.values.push(Vec::new());
-            }
-            let (Some(ps), Some(vs)) = (trace.positions.last_mut(), trace.values.last_mut()) else {
-                return Err(err(&"the first row is not robot 0"));
-            };
-            ps.push([num(2)?, num(3)?]);
-            vs.push(num(5)?);
-        }
-        if trace.times.is_empty() {
-            return Err(err(&"no samples (was the run recorded with --record none?)"));
-        }
-        Ok(trace)
-    }
-
-    fn robots(&self) -> usize {
-        self.positions.first().map_or(0, Vec::len)
-    }
-}
+pub use crate::trace::Trace;
 
 /// Where the trajectories picture put the world: pixel `(u, v)` of a world point.
 #[derive(Debug, Clone, Copy, PartialEq)]

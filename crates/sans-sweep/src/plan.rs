@@ -1,7 +1,7 @@
 //! Every run of a sweep: its id, its derived seed, its overrides.
 
 use sans_behavior::Registry;
-use sans_config::Source;
+use sans_config::{Segment, Source};
 use sans_engine::{FieldCache, STREAM_SWEEP_DRAWS, Scenario, UnitStream};
 use toml::Value;
 
@@ -112,32 +112,30 @@ fn draw(d: &Draw, seed: u64, key: usize) -> Value {
 
 /// Sets a dotted key (`swarm.count`, `behavior[1].buffer`) that the table has.
 pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), String> {
-    let mut parts: Vec<(&str, Vec<usize>)> = Vec::new();
-    for part in key.split('.') {
-        let (name, rest) = part.find('[').map_or((part, ""), |i| (&part[..i], &part[i..]));
-        let indices = rest
-            .split('[')
-            .filter(|s| !s.is_empty())
-            .map(|s| s.trim_end_matches(']').parse::<usize>().map_err(|_| format!("`{key}`: `{s}` is not an index")))
-            .collect::<Result<Vec<_>, _>>()?;
-        parts.push((name, indices));
-    }
-    let Some(((last, last_idx), head)) = parts.split_last() else { return Err(format!("empty key `{key}`")) };
+    let segments = sans_config::segments(key)?;
+    let Some((Segment::Key(last), head)) = segments.split_last() else {
+        return Err(if segments.is_empty() {
+            format!("empty key `{key}`")
+        } else {
+            format!("`{key}` must end in a key, not an index")
+        });
+    };
     let mut t = table;
-    for (name, indices) in head {
-        let mut v = t.get_mut(*name).ok_or_else(|| format!("the base scenario has no `{name}` (in `{key}`)"))?;
-        for &i in indices {
+    let mut at = 0;
+    while at < head.len() {
+        let Segment::Key(name) = head[at] else { return Err(format!("`{key}`: an index must follow a key")) };
+        let mut v = t.get_mut(name).ok_or_else(|| format!("the base scenario has no `{name}` (in `{key}`)"))?;
+        at += 1;
+        while let Some(&Segment::Index(i)) = head.get(at) {
             let Value::Array(items) = v else { return Err(format!("`{name}` is not a list (in `{key}`)")) };
             let n = items.len();
             v = items
                 .get_mut(i)
                 .ok_or_else(|| format!("`{name}[{i}]` does not exist: the base has {n} (in `{key}`)"))?;
+            at += 1;
         }
         let Value::Table(inner) = v else { return Err(format!("`{name}` is not a table (in `{key}`)")) };
         t = inner;
-    }
-    if !last_idx.is_empty() {
-        return Err(format!("`{key}` must end in a key, not an index"));
     }
     let old = t.get(*last).ok_or_else(|| format!("the base scenario has no key `{key}`"))?;
     // A float key given a whole number stays a float.

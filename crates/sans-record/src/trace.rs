@@ -1,0 +1,128 @@
+//! A run's samples kept in memory, robot by robot: recorded from a running simulation
+//! ([`TraceRecorder`], what Python's `sans.run` returns) or read back from
+//! `samples.csv` ([`Trace::read_csv`], what `sans plot` draws). One type for both.
+
+use std::path::Path;
+
+use sans_engine::{Observer, Sample};
+
+use crate::RecordError;
+use crate::samples::COLUMNS;
+
+/// Every kept sample of a run, per sample then robot (in robot order).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// `t_k` of each sample.
+    pub times: Vec<f64>,
+    /// Positions.
+    pub positions: Vec<Vec<[f64; 2]>>,
+    /// Headings, radians.
+    pub headings: Vec<Vec<f64>>,
+    /// True field values.
+    pub values: Vec<Vec<f64>>,
+    /// Bearings, radians.
+    pub bearings: Vec<Vec<f64>>,
+    /// What each robot's behaviours read.
+    pub readings: Vec<Vec<f64>>,
+    /// Whether each robot was working.
+    pub working: Vec<Vec<bool>>,
+}
+
+impl Trace {
+    /// The robots in each sample.
+    #[must_use]
+    pub fn robots(&self) -> usize {
+        self.positions.first().map_or(0, Vec::len)
+    }
+
+    /// The samples kept.
+    #[must_use]
+    pub fn samples(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Appends sample `s`, robot by robot.
+    pub fn push(&mut self, s: &Sample<'_>) {
+        let by_robot = |f: &dyn Fn(usize) -> f64| (0..s.len()).map(|r| f(s.slot(r))).collect::<Vec<f64>>();
+        self.times.push(s.time_s);
+        self.positions.push((0..s.len()).map(|r| s.positions[s.slot(r)]).collect());
+        self.headings.push(by_robot(&|i| s.headings[i]));
+        self.values.push(by_robot(&|i| s.values[i]));
+        self.bearings.push(by_robot(&|i| s.bearing(i)));
+        self.readings.push(by_robot(&|i| s.view.readings[i]));
+        self.working.push((0..s.len()).map(|r| s.alive[s.slot(r)]).collect());
+    }
+
+    /// Reads `samples.csv`, finding its columns by name (spec/files.md: later columns
+    /// may be added).
+    pub fn read_csv(path: &Path) -> Result<Self, RecordError> {
+        let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
+        let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
+        let header = reader.headers().map_err(|e| err(&e))?.clone();
+        let column = |name: &str| {
+            header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| err(&format!("no column `{name}` (expected {})", COLUMNS.join(","))))
+        };
+        let [t, robot, x, y, heading, value, bearing, reading, working] = COLUMNS.map(column);
+        let (t, robot, x, y, heading, value, bearing, reading, working) =
+            (t?, robot?, x?, y?, heading?, value?, bearing?, reading?, working?);
+        let mut trace = Trace::default();
+        for (line, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| err(&e))?;
+            let num = |c: usize| -> Result<f64, RecordError> {
+                record
+                    .get(c)
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| err(&format!("row {}: column {} is not a number", line + 2, c + 1)))
+            };
+            if num(robot)? == 0.0 {
+                trace.times.push(num(t)?);
+                trace.positions.push(Vec::new());
+                trace.headings.push(Vec::new());
+                trace.values.push(Vec::new());
+                trace.bearings.push(Vec::new());
+                trace.readings.push(Vec::new());
+                trace.working.push(Vec::new());
+            }
+            let Some(ps) = trace.positions.last_mut() else { return Err(err(&"the first row is not robot 0")) };
+            ps.push([num(x)?, num(y)?]);
+            let last = trace.times.len() - 1;
+            trace.headings[last].push(num(heading)?);
+            trace.values[last].push(num(value)?);
+            trace.bearings[last].push(num(bearing)?);
+            trace.readings[last].push(num(reading)?);
+            trace.working[last].push(num(working)? != 0.0);
+        }
+        if trace.times.is_empty() {
+            return Err(err(&"no samples (was the run recorded with --record none?)"));
+        }
+        Ok(trace)
+    }
+}
+
+/// Keeps every `every`-th sample of a run (the samples `--record every=K` keeps).
+#[derive(Debug, Clone, Default)]
+pub struct TraceRecorder {
+    /// Keep samples `k` that are multiples of this (at least 1).
+    pub every: usize,
+    /// What was kept.
+    pub trace: Trace,
+}
+
+impl TraceRecorder {
+    /// A recorder of every `every`-th sample.
+    #[must_use]
+    pub fn new(every: usize) -> Self {
+        Self { every: every.max(1), trace: Trace::default() }
+    }
+}
+
+impl Observer for TraceRecorder {
+    fn observe(&mut self, s: &Sample<'_>) {
+        if s.k.is_multiple_of(self.every) {
+            self.trace.push(s);
+        }
+    }
+}
