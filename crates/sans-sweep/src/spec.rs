@@ -238,6 +238,11 @@ fn read_bases(s: &mut TableReader<'_>) -> Result<Vec<Base>, SweepError> {
         if !path.exists() {
             return Err(s.error("base", format!("scenario file {} does not exist", path.display())).into());
         }
+        if !path.is_file() {
+            return Err(s
+                .error("base", format!("{} is a folder or a device: expected a scenario file", path.display()))
+                .into());
+        }
         let source = Source::read(&path)?;
         let table = source.table()?;
         if table.contains_key("sweep") {
