@@ -12,7 +12,7 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// Mutants per shipped file.
 const PER_FILE: usize = 14;
 
-/// SplitMix64: the mutants are the same on every machine.
+/// `SplitMix64`: the mutants are the same on every machine.
 struct Rng(u64);
 
 impl Rng {
@@ -195,7 +195,7 @@ fn mutants_of_the_shipped_files_never_crash_and_never_pass_non_finite_as_ok() {
                 let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
                 match o.status.code() {
                     Some(0) => {
-                        assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nran ok with: {stdout}")
+                        assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nran ok with: {stdout}");
                     }
                     Some(1 | 2) => assert!(stderr.contains("error: "), "{what}\n{stderr}"),
                     other => panic!("{what}\nrun exit {other:?}: {stderr}"),
