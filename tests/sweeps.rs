@@ -61,6 +61,25 @@ fn shards_merged_equal_the_whole_sweep() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(runs_csv(&merged), runs_csv(&whole));
     assert_eq!(std::fs::read(merged.join("summary.csv")).unwrap(), std::fs::read(whole.join("summary.csv")).unwrap());
+    // A shard stopped before runs.csv merges from its journal.
+    std::fs::remove_file(s2.join("runs.csv")).unwrap();
+    let o = sans(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap(), "--force"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(runs_csv(&merged), runs_csv(&whole));
+    // A row SANS did not write is named by file and line, not merged.
+    let journal = s2.join("runs.journal.csv");
+    let text = std::fs::read_to_string(&journal).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[2] = lines[2].replacen(",ok,", ",maybe,", 1);
+    std::fs::write(&journal, lines.join("\n") + "\n").unwrap();
+    let o = sans(&["merge", s1.to_str().unwrap(), s2.to_str().unwrap(), "--out", merged.to_str().unwrap(), "--force"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("runs.journal.csv: line 3: column `status`: expected ok or failed, found `maybe`"), "{err}");
+    // A folder that is not a sweep's output is named.
+    let o = sans(&["merge", s1.to_str().unwrap(), ROOT, "--out", merged.to_str().unwrap(), "--force"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("not a sweep folder"), "{err}");
 }
 
 #[test]

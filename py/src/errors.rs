@@ -58,16 +58,21 @@ pub fn config(py: Python<'_>, e: &sans_config::ConfigError) -> PyErr {
 
 /// A field error, located when it is about the field file itself.
 pub fn field(py: Python<'_>, e: &RustFieldError) -> PyErr {
+    field_with_message(py, e, e.to_string())
+}
+
+/// A field error under another message.
+fn field_with_message(py: Python<'_>, e: &RustFieldError, message: String) -> PyErr {
     match e {
-        RustFieldError::Config(c) => located(py, FieldError::new_err(e.to_string()), c),
-        RustFieldError::Grid { path, message } => {
-            let err = FieldError::new_err(e.to_string());
+        RustFieldError::Config(c) => located(py, FieldError::new_err(message), c),
+        RustFieldError::Grid { path, message: what } => {
+            let err = FieldError::new_err(message);
             let value = err.value(py);
             let _ = value.setattr("path", path.display().to_string());
             let _ = value.setattr("line", py.None());
             let _ = value.setattr("column", py.None());
             let _ = value.setattr("key", py.None());
-            let _ = value.setattr("message", message.clone());
+            let _ = value.setattr("message", what.clone());
             err
         }
     }
@@ -75,10 +80,16 @@ pub fn field(py: Python<'_>, e: &RustFieldError) -> PyErr {
 
 /// A scenario error as the CLI words it.
 pub fn scenario(py: Python<'_>, e: &ScenarioError) -> PyErr {
+    scenario_with_message(py, e, e.to_string())
+}
+
+/// A scenario error under another message (a sweep's, naming the run): the class and
+/// the location attributes are the scenario error's.
+pub fn scenario_with_message(py: Python<'_>, e: &ScenarioError, message: String) -> PyErr {
     match e {
-        ScenarioError::Config(c) => config(py, c),
-        ScenarioError::Field(f) => field(py, f),
-        ScenarioError::Robot { .. } => ConfigError::new_err(e.to_string()),
+        ScenarioError::Config(c) => located(py, ConfigError::new_err(message), c),
+        ScenarioError::Field(f) => field_with_message(py, f, message),
+        ScenarioError::Robot { .. } => ConfigError::new_err(message),
     }
 }
 

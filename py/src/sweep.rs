@@ -9,9 +9,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sans_config::Source;
 use sans_engine::{FieldCache, Scenario};
-use sans_sweep::execute::{finish_outputs, panic_message, run_metrics};
-use sans_sweep::output::{header, result_cells, row_head, runs_csv};
+use sans_sweep::execute::{finish_outputs, panic_message, run_failed, run_metrics};
+use sans_sweep::output::runs_csv;
 use sans_sweep::plan::scenario_of;
+use sans_sweep::row::{Columns, Outcome, RunRow};
 use sans_sweep::{SweepError, SweepOptions, SweepSpec, plan, run_sweep};
 
 use crate::behavior::registry;
@@ -35,12 +36,20 @@ pub struct PySweep {
     spec: SweepSpec,
 }
 
+/// A sweep's error as Python's: a run's invalid scenario keeps the scenario's location
+/// (`path`, `line`, `key` of the base file) under the sweep's message.
 fn sweep_error(py: Python<'_>, e: &SweepError) -> PyErr {
     match e {
         SweepError::Config(c) => errors::config(py, c),
-        SweepError::Input(m) => ConfigError::new_err(m.clone()),
         SweepError::Interrupted { .. } => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
-        SweepError::Output { .. } | SweepError::Unwritten { .. } => errors::SweepError::new_err(e.to_string()),
+        e if e.is_output() => errors::SweepError::new_err(e.to_string()),
+        SweepError::Merge { .. } | SweepError::Row { .. } | SweepError::InUse { .. } => {
+            errors::SweepError::new_err(e.to_string())
+        }
+        e => match e.scenario_error() {
+            Some(s) => errors::scenario_with_message(py, s, e.to_string()),
+            None => ConfigError::new_err(e.to_string()),
+        },
     }
 }
 
@@ -92,7 +101,7 @@ impl PySweep {
     /// runs.csv's columns.
     #[getter]
     fn columns(&self) -> Vec<String> {
-        header(&self.spec)
+        Columns::of(&self.spec).header()
     }
 
     /// Runs every run here, on `jobs` threads (default all cores), into `out` (default a
@@ -159,17 +168,6 @@ impl PySweep {
     fn finish(&self, py: Python<'_>, results: Vec<Option<Vec<String>>>, out: Option<PathBuf>) -> PyResult<String> {
         let runs = plan(&self.spec);
         let (registry, fields) = (registry(), FieldCache::default());
-        let results: Vec<Vec<String>> = runs
-            .iter()
-            .zip(results)
-            .map(|(run, cells)| {
-                cells.unwrap_or_else(|| {
-                    let error = scenario_of(&self.spec, run, &registry, &fields)
-                        .map_or_else(|e| e.to_string(), |_| "no result was given for this run".to_string());
-                    result_cells(&Err(error))
-                })
-            })
-            .collect();
         if results.len() != runs.len() {
             return Err(errors::SweepError::new_err(format!(
                 "finish: expected {} results (one per run), found {}",
@@ -177,26 +175,29 @@ impl PySweep {
                 results.len()
             )));
         }
-        let header = header(&self.spec);
-        let mut rows: Vec<Vec<String>> = runs
-            .iter()
-            .zip(results)
-            .map(|(run, cells)| {
-                let mut r = row_head(&self.spec, run);
-                r.extend(cells);
-                r
-            })
-            .collect();
-        if rows.iter().any(|r| r.len() != header.len()) {
-            return Err(errors::SweepError::new_err("finish: a result has the wrong number of cells"));
+        let mut rows = Vec::with_capacity(runs.len());
+        for (run, cells) in runs.iter().zip(results) {
+            let outcome = match cells {
+                Some(cells) => {
+                    let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
+                    Outcome::parse(&cells).map_err(|e| {
+                        errors::SweepError::new_err(format!("finish: the result of run {}: {e}", run.id))
+                    })?
+                }
+                None => Outcome::failed(
+                    scenario_of(&self.spec, run, &registry, &fields)
+                        .map_or_else(|e| e.to_string(), |_| "no result was given for this run".to_string()),
+                ),
+            };
+            rows.push(RunRow::new(&self.spec, run, outcome));
         }
+        let columns = Columns::of(&self.spec);
         if let Some(dir) = out {
             std::fs::create_dir_all(&dir)
                 .map_err(|e| errors::SweepError::new_err(format!("{}: {e}", dir.display())))?;
-            let grid_keys = self.spec.grid.len();
-            py.detach(|| finish_outputs(&dir, &header, grid_keys, &mut rows)).map_err(|e| sweep_error(py, &e))?;
+            py.detach(|| finish_outputs(&dir, &columns, &mut rows)).map_err(|e| sweep_error(py, &e))?;
         }
-        Ok(String::from_utf8_lossy(&runs_csv(&header, &mut rows)).into_owned())
+        Ok(String::from_utf8_lossy(&runs_csv(&columns, &mut rows)).into_owned())
     }
 
     fn __repr__(&self) -> String {
@@ -216,15 +217,21 @@ fn worker_fields() -> &'static FieldCache {
 pub fn run_task(py: Python<'_>, path: PathBuf, scenario_toml: String) -> Vec<String> {
     let registry = registry();
     py.detach(|| {
-        let go = || -> Result<sans_metrics::Metrics, String> {
+        let go = || -> Outcome {
             let source = Source::from_text(path.clone(), scenario_toml);
-            let table = source.table().map_err(|e| e.to_string())?;
-            let scenario =
-                Scenario::from_table_cached(source, &table, &registry, worker_fields()).map_err(|e| e.to_string())?;
-            run_metrics(&scenario, None)?.ok_or_else(|| "interrupted".to_string())
+            let scenario = match source.table() {
+                Ok(table) => Scenario::from_table_cached(source, &table, &registry, worker_fields()),
+                Err(e) => return Outcome::failed(e),
+            };
+            match scenario.map(|s| run_metrics(&s, None)) {
+                Ok(Ok(Some(metrics))) => Outcome::done(&metrics),
+                Ok(Ok(None)) => Outcome::failed("interrupted"),
+                Ok(Err(e)) => run_failed(&e),
+                Err(e) => Outcome::failed(e),
+            }
         };
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(go))
-            .unwrap_or_else(|payload| Err(panic_message(payload.as_ref())));
-        result_cells(&result)
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(go))
+            .unwrap_or_else(|payload| Outcome::failed(panic_message(payload.as_ref())))
+            .cells()
     })
 }

@@ -78,7 +78,10 @@ def test_a_bad_grid_point_is_failed_rows_locally_and_on_an_executor(tmp_path):
     (tmp_path / "sweep.toml").write_text(
         'name = "all-bad"\n[sweep]\nbase = ["base.toml"]\nreplicas = 1\nseed = 1\n[sweep.vary]\n"swarm.count" = [0, -1]\n'
     )
-    with pytest.raises(sans.ConfigError, match="swarm.count"):
-        sans.sweep(tmp_path / "sweep.toml")
-    with pytest.raises(sans.ConfigError, match="swarm.count"):
-        sans.Sweep.load(str(tmp_path / "sweep.toml")).tasks()
+    for attempt in (lambda: sans.sweep(tmp_path / "sweep.toml"), lambda: sans.Sweep.load(str(tmp_path / "sweep.toml")).tasks()):
+        with pytest.raises(sans.ConfigError, match="swarm.count") as e:
+            attempt()
+        # The base scenario's own error is kept: where it is, under the sweep's message.
+        assert pathlib.Path(e.value.path).name == "base.toml"
+        assert e.value.key == "swarm.count" and e.value.line == 4
+        assert "base of run base-p0000-r000" in str(e.value)

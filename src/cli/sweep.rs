@@ -72,10 +72,8 @@ fn parse_set(s: &str) -> Result<(String, toml::Value), Failure> {
 }
 
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
-    let input = |e: SweepError| match e {
-        SweepError::Unwritten { .. } | SweepError::Output { .. } => Failure::Output(e.to_string()),
-        e => Failure::Input(e.to_string()),
-    };
+    let input =
+        |e: SweepError| if e.is_output() { Failure::Output(e.to_string()) } else { Failure::Input(e.to_string()) };
     let mut spec = SweepSpec::load(&args.sweep).map_err(input)?;
     for s in &args.set {
         let (key, value) = parse_set(s)?;

@@ -10,7 +10,7 @@ mod reader;
 mod suggest;
 
 pub use error::ConfigError;
-pub use locate::{Segment, segments};
+pub use locate::{KeyError, Segment, segments};
 pub use reader::TableReader;
 pub use suggest::suggest;
 

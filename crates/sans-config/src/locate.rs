@@ -23,14 +23,33 @@ pub enum Segment<'a> {
     Index(usize),
 }
 
+/// A dotted key that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeyError {
+    /// `a..b`, `.a`, `a.`.
+    #[error("`{key}`: an empty part")]
+    EmptyPart {
+        /// The key.
+        key: String,
+    },
+    /// `a[x]`, `a[1`.
+    #[error("`{key}`: `[{index}` is not an index")]
+    NotAnIndex {
+        /// The key.
+        key: String,
+        /// What follows the `[`.
+        index: String,
+    },
+}
+
 /// Splits a dotted key (`swarm.count`, `behavior[1].gain`) into its segments: the one
 /// parser of the keys scenarios, sweeps and error messages name.
-pub fn segments(key: &str) -> Result<Vec<Segment<'_>>, String> {
+pub fn segments(key: &str) -> Result<Vec<Segment<'_>>, KeyError> {
     let mut out = Vec::new();
     for part in key.split('.') {
         let (name, rest) = part.find('[').map_or((part, ""), |i| (&part[..i], &part[i..]));
         if name.is_empty() && rest.is_empty() {
-            return Err(format!("`{key}`: an empty part"));
+            return Err(KeyError::EmptyPart { key: key.to_string() });
         }
         if !name.is_empty() {
             out.push(Segment::Key(name));
@@ -39,7 +58,7 @@ pub fn segments(key: &str) -> Result<Vec<Segment<'_>>, String> {
             let i = index
                 .strip_suffix(']')
                 .and_then(|i| i.parse().ok())
-                .ok_or_else(|| format!("`{key}`: `[{index}` is not an index"))?;
+                .ok_or_else(|| KeyError::NotAnIndex { key: key.to_string(), index: index.to_string() })?;
             out.push(Segment::Index(i));
         }
     }

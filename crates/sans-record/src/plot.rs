@@ -111,6 +111,9 @@ type Chart<'a, 'b> = ChartContext<
 /// A polyline in world coordinates, as plotters takes it.
 type Line = Vec<(f64, f64)>;
 
+/// Why a picture could not be drawn (plotters' error for a PNG).
+pub type DrawError = DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
 /// The field as drawn: heatmap cells, contour lines and the desired contour, computed
 /// once per picture (an animation draws it on every frame).
 struct FieldLayer {
@@ -148,30 +151,25 @@ impl FieldLayer {
     }
 
     /// Heatmap and contour lines.
-    fn draw_background(&self, chart: &mut Chart<'_, '_>) -> Result<(), String> {
+    fn draw_background(&self, chart: &mut Chart<'_, '_>) -> Result<(), DrawError> {
         let cells = self.cells;
         let (w, h) = ((self.xr.1 - self.xr.0) / cells as f64, (self.yr.1 - self.yr.0) / cells as f64);
-        chart
-            .draw_series((0..cells * cells).map(|k| {
-                let (i, j) = ((k % cells) as f64, (k / cells) as f64);
-                let (x, y) = (self.xr.0 + i * w, self.yr.0 + j * h);
-                Rectangle::new([(x, y), (x + w, y + h)], heat_color(self.values[k], self.lo, self.hi).filled())
-            }))
-            .map_err(|e| e.to_string())?;
+        chart.draw_series((0..cells * cells).map(|k| {
+            let (i, j) = ((k % cells) as f64, (k / cells) as f64);
+            let (x, y) = (self.xr.0 + i * w, self.yr.0 + j * h);
+            Rectangle::new([(x, y), (x + w, y + h)], heat_color(self.values[k], self.lo, self.hi).filled())
+        }))?;
         for pts in &self.lines {
-            chart
-                .draw_series(LineSeries::new(pts.clone(), WHITE.mix(0.45).stroke_width(1)))
-                .map_err(|e| e.to_string())?;
+            chart.draw_series(LineSeries::new(pts.clone(), WHITE.mix(0.45).stroke_width(1)))?;
         }
         Ok(())
     }
 
     /// The desired contour, highlighted (drawn over the trajectories so it stays seen).
-    fn draw_desired(&self, chart: &mut Chart<'_, '_>, label: bool) -> Result<(), String> {
+    fn draw_desired(&self, chart: &mut Chart<'_, '_>, label: bool) -> Result<(), DrawError> {
         let Some((value, pieces)) = &self.desired else { return Ok(()) };
         for (k, pts) in pieces.iter().enumerate() {
-            let series =
-                chart.draw_series(LineSeries::new(pts.clone(), MAGENTA.stroke_width(2))).map_err(|e| e.to_string())?;
+            let series = chart.draw_series(LineSeries::new(pts.clone(), MAGENTA.stroke_width(2)))?;
             if k == 0 && label {
                 series
                     .label(format!("desired contour F = {value}"))
@@ -198,48 +196,43 @@ fn map_chart<'a, 'b>(
     caption: &str,
     (xr, yr): ((f64, f64), (f64, f64)),
     sizes: Sizes,
-) -> Result<Chart<'a, 'b>, String> {
+) -> Result<Chart<'a, 'b>, DrawError> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", sizes.caption))
         .margin(sizes.margin)
         .x_label_area_size(sizes.x_area)
         .y_label_area_size(sizes.y_area)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(|e| e.to_string())?;
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
         .label_style(("sans-serif", sizes.labels))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .draw()?;
     Ok(chart)
 }
 
 /// The vertical colour bar beside the trajectories.
-fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) -> Result<(), String> {
+fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, Shift>, lo: f64, hi: f64) -> Result<(), DrawError> {
     let mut bar = ChartBuilder::on(area)
         .margin_top(40)
         .margin_bottom(60)
         .margin_right(10)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(|e| e.to_string())?;
+        .build_cartesian_2d(0.0..1.0, lo..hi)?;
     bar.configure_mesh()
         .disable_x_mesh()
         .disable_x_axis()
         .y_desc("field value F")
         .label_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .draw()?;
     let steps = 200u32;
     bar.draw_series((0..steps).map(|k| {
         let a = lo + (hi - lo) * f64::from(k) / f64::from(steps);
         let b = lo + (hi - lo) * f64::from(k + 1) / f64::from(steps);
         Rectangle::new([(0.0, a), (1.0, b)], heat_color(0.5 * (a + b), lo, hi).filled())
-    }))
-    .map_err(|e| e.to_string())?;
+    }))?;
     Ok(())
 }
 

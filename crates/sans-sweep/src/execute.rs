@@ -13,8 +13,9 @@ use sans_engine::{EngineError, Scenario};
 use sans_metrics::Metrics;
 use sans_record::run::{Record, RunError, metrics_until, run_to_dir_until};
 
-use crate::output::{self, header, row};
+use crate::output;
 use crate::plan::{RunPlan, plan, scenario_of};
+use crate::row::{Columns, Outcome, RunRow};
 use crate::spec::{RecordPolicy, SweepSpec};
 use crate::{SweepError, plot};
 
@@ -72,8 +73,9 @@ pub fn owned_runs(all: Vec<RunPlan>, shard: Option<(usize, usize)>) -> Vec<RunPl
 }
 
 /// Complete rows of a journal, by run id; a line cut short by a kill (or a full disk)
-/// is ignored. A journal that is not a regular file (a device) is not read.
-fn read_journal(path: &Path, columns: usize) -> BTreeMap<String, Vec<String>> {
+/// is ignored, as is any line that does not read as a row. A journal that is not a
+/// regular file (a device) is not read.
+fn read_journal(path: &Path, columns: &Columns) -> BTreeMap<String, RunRow> {
     if !path.is_file() {
         return BTreeMap::new();
     }
@@ -85,26 +87,73 @@ fn read_journal(path: &Path, columns: usize) -> BTreeMap<String, Vec<String>> {
     let mut rows = BTreeMap::new();
     let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(complete.as_bytes());
     for rec in reader.records().flatten() {
-        if rec.len() == columns {
-            let cells: Vec<String> = rec.iter().map(str::to_string).collect();
-            rows.insert(cells[0].clone(), cells);
+        let cells: Vec<&str> = rec.iter().collect();
+        if let Ok(row) = RunRow::parse(columns, &cells) {
+            rows.insert(row.run_id.clone(), row);
         }
     }
     rows
 }
 
-/// The manifest, as JSON: which sweep (its fingerprint), which shard, how many runs.
-fn manifest(spec: &SweepSpec, shard: Option<(usize, usize)>, runs: usize, total_runs: usize) -> String {
-    let value = serde_json::json!({
-        "name": spec.name,
-        "sweep": spec.source.path().display().to_string(),
-        "fingerprint": spec.fingerprint(),
-        "runs": runs,
-        "total_runs": total_runs,
-        "shard": shard.map(|(k, n)| format!("{k}/{n}")),
-        "grid_keys": spec.grid.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>(),
-    });
-    format!("{value}\n")
+/// `sweep.json`: what ties an output folder to its sweep, for `--resume` and `sans merge`.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// The sweep's name.
+    pub name: String,
+    /// The sweep file.
+    pub sweep: String,
+    /// [`SweepSpec::fingerprint`]: the sweep's and its bases' texts and overrides.
+    pub fingerprint: String,
+    /// Runs in this folder's sweep or shard.
+    pub runs: usize,
+    /// Runs in the whole sweep.
+    pub total_runs: usize,
+    /// `K/N` for a shard.
+    pub shard: Option<String>,
+    /// The grid keys: runs.csv's varied keys begin with them.
+    pub grid_keys: Vec<String>,
+    /// The draw keys: runs.csv's varied keys end with them.
+    #[serde(default)]
+    pub draw_keys: Vec<String>,
+}
+
+impl Manifest {
+    /// The manifest of a sweep (or one shard of it).
+    #[must_use]
+    pub fn of(spec: &SweepSpec, shard: Option<(usize, usize)>, runs: usize, total_runs: usize) -> Self {
+        Self {
+            name: spec.name.clone(),
+            sweep: spec.source.path().display().to_string(),
+            fingerprint: spec.fingerprint(),
+            runs,
+            total_runs,
+            shard: shard.map(|(k, n)| format!("{k}/{n}")),
+            grid_keys: spec.grid.iter().map(|(k, _)| k.clone()).collect(),
+            draw_keys: spec.draws.iter().map(|(k, _)| k.clone()).collect(),
+        }
+    }
+
+    /// runs.csv's columns in the folder.
+    #[must_use]
+    pub fn columns(&self) -> Columns {
+        Columns { varied: self.grid_keys.iter().chain(&self.draw_keys).cloned().collect(), grid: self.grid_keys.len() }
+    }
+
+    /// Reads a folder's manifest; the error says why it is not one.
+    pub fn read(folder: &Path) -> Result<Self, crate::error::MergeProblem> {
+        use crate::error::MergeProblem;
+        let text =
+            std::fs::read_to_string(folder.join(MANIFEST)).map_err(|e| MergeProblem::NoManifest(e.to_string()))?;
+        serde_json::from_str(&text).map_err(|e| MergeProblem::BadManifest(e.to_string()))
+    }
+
+    /// As written: one line of JSON.
+    #[must_use]
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string(self).unwrap_or_default();
+        text.push('\n');
+        text
+    }
 }
 
 /// Whether a run keeps a recording under the policy.
@@ -117,14 +166,19 @@ fn recorded(policy: RecordPolicy, run: &RunPlan, failed: bool) -> bool {
     }
 }
 
-/// A run that keeps only its metrics, its failure as the message a runs.csv row gives
-/// (`Ok(None)` when `stop` ended it early: no row).
-pub fn run_metrics(scenario: &Scenario, stop: Option<&AtomicBool>) -> Result<Option<Metrics>, String> {
+/// A run that keeps only its metrics (`Ok(None)` when `stop` ended it early: no row).
+pub fn run_metrics(scenario: &Scenario, stop: Option<&AtomicBool>) -> Result<Option<Metrics>, EngineError> {
     match metrics_until(scenario, stop) {
         Ok(m) => Ok(Some(m)),
         Err(EngineError::Interrupted { .. }) => Ok(None),
-        Err(e) => Err(format!("run failed: {e}")),
+        Err(e) => Err(e),
     }
+}
+
+/// A failed run's row outcome.
+#[must_use]
+pub fn run_failed(e: &EngineError) -> Outcome {
+    Outcome::failed(format!("run failed: {e}"))
 }
 
 /// Turns a panic's payload into a row's message.
@@ -136,11 +190,9 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 
 /// How one run of a sweep ended.
 enum RunEnd {
-    /// It finished: a row with its metrics.
-    Done(Metrics),
-    /// It failed (bad input under an override, a non-finite state, a panic): a row
-    /// with the message.
-    Failed(String),
+    /// It finished, or failed (bad input under an override, a non-finite state, a
+    /// panic): its row's outcome.
+    Row(Outcome),
     /// `stop` ended it early: no row (a resume redoes it).
     Stopped,
     /// An output could not be written (a full disk): no row, so a resume redoes it, and
@@ -160,7 +212,7 @@ fn run_one(
     let go = || -> RunEnd {
         let scenario = match scenario_of(spec, run, registry, fields) {
             Ok(s) => s,
-            Err(e) => return RunEnd::Failed(e.to_string()),
+            Err(e) => return RunEnd::Row(Outcome::failed(e)),
         };
         let dir = out.join("runs").join(&run.id);
         let end = if recorded(spec.record, run, false) {
@@ -168,19 +220,19 @@ fn run_one(
                 return RunEnd::Unwritten(SweepError::output(&dir, e));
             }
             match run_to_dir_until(&scenario, &dir, Record::Every(spec.record_every), stop) {
-                Ok(o) => RunEnd::Done(o.metrics),
+                Ok(o) => RunEnd::Row(Outcome::done(&o.metrics)),
                 Err(RunError::Engine(EngineError::Interrupted { .. })) => RunEnd::Stopped,
-                Err(e @ RunError::Engine(_)) => RunEnd::Failed(e.to_string()),
+                Err(e @ RunError::Engine(_)) => RunEnd::Row(Outcome::failed(e)),
                 Err(RunError::Record(e)) => RunEnd::Unwritten(SweepError::output(&e.path, e.message)),
             }
         } else {
             match run_metrics(&scenario, stop) {
-                Ok(Some(m)) => RunEnd::Done(m),
+                Ok(Some(m)) => RunEnd::Row(Outcome::done(&m)),
                 Ok(None) => RunEnd::Stopped,
-                Err(e) => RunEnd::Failed(e),
+                Err(e) => RunEnd::Row(run_failed(&e)),
             }
         };
-        if matches!(end, RunEnd::Failed(_)) && recorded(spec.record, run, true) {
+        if matches!(&end, RunEnd::Row(o) if o.is_failed()) && recorded(spec.record, run, true) {
             // The exact scenario of a failed run, to rerun it alone.
             let path = dir.join("scenario.toml");
             if let Err(e) =
@@ -193,7 +245,7 @@ fn run_one(
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
         Ok(end) => end,
-        Err(payload) => RunEnd::Failed(panic_message(payload.as_ref())),
+        Err(payload) => RunEnd::Row(Outcome::failed(panic_message(payload.as_ref()))),
     }
 }
 
@@ -213,10 +265,7 @@ pub fn lock_folder(out: &Path) -> Result<std::fs::File, SweepError> {
         .map_err(|e| SweepError::output(&path, e))?;
     match file.try_lock() {
         Ok(()) => Ok(file),
-        Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::Input(format!(
-            "{} is in use by another sweep (it holds {LOCK}): wait for it to finish, or give this one another --out",
-            out.display()
-        ))),
+        Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::InUse { out: out.to_path_buf() }),
         Err(std::fs::TryLockError::Error(e)) => Err(SweepError::output(&path, e)),
     }
 }
@@ -235,7 +284,7 @@ pub fn run_sweep(
     progress: &dyn Progress,
 ) -> Result<SweepOutcome, SweepError> {
     if let Some(n) = options.jobs {
-        sans_engine::check_thread_count(n).map_err(|e| SweepError::Input(format!("--jobs: {e}")))?;
+        sans_engine::check_thread_count(n).map_err(SweepError::Jobs)?;
     }
     let all = plan(spec);
     let total_runs = all.len();
@@ -247,32 +296,25 @@ pub fn run_sweep(
     if let Some(first) = errors.next() {
         let bad = 1 + errors.count();
         if bad == runs.len() {
-            return Err(SweepError::Input(format!("{first} (and every other run of the {bad} is not valid either)")));
+            return Err(SweepError::NoValidRun { first: Box::new(first), runs: bad });
         }
     }
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
     let _lock = lock_folder(out)?;
-    let manifest_text = manifest(spec, options.shard, runs.len(), total_runs);
+    let manifest = Manifest::of(spec, options.shard, runs.len(), total_runs);
     let manifest_path = out.join(MANIFEST);
-    if options.resume && manifest_path.exists() {
-        let old = std::fs::read_to_string(&manifest_path).map_err(|e| SweepError::output(&manifest_path, e))?;
-        if old != manifest_text {
-            return Err(SweepError::Input(format!(
-                "{} holds another sweep (or another shard, or the files changed): cannot resume it with {}",
-                out.display(),
-                spec.source.path().display()
-            )));
-        }
+    if options.resume && manifest_path.exists() && Manifest::read(out).ok().as_ref() != Some(&manifest) {
+        return Err(SweepError::NotThisSweep { out: out.clone(), sweep: spec.source.path().to_path_buf() });
     }
-    std::fs::write(&manifest_path, &manifest_text).map_err(|e| SweepError::output(&manifest_path, e))?;
-    let header = header(spec);
+    std::fs::write(&manifest_path, manifest.to_json()).map_err(|e| SweepError::output(&manifest_path, e))?;
+    let columns = manifest.columns();
     let journal_path = out.join(JOURNAL);
-    let done = if options.resume { read_journal(&journal_path, header.len()) } else { BTreeMap::new() };
+    let done = if options.resume { read_journal(&journal_path, &columns) } else { BTreeMap::new() };
     // Rewrite the journal with its complete rows only, so appends start on a fresh line.
     let mut kept = Vec::new();
     for r in done.values() {
-        kept.extend(output::line(r));
+        kept.extend(r.line());
     }
     std::fs::write(&journal_path, kept).map_err(|e| SweepError::output(&journal_path, e))?;
     let journal = Mutex::new(
@@ -297,13 +339,12 @@ pub fn run_sweep(
             if stop.is_some_and(|f| f.load(Ordering::Relaxed)) || unwritable.load(Ordering::Relaxed) {
                 return;
             }
-            let result = match run_one(spec, run, registry, &fields, out, stop) {
-                RunEnd::Done(m) => Ok(m),
-                RunEnd::Failed(e) => Err(e),
+            let outcome = match run_one(spec, run, registry, &fields, out, stop) {
+                RunEnd::Row(o) => o,
                 RunEnd::Stopped => return,
                 RunEnd::Unwritten(e) => return fail_writing(e),
             };
-            let bytes = output::line(&row(spec, run, &result));
+            let bytes = RunRow::new(spec, run, outcome).line();
             let mut file = journal.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             // One write per whole line, flushed, so a kill never leaves half a row that
             // looks complete (a cut line has no newline or too few cells, and is redone).
@@ -319,7 +360,7 @@ pub fn run_sweep(
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
-            .map_err(|e| SweepError::Input(format!("cannot start {n} threads: {e}")))?
+            .map_err(|e| SweepError::Jobs(format!("cannot start {n} threads: {e}")))?
             .install(work),
         None => work(),
     }
@@ -327,34 +368,34 @@ pub fn run_sweep(
         let done = finished.load(Ordering::SeqCst);
         return Err(SweepError::Unwritten { error: Box::new(e), done, runs: runs.len() });
     }
-    let mut rows: Vec<Vec<String>> = read_journal(&journal_path, header.len()).into_values().collect();
+    let mut rows: Vec<RunRow> = read_journal(&journal_path, &columns).into_values().collect();
     if options.stop.as_deref().is_some_and(|f| f.load(Ordering::Relaxed)) && rows.len() < runs.len() {
         return Err(SweepError::Interrupted { done: rows.len(), runs: runs.len() });
     }
-    let failed = rows.iter().filter(|r| r[header.len() - Metrics::NAMES.len() - 2] == "failed").count();
-    let files = finish_outputs(out, &header, spec.grid.len(), &mut rows)?;
+    let failed = rows.iter().filter(|r| r.outcome.is_failed()).count();
+    let files = finish_outputs(out, &columns, &mut rows)?;
     Ok(SweepOutcome { runs: runs.len(), ran: todo.len(), failed, files })
 }
 
 /// runs.csv, summary.csv and the plots from a full set of rows.
-pub fn finish_outputs(
-    out: &Path,
-    header: &[String],
-    grid_keys: usize,
-    rows: &mut [Vec<String>],
-) -> Result<Vec<PathBuf>, SweepError> {
+pub fn finish_outputs(out: &Path, columns: &Columns, rows: &mut [RunRow]) -> Result<Vec<PathBuf>, SweepError> {
     let runs_path = out.join("runs.csv");
-    output::write_runs(&runs_path, header, rows)?;
+    output::write_runs(&runs_path, columns, rows)?;
     let summary_path = out.join("summary.csv");
-    let points = output::write_summary(&summary_path, header, grid_keys, rows)?;
+    let points = output::write_summary(&summary_path, columns, rows)?;
     let mut files = vec![runs_path, summary_path];
-    files.extend(plot::plot_metrics(out, header, grid_keys, &points)?);
+    files.extend(plot::plot_metrics(out, columns, &points)?);
     Ok(files)
 }
 
+/// A `--shard` that is not `K/N` with `1 <= K <= N`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected --shard K/N with 1 <= K <= N, found `{0}`")]
+pub struct ShardError(String);
+
 /// `--shard K/N`, 1-based.
-pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("expected --shard K/N with 1 <= K <= N, found `{s}`");
+pub fn parse_shard(s: &str) -> Result<(usize, usize), ShardError> {
+    let bad = || ShardError(s.to_string());
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n) = (k.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
     if k == 0 || n == 0 || k > n {

@@ -15,6 +15,7 @@ pub mod merge;
 pub mod output;
 pub mod plan;
 mod plot;
+pub mod row;
 pub mod spec;
 mod stats;
 

@@ -4,73 +4,56 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::SweepError;
-use crate::execute::{JOURNAL, MANIFEST, finish_outputs};
+use crate::error::MergeProblem;
+use crate::execute::{JOURNAL, Manifest, finish_outputs};
+use crate::row::{Columns, RunRow};
 
 /// Merges shard folders into `out`; every shard must come from the same sweep, and
 /// together they must hold every run exactly once.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, SweepError> {
-    let mut fingerprint: Option<String> = None;
-    let mut total = 0usize;
-    let mut grid_keys = 0usize;
-    let mut header: Option<Vec<String>> = None;
-    let mut rows: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    let problem = |folder: &Path, problem| SweepError::Merge { folder: folder.to_path_buf(), problem };
+    let first = dirs.first().ok_or_else(|| problem(out, MergeProblem::Nothing))?;
+    let manifest = Manifest::read(first).map_err(|p| problem(first, p))?;
+    let columns = manifest.columns();
+    let mut rows: BTreeMap<String, RunRow> = BTreeMap::new();
     for d in dirs {
-        let mpath = d.join(MANIFEST);
-        let m = std::fs::read_to_string(&mpath)
-            .map_err(|e| SweepError::Input(format!("{}: not a sweep folder ({e})", d.display())))?;
-        let m: serde_json::Value = serde_json::from_str(&m)
-            .map_err(|e| SweepError::Input(format!("{}: not a sweep manifest ({e})", mpath.display())))?;
-        let fp = m["fingerprint"].as_str().unwrap_or_default().to_string();
-        match &fingerprint {
-            None => fingerprint = Some(fp),
-            Some(f) if *f != fp => {
-                return Err(SweepError::Input(format!(
-                    "{} comes from another sweep than {}",
-                    d.display(),
-                    dirs[0].display()
-                )));
-            }
-            Some(_) => {}
+        let m = Manifest::read(d).map_err(|p| problem(d, p))?;
+        if m.fingerprint != manifest.fingerprint || m.columns() != columns {
+            return Err(problem(d, MergeProblem::OtherSweep { first: first.clone() }));
         }
-        total = m["total_runs"].as_u64().unwrap_or(0) as usize;
-        grid_keys = m["grid_keys"].as_array().map_or(0, Vec::len);
+        // A finished shard has runs.csv; one stopped early has only its journal.
         let runs = d.join("runs.csv");
-        let source = if runs.exists() { runs } else { d.join(JOURNAL) };
+        let finished = runs.exists();
+        let source = if finished { runs } else { d.join(JOURNAL) };
         let mut reader = csv::ReaderBuilder::new()
-            .has_headers(source.ends_with("runs.csv"))
+            .has_headers(false)
             .from_path(&source)
             .map_err(|e| SweepError::output(&source, e))?;
-        let h: Vec<String> =
-            reader.headers().map_err(|e| SweepError::output(&source, e))?.iter().map(str::to_string).collect();
-        match &header {
-            None => header = Some(h),
-            Some(x) if *x != h => {
-                return Err(SweepError::Input(format!(
-                    "{}: its columns differ from {}",
-                    source.display(),
-                    dirs[0].display()
-                )));
+        let row_error = |line: u64, error| SweepError::Row { path: source.clone(), line, source: error };
+        let mut records = reader.records();
+        if finished {
+            let header = records.next().transpose().map_err(|e| SweepError::output(&source, e))?.unwrap_or_default();
+            let header: Vec<String> = header.iter().map(str::to_string).collect();
+            if Columns::from_header(&header, columns.grid).map_err(|e| row_error(1, e))? != columns {
+                return Err(problem(&source, MergeProblem::OtherSweep { first: first.clone() }));
             }
-            Some(_) => {}
         }
-        for rec in reader.records() {
-            let cells: Vec<String> =
-                rec.map_err(|e| SweepError::output(&source, e))?.iter().map(str::to_string).collect();
-            if let Some(old) = rows.insert(cells[0].clone(), cells.clone())
-                && old != cells
+        for rec in records {
+            let rec = rec.map_err(|e| SweepError::output(&source, e))?;
+            let line = rec.position().map_or(0, csv::Position::line);
+            let cells: Vec<&str> = rec.iter().collect();
+            let row = RunRow::parse(&columns, &cells).map_err(|e| row_error(line, e))?;
+            if let Some(old) = rows.insert(row.run_id.clone(), row.clone())
+                && old != row
             {
-                return Err(SweepError::Input(format!("run {} differs between shards", cells[0])));
+                return Err(problem(d, MergeProblem::RunDiffers(row.run_id)));
             }
         }
     }
-    let header = header.ok_or_else(|| SweepError::Input("nothing to merge".to_string()))?;
-    if rows.len() != total {
-        return Err(SweepError::Input(format!(
-            "the shards hold {} of the sweep's {total} runs: merge them all",
-            rows.len()
-        )));
+    if rows.len() != manifest.total_runs {
+        return Err(problem(first, MergeProblem::Incomplete { found: rows.len(), total: manifest.total_runs }));
     }
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
-    let mut rows: Vec<Vec<String>> = rows.into_values().collect();
-    finish_outputs(out, &header, grid_keys, &mut rows)
+    let mut rows: Vec<RunRow> = rows.into_values().collect();
+    finish_outputs(out, &columns, &mut rows)
 }

@@ -3,85 +3,11 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use sans_metrics::Metrics;
-use toml::Value;
+use sans_metrics::{Metrics, Value as Metric};
 
 use crate::SweepError;
-use crate::plan::RunPlan;
-use crate::spec::SweepSpec;
+use crate::row::{Columns, RunRow, csv_line};
 use crate::stats::summarize;
-
-/// Metrics written as `true`/`false`.
-const BOOLEAN_METRICS: [&str; 2] = ["success", "connected_at_end"];
-
-/// A value as a runs.csv cell: numbers in shortest round-trip form, lists as JSON.
-pub fn cell(v: &Value) -> String {
-    match v {
-        Value::Float(x) => format!("{x}"),
-        Value::Integer(i) => format!("{i}"),
-        Value::String(s) => s.clone(),
-        Value::Boolean(b) => format!("{b}"),
-        Value::Array(items) => format!("[{}]", items.iter().map(cell).collect::<Vec<_>>().join(",")),
-        other => other.to_string(),
-    }
-}
-
-/// The header of runs.csv: `run_id,base,<varied keys>,replica,seed,status,error,<metrics>`.
-pub fn header(spec: &SweepSpec) -> Vec<String> {
-    let mut h = vec!["run_id".to_string(), "base".to_string()];
-    h.extend(spec.varied_keys());
-    h.extend(["replica", "seed", "status", "error"].map(str::to_string));
-    h.extend(Metrics::NAMES.iter().map(|s| (*s).to_string()));
-    h
-}
-
-/// One run's row; `metrics` is `Err(message)` for a failed run.
-pub fn row(spec: &SweepSpec, run: &RunPlan, result: &Result<Metrics, String>) -> Vec<String> {
-    let mut r = row_head(spec, run);
-    r.extend(result_cells(result));
-    r
-}
-
-/// The cells of a row that the plan alone decides: `run_id`, `base`, the varied keys'
-/// values, `replica`, `seed`.
-pub fn row_head(spec: &SweepSpec, run: &RunPlan) -> Vec<String> {
-    let mut r = vec![run.id.clone(), spec.bases[run.base].name.clone()];
-    r.extend(run.grid.iter().chain(&run.draws).map(cell));
-    r.push(run.replica.to_string());
-    r.push(run.seed.to_string());
-    r
-}
-
-/// The cells of a row that the run decides: `status`, `error`, then every metric.
-pub fn result_cells(result: &Result<Metrics, String>) -> Vec<String> {
-    let mut r = Vec::with_capacity(Metrics::NAMES.len() + 2);
-    match result {
-        Ok(m) => {
-            r.push("ok".to_string());
-            r.push(String::new());
-            for (name, v) in Metrics::NAMES.iter().zip(m.values()) {
-                r.push(match v {
-                    None => String::new(),
-                    Some(x) if BOOLEAN_METRICS.contains(name) => format!("{}", x > 0.5),
-                    Some(x) => format!("{x}"),
-                });
-            }
-        }
-        Err(message) => {
-            r.push("failed".to_string());
-            r.push(message.replace(['\n', '\r'], " "));
-            r.extend(Metrics::NAMES.iter().map(|_| String::new()));
-        }
-    }
-    r
-}
-
-/// A row as one CSV line (with its newline).
-pub fn line(cells: &[String]) -> Vec<u8> {
-    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
-    let _ = w.write_record(cells);
-    w.into_inner().unwrap_or_default()
-}
 
 /// Writes under the `.partial` name, then renames: a crash never leaves a file that
 /// looks complete (the same convention as a run's files).
@@ -92,44 +18,33 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
 }
 
 /// Writes runs.csv: the header, then the rows sorted by run id.
-pub fn write_runs(path: &Path, header: &[String], rows: &mut [Vec<String>]) -> Result<(), SweepError> {
-    write_atomically(path, &runs_csv(header, rows))
+pub fn write_runs(path: &Path, columns: &Columns, rows: &mut [RunRow]) -> Result<(), SweepError> {
+    write_atomically(path, &runs_csv(columns, rows))
 }
 
 /// runs.csv's bytes: the header, then the rows sorted by run id.
-pub fn runs_csv(header: &[String], rows: &mut [Vec<String>]) -> Vec<u8> {
-    rows.sort_by(|a, b| a[0].cmp(&b[0]));
-    let mut bytes = line(header);
+pub fn runs_csv(columns: &Columns, rows: &mut [RunRow]) -> Vec<u8> {
+    rows.sort_by(|a, b| a.run_id.cmp(&b.run_id));
+    let mut bytes = csv_line(&columns.header());
     for r in rows.iter() {
-        bytes.extend(line(r));
+        bytes.extend(r.line());
     }
     bytes
 }
 
-/// The grid point a row belongs to: its base and grid values.
-fn point_key(row: &[String], grid_keys: usize) -> Vec<String> {
-    row[1..2 + grid_keys].to_vec()
-}
-
 /// Writes summary.csv: per point (base and grid keys), each metric's n, mean, std,
 /// 95% interval (nulls left out), and the success rate over all the point's runs.
-pub fn write_summary(
-    path: &Path,
-    header: &[String],
-    grid_keys: usize,
-    rows: &[Vec<String>],
-) -> Result<Vec<PointSummary>, SweepError> {
-    let points = summarize_points(header, grid_keys, rows);
-    let metric_names = &header[header.len() - Metrics::NAMES.len()..];
-    let mut h: Vec<String> = header[1..2 + grid_keys].to_vec();
+pub fn write_summary(path: &Path, columns: &Columns, rows: &[RunRow]) -> Result<Vec<PointSummary>, SweepError> {
+    let points = summarize_points(columns, rows);
+    let mut h: Vec<String> = std::iter::once("base".to_string()).chain(columns.grid_keys().iter().cloned()).collect();
     h.extend(["runs", "failed"].map(str::to_string));
-    for m in metric_names {
+    for m in Metrics::NAMES {
         for s in ["n", "mean", "std", "ci95_low", "ci95_high"] {
             h.push(format!("{m}_{s}"));
         }
     }
     h.push("success_rate".to_string());
-    let mut bytes = line(&h);
+    let mut bytes = csv_line(&h);
     let f = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
     for p in &points {
         let mut r = p.key.clone();
@@ -148,7 +63,7 @@ pub fn write_summary(
             }
         }
         r.push(f(p.success_rate));
-        bytes.extend(line(&r));
+        bytes.extend(csv_line(&r));
     }
     write_atomically(path, &bytes)?;
     Ok(points)
@@ -169,38 +84,29 @@ pub struct PointSummary {
     pub success_rate: Option<f64>,
 }
 
-/// Groups rows by point, in the order points first appear in the sorted rows.
-pub fn summarize_points(header: &[String], grid_keys: usize, rows: &[Vec<String>]) -> Vec<PointSummary> {
-    let first_metric = header.len() - Metrics::NAMES.len();
-    let status = header.iter().position(|h| h == "status").unwrap_or(0);
+/// Groups rows by point, in the order points first appear in the rows.
+pub fn summarize_points(columns: &Columns, rows: &[RunRow]) -> Vec<PointSummary> {
     let mut order: Vec<Vec<String>> = Vec::new();
-    let mut groups: BTreeMap<Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
+    let mut groups: BTreeMap<Vec<String>, Vec<&RunRow>> = BTreeMap::new();
     for r in rows {
-        let k = point_key(r, grid_keys);
+        let k = r.point(columns);
         if !groups.contains_key(&k) {
             order.push(k.clone());
         }
         groups.entry(k).or_default().push(r);
     }
-    let parse = |s: &str| -> Option<f64> {
-        match s {
-            "" => None,
-            "true" => Some(1.0),
-            "false" => Some(0.0),
-            x => x.parse().ok(),
-        }
-    };
-    let success = first_metric + Metrics::NAMES.iter().position(|m| *m == "success").unwrap_or(0);
+    let success = Metrics::NAMES.iter().position(|m| *m == "success").unwrap_or(0);
     order
         .into_iter()
         .map(|key| {
             let rs = &groups[&key];
-            let ok: Vec<&&Vec<String>> = rs.iter().filter(|r| r[status] == "ok").collect();
-            let metrics = (first_metric..header.len())
-                .map(|c| summarize(&ok.iter().filter_map(|r| parse(&r[c])).collect::<Vec<_>>()))
+            let ok: Vec<_> = rs.iter().filter_map(|r| r.outcome.metrics()).collect();
+            let metrics = (0..Metrics::NAMES.len())
+                .map(|m| summarize(&ok.iter().filter_map(|v| v[m].number()).collect::<Vec<_>>()))
                 .collect();
-            let defined = rs.iter().filter(|r| r[status] != "ok" || !r[success].is_empty()).count();
-            let succeeded = ok.iter().filter(|r| r[success] == "true").count();
+            // The rate is undefined where no run defines success (and none failed).
+            let defined = rs.len() - ok.len() + ok.iter().filter(|v| v[success] != Metric::Flag(None)).count();
+            let succeeded = ok.iter().filter(|v| v[success] == Metric::Flag(Some(true))).count();
             PointSummary {
                 runs: rs.len(),
                 failed: rs.len() - ok.len(),

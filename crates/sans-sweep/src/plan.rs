@@ -1,7 +1,7 @@
 //! Every run of a sweep: its id, its derived seed, its overrides.
 
 use sans_behavior::Registry;
-use sans_config::{Segment, Source};
+use sans_config::{KeyError, Segment, Source};
 use sans_engine::{FieldCache, STREAM_SWEEP_DRAWS, Scenario, UnitStream};
 use toml::Value;
 
@@ -110,34 +110,104 @@ fn draw(d: &Draw, seed: u64, key: usize) -> Value {
     }
 }
 
+/// An override that does not fit the base scenario it is applied to.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum OverrideError {
+    /// The key does not parse.
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// The key is empty.
+    #[error("empty key `{0}`")]
+    Empty(String),
+    /// The key ends in an index (`behavior[1]`): overrides set values, not whole tables.
+    #[error("`{0}` must end in a key, not an index")]
+    EndsInIndex(String),
+    /// An index follows nothing (`[1].gain`).
+    #[error("`{0}`: an index must follow a key")]
+    LoneIndex(String),
+    /// A table on the way is missing.
+    #[error("the base scenario has no `{name}` (in `{key}`)")]
+    NoTable {
+        /// The missing table.
+        name: String,
+        /// The whole key.
+        key: String,
+    },
+    /// An index into something that is not a list.
+    #[error("`{name}` is not a list (in `{key}`)")]
+    NotAList {
+        /// The value indexed.
+        name: String,
+        /// The whole key.
+        key: String,
+    },
+    /// An index past the list's end.
+    #[error("`{name}[{index}]` does not exist: the base has {len} (in `{key}`)")]
+    NoItem {
+        /// The list.
+        name: String,
+        /// The index asked for.
+        index: usize,
+        /// The list's length.
+        len: usize,
+        /// The whole key.
+        key: String,
+    },
+    /// A key under something that is not a table.
+    #[error("`{name}` is not a table (in `{key}`)")]
+    NotATable {
+        /// The value.
+        name: String,
+        /// The whole key.
+        key: String,
+    },
+    /// The last key is not in the base (overrides change keys, they do not add them).
+    #[error("the base scenario has no key `{0}`")]
+    NoKey(String),
+    /// `seed`, which a sweep derives per run.
+    #[error("seed: {}", crate::spec::SEED_IS_DERIVED)]
+    Seed,
+}
+
 /// Sets a dotted key (`swarm.count`, `behavior[1].buffer`) that the table has.
-pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), String> {
+pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), OverrideError> {
     let segments = sans_config::segments(key)?;
     let Some((Segment::Key(last), head)) = segments.split_last() else {
         return Err(if segments.is_empty() {
-            format!("empty key `{key}`")
+            OverrideError::Empty(key.to_string())
         } else {
-            format!("`{key}` must end in a key, not an index")
+            OverrideError::EndsInIndex(key.to_string())
         });
     };
     let mut t = table;
     let mut at = 0;
+    let named = |name: &str| (name.to_string(), key.to_string());
     while at < head.len() {
-        let Segment::Key(name) = head[at] else { return Err(format!("`{key}`: an index must follow a key")) };
-        let mut v = t.get_mut(name).ok_or_else(|| format!("the base scenario has no `{name}` (in `{key}`)"))?;
+        let Segment::Key(name) = head[at] else { return Err(OverrideError::LoneIndex(key.to_string())) };
+        let mut v = t.get_mut(name).ok_or_else(|| {
+            let (name, key) = named(name);
+            OverrideError::NoTable { name, key }
+        })?;
         at += 1;
-        while let Some(&Segment::Index(i)) = head.get(at) {
-            let Value::Array(items) = v else { return Err(format!("`{name}` is not a list (in `{key}`)")) };
-            let n = items.len();
-            v = items
-                .get_mut(i)
-                .ok_or_else(|| format!("`{name}[{i}]` does not exist: the base has {n} (in `{key}`)"))?;
+        while let Some(&Segment::Index(index)) = head.get(at) {
+            let Value::Array(items) = v else {
+                let (name, key) = named(name);
+                return Err(OverrideError::NotAList { name, key });
+            };
+            let len = items.len();
+            v = items.get_mut(index).ok_or_else(|| {
+                let (name, key) = named(name);
+                OverrideError::NoItem { name, index, len, key }
+            })?;
             at += 1;
         }
-        let Value::Table(inner) = v else { return Err(format!("`{name}` is not a table (in `{key}`)")) };
+        let Value::Table(inner) = v else {
+            let (name, key) = named(name);
+            return Err(OverrideError::NotATable { name, key });
+        };
         t = inner;
     }
-    let old = t.get(*last).ok_or_else(|| format!("the base scenario has no key `{key}`"))?;
+    let old = t.get(*last).ok_or_else(|| OverrideError::NoKey(key.to_string()))?;
     // A float key given a whole number stays a float.
     let value = match (old, value) {
         (Value::Float(_), Value::Integer(i)) => Value::Float(i as f64),
@@ -167,12 +237,15 @@ pub fn scenario_of(
         .chain(spec.draws.iter().map(|(k, _)| k.as_str()).zip(run.draws.iter().cloned()));
     for (key, value) in overrides {
         set_key(&mut table, key, value)
-            .map_err(|m| SweepError::Input(format!("{}: {m}", spec.source.path().display())))?;
+            .map_err(|source| SweepError::Override { sweep: spec.source.path().to_path_buf(), source })?;
     }
     table.insert("seed".to_string(), Value::Integer(run.seed as i64));
     let source = Source::from_text(base.path.clone(), base.source.text());
-    Scenario::from_table_cached(source, &table, registry, fields)
-        .map_err(|e| SweepError::Input(format!("{} (base of run {} in {})", e, run.id, spec.source.path().display())))
+    Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| SweepError::Run {
+        run: run.id.clone(),
+        sweep: spec.source.path().to_path_buf(),
+        source: Box::new(e),
+    })
 }
 
 #[cfg(test)]
@@ -199,7 +272,12 @@ mod tests {
         assert_eq!(t["swarm"]["speed_mps"], Value::Float(30.0));
         set_key(&mut t, "behavior[1].buffer", Value::Float(2.0)).unwrap();
         assert_eq!(t["behavior"][1]["buffer"], Value::Float(2.0));
-        assert!(set_key(&mut t, "swarm.avoid_range_m", Value::Float(2.0)).unwrap_err().contains("no key"));
-        assert!(set_key(&mut t, "behavior[4].buffer", Value::Float(2.0)).unwrap_err().contains("does not exist"));
+        assert!(set_key(&mut t, "swarm.avoid_range_m", Value::Float(2.0)).unwrap_err().to_string().contains("no key"));
+        assert!(
+            set_key(&mut t, "behavior[4].buffer", Value::Float(2.0))
+                .unwrap_err()
+                .to_string()
+                .contains("does not exist")
+        );
     }
 }

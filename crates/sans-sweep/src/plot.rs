@@ -4,9 +4,11 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use sans_metrics::Metrics;
+use sans_record::plot::DrawError;
 
 use crate::SweepError;
 use crate::output::PointSummary;
+use crate::row::Columns;
 
 /// A series: its label and its points `(x, mean, ci low, ci high)`.
 type Series = (String, Vec<(f64, f64, f64, f64)>);
@@ -17,17 +19,11 @@ fn color(i: usize) -> RGBColor {
 
 /// `plots/<metric>_vs_<key>.png` for every numeric grid key and every metric with data.
 /// Points that differ in other grid keys (or base) are separate series.
-pub fn plot_metrics(
-    out: &Path,
-    header: &[String],
-    grid_keys: usize,
-    points: &[PointSummary],
-) -> Result<Vec<PathBuf>, SweepError> {
+pub fn plot_metrics(out: &Path, columns: &Columns, points: &[PointSummary]) -> Result<Vec<PathBuf>, SweepError> {
     sans_record::plot::register_font();
     let dir = out.join("plots");
     let mut files = Vec::new();
-    for g in 0..grid_keys {
-        let key = &header[2 + g];
+    for (g, key) in columns.grid_keys().iter().enumerate() {
         let xs: Vec<Option<f64>> = points.iter().map(|p| p.key[1 + g].parse::<f64>().ok()).collect();
         if xs.iter().any(Option::is_none) {
             continue; // a list-valued key (a centre) has no axis
@@ -75,7 +71,7 @@ fn spans_are_finite(series: &[Series]) -> bool {
     span(|p| p.0) && span(|p| p.2) && span(|p| p.3) && span(|p| p.3 - p.2)
 }
 
-fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(), String> {
+fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(), DrawError> {
     let all = series.iter().flat_map(|(_, v)| v.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for (x, _, lo, hi) in all {
@@ -86,40 +82,29 @@ fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(
     }
     let (dx, dy) = ((x1 - x0).max(1e-9) * 0.08, (y1 - y0).max(1e-9) * 0.1);
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("{metric} against {key} (mean, 95% interval)"), ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
-        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(key)
-        .y_desc(metric)
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .build_cartesian_2d((x0 - dx)..(x1 + dx), (y0 - dy)..(y1 + dy))?;
+    chart.configure_mesh().x_desc(key).y_desc(metric).label_style(("sans-serif", 15)).draw()?;
     for (i, (label, points)) in series.iter_mut().enumerate() {
         points.sort_by(|a, b| a.0.total_cmp(&b.0));
         let c = color(i);
         chart
-            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), c.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1)), c.stroke_width(2)))?
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
-        chart
-            .draw_series(points.iter().map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, c.stroke_width(2), 10)))
-            .map_err(|e| e.to_string())?;
-        chart.draw_series(points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).map_err(|e| e.to_string())?;
+        chart.draw_series(points.iter().map(|p| ErrorBar::new_vertical(p.0, p.2, p.1, p.3, c.stroke_width(2), 10)))?;
+        chart.draw_series(points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled())))?;
     }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+        .draw()?;
+    root.present()
 }

@@ -183,9 +183,9 @@ impl SweepSpec {
 
     /// Adds an override of every base from outside the file (`--set key=value`, Python's
     /// `set`), applied after the file's; `seed` is refused ([`SEED_IS_DERIVED`]).
-    pub fn set_override(&mut self, key: &str, value: Value) -> Result<(), String> {
+    pub fn set_override(&mut self, key: &str, value: Value) -> Result<(), crate::plan::OverrideError> {
         if key == "seed" {
-            return Err(format!("seed: {SEED_IS_DERIVED}"));
+            return Err(crate::plan::OverrideError::Seed);
         }
         self.cli_set.push((key.to_string(), value));
         Ok(())
