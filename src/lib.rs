@@ -12,7 +12,7 @@
 //! assert_eq!(metrics.success, Some(true));
 //! ```
 
-pub use sans_record::run;
+pub use sans_run as run;
 
 pub use sans_behavior as behavior;
 pub use sans_config as config;

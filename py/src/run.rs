@@ -108,14 +108,15 @@ pub fn write_mcap<'py>(
     let scenario = PyScenario::from_any(py, scenario)?;
     let s = Arc::clone(&scenario);
     let result = guarded(py, move |stop| {
-        let mut mcap = match McapRecorder::create(&sans_record::run::partial(&path), &s, every) {
+        let mut mcap = match McapRecorder::create(&sans_record::files::partial(&path), &s, every) {
             Ok(m) => m,
             Err(e) => return Ok(Err(e.to_string())),
         };
         let mut metrics = Accumulator::new(&s);
         simulation(&s, stop)?.run(&mut (&mut metrics, &mut mcap))?;
         let metrics = metrics.finish().check_finite()?;
-        let written = mcap.finish(&metrics).and_then(|()| sans_record::run::publish(&path)).map_err(|e| e.to_string());
+        let written =
+            mcap.finish(&metrics).and_then(|()| sans_record::files::publish(&path)).map_err(|e| e.to_string());
         Ok(written.map(|_| metrics))
     })?;
     let metrics = result.map_err(crate::errors::SansError::new_err)?;

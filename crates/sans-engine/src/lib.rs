@@ -7,6 +7,7 @@
 //! every sum over robots runs in an order fixed by the state.
 
 mod error;
+pub mod exec;
 mod initial;
 mod neighbors;
 mod observer;

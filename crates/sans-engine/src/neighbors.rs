@@ -18,7 +18,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use rayon::prelude::*;
+use crate::exec::{Exec, zip};
 use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
 /// Which neighbour search a simulation uses.
@@ -270,7 +270,7 @@ impl Searcher {
     /// the skin and returns the permutation that puts the slots in cell order (`order[new]
     /// = old`), which the caller applies to every per-robot array before the next
     /// [`Searcher::fill`].
-    pub(crate) fn rebuild(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) -> Option<&[u32]> {
+    pub(crate) fn rebuild(&mut self, positions: &[[f64; 2]], alive: &[bool], exec: Exec) -> Option<&[u32]> {
         if !self.uses_grid(positions.len()) {
             return None;
         }
@@ -289,7 +289,7 @@ impl Searcher {
             self.limits.in_range_below
         };
         self.grid = GridShape::new(extent, n_alive, reach_range, self.space);
-        self.sort(positions, alive, parallel);
+        self.sort(positions, alive, exec);
         self.built = true;
         self.fresh = true;
         Some(&self.order)
@@ -346,17 +346,12 @@ impl Searcher {
     }
 
     /// Bins the slots by cell (counting sort, stable) into `order` and `cell_start`.
-    fn sort(&mut self, positions: &[[f64; 2]], alive: &[bool], parallel: bool) {
+    fn sort(&mut self, positions: &[[f64; 2]], alive: &[bool], exec: Exec) {
         let grid = self.grid;
         let cells = grid.nx * grid.ny;
         // Robots that are not alive go after every cell, in slot order.
-        let cell_of = |(p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { cells as u32 };
-        self.cell_of.clear();
-        if parallel {
-            positions.par_iter().zip(alive).map(cell_of).collect_into_vec(&mut self.cell_of);
-        } else {
-            self.cell_of.extend(positions.iter().zip(alive).map(cell_of));
-        }
+        let cell_of = |_, (p, a): (&[f64; 2], &bool)| if *a { grid.cell_index(*p) as u32 } else { cells as u32 };
+        exec.map_collect(zip(positions, alive), cell_of, &mut self.cell_of);
         self.cell_start.clear();
         self.cell_start.resize(cells + 2, 0);
         for &c in &self.cell_of {
@@ -393,7 +388,7 @@ impl Searcher {
         positions: &[[f64; 2]],
         alive: &[bool],
         neighbors: &mut Neighbors,
-        parallel: bool,
+        exec: Exec,
     ) -> Result<(), usize> {
         let left = AtomicUsize::new(self.max_entries);
         let over = AtomicBool::new(false);
@@ -412,21 +407,17 @@ impl Searcher {
             if candidates.chunks.len() != neighbors.chunks.len() {
                 candidates = Neighbors::new(positions.len());
             }
-            let build = |(chunk, c): (&mut NeighborChunk, &mut Candidates)| {
+            let build = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
                 c.key = Candidates::NONE;
                 fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
             };
-            if parallel {
-                candidates.chunks.par_iter_mut().zip(buffers.par_iter_mut()).for_each(build);
-            } else {
-                candidates.chunks.iter_mut().zip(buffers.iter_mut()).for_each(build);
-            }
+            exec.for_each(zip(&mut candidates.chunks[..], &mut buffers[..]), build);
             self.candidates = candidates;
         }
         self.fresh = false;
         let this = &*self;
         let below = self.limits.in_range_below;
-        let fill = |(chunk, c): (&mut NeighborChunk, &mut Candidates)| {
+        let fill = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
             c.key = Candidates::NONE;
             if !grid {
                 // All pairs: every robot alive is every robot's candidate.
@@ -445,11 +436,7 @@ impl Searcher {
                 }
             });
         };
-        if parallel {
-            neighbors.chunks.par_iter_mut().zip(buffers.par_iter_mut()).for_each(fill);
-        } else {
-            neighbors.chunks.iter_mut().zip(buffers.iter_mut()).for_each(fill);
-        }
+        exec.for_each(zip(&mut neighbors.chunks[..], &mut buffers[..]), fill);
         self.buffers = buffers;
         if over.load(Ordering::Relaxed) { Err(self.max_entries) } else { Ok(()) }
     }
@@ -592,12 +579,12 @@ mod tests {
         let mut searcher = Searcher::new(mode, Ranges { comm }, space, 0.0);
         let mut slots: Vec<[f64; 2]> = positions.to_vec();
         let mut robots: Vec<u32> = (0..n as u32).collect();
-        if let Some(order) = searcher.rebuild(&slots, &alive, false) {
+        if let Some(order) = searcher.rebuild(&slots, &alive, Exec::Serial) {
             slots = order.iter().map(|&o| positions[o as usize]).collect();
             robots = order.to_vec();
         }
         let mut neighbors = Neighbors::new(n);
-        searcher.fill(&slots, &alive, &mut neighbors, false).expect("within the bound");
+        searcher.fill(&slots, &alive, &mut neighbors, Exec::Serial).expect("within the bound");
         let mut by_robot = vec![Vec::new(); n];
         for (slot, &r) in robots.iter().enumerate() {
             by_robot[r as usize] = neighbors.of(slot).iter().map(|&j| robots[j as usize]).collect();
@@ -611,19 +598,19 @@ mod tests {
         let positions: Vec<[f64; 2]> = (0..40).map(|i| [f64::from(i) * 0.1, 0.0]).collect();
         let alive = vec![true; positions.len()];
         for mode in [NeighborSearch::AllPairs, NeighborSearch::Grid] {
-            for parallel in [false, true] {
+            for exec in [Exec::Serial, Exec::Parallel] {
                 for (budget, fits, step_m) in
                     [(1560, true, 0.0), (1560, true, 0.5), (1000, false, 0.0), (0, false, 0.5)]
                 {
                     let mut searcher = Searcher::new(mode, Ranges { comm: 10.0 }, Space::Plane, step_m);
                     searcher.max_entries = budget;
                     let mut slots = positions.clone();
-                    if let Some(order) = searcher.rebuild(&slots, &alive, parallel) {
+                    if let Some(order) = searcher.rebuild(&slots, &alive, exec) {
                         slots = order.iter().map(|&o| positions[o as usize]).collect();
                     }
                     let mut neighbors = Neighbors::new(slots.len());
-                    let got = searcher.fill(&slots, &alive, &mut neighbors, parallel);
-                    assert_eq!(got.is_ok(), fits, "{mode:?} parallel {parallel} budget {budget} step {step_m}");
+                    let got = searcher.fill(&slots, &alive, &mut neighbors, exec);
+                    assert_eq!(got.is_ok(), fits, "{mode:?} {exec:?} budget {budget} step {step_m}");
                     if fits {
                         assert!((0..slots.len()).all(|i| neighbors.of(i).len() == 39));
                     } else {
@@ -742,12 +729,12 @@ mod tests {
         let positions: Vec<[f64; 2]> = (0..600).map(|_| [200.0 * s.next_unit(), 200.0 * s.next_unit()]).collect();
         let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 12.0 }, Space::Plane, 0.05);
         let alive = vec![true; 600];
-        assert!(searcher.rebuild(&positions, &alive, false).is_some());
+        assert!(searcher.rebuild(&positions, &alive, Exec::Serial).is_some());
         assert!(searcher.skin_m > 0.0, "{}", searcher.skin_m);
         // Not due again until the robots may have moved half the skin.
         searcher.moved(0.05);
-        assert!(searcher.rebuild(&positions, &alive, false).is_none());
+        assert!(searcher.rebuild(&positions, &alive, Exec::Serial).is_none());
         searcher.moved(searcher.skin_m);
-        assert!(searcher.rebuild(&positions, &alive, false).is_some());
+        assert!(searcher.rebuild(&positions, &alive, Exec::Serial).is_some());
     }
 }

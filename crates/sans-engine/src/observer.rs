@@ -1,6 +1,6 @@
 //! The recorder hook: what each sample hands to metrics and writers.
 
-use rayon::prelude::*;
+use crate::exec::Exec;
 use sans_behavior::{Space, SwarmView};
 
 /// Sample `k`: the state before step `k` moves it, with the bearing step 4 computed.
@@ -101,12 +101,8 @@ pub fn permute<T: Copy + Send + Sync>(data: &mut Vec<T>, moved_from: &[u32], scr
     if data.is_empty() {
         return;
     }
-    scratch.clear();
-    if moved_from.len() >= crate::PARALLEL_MIN_ROBOTS {
-        moved_from.par_iter().map(|&o| data[o as usize]).collect_into_vec(scratch);
-    } else {
-        scratch.extend(moved_from.iter().map(|&o| data[o as usize]));
-    }
+    let source = &*data;
+    Exec::for_robots(moved_from.len()).map_collect(moved_from, |_, &o| source[o as usize], scratch);
     std::mem::swap(data, scratch);
 }
 

@@ -9,7 +9,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use rayon::prelude::*;
+use crate::exec::{Exec, chunks, zip};
 use sans_behavior::{Avoid, Behavior, Failures, Neighbors, Records, SwarmView, Weighting, sqrt_below};
 use sans_robot::RobotModel;
 
@@ -171,7 +171,7 @@ pub struct Simulation<'s> {
     /// Whether a behaviour reads the neighbours' distances and unit vectors.
     units: bool,
     searcher: Searcher,
-    parallel: bool,
+    exec: Exec,
     decay: f64,
     block: BlockScratch,
     stop: Option<&'s AtomicBool>,
@@ -234,7 +234,7 @@ impl<'s> Simulation<'s> {
             close_below: close_below(scenario),
             units: scenario.behaviors.iter().any(|b| b.behavior.reads_unit_vectors()),
             searcher,
-            parallel: n >= PARALLEL_MIN_ROBOTS,
+            exec: Exec::for_robots(n),
             decay,
             block: BlockScratch::default(),
             failures: Failures::default(),
@@ -300,7 +300,7 @@ impl<'s> Simulation<'s> {
     /// Stage 0: when the grid is rebuilt, every per-slot array follows the permutation
     /// that puts the slots in cell order.
     fn reorder(&mut self) {
-        let Some(order) = self.searcher.rebuild(&self.positions, &self.alive, self.parallel) else {
+        let Some(order) = self.searcher.rebuild(&self.positions, &self.alive, self.exec) else {
             self.reordered = false;
             return;
         };
@@ -328,24 +328,13 @@ impl<'s> Simulation<'s> {
     /// sensor model is configured).
     fn sense(&mut self) -> Result<(), EngineError> {
         let field = &*self.scenario.field;
+        let values = zip(&mut self.values[..], &self.positions[..]);
         if self.gradients.is_empty() {
-            let f = |(v, p): (&mut f64, &[f64; 2])| *v = field.value(*p);
-            if self.parallel {
-                self.values.par_iter_mut().zip(self.positions.par_iter()).for_each(f);
-            } else {
-                self.values.iter_mut().zip(self.positions.iter()).for_each(f);
-            }
+            self.exec.for_each(values, |_, (v, p)| *v = field.value(*p));
         } else {
-            let f = |((v, g), p): ((&mut f64, &mut [f64; 2]), &[f64; 2])| (*v, *g) = field.value_and_gradient(*p);
-            if self.parallel {
-                self.values
-                    .par_iter_mut()
-                    .zip(self.gradients.par_iter_mut())
-                    .zip(self.positions.par_iter())
-                    .for_each(f);
-            } else {
-                self.values.iter_mut().zip(self.gradients.iter_mut()).zip(self.positions.iter()).for_each(f);
-            }
+            self.exec.for_each(zip(values, &mut self.gradients[..]), |_, ((v, p), g)| {
+                (*v, *g) = field.value_and_gradient(*p);
+            });
         }
         match self.values.iter().position(|v| !v.is_finite()) {
             Some(i) => Err(self.non_finite(i, "reading")),
@@ -356,7 +345,7 @@ impl<'s> Simulation<'s> {
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) -> Result<(), EngineError> {
         self.searcher
-            .fill(&self.positions, &self.alive, &mut self.neighbors, self.parallel)
+            .fill(&self.positions, &self.alive, &mut self.neighbors, self.exec)
             .map_err(|limit| EngineError::TooManyNeighbors { step: self.k, time_s: self.time(), limit })
     }
 
@@ -387,7 +376,7 @@ impl<'s> Simulation<'s> {
         let (close_below, min_d, space) = (self.close_below, view.min_distance_m(), view.space);
         let units = self.units;
         let previous = (self.k > 0).then_some(self.previous.as_slice());
-        let decide_block = |scratch: &mut BlockScratch, ((b, dirs), phis): ((usize, &mut [[f64; 2]]), &mut [f64])| {
+        let decide_block = |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64]| {
             let start = b * BLOCK_ROBOTS;
             let block = start..start + dirs.len();
             scratch.records.fill(&view, block.clone(), units);
@@ -428,29 +417,14 @@ impl<'s> Simulation<'s> {
         };
         // The least distance and the onset count do not depend on the order blocks
         // are combined in.
-        let pairs = match (self.parallel, self.wants_samples) {
-            (true, true) => next
-                .par_chunks_mut(BLOCK_ROBOTS)
-                .enumerate()
-                .zip(bearings.par_chunks_mut(BLOCK_ROBOTS))
-                .map_init(BlockScratch::default, decide_block)
-                .reduce(|| Pairs::NONE, Pairs::and),
-            (true, false) => next
-                .par_chunks_mut(BLOCK_ROBOTS)
-                .enumerate()
-                .map(|block| (block, <&mut [f64]>::default()))
-                .map_init(BlockScratch::default, decide_block)
-                .reduce(|| Pairs::NONE, Pairs::and),
-            (false, true) => {
-                let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate().zip(bearings.chunks_mut(BLOCK_ROBOTS));
-                blocks.map(|block| decide_block(&mut scratch, block)).fold(Pairs::NONE, Pairs::and)
-            }
-            (false, false) => {
-                let blocks = next.chunks_mut(BLOCK_ROBOTS).enumerate();
-                blocks
-                    .map(|block| decide_block(&mut scratch, (block, <&mut [f64]>::default())))
-                    .fold(Pairs::NONE, Pairs::and)
-            }
+        let blocks = chunks(&mut next, BLOCK_ROBOTS);
+        let pairs = if self.wants_samples {
+            let with_bearings = zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS));
+            let decide = |s: &mut BlockScratch, b, (dirs, phis)| decide_block(s, b, dirs, phis);
+            self.exec.map_reduce(with_bearings, &mut scratch, BlockScratch::default, decide, || Pairs::NONE, Pairs::and)
+        } else {
+            let decide = |s: &mut BlockScratch, b, dirs| decide_block(s, b, dirs, &mut []);
+            self.exec.map_reduce(blocks, &mut scratch, BlockScratch::default, decide, || Pairs::NONE, Pairs::and)
         };
         (self.pairs, self.block, self.bearings) = (pairs, scratch, bearings);
         // A behaviour that could not decide (a Python exception) ends the run here.
@@ -519,33 +493,13 @@ impl<'s> Simulation<'s> {
             step[0] * step[0] + step[1] * step[1]
         };
         let (positions, next, headings) = (&self.positions, &mut self.previous, &mut self.headings);
-        let longest2 = match (self.wheels.is_empty(), self.parallel) {
-            (true, true) => next
-                .par_iter_mut()
-                .zip(headings)
-                .enumerate()
-                .map(|(i, (n, th))| move_one(i, &positions[i], n, th, None))
-                .reduce(|| 0.0, f64::max),
-            (true, false) => next
-                .iter_mut()
-                .zip(headings)
-                .enumerate()
-                .map(|(i, (n, th))| move_one(i, &positions[i], n, th, None))
-                .fold(0.0, f64::max),
-            (false, true) => next
-                .par_iter_mut()
-                .zip(headings)
-                .zip(&mut self.wheels)
-                .enumerate()
-                .map(|(i, ((n, th), w))| move_one(i, &positions[i], n, th, Some(w)))
-                .reduce(|| 0.0, f64::max),
-            (false, false) => next
-                .iter_mut()
-                .zip(headings)
-                .zip(&mut self.wheels)
-                .enumerate()
-                .map(|(i, ((n, th), w))| move_one(i, &positions[i], n, th, Some(w)))
-                .fold(0.0, f64::max),
+        let moves = zip(&mut next[..], &mut headings[..]);
+        let longest2 = if self.wheels.is_empty() {
+            let one = |(): &mut (), i, (n, th)| move_one(i, &positions[i], n, th, None);
+            self.exec.map_reduce(moves, &mut (), || (), one, || 0.0, f64::max)
+        } else {
+            let one = |(): &mut (), i, ((n, th), w)| move_one(i, &positions[i], n, th, Some(w));
+            self.exec.map_reduce(zip(moves, &mut self.wheels[..]), &mut (), || (), one, || 0.0, f64::max)
         };
         std::mem::swap(&mut self.positions, &mut self.previous);
         self.searcher.moved(longest2.sqrt());
@@ -575,5 +529,115 @@ impl<'s> Simulation<'s> {
     #[must_use]
     pub fn k(&self) -> usize {
         self.k
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use sans_behavior::Registry;
+
+    use super::*;
+
+    const FLAT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fields/flat.toml");
+
+    fn scenario(body: &str) -> Scenario {
+        let text = format!("name = \"unit\"\n{body}\n[field]\npath = \"{FLAT}\"\n[robot]\nmodel = \"point\"\n");
+        Scenario::from_text(Path::new("unit.toml"), &text, &Registry::builtin()).unwrap()
+    }
+
+    /// Every sample, in robot order.
+    #[derive(Default)]
+    struct Samples {
+        positions: Vec<Vec<[f64; 2]>>,
+        bearings: Vec<Vec<f64>>,
+        onsets: Vec<u64>,
+        /// Samples whose slots are not robot numbers.
+        reordered: usize,
+    }
+
+    impl Observer for Samples {
+        fn observe(&mut self, s: &Sample<'_>) {
+            assert_eq!(s.k, self.positions.len(), "samples come in order");
+            self.positions.push((0..s.len()).map(|r| s.positions[s.slot(r)]).collect());
+            self.bearings.push((0..s.len()).map(|r| s.bearing(s.slot(r))).collect());
+            self.onsets.push(s.contact_onsets);
+            self.reordered += usize::from(s.robots.iter().enumerate().any(|(i, &r)| r as usize != i));
+        }
+    }
+
+    #[test]
+    fn a_lone_point_robot_moves_its_speed_along_its_bearing() {
+        let s = scenario(
+            "duration_s = 1.0\ndt_s = 0.1\n[swarm]\ncount = 1\nspeed_mps = 2.0\ncomm_range_m = 5.0\n\
+             [initial]\nkind = \"manual\"\npositions = [[10.0, 20.0]]\n\
+             [[behavior]]\nkind = \"goto\"\ngoal = [90.0, 20.0]\n",
+        );
+        let mut samples = Samples::default();
+        let summary = Simulation::new(&s).run(&mut samples).unwrap();
+        assert_eq!((summary.steps, summary.samples), (10, 11));
+        // Stage 6 by hand: p_{k+1} = p_k + dt * M_v * (1, 0).
+        let mut x = 10.0_f64;
+        for (k, p) in samples.positions.iter().enumerate() {
+            assert_eq!(p[0], [x, 20.0], "sample {k}");
+            x += 0.1 * (2.0 * 1.0);
+            assert_eq!(samples.bearings[k][0], 0.0, "due east");
+        }
+    }
+
+    #[test]
+    fn a_run_stops_at_its_flag_and_names_the_step() {
+        let s = scenario("duration_s = 1.0\ndt_s = 0.1\n[swarm]\ncount = 3\nspeed_mps = 1.0\n");
+        let flag = AtomicBool::new(false);
+        let mut sim = Simulation::new(&s).with_stop_flag(&flag);
+        let mut samples = Samples::default();
+        for _ in 0..4 {
+            sim.step(&mut samples).unwrap();
+        }
+        flag.store(true, Ordering::Relaxed);
+        assert_eq!(sim.run(&mut samples), Err(EngineError::Interrupted { step: 4 }));
+        assert_eq!((sim.k(), samples.positions.len()), (4, 4));
+    }
+
+    #[test]
+    fn samples_follow_each_robot_while_the_grid_reorders_its_slots() {
+        // 300 robots (above the all-pairs limit) dispersing from a dense start: the
+        // grid re-sorts the slots, and a sample still reads robot r as robot r.
+        let s = scenario(
+            "duration_s = 3.0\ndt_s = 0.1\n[swarm]\ncount = 300\nspeed_mps = 1.0\ncomm_range_m = 4.0\n\
+             avoid_range_m = 1.0\n[initial]\nkind = \"random\"\nbox = [35.0, 65.0, 35.0, 65.0]\n\
+             [[behavior]]\nkind = \"disperse\"\n",
+        );
+        let mut samples = Samples::default();
+        let mut sim = Simulation::new(&s);
+        sim.run(&mut samples).unwrap();
+        assert!(samples.reordered > 10, "the slots were in cell order, not robot order");
+        assert_eq!(samples.positions.last().unwrap(), &sim.positions(), "the last sample is the state, by robot");
+        for k in 1..samples.positions.len() {
+            for (r, (a, b)) in samples.positions[k - 1].iter().zip(&samples.positions[k]).enumerate() {
+                let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                assert!(d <= 0.1 * 1.0 + 1e-12, "robot {r} jumped {d} m between samples {} and {k}", k - 1);
+            }
+        }
+        let moved = samples.positions[0].iter().zip(samples.positions.last().unwrap()).filter(|(a, b)| a != b);
+        assert!(moved.count() > 200, "the swarm dispersed");
+    }
+
+    #[test]
+    fn touching_robots_count_one_contact_onset_per_pair() {
+        // Two robots 0.1 m apart (radius 0.1: touching) drive apart: one onset at
+        // sample 0, none after, though they touch for a few samples.
+        let s = scenario(
+            "duration_s = 1.0\ndt_s = 0.01\n[swarm]\ncount = 2\nspeed_mps = 1.0\ncomm_range_m = 5.0\n\
+             avoid_range_m = 1.0\nrobot_radius_m = 0.1\n[initial]\nkind = \"manual\"\n\
+             positions = [[50.0, 50.0], [50.1, 50.0]]\n",
+        );
+        let mut samples = Samples::default();
+        Simulation::new(&s).run(&mut samples).unwrap();
+        assert_eq!(samples.onsets[0], 1);
+        assert_eq!(samples.onsets[1..].iter().sum::<u64>(), 0);
+        let last = samples.positions.last().unwrap();
+        assert!(last[1][0] - last[0][0] > 0.9, "avoidance pushed them apart: {last:?}");
     }
 }

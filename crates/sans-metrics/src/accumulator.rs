@@ -1,9 +1,9 @@
 use std::sync::Arc;
 
-use rayon::prelude::*;
 use sans_behavior::Goal;
 use sans_behavior::Space;
-use sans_engine::{Observer, PARALLEL_MIN_ROBOTS, Sample, Scenario, permute_in_place};
+use sans_engine::exec::{Exec, zip};
+use sans_engine::{Observer, Sample, Scenario, permute_in_place};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -201,21 +201,15 @@ impl Accumulator {
             })
         };
         let n = s.positions.len();
-        if n < PARALLEL_MIN_ROBOTS {
-            for a in (0..n).filter_map(angle) {
-                self.alignment_sum += a;
-                self.alignment_count += 1;
-            }
-        } else {
-            // Fixed chunks, summed in chunk order: the same sum on any number of threads.
-            let parts: Vec<(f64, u64)> = chunk_starts(n)
-                .into_par_iter()
-                .map(|c| (c..(c + CHUNK).min(n)).filter_map(angle).fold((0.0, 0), |(sum, k), a| (sum + a, k + 1)))
-                .collect();
-            for (sum, k) in parts {
-                self.alignment_sum += sum;
-                self.alignment_count += k;
-            }
+        // Fixed chunks, summed in chunk order: the same sum on any number of threads.
+        let starts = chunk_starts(n);
+        let chunk_sum =
+            |_, c: &usize| (*c..(c + CHUNK).min(n)).filter_map(angle).fold((0.0, 0), |(sum, k), a| (sum + a, k + 1));
+        let mut parts = Vec::new();
+        Exec::for_robots(n).map_collect(&starts[..], chunk_sum, &mut parts);
+        for (sum, k) in parts {
+            self.alignment_sum += sum;
+            self.alignment_count += k;
         }
     }
 
@@ -308,11 +302,8 @@ impl Accumulator {
                 let o = space.offset(*last, *p);
                 *path += (o[0] * o[0] + o[1] * o[1]).sqrt();
             };
-            if s.positions.len() < PARALLEL_MIN_ROBOTS {
-                self.path_m.iter_mut().zip(previous).zip(s.positions).for_each(step);
-            } else {
-                self.path_m.par_iter_mut().zip(previous).zip(s.positions).for_each(step);
-            }
+            let walk = zip(zip(&mut self.path_m[..], previous), s.positions);
+            Exec::for_robots(s.positions.len()).for_each(walk, |_, step_of| step(step_of));
         }
         if s.k == s.last {
             self.final_centroid = centroid(s);

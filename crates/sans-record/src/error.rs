@@ -14,6 +14,11 @@ pub struct RecordError {
 
 impl RecordError {
     pub(crate) fn new(path: &std::path::Path, err: impl std::fmt::Display) -> Self {
+        Self::writing(path, err)
+    }
+
+    /// A file that could not be written.
+    pub fn writing(path: &std::path::Path, err: impl std::fmt::Display) -> Self {
         Self { path: path.to_path_buf(), reading: false, message: err.to_string() }
     }
 

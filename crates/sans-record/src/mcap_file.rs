@@ -178,3 +178,61 @@ impl Observer for McapRecorder<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use sans_engine::Simulation;
+    use sans_metrics::Accumulator;
+
+    use super::*;
+    use crate::testing::{dispersing, folder};
+
+    /// Messages per topic, and each topic's schema name.
+    fn topics(path: &Path) -> BTreeMap<String, (usize, String)> {
+        let bytes = std::fs::read(path).unwrap();
+        let mut out: BTreeMap<String, (usize, String)> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().map_or_else(String::new, |s| s.name.clone());
+            out.entry(m.channel.topic.clone()).or_insert((0, schema)).0 += 1;
+        }
+        out
+    }
+
+    fn record(count: usize, every: usize, name: &str) -> BTreeMap<String, (usize, String)> {
+        let scenario = dispersing(count);
+        let dir = folder(name);
+        let path = dir.join("run.mcap");
+        let mut mcap = McapRecorder::create(&path, &scenario, every).unwrap();
+        let mut metrics = Accumulator::new(&scenario);
+        Simulation::new(&scenario).run(&mut (&mut metrics, &mut mcap)).unwrap();
+        mcap.finish(&metrics.finish()).unwrap();
+        let t = topics(&path);
+        let _ = std::fs::remove_dir_all(&dir);
+        t
+    }
+
+    #[test]
+    fn a_small_swarm_is_recorded_as_a_cloud_and_robot_by_robot() {
+        let t = record(3, 2, "mcap-small");
+        // Samples 0, 2, 4, 6, 8, 10 of 11.
+        assert_eq!(t["/swarm"], (6, "foxglove.PointCloud".to_string()));
+        assert_eq!(t["/robots"].0, 6);
+        for r in 0..3 {
+            assert_eq!(t[&format!("/robot/{r}")].0, 6, "robot {r}");
+        }
+        assert!(!t.contains_key("/robot/3"));
+        assert_eq!(t["/metrics"].0, 1);
+        assert!(t.contains_key("/field"), "{:?}", t.keys().collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_swarm_past_the_per_robot_limit_is_recorded_as_one_cloud() {
+        let t = record(scene::PER_ROBOT_MAX + 1, 5, "mcap-large");
+        assert_eq!(t["/swarm"].0, 3);
+        assert!(!t.contains_key("/robots") && !t.keys().any(|k| k.starts_with("/robot/")), "{:?}", t.keys());
+        assert_eq!(t["/metrics"].0, 1);
+    }
+}

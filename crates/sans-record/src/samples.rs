@@ -66,3 +66,49 @@ impl Observer for SamplesCsv {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use sans_engine::Simulation;
+
+    use super::*;
+    use crate::testing::{dispersing, folder};
+    use crate::{Trace, TraceRecorder};
+
+    #[test]
+    fn every_kth_sample_is_written_by_robot_and_reads_back_to_the_same_bits() {
+        let scenario = dispersing(80);
+        let dir = folder("samples");
+        let path = dir.join("samples.csv");
+        let mut csv = SamplesCsv::create(&path, 3).unwrap();
+        let mut trace = TraceRecorder::new(3);
+        Simulation::new(&scenario).run(&mut (&mut csv, &mut trace)).unwrap();
+        csv.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(COLUMNS.join(",").as_str()));
+        // Samples 0, 3, 6 and 9 of 11, 80 robots each, robot 0 first.
+        assert_eq!(lines.clone().count(), 4 * 80);
+        let second: Vec<&str> = lines.nth(80).unwrap().split(',').collect();
+        assert_eq!((second[0], second[1], second[8]), ("0.30000000000000004", "0", "1"));
+        let read = Trace::read_csv(&path).unwrap();
+        assert_eq!((read.samples(), read.robots()), (4, 80));
+        assert_eq!(read, trace.trace, "the file holds the run's numbers, bit for bit");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_write_error_is_reported_at_finish_not_dropped() {
+        let dir = folder("samples-error");
+        assert!(SamplesCsv::create(&dir.join("no-such-folder").join("samples.csv"), 1).is_err());
+        let full = std::path::Path::new("/dev/full");
+        if full.exists() {
+            let scenario = dispersing(80);
+            let mut csv = SamplesCsv::create(full, 1).unwrap();
+            Simulation::new(&scenario).run(&mut csv).unwrap();
+            let err = csv.finish().unwrap_err();
+            assert!(!err.reading && err.path == full, "{err}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -11,7 +11,7 @@ use sans_behavior::Registry;
 use sans_engine::FieldCache;
 use sans_engine::{EngineError, Scenario};
 use sans_metrics::Metrics;
-use sans_record::run::{Record, RunError, metrics_until, run_to_dir_until};
+use sans_run::{Record, RunError, metrics_until, run_to_dir_until};
 
 use crate::output;
 use crate::plan::{RunPlan, plan, scenario_of};

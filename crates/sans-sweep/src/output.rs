@@ -12,9 +12,9 @@ use crate::stats::summarize;
 /// Writes under the `.partial` name, then renames: a crash never leaves a file that
 /// looks complete (the same convention as a run's files).
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let tmp = sans_record::run::partial(path);
+    let tmp = sans_record::files::partial(path);
     std::fs::write(&tmp, bytes).map_err(|e| SweepError::output(&tmp, e))?;
-    sans_record::run::publish(path).map(drop).map_err(|e| SweepError::output(path, e.message))
+    sans_record::files::publish(path).map(drop).map_err(|e| SweepError::output(path, e.message))
 }
 
 /// Writes runs.csv: the header, then the rows sorted by run id.

@@ -1,13 +1,26 @@
-//! Running one scenario and writing its outputs.
+//! SANS's drive loop: one scenario run to its end, every sample handed to its metrics
+//! ([`sans_metrics::Accumulator`]), the recorders it asks for (`samples.csv`,
+//! `run.mcap`, [`sans_record`]) and any other [`Observer`] (a live server).
 //!
-//! Every file is written under a `.partial` name and renamed when complete, so a run
-//! that fails or is killed never leaves a file that looks finished.
+//! The step itself is [`Simulation::step`] (sans-engine); this crate decides what
+//! watches it and what is written: `scenario.toml`, then the samples and the recording
+//! as [`Record`] says, then `metrics.json`, each under a `.partial` name until complete
+//! ([`sans_record::files`]). `sans run`, every run of a sweep and Python's `sans.run`
+//! with `out` come through [`run_to_dir`] and its variants; [`metrics_only`] keeps
+//! nothing but the metrics.
+//!
+//! ```
+//! let scenario = sans_engine::Scenario::load("../../scenarios/find_max_source.toml".as_ref()).unwrap();
+//! let metrics = sans_run::metrics_only(&scenario).unwrap();
+//! assert_eq!(metrics.success, Some(true));
+//! ```
 
 use std::path::{Path, PathBuf};
 
-use crate::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
-use sans_engine::{EngineError, Scenario, Simulation};
+use sans_engine::{EngineError, Observer, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
+use sans_record::files::{partial, publish};
+use sans_record::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
 
 /// Why a run produced no complete outputs.
 #[derive(Debug, thiserror::Error)]
@@ -60,19 +73,6 @@ impl std::str::FromStr for Record {
     }
 }
 
-/// The name a file is written under until it is complete: `<name>.partial`.
-pub fn partial(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".partial");
-    path.with_file_name(name)
-}
-
-/// Renames a completed `<name>.partial` to `<name>`.
-pub fn publish(path: &Path) -> Result<PathBuf, RecordError> {
-    std::fs::rename(partial(path), path).map_err(|e| RecordError::new(path, e))?;
-    Ok(path.to_path_buf())
-}
-
 /// Runs the scenario, writing into `dir` (which must exist): `scenario.toml` (the run
 /// as a standalone file), `samples.csv` and `run.mcap` as `record` says, `metrics.json`.
 pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<RunOutput, RunError> {
@@ -84,7 +84,7 @@ pub fn run_to_dir_observed(
     scenario: &Scenario,
     dir: &Path,
     record: Record,
-    extra: &mut dyn sans_engine::Observer,
+    extra: &mut dyn Observer,
 ) -> Result<RunOutput, RunError> {
     run_in(scenario, dir, record, extra, None)
 }
@@ -115,12 +115,13 @@ fn run_in(
     scenario: &Scenario,
     dir: &Path,
     record: Record,
-    extra: &mut dyn sans_engine::Observer,
+    extra: &mut dyn Observer,
     stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<RunOutput, RunError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
     let scenario_path = dir.join("scenario.toml");
-    std::fs::write(&scenario_path, scenario.to_standalone_toml()).map_err(|e| RecordError::new(&scenario_path, e))?;
+    std::fs::write(&scenario_path, scenario.to_standalone_toml())
+        .map_err(|e| RecordError::writing(&scenario_path, e))?;
     let mut files = vec![scenario_path];
     let mut metrics = Accumulator::new(scenario);
     let samples_path = dir.join("samples.csv");
