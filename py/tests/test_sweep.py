@@ -83,5 +83,5 @@ def test_a_bad_grid_point_is_failed_rows_locally_and_on_an_executor(tmp_path):
             attempt()
         # The base scenario's own error is kept: where it is, under the sweep's message.
         assert pathlib.Path(e.value.path).name == "base.toml"
-        assert e.value.key == "swarm.count" and e.value.line == 4
+        assert e.value.key == "swarm.count" and e.value.line == 5
         assert "base of run base-p0000-r000" in str(e.value)
