@@ -116,7 +116,7 @@ fn a_sweep_fails_the_run_that_overflows_and_its_summary_and_plots_stay_finite() 
     let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
-    let failed: Vec<&str> = runs.lines().filter(|l| l.contains(",failed,")).collect();
+    let failed: Vec<&str> = runs.lines().skip(1).filter(|l| l.contains(",failed,")).collect();
     assert_eq!(failed.len(), 1, "{runs}");
     assert!(failed[0].starts_with("base-p0002-r000,") && failed[0].contains("path_length_m"), "{}", failed[0]);
     let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();

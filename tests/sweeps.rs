@@ -248,7 +248,7 @@ fn every_shipped_sweep_runs_cut_down() {
         .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 8, "{files:?}");
+    assert_eq!(files.len(), 13, "{files:?}");
     for f in files {
         let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
         let o = sans(&[
@@ -324,10 +324,10 @@ fn a_bad_grid_point_or_draw_is_failed_rows_and_the_other_runs_go_on() {
     let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     let text = runs_csv(&out);
-    let failed = text.lines().filter(|r| r.contains(",failed,")).count();
-    let ok = text.lines().filter(|r| r.contains(",ok,")).count();
+    let failed = text.lines().skip(1).filter(|r| r.contains(",failed,")).count();
+    let ok = text.lines().skip(1).filter(|r| r.contains(",ok,")).count();
     assert!(failed > 0 && ok > 0 && failed + ok == 12, "{text}");
-    assert!(text.lines().filter(|r| r.contains(",failed,")).all(|r| r.contains("swarm.speed_mps")), "{text}");
+    assert!(text.lines().skip(1).filter(|r| r.contains(",failed,")).all(|r| r.contains("swarm.speed_mps")), "{text}");
     // Where no run is valid, nothing runs.
     let dir = sweep_dir("all-bad", "replicas = 2\nseed = 1\n[sweep.vary]\n\"swarm.count\" = [0, -1]\n");
     let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]);

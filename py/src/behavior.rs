@@ -278,7 +278,7 @@ impl PyView {
         let mut positions = Vec::with_capacity(2 * k);
         let mut units = Vec::with_capacity(2 * k);
         for n in &list {
-            positions.extend(view.positions[n.index as usize]);
+            positions.extend(view.heard_positions()[n.index as usize]);
             units.extend(n.unit);
         }
         let pairs = |v: Vec<f64>| Array2::from_shape_vec((k, 2), v).unwrap_or_else(|_| Array2::zeros((k, 2)));
@@ -293,7 +293,8 @@ impl PyView {
             comm_range_m: view.comm_range_m,
             neighbors: PyArray1::from_iter(py, list.iter().map(|n| i64::from(view.robot(n.index as usize)))).unbind(),
             neighbor_positions: pairs(positions).into_pyarray(py).unbind(),
-            neighbor_readings: PyArray1::from_iter(py, list.iter().map(|n| view.readings[n.index as usize])).unbind(),
+            neighbor_readings: PyArray1::from_iter(py, list.iter().map(|n| view.heard_readings()[n.index as usize]))
+                .unbind(),
             neighbor_distances: PyArray1::from_iter(py, list.iter().map(|n| n.distance_m)).unbind(),
             neighbor_units: pairs(units).into_pyarray(py).unbind(),
         }

@@ -42,9 +42,26 @@ impl PyScenario {
 }
 
 fn checked(py: Python<'_>, source: Source, table: &toml::Table) -> PyResult<PyScenario> {
+    checked_overrides(py, source, table, &[])
+}
+
+/// [`checked`], where `added` are the keys overrides added to the file's: one the
+/// scenario does not know is the override's error (the base "has no key" of that name).
+fn checked_overrides(py: Python<'_>, source: Source, table: &toml::Table, added: &[&str]) -> PyResult<PyScenario> {
     let registry = registry();
-    let scenario =
-        py.detach(|| Scenario::from_table(source, table, &registry)).map_err(|e| errors::scenario(py, &e))?;
+    let path = source.path().display().to_string();
+    let scenario = py.detach(|| Scenario::from_table(source, table, &registry)).map_err(|e| {
+        match sans_sweep::plan::unknown_override(&e, added) {
+            Some(m @ sans_sweep::plan::OverrideError::NoKey { .. }) => {
+                let err = ConfigError::new_err(format!("{path}: {m}"));
+                if let sans_sweep::plan::OverrideError::NoKey { key, .. } = &m {
+                    let _ = err.value(py).setattr("key", key.clone());
+                }
+                err
+            }
+            _ => errors::scenario(py, &e),
+        }
+    })?;
     Ok(PyScenario { inner: Arc::new(scenario) })
 }
 
@@ -101,11 +118,12 @@ impl PyScenario {
     /// >>> s.replace(**{"swarm.cuont": 3})
     /// Traceback (most recent call last):
     /// ...
-    /// sans.ConfigError: ...the base scenario has no key `swarm.cuont`...
+    /// sans.ConfigError: ...the base scenario has no key `swarm.cuont`; did you mean `count`?...
     #[pyo3(signature = (**overrides))]
     fn replace(&self, py: Python<'_>, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let mut table = self.inner.table.clone();
         let path = self.inner.source.path().display().to_string();
+        let mut added = Vec::new();
         for (k, v) in overrides.into_iter().flat_map(PyDictMethods::iter) {
             let key: String = k.extract()?;
             let value = to_toml(&v, &key)?;
@@ -113,13 +131,16 @@ impl PyScenario {
                 table.insert(key, value);
                 continue;
             }
-            sans_sweep::plan::set_key(&mut table, &key, value).map_err(|m| {
+            if sans_sweep::plan::set_key(&mut table, &key, value).map_err(|m| {
                 let err = ConfigError::new_err(format!("{path}: {m}"));
                 let _ = err.value(py).setattr("key", key.clone());
                 err
-            })?;
+            })? {
+                added.push(key);
+            }
         }
-        checked(py, self.inner.source.clone(), &table)
+        let added: Vec<&str> = added.iter().map(String::as_str).collect();
+        checked_overrides(py, self.inner.source.clone(), &table, &added)
     }
 
     /// The scenario as a dict (the file's layout, with every override applied).

@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use sans::Metrics;
+use sans::metrics::Value;
 
 use super::Failure;
 
@@ -76,14 +77,14 @@ pub fn metrics_table(m: &Metrics) -> String {
     let width = Metrics::NAMES.iter().map(|n| n.len()).max().unwrap_or(0);
     let _ = writeln!(out, "{:<width$}  value", "metric");
     let _ = writeln!(out, "{:-<width$}  {:-<12}", "", "");
-    let text = |v: Option<f64>, name: &str| match v {
-        None => "-".to_string(),
-        Some(x) if name == "success" || name == "connected_at_end" => if x > 0.5 { "yes" } else { "no" }.to_string(),
-        Some(x) if name == "collisions" => format!("{x}"),
-        Some(x) => format!("{x:.4}"),
-    };
-    for (name, v) in Metrics::NAMES.iter().zip(m.values()) {
-        let _ = writeln!(out, "{name:<width$}  {}", text(v, name));
+    for (name, v) in m.entries() {
+        let text = match v {
+            Value::Number(None) | Value::Flag(None) => "-".to_string(),
+            Value::Flag(Some(b)) => if b { "yes" } else { "no" }.to_string(),
+            Value::Count(n) => format!("{n}"),
+            Value::Number(Some(x)) => format!("{x:.4}"),
+        };
+        let _ = writeln!(out, "{name:<width$}  {text}");
     }
     out
 }

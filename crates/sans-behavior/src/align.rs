@@ -29,12 +29,12 @@ impl Behavior for Align {
     }
 
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        mean_over(view.neighbor_indices(i).iter().map(|&j| view.bearings[j as usize]))
+        mean_over(view.neighbor_indices(i).iter().map(|&j| view.heard_bearings()[j as usize]))
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        let b = view.bearings;
+        let b = view.heard_bearings();
         add_block_means(r, sums, weighting, |_, row| {
             let j = |l: usize| b[r.index[row][l] as usize];
             let (x, y) = ([j(0)[0], j(1)[0], j(2)[0], j(3)[0]], [j(0)[1], j(1)[1], j(2)[1], j(3)[1]]);

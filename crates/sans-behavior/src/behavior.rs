@@ -241,7 +241,16 @@ pub struct NeighborIter<'a>(Source<'a>);
 
 #[derive(Clone)]
 enum Source<'a> {
-    Computed { view: SwarmView<'a>, i: usize, slots: std::slice::Iter<'a, u32> },
+    /// Computed from the positions: robot `robot` at `at`, its neighbours' slots.
+    Computed {
+        at: [f64; 2],
+        robot: u32,
+        heard: &'a [[f64; 2]],
+        robots: &'a [u32],
+        space: Space,
+        min_d: f64,
+        slots: std::slice::Iter<'a, u32>,
+    },
     Records(Box<dyn RecordIter<'a> + 'a>),
 }
 
@@ -278,11 +287,11 @@ impl Iterator for NeighborIter<'_> {
     fn next(&mut self) -> Option<Neighbor> {
         match &mut self.0 {
             Source::Records(it) => it.next(),
-            Source::Computed { view, i, slots } => {
+            Source::Computed { at, robot, heard, robots, space, min_d, slots } => {
                 let j = *slots.next()?;
-                let v = &*view;
-                let offset = v.space.offset(v.positions[*i], v.positions[j as usize]);
-                Some(Neighbor::at(v.robot(*i), v.robot(j as usize), j, offset, v.min_distance_m()))
+                let offset = space.offset(*at, heard[j as usize]);
+                let other = if robots.is_empty() { j } else { robots[j as usize] };
+                Some(Neighbor::at(*robot, other, j, offset, *min_d))
             }
         }
     }
@@ -364,6 +373,16 @@ pub struct SwarmView<'a> {
     /// Each robot's bearing from the previous step as a unit vector `(cos phi, sin
     /// phi)`: what it broadcast (initially its heading's).
     pub bearings: &'a [[f64; 2]],
+    /// What the others heard of each robot this step (model.md's messages): the
+    /// position it broadcast (with its localisation error), as late as the message
+    /// delay makes it. What a behaviour reads of a neighbour `j`
+    /// ([`SwarmView::heard_positions`]); its own state (`positions[i]`) is exact. Empty
+    /// when no message model is configured: the others are heard as they are.
+    pub heard_positions: &'a [[f64; 2]],
+    /// The readings the others heard; empty without messages (then `readings`).
+    pub heard_readings: &'a [f64],
+    /// The bearings the others heard; empty without messages (then `bearings`).
+    pub heard_bearings: &'a [[f64; 2]],
     /// The robot number in each slot; empty when slots are robot numbers.
     pub robots: &'a [u32],
     /// Every robot's neighbour list.
@@ -399,6 +418,9 @@ impl<'a> SwarmView<'a> {
             headings: &[],
             readings,
             bearings: &[],
+            heard_positions: &[],
+            heard_readings: &[],
+            heard_bearings: &[],
             robots: &[],
             neighbors,
             space: Space::Plane,
@@ -410,6 +432,25 @@ impl<'a> SwarmView<'a> {
             records: None,
             failures: None,
         }
+    }
+
+    /// The positions a behaviour reads its neighbours at: what they broadcast under a
+    /// message model, else their positions.
+    #[must_use]
+    pub fn heard_positions(&self) -> &'a [[f64; 2]] {
+        if self.heard_positions.is_empty() { self.positions } else { self.heard_positions }
+    }
+
+    /// The neighbours' readings as heard (else `readings`).
+    #[must_use]
+    pub fn heard_readings(&self) -> &'a [f64] {
+        if self.heard_readings.is_empty() { self.readings } else { self.heard_readings }
+    }
+
+    /// The neighbours' bearings as heard (else `bearings`).
+    #[must_use]
+    pub fn heard_bearings(&self) -> &'a [[f64; 2]] {
+        if self.heard_bearings.is_empty() { self.bearings } else { self.heard_bearings }
     }
 
     /// Reports that a behaviour failed at this step: the run stops after the step with
@@ -441,7 +482,15 @@ impl<'a> SwarmView<'a> {
         {
             return NeighborIter(Source::Records(Box::new(r.neighbors(i - r.robots().start))));
         }
-        NeighborIter(Source::Computed { view: *self, i, slots: self.neighbors.of(i).iter() })
+        NeighborIter(Source::Computed {
+            at: self.positions[i],
+            robot: self.robot(i),
+            heard: self.heard_positions(),
+            robots: self.robots,
+            space: self.space,
+            min_d: self.min_distance_m(),
+            slots: self.neighbors.of(i).iter(),
+        })
     }
 
     /// This view with the neighbour records of `robots` in `records`.
@@ -603,7 +652,7 @@ pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     let si = view.readings[i];
     let mut v = [0.0, 0.0];
     for n in view.neighbors_of(i) {
-        let ds = view.readings[n.index as usize] - si;
+        let ds = view.heard_readings()[n.index as usize] - si;
         v[0] += ds * n.unit[0];
         v[1] += ds * n.unit[1];
     }

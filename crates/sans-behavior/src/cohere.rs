@@ -17,7 +17,7 @@ impl Behavior for Cohere {
 
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let pi = view.positions[i];
-        mean_over(view.neighbor_indices(i).iter().map(|&j| view.space.offset(pi, view.positions[j as usize])))
+        mean_over(view.neighbor_indices(i).iter().map(|&j| view.space.offset(pi, view.heard_positions()[j as usize])))
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {

@@ -62,7 +62,7 @@ impl Behavior for Contour {
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
         let start = view.block().start;
-        gradient_sums(r, view.readings, |k, g| {
+        gradient_sums(r, view, |k, g| {
             let e = view.readings[start + k] - self.value;
             self.weighting(e, weighting).add_to(&mut sums[k], self.branch(e, g));
         });

@@ -15,7 +15,7 @@ impl Behavior for FindMax {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        gradient_sums(r, view.readings, |k, v| weighting.add_to(&mut sums[k], v));
+        gradient_sums(r, view, |k, v| weighting.add_to(&mut sums[k], v));
     }
 
     fn goal(&self) -> Goal {

@@ -14,7 +14,7 @@ impl Behavior for FindMin {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        gradient_sums(r, view.readings, |k, v| weighting.add_to(&mut sums[k], negated(v)));
+        gradient_sums(r, view, |k, v| weighting.add_to(&mut sums[k], negated(v)));
     }
 
     fn goal(&self) -> Goal {

@@ -41,11 +41,36 @@ pub fn uniforms(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) 
     [unit(w[1], w[0]), unit(w[3], w[2])]
 }
 
+/// A standard normal draw for one key: Box-Muller on its two uniforms,
+/// `sqrt(-2 ln(1 - u1)) cos(2 pi u2)` (`libm`'s `log` and `cos`).
+#[must_use]
+pub fn normal(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) -> f64 {
+    let [u1, u2] = uniforms(seed, purpose, robot, step, other);
+    libm::sqrt(-2.0 * libm::log(1.0 - u1)) * libm::cos(std::f64::consts::TAU * u2)
+}
+
 /// Purposes of the per-step draws (the counter's third word). The initial condition
 /// and a sweep's draws have their own `ChaCha8` streams (`sans_engine`'s `rng`).
+/// `robot` is the robot the draw is for; `other` tells apart the draws of one key.
 pub mod purpose {
     /// `wander`'s angle, per robot per step.
     pub const WANDER: u32 = 3;
+    /// The sensor's white noise `n_i(k)`, per robot per step.
+    pub const SENSOR_NOISE: u32 = 4;
+    /// The sensor's calibration, once per robot (step 0): `other` 0 the gain, 1 the offset.
+    pub const SENSOR_CALIBRATION: u32 = 5;
+    /// Actuation noise, per robot per step: `other` 0 the bearing, 1 the speed.
+    pub const ACTUATION: u32 = 6;
+    /// Whether the message from robot `other` to `robot` in step `step` is lost (the
+    /// first uniform against `comm.drop_probability`).
+    pub const MESSAGE_DROP: u32 = 7;
+    /// Localisation error on the position `robot` broadcasts in `step`: `other` 0 for
+    /// x, 1 for y.
+    pub const POSITION_NOISE: u32 = 8;
+    /// Whether working `robot` fails at the start of `step` (random failures).
+    pub const FAILURE: u32 = 9;
+    /// Which robots `failures.count` picks: robot `robot`'s rank, once (step 0).
+    pub const FAILURE_CHOICE: u32 = 10;
 }
 
 #[cfg(test)]

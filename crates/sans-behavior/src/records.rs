@@ -123,7 +123,7 @@ impl Records {
         }
         self.index.clear();
         self.index.resize(total, [0; LANES]);
-        let (positions, space) = (view.positions, view.space);
+        let (positions, heard, space) = (view.positions, view.heard_positions(), view.space);
         for (k, i) in robots.enumerate() {
             let (pi, lane) = (positions[i], k % LANES);
             let (first, end) = (self.rows[k / LANES] as usize, self.rows[k / LANES + 1] as usize);
@@ -135,14 +135,14 @@ impl Records {
             let rows = index.iter_mut().zip(dx.iter_mut()).zip(dy.iter_mut()).zip(list);
             if let Space::Plane = space {
                 for (((index, dx), dy), &j) in rows {
-                    let pj = positions[j as usize];
+                    let pj = heard[j as usize];
                     index[lane] = j;
                     dx.as_mut_array()[lane] = pj[0] - pi[0];
                     dy.as_mut_array()[lane] = pj[1] - pi[1];
                 }
             } else {
                 for (((index, dx), dy), &j) in rows {
-                    let o = space.offset(pi, positions[j as usize]);
+                    let o = space.offset(pi, heard[j as usize]);
                     index[lane] = j;
                     dx.as_mut_array()[lane] = o[0];
                     dy.as_mut_array()[lane] = o[1];
@@ -352,12 +352,13 @@ pub(crate) fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
 /// For each robot of the block, `sum over j of (s_j - s_i) u_ij` ([`block_sums`]),
 /// handed to `each(k, sum)`.
 #[inline]
-pub(crate) fn gradient_sums(r: &Records, readings: &[f64], each: impl FnMut(usize, [f64; 2])) {
+pub(crate) fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2])) {
+    let (readings, heard) = (view.readings, view.heard_readings());
     block_sums_with(
         r,
         |g| r.own(readings, g),
         |si, row| {
-            let ds = r.gather(readings, row) - *si;
+            let ds = r.gather(heard, row) - *si;
             (ds * r.ux[row], ds * r.uy[row])
         },
         each,

@@ -38,7 +38,42 @@ impl Default for Initial {
     }
 }
 
+/// Draws of a random start a robot may make to land outside the obstacles: its
+/// stream's window holds 64 words, two per uniform, two uniforms per position.
+pub const START_DRAWS: usize = 16;
+
 impl Initial {
+    /// Like [`Initial::place`], a random start redrawing each robot that lands inside an
+    /// obstacle from its stream's next words (model.md): `Err(robot)` when a robot's
+    /// 16 draws (its stream's window) all land inside. Circle and manual starts are placed as written.
+    pub fn place_outside(
+        &self,
+        count: usize,
+        seed: u64,
+        domain: &Domain,
+        obstacles: &[crate::obstacles::Obstacle],
+    ) -> Result<(Vec<[f64; 2]>, Vec<f64>), usize> {
+        let Initial::Random { area } = self else { return Ok(self.place(count, seed, domain)) };
+        if obstacles.is_empty() {
+            return Ok(self.place(count, seed, domain));
+        }
+        let [xmin, xmax, ymin, ymax] = area.unwrap_or([domain.xmin, domain.xmax, domain.ymin, domain.ymax]);
+        let positions = (0..count)
+            .map(|i| {
+                let mut s = UnitStream::new(seed, STREAM_INITIAL, i);
+                (0..START_DRAWS)
+                    .map(|_| {
+                        let ux = s.next_unit();
+                        let uy = s.next_unit();
+                        [xmin + (xmax - xmin) * ux, ymin + (ymax - ymin) * uy]
+                    })
+                    .find(|p| !obstacles.iter().any(|o| o.contains(*p)))
+                    .ok_or(i)
+            })
+            .collect::<Result<Vec<_>, usize>>()?;
+        Ok((positions, vec![0.0; count]))
+    }
+
     /// Positions and headings of `count` robots.
     #[must_use]
     pub fn place(&self, count: usize, seed: u64, domain: &Domain) -> (Vec<[f64; 2]>, Vec<f64>) {

@@ -33,7 +33,7 @@ pub struct Sample<'a> {
     /// Bearing commands `phi_i`, radians, when an observer asked for them
     /// ([`Observer::wants_samples`]); [`Sample::bearing`] reads them either way.
     pub bearings: Option<&'a [f64]>,
-    /// Which robots are alive.
+    /// Which robots are working (model.md's `working`: all but the failed ones).
     pub alive: &'a [bool],
     /// The robot number in each slot; empty when slots are robot numbers.
     pub robots: &'a [u32],
@@ -49,6 +49,9 @@ pub struct Sample<'a> {
     /// Neighbour pairs closer than `2 r` (they touch) that were not at the previous
     /// sample: model.md's contact onsets among robots within `R_s`.
     pub contact_onsets: u64,
+    /// Moves an obstacle stopped in the step that led to this sample (model.md's
+    /// obstacle contacts; 0 at sample 0).
+    pub obstacle_stops: u64,
     /// The plane, or a torus (differences of positions are then minimum images).
     pub space: Space,
     /// The snapshot behaviours decided from (neighbour lists included).

@@ -24,7 +24,12 @@ pub struct Needs {
 #[must_use]
 pub fn needs(scenario: &Scenario) -> Needs {
     let n = scenario.swarm.count as u64;
-    let bytes = n.saturating_mul(BYTES_PER_ROBOT);
+    // The real world's history: the sensor's last `d + 1` true values, and the last
+    // `D + 1` steps' messages (41 bytes a robot each), per robot.
+    let world = &scenario.world;
+    let history = world.sensor.as_ref().map_or(0, |s| 8 * (s.delay_steps as u64 + 1))
+        + world.comm.as_ref().map_or(0, |c| 41 * (c.delay_steps as u64 + 1));
+    let bytes = n.saturating_mul(BYTES_PER_ROBOT.saturating_add(history));
     // Placing a swarm that does not fit would itself exhaust the memory: the pairs are
     // counted only for swarms that fit.
     if available_memory().is_some_and(|have| bytes > have) {

@@ -10,6 +10,7 @@ use sans_robot::{Omnibot, RobotModel};
 
 use crate::error::ScenarioError;
 use crate::initial::Initial;
+use crate::real_world::{self, RealWorld};
 
 /// The most samples one run may have (`K + 1`): a typo like `dt_s = 1e-9` is an error,
 /// not a run that never ends.
@@ -70,6 +71,9 @@ pub struct Scenario {
     pub metrics: MetricsParams,
     /// `[world]`: the plane, or (`wrap = true`) the field's domain as a torus.
     pub space: Space,
+    /// `[sensor]`, `[actuation]`, `[comm]`, `[failures]` and `[[obstacle]]` (model.md's
+    /// real world), every model off where its table is absent.
+    pub world: RealWorld,
     /// The file it came from.
     pub source: Source,
     /// The table it was read from (overrides applied).
@@ -253,14 +257,11 @@ fn parse(
         }
         None => MetricsParams { steady_state_fraction: 0.1, success_radius_m: 2.0 * swarm.avoid_range_m },
     };
-    let space = match r.table("world")? {
-        Some(mut t) => {
-            let wrap = t.bool_or("wrap", false)?;
-            t.finish()?;
-            if wrap { torus(field.domain()) } else { Space::Plane }
-        }
-        None => Space::Plane,
-    };
+    let space = read_space(&mut r, field.domain())?;
+    let world = real_world::read(&mut r, swarm.count)?;
+    if !world.obstacles.is_empty() {
+        check_starts(&r, &initial, &world, swarm.count, seed, field.domain())?;
+    }
     r.finish()?;
     Ok(Scenario {
         name,
@@ -275,9 +276,22 @@ fn parse(
         behaviors,
         metrics,
         space,
+        world,
         source: source.clone(),
         table: toml::Table::new(),
     })
+}
+
+/// `[world]`: the plane, or the field's domain as a torus.
+fn read_space(r: &mut TableReader<'_>, domain: &sans_field::Domain) -> Result<Space, ConfigError> {
+    match r.table("world")? {
+        Some(mut t) => {
+            let wrap = t.bool_or("wrap", false)?;
+            t.finish()?;
+            Ok(if wrap { torus(domain) } else { Space::Plane })
+        }
+        None => Ok(Space::Plane),
+    }
 }
 
 /// The field's domain with opposite edges joined.
@@ -330,7 +344,7 @@ fn read_robot(t: &mut TableReader<'_>, source: &Source) -> Result<RobotModel, Sc
 
 /// An error unless every coordinate is within [`MAX_COORDINATE_M`] (squared distances
 /// between such starts stay finite).
-fn within_world(t: &TableReader<'_>, key: &str, coordinates: &[f64]) -> Result<(), ConfigError> {
+pub(crate) fn within_world(t: &TableReader<'_>, key: &str, coordinates: &[f64]) -> Result<(), ConfigError> {
     match coordinates.iter().find(|c| !sans_field::within(**c, MAX_COORDINATE_M)) {
         Some(c) => Err(t.error(
             key,
@@ -388,6 +402,35 @@ fn read_initial(t: &mut TableReader<'_>, count: usize) -> Result<Initial, Config
             }
             Ok(Initial::Random { area })
         }
+    }
+}
+
+/// A circle or manual start inside an obstacle is an error (a random start redraws);
+/// a random start that cannot get out of them in its stream's draws is one too.
+fn check_starts(
+    r: &TableReader<'_>,
+    initial: &Initial,
+    world: &RealWorld,
+    count: usize,
+    seed: u64,
+    domain: &sans_field::Domain,
+) -> Result<(), ConfigError> {
+    let placed = initial.place_outside(count, seed, domain, &world.obstacles);
+    let inside = |p: [f64; 2]| world.obstacles.iter().position(|o| o.contains(p));
+    let (key, what) = match initial {
+        Initial::Circle { .. } => ("initial", "the circle start"),
+        Initial::Manual { .. } => ("initial.positions", "the manual start"),
+        Initial::Random { .. } => ("initial", "the random start"),
+    };
+    match placed {
+        Ok((positions, _)) => match positions.iter().enumerate().find_map(|(i, p)| inside(*p).map(|o| (i, o))) {
+            Some((i, o)) => Err(r.error(key, format!("{what} puts robot {i} inside obstacle[{o}]"))),
+            None => Ok(()),
+        },
+        Err(i) => Err(r.error(
+            key,
+            format!("robot {i} of the random start could not be placed outside the obstacles in its stream's draws: they cover most of its box"),
+        )),
     }
 }
 

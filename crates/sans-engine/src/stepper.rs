@@ -16,6 +16,9 @@ use sans_robot::RobotModel;
 use crate::error::EngineError;
 use crate::neighbors::{NeighborSearch, Ranges, Searcher};
 use crate::observer::{Observer, Sample, permute};
+use crate::obstacles;
+use crate::pairs;
+use crate::real_world::{FailureMode, State};
 use crate::scenario::Scenario;
 
 /// From this many robots on, stages run across rayon's threads; below it the
@@ -43,6 +46,7 @@ fn snapshot<'a>(
     headings: &'a [f64],
     readings: &'a [f64],
     bearings: &'a [[f64; 2]],
+    heard: (&'a [[f64; 2]], &'a [f64], &'a [[f64; 2]]),
     robots: &'a [u32],
     neighbors: &'a Neighbors,
 ) -> SwarmView<'a> {
@@ -52,6 +56,9 @@ fn snapshot<'a>(
         headings,
         readings,
         bearings,
+        heard_positions: heard.0,
+        heard_readings: heard.1,
+        heard_bearings: heard.2,
         robots,
         neighbors,
         space: scenario.space,
@@ -94,6 +101,21 @@ impl Pairs {
     }
 }
 
+/// What a step's moves found: the longest (squared), and how many an obstacle stopped.
+#[derive(Debug, Clone, Copy)]
+struct Moves {
+    longest2: f64,
+    stops: u64,
+}
+
+impl Moves {
+    const NONE: Moves = Moves { longest2: 0.0, stops: 0 };
+
+    fn and(self, other: Moves) -> Moves {
+        Moves { longest2: self.longest2.max(other.longest2), stops: self.stops + other.stops }
+    }
+}
+
 /// `d^2 < close_below` exactly when `max(d, 1e-9 R_a) < 2 r`: the robots touch.
 fn close_below(scenario: &Scenario) -> f64 {
     let (close, coincident) = (2.0 * scenario.swarm.robot_radius_m, 1e-9 * scenario.swarm.avoid_range_m);
@@ -122,18 +144,22 @@ struct Scratch {
 /// One call of [`Simulation::step`] runs the stages of spec/model.md in this order:
 ///
 /// 0. the slots are re-sorted into cell order when the neighbour grid is rebuilt
-///    (large swarms; no result depends on it);
-/// 1. **sense**: `s_i = F(p_i)` (`sense`);
-/// 2. **neighbours**: `N_i`, the robots within `R_s` (`find_neighbors`);
+///    (large swarms; no result depends on it); then the robots that fail now stop
+///    working (`fail`, model.md's real world);
+/// 1. **sense**: `s_i = F(p_i)`, and the reading behaviours use through the sensor
+///    model (`sense`, `read`);
+/// 2. **neighbours**: `N_i`, the robots heard within `R_s` (`find_neighbors`; under
+///    the message model what each robot heard, `hear`);
 /// 3. **behaviours** and 4. **conversion**: `V_i = K_o V_avoid,i + sum K_m V_m,i`, then
 ///    the bearing `V_i / |V_i|` (and `phi_i = atan2(V_i)` when an observer wants it)
 ///    (`decide`);
 ///
 ///    sample `k` is recorded here, before the robots move;
 /// 5. **robot**: the bearing becomes a velocity through the robot model, `v* = M_v V_i
-///    / |V_i|` (model.md's rounding freedom: no sine or cosine);
-/// 6. **integrate**: explicit Euler on that velocity, wrapped on a torus (`actuate`
-///    does 5 and 6).
+///    / |V_i|` (model.md's rounding freedom: no sine or cosine), with the actuation
+///    noise;
+/// 6. **integrate**: explicit Euler on that velocity, stopped at an obstacle's
+///    boundary, wrapped on a torus (`actuate` does 5 and 6).
 #[allow(clippy::struct_excessive_bools, reason = "independent settings of one run, fixed at its start")]
 pub struct Simulation<'s> {
     scenario: &'s Scenario,
@@ -154,8 +180,17 @@ pub struct Simulation<'s> {
     bearings: Vec<f64>,
     wants_samples: bool,
     wheels: Vec<[f64; 3]>,
+    /// Which robots work (sense, decide and move): all but the failed ones.
     alive: Vec<bool>,
+    /// Which robots are heard: all but the silent failed ones; empty without failures
+    /// (then `alive`).
+    broadcasting: Vec<bool>,
     values: Vec<f64>,
+    /// The readings behaviours use and broadcast, when they can differ from the true
+    /// values (a sensor model, failed robots); empty otherwise (then `values`).
+    readings: Vec<f64>,
+    /// The real world's state, when any of its models is on.
+    world: Option<Box<State>>,
     /// `grad F(p_i)`, filled with the readings only when an observer wants it.
     gradients: Vec<[f64; 2]>,
     /// The robot number in each slot, and each robot's slot (empty while equal).
@@ -188,7 +223,10 @@ impl<'s> Simulation<'s> {
     #[must_use]
     pub fn with_search(scenario: &'s Scenario, search: NeighborSearch) -> Self {
         let n = scenario.swarm.count;
-        let (mut positions, headings) = scenario.initial.place(n, scenario.seed, scenario.field.domain());
+        let (mut positions, headings) = scenario
+            .initial
+            .place_outside(n, scenario.seed, scenario.field.domain(), &scenario.world.obstacles)
+            .unwrap_or_else(|_| scenario.initial.place(n, scenario.seed, scenario.field.domain()));
         for p in &mut positions {
             *p = scenario.space.wrap(*p);
         }
@@ -224,7 +262,11 @@ impl<'s> Simulation<'s> {
             // Wheel states only for a robot model that has wheels.
             wheels: if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] },
             alive: vec![true; n],
+            broadcasting: if scenario.world.failures.is_some() { vec![true; n] } else { Vec::new() },
             values: vec![0.0; n],
+            readings: if scenario.world.has_readings() { vec![0.0; n] } else { Vec::new() },
+            world: (!scenario.world.is_off())
+                .then(|| Box::new(State::new(&scenario.world, n, scenario.dt_s, scenario.steps(), scenario.seed))),
             gradients: Vec::new(),
             robots: identity(),
             slots: Vec::new(),
@@ -276,6 +318,7 @@ impl<'s> Simulation<'s> {
             }
         }
         self.reorder();
+        self.fail();
         self.sense()?;
         self.find_neighbors()?;
         self.decide()?;
@@ -300,7 +343,8 @@ impl<'s> Simulation<'s> {
     /// Stage 0: when the grid is rebuilt, every per-slot array follows the permutation
     /// that puts the slots in cell order.
     fn reorder(&mut self) {
-        let Some(order) = self.searcher.rebuild(&self.positions, &self.alive, self.exec) else {
+        let heard = if self.broadcasting.is_empty() { &self.alive } else { &self.broadcasting };
+        let Some(order) = self.searcher.rebuild(&self.positions, heard, self.exec) else {
             self.reordered = false;
             return;
         };
@@ -314,6 +358,8 @@ impl<'s> Simulation<'s> {
         permute(&mut self.bearings, order, &mut s.singles);
         permute(&mut self.wheels, order, &mut s.wheels);
         permute(&mut self.alive, order, &mut s.flags);
+        permute(&mut self.broadcasting, order, &mut s.flags);
+        permute(&mut self.readings, order, &mut s.singles);
         permute(&mut self.robots, order, &mut s.numbers);
         if self.wants_samples {
             self.slots.resize(self.robots.len(), 0);
@@ -324,8 +370,8 @@ impl<'s> Simulation<'s> {
         self.reordered = true;
     }
 
-    /// Stage 1: `s_i = F(p_i)`, the true value (behaviours read it as it is: no
-    /// sensor model is configured).
+    /// Stage 1: `s_i = F(p_i)`, the true value; then the readings behaviours use
+    /// (`read`: the sensor model, or the true value).
     fn sense(&mut self) -> Result<(), EngineError> {
         let field = &*self.scenario.field;
         let values = zip(&mut self.values[..], &self.positions[..]);
@@ -336,27 +382,152 @@ impl<'s> Simulation<'s> {
                 (*v, *g) = field.value_and_gradient(*p);
             });
         }
-        match self.values.iter().position(|v| !v.is_finite()) {
-            Some(i) => Err(self.non_finite(i, "reading")),
+        if let Some(i) = self.values.iter().position(|v| !v.is_finite()) {
+            return Err(self.non_finite(i, "reading"));
+        }
+        self.read();
+        match self.readings.iter().position(|v| !v.is_finite()) {
+            Some(i) => Err(self.non_finite(i, "sensor reading")),
             None => Ok(()),
+        }
+    }
+
+    /// At the start of the step: the robots that fail now stop working (and, silent,
+    /// stop being heard). Nothing when no failures are configured.
+    fn fail(&mut self) {
+        let Some(state) = self.world.as_deref_mut() else { return };
+        if self.scenario.world.failures.is_none() {
+            return;
+        }
+        let (world, k, dt, seed) = (&self.scenario.world, self.k, self.scenario.dt_s, self.scenario.seed);
+        for i in 0..self.alive.len() {
+            let r = if self.robots.is_empty() { i } else { self.robots[i] as usize };
+            if !self.alive[i] {
+                continue;
+            }
+            if let Some(mode) = state.fails(world, r, k, dt, seed) {
+                self.alive[i] = false;
+                self.broadcasting[i] = mode.broadcasts();
+                state.failed[r] = Some(mode);
+            }
+        }
+    }
+
+    /// Stage 1's second half: the readings behaviours use, from the sensor model (or
+    /// the true values); a failed robot keeps its last one (its first, failing at 0).
+    fn read(&mut self) {
+        if self.readings.is_empty() {
+            return;
+        }
+        let Some(state) = self.world.as_deref_mut() else { return };
+        let (k, dt, seed) = (self.k, self.scenario.dt_s, self.scenario.seed);
+        for i in 0..self.readings.len() {
+            if !self.alive[i] && k > 0 {
+                continue;
+            }
+            let r = if self.robots.is_empty() { i } else { self.robots[i] as usize };
+            self.readings[i] = match &self.scenario.world.sensor {
+                Some(sensor) => state.read(sensor, r, k, self.values[i], dt, seed),
+                None => self.values[i],
+            };
         }
     }
 
     /// Stage 2: neighbours within `R_s`, each list in the search's fixed order.
     fn find_neighbors(&mut self) -> Result<(), EngineError> {
+        if self.scenario.world.comm.is_some() {
+            self.hear();
+            return Ok(());
+        }
+        let heard = if self.broadcasting.is_empty() { &self.alive } else { &self.broadcasting };
         self.searcher
-            .fill(&self.positions, &self.alive, &mut self.neighbors, self.exec)
+            .fill(&self.positions, heard, &mut self.neighbors, self.exec)
             .map_err(|limit| EngineError::TooManyNeighbors { step: self.k, time_s: self.time(), limit })
     }
 
+    /// Stage 2 under the message model: every robot heard broadcasts (its position with
+    /// the localisation error, its reading, its bearing held from the last step); each
+    /// robot knows the others by what they sent `D` steps ago (at step 0 before that),
+    /// less the messages lost, and its own state exactly.
+    fn hear(&mut self) {
+        let (Some(state), Some(comm)) = (self.world.as_deref_mut(), &self.scenario.world.comm) else { return };
+        let (k, seed, n) = (self.k, self.scenario.seed, self.positions.len());
+        let robots = &self.robots;
+        let robot = |i: usize| if robots.is_empty() { i } else { robots[i] as usize };
+        let readings = if self.readings.is_empty() { &self.values } else { &self.readings };
+        let heard = if self.broadcasting.is_empty() { &self.alive } else { &self.broadcasting };
+        let slot = k % state.sent.len();
+        let sent = &mut state.sent[slot];
+        for i in 0..n {
+            let r = robot(i);
+            sent.positions[r] = comm.broadcast_position(self.positions[i], r, k, seed);
+            sent.readings[r] = readings[i];
+            sent.bearings[r] = self.directions[i];
+            sent.heard[r] = heard[i];
+        }
+        let from = &state.sent[k.saturating_sub(comm.delay_steps) % state.sent.len()];
+        state.heard_positions = (0..n).map(|i| from.positions[robot(i)]).collect();
+        state.heard_readings = (0..n).map(|i| from.readings[robot(i)]).collect();
+        state.heard_bearings = (0..n).map(|i| from.bearings[robot(i)]).collect();
+        state.heard = (0..n).map(|i| from.heard[robot(i)]).collect();
+        let keep = |i: usize, j: usize| !comm.lost(robot(i), robot(j), k, seed);
+        let (range, space) = (self.scenario.swarm.comm_range_m, self.scenario.space);
+        pairs::within(
+            &self.positions,
+            &self.alive,
+            &state.heard_positions,
+            &state.heard,
+            range,
+            space,
+            keep,
+            &mut state.lists,
+        );
+        self.neighbors = Neighbors::from_lists(&state.lists);
+    }
+
+    /// The physical pairs (model.md: every robot, failed or not, by its true position):
+    /// the least distance between two robots within `R_s` and the contact onsets, for
+    /// runs whose neighbour lists leave robots out or hold what they heard.
+    fn physical_pairs(&mut self) -> Pairs {
+        let n = self.positions.len();
+        let everyone = vec![true; n];
+        let mut lists = Vec::new();
+        let (range, space) = (self.scenario.swarm.comm_range_m, self.scenario.space);
+        pairs::within(&self.positions, &everyone, &self.positions, &everyone, range, space, |_, _| true, &mut lists);
+        let min_d = 1e-9 * self.scenario.swarm.avoid_range_m;
+        let d2 = |p: &[[f64; 2]], i: usize, j: usize| {
+            let o = space.offset(p[i], p[j]);
+            o[0] * o[0] + o[1] * o[1]
+        };
+        let mut found = Pairs::NONE;
+        for (i, list) in lists.iter().enumerate() {
+            for &j in list.iter().filter(|&&j| j as usize > i) {
+                let now = d2(&self.positions, i, j as usize);
+                found.least_m = found.least_m.min(now.sqrt().max(min_d));
+                if now < self.close_below && (self.k == 0 || d2(&self.previous, i, j as usize) >= self.close_below) {
+                    found.onsets += 1;
+                }
+            }
+        }
+        found
+    }
+
     fn view(&self) -> SwarmView<'_> {
+        let readings = if self.readings.is_empty() { &self.values } else { &self.readings };
+        let heard = match self.world.as_deref() {
+            Some(w) if self.scenario.world.comm.is_some() => {
+                (&w.heard_positions[..], &w.heard_readings[..], &w.heard_bearings[..])
+            }
+            _ => (&[][..], &[][..], &[][..]),
+        };
         snapshot(
             self.scenario,
             self.k,
             &self.positions,
             &self.headings,
-            &self.values,
+            readings,
             &self.directions,
+            heard,
             &self.robots,
             &self.neighbors,
         )
@@ -372,6 +543,7 @@ impl<'s> Simulation<'s> {
         let view = SwarmView { failures: Some(&self.failures), ..self.view() };
         let behaviors = &self.scenario.behaviors;
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
+        let obstacles = &self.scenario.world.obstacles[..];
         let (alive, last) = (&self.alive, &self.directions);
         let (close_below, min_d, space) = (self.close_below, view.min_distance_m(), view.space);
         let units = self.units;
@@ -400,6 +572,16 @@ impl<'s> Simulation<'s> {
             sums.clear();
             sums.resize(dirs.len(), [0.0; 2]);
             Avoid.add_weighted(&view, avoid, sums);
+            // The obstacles' terms follow the robots' in V_avoid, in file order.
+            if !obstacles.is_empty() {
+                for (k, i) in block.clone().enumerate() {
+                    for o in obstacles {
+                        if let Some(v) = o.avoidance(view.positions[i], view.avoid_range_m) {
+                            avoid.add_to(&mut sums[k], v);
+                        }
+                    }
+                }
+            }
             for b in behaviors {
                 b.behavior.add_weighted(&view, b.weighting, sums);
             }
@@ -427,6 +609,9 @@ impl<'s> Simulation<'s> {
             self.exec.map_reduce(blocks, &mut scratch, BlockScratch::default, decide, || Pairs::NONE, Pairs::and)
         };
         (self.pairs, self.block, self.bearings) = (pairs, scratch, bearings);
+        if self.scenario.world.failures.is_some() || self.scenario.world.comm.is_some() {
+            self.pairs = self.physical_pairs();
+        }
         // A behaviour that could not decide (a Python exception) ends the run here.
         if let Some(failure) = self.failures.take() {
             self.next_directions = next;
@@ -459,13 +644,16 @@ impl<'s> Simulation<'s> {
             moved_from: self.reordered.then(|| self.searcher.order()),
             closest_pair_m: (self.pairs.least_m < f64::INFINITY).then_some(self.pairs.least_m),
             contact_onsets: self.pairs.onsets,
+            obstacle_stops: self.world.as_deref().map_or(0, |w| w.stops),
             space: self.scenario.space,
             view: self.view(),
         }
     }
 
     /// Stages 5 and 6: desired velocity `v* = M_v V / |V|`, through the robot model,
-    /// then `p += dt v` (wrapped on a torus), `theta += dt omega`.
+    /// then `p += dt v` (wrapped on a torus), `theta += dt omega`. In the real world the
+    /// bearing and speed carry the actuation noise, a robot stuck after failing moves on
+    /// its last bearing, and a move into an obstacle stops at its boundary.
     fn actuate(&mut self) -> Result<(), EngineError> {
         let dt = self.scenario.dt_s;
         let speed = self.scenario.swarm.speed_mps;
@@ -474,35 +662,66 @@ impl<'s> Simulation<'s> {
         let decay = self.decay;
         let first = self.k == 0;
         let (alive, directions) = (&self.alive, &self.directions);
-        // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
-        // Returns the squared length of the move.
-        let move_one = |i: usize, p: &[f64; 2], next: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
-            if !alive[i] {
-                *next = *p;
-                return 0.0;
+        let world = &self.scenario.world;
+        let failed = self.world.as_deref().map(|w| &w.failed[..]);
+        let (robots, k, seed) = (&self.robots[..], self.k, self.scenario.seed);
+        // The robot's bearing and speed this step, when it moves.
+        let command = |i: usize| -> Option<([f64; 2], f64)> {
+            let Some(failed) = failed else { return alive[i].then_some((directions[i], speed)) };
+            let r = if robots.is_empty() { i } else { robots[i] as usize };
+            if !alive[i] && !failed[r].is_some_and(FailureMode::moves) {
+                return None;
             }
             let d = directions[i];
+            match &world.actuation {
+                None => Some((d, speed)),
+                Some(a) => {
+                    let (turn, factor) = a.draws(r, k, seed);
+                    let (sin, cos) = libm::sincos(turn);
+                    Some(([d[0] * cos - d[1] * sin, d[0] * sin + d[1] * cos], speed * factor))
+                }
+            }
+        };
+        let obstacles = &world.obstacles[..];
+        // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
+        // Returns the squared length of the move, and 1 if an obstacle stopped it.
+        let move_one = |i: usize, p: &[f64; 2], next: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
+            let Some((d, speed)) = command(i) else {
+                *next = *p;
+                return Moves::NONE;
+            };
             let v_star = [speed * d[0], speed * d[1]];
             let (v, omega) = match (robot, wheel) {
                 (RobotModel::Omnibot(bot), Some(w)) => bot.step(*theta, v_star, w, decay, first),
                 _ => (v_star, 0.0),
             };
             let step = [dt * v[0], dt * v[1]];
-            *next = space.wrap([p[0] + step[0], p[1] + step[1]]);
+            let mut to = [p[0] + step[0], p[1] + step[1]];
+            let mut stops = 0;
+            if !obstacles.is_empty()
+                && let Some(at) = obstacles::stop(obstacles, *p, to)
+            {
+                to = at;
+                stops = 1;
+            }
+            *next = space.wrap(to);
             *theta += dt * omega;
-            step[0] * step[0] + step[1] * step[1]
+            Moves { longest2: step[0] * step[0] + step[1] * step[1], stops }
         };
         let (positions, next, headings) = (&self.positions, &mut self.previous, &mut self.headings);
         let moves = zip(&mut next[..], &mut headings[..]);
-        let longest2 = if self.wheels.is_empty() {
+        let done = if self.wheels.is_empty() {
             let one = |(): &mut (), i, (n, th)| move_one(i, &positions[i], n, th, None);
-            self.exec.map_reduce(moves, &mut (), || (), one, || 0.0, f64::max)
+            self.exec.map_reduce(moves, &mut (), || (), one, || Moves::NONE, Moves::and)
         } else {
             let one = |(): &mut (), i, ((n, th), w)| move_one(i, &positions[i], n, th, Some(w));
-            self.exec.map_reduce(zip(moves, &mut self.wheels[..]), &mut (), || (), one, || 0.0, f64::max)
+            self.exec.map_reduce(zip(moves, &mut self.wheels[..]), &mut (), || (), one, || Moves::NONE, Moves::and)
         };
+        if let Some(w) = self.world.as_deref_mut() {
+            w.stops = done.stops;
+        }
         std::mem::swap(&mut self.positions, &mut self.previous);
-        self.searcher.moved(longest2.sqrt());
+        self.searcher.moved(done.longest2.sqrt());
         match self.positions.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
             Some(i) => Err(self.non_finite(i, "position")),
             None => Ok(()),

@@ -29,6 +29,8 @@ struct ContourGoal {
     first_entry_s: Vec<Option<f64>>,
     samples_since_entry: Vec<u64>,
     samples_in_buffer: Vec<u64>,
+    /// Robots that failed before they first entered the buffer: left out.
+    left_out: Vec<bool>,
     last_arc: Vec<Option<f64>>,
     progress: Vec<f64>,
 }
@@ -47,6 +49,8 @@ pub struct Accumulator {
     rise_time_s: Option<f64>,
     tail_sum: f64,
     tail_count: u64,
+    /// Whether a tail sample had no robot working (the steady-state error is null).
+    tail_undefined: bool,
     alignment_sum: f64,
     alignment_count: u64,
     min_distance_m: Option<f64>,
@@ -57,6 +61,11 @@ pub struct Accumulator {
     space: Space,
     final_centroid: [f64; 2],
     connected_at_end: bool,
+    /// Robots not working at the last sample seen.
+    failed: u64,
+    /// Robots working at the last sample seen, by slot then (at the end) robot.
+    working_at_end: Vec<bool>,
+    obstacle_contacts: u64,
 }
 
 impl Accumulator {
@@ -85,6 +94,7 @@ impl Accumulator {
                         first_entry_s: vec![None; n],
                         samples_since_entry: vec![0; n],
                         samples_in_buffer: vec![0; n],
+                        left_out: vec![false; n],
                         last_arc: vec![None; n],
                         progress: vec![0.0; n],
                     });
@@ -106,6 +116,7 @@ impl Accumulator {
             rise_time_s: None,
             tail_sum: 0.0,
             tail_count: 0,
+            tail_undefined: false,
             alignment_sum: 0.0,
             alignment_count: 0,
             min_distance_m: None,
@@ -114,6 +125,9 @@ impl Accumulator {
             space: scenario.space,
             final_centroid: [0.0, 0.0],
             connected_at_end: false,
+            failed: 0,
+            working_at_end: Vec::new(),
+            obstacle_contacts: 0,
         }
     }
 
@@ -125,7 +139,9 @@ impl Accumulator {
             min_pairwise_distance_m: self.min_distance_m,
             collisions: self.collisions,
             connected_at_end: self.connected_at_end,
-            path_length_m: mean(&self.path_m).unwrap_or(0.0),
+            path_length_m: self.path_length(),
+            failed: self.failed,
+            obstacle_contacts: self.obstacle_contacts,
             ..Metrics::default()
         };
         let mut success: Option<bool> = None;
@@ -133,7 +149,7 @@ impl Accumulator {
         let torus = self.space.is_torus();
         let near = |p: [f64; 2]| dist(self.final_centroid, p) <= self.success_radius_m;
         if let Some(e) = &self.extremum {
-            if self.tail_count > 0 {
+            if self.tail_count > 0 && !self.tail_undefined {
                 m.steady_state_error = Some((e.value - self.tail_sum / self.tail_count as f64).abs());
             }
             if self.alignment_count > 0 {
@@ -143,7 +159,9 @@ impl Accumulator {
         }
         if let Some(c) = &self.contour {
             let entered: Vec<usize> = (0..c.first_entry_s.len()).filter(|&i| c.first_entry_s[i].is_some()).collect();
-            let all_entered = entered.len() == c.first_entry_s.len();
+            // Robots that failed before entering are left out (model.md).
+            let counted = c.left_out.iter().filter(|l| !**l).count();
+            let all_entered = entered.len() == counted && counted > 0;
             if all_entered {
                 m.time_to_contour_s = c.first_entry_s.iter().flatten().copied().reduce(f64::max);
             }
@@ -182,8 +200,13 @@ impl Accumulator {
         let samples = s.last + 1;
         let tail = ((self.steady_fraction * samples as f64).ceil() as usize).clamp(1, samples);
         if s.k + tail >= samples {
-            self.tail_sum += m;
-            self.tail_count += 1;
+            // Where no robot works, m(t) is null, and so is the error built on it.
+            if m.is_nan() {
+                self.tail_undefined = true;
+            } else {
+                self.tail_sum += m;
+                self.tail_count += 1;
+            }
         }
         let (sign, field) = (e.sign, &self.field);
         // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
@@ -220,11 +243,15 @@ impl Accumulator {
         for i in 0..n {
             let inside = s.alive[i] && (s.values[i] - c.value).abs() <= c.buffer;
             let r = s.robot(i);
+            if !s.alive[i] && c.first_entry_s[r].is_none() {
+                c.left_out[r] = true;
+            }
             if inside && c.first_entry_s[r].is_none() {
                 c.first_entry_s[r] = Some(s.time_s);
             }
             any_in |= inside;
-            if c.first_entry_s[r].is_some() {
+            // A robot that failed after entering counts over the samples it worked in.
+            if c.first_entry_s[r].is_some() && s.alive[i] {
                 c.samples_since_entry[r] += 1;
                 c.samples_in_buffer[r] += u64::from(inside);
             }
@@ -274,7 +301,8 @@ impl Accumulator {
             };
             for i in 0..n {
                 for j in i + 1..n {
-                    if s.alive[i] && s.alive[j] {
+                    // Physical: every robot, failed or not.
+                    {
                         let now = d(s.positions, i, j);
                         least = Some(least.map_or(now, |l: f64| l.min(now)));
                         let touching = |d: f64| d < self.collision_distance_m;
@@ -305,10 +333,25 @@ impl Accumulator {
             let walk = zip(zip(&mut self.path_m[..], previous), s.positions);
             Exec::for_robots(s.positions.len()).for_each(walk, |_, step_of| step(step_of));
         }
+        self.obstacle_contacts += s.obstacle_stops;
         if s.k == s.last {
             self.final_centroid = centroid(s);
             self.connected_at_end = connected(s);
+            self.failed = s.alive.iter().filter(|a| !**a).count() as u64;
+            // The path length is a swarm metric: over the robots working at the end, in
+            // slot order as the paths are.
+            self.working_at_end = s.alive.to_vec();
         }
+    }
+
+    /// The mean path over the robots working at the end (over every robot when all work).
+    fn path_length(&self) -> f64 {
+        if self.working_at_end.iter().all(|w| *w) {
+            return mean(&self.path_m).unwrap_or(0.0);
+        }
+        let kept: Vec<f64> =
+            self.path_m.iter().zip(&self.working_at_end).filter(|(_, w)| **w).map(|(p, _)| *p).collect();
+        mean(&kept).unwrap_or(0.0)
     }
 }
 

@@ -28,6 +28,10 @@ pub struct Metrics {
     /// Mean angle between the bearing and the true gradient (Kitts et al. 2018), for
     /// extremum runs.
     pub gradient_alignment_error_rad: Option<f64>,
+    /// Robots that failed over the run (model.md's failures).
+    pub failed: u64,
+    /// `(robot, step)` pairs whose move an obstacle stopped.
+    pub obstacle_contacts: u64,
 }
 
 impl Metrics {
@@ -43,7 +47,7 @@ impl Metrics {
     }
 
     /// The metric names, in the order they are written.
-    pub const NAMES: [&'static str; 11] = [
+    pub const NAMES: [&'static str; 13] = [
         "rise_time_s",
         "steady_state_error",
         "time_to_contour_s",
@@ -55,12 +59,14 @@ impl Metrics {
         "connected_at_end",
         "path_length_m",
         "gradient_alignment_error_rad",
+        "failed",
+        "obstacle_contacts",
     ];
 
     /// Each metric by name, typed as `metrics.json` writes it, in [`Metrics::NAMES`]'s
     /// order: the one list every writer (runs.csv, the CLI's table, Python's dict) reads.
     #[must_use]
-    pub fn entries(&self) -> [(&'static str, Value); 11] {
+    pub fn entries(&self) -> [(&'static str, Value); 13] {
         let typed = [
             Value::Number(self.rise_time_s),
             Value::Number(self.steady_state_error),
@@ -73,6 +79,8 @@ impl Metrics {
             Value::Flag(Some(self.connected_at_end)),
             Value::Number(Some(self.path_length_m)),
             Value::Number(self.gradient_alignment_error_rad),
+            Value::Count(self.failed),
+            Value::Count(self.obstacle_contacts),
         ];
         let mut k = 0;
         typed.map(|v| {
@@ -84,7 +92,7 @@ impl Metrics {
     /// Each metric as a number (booleans as 0 or 1), `None` where undefined: the form
     /// sweeps average.
     #[must_use]
-    pub fn values(&self) -> [Option<f64>; 11] {
+    pub fn values(&self) -> [Option<f64>; 13] {
         self.entries().map(|(_, v)| v.number())
     }
 }

@@ -43,6 +43,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             moved_from: None,
             closest_pair_m: None,
             contact_onsets: 0,
+            obstacle_stops: 0,
             space: s.space,
             view,
         });

@@ -76,6 +76,12 @@ impl<'s> McapRecorder<'s> {
                 Some(_) => Some(w.add_channel(scene_schema, "/contour", "protobuf", &none)?),
                 None => None,
             };
+            let obstacles = &scenario.world.obstacles;
+            let obstacles_ch = if obstacles.is_empty() {
+                None
+            } else {
+                Some(w.add_channel(scene_schema, "/obstacles", "protobuf", &none)?)
+            };
             let swarm = w.add_channel(cloud_schema, "/swarm", "protobuf", &none)?;
             let per_robot = if scene::per_robot(scenario.swarm.count) {
                 let robots = w.add_channel(scene_schema, "/robots", "protobuf", &none)?;
@@ -103,6 +109,10 @@ impl<'s> McapRecorder<'s> {
             if let (Some(level), Some(ch)) = (contour, contour_ch) {
                 let lines = scenario.field.contours(level);
                 encode(&scene::contour_scene(&lines, scenario.field.domain().width()), &mut buf)?;
+                put(&mut w, ch, &buf)?;
+            }
+            if let Some(ch) = obstacles_ch {
+                encode(&scene::obstacle_scene(obstacles, scenario.field.domain().width()), &mut buf)?;
                 put(&mut w, ch, &buf)?;
             }
             Ok((swarm, per_robot, metrics_channel, seq))

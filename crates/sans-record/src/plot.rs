@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use sans_behavior::{Goal, Space};
 use sans_engine::Scenario;
+use sans_engine::obstacles::Obstacle;
 
 use crate::RecordError;
 use crate::scene::robot_color;
@@ -295,6 +296,20 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
         chart.draw_series(std::iter::once(Circle::new(end, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
     }
     layer.draw_desired(&mut chart, true).map_err(|e| err(&e))?;
+    draw_obstacles(&mut chart, scenario).map_err(|e| err(&e))?;
+    // Where each robot failed: its position at its first sample not working.
+    let failures: Vec<(f64, f64)> = (0..n)
+        .filter_map(|i| {
+            trace.working.iter().position(|w| !w[i]).map(|k| (trace.positions[k][i][0], trace.positions[k][i][1]))
+        })
+        .collect();
+    if !failures.is_empty() {
+        chart
+            .draw_series(failures.iter().map(|p| TriangleMarker::new(*p, 9, RED.filled())))
+            .map_err(|e| err(&e))?
+            .label("failed here")
+            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, RED.filled()));
+    }
     // Legend entries for the markers: series with nothing to draw.
     chart
         .draw_series(std::iter::empty::<Cross<(f64, f64), i32>>())
@@ -319,6 +334,25 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     colour_bar(&side, layer.lo, layer.hi).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(map)
+}
+
+/// The scenario's obstacles, filled grey with a black edge.
+fn draw_obstacles(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> Result<(), DrawError> {
+    for o in &scenario.world.obstacles {
+        let outline: Vec<(f64, f64)> = match o {
+            Obstacle::Circle { center, radius_m } => (0..=96)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * f64::from(k) / 96.0;
+                    (center[0] + radius_m * a.cos(), center[1] + radius_m * a.sin())
+                })
+                .collect(),
+            Obstacle::Polygon { points } => points.iter().chain(points.first()).map(|p| (p[0], p[1])).collect(),
+        };
+        chart
+            .draw_series(std::iter::once(Polygon::new(outline.clone(), RGBColor(120, 120, 120).mix(0.85).filled())))?;
+        chart.draw_series(LineSeries::new(outline, BLACK.stroke_width(2)))?;
+    }
+    Ok(())
 }
 
 /// (b) Each robot's sensor value over time, with the global extremum line or the

@@ -14,7 +14,7 @@ pub const COLUMNS: [&str; 9] =
 /// `samples.csv`: `t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working`, one
 /// row per robot per kept sample (every `every`-th), in robot order, floats in shortest
 /// round-trip form; `value` is the true field value, `reading` what the robot's
-/// behaviours used (the same, as no sensor model is configured), `working` 1 or 0.
+/// behaviours used (through the `[sensor]` model, held once it failed), `working` 1 or 0.
 pub struct SamplesCsv {
     path: PathBuf,
     every: usize,

@@ -36,10 +36,11 @@ pub fn per_robot(count: usize) -> bool {
 }
 
 /// The topics SANS writes, with what each holds (the README lists them too).
-pub const TOPICS: [(&str, &str); 7] = [
+pub const TOPICS: [(&str, &str); 8] = [
     ("/scenario", "foxglove.Log: the scenario file's text, at t = 0"),
     ("/field", "foxglove.Grid: the field's values (`value`), published once at t = 0"),
     ("/contour", "foxglove.SceneUpdate: the desired contour as lines, at t = 0 (contour runs)"),
+    ("/obstacles", "foxglove.SceneUpdate: the obstacles' outlines, at t = 0 (runs with `[[obstacle]]`)"),
     (
         "/swarm",
         "foxglove.PointCloud: every robot, one point each (x, y, z, value, heading_rad, bearing_rad, robot, working), any swarm size",
@@ -237,6 +238,46 @@ pub fn contour_scene(contours: &Contours, domain_width: f64) -> SceneUpdate {
     }
 }
 
+/// The obstacles as one scene entity: each outline a closed line, circles as 96-gons.
+#[must_use]
+pub fn obstacle_scene(obstacles: &[sans_engine::obstacles::Obstacle], domain_width: f64) -> SceneUpdate {
+    use sans_engine::obstacles::Obstacle;
+    let lines = obstacles
+        .iter()
+        .map(|o| {
+            let points: Vec<Point3> = match o {
+                Obstacle::Circle { center, radius_m } => (0..96)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * f64::from(k) / 96.0;
+                        point([center[0] + radius_m * a.cos(), center[1] + radius_m * a.sin()])
+                    })
+                    .collect(),
+                Obstacle::Polygon { points } => points.iter().map(|p| point(*p)).collect(),
+            };
+            LinePrimitive {
+                r#type: line_primitive::Type::LineLoop as i32,
+                pose: Some(pose([0.0, 0.0], 0.0)),
+                thickness: domain_width / 200.0,
+                scale_invariant: false,
+                points,
+                color: Some(color([0.1, 0.1, 0.1], 1.0)),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            }
+        })
+        .collect();
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![SceneEntity {
+            timestamp: Some(timestamp(0.0)),
+            frame_id: FRAME.to_string(),
+            id: "obstacles".to_string(),
+            lines,
+            ..SceneEntity::default()
+        }],
+    }
+}
+
 /// One robot's plottable state (`/robot/<i>`).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct RobotState {
@@ -252,6 +293,11 @@ pub struct RobotState {
     pub value: f64,
     /// Bearing command.
     pub bearing_rad: f64,
+    /// What the robot's behaviours read (the true value under a sensor model, delayed,
+    /// noisy, lagged or quantised; held once it failed).
+    pub reading: f64,
+    /// 1 while the robot works, 0 once it failed.
+    pub working: u8,
     /// The first behaviour state any behaviour reports (contour: -1 below, 0 on, 1 above), else 0.
     pub state: i32,
 }
@@ -284,8 +330,8 @@ impl SceneBuilder {
                 trail.pop_front();
             }
             trail.push_back(*p);
-            let rgb = robot_color(r);
-            let alive = if s.alive[i] { 1.0 } else { 0.3 };
+            // A failed robot is drawn grey.
+            let (rgb, alive) = if s.alive[i] { (robot_color(r), 1.0) } else { ([0.55, 0.55, 0.55], 0.6) };
             let arrow = |yaw: f64, length: f64, rgb: [f64; 3]| ArrowPrimitive {
                 pose: Some(pose(*p, yaw)),
                 shaft_length: length,
@@ -346,12 +392,14 @@ pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, r: usize) -> RobotState 
         heading_rad: s.headings[i],
         value: s.values[i],
         bearing_rad: s.bearing(i),
+        reading: s.view.readings[i],
+        working: u8::from(s.alive[i]),
         state,
     }
 }
 
 /// The JSON schema of [`RobotState`], for the `/robot/<i>` channels.
-pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"}}}"#;
+pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"reading":{"type":"number","description":"what the behaviours read"},"working":{"type":"integer","description":"1 working, 0 failed"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"}}}"#;
 
 /// The JSON schema of the `/metrics` message.
 pub const METRICS_SCHEMA: &str =

@@ -125,14 +125,6 @@ pub enum OverrideError {
     /// An index follows nothing (`[1].gain`).
     #[error("`{0}`: an index must follow a key")]
     LoneIndex(String),
-    /// A table on the way is missing.
-    #[error("the base scenario has no `{name}` (in `{key}`)")]
-    NoTable {
-        /// The missing table.
-        name: String,
-        /// The whole key.
-        key: String,
-    },
     /// An index into something that is not a list.
     #[error("`{name}` is not a list (in `{key}`)")]
     NotAList {
@@ -161,16 +153,25 @@ pub enum OverrideError {
         /// The whole key.
         key: String,
     },
-    /// The last key is not in the base (overrides change keys, they do not add them).
-    #[error("the base scenario has no key `{0}`")]
-    NoKey(String),
+    /// The key is not one a scenario has (an override may add an optional key or
+    /// table the base leaves out, such as `sensor.noise_sd`, but not an unknown one).
+    #[error("the base scenario has no key `{key}`{hint}")]
+    NoKey {
+        /// The whole key.
+        key: String,
+        /// `; did you mean ...?`, or nothing.
+        hint: String,
+    },
     /// `seed`, which a sweep derives per run.
     #[error("seed: {}", crate::spec::SEED_IS_DERIVED)]
     Seed,
 }
 
-/// Sets a dotted key (`swarm.count`, `behavior[1].buffer`) that the table has.
-pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), OverrideError> {
+/// Sets a dotted key (`swarm.count`, `behavior[1].buffer`, `sensor.noise_sd`), adding
+/// the key, and the tables on its way, where the table leaves them out; returns whether
+/// it added any. Whether an added key is one a scenario knows is for the scenario to
+/// say ([`unknown_override`] turns its error into the override's).
+pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<bool, OverrideError> {
     let segments = sans_config::segments(key)?;
     let Some((Segment::Key(last), head)) = segments.split_last() else {
         return Err(if segments.is_empty() {
@@ -181,12 +182,21 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), O
     };
     let mut t = table;
     let mut at = 0;
+    let mut added = false;
     let named = |name: &str| (name.to_string(), key.to_string());
     while at < head.len() {
         let Segment::Key(name) = head[at] else { return Err(OverrideError::LoneIndex(key.to_string())) };
+        if !t.contains_key(name) && !matches!(head.get(at + 1), Some(Segment::Index(_))) {
+            t.insert(name.to_string(), Value::Table(toml::Table::new()));
+            added = true;
+        }
         let mut v = t.get_mut(name).ok_or_else(|| {
             let (name, key) = named(name);
-            OverrideError::NoTable { name, key }
+            let index = match head.get(at + 1) {
+                Some(Segment::Index(i)) => *i,
+                _ => 0,
+            };
+            OverrideError::NoItem { name, index, len: 0, key }
         })?;
         at += 1;
         while let Some(&Segment::Index(index)) = head.get(at) {
@@ -207,14 +217,27 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<(), O
         };
         t = inner;
     }
-    let old = t.get(*last).ok_or_else(|| OverrideError::NoKey(key.to_string()))?;
     // A float key given a whole number stays a float.
-    let value = match (old, value) {
-        (Value::Float(_), Value::Integer(i)) => Value::Float(i as f64),
+    let value = match (t.get(*last), value) {
+        (Some(Value::Float(_)), Value::Integer(i)) => Value::Float(i as f64),
         (_, v) => v,
     };
-    t.insert((*last).to_string(), value);
-    Ok(())
+    added |= t.insert((*last).to_string(), value).is_none();
+    Ok(added)
+}
+
+/// The override error for a scenario error about a key an override added: the
+/// scenario does not know it (a typo), so the base "has no key" of that name.
+#[must_use]
+pub fn unknown_override(error: &sans_engine::ScenarioError, added: &[&str]) -> Option<OverrideError> {
+    let sans_engine::ScenarioError::Config(c) = error else { return None };
+    let at = c.key.as_deref()?;
+    if !c.message.starts_with("unknown key") {
+        return None;
+    }
+    let key = added.iter().find(|k| **k == at || k.strip_prefix(at).is_some_and(|rest| rest.starts_with('.')))?;
+    let hint = c.message.find("; did you mean").map_or_else(String::new, |i| c.message[i..].to_string());
+    Some(OverrideError::NoKey { key: (*key).to_string(), hint })
 }
 
 /// The run's scenario: its base with the fixed overrides, the grid values, the draws and
@@ -235,16 +258,19 @@ pub fn scenario_of(
         .chain(spec.cli_set.iter().map(|(k, v)| (k.as_str(), v.clone())))
         .chain(spec.grid.iter().map(|(k, _)| k.as_str()).zip(run.grid.iter().cloned()))
         .chain(spec.draws.iter().map(|(k, _)| k.as_str()).zip(run.draws.iter().cloned()));
+    let mut added = Vec::new();
     for (key, value) in overrides {
-        set_key(&mut table, key, value)
-            .map_err(|source| SweepError::Override { sweep: spec.source.path().to_path_buf(), source })?;
+        if set_key(&mut table, key, value)
+            .map_err(|source| SweepError::Override { sweep: spec.source.path().to_path_buf(), source })?
+        {
+            added.push(key);
+        }
     }
     table.insert("seed".to_string(), Value::Integer(run.seed as i64));
     let source = Source::from_text(base.path.clone(), base.source.text());
-    Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| SweepError::Run {
-        run: run.id.clone(),
-        sweep: spec.source.path().to_path_buf(),
-        source: Box::new(e),
+    Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| match unknown_override(&e, &added) {
+        Some(source) => SweepError::Override { sweep: spec.source.path().to_path_buf(), source },
+        None => SweepError::Run { run: run.id.clone(), sweep: spec.source.path().to_path_buf(), source: Box::new(e) },
     })
 }
 
@@ -272,7 +298,11 @@ mod tests {
         assert_eq!(t["swarm"]["speed_mps"], Value::Float(30.0));
         set_key(&mut t, "behavior[1].buffer", Value::Float(2.0)).unwrap();
         assert_eq!(t["behavior"][1]["buffer"], Value::Float(2.0));
-        assert!(set_key(&mut t, "swarm.avoid_range_m", Value::Float(2.0)).unwrap_err().to_string().contains("no key"));
+        assert_eq!(set_key(&mut t, "swarm.avoid_range_m", Value::Float(2.0)), Ok(true), "added");
+        assert_eq!(t["swarm"]["avoid_range_m"], Value::Float(2.0));
+        assert_eq!(set_key(&mut t, "sensor.noise_sd", Value::Integer(1)), Ok(true), "a table added");
+        assert_eq!(t["sensor"]["noise_sd"], Value::Integer(1));
+        assert_eq!(set_key(&mut t, "swarm.count", Value::Integer(9)), Ok(false));
         assert!(
             set_key(&mut t, "behavior[4].buffer", Value::Float(2.0))
                 .unwrap_err()

@@ -342,6 +342,7 @@ mod tests {
 
     #[test]
     fn headers_and_cells_that_are_not_sans_are_refused() {
+        const CELLS: usize = 2 + Metrics::NAMES.len();
         let header = columns().header();
         assert_eq!(Columns::from_header(&header, 1).unwrap(), columns());
         assert!(Columns::from_header(&header[1..], 1).is_err());
@@ -353,7 +354,7 @@ mod tests {
         let cells: Vec<&str> = cells.iter().map(String::as_str).collect();
         let err = Outcome::parse(&cells).unwrap_err().to_string();
         assert!(err.contains("`collisions`") && err.contains("a count"), "{err}");
-        assert!(Outcome::parse(&["maybe"; 13]).is_err());
-        assert!(matches!(Outcome::parse(&["ok"]), Err(RowError::Cells { expected: 13, found: 1 })));
+        assert!(Outcome::parse(&["maybe"; CELLS]).is_err());
+        assert!(matches!(Outcome::parse(&["ok"]), Err(RowError::Cells { expected: CELLS, found: 1 })));
     }
 }

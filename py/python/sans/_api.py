@@ -40,8 +40,9 @@ class Run:
     bearing : numpy.ndarray
         Bearing commands, shape (S, N), radians.
     readings : numpy.ndarray
-        The readings the robots' behaviours used, shape (S, N) (the true values, as no
-        sensor model is configured).
+        The readings the robots' behaviours used, shape (S, N): the true values
+        through the scenario's ``[sensor]`` model (the true values without one), held
+        once a robot failed.
     working : numpy.ndarray
         Whether each robot works, shape (S, N), bool.
     metrics : dict

@@ -62,6 +62,7 @@ pub struct LiveServer<'s> {
     per_robot: Option<(Channel<SceneUpdate>, Vec<Arc<RawChannel>>, SceneBuilder)>,
     field: Channel<Grid>,
     contour: Channel<SceneUpdate>,
+    obstacles: Channel<SceneUpdate>,
     log: Channel<Log>,
     options: LiveOptions,
     start: Option<Instant>,
@@ -110,6 +111,7 @@ impl<'s> LiveServer<'s> {
             per_robot,
             field: context.channel_builder("/field").build(),
             contour: context.channel_builder("/contour").build(),
+            obstacles: context.channel_builder("/obstacles").build(),
             log: context.channel_builder("/scenario").build(),
             handle: Some(handle),
             gateway: Some(gateway),
@@ -142,6 +144,10 @@ impl<'s> LiveServer<'s> {
         if let Some((level, _)) = self.scenario.contour_goal() {
             let lines = self.scenario.field.contours(level);
             self.contour.log_with_time(&scene::contour_scene(&lines, self.scenario.field.domain().width()), time_ns);
+        }
+        if !self.scenario.world.obstacles.is_empty() {
+            let width = self.scenario.field.domain().width();
+            self.obstacles.log_with_time(&scene::obstacle_scene(&self.scenario.world.obstacles, width), time_ns);
         }
     }
 
