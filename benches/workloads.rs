@@ -215,5 +215,35 @@ fn w2_one_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, w1, w2_scaling, w2_one_step, w3_flocking, neighbour_loop);
+/// Every real-world model on (model.md): sensor noise, delay, lag, quantisation and
+/// calibration, actuation noise, lost, late and noisy messages, random and counted
+/// failures, and two obstacles.
+const EVERY_MODEL: &str = "\n[sensor]\nnoise_sd = 0.5\ndelay_steps = 3\ntau_s = 0.2\nquantum = 0.01\ngain_sd = 0.05\noffset_sd = 0.1\n\
+[actuation]\nbearing_sd_rad = 0.05\nspeed_sd = 0.02\n[comm]\ndrop_probability = 0.1\ndelay_steps = 2\nposition_sd_m = 0.1\n\
+[failures]\nrate_per_s = 0.001\ncount = 1\nat_s = 1.0\nmode = \"static\"\n\
+[[obstacle]]\ncenter = [200.0, 200.0]\nradius_m = 1.0\n[[obstacle]]\nkind = \"polygon\"\npoints = [[250.0, 250.0], [251.0, 250.0], [251.0, 251.0]]\n";
+
+/// The cost of the real world: the thesis run and W2 at 10^4 robots, plain and with every
+/// model on.
+fn real_world(c: &mut Criterion) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/max_complex.toml");
+    let plain = Scenario::load(path.as_ref()).expect("shipped");
+    let text = format!("{}{EVERY_MODEL}", plain.source.text());
+    let on = Scenario::from_text(path.as_ref(), &text, &Registry::builtin()).expect("valid");
+    let mut g = c.benchmark_group("real_world");
+    g.sample_size(20);
+    for (name, s) in [("w1_plain", &plain), ("w1_every_model", &on)] {
+        g.bench_function(name, |b| b.iter(|| pool(1).install(|| black_box(metrics_only(s).expect("runs")))));
+    }
+    let n = 10_000;
+    let w2_plain = w2(n, 20);
+    let w2_on = scenario(&format!("{}{EVERY_MODEL}", w2_plain.source.text()));
+    g.throughput(Throughput::Elements((n * 21) as u64));
+    for (name, s) in [("w2_10000_plain", &w2_plain), ("w2_10000_every_model", &w2_on)] {
+        g.bench_function(name, |b| b.iter(|| pool(1).install(|| black_box(metrics_only(s).expect("runs")))));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, w1, w2_scaling, w2_one_step, w3_flocking, neighbour_loop, real_world);
 criterion_main!(benches);

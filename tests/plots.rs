@@ -123,3 +123,35 @@ fn sans_plot_draws_a_run_folder() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("not a run folder"));
 }
+
+#[test]
+fn obstacles_are_drawn_and_failures_marked() {
+    // max_obstacles with robot 3 failing 2 s in.
+    let text = std::fs::read_to_string("scenarios/max_obstacles.toml").unwrap()
+        + "\n[failures]\nscheduled = [{ robot = 3, at_s = 2.0, mode = \"static\" }]\n";
+    let s = Scenario::from_text("scenarios/max_obstacles.toml".as_ref(), &text, &sans::behavior::Registry::builtin())
+        .unwrap();
+    let dir = std::env::temp_dir().join(format!("sans-plot-{}-obstacles", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    sans::run::run_to_dir(&s, &dir, sans::run::Record::Every(5)).unwrap();
+    let trace = Trace::read_csv(&dir.join("samples.csv")).unwrap();
+    let path = dir.join("trajectories.png");
+    let map = plot_trajectories(&s, &trace, &path).unwrap();
+    let (w, _, px) = rgb_png(&path);
+    let at = |p: [f64; 2]| {
+        let (u, v) = map.pixel(p);
+        let k = ((v as u32 * w + u as u32) * 3) as usize;
+        [px[k], px[k + 1], px[k + 2]]
+    };
+    // Each circle's centre is the obstacles' grey, whatever the field beneath.
+    for centre in [[60.0, 30.0], [110.0, 120.0], [160.0, 40.0]] {
+        let [r, g, b] = at(centre);
+        assert_eq!([r, g, b], [120, 120, 120], "{centre:?}");
+    }
+    // Where robot 3 failed, the red marker.
+    let k = trace.working.iter().position(|w| !w[3]).unwrap();
+    assert_eq!(k, 40, "sample 200, the 40th of every fifth");
+    let [r, g, b] = at(trace.positions[k][3]);
+    assert!(r > 200 && g < 60 && b < 60, "{r} {g} {b}");
+}

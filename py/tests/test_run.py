@@ -96,3 +96,31 @@ def test_a_non_finite_state_raises_run_error():
     s = sans.Scenario.load("scenarios/goto.toml").replace(**{"swarm.speed_mps": 1e308, "duration_s": 1.0})
     with pytest.raises(sans.RunError, match="non-finite"):
         sans.run(s)
+
+
+def test_the_real_world_reaches_python(cli, tmp_path):
+    # Keys the base leaves out are added by replace, as a sweep adds them.
+    s = sans.Scenario.load("scenarios/max_complex.toml").replace(
+        **{
+            "duration_s": 3.0,
+            "sensor.noise_sd": 1.0,
+            "failures.scheduled": [{"robot": 2, "at_s": 1.0, "mode": "static"}],
+        }
+    )
+    run = sans.run(s)
+    assert run.readings.shape == run.values.shape
+    assert not np.array_equal(run.readings, run.values), "the readings are noisy"
+    assert abs(float(np.std(run.readings[:, [0, 1, 3, 4]] - run.values[:, [0, 1, 3, 4]])) - 1.0) < 0.1
+    k = int(round(1.0 / s.dt_s))
+    assert run.working[:k].all() and not run.working[k:, 2].any() and run.working[k:, [0, 1, 3, 4]].all()
+    assert (run.readings[k:, 2] == run.readings[k - 1, 2]).all(), "a failed robot's reading is held"
+    assert run.metrics["failed"] == 1
+    # The same run from the CLI gives the same samples.
+    (tmp_path / "rw.toml").write_text(s.to_toml())
+    out = tmp_path / "out"
+    cli("run", str(tmp_path / "rw.toml"), "--out", str(out))
+    csv = pd.read_csv(out / "samples.csv")
+    assert np.array_equal(csv["reading"].to_numpy().reshape(run.readings.shape), run.readings)
+    assert np.array_equal(csv["working"].to_numpy().reshape(run.working.shape), run.working.astype(int))
+    with pytest.raises(sans.ConfigError, match="no key `sensor.nosie_sd`; did you mean `noise_sd`"):
+        s.replace(**{"sensor.nosie_sd": 1.0})

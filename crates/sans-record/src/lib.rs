@@ -25,11 +25,16 @@ pub(crate) mod testing {
     /// `count` point robots dispersing from a random start on the flat field, 1 s at
     /// 0.1 s steps (11 samples).
     pub fn dispersing(count: usize) -> Scenario {
+        dispersing_with(count, "")
+    }
+
+    /// [`dispersing`] with `extra` tables (the real world's) appended.
+    pub fn dispersing_with(count: usize, extra: &str) -> Scenario {
         let flat = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fields/flat.toml");
         let text = format!(
             "name = \"unit\"\nduration_s = 1.0\ndt_s = 0.1\nseed = 7\n[field]\npath = \"{flat}\"\n\
              [swarm]\ncount = {count}\nspeed_mps = 1.0\ncomm_range_m = 5.0\navoid_range_m = 2.0\n\
-             [initial]\nkind = \"random\"\nbox = [40.0, 60.0, 40.0, 60.0]\n[[behavior]]\nkind = \"disperse\"\n"
+             [initial]\nkind = \"random\"\nbox = [40.0, 60.0, 40.0, 60.0]\n[[behavior]]\nkind = \"disperse\"\n{extra}"
         );
         Scenario::from_text("unit.toml".as_ref(), &text, &sans_behavior::Registry::builtin()).unwrap()
     }

@@ -197,7 +197,7 @@ mod tests {
     use sans_metrics::Accumulator;
 
     use super::*;
-    use crate::testing::{dispersing, folder};
+    use crate::testing::{dispersing_with, folder};
 
     /// Messages per topic, and each topic's schema name.
     fn topics(path: &Path) -> BTreeMap<String, (usize, String)> {
@@ -212,7 +212,17 @@ mod tests {
     }
 
     fn record(count: usize, every: usize, name: &str) -> BTreeMap<String, (usize, String)> {
-        let scenario = dispersing(count);
+        record_with(count, every, name, "").0
+    }
+
+    /// Records a run; returns its topics and the JSON of `/robot/0`'s messages.
+    fn record_with(
+        count: usize,
+        every: usize,
+        name: &str,
+        extra: &str,
+    ) -> (BTreeMap<String, (usize, String)>, Vec<serde_json::Value>) {
+        let scenario = dispersing_with(count, extra);
         let dir = folder(name);
         let path = dir.join("run.mcap");
         let mut mcap = McapRecorder::create(&path, &scenario, every).unwrap();
@@ -220,8 +230,30 @@ mod tests {
         Simulation::new(&scenario).run(&mut (&mut metrics, &mut mcap)).unwrap();
         mcap.finish(&metrics.finish()).unwrap();
         let t = topics(&path);
+        let bytes = std::fs::read(&path).unwrap();
+        let robot0 = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .filter(|m| m.channel.topic == "/robot/0")
+            .map(|m| serde_json::from_slice(&m.data).unwrap())
+            .collect();
         let _ = std::fs::remove_dir_all(&dir);
-        t
+        (t, robot0)
+    }
+
+    #[test]
+    fn the_real_world_is_in_the_recording() {
+        let extra = "[sensor]\nnoise_sd = 0.5\n[failures]\nscheduled = [{ robot = 0, at_s = 0.5 }]\n\
+                     [[obstacle]]\ncenter = [10.0, 10.0]\nradius_m = 2.0\n";
+        let (t, robot0) = record_with(3, 1, "mcap-real", extra);
+        assert_eq!(t["/obstacles"], (1, "foxglove.SceneUpdate".to_string()));
+        assert_eq!(robot0.len(), 11);
+        for (k, m) in robot0.iter().enumerate() {
+            assert_eq!(m["working"], u8::from(k < 5), "sample {k}: {m}");
+            assert_ne!(m["reading"], m["value"], "the reading is noisy: {m}");
+        }
+        let (plain, _) = record_with(3, 1, "mcap-plain", "");
+        assert!(!plain.contains_key("/obstacles"));
     }
 
     #[test]

@@ -348,8 +348,7 @@ fn draw_obstacles(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> Result<(), 
                 .collect(),
             Obstacle::Polygon { points } => points.iter().chain(points.first()).map(|p| (p[0], p[1])).collect(),
         };
-        chart
-            .draw_series(std::iter::once(Polygon::new(outline.clone(), RGBColor(120, 120, 120).mix(0.85).filled())))?;
+        chart.draw_series(std::iter::once(Polygon::new(outline.clone(), RGBColor(120, 120, 120).filled())))?;
         chart.draw_series(LineSeries::new(outline, BLACK.stroke_width(2)))?;
     }
     Ok(())
