@@ -23,7 +23,7 @@ pub use sans_record as record;
 pub use sans_robot as robot;
 pub use sans_sweep as sweep;
 
-pub use sans_engine::{Scenario, Simulation};
+pub use sans_engine::{Controller, Scenario, Simulation};
 pub use sans_field::Field;
 pub use sans_metrics::Metrics;
 

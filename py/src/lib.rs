@@ -9,6 +9,7 @@
 #![allow(clippy::needless_pass_by_value)]
 
 mod behavior;
+mod controller;
 mod convert;
 mod errors;
 mod field;
@@ -28,6 +29,8 @@ fn _sans(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<behavior::PyView>()?;
     m.add_class::<sweep::PySweep>()?;
+    m.add_class::<controller::PyController>()?;
+    m.add_class::<controller::PyCommands>()?;
     m.add_function(wrap_pyfunction!(run::run_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(run::write_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::run_task, m)?)?;

@@ -6,6 +6,7 @@
 //! that records nothing keeps no samples. Results never depend on the thread count:
 //! every sum over robots runs in an order fixed by the state.
 
+mod controller;
 mod error;
 pub mod exec;
 mod initial;
@@ -19,6 +20,7 @@ mod rng;
 mod scenario;
 mod stepper;
 
+pub use controller::{Commands, ControlError, Controller};
 pub use error::{EngineError, ScenarioError};
 pub use initial::Initial;
 pub use neighbors::{GRID_MIN_ROBOTS, MAX_NEIGHBOR_ENTRIES, NeighborSearch};

@@ -7,6 +7,7 @@
 //! state (`robots`, and its inverse `slots`), so the coincident rule, the random draws
 //! and every output stay in robot terms.
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::exec::{Exec, chunks, zip};
@@ -139,6 +140,24 @@ struct Scratch {
     flags: Vec<bool>,
 }
 
+/// The scenario a simulation steps: borrowed, or shared (a controller that outlives
+/// its caller's borrow, such as Python's).
+enum Held<'s> {
+    Borrowed(&'s Scenario),
+    Shared(Arc<Scenario>),
+}
+
+impl std::ops::Deref for Held<'_> {
+    type Target = Scenario;
+
+    fn deref(&self) -> &Scenario {
+        match self {
+            Held::Borrowed(s) => s,
+            Held::Shared(s) => s,
+        }
+    }
+}
+
 /// A swarm being stepped through one scenario.
 ///
 /// One call of [`Simulation::step`] runs the stages of spec/model.md in this order:
@@ -162,7 +181,7 @@ struct Scratch {
 ///    boundary, wrapped on a torus (`actuate` does 5 and 6).
 #[allow(clippy::struct_excessive_bools, reason = "independent settings of one run, fixed at its start")]
 pub struct Simulation<'s> {
-    scenario: &'s Scenario,
+    scenario: Held<'s>,
     /// Where this run's behaviours report a failure during a step.
     failures: Failures,
     k: usize,
@@ -222,6 +241,17 @@ impl<'s> Simulation<'s> {
     /// Like [`Simulation::new`] with a chosen neighbour search.
     #[must_use]
     pub fn with_search(scenario: &'s Scenario, search: NeighborSearch) -> Self {
+        Self::build(Held::Borrowed(scenario), search)
+    }
+
+    /// A simulation that shares its scenario (it borrows nothing but the stop flag).
+    #[must_use]
+    pub fn shared(scenario: Arc<Scenario>) -> Simulation<'static> {
+        Simulation::build(Held::Shared(scenario), NeighborSearch::Auto)
+    }
+
+    fn build(held: Held<'s>, search: NeighborSearch) -> Self {
+        let scenario: &Scenario = &held;
         let n = scenario.swarm.count;
         let (mut positions, headings) = scenario
             .initial
@@ -248,10 +278,18 @@ impl<'s> Simulation<'s> {
             scenario.swarm.speed_mps * scenario.dt_s,
         );
         let identity = || if searcher.uses_grid(n) { (0..n as u32).collect() } else { Vec::new() };
+        let steps = scenario.steps();
+        let world = (!scenario.world.is_off())
+            .then(|| Box::new(State::new(&scenario.world, n, scenario.dt_s, steps, scenario.seed)));
+        let broadcasting = if scenario.world.failures.is_some() { vec![true; n] } else { Vec::new() };
+        let readings = if scenario.world.has_readings() { vec![0.0; n] } else { Vec::new() };
+        let wheels = if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] };
+        let close_below = close_below(scenario);
+        let units = scenario.behaviors.iter().any(|b| b.behavior.reads_unit_vectors());
         Self {
-            scenario,
+            scenario: held,
             k: 0,
-            steps: scenario.steps(),
+            steps,
             previous: positions.clone(),
             positions,
             next_directions: directions.clone(),
@@ -260,21 +298,20 @@ impl<'s> Simulation<'s> {
             wants_samples: false,
             headings,
             // Wheel states only for a robot model that has wheels.
-            wheels: if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] },
+            wheels,
             alive: vec![true; n],
-            broadcasting: if scenario.world.failures.is_some() { vec![true; n] } else { Vec::new() },
+            broadcasting,
             values: vec![0.0; n],
-            readings: if scenario.world.has_readings() { vec![0.0; n] } else { Vec::new() },
-            world: (!scenario.world.is_off())
-                .then(|| Box::new(State::new(&scenario.world, n, scenario.dt_s, scenario.steps(), scenario.seed))),
+            readings,
+            world,
             gradients: Vec::new(),
             robots: identity(),
             slots: Vec::new(),
             reordered: false,
             neighbors: Neighbors::new(n),
             pairs: Pairs::NONE,
-            close_below: close_below(scenario),
-            units: scenario.behaviors.iter().any(|b| b.behavior.reads_unit_vectors()),
+            close_below,
+            units,
             searcher,
             exec: Exec::for_robots(n),
             decay,
@@ -521,7 +558,7 @@ impl<'s> Simulation<'s> {
             _ => (&[][..], &[][..], &[][..]),
         };
         snapshot(
-            self.scenario,
+            &self.scenario,
             self.k,
             &self.positions,
             &self.headings,
@@ -726,6 +763,65 @@ impl<'s> Simulation<'s> {
             Some(i) => Err(self.non_finite(i, "position")),
             None => Ok(()),
         }
+    }
+
+    /// The decision half of a step on measured state (testbed mode, [`crate::Controller`]):
+    /// robot `r` is at `poses[r]` (x, y, heading) and its sensor reads `values[r]`, or it
+    /// has no fresh data (`fresh[r]` false: it is left out, as a failed robot is, and
+    /// keeps its last bearing). Runs the sensor model, the neighbours (and the message
+    /// model), the behaviours and the conversion exactly as [`Simulation::step`] does;
+    /// the robots do not move. Returns each robot's unit bearing and `phi`, robot order.
+    pub(crate) fn decide_on(
+        &mut self,
+        poses: &[[f64; 3]],
+        values: &[f64],
+        fresh: &[bool],
+    ) -> Result<(Vec<[f64; 2]>, Vec<f64>), EngineError> {
+        let n = self.positions.len();
+        if self.k == 0 {
+            // The bearings start at the measured headings, as a run's at its initial ones.
+            self.wants_samples = true;
+            for (r, pose) in poses.iter().enumerate() {
+                self.headings[r] = pose[2];
+                let (sin, cos) = libm::sincos(pose[2]);
+                self.directions[r] = [cos, sin];
+            }
+            self.bearings.clone_from(&self.headings);
+            self.slots.clone_from(&self.robots);
+        }
+        // The measured state, slot by slot; the longest move tells the search when its
+        // candidates may be stale (as the simulator's own moves do).
+        let space = self.scenario.space;
+        let mut longest = 0.0_f64;
+        for r in 0..n {
+            let i = if self.slots.is_empty() { r } else { self.slots[r] as usize };
+            let p = space.wrap([poses[r][0], poses[r][1]]);
+            if self.k > 0 && fresh[r] {
+                let o = space.offset(self.positions[i], p);
+                longest = longest.max((o[0] * o[0] + o[1] * o[1]).sqrt());
+            }
+            if fresh[r] {
+                self.previous[i] = self.positions[i];
+                self.positions[i] = p;
+                self.headings[i] = poses[r][2];
+                self.values[i] = values[r];
+            }
+            self.alive[i] = fresh[r];
+            if let Some(b) = self.broadcasting.get_mut(i) {
+                *b = fresh[r];
+            }
+        }
+        if self.k > 0 {
+            self.searcher.moved(longest);
+        }
+        self.reorder();
+        self.read();
+        self.find_neighbors()?;
+        self.decide()?;
+        let by_robot = |data: &[[f64; 2]]| self.in_robot_order(data);
+        let (directions, phis) = (by_robot(&self.directions), self.in_robot_order(&self.bearings));
+        self.k += 1;
+        Ok((directions, phis))
     }
 
     /// Current positions, in robot order.

@@ -19,7 +19,9 @@ from __future__ import annotations
 
 from ._sans import (
     BehaviorError,
+    Commands,
     ConfigError,
+    Controller,
     Field,
     FieldError,
     RunError,
@@ -37,7 +39,9 @@ from ._api import Run, run, sweep
 
 __all__ = [
     "BehaviorError",
+    "Commands",
     "ConfigError",
+    "Controller",
     "Field",
     "FieldError",
     "Run",

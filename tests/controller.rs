@@ -1,0 +1,78 @@
+//! Testbed mode's controller: fed a simulation's own states, it gives the simulation's
+//! commands, bit for bit; robots without fresh data are left out and get no command.
+
+mod common;
+
+use sans::Controller;
+use sans::engine::{Observer, Sample};
+use sans::{Scenario, Simulation};
+
+/// Each sample's poses, true values, unit bearings and `phi`, by robot.
+#[derive(Default)]
+struct States {
+    poses: Vec<Vec<[f64; 3]>>,
+    values: Vec<Vec<f64>>,
+    directions: Vec<Vec<[f64; 2]>>,
+    phis: Vec<Vec<f64>>,
+}
+
+impl Observer for States {
+    fn observe(&mut self, s: &Sample<'_>) {
+        let by = |f: &dyn Fn(usize) -> [f64; 3]| (0..s.len()).map(|r| f(s.slot(r))).collect::<Vec<_>>();
+        self.poses.push(by(&|i| [s.positions[i][0], s.positions[i][1], s.headings[i]]));
+        self.values.push((0..s.len()).map(|r| s.values[s.slot(r)]).collect());
+        self.directions.push((0..s.len()).map(|r| s.directions[s.slot(r)]).collect());
+        self.phis.push((0..s.len()).map(|r| s.bearing(s.slot(r))).collect());
+    }
+}
+
+fn replay(s: &Scenario) {
+    let mut states = States::default();
+    Simulation::new(s).run(&mut states).unwrap();
+    let mut c = Controller::new(s);
+    for k in 0..states.poses.len() {
+        let cmd = c.command(k as f64 * s.dt_s, &states.poses[k], &states.values[k]).unwrap();
+        for r in 0..s.swarm.count {
+            let d = states.directions[k][r];
+            let want = [s.swarm.speed_mps * d[0], s.swarm.speed_mps * d[1]];
+            assert_eq!(cmd.bearing_rad[r].to_bits(), states.phis[k][r].to_bits(), "{}: step {k} robot {r}", s.name);
+            assert_eq!(cmd.velocity[r], want, "{}: step {k} robot {r}", s.name);
+            assert!(cmd.valid[r]);
+            let th = states.poses[k][r][2];
+            let b = cmd.body_velocity[r];
+            let back = [th.cos() * b[0] - th.sin() * b[1], th.sin() * b[0] + th.cos() * b[1]];
+            assert!((back[0] - want[0]).abs() < 1e-9 && (back[1] - want[1]).abs() < 1e-9 && b[2] == 0.0);
+        }
+    }
+}
+
+#[test]
+fn fed_the_simulations_states_it_gives_the_simulations_commands() {
+    for f in ["scenarios/max_complex.toml", "scenarios/contour_complex.toml", "scenarios/goto.toml"] {
+        replay(&Scenario::load(f.as_ref()).unwrap());
+    }
+    // Large swarms (the grid, its skin and its re-sorted slots) and the real world's
+    // sensor and message models.
+    let boids =
+        std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 20.0");
+    replay(&common::scenario(&boids));
+    let noisy = std::fs::read_to_string("scenarios/max_complex.toml").unwrap()
+        + "\n[sensor]\nnoise_sd = 1.0\ndelay_steps = 3\ntau_s = 0.05\n[comm]\ndrop_probability = 0.2\ndelay_steps = 2\nposition_sd_m = 0.5\n";
+    replay(&common::scenario(&noisy));
+}
+
+#[test]
+fn a_robot_without_fresh_data_is_left_out_and_stopped() {
+    let s = Scenario::load("scenarios/goto.toml".as_ref()).unwrap();
+    let mut c = Controller::new(&s);
+    let poses = [[-3.0, -3.0, 0.0], [-3.5, 2.0, 0.0], [f64::NAN, -3.5, 0.0]];
+    let cmd = c.command(0.0, &poses, &[0.0, 0.0, 0.0]).unwrap();
+    assert_eq!(cmd.valid, [true, true, false]);
+    assert_eq!(cmd.velocity[2], [0.0, 0.0]);
+    assert_eq!(cmd.body_velocity[2], [0.0, 0.0, 0.0]);
+    assert_ne!(cmd.velocity[0], [0.0, 0.0]);
+    // Time must go forward; arrays must have one entry per robot.
+    assert!(c.command(0.0, &poses, &[0.0; 3]).unwrap_err().to_string().contains("finite time after"));
+    assert!(c.command(1.0, &poses[..2], &[0.0; 2]).unwrap_err().to_string().contains("expected 3 poses"));
+    assert!(c.command(f64::NAN, &poses, &[0.0; 3]).is_err());
+}
