@@ -32,6 +32,7 @@ target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q tests/python
 
 echo "== Python wheel: pip install ./py into the fresh venv, then py/tests against the installed wheel"
-target/test-venv/bin/pip install --quiet ./py
+# One target folder for cargo and maturin: the wheel reuses the crates built above.
+CARGO_TARGET_DIR="$PWD/target" target/test-venv/bin/pip install --quiet ./py
 target/test-venv/bin/pip install --quiet -r py/tests/requirements.txt
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q py/tests

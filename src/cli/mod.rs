@@ -1,6 +1,8 @@
 //! Command-line parsing and dispatch. Errors end here: one clear message on stderr,
 //! exit status 1 for a failed run, 2 for unusable input, never a panic.
 
+#[cfg(feature = "testbed")]
+mod drive;
 mod field;
 mod output;
 mod plot;
@@ -30,6 +32,10 @@ enum Command {
     Run(run::RunArgs),
     /// Run a Monte Carlo sweep: runs.csv, summary.csv, plots, recordings.
     Sweep(sweep::SweepArgs),
+    /// Drive real robots with the scenario's behaviours through ROS 2 over Zenoh
+    /// (testbed mode): poses and readings in, a body-frame Twist per robot out.
+    #[cfg(feature = "testbed")]
+    Drive(drive::DriveArgs),
     /// Join the outputs of `sans sweep --shard` into one sweep's outputs.
     Merge {
         /// The shard folders.
@@ -88,6 +94,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Sweep(args) => sweep::sweep(&args),
+        #[cfg(feature = "testbed")]
+        Command::Drive(args) => drive::drive(&args),
         Command::Merge { dirs, out, force } => sweep::merge(&dirs, &out, force),
         Command::Plot { run_dir, out } => plot::plot(&run_dir, out.as_deref()),
         Command::Validate { scenario } => validate::validate(&scenario),

@@ -112,6 +112,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         Err(RunError::Engine(e)) => {
             Err(Failure::Run(format!("{}: {e} (partial outputs in {})", args.scenario.display(), dir.display())))
         }
+        Err(e @ RunError::Source(_)) => Err(Failure::Run(e.to_string())),
         Err(e @ RunError::Record(_)) => Err(Failure::Output(e.to_string())),
     }
 }

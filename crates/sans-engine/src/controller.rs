@@ -6,6 +6,7 @@
 use std::sync::Arc;
 
 use crate::error::EngineError;
+use crate::observer::Observer;
 use crate::scenario::Scenario;
 use crate::stepper::Simulation;
 
@@ -85,6 +86,18 @@ impl<'s> Controller<'s> {
     /// finite has no fresh data: it is left out of the others' neighbours, keeps its
     /// last bearing, and gets a zero command.
     pub fn command(&mut self, t: f64, poses: &[[f64; 3]], readings: &[f64]) -> Result<Commands, ControlError> {
+        self.command_observed(t, poses, readings, &mut ())
+    }
+
+    /// Like [`Controller::command`], handing the step's sample to `observer` (the
+    /// writers of a run folder, the metrics): its `values` are the readings given.
+    pub fn command_observed(
+        &mut self,
+        t: f64,
+        poses: &[[f64; 3]],
+        readings: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<Commands, ControlError> {
         for (what, found) in [("poses", poses.len()), ("readings", readings.len())] {
             if found != self.count {
                 return Err(ControlError::Count { what, expected: self.count, found });
@@ -96,7 +109,7 @@ impl<'s> Controller<'s> {
         self.last_t = t;
         let fresh: Vec<bool> =
             poses.iter().zip(readings).map(|(p, s)| p.iter().all(|x| x.is_finite()) && s.is_finite()).collect();
-        let (directions, phis) = self.sim.decide_on(poses, readings, &fresh)?;
+        let (directions, phis) = self.sim.decide_on(poses, readings, &fresh, observer)?;
         let speed = self.speed_mps;
         let mut out = Commands {
             bearing_rad: phis,

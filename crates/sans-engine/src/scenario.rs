@@ -74,6 +74,8 @@ pub struct Scenario {
     /// `[sensor]`, `[actuation]`, `[comm]`, `[failures]` and `[[obstacle]]` (model.md's
     /// real world), every model off where its table is absent.
     pub world: RealWorld,
+    /// `[testbed]`: the real robots `sans drive` controls, when the scenario names them.
+    pub testbed: Option<Testbed>,
     /// The file it came from.
     pub source: Source,
     /// The table it was read from (overrides applied).
@@ -259,6 +261,7 @@ fn parse(
     };
     let space = read_space(&mut r, field.domain())?;
     let world = real_world::read(&mut r, swarm.count)?;
+    let testbed = read_testbed_table(&mut r, swarm.count, dt_s)?;
     if !world.obstacles.is_empty() {
         check_starts(&r, &initial, &world, swarm.count, seed, field.domain())?;
     }
@@ -277,8 +280,122 @@ fn parse(
         metrics,
         space,
         world,
+        testbed,
         source: source.clone(),
         table: toml::Table::new(),
+    })
+}
+
+/// `[testbed]` (files.md): the robots `sans drive` reaches through ROS 2, and the loop's
+/// timing and safety limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Testbed {
+    /// Each robot's name, in robot order (`{robot}` in the topics).
+    pub robots: Vec<String>,
+    /// The topic of each robot's pose (`geometry_msgs/msg/PoseStamped`).
+    pub pose_topic: String,
+    /// The topic of each robot's reading (`std_msgs/msg/Float64`).
+    pub reading_topic: String,
+    /// The topic of each robot's command (`geometry_msgs/msg/Twist`, body frame).
+    pub command_topic: String,
+    /// `ROS_DOMAIN_ID`.
+    pub domain_id: u32,
+    /// The control rate, Hz (default `1 / dt_s`).
+    pub rate_hz: f64,
+    /// Data older than this (by when it was received) is not fresh, seconds.
+    pub timeout_s: f64,
+    /// Each command's speed is at most this, m/s (default the swarm's speed).
+    pub max_speed_mps: Option<f64>,
+}
+
+/// A ROS 2 name: letters, digits and underscores, not starting with a digit.
+fn ros_name_problem(name: &str) -> Option<&'static str> {
+    if name.is_empty() {
+        Some("is empty")
+    } else if name.starts_with(|c: char| c.is_ascii_digit()) {
+        Some("starts with a digit")
+    } else if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        Some("has a character other than a letter, a digit or `_`")
+    } else {
+        None
+    }
+}
+
+fn read_testbed_table(r: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Option<Testbed>, ConfigError> {
+    let Some(mut t) = r.table("testbed")? else { return Ok(None) };
+    let tb = read_testbed(&mut t, count, dt_s)?;
+    t.finish()?;
+    Ok(Some(tb))
+}
+
+fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Testbed, ConfigError> {
+    let robots: Vec<String> = match t.raw("robots") {
+        Some(toml::Value::Array(items)) => items
+            .iter()
+            .map(|v| v.as_str().map(str::to_string).ok_or_else(|| t.error("robots", "expected a list of robot names")))
+            .collect::<Result<_, _>>()?,
+        Some(_) => return Err(t.error("robots", "expected a list of robot names")),
+        None => {
+            return Err(t.table_error(format!("missing key `{}`: expected one name per robot", t.path_of("robots"))));
+        }
+    };
+    if robots.len() != count {
+        return Err(t.error("robots", format!("expected swarm.count = {count} names, found {}", robots.len())));
+    }
+    for (i, name) in robots.iter().enumerate() {
+        if let Some(problem) = ros_name_problem(name) {
+            return Err(t.error(
+                "robots",
+                format!("robot {i}'s name `{name}` {problem} (a ROS 2 name is letters, digits and `_`)"),
+            ));
+        }
+        if robots[..i].contains(name) {
+            return Err(t.error("robots", format!("`{name}` names two robots")));
+        }
+    }
+    let mut topic = |key: &str, default: &str| -> Result<String, ConfigError> {
+        let topic = t.string(key)?.unwrap_or(default).to_string();
+        let sample = topic.replace("{robot}", "r");
+        let ok = sample.starts_with('/')
+            && !sample.ends_with('/')
+            && sample[1..].split('/').all(|part| ros_name_problem(part).is_none());
+        if !ok || !topic.contains("{robot}") {
+            return Err(t.error(
+                key,
+                format!(
+                    "expected an absolute ROS 2 topic with `{{robot}}` in it, such as `{default}`, found `{topic}`"
+                ),
+            ));
+        }
+        Ok(topic)
+    };
+    let pose_topic = topic("pose_topic", "/{robot}/pose")?;
+    let reading_topic = topic("reading_topic", "/{robot}/reading")?;
+    let command_topic = topic("command_topic", "/{robot}/cmd_vel")?;
+    let domain_id = t.count("domain_id", 0, Some(0))?;
+    if domain_id > 232 {
+        return Err(t.error("domain_id", format!("expected a ROS domain id from 0 to 232, found {domain_id}")));
+    }
+    let rate_hz = t.positive("rate_hz", Some(1.0 / dt_s))?;
+    if rate_hz > 1000.0 {
+        return Err(t.error("rate_hz", format!("expected at most 1000 Hz, found {rate_hz}")));
+    }
+    let timeout_s = t.positive("timeout_s", Some(0.5))?;
+    let max_speed_mps = match t.f64("max_speed_mps")? {
+        Some(v) if v <= 0.0 => {
+            return Err(t.error("max_speed_mps", format!("expected a number greater than 0, found {v}")));
+        }
+        v => v,
+    };
+    Ok(Testbed {
+        robots,
+        pose_topic,
+        reading_topic,
+        command_topic,
+        domain_id: domain_id as u32,
+        rate_hz,
+        timeout_s,
+        max_speed_mps,
     })
 }
 

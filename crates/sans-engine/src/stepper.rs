@@ -770,18 +770,21 @@ impl<'s> Simulation<'s> {
     /// has no fresh data (`fresh[r]` false: it is left out, as a failed robot is, and
     /// keeps its last bearing). Runs the sensor model, the neighbours (and the message
     /// model), the behaviours and the conversion exactly as [`Simulation::step`] does;
-    /// the robots do not move. Returns each robot's unit bearing and `phi`, robot order.
+    /// the robots do not move. The step's sample goes to `observer` (its `values` are
+    /// the measured readings). Returns each robot's unit bearing and `phi`, robot order.
     pub(crate) fn decide_on(
         &mut self,
         poses: &[[f64; 3]],
         values: &[f64],
         fresh: &[bool],
+        observer: &mut dyn Observer,
     ) -> Result<(Vec<[f64; 2]>, Vec<f64>), EngineError> {
         let n = self.positions.len();
         if self.k == 0 {
             // The bearings start at the measured headings, as a run's at its initial ones.
             self.wants_samples = true;
-            for (r, pose) in poses.iter().enumerate() {
+            // (A robot with no data yet keeps its scenario's start until it has some.)
+            for (r, pose) in poses.iter().enumerate().filter(|(r, _)| fresh[*r]) {
                 self.headings[r] = pose[2];
                 let (sin, cos) = libm::sincos(pose[2]);
                 self.directions[r] = [cos, sin];
@@ -818,6 +821,7 @@ impl<'s> Simulation<'s> {
         self.read();
         self.find_neighbors()?;
         self.decide()?;
+        observer.observe(&self.sample());
         let by_robot = |data: &[[f64; 2]]| self.in_robot_order(data);
         let (directions, phis) = (by_robot(&self.directions), self.in_robot_order(&self.bearings));
         self.k += 1;

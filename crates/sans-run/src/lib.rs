@@ -31,6 +31,9 @@ pub enum RunError {
     /// An output could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The samples' source failed (a testbed's loop: `sans drive`).
+    #[error(transparent)]
+    Source(Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// What a run wrote.
@@ -119,6 +122,21 @@ fn run_in(
     stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<RunOutput, RunError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
+    record_into(scenario, dir, record, extra, |observer| {
+        simulation(scenario, stop).run(observer).map(drop).map_err(RunError::Engine)
+    })
+}
+
+/// Writes a run folder as [`run_to_dir`] does (`scenario.toml`, `samples.csv` and
+/// `run.mcap` as `record` says, `metrics.json`) from samples that `source` hands to
+/// the observer it is given: a simulation's, or a testbed's (`sans drive`).
+pub fn record_into(
+    scenario: &Scenario,
+    dir: &Path,
+    record: Record,
+    extra: &mut dyn Observer,
+    source: impl FnOnce(&mut dyn Observer) -> Result<(), RunError>,
+) -> Result<RunOutput, RunError> {
     let scenario_path = dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario.to_standalone_toml())
         .map_err(|e| RecordError::writing(&scenario_path, e))?;
@@ -128,13 +146,13 @@ fn run_in(
     let mcap_path = dir.join("run.mcap");
     let metrics = match record {
         Record::None => {
-            simulation(scenario, stop).run(&mut (&mut metrics, extra))?;
+            source(&mut (&mut metrics, extra))?;
             metrics.finish().check_finite()?
         }
         Record::Every(every) => {
             let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            simulation(scenario, stop).run(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
+            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
             let metrics = metrics.finish().check_finite()?;
             samples.finish()?;
             mcap.finish(&metrics)?;

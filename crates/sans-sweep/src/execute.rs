@@ -222,7 +222,7 @@ fn run_one(
             match run_to_dir_until(&scenario, &dir, Record::Every(spec.record_every), stop) {
                 Ok(o) => RunEnd::Row(Outcome::done(&o.metrics)),
                 Err(RunError::Engine(EngineError::Interrupted { .. })) => RunEnd::Stopped,
-                Err(e @ RunError::Engine(_)) => RunEnd::Row(Outcome::failed(e)),
+                Err(e @ (RunError::Engine(_) | RunError::Source(_))) => RunEnd::Row(Outcome::failed(e)),
                 Err(RunError::Record(e)) => RunEnd::Unwritten(SweepError::output(&e.path, e.message)),
             }
         } else {

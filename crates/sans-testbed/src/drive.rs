@@ -1,0 +1,355 @@
+//! `sans drive`: a real-time loop at a fixed control rate that reads each robot's pose
+//! and reading from ROS 2 topics, runs the scenario's controller on them and sends each
+//! robot a body-frame `Twist`, over Zenoh as `rmw_zenoh` lays ROS 2 out.
+//!
+//! Safety: data older than the timeout (by when it was received, on a monotonic clock)
+//! is not fresh and the robot is left out; a robot with no fresh data gets a zero
+//! command; every command is held to the speed limit; on the end of the run, Ctrl-C, an
+//! error or a panic of the loop, every robot gets a zero command. Malformed messages,
+//! unknown robots, non-finite or absurd poses and readings, replays (a stamp or sequence
+//! number not newer than the last) and floods (more than [`FLOOD_PER_STEP`] messages of
+//! a kind from one robot in one control period) are counted and dropped.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime};
+
+use sans_engine::{Controller, EngineError, Observer, Scenario, Testbed};
+use zenoh::Wait;
+
+use crate::cdr::{self, Twist};
+use crate::ros::{self, Entity, FLOAT64, Node, POSE_STAMPED, TWIST};
+
+/// Messages of one kind from one robot accepted per control period.
+pub const FLOOD_PER_STEP: u32 = 20;
+
+/// Positions beyond this (metres) are absurd for a testbed.
+pub const MAX_POSITION_M: f64 = 1e6;
+
+/// How to drive.
+#[derive(Debug, Clone)]
+pub struct DriveOptions {
+    /// The Zenoh endpoint to connect to (a router, such as `rmw_zenoh`'s `rmw_zenohd`).
+    pub endpoint: String,
+    /// How long to wait for the endpoint, seconds.
+    pub wait_s: f64,
+    /// Set by Ctrl-C: the loop stops at its next period.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// What a drive counted.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct DriveReport {
+    /// Control steps run.
+    pub steps: usize,
+    /// Periods the loop started late by more than a period.
+    pub missed_deadlines: u64,
+    /// Robot-steps without fresh data (nothing received within the timeout).
+    pub stale: u64,
+    /// Messages that were not the CDR they should be.
+    pub malformed: u64,
+    /// Messages for robots the scenario does not name.
+    pub unknown: u64,
+    /// Poses or readings that were not finite, or absurd.
+    pub rejected: u64,
+    /// Messages not newer than the last of their kind from their robot.
+    pub replays: u64,
+    /// Messages past the per-period budget.
+    pub floods: u64,
+    /// Commands the speed limit cut down.
+    pub limited: u64,
+}
+
+/// Why a drive could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum DriveError {
+    /// The scenario has no `[testbed]` table.
+    #[error("{0}: no [testbed] table: name the robots (`robots = [...]`) and their topics there")]
+    NoTestbed(String),
+    /// Nothing answered at the endpoint.
+    #[error(
+        "no Zenoh router answered at {endpoint} within {wait_s} s ({error}): start it (rmw_zenoh's `ros2 run rmw_zenoh_cpp rmw_zenohd`, or `python -m sans.testbed`), or give its address with --endpoint"
+    )]
+    NoRouter {
+        /// The endpoint.
+        endpoint: String,
+        /// The wait.
+        wait_s: f64,
+        /// Zenoh's last error.
+        error: String,
+    },
+    /// Zenoh refused a declaration or a publication.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// The controller failed.
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+}
+
+fn zerr(e: impl std::fmt::Display) -> DriveError {
+    DriveError::Zenoh(e.to_string())
+}
+
+/// One robot's latest data, by when it was received.
+#[derive(Debug, Default)]
+struct Latest {
+    pose: Option<([f64; 3], Instant)>,
+    reading: Option<(f64, Instant)>,
+    pose_stamp: Option<(i32, u32)>,
+    reading_seq: Option<([u8; 16], i64)>,
+    poses_this_step: u32,
+    readings_this_step: u32,
+}
+
+#[derive(Default)]
+struct Counters {
+    malformed: AtomicU64,
+    unknown: AtomicU64,
+    rejected: AtomicU64,
+    replays: AtomicU64,
+    floods: AtomicU64,
+}
+
+impl Counters {
+    /// Copies the counts into `report`.
+    fn copy_into(&self, report: &mut DriveReport) {
+        let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        (report.malformed, report.unknown, report.rejected) =
+            (get(&self.malformed), get(&self.unknown), get(&self.rejected));
+        (report.replays, report.floods) = (get(&self.replays), get(&self.floods));
+    }
+}
+
+/// Keeps a message as a robot's latest pose (`pose`) or reading, or says which counter
+/// it goes to instead.
+fn take<'c>(
+    l: &mut Latest,
+    sample: &zenoh::sample::Sample,
+    pose: bool,
+    counters: &'c Counters,
+) -> Result<(), &'c AtomicU64> {
+    let received = Instant::now();
+    let bytes = sample.payload().to_bytes();
+    if pose {
+        l.poses_this_step += 1;
+        if l.poses_this_step > FLOOD_PER_STEP {
+            return Err(&counters.floods);
+        }
+        let p = cdr::decode_pose(&bytes).map_err(|_| &counters.malformed)?;
+        let pose = [p.position[0], p.position[1], p.yaw()];
+        if !pose.iter().all(|x| x.is_finite()) || pose[0].abs().max(pose[1].abs()) > MAX_POSITION_M {
+            return Err(&counters.rejected);
+        }
+        if l.pose_stamp.is_some_and(|s| p.stamp <= s) {
+            return Err(&counters.replays);
+        }
+        l.pose_stamp = Some(p.stamp);
+        l.pose = Some((pose, received));
+    } else {
+        l.readings_this_step += 1;
+        if l.readings_this_step > FLOOD_PER_STEP {
+            return Err(&counters.floods);
+        }
+        let x = cdr::decode_float64(&bytes).map_err(|_| &counters.malformed)?;
+        if !x.is_finite() || x.abs() > 1e300 {
+            return Err(&counters.rejected);
+        }
+        if let Some((s, _, gid)) = sample.attachment().and_then(|a| ros::parse_attachment(&a.to_bytes())) {
+            if l.reading_seq.is_some_and(|(g, last)| g == gid && s <= last) {
+                return Err(&counters.replays);
+            }
+            l.reading_seq = Some((gid, s));
+        }
+        l.reading = Some((x, received));
+    }
+    Ok(())
+}
+
+/// The robot a key expression names, by the topic pattern (`/{robot}/pose`).
+fn robot_of(key: &str, domain: u32, pattern: &str, robots: &[String]) -> Option<usize> {
+    let (before, after) = pattern.trim_matches('/').split_once("{robot}")?;
+    let rest = key.strip_prefix(&format!("{domain}/"))?;
+    let name = rest.strip_prefix(before)?.split('/').next()?;
+    let tail = &rest[before.len() + name.len()..];
+    if !tail.starts_with(after) {
+        return None;
+    }
+    robots.iter().position(|r| r == name)
+}
+
+fn now_ns() -> i64 {
+    SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+}
+
+/// Publishes zero commands to every robot when dropped: on the end of the run, an
+/// error, or a panic of the loop.
+struct StopAll<'a> {
+    publishers: &'a [(zenoh::pubsub::Publisher<'static>, [u8; 16])],
+    sequence: &'a AtomicU64,
+}
+
+impl StopAll<'_> {
+    fn send(&self, r: usize, twist: &Twist) -> Result<(), DriveError> {
+        let (p, gid) = &self.publishers[r];
+        let seq = self.sequence.fetch_add(1, Ordering::SeqCst) as i64;
+        p.put(cdr::encode_twist(twist)).attachment(ros::attachment(seq, now_ns(), gid).to_vec()).wait().map_err(zerr)
+    }
+}
+
+impl Drop for StopAll<'_> {
+    fn drop(&mut self) {
+        for _ in 0..3 {
+            for r in 0..self.publishers.len() {
+                let _ = self.send(r, &Twist::default());
+            }
+        }
+    }
+}
+
+/// Opens a Zenoh client session on `endpoint`, trying until `wait_s` has passed.
+fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::Session, DriveError> {
+    let until = Instant::now() + Duration::from_secs_f64(wait_s);
+    loop {
+        let mut config = zenoh::Config::default();
+        for (key, value) in [
+            ("mode", "\"client\"".to_string()),
+            ("connect/endpoints", format!("[\"{endpoint}\"]")),
+            ("scouting/multicast/enabled", "false".to_string()),
+        ] {
+            config.insert_json5(key, &value).map_err(zerr)?;
+        }
+        let last = match zenoh::open(config).wait() {
+            Ok(s) => return Ok(s),
+            Err(e) => e.to_string(),
+        };
+        if Instant::now() >= until || stop.load(Ordering::Relaxed) {
+            return Err(DriveError::NoRouter { endpoint: endpoint.to_string(), wait_s, error: last });
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// Drives the scenario's robots for its duration (`K + 1` control steps at the
+/// testbed's rate), each step's sample handed to `observer`.
+pub fn drive(
+    scenario: &Scenario,
+    options: &DriveOptions,
+    observer: &mut dyn Observer,
+) -> Result<DriveReport, DriveError> {
+    let testbed: &Testbed =
+        scenario.testbed.as_ref().ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))?;
+    let n = scenario.swarm.count;
+    let session = connect(&options.endpoint, options.wait_s, &options.stop)?;
+    let node =
+        Node { domain: testbed.domain_id, zid: session.zid().to_string(), id: 0, name: "sans_drive".to_string() };
+    let _node_token = session.liveliness().declare_token(node.token()).wait().map_err(zerr)?;
+    let topic = |pattern: &str, r: usize| pattern.replace("{robot}", &testbed.robots[r]);
+    let mut tokens = Vec::new();
+    let mut publishers = Vec::with_capacity(n);
+    let mut entity = 1;
+    for r in 0..n {
+        let t = topic(&testbed.command_topic, r);
+        let token = node.entity_token(entity, Entity::Publisher, &t, &TWIST);
+        entity += 1;
+        let publisher =
+            session.declare_publisher(ros::topic_key(testbed.domain_id, &t, &TWIST)).wait().map_err(zerr)?;
+        publishers.push((publisher, ros::gid(&token)));
+        tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
+        for (pattern, ty) in [(&testbed.pose_topic, &POSE_STAMPED), (&testbed.reading_topic, &FLOAT64)] {
+            let token = node.entity_token(entity, Entity::Subscription, &topic(pattern, r), ty);
+            entity += 1;
+            tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
+        }
+    }
+    let latest: Arc<Mutex<Vec<Latest>>> = Arc::new(Mutex::new((0..n).map(|_| Latest::default()).collect()));
+    let counters = Arc::new(Counters::default());
+    let wildcard = |pattern: &str, ty| ros::topic_key(testbed.domain_id, &pattern.replace("{robot}", "*"), ty);
+    let subscribe = |pattern: &str, ty: &'static ros::RosType, pose: bool| {
+        let (latest, counters, robots) = (Arc::clone(&latest), Arc::clone(&counters), testbed.robots.clone());
+        let (domain, pattern) = (testbed.domain_id, pattern.to_string());
+        session
+            .declare_subscriber(wildcard(&pattern, ty))
+            .callback(move |sample: zenoh::sample::Sample| {
+                let Some(r) = robot_of(sample.key_expr().as_str(), domain, &pattern, &robots) else {
+                    counters.unknown.fetch_add(1, Ordering::Relaxed);
+                    return;
+                };
+                let mut all = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if let Err(c) = take(&mut all[r], &sample, pose, &counters) {
+                    c.fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .wait()
+            .map_err(zerr)
+    };
+    let _poses = subscribe(&testbed.pose_topic, &POSE_STAMPED, true)?;
+    let _readings = subscribe(&testbed.reading_topic, &FLOAT64, false)?;
+
+    let sequence = AtomicU64::new(1);
+    let stop_all = StopAll { publishers: &publishers, sequence: &sequence };
+    let mut controller = Controller::new(scenario);
+    let period = Duration::from_secs_f64(1.0 / testbed.rate_hz);
+    let timeout = Duration::from_secs_f64(testbed.timeout_s);
+    let limit = testbed.max_speed_mps.unwrap_or(scenario.swarm.speed_mps);
+    let mut report = DriveReport::default();
+    let start = Instant::now();
+    for k in 0..=scenario.steps() {
+        if options.stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let deadline = start + period * k as u32;
+        match deadline.checked_duration_since(Instant::now()) {
+            Some(wait) => std::thread::sleep(wait),
+            None if Instant::now() > deadline + period => report.missed_deadlines += 1,
+            None => {}
+        }
+        let now = Instant::now();
+        let (mut poses, mut readings) = (vec![[f64::NAN; 3]; n], vec![f64::NAN; n]);
+        {
+            let mut all = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            for (r, l) in all.iter_mut().enumerate() {
+                let fresh = |at: Instant| now.duration_since(at) <= timeout;
+                match (l.pose, l.reading) {
+                    (Some((p, a)), Some((s, b))) if fresh(a) && fresh(b) => (poses[r], readings[r]) = (p, s),
+                    _ => report.stale += 1,
+                }
+                (l.poses_this_step, l.readings_this_step) = (0, 0);
+            }
+        }
+        let t = k as f64 / testbed.rate_hz;
+        let commands = controller.command_observed(t, &poses, &readings, observer).map_err(|e| match e {
+            sans_engine::ControlError::Engine(e) => DriveError::Engine(e),
+            e => DriveError::Zenoh(e.to_string()),
+        })?;
+        for r in 0..n {
+            let [mut vx, mut vy, wz] = commands.body_velocity[r];
+            let speed = (vx * vx + vy * vy).sqrt();
+            if speed > limit {
+                (vx, vy) = (vx * limit / speed, vy * limit / speed);
+                report.limited += 1;
+            }
+            stop_all.send(r, &Twist { linear: [vx, vy, 0.0], angular: [0.0, 0.0, wz] })?;
+        }
+        report.steps += 1;
+    }
+    drop(stop_all);
+    counters.copy_into(&mut report);
+    drop(tokens);
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robots_are_found_by_their_topics_and_strangers_are_not() {
+        let robots = vec!["r0".to_string(), "r1".to_string()];
+        let key = |t: &str| ros::topic_key(0, t, &POSE_STAMPED);
+        assert_eq!(robot_of(&key("/r1/pose"), 0, "/{robot}/pose", &robots), Some(1));
+        assert_eq!(robot_of(&key("/r9/pose"), 0, "/{robot}/pose", &robots), None);
+        assert_eq!(robot_of(&key("/r1/pose"), 1, "/{robot}/pose", &robots), None, "another domain");
+        assert_eq!(robot_of(&key("/lab/r0/odom"), 0, "/lab/{robot}/odom", &robots), Some(0));
+        assert_eq!(robot_of(&key("/lab/r0/pose"), 0, "/lab/{robot}/odom", &robots), None);
+    }
+}

@@ -1,0 +1,117 @@
+//! `sans drive SCENARIO --endpoint tcp/127.0.0.1:7447`: the scenario's behaviours drive
+//! real robots through ROS 2 over Zenoh (testbed mode; `sans_testbed::drive`).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::Args;
+use sans::Scenario;
+use sans::behavior::Registry;
+use sans::run::{Record, RunError, record_into};
+use sans_testbed::drive::{DriveError, DriveOptions, DriveReport, drive as drive_loop};
+
+use super::Failure;
+use super::output;
+
+/// `sans drive SCENARIO --endpoint E [--duration S] [--rate HZ] [--out DIR] [--force]`.
+#[derive(Debug, Args)]
+pub struct DriveArgs {
+    /// The scenario file; its `[testbed]` table names the robots and their topics.
+    scenario: PathBuf,
+    /// The Zenoh router to connect to (ROS 2's `rmw_zenohd`, or `python -m sans.testbed`).
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    endpoint: String,
+    /// How long to drive, seconds (default: the scenario's duration).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The control rate, Hz (default: the `[testbed]` rate, else one step per `dt_s`).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Output folder (default: out/<name>-<YYYYmmdd-HHMMSS>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace --out if it exists and is not empty.
+    #[arg(long)]
+    force: bool,
+    /// How long to wait for the endpoint, seconds.
+    #[arg(long, default_value_t = 30.0)]
+    wait: f64,
+}
+
+/// The scenario with the drive's duration and rate: the control period is its `dt_s`.
+fn scenario(args: &DriveArgs) -> Result<Scenario, Failure> {
+    let input = |e: &dyn std::fmt::Display| Failure::Input(e.to_string());
+    let first = Scenario::load(&args.scenario).map_err(|e| input(&e))?;
+    let Some(testbed) = &first.testbed else {
+        return Err(Failure::Input(DriveError::NoTestbed(args.scenario.display().to_string()).to_string()));
+    };
+    for (flag, v) in [("--duration", args.duration), ("--rate", args.rate)] {
+        if let Some(v) = v
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(Failure::Input(format!("{flag} must be a number greater than 0, found {v}")));
+        }
+    }
+    let rate = args.rate.unwrap_or(testbed.rate_hz);
+    let mut table = first.source.table().map_err(|e| input(&e))?;
+    table.insert("dt_s".to_string(), toml::Value::Float(1.0 / rate));
+    if let Some(d) = args.duration {
+        table.insert("duration_s".to_string(), toml::Value::Float(d));
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("testbed") {
+        t.insert("rate_hz".to_string(), toml::Value::Float(rate));
+    }
+    Scenario::from_table(first.source.clone(), &table, &Registry::builtin()).map_err(|e| input(&e))
+}
+
+pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
+    if !(args.wait.is_finite() && args.wait >= 0.0) {
+        return Err(Failure::Input(format!("--wait must be a number of 0 or more, found {}", args.wait)));
+    }
+    let scenario = scenario(args)?;
+    let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    // Ctrl-C ends the loop at its next period; the loop then stops every robot.
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .map_err(|e| Failure::Input(format!("cannot catch Ctrl-C: {e}")))?;
+    let options = DriveOptions { endpoint: args.endpoint.clone(), wait_s: args.wait, stop: Arc::clone(&stop) };
+    let mut report = DriveReport::default();
+    let out = record_into(&scenario, &dir, Record::Every(1), &mut (), |observer| {
+        report = drive_loop(&scenario, &options, observer).map_err(|e| match e {
+            DriveError::Engine(e) => RunError::Engine(e),
+            e => RunError::Source(Box::new(e)),
+        })?;
+        Ok(())
+    });
+    let out = match out {
+        Ok(o) => o,
+        Err(e @ RunError::Source(_)) => return Err(Failure::Input(e.to_string())),
+        Err(e @ RunError::Record(_)) => return Err(Failure::Output(e.to_string())),
+        Err(e) => return Err(Failure::Run(e.to_string())),
+    };
+    let r = &report;
+    println!(
+        "{}: {} control steps at {} Hz on {} ({} missed deadlines); dropped: {} stale robot-steps, {} malformed, {} unknown robot, {} rejected, {} replayed, {} flooding; {} commands held to the speed limit{}",
+        scenario.name,
+        r.steps,
+        scenario.testbed.as_ref().map_or(0.0, |t| t.rate_hz),
+        args.endpoint,
+        r.missed_deadlines,
+        r.stale,
+        r.malformed,
+        r.unknown,
+        r.rejected,
+        r.replays,
+        r.floods,
+        r.limited,
+        if stop.load(Ordering::SeqCst) { " (stopped by Ctrl-C)" } else { "" }
+    );
+    print!("{}", output::metrics_table(&out.metrics));
+    println!("wrote {} (not reproducible: a drive run's samples are what the robots did)", dir.display());
+    for f in &out.files {
+        println!("  {}", f.display());
+    }
+    Ok(())
+}
