@@ -13,6 +13,8 @@ import math
 import sys
 from pathlib import Path
 
+from reproduction import cell as ci_cell
+
 SWEEPS = [
     ("robust_failures", ["failures.count", "failures.mode"], "Robot failures 5 s in (10 robots)"),
     ("robust_sensor", ["sensor.noise_sd"], "Sensor noise (10 robots)"),
@@ -36,13 +38,7 @@ def wilson(successes, n, z=1.96):
 
 def cell(row, metric):
     n = row.get(f"{metric}_n", "0")
-    if not n or n == "0":
-        return "-"
-    mean = float(row[f"{metric}_mean"])
-    lo, hi = row.get(f"{metric}_ci95_low"), row.get(f"{metric}_ci95_high")
-    if lo and hi:
-        return f"{mean:.3g} [{float(lo):.3g}, {float(hi):.3g}] (n {n})"
-    return f"{mean:.3g} (n {n})"
+    return ci_cell(row, metric) + (f" (n {n})" if n and n != "0" else "")
 
 
 def rate(row):

@@ -206,36 +206,44 @@ pub fn field_grid(field: &Field) -> Grid {
     }
 }
 
-/// The desired contour's pieces as one scene entity of lines.
-pub fn contour_scene(contours: &Contours, domain_width: f64) -> SceneUpdate {
-    let lines = contours
-        .components
-        .iter()
-        .map(|c| LinePrimitive {
-            r#type: if c.closed { line_primitive::Type::LineLoop } else { line_primitive::Type::LineStrip } as i32,
-            pose: Some(pose([0.0, 0.0], 0.0)),
-            thickness: domain_width / 300.0,
-            scale_invariant: false,
-            points: c.points.iter().map(|p| point(*p)).collect(),
-            color: Some(color([1.0, 0.0, 1.0], 1.0)),
-            colors: Vec::new(),
-            indices: Vec::new(),
-        })
-        .collect();
+/// A closed (`LineLoop`) or open line through `points`, `thickness` wide.
+fn line(points: Vec<Point3>, closed: bool, thickness: f64, rgb: [f64; 3]) -> LinePrimitive {
+    LinePrimitive {
+        r#type: if closed { line_primitive::Type::LineLoop } else { line_primitive::Type::LineStrip } as i32,
+        pose: Some(pose([0.0, 0.0], 0.0)),
+        thickness,
+        scale_invariant: false,
+        points,
+        color: Some(color(rgb, 1.0)),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }
+}
+
+/// One entity of lines at `t = 0`, for what a run shows from its start.
+fn lines_at_start(id: &str, lines: Vec<LinePrimitive>, metadata: Vec<foxglove::messages::KeyValuePair>) -> SceneUpdate {
     SceneUpdate {
         deletions: Vec::new(),
         entities: vec![SceneEntity {
             timestamp: Some(timestamp(0.0)),
             frame_id: FRAME.to_string(),
-            id: "desired_contour".to_string(),
+            id: id.to_string(),
             lines,
-            metadata: vec![foxglove::messages::KeyValuePair {
-                key: "level".to_string(),
-                value: contours.level.to_string(),
-            }],
+            metadata,
             ..SceneEntity::default()
         }],
     }
+}
+
+/// The desired contour's pieces as one scene entity of lines.
+pub fn contour_scene(contours: &Contours, domain_width: f64) -> SceneUpdate {
+    let lines = contours
+        .components
+        .iter()
+        .map(|c| line(c.points.iter().map(|p| point(*p)).collect(), c.closed, domain_width / 300.0, [1.0, 0.0, 1.0]))
+        .collect();
+    let level = foxglove::messages::KeyValuePair { key: "level".to_string(), value: contours.level.to_string() };
+    lines_at_start("desired_contour", lines, vec![level])
 }
 
 /// The obstacles as one scene entity: each outline a closed line, circles as 96-gons.
@@ -254,28 +262,10 @@ pub fn obstacle_scene(obstacles: &[sans_engine::obstacles::Obstacle], domain_wid
                     .collect(),
                 Obstacle::Polygon { points } => points.iter().map(|p| point(*p)).collect(),
             };
-            LinePrimitive {
-                r#type: line_primitive::Type::LineLoop as i32,
-                pose: Some(pose([0.0, 0.0], 0.0)),
-                thickness: domain_width / 200.0,
-                scale_invariant: false,
-                points,
-                color: Some(color([0.1, 0.1, 0.1], 1.0)),
-                colors: Vec::new(),
-                indices: Vec::new(),
-            }
+            line(points, true, domain_width / 200.0, [0.1, 0.1, 0.1])
         })
         .collect();
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities: vec![SceneEntity {
-            timestamp: Some(timestamp(0.0)),
-            frame_id: FRAME.to_string(),
-            id: "obstacles".to_string(),
-            lines,
-            ..SceneEntity::default()
-        }],
-    }
+    lines_at_start("obstacles", lines, Vec::new())
 }
 
 /// One robot's plottable state (`/robot/<i>`).
