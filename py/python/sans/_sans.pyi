@@ -19,6 +19,8 @@ __all__ = [
     "Scenario",
     "View",
     "Sweep",
+    "Controller",
+    "Commands",
     "run_arrays",
     "write_mcap",
     "run_task",

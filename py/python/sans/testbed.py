@@ -25,6 +25,7 @@ import random
 import sys
 import threading
 import time
+from typing import Any
 
 import numpy as np
 import xxhash
@@ -52,7 +53,9 @@ def mangle(s: str) -> str:
     return s.replace("/", "%")
 
 
-def token(domain: int, zid: str, node: int, entity: int, kind: str, name: str, topic: str = "", ty=None) -> str:
+def token(
+    domain: int, zid: str, node: int, entity: int, kind: str, name: str, topic: str = "", ty: tuple[str, str] = ("", "")
+) -> str:
     head = f"@ros2_lv/{domain}/{zid}/{node}/{entity}/{kind}/%/%/{mangle(name)}"
     if kind == "NN":
         return head
@@ -106,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
               [("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel")]}
     start = sans.run(scenario.replace(duration_s=scenario.dt_s))
     field = scenario.field
-    robots = [Robot(n, *start.positions[0][i], start.heading[0][i]) for i, n in enumerate(names)]
+    p0, h0 = start.positions[0], start.heading[0]
+    robots = [Robot(n, float(p0[i][0]), float(p0[i][1]), float(h0[i])) for i, n in enumerate(names)]
     rng = random.Random(args.seed)
     store = get_typestore(Stores.ROS2_JAZZY)
     T = store.types
@@ -137,10 +141,10 @@ def main(argv: list[str] | None = None) -> int:
         topic = topics["command"].replace("{robot}", r.name)
         tokens.append(session.liveliness().declare_token(token(domain, zid, node, entity, "MS", r.name, topic, TWIST)))
 
-        def on_command(sample, i=i):
+        def on_command(sample: zenoh.Sample, i: int = i) -> None:
             raw = bytes(sample.payload.to_bytes())
             try:
-                msg = store.deserialize_cdr(raw, TWIST[0])
+                msg: Any = store.deserialize_cdr(raw, TWIST[0])
             except Exception:  # noqa: BLE001 - anything undecodable is counted, not fatal
                 with lock:
                     stats["undecodable"] += 1
@@ -158,8 +162,9 @@ def main(argv: list[str] | None = None) -> int:
 
         subscribers.append(session.declare_subscriber(topic_key(domain, topic, TWIST), on_command))
 
-    seqs = {}
-    def publish(pub, payload: bytes):
+    seqs: dict[bytes, int] = {}
+
+    def publish(pub: tuple[Any, bytes], payload: bytes) -> None:
         if rng.random() < args.drop:
             stats["dropped"] += 1
             return
@@ -211,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(summary), flush=True)
         if log:
             log.close()
-        session.close()
+        session.close()  # type: ignore[no-untyped-call]
     return 0
 
 
