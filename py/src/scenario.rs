@@ -51,16 +51,12 @@ fn checked_overrides(py: Python<'_>, source: Source, table: &toml::Table, added:
     let registry = registry();
     let path = source.path().display().to_string();
     let scenario = py.detach(|| Scenario::from_table(source, table, &registry)).map_err(|e| {
-        match sans_sweep::plan::unknown_override(&e, added) {
-            Some(m @ sans_sweep::plan::OverrideError::NoKey { .. }) => {
-                let err = ConfigError::new_err(format!("{path}: {m}"));
-                if let sans_sweep::plan::OverrideError::NoKey { key, .. } = &m {
-                    let _ = err.value(py).setattr("key", key.clone());
-                }
-                err
-            }
-            _ => errors::scenario(py, &e),
+        let Some(m) = sans_sweep::plan::unknown_override(&e, added) else { return errors::scenario(py, &e) };
+        let err = ConfigError::new_err(format!("{path}: {m}"));
+        if let sans_sweep::plan::OverrideError::NoKey { key, .. } = &m {
+            let _ = err.value(py).setattr("key", key.clone());
         }
+        err
     })?;
     Ok(PyScenario { inner: Arc::new(scenario) })
 }

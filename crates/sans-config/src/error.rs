@@ -17,12 +17,22 @@ pub struct ConfigError {
     pub key: Option<String>,
     /// What is wrong and what was expected.
     pub message: String,
+    /// Set when the key is one the table does not know (a typo, or a key of another
+    /// table): the nearest known key, if any is near.
+    pub unknown_key: Option<Option<String>>,
 }
 
 impl ConfigError {
     /// An error about a file as a whole.
     pub fn new(path: &Path, message: impl Into<String>) -> Self {
-        Self { path: path.to_path_buf(), line: None, column: None, key: None, message: message.into() }
+        Self {
+            path: path.to_path_buf(),
+            line: None,
+            column: None,
+            key: None,
+            message: message.into(),
+            unknown_key: None,
+        }
     }
 
     /// Pins the error to a line and column.
@@ -30,6 +40,13 @@ impl ConfigError {
     pub fn at(mut self, line: usize, column: usize) -> Self {
         self.line = Some(line);
         self.column = Some(column);
+        self
+    }
+
+    /// Marks the key as unknown, with the nearest known one.
+    #[must_use]
+    pub fn unknown(mut self, nearest: Option<String>) -> Self {
+        self.unknown_key = Some(nearest);
         self
     }
 

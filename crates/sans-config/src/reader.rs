@@ -272,11 +272,12 @@ impl<'a> TableReader<'a> {
     pub fn finish(self) -> Result<(), ConfigError> {
         for key in self.table.keys() {
             if !self.known.contains(key) {
-                let hint = suggest(key, self.known.iter().map(String::as_str))
-                    .map(|s| format!("; did you mean `{s}`?"))
-                    .unwrap_or_default();
+                let nearest = suggest(key, self.known.iter().map(String::as_str));
+                let hint = nearest.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
                 let list = self.known.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
-                return Err(self.error(key, format!("unknown key `{key}` (known here: {list}){hint}")));
+                return Err(self
+                    .error(key, format!("unknown key `{key}` (known here: {list}){hint}"))
+                    .unknown(nearest.map(str::to_string)));
             }
         }
         Ok(())

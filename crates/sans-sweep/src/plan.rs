@@ -231,12 +231,9 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<bool,
 #[must_use]
 pub fn unknown_override(error: &sans_engine::ScenarioError, added: &[&str]) -> Option<OverrideError> {
     let sans_engine::ScenarioError::Config(c) = error else { return None };
-    let at = c.key.as_deref()?;
-    if !c.message.starts_with("unknown key") {
-        return None;
-    }
+    let (at, nearest) = (c.key.as_deref()?, c.unknown_key.as_ref()?);
     let key = added.iter().find(|k| **k == at || k.strip_prefix(at).is_some_and(|rest| rest.starts_with('.')))?;
-    let hint = c.message.find("; did you mean").map_or_else(String::new, |i| c.message[i..].to_string());
+    let hint = nearest.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
     Some(OverrideError::NoKey { key: (*key).to_string(), hint })
 }
 
