@@ -128,12 +128,6 @@ impl RealWorld {
         *self == RealWorld::default()
     }
 
-    /// Whether robots can know each other other than exactly (the message model).
-    #[must_use]
-    pub fn has_messages(&self) -> bool {
-        self.comm.is_some()
-    }
-
     /// Whether readings can differ from the true values (a sensor model, or failed
     /// robots holding their last reading).
     #[must_use]
@@ -170,14 +164,6 @@ impl RealWorld {
             }
         }
         plan
-    }
-
-    /// Whether working robot `r` fails at random at the start of step `k`.
-    #[must_use]
-    pub fn fails_at_random(&self, r: usize, k: usize, dt: f64, seed: u64) -> bool {
-        self.failures.as_ref().is_some_and(|f| {
-            f.rate_per_s > 0.0 && uniforms(seed, purpose::FAILURE, r, k, 0)[0] < -libm::expm1(-f.rate_per_s * dt)
-        })
     }
 }
 
@@ -445,6 +431,13 @@ pub(crate) struct State {
     pub lists: Vec<Vec<u32>>,
     /// Moves stopped by an obstacle in the step before the current sample.
     pub stops: u64,
+    /// The sensor lag's `1 - exp(-dt / tau)` (1: no lag), fixed for the run.
+    pub lag_gain: f64,
+    /// A working robot's chance to fail at random in one step, `1 - exp(-rate dt)`.
+    pub failure_chance: f64,
+    /// Every robot, for the physical pairs' search; and that search's lists.
+    pub everyone: Vec<bool>,
+    pub physical: Vec<Vec<u32>>,
 }
 
 impl State {
@@ -453,6 +446,9 @@ impl State {
         let mut s = State {
             plan: world.planned_failures(count, dt, last, seed),
             failed: vec![None; count],
+            lag_gain: world.sensor.as_ref().map_or(1.0, |s| s.lag_gain(dt)),
+            failure_chance: world.failures.as_ref().map_or(0.0, |f| -libm::expm1(-f.rate_per_s * dt)),
+            everyone: vec![true; count],
             ..State::default()
         };
         if let Some(sensor) = &world.sensor {
@@ -474,16 +470,18 @@ impl State {
     }
 
     /// The mode robot `r` fails in at the start of step `k`, if it fails then.
-    pub fn fails(&self, world: &RealWorld, r: usize, k: usize, dt: f64, seed: u64) -> Option<FailureMode> {
+    pub fn fails(&self, world: &RealWorld, r: usize, k: usize, seed: u64) -> Option<FailureMode> {
         match self.plan[r] {
             Some((at, mode)) if at == k => Some(mode),
-            _ if world.fails_at_random(r, k, dt, seed) => world.failures.as_ref().map(|f| f.mode),
+            _ if self.failure_chance > 0.0 && uniforms(seed, purpose::FAILURE, r, k, 0)[0] < self.failure_chance => {
+                world.failures.as_ref().map(|f| f.mode)
+            }
             _ => None,
         }
     }
 
     /// Robot `r`'s reading at step `k` from its true value `s` (the sensor model).
-    pub fn read(&mut self, sensor: &SensorModel, r: usize, k: usize, s: f64, dt: f64, seed: u64) -> f64 {
+    pub fn read(&mut self, sensor: &SensorModel, r: usize, k: usize, s: f64, seed: u64) -> f64 {
         let n = self.calibration.len();
         let d = sensor.delay_steps;
         if k == 0 {
@@ -492,7 +490,7 @@ impl State {
         self.past[(k % (d + 1)) * n + r] = s;
         let delayed = if k < d { self.first[r] } else { self.past[((k - d) % (d + 1)) * n + r] };
         let x = sensor.raw(delayed, self.calibration[r], r, k, seed);
-        let y = if k == 0 { x } else { self.lag[r] + sensor.lag_gain(dt) * (x - self.lag[r]) };
+        let y = if k == 0 { x } else { self.lag[r] + self.lag_gain * (x - self.lag[r]) };
         self.lag[r] = y;
         sensor.quantise(y)
     }

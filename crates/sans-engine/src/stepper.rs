@@ -102,6 +102,17 @@ impl Pairs {
     }
 }
 
+/// The robot number in slot `i` (`robots` empty: slots are robot numbers).
+fn robot_in(robots: &[u32], i: usize) -> usize {
+    if robots.is_empty() { i } else { robots[i] as usize }
+}
+
+/// `buffer` emptied and filled from `items`, keeping its allocation.
+fn refill<T>(buffer: &mut Vec<T>, items: impl Iterator<Item = T>) {
+    buffer.clear();
+    buffer.extend(items);
+}
+
 /// What a step's moves found: the longest (squared), and how many an obstacle stopped.
 #[derive(Debug, Clone, Copy)]
 struct Moves {
@@ -373,7 +384,7 @@ impl<'s> Simulation<'s> {
 
     /// An error naming robot number (not slot) of slot `i`.
     fn non_finite(&self, i: usize, what: &'static str) -> EngineError {
-        let robot = if self.robots.is_empty() { i } else { self.robots[i] as usize };
+        let robot = robot_in(&self.robots, i);
         EngineError::NonFinite { step: self.k, robot, time_s: self.time(), what }
     }
 
@@ -436,13 +447,13 @@ impl<'s> Simulation<'s> {
         if self.scenario.world.failures.is_none() {
             return;
         }
-        let (world, k, dt, seed) = (&self.scenario.world, self.k, self.scenario.dt_s, self.scenario.seed);
+        let (world, k, seed) = (&self.scenario.world, self.k, self.scenario.seed);
         for i in 0..self.alive.len() {
-            let r = if self.robots.is_empty() { i } else { self.robots[i] as usize };
             if !self.alive[i] {
                 continue;
             }
-            if let Some(mode) = state.fails(world, r, k, dt, seed) {
+            let r = robot_in(&self.robots, i);
+            if let Some(mode) = state.fails(world, r, k, seed) {
                 self.alive[i] = false;
                 self.broadcasting[i] = mode.broadcasts();
                 state.failed[r] = Some(mode);
@@ -457,14 +468,11 @@ impl<'s> Simulation<'s> {
             return;
         }
         let Some(state) = self.world.as_deref_mut() else { return };
-        let (k, dt, seed) = (self.k, self.scenario.dt_s, self.scenario.seed);
-        for i in 0..self.readings.len() {
-            if !self.alive[i] && k > 0 {
-                continue;
-            }
-            let r = if self.robots.is_empty() { i } else { self.robots[i] as usize };
+        let (k, seed) = (self.k, self.scenario.seed);
+        for i in (0..self.readings.len()).filter(|&i| self.alive[i] || k == 0) {
+            let r = robot_in(&self.robots, i);
             self.readings[i] = match &self.scenario.world.sensor {
-                Some(sensor) => state.read(sensor, r, k, self.values[i], dt, seed),
+                Some(sensor) => state.read(sensor, r, k, self.values[i], seed),
                 None => self.values[i],
             };
         }
@@ -489,8 +497,7 @@ impl<'s> Simulation<'s> {
     fn hear(&mut self) {
         let (Some(state), Some(comm)) = (self.world.as_deref_mut(), &self.scenario.world.comm) else { return };
         let (k, seed, n) = (self.k, self.scenario.seed, self.positions.len());
-        let robots = &self.robots;
-        let robot = |i: usize| if robots.is_empty() { i } else { robots[i] as usize };
+        let robot = |i: usize| robot_in(&self.robots, i);
         let readings = if self.readings.is_empty() { &self.values } else { &self.readings };
         let heard = if self.broadcasting.is_empty() { &self.alive } else { &self.broadcasting };
         let slot = k % state.sent.len();
@@ -502,11 +509,12 @@ impl<'s> Simulation<'s> {
             sent.bearings[r] = self.directions[i];
             sent.heard[r] = heard[i];
         }
+        // What each slot's robot sent `D` steps ago, in the buffers of the last step.
         let from = &state.sent[k.saturating_sub(comm.delay_steps) % state.sent.len()];
-        state.heard_positions = (0..n).map(|i| from.positions[robot(i)]).collect();
-        state.heard_readings = (0..n).map(|i| from.readings[robot(i)]).collect();
-        state.heard_bearings = (0..n).map(|i| from.bearings[robot(i)]).collect();
-        state.heard = (0..n).map(|i| from.heard[robot(i)]).collect();
+        refill(&mut state.heard_positions, (0..n).map(|i| from.positions[robot(i)]));
+        refill(&mut state.heard_readings, (0..n).map(|i| from.readings[robot(i)]));
+        refill(&mut state.heard_bearings, (0..n).map(|i| from.bearings[robot(i)]));
+        refill(&mut state.heard, (0..n).map(|i| from.heard[robot(i)]));
         let keep = |i: usize, j: usize| !comm.lost(robot(i), robot(j), k, seed);
         let (range, space) = (self.scenario.swarm.comm_range_m, self.scenario.space);
         pairs::within(
@@ -526,11 +534,10 @@ impl<'s> Simulation<'s> {
     /// the least distance between two robots within `R_s` and the contact onsets, for
     /// runs whose neighbour lists leave robots out or hold what they heard.
     fn physical_pairs(&mut self) -> Pairs {
-        let n = self.positions.len();
-        let everyone = vec![true; n];
-        let mut lists = Vec::new();
+        let Some(state) = self.world.as_deref_mut() else { return self.pairs };
+        let (everyone, lists) = (&state.everyone, &mut state.physical);
         let (range, space) = (self.scenario.swarm.comm_range_m, self.scenario.space);
-        pairs::within(&self.positions, &everyone, &self.positions, &everyone, range, space, |_, _| true, &mut lists);
+        pairs::within(&self.positions, everyone, &self.positions, everyone, range, space, |_, _| true, lists);
         let min_d = 1e-9 * self.scenario.swarm.avoid_range_m;
         let d2 = |p: &[[f64; 2]], i: usize, j: usize| {
             let o = space.offset(p[i], p[j]);
@@ -705,7 +712,7 @@ impl<'s> Simulation<'s> {
         // The robot's bearing and speed this step, when it moves.
         let command = |i: usize| -> Option<([f64; 2], f64)> {
             let Some(failed) = failed else { return alive[i].then_some((directions[i], speed)) };
-            let r = if robots.is_empty() { i } else { robots[i] as usize };
+            let r = robot_in(robots, i);
             if !alive[i] && !failed[r].is_some_and(FailureMode::moves) {
                 return None;
             }
