@@ -18,8 +18,15 @@ pub struct ConfigError {
     /// What is wrong and what was expected.
     pub message: String,
     /// Set when the key is one the table does not know (a typo, or a key of another
-    /// table): the nearest known key, if any is near.
-    pub unknown_key: Option<Option<String>>,
+    /// table).
+    pub unknown_key: Option<Box<UnknownKey>>,
+}
+
+/// A key its table does not know.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownKey {
+    /// The nearest known key, if any is near.
+    pub nearest: Option<String>,
 }
 
 impl ConfigError {
@@ -46,7 +53,7 @@ impl ConfigError {
     /// Marks the key as unknown, with the nearest known one.
     #[must_use]
     pub fn unknown(mut self, nearest: Option<String>) -> Self {
-        self.unknown_key = Some(nearest);
+        self.unknown_key = Some(Box::new(UnknownKey { nearest }));
         self
     }
 

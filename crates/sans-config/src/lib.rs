@@ -9,7 +9,7 @@ mod locate;
 mod reader;
 mod suggest;
 
-pub use error::ConfigError;
+pub use error::{ConfigError, UnknownKey};
 pub use locate::{KeyError, Segment, segments};
 pub use reader::TableReader;
 pub use suggest::suggest;

@@ -233,7 +233,7 @@ pub fn unknown_override(error: &sans_engine::ScenarioError, added: &[&str]) -> O
     let sans_engine::ScenarioError::Config(c) = error else { return None };
     let (at, nearest) = (c.key.as_deref()?, c.unknown_key.as_ref()?);
     let key = added.iter().find(|k| **k == at || k.strip_prefix(at).is_some_and(|rest| rest.starts_with('.')))?;
-    let hint = nearest.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
+    let hint = nearest.nearest.as_ref().map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
     Some(OverrideError::NoKey { key: (*key).to_string(), hint })
 }
 
