@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 use sans::Scenario;
 use sans::behavior::Registry;
+use sans::engine::ControlError;
 use sans::run::{Record, RunError, record_into};
 use sans_testbed::drive::{DriveError, DriveOptions, DriveReport, drive as drive_loop};
 
@@ -80,7 +81,7 @@ pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
     let mut report = DriveReport::default();
     let out = record_into(&scenario, &dir, Record::Every(1), &mut (), |observer| {
         report = drive_loop(&scenario, &options, observer).map_err(|e| match e {
-            DriveError::Engine(e) => RunError::Engine(e),
+            DriveError::Control(ControlError::Engine(e)) => RunError::Engine(e),
             e => RunError::Source(Box::new(e)),
         })?;
         Ok(())

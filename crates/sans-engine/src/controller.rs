@@ -60,8 +60,6 @@ pub enum ControlError {
 /// period; `t` is checked to increase).
 pub struct Controller<'s> {
     sim: Simulation<'s>,
-    speed_mps: f64,
-    count: usize,
     last_t: f64,
 }
 
@@ -69,16 +67,14 @@ impl<'s> Controller<'s> {
     /// A controller for `scenario`'s robots.
     #[must_use]
     pub fn new(scenario: &'s Scenario) -> Self {
-        let (speed_mps, count) = (scenario.swarm.speed_mps, scenario.swarm.count);
-        Self { sim: Simulation::new(scenario), speed_mps, count, last_t: f64::NEG_INFINITY }
+        Self { sim: Simulation::new(scenario), last_t: f64::NEG_INFINITY }
     }
 
     /// A controller that shares its scenario (for a caller that cannot lend it, such as
     /// Python).
     #[must_use]
     pub fn shared(scenario: Arc<Scenario>) -> Controller<'static> {
-        let (speed_mps, count) = (scenario.swarm.speed_mps, scenario.swarm.count);
-        Controller { sim: Simulation::shared(scenario), speed_mps, count, last_t: f64::NEG_INFINITY }
+        Controller { sim: Simulation::shared(scenario), last_t: f64::NEG_INFINITY }
     }
 
     /// The commands at time `t` (seconds since the start) for robots at `poses` (x, y,
@@ -98,9 +94,10 @@ impl<'s> Controller<'s> {
         readings: &[f64],
         observer: &mut dyn Observer,
     ) -> Result<Commands, ControlError> {
+        let (count, speed) = (self.sim.scenario().swarm.count, self.sim.scenario().swarm.speed_mps);
         for (what, found) in [("poses", poses.len()), ("readings", readings.len())] {
-            if found != self.count {
-                return Err(ControlError::Count { what, expected: self.count, found });
+            if found != count {
+                return Err(ControlError::Count { what, expected: count, found });
             }
         }
         if !t.is_finite() || t <= self.last_t {
@@ -110,14 +107,13 @@ impl<'s> Controller<'s> {
         let fresh: Vec<bool> =
             poses.iter().zip(readings).map(|(p, s)| p.iter().all(|x| x.is_finite()) && s.is_finite()).collect();
         let (directions, phis) = self.sim.decide_on(poses, readings, &fresh, observer)?;
-        let speed = self.speed_mps;
         let mut out = Commands {
             bearing_rad: phis,
-            velocity: vec![[0.0; 2]; self.count],
-            body_velocity: vec![[0.0; 3]; self.count],
+            velocity: vec![[0.0; 2]; count],
+            body_velocity: vec![[0.0; 3]; count],
             valid: fresh,
         };
-        for r in (0..self.count).filter(|&r| out.valid[r]) {
+        for r in (0..count).filter(|&r| out.valid[r]) {
             let d = directions[r];
             let v = [speed * d[0], speed * d[1]];
             let (sin, cos) = libm::sincos(poses[r][2]);

@@ -829,10 +829,15 @@ impl<'s> Simulation<'s> {
         self.find_neighbors()?;
         self.decide()?;
         observer.observe(&self.sample());
-        let by_robot = |data: &[[f64; 2]]| self.in_robot_order(data);
-        let (directions, phis) = (by_robot(&self.directions), self.in_robot_order(&self.bearings));
+        let (directions, phis) = (self.in_robot_order(&self.directions), self.in_robot_order(&self.bearings));
         self.k += 1;
         Ok((directions, phis))
+    }
+
+    /// The scenario being stepped.
+    #[must_use]
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
     }
 
     /// Current positions, in robot order.

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime};
 
-use sans_engine::{Controller, EngineError, Observer, Scenario, Testbed};
+use sans_engine::{ControlError, Controller, Observer, Scenario, Testbed};
 use zenoh::Wait;
 
 use crate::cdr::{self, Twist};
@@ -81,9 +81,10 @@ pub enum DriveError {
     /// Zenoh refused a declaration or a publication.
     #[error("zenoh: {0}")]
     Zenoh(String),
-    /// The controller failed.
+    /// The controller refused a step (its decision failed: a behaviour's error, a
+    /// non-finite bearing).
     #[error(transparent)]
-    Engine(#[from] EngineError),
+    Control(#[from] ControlError),
 }
 
 fn zerr(e: impl std::fmt::Display) -> DriveError {
@@ -317,10 +318,7 @@ pub fn drive(
             }
         }
         let t = k as f64 / testbed.rate_hz;
-        let commands = controller.command_observed(t, &poses, &readings, observer).map_err(|e| match e {
-            sans_engine::ControlError::Engine(e) => DriveError::Engine(e),
-            e => DriveError::Zenoh(e.to_string()),
-        })?;
+        let commands = controller.command_observed(t, &poses, &readings, observer)?;
         for r in 0..n {
             let [mut vx, mut vy, wz] = commands.body_velocity[r];
             let speed = (vx * vx + vy * vy).sqrt();
