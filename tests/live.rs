@@ -14,12 +14,19 @@ fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
-#[test]
-fn a_websocket_client_sees_the_robots_move() {
+type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
+
+/// `sans run scenarios/goto.toml --live` on a free port, recording as `record` says,
+/// and a client connected to it asking for `protocol`; and the run's folder.
+fn live(
+    record: &str,
+    protocol: &str,
+    name: &str,
+) -> (std::process::Child, Socket, tungstenite::handshake::client::Response, std::path::PathBuf) {
     let port = free_port();
-    let out = std::env::temp_dir().join(format!("sans-live-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("sans-live-{name}-{}", std::process::id()));
     let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", "every=10"])
+        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", record])
         .args(["--live", "--live-port", &port.to_string(), "--live-speed", "15"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(Stdio::piped())
@@ -28,10 +35,17 @@ fn a_websocket_client_sees_the_robots_move() {
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
     let first = lines.next().unwrap().unwrap();
     assert!(first.contains(&format!("ws://127.0.0.1:{port}")), "{first}");
-
+    // The rest of its output is read (and dropped), so its pipe stays open.
+    std::thread::spawn(move || lines.for_each(drop));
     let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
-    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
-    let (mut socket, _) = connect(request).unwrap();
+    request.headers_mut().insert("Sec-WebSocket-Protocol", protocol.parse().unwrap());
+    let (socket, response) = connect(request).unwrap();
+    (child, socket, response, out)
+}
+
+#[test]
+fn a_websocket_client_sees_the_robots_move() {
+    let (mut child, mut socket, _, out) = live("every=10", "foxglove.sdk.v1", "sdk");
     let mut robots_channel = None;
     let mut received: Vec<(u64, SceneUpdate)> = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -101,21 +115,7 @@ fn a_websocket_client_sees_the_robots_move() {
 #[test]
 fn a_client_asking_for_foxglove_websocket_v1_connects_and_sees_the_swarm() {
     use foxglove::messages::PointCloud;
-    let port = free_port();
-    let out = std::env::temp_dir().join(format!("sans-live-legacy-{}", std::process::id()));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", "none"])
-        .args(["--live", "--live-port", &port.to_string(), "--live-speed", "15"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let first = lines.next().unwrap().unwrap();
-    assert!(first.contains(&format!("ws://127.0.0.1:{port}")), "{first}");
-    let mut request = format!("ws://127.0.0.1:{port}").into_client_request().unwrap();
-    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.websocket.v1".parse().unwrap());
-    let (mut socket, response) = connect(request).unwrap();
+    let (mut child, mut socket, response, _) = live("none", "foxglove.websocket.v1", "legacy");
     assert_eq!(response.headers()["sec-websocket-protocol"], "foxglove.websocket.v1");
     let mut clouds: Vec<PointCloud> = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(60);
