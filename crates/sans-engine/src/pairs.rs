@@ -81,11 +81,11 @@ pub(crate) fn within(
         let hi = order.partition_point(|&(y, x, _)| (y, x) <= (cy, cx));
         &order[lo..hi]
     };
-    let mut seen: Vec<u32> = Vec::new();
+    let (mut seen, mut cells): (Vec<u32>, Vec<[i64; 2]>) = (Vec::new(), Vec::with_capacity(9));
     for i in (0..n).filter(|&i| asks[i]) {
         let [cx, cy] = key(query[i]);
         seen.clear();
-        let mut cells: Vec<[i64; 2]> = Vec::with_capacity(9);
+        cells.clear();
         for dy in -1..=1 {
             for dx in -1..=1 {
                 let c = match wrap {
@@ -97,7 +97,7 @@ pub(crate) fn within(
                 }
             }
         }
-        for [x, y] in cells {
+        for &[x, y] in &cells {
             seen.extend(run(x, y).iter().map(|&(_, _, j)| j));
         }
         seen.sort_unstable();
