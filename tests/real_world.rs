@@ -10,17 +10,20 @@ use sans::Simulation;
 use sans::engine::{Observer, Sample};
 use sans::record::TraceRecorder;
 
-/// A plane field `x + 0.5 y` on [0, 1000]^2, written once per test binary.
+/// A plane field `x + 0.5 y` on [0, 1000]^2, written once per test binary (the tests run
+/// on several threads: the first writes it whole before any other may read it).
 fn plane_field() -> PathBuf {
-    let path = std::env::temp_dir().join(format!("sans-real-world-plane-{}.toml", std::process::id()));
-    if !path.exists() {
+    static PATH: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let path = std::env::temp_dir().join(format!("sans-real-world-plane-{}.toml", std::process::id()));
         std::fs::write(
             &path,
             "name = \"plane\"\ndomain = [0.0, 1000.0, 0.0, 1000.0]\n[[term]]\nkind = \"plane\"\ngradient = [1.0, 0.5]\n",
         )
         .unwrap();
-    }
-    path
+        path
+    })
+    .clone()
 }
 
 /// Point robots on the plane field, `count` of them in a random start over a box, with
