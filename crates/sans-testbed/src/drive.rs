@@ -104,6 +104,7 @@ struct Latest {
 
 #[derive(Default)]
 struct Counters {
+    accepted: AtomicU64,
     malformed: AtomicU64,
     unknown: AtomicU64,
     rejected: AtomicU64,
@@ -182,33 +183,22 @@ fn now_ns() -> i64 {
     SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
 }
 
-/// Publishes zero commands to every robot when dropped: on the end of the run, an
-/// error, or a panic of the loop.
-struct StopAll<'a> {
-    publishers: &'a [(zenoh::pubsub::Publisher<'static>, [u8; 16])],
-    sequence: &'a AtomicU64,
-}
-
-impl StopAll<'_> {
-    fn send(&self, r: usize, twist: &Twist) -> Result<(), DriveError> {
-        let (p, gid) = &self.publishers[r];
-        let seq = self.sequence.fetch_add(1, Ordering::SeqCst) as i64;
-        p.put(cdr::encode_twist(twist)).attachment(ros::attachment(seq, now_ns(), gid).to_vec()).wait().map_err(zerr)
-    }
-}
+/// Publishes zero commands to every robot of a link when dropped: on the end of the
+/// run, an error, or a panic of the loop.
+struct StopAll<'a>(&'a Link);
 
 impl Drop for StopAll<'_> {
     fn drop(&mut self) {
-        for _ in 0..3 {
-            for r in 0..self.publishers.len() {
-                let _ = self.send(r, &Twist::default());
-            }
-        }
+        self.0.stop_all();
     }
 }
 
-/// Opens a Zenoh client session on `endpoint`, trying until `wait_s` has passed.
-fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::Session, DriveError> {
+/// Opens a Zenoh client session on `endpoint`, trying until `wait_s` has passed or
+/// `stop` is set.
+///
+/// # Errors
+/// [`DriveError::NoRouter`] when nothing answered in time.
+pub fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::Session, DriveError> {
     let until = Instant::now() + Duration::from_secs_f64(wait_s);
     loop {
         let mut config = zenoh::Config::default();
@@ -230,8 +220,162 @@ fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::Sess
     }
 }
 
+/// The wire of a drive: the scenario's robots' topics declared on a Zenoh session (as
+/// a ROS 2 node, `sans_drive`, with its liveliness tokens), their latest poses and
+/// readings kept as they arrive, and one control step ([`Link::step`]) that turns them
+/// into commands. [`drive`] runs it at the testbed's rate; a bench can step it at will.
+pub struct Link {
+    testbed: Testbed,
+    publishers: Vec<(zenoh::pubsub::Publisher<'static>, [u8; 16])>,
+    latest: Arc<Mutex<Vec<Latest>>>,
+    counters: Arc<Counters>,
+    sequence: AtomicU64,
+    timeout: Duration,
+    limit: f64,
+    _subscribers: [zenoh::pubsub::Subscriber<()>; 2],
+    _tokens: Vec<zenoh::liveliness::LivelinessToken>,
+}
+
+impl Link {
+    /// Declares the scenario's testbed topics on `session`.
+    ///
+    /// # Errors
+    /// [`DriveError::NoTestbed`] without a `[testbed]` table; [`DriveError::Zenoh`] when
+    /// Zenoh refuses a declaration.
+    pub fn open(session: &zenoh::Session, scenario: &Scenario) -> Result<Self, DriveError> {
+        let testbed = scenario
+            .testbed
+            .clone()
+            .ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))?;
+        let n = scenario.swarm.count;
+        let node =
+            Node { domain: testbed.domain_id, zid: session.zid().to_string(), id: 0, name: "sans_drive".to_string() };
+        let mut tokens = vec![session.liveliness().declare_token(node.token()).wait().map_err(zerr)?];
+        let topic = |pattern: &str, r: usize| pattern.replace("{robot}", &testbed.robots[r]);
+        let mut publishers = Vec::with_capacity(n);
+        let mut entity = 1;
+        for r in 0..n {
+            let t = topic(&testbed.command_topic, r);
+            let token = node.entity_token(entity, Entity::Publisher, &t, &TWIST);
+            entity += 1;
+            let publisher =
+                session.declare_publisher(ros::topic_key(testbed.domain_id, &t, &TWIST)).wait().map_err(zerr)?;
+            publishers.push((publisher, ros::gid(&token)));
+            tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
+            for (pattern, ty) in [(&testbed.pose_topic, &POSE_STAMPED), (&testbed.reading_topic, &FLOAT64)] {
+                let token = node.entity_token(entity, Entity::Subscription, &topic(pattern, r), ty);
+                entity += 1;
+                tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
+            }
+        }
+        let latest: Arc<Mutex<Vec<Latest>>> = Arc::new(Mutex::new((0..n).map(|_| Latest::default()).collect()));
+        let counters = Arc::new(Counters::default());
+        let wildcard = |pattern: &str, ty| ros::topic_key(testbed.domain_id, &pattern.replace("{robot}", "*"), ty);
+        let subscribe = |pattern: &str, ty: &'static ros::RosType, pose: bool| {
+            let (latest, counters, robots) = (Arc::clone(&latest), Arc::clone(&counters), testbed.robots.clone());
+            let (domain, pattern) = (testbed.domain_id, pattern.to_string());
+            session
+                .declare_subscriber(wildcard(&pattern, ty))
+                .callback(move |sample: zenoh::sample::Sample| {
+                    let Some(r) = robot_of(sample.key_expr().as_str(), domain, &pattern, &robots) else {
+                        counters.unknown.fetch_add(1, Ordering::Relaxed);
+                        return;
+                    };
+                    let mut all = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    match take(&mut all[r], &sample, pose, &counters) {
+                        Ok(()) => counters.accepted.fetch_add(1, Ordering::Relaxed),
+                        Err(c) => c.fetch_add(1, Ordering::Relaxed),
+                    };
+                })
+                .wait()
+                .map_err(zerr)
+        };
+        let subscribers =
+            [subscribe(&testbed.pose_topic, &POSE_STAMPED, true)?, subscribe(&testbed.reading_topic, &FLOAT64, false)?];
+        Ok(Link {
+            timeout: Duration::from_secs_f64(testbed.timeout_s),
+            limit: testbed.max_speed_mps.unwrap_or(scenario.swarm.speed_mps),
+            testbed,
+            publishers,
+            latest,
+            counters,
+            sequence: AtomicU64::new(1),
+            _subscribers: subscribers,
+            _tokens: tokens,
+        })
+    }
+
+    /// Poses and readings accepted so far (every message not counted as bad).
+    pub fn accepted(&self) -> u64 {
+        self.counters.accepted.load(Ordering::Relaxed)
+    }
+
+    fn send(&self, r: usize, twist: &Twist) -> Result<(), DriveError> {
+        let (p, gid) = &self.publishers[r];
+        let seq = self.sequence.fetch_add(1, Ordering::SeqCst) as i64;
+        p.put(cdr::encode_twist(twist)).attachment(ros::attachment(seq, now_ns(), gid).to_vec()).wait().map_err(zerr)
+    }
+
+    /// Sends every robot a zero command, three times over (a lost message must not
+    /// leave a robot moving).
+    pub fn stop_all(&self) {
+        for _ in 0..3 {
+            for r in 0..self.publishers.len() {
+                let _ = self.send(r, &Twist::default());
+            }
+        }
+    }
+
+    /// Control step `k`: takes each robot's latest pose and reading (a robot without
+    /// fresh ones is left out and counted stale), runs the controller on them (the
+    /// sample handed to `observer`) and sends each robot its command, held to the speed
+    /// limit. The counters go into `report`.
+    ///
+    /// # Errors
+    /// The controller's refusal, or Zenoh's refusal to publish.
+    pub fn step(
+        &self,
+        k: usize,
+        controller: &mut Controller,
+        observer: &mut dyn Observer,
+        report: &mut DriveReport,
+    ) -> Result<(), DriveError> {
+        let n = self.publishers.len();
+        let now = Instant::now();
+        let (mut poses, mut readings) = (vec![[f64::NAN; 3]; n], vec![f64::NAN; n]);
+        {
+            let mut all = self.latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            for (r, l) in all.iter_mut().enumerate() {
+                let fresh = |at: Instant| now.duration_since(at) <= self.timeout;
+                match (l.pose, l.reading) {
+                    (Some((p, a)), Some((s, b))) if fresh(a) && fresh(b) => (poses[r], readings[r]) = (p, s),
+                    _ => report.stale += 1,
+                }
+                (l.poses_this_step, l.readings_this_step) = (0, 0);
+            }
+        }
+        let t = k as f64 / self.testbed.rate_hz;
+        let commands = controller.command_observed(t, &poses, &readings, observer)?;
+        for r in 0..n {
+            let [mut vx, mut vy, wz] = commands.body_velocity[r];
+            let speed = (vx * vx + vy * vy).sqrt();
+            if speed > self.limit {
+                (vx, vy) = (vx * self.limit / speed, vy * self.limit / speed);
+                report.limited += 1;
+            }
+            self.send(r, &Twist { linear: [vx, vy, 0.0], angular: [0.0, 0.0, wz] })?;
+        }
+        report.steps += 1;
+        self.counters.copy_into(report);
+        Ok(())
+    }
+}
+
 /// Drives the scenario's robots for its duration (`K + 1` control steps at the
 /// testbed's rate), each step's sample handed to `observer`.
+///
+/// # Errors
+/// See [`DriveError`]; every robot has been sent a zero command before it returns.
 pub fn drive(
     scenario: &Scenario,
     options: &DriveOptions,
@@ -239,59 +383,11 @@ pub fn drive(
 ) -> Result<DriveReport, DriveError> {
     let testbed: &Testbed =
         scenario.testbed.as_ref().ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))?;
-    let n = scenario.swarm.count;
     let session = connect(&options.endpoint, options.wait_s, &options.stop)?;
-    let node =
-        Node { domain: testbed.domain_id, zid: session.zid().to_string(), id: 0, name: "sans_drive".to_string() };
-    let _node_token = session.liveliness().declare_token(node.token()).wait().map_err(zerr)?;
-    let topic = |pattern: &str, r: usize| pattern.replace("{robot}", &testbed.robots[r]);
-    let mut tokens = Vec::new();
-    let mut publishers = Vec::with_capacity(n);
-    let mut entity = 1;
-    for r in 0..n {
-        let t = topic(&testbed.command_topic, r);
-        let token = node.entity_token(entity, Entity::Publisher, &t, &TWIST);
-        entity += 1;
-        let publisher =
-            session.declare_publisher(ros::topic_key(testbed.domain_id, &t, &TWIST)).wait().map_err(zerr)?;
-        publishers.push((publisher, ros::gid(&token)));
-        tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
-        for (pattern, ty) in [(&testbed.pose_topic, &POSE_STAMPED), (&testbed.reading_topic, &FLOAT64)] {
-            let token = node.entity_token(entity, Entity::Subscription, &topic(pattern, r), ty);
-            entity += 1;
-            tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
-        }
-    }
-    let latest: Arc<Mutex<Vec<Latest>>> = Arc::new(Mutex::new((0..n).map(|_| Latest::default()).collect()));
-    let counters = Arc::new(Counters::default());
-    let wildcard = |pattern: &str, ty| ros::topic_key(testbed.domain_id, &pattern.replace("{robot}", "*"), ty);
-    let subscribe = |pattern: &str, ty: &'static ros::RosType, pose: bool| {
-        let (latest, counters, robots) = (Arc::clone(&latest), Arc::clone(&counters), testbed.robots.clone());
-        let (domain, pattern) = (testbed.domain_id, pattern.to_string());
-        session
-            .declare_subscriber(wildcard(&pattern, ty))
-            .callback(move |sample: zenoh::sample::Sample| {
-                let Some(r) = robot_of(sample.key_expr().as_str(), domain, &pattern, &robots) else {
-                    counters.unknown.fetch_add(1, Ordering::Relaxed);
-                    return;
-                };
-                let mut all = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                if let Err(c) = take(&mut all[r], &sample, pose, &counters) {
-                    c.fetch_add(1, Ordering::Relaxed);
-                }
-            })
-            .wait()
-            .map_err(zerr)
-    };
-    let _poses = subscribe(&testbed.pose_topic, &POSE_STAMPED, true)?;
-    let _readings = subscribe(&testbed.reading_topic, &FLOAT64, false)?;
-
-    let sequence = AtomicU64::new(1);
-    let stop_all = StopAll { publishers: &publishers, sequence: &sequence };
+    let link = Link::open(&session, scenario)?;
+    let stop_all = StopAll(&link);
     let mut controller = Controller::new(scenario);
     let period = Duration::from_secs_f64(1.0 / testbed.rate_hz);
-    let timeout = Duration::from_secs_f64(testbed.timeout_s);
-    let limit = testbed.max_speed_mps.unwrap_or(scenario.swarm.speed_mps);
     let mut report = DriveReport::default();
     let start = Instant::now();
     for k in 0..=scenario.steps() {
@@ -304,35 +400,10 @@ pub fn drive(
             None if Instant::now() > deadline + period => report.missed_deadlines += 1,
             None => {}
         }
-        let now = Instant::now();
-        let (mut poses, mut readings) = (vec![[f64::NAN; 3]; n], vec![f64::NAN; n]);
-        {
-            let mut all = latest.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            for (r, l) in all.iter_mut().enumerate() {
-                let fresh = |at: Instant| now.duration_since(at) <= timeout;
-                match (l.pose, l.reading) {
-                    (Some((p, a)), Some((s, b))) if fresh(a) && fresh(b) => (poses[r], readings[r]) = (p, s),
-                    _ => report.stale += 1,
-                }
-                (l.poses_this_step, l.readings_this_step) = (0, 0);
-            }
-        }
-        let t = k as f64 / testbed.rate_hz;
-        let commands = controller.command_observed(t, &poses, &readings, observer)?;
-        for r in 0..n {
-            let [mut vx, mut vy, wz] = commands.body_velocity[r];
-            let speed = (vx * vx + vy * vy).sqrt();
-            if speed > limit {
-                (vx, vy) = (vx * limit / speed, vy * limit / speed);
-                report.limited += 1;
-            }
-            stop_all.send(r, &Twist { linear: [vx, vy, 0.0], angular: [0.0, 0.0, wz] })?;
-        }
-        report.steps += 1;
+        link.step(k, &mut controller, observer, &mut report)?;
     }
     drop(stop_all);
-    counters.copy_into(&mut report);
-    drop(tokens);
+    link.counters.copy_into(&mut report);
     Ok(report)
 }
 
