@@ -69,9 +69,8 @@ impl Robots {
             config.insert_json5(key, &value).expect("a valid Zenoh setting");
         }
         let session = zenoh::open(config).wait().expect("the robots' peer opens");
-        let publisher = |topic: String, ty| {
-            session.declare_publisher(ros::topic_key(0, &topic, ty)).wait().expect("a publisher")
-        };
+        let publisher =
+            |topic: String, ty| session.declare_publisher(ros::topic_key(0, &topic, ty)).wait().expect("a publisher");
         let poses = (0..n).map(|r| publisher(format!("/r{r}/pose"), &POSE_STAMPED)).collect();
         let readings = (0..n).map(|r| publisher(format!("/r{r}/reading"), &FLOAT64)).collect();
         let commands = Arc::new(AtomicU64::new(0));
