@@ -1,7 +1,7 @@
 //! Contour lines by marching squares (the `contour` crate), refined until their
 //! length settles, split where they run off the domain.
 
-use crate::field::Field;
+use crate::field::{Domain, Field};
 
 /// Nodes per side of the first sampling grid.
 const START_NODES: usize = 129;
@@ -132,6 +132,15 @@ pub(crate) fn trace(field: &Field, level: f64, n: usize) -> Contours {
             values.push(field.value([d.xmin + hx * i as f64, d.ymin + hy * j as f64]));
         }
     }
+    trace_values(&d, &values, n, level)
+}
+
+/// The level-`level` lines of `values`, `n` x `n` nodes over `d` row by row from
+/// `(xmin, ymin)`, the domain's edges on the first and last nodes.
+pub(crate) fn trace_values(d: &Domain, values: &[f64], n: usize, level: f64) -> Contours {
+    let d = *d;
+    let hx = d.width() / (n - 1) as f64;
+    let hy = d.height() / (n - 1) as f64;
     // The crate puts value (i, j) at (i + 0.5, j + 0.5) in its own units and pads the
     // grid with "below" outside, so rings close along the border; those border runs
     // are cut away below, leaving the open pieces.
@@ -140,7 +149,7 @@ pub(crate) fn trace(field: &Field, level: f64, n: usize) -> Contours {
         .y_origin(d.ymin - 0.5 * hy)
         .x_step(hx)
         .y_step(hy);
-    let lines = builder.lines(&values, &[level]).unwrap_or_default();
+    let lines = builder.lines(values, &[level]).unwrap_or_default();
     let tol_x = 1e-6 * hx;
     let tol_y = 1e-6 * hy;
     let on_border = |p: [f64; 2]| {

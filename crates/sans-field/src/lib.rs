@@ -17,6 +17,7 @@ mod contour;
 mod error;
 mod expr;
 mod extrema;
+pub mod features;
 mod field;
 mod grid;
 mod load;
