@@ -551,6 +551,26 @@ pub enum Goal {
     },
     /// A point in the world.
     Point([f64; 2]),
+    /// A feature of the field (docs/primitives.md), within `buffer` metres.
+    Feature {
+        /// Which.
+        feature: Feature,
+        /// How near counts as on it, metres.
+        buffer: f64,
+    },
+}
+
+/// The features the feature primitives seek.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feature {
+    /// A ridge's crest line.
+    Ridge,
+    /// A trench's floor line.
+    Trench,
+    /// A saddle point.
+    Saddle,
+    /// A front: the line where the gradient's magnitude is greatest across it.
+    Front,
 }
 
 /// How a behaviour's vector is weighted before the sum (model.md step 4).

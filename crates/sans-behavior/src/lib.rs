@@ -18,18 +18,23 @@ mod contour;
 mod disperse;
 mod find_max;
 mod find_min;
+pub mod fit;
+mod front;
 mod goto;
 mod momentum;
 pub mod random;
 mod records;
 mod registry;
+pub mod ridge;
+mod saddle;
+mod trench;
 mod wander;
 
 pub use align::Align;
 pub use attract::Attract;
 pub use avoid::Avoid;
 pub use behavior::{
-    Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, Records,
+    Behavior, CHUNK_ROBOTS, Cause, Failure, Feature, Failures, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, Records,
     Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cohere::Cohere;
@@ -37,7 +42,10 @@ pub use contour::{Contour, Turn};
 pub use disperse::Disperse;
 pub use find_max::FindMax;
 pub use find_min::FindMin;
+pub use front::Front;
 pub use goto::GoTo;
 pub use momentum::Momentum;
 pub use registry::{Configured, Constructor, Registry};
+pub use ridge::Ridge;
+pub use saddle::Saddle;
 pub use wander::Wander;

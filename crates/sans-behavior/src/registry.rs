@@ -64,6 +64,10 @@ impl Registry {
         r.register("cohere", crate::cohere::build);
         r.register("wander", crate::wander::build);
         r.register("momentum", crate::momentum::build);
+        r.register("ridge", crate::ridge::build);
+        r.register("trench", crate::trench::build);
+        r.register("saddle", crate::saddle::build);
+        r.register("front", crate::front::build);
         r
     }
 

@@ -1,0 +1,159 @@
+//! What a robot estimates of the field's shape from its neighbourhood (docs/primitives.md,
+//! "The local fit"): a least-squares quadratic through its own reading and its
+//! neighbours' (their heard positions and readings), `s(p_i + d) ~ a + g . d + d^T H d / 2`,
+//! and, for fronts, a cubic along one direction. The feature primitives (ridge, trench,
+//! saddle, front) steer by it.
+
+use nalgebra::{Matrix4, Matrix6, Vector4, Vector6};
+
+use crate::behavior::SwarmView;
+
+/// The fewest robots (the robot itself included) a quadratic fit takes: six unknowns.
+pub const MIN_ROBOTS: usize = 6;
+
+/// A fit is refused when its normal equations' Cholesky factor has a pivot this much
+/// smaller than its largest (the robots lie too near a line or a conic to tell the
+/// curvatures apart).
+const PIVOT_RATIO: f64 = 1e-4;
+
+/// A robot's estimate of the field around it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quadratic {
+    /// `g`, the gradient at the robot.
+    pub gradient: [f64; 2],
+    /// `H`, the Hessian.
+    pub hessian: [[f64; 2]; 2],
+}
+
+/// The offsets `d_ij` (from robot `i` to each neighbour, as it hears them) and the
+/// neighbours' readings, the robot itself first at `d = 0`.
+pub(crate) fn neighbourhood(i: usize, view: &SwarmView<'_>) -> Vec<([f64; 2], f64)> {
+    let heard = view.heard_readings();
+    let mut out = vec![([0.0, 0.0], view.readings[i])];
+    out.extend(
+        view.neighbors_of(i)
+            .map(|n| ([n.distance_m * n.unit[0], n.distance_m * n.unit[1]], heard[n.index as usize])),
+    );
+    out
+}
+
+/// Whether the Cholesky factor's pivots are all within [`PIVOT_RATIO`] of the largest.
+fn well_posed(diagonal: impl Iterator<Item = f64>) -> bool {
+    let d: Vec<f64> = diagonal.collect();
+    let largest = d.iter().copied().fold(0.0, f64::max);
+    largest > 0.0 && d.iter().all(|x| *x > PIVOT_RATIO * largest)
+}
+
+/// The least-squares quadratic through `points` (offsets from the robot and readings),
+/// or `None` with fewer than [`MIN_ROBOTS`] points or when they do not pin it down.
+#[must_use]
+pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
+    if points.len() < MIN_ROBOTS {
+        return None;
+    }
+    // Offsets scaled by the farthest, so the unknowns are of one size.
+    let scale = points.iter().map(|(d, _)| d[0].hypot(d[1])).fold(0.0, f64::max);
+    if scale <= 0.0 || !scale.is_finite() {
+        return None;
+    }
+    let mut m = Matrix6::<f64>::zeros();
+    let mut r = Vector6::<f64>::zeros();
+    for (d, s) in points {
+        let (x, y) = (d[0] / scale, d[1] / scale);
+        let phi = Vector6::new(1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y);
+        m += phi * phi.transpose();
+        r += phi * *s;
+    }
+    let chol = m.cholesky()?;
+    if !well_posed(chol.l_dirty().diagonal().iter().copied()) {
+        return None;
+    }
+    let c = chol.solve(&r);
+    let (s1, s2) = (scale, scale * scale);
+    let q = Quadratic { gradient: [c[1] / s1, c[2] / s1], hessian: [[c[3] / s2, c[4] / s2], [c[4] / s2, c[5] / s2]] };
+    q.gradient.iter().chain(q.hessian.iter().flatten()).all(|v| v.is_finite()).then_some(q)
+}
+
+/// The least-squares cubic `s ~ a + b u + c u^2 + e u^3` of the readings against each
+/// point's offset along `direction` (a unit vector): `[a, b, c, e]`, or `None` when the
+/// points do not pin it down.
+#[must_use]
+pub fn cubic_along(points: &[([f64; 2], f64)], direction: [f64; 2]) -> Option<[f64; 4]> {
+    let us: Vec<f64> = points.iter().map(|(d, _)| d[0] * direction[0] + d[1] * direction[1]).collect();
+    let scale = us.iter().map(|u| u.abs()).fold(0.0, f64::max);
+    if points.len() < 4 || scale <= 0.0 || !scale.is_finite() {
+        return None;
+    }
+    let mut m = Matrix4::<f64>::zeros();
+    let mut r = Vector4::<f64>::zeros();
+    for (u, (_, s)) in us.iter().zip(points) {
+        let u = u / scale;
+        let phi = Vector4::new(1.0, u, u * u, u * u * u);
+        m += phi * phi.transpose();
+        r += phi * *s;
+    }
+    let chol = m.cholesky()?;
+    if !well_posed(chol.l_dirty().diagonal().iter().copied()) {
+        return None;
+    }
+    let c = chol.solve(&r);
+    let k = [c[0], c[1] / scale, c[2] / (scale * scale), c[3] / (scale * scale * scale)];
+    k.iter().all(|v| v.is_finite()).then_some(k)
+}
+
+/// The eigen-decomposition of a symmetric 2x2 matrix, `(lambda_1, e_1, lambda_2, e_2)`,
+/// `lambda_1 <= lambda_2` (`sans_field::features::principal`).
+#[must_use]
+pub fn principal(h: [[f64; 2]; 2]) -> (f64, [f64; 2], f64, [f64; 2]) {
+    sans_field::features::principal(h)
+}
+
+/// The unit vector of `v`, or `None` when it is shorter than `1e-12`.
+pub(crate) fn unit(v: [f64; 2]) -> Option<[f64; 2]> {
+    let n = v[0].hypot(v[1]);
+    (n >= 1e-12).then(|| [v[0] / n, v[1] / n])
+}
+
+pub(crate) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// `v` turned by +90 degrees.
+pub(crate) fn left(v: [f64; 2]) -> [f64; 2] {
+    [-v[1], v[0]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quadratic_is_recovered_exactly_from_six_or_more_robots() {
+        // s = 3 + 2x - y + (0.5 x^2 - 0.4 x y + 1.5 y^2) around the robot.
+        let s = |d: [f64; 2]| 3.0 + 2.0 * d[0] - d[1] + 0.5 * d[0] * d[0] - 0.4 * d[0] * d[1] + 1.5 * d[1] * d[1];
+        let offsets = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.5], [0.7, -0.8], [-0.3, -1.1], [1.2, 1.3]];
+        let points: Vec<_> = offsets.iter().map(|d| (*d, s(*d))).collect();
+        let q = quadratic(&points).unwrap();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(close(q.gradient[0], 2.0) && close(q.gradient[1], -1.0), "{q:?}");
+        assert!(close(q.hessian[0][0], 1.0) && close(q.hessian[0][1], -0.4) && close(q.hessian[1][1], 3.0), "{q:?}");
+        assert!(quadratic(&points[..5]).is_none(), "five robots cannot pin six unknowns");
+        // Robots on a line cannot tell the curvature across it.
+        let line: Vec<_> = (0..8).map(|k| ([k as f64, 0.0], s([k as f64, 0.0]))).collect();
+        assert!(quadratic(&line).is_none());
+    }
+
+    #[test]
+    fn a_cubic_along_a_direction_is_recovered() {
+        let dir = [0.6, 0.8];
+        let s = |u: f64| 1.0 + 0.5 * u - 0.25 * u * u + 0.125 * u * u * u;
+        let points: Vec<_> = [-2.0, -1.0, 0.0, 0.5, 1.5, 3.0]
+            .iter()
+            .map(|u| ([u * dir[0] + 0.3 * dir[1], u * dir[1] - 0.3 * dir[0]], s(*u)))
+            .collect();
+        let k = cubic_along(&points, dir).unwrap();
+        for (a, b) in k.iter().zip([1.0, 0.5, -0.25, 0.125]) {
+            assert!((a - b).abs() < 1e-9, "{k:?}");
+        }
+    }
+}
