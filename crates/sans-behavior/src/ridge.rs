@@ -30,7 +30,7 @@ pub enum Law {
 }
 
 /// Which way along the crest a follower goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Direction {
     /// The way the robot's last bearing points (it keeps going).
     Bearing,
@@ -38,6 +38,8 @@ pub enum Direction {
     Uphill,
     /// Down it.
     Downhill,
+    /// The way that makes an acute angle with this world-frame vector.
+    Toward([f64; 2]),
 }
 
 /// Find and follow a ridge (`sign = 1`) or a trench (`sign = -1`: a ridge of `-s`).
@@ -63,6 +65,7 @@ pub(crate) fn oriented(v: [f64; 2], direction: Direction, bearing: Option<[f64; 
         Direction::Bearing => bearing.unwrap_or(v),
         Direction::Uphill => up,
         Direction::Downhill => [-up[0], -up[1]],
+        Direction::Toward(w) => w,
     };
     if dot(v, reference) < 0.0 { [-v[0], -v[1]] } else { v }
 }
@@ -195,7 +198,7 @@ impl Behavior for Ridge {
 
 /// The keys a ridge and a trench share: `law` ("hessian" or "test", default
 /// "hessian"), `buffer` (metres, default 5), `min_robots` (at least 6, default 6),
-/// `direction` ("bearing", "uphill" or "downhill", default "bearing").
+/// `direction` ("uphill", "downhill", "bearing" or a vector `[x, y]`, default "uphill").
 pub(crate) fn read(r: &mut TableReader<'_>, sign: f64) -> Result<Ridge, ConfigError> {
     let law = match r.choice("law", &["hessian", "test"], "hessian")? {
         "hessian" => Law::Hessian,
@@ -207,9 +210,16 @@ pub(crate) fn read(r: &mut TableReader<'_>, sign: f64) -> Result<Ridge, ConfigEr
     Ok(Ridge { sign, law, buffer, min_robots, direction })
 }
 
-/// `direction`: "bearing" (default), "uphill" or "downhill".
+/// `direction`: "uphill" (default), "downhill", "bearing", or a vector `[x, y]`.
 pub(crate) fn read_direction(r: &mut TableReader<'_>) -> Result<Direction, ConfigError> {
-    Ok(match r.choice("direction", &["bearing", "uphill", "downhill"], "bearing")? {
+    if r.raw_value("direction").is_some_and(|v| v.is_array()) {
+        let w = r.req_array::<2>("direction")?;
+        if w[0].hypot(w[1]) == 0.0 {
+            return Err(r.error("direction", "expected a vector [x, y] that is not zero"));
+        }
+        return Ok(Direction::Toward(w));
+    }
+    Ok(match r.choice("direction", &["uphill", "downhill", "bearing"], "uphill")? {
         "bearing" => Direction::Bearing,
         "uphill" => Direction::Uphill,
         _ => Direction::Downhill,

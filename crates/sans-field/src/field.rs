@@ -2,7 +2,7 @@
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use crate::contour::{self, Contours};
+use crate::contour::{self, Contours, Polyline};
 use crate::extrema::{self, Extremum};
 use crate::grid::Grid;
 use crate::terms::Term;
@@ -66,6 +66,11 @@ pub struct Field {
     global_max: OnceLock<Extremum>,
     global_min: OnceLock<Extremum>,
     contours: Mutex<Vec<(u64, Arc<Contours>)>>,
+    /// Ridge and trench crest lines, fronts, saddle points: computed once, on first use.
+    ridges: OnceLock<Arc<Vec<Polyline>>>,
+    trenches: OnceLock<Arc<Vec<Polyline>>>,
+    fronts: OnceLock<Arc<Vec<Polyline>>>,
+    saddles: OnceLock<Arc<Vec<[f64; 2]>>>,
 }
 
 impl Field {
@@ -81,6 +86,10 @@ impl Field {
             global_max: OnceLock::new(),
             global_min: OnceLock::new(),
             contours: Mutex::new(Vec::new()),
+            ridges: OnceLock::new(),
+            trenches: OnceLock::new(),
+            fronts: OnceLock::new(),
+            saddles: OnceLock::new(),
         }
     }
 
@@ -212,5 +221,26 @@ impl Field {
         let c = Arc::new(contour::extract(self, level));
         cache.push((key, Arc::clone(&c)));
         c
+    }
+
+    /// The crest lines of the field's ridges (`sign = 1`) or trenches (`sign = -1`),
+    /// computed once ([`crate::features::crest_lines`]).
+    pub fn crests(&self, sign: f64) -> Arc<Vec<Polyline>> {
+        let cell = if sign > 0.0 { &self.ridges } else { &self.trenches };
+        Arc::clone(cell.get_or_init(|| Arc::new(crate::features::crest_lines(self, sign))))
+    }
+
+    /// The field's fronts, computed once ([`crate::features::front_lines`]).
+    pub fn fronts(&self) -> Arc<Vec<Polyline>> {
+        Arc::clone(self.fronts.get_or_init(|| Arc::new(crate::features::front_lines(self))))
+    }
+
+    /// The field's saddle points, computed once.
+    pub fn saddles(&self) -> Arc<Vec<[f64; 2]>> {
+        Arc::clone(self.saddles.get_or_init(|| {
+            Arc::new(
+                self.critical_points().into_iter().filter(|c| c.kind == extrema::CriticalKind::Saddle).map(|c| c.at).collect(),
+            )
+        }))
     }
 }

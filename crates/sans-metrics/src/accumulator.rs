@@ -1,6 +1,6 @@
 use std::sync::Arc;
 
-use sans_behavior::Goal;
+use sans_behavior::{Feature, Goal};
 use sans_behavior::Space;
 use sans_engine::exec::{Exec, zip};
 use sans_engine::{Observer, Sample, Scenario, permute_in_place};
@@ -35,12 +35,150 @@ struct ContourGoal {
     progress: Vec<f64>,
 }
 
+/// What a feature is, for the metrics: lines (ridge, trench, front) or points (saddles).
+enum Geometry {
+    Lines(Arc<Vec<Polyline>>),
+    Points(Arc<Vec<[f64; 2]>>),
+}
+
+/// The feature a run seeks (docs/primitives.md). A line (ridge, trench, front) is
+/// measured robot by robot, as the contour is; a saddle point at the working robots'
+/// centroid (a swarm cannot all stand on one point), as one "robot" 0.
+struct FeatureGoal {
+    buffer: f64,
+    geometry: Geometry,
+    /// Per robot (by number; one entry for the centroid of a saddle run):
+    arrived_s: Vec<Option<f64>>,
+    samples_since: Vec<u64>,
+    samples_on: Vec<u64>,
+    distance_sum: Vec<f64>,
+    /// Robots that failed before they arrived: left out.
+    left_out: Vec<bool>,
+    /// The line each robot reached first, its arc length there at the last sample, and
+    /// its net progress along it.
+    line: Vec<Option<usize>>,
+    last_arc: Vec<Option<f64>>,
+    progress: Vec<f64>,
+}
+
+impl FeatureGoal {
+    fn new(field: &sans_field::Field, feature: Feature, buffer: f64, robots: usize) -> Self {
+        let geometry = match feature {
+            Feature::Ridge => Geometry::Lines(field.crests(1.0)),
+            Feature::Trench => Geometry::Lines(field.crests(-1.0)),
+            Feature::Front => Geometry::Lines(field.fronts()),
+            Feature::Saddle => Geometry::Points(field.saddles()),
+        };
+        let n = if matches!(geometry, Geometry::Points(_)) { 1 } else { robots };
+        FeatureGoal {
+            buffer,
+            geometry,
+            arrived_s: vec![None; n],
+            samples_since: vec![0; n],
+            samples_on: vec![0; n],
+            distance_sum: vec![0.0; n],
+            left_out: vec![false; n],
+            line: vec![None; n],
+            last_arc: vec![None; n],
+            progress: vec![0.0; n],
+        }
+    }
+
+    /// The distance from `p` to the feature, and the nearest line.
+    fn distance(&self, p: [f64; 2]) -> (f64, Option<usize>) {
+        match &self.geometry {
+            Geometry::Lines(lines) => lines
+                .iter()
+                .enumerate()
+                .map(|(k, l)| (l.project(p).0, Some(k)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap_or((f64::INFINITY, None)),
+            Geometry::Points(points) => (points.iter().map(|q| dist(p, *q)).fold(f64::INFINITY, f64::min), None),
+        }
+    }
+
+    fn observe(&mut self, s: &Sample<'_>) {
+        if matches!(self.geometry, Geometry::Points(_)) {
+            if s.alive.iter().any(|a| *a) {
+                self.observe_one(0, s.time_s, centroid(s));
+            }
+            return;
+        }
+        for i in 0..s.positions.len() {
+            let r = s.robot(i);
+            if s.alive[i] {
+                self.observe_one(r, s.time_s, s.positions[i]);
+            } else if self.arrived_s[r].is_none() {
+                self.left_out[r] = true;
+            }
+        }
+    }
+
+    fn observe_one(&mut self, r: usize, time_s: f64, p: [f64; 2]) {
+        let (d, nearest) = self.distance(p);
+        if self.arrived_s[r].is_none() && d <= self.buffer {
+            self.arrived_s[r] = Some(time_s);
+            self.line[r] = nearest;
+        }
+        if self.arrived_s[r].is_none() {
+            return;
+        }
+        self.samples_since[r] += 1;
+        self.samples_on[r] += u64::from(d <= self.buffer);
+        self.distance_sum[r] += d;
+        if let (Some(k), Geometry::Lines(lines)) = (self.line[r], &self.geometry) {
+            let line = &lines[k];
+            let arc = line.project(p).1;
+            if let Some(prev) = self.last_arc[r] {
+                self.progress[r] += unwrapped(arc - prev, line);
+            }
+            self.last_arc[r] = Some(arc);
+        }
+    }
+
+    fn finish(&self, m: &mut Metrics) {
+        let counted = self.left_out.iter().filter(|l| !**l).count();
+        let arrived: Vec<usize> = (0..self.arrived_s.len()).filter(|&r| self.arrived_s[r].is_some()).collect();
+        if arrived.len() == counted && counted > 0 {
+            m.time_to_feature_s = self.arrived_s.iter().flatten().copied().reduce(f64::max);
+        }
+        if arrived.is_empty() {
+            return;
+        }
+        let per = |f: &dyn Fn(usize) -> f64| mean(&arrived.iter().map(|&r| f(r)).collect::<Vec<_>>());
+        m.mean_distance_to_feature_m = per(&|r| self.distance_sum[r] / self.samples_since[r] as f64);
+        m.percent_time_on_feature = per(&|r| 100.0 * self.samples_on[r] as f64 / self.samples_since[r] as f64);
+        if matches!(self.geometry, Geometry::Lines(_)) {
+            m.distance_along_feature = per(&|r| self.progress[r].abs());
+        }
+    }
+
+    /// Every robot counted arrived, and was on the feature at least half the time since.
+    fn succeeded(&self, m: &Metrics) -> bool {
+        m.time_to_feature_s.is_some() && m.percent_time_on_feature.is_some_and(|p| p >= 50.0)
+    }
+}
+
+/// An arc-length change along `line`, across the seam of a closed line the short way.
+fn unwrapped(delta: f64, line: &Polyline) -> f64 {
+    if !line.closed {
+        delta
+    } else if delta > 0.5 * line.length {
+        delta - line.length
+    } else if delta < -0.5 * line.length {
+        delta + line.length
+    } else {
+        delta
+    }
+}
+
 /// Accumulates [`Metrics`] from the samples of one run.
 pub struct Accumulator {
     field: Arc<sans_field::Field>,
     extremum: Option<ExtremumGoal>,
     contour: Option<ContourGoal>,
     goto: Option<[f64; 2]>,
+    feature: Option<FeatureGoal>,
     success_radius_m: f64,
     steady_fraction: f64,
     comm_range_m: f64,
@@ -77,6 +215,7 @@ impl Accumulator {
         let mut extremum = None;
         let mut contour = None;
         let mut goto = None;
+        let mut feature = None;
         for goal in scenario.goals() {
             match goal {
                 Goal::Maximum | Goal::Minimum if extremum.is_none() => {
@@ -100,6 +239,9 @@ impl Accumulator {
                     });
                 }
                 Goal::Point(p) if goto.is_none() => goto = Some(p),
+                Goal::Feature { feature: f, buffer } if feature.is_none() => {
+                    feature = Some(FeatureGoal::new(&field, f, buffer, scenario.swarm.count));
+                }
                 _ => {}
             }
         }
@@ -108,6 +250,7 @@ impl Accumulator {
             extremum,
             contour,
             goto,
+            feature,
             success_radius_m: scenario.metrics.success_radius_m,
             steady_fraction: scenario.metrics.steady_state_fraction,
             comm_range_m: scenario.swarm.comm_range_m,
@@ -179,6 +322,10 @@ impl Accumulator {
             }
             let ok = all_entered && m.percent_time_in_buffer.is_some_and(|p| p >= 50.0);
             success = if torus && self.extremum.is_some() { None } else { Some(success.unwrap_or(true) && ok) };
+        }
+        if let Some(f) = self.feature.as_ref().filter(|_| !torus) {
+            f.finish(&mut m);
+            success = Some(success.unwrap_or(true) && f.succeeded(&m));
         }
         if success.is_none() && !torus {
             success = self.goto.map(near);
@@ -268,15 +415,7 @@ impl Accumulator {
             }
             let (_, arc) = line.project(s.positions[i]);
             if let Some(prev) = c.last_arc[r] {
-                let mut delta = arc - prev;
-                if line.closed {
-                    if delta > 0.5 * line.length {
-                        delta -= line.length;
-                    } else if delta < -0.5 * line.length {
-                        delta += line.length;
-                    }
-                }
-                c.progress[r] += delta;
+                c.progress[r] += unwrapped(arc - prev, line);
             }
             c.last_arc[r] = Some(arc);
         }
@@ -370,6 +509,9 @@ impl Observer for Accumulator {
         let m = if count > 0 { sum / count as f64 } else { f64::NAN };
         self.observe_extremum(s, m);
         self.observe_contour(s);
+        if let Some(f) = self.feature.as_mut().filter(|_| !self.space.is_torus()) {
+            f.observe(s);
+        }
         self.observe_pairs(s);
         self.observe_motion(s);
     }

@@ -32,6 +32,15 @@ pub struct Metrics {
     pub failed: u64,
     /// `(robot, step)` pairs whose move an obstacle stopped.
     pub obstacle_contacts: u64,
+    /// Feature runs (ridge, trench, saddle, front): the first time the swarm's centroid
+    /// came within the behaviour's buffer of the feature.
+    pub time_to_feature_s: Option<f64>,
+    /// The centroid's mean distance to the feature from then on, metres.
+    pub mean_distance_to_feature_m: Option<f64>,
+    /// The share of the samples from then on with the centroid within the buffer, percent.
+    pub percent_time_on_feature: Option<f64>,
+    /// The centroid's net progress along the feature line it reached, metres (lines only).
+    pub distance_along_feature: Option<f64>,
 }
 
 impl Metrics {
@@ -47,7 +56,7 @@ impl Metrics {
     }
 
     /// The metric names, in the order they are written.
-    pub const NAMES: [&'static str; 13] = [
+    pub const NAMES: [&'static str; 17] = [
         "rise_time_s",
         "steady_state_error",
         "time_to_contour_s",
@@ -61,12 +70,16 @@ impl Metrics {
         "gradient_alignment_error_rad",
         "failed",
         "obstacle_contacts",
+        "time_to_feature_s",
+        "mean_distance_to_feature_m",
+        "percent_time_on_feature",
+        "distance_along_feature",
     ];
 
     /// Each metric by name, typed as `metrics.json` writes it, in [`Metrics::NAMES`]'s
     /// order: the one list every writer (runs.csv, the CLI's table, Python's dict) reads.
     #[must_use]
-    pub fn entries(&self) -> [(&'static str, Value); 13] {
+    pub fn entries(&self) -> [(&'static str, Value); 17] {
         let typed = [
             Value::Number(self.rise_time_s),
             Value::Number(self.steady_state_error),
@@ -81,6 +94,10 @@ impl Metrics {
             Value::Number(self.gradient_alignment_error_rad),
             Value::Count(self.failed),
             Value::Count(self.obstacle_contacts),
+            Value::Number(self.time_to_feature_s),
+            Value::Number(self.mean_distance_to_feature_m),
+            Value::Number(self.percent_time_on_feature),
+            Value::Number(self.distance_along_feature),
         ];
         let mut k = 0;
         typed.map(|v| {
@@ -92,7 +109,7 @@ impl Metrics {
     /// Each metric as a number (booleans as 0 or 1), `None` where undefined: the form
     /// sweeps average.
     #[must_use]
-    pub fn values(&self) -> [Option<f64>; 13] {
+    pub fn values(&self) -> [Option<f64>; 17] {
         self.entries().map(|(_, v)| v.number())
     }
 }
