@@ -4,7 +4,7 @@
 //! and, for fronts, a cubic along one direction. The feature primitives (ridge, trench,
 //! saddle, front) steer by it.
 
-use nalgebra::{Matrix4, Matrix6, Vector4, Vector6};
+use nalgebra::{Matrix6, Vector6};
 
 use crate::behavior::SwarmView;
 
@@ -31,8 +31,7 @@ pub(crate) fn neighbourhood(i: usize, view: &SwarmView<'_>) -> Vec<([f64; 2], f6
     let heard = view.heard_readings();
     let mut out = vec![([0.0, 0.0], view.readings[i])];
     out.extend(
-        view.neighbors_of(i)
-            .map(|n| ([n.distance_m * n.unit[0], n.distance_m * n.unit[1]], heard[n.index as usize])),
+        view.neighbors_of(i).map(|n| ([n.distance_m * n.unit[0], n.distance_m * n.unit[1]], heard[n.index as usize])),
     );
     out
 }
@@ -74,21 +73,30 @@ pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
     q.gradient.iter().chain(q.hessian.iter().flatten()).all(|v| v.is_finite()).then_some(q)
 }
 
-/// The least-squares cubic `s ~ a + b u + c u^2 + e u^3` of the readings against each
-/// point's offset along `direction` (a unit vector): `[a, b, c, e]`, or `None` when the
-/// points do not pin it down.
+/// The fewest robots (the robot itself included) a cubic along a direction takes:
+/// seven unknowns.
+pub const MIN_ROBOTS_CUBIC: usize = 7;
+
+/// The least-squares fit `s ~ a + b u + c u^2 + e u^3 + f v + h v^2 + k u v` of the
+/// readings against each point's offset `u` along `direction` (a unit vector) and `v`
+/// across it: `[a, b, c, e]`, the cubic along, the quadratic terms across absorbing how
+/// the feature curves. `None` with fewer than [`MIN_ROBOTS_CUBIC`] points or when they
+/// do not pin it down.
 #[must_use]
 pub fn cubic_along(points: &[([f64; 2], f64)], direction: [f64; 2]) -> Option<[f64; 4]> {
-    let us: Vec<f64> = points.iter().map(|(d, _)| d[0] * direction[0] + d[1] * direction[1]).collect();
-    let scale = us.iter().map(|u| u.abs()).fold(0.0, f64::max);
-    if points.len() < 4 || scale <= 0.0 || !scale.is_finite() {
+    type M7 = nalgebra::SMatrix<f64, 7, 7>;
+    type V7 = nalgebra::SVector<f64, 7>;
+    let uv: Vec<(f64, f64)> =
+        points.iter().map(|(d, _)| (dot(*d, direction), d[1] * direction[0] - d[0] * direction[1])).collect();
+    let scale = uv.iter().map(|(u, v)| u.hypot(*v)).fold(0.0, f64::max);
+    if points.len() < MIN_ROBOTS_CUBIC || scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    let mut m = Matrix4::<f64>::zeros();
-    let mut r = Vector4::<f64>::zeros();
-    for (u, (_, s)) in us.iter().zip(points) {
-        let u = u / scale;
-        let phi = Vector4::new(1.0, u, u * u, u * u * u);
+    let mut m = M7::zeros();
+    let mut r = V7::zeros();
+    for ((u, v), (_, s)) in uv.iter().zip(points) {
+        let (u, v) = (u / scale, v / scale);
+        let phi = V7::from([1.0, u, u * u, u * u * u, v, v * v, u * v]);
         m += phi * phi.transpose();
         r += phi * *s;
     }
@@ -147,9 +155,13 @@ mod tests {
     fn a_cubic_along_a_direction_is_recovered() {
         let dir = [0.6, 0.8];
         let s = |u: f64| 1.0 + 0.5 * u - 0.25 * u * u + 0.125 * u * u * u;
-        let points: Vec<_> = [-2.0, -1.0, 0.0, 0.5, 1.5, 3.0]
+        // Offsets u along, v across; the readings curve across too (0.2 v^2 + 0.1 u v).
+        let uv = [(-2.0, 0.3), (-1.0, -0.5), (0.0, 0.0), (0.5, 1.0), (1.5, -0.2), (3.0, 0.4), (-0.5, -1.2), (2.0, 0.8)];
+        let points: Vec<_> = uv
             .iter()
-            .map(|u| ([u * dir[0] + 0.3 * dir[1], u * dir[1] - 0.3 * dir[0]], s(*u)))
+            .map(|(u, v)| {
+                ([u * dir[0] - v * dir[1], u * dir[1] + v * dir[0]], s(*u) + 0.2 * v * v + 0.1 * u * v - 0.3 * v)
+            })
             .collect();
         let k = cubic_along(&points, dir).unwrap();
         for (a, b) in k.iter().zip([1.0, 0.5, -0.25, 0.125]) {

@@ -12,7 +12,7 @@ pub mod state {
     pub const ON: i32 = 0;
     /// On the low side: the front is up the slope.
     pub const BELOW: i32 = -1;
-    /// Too few robots to fit the field, or no slope: no vector.
+    /// Too few robots to fit the field, or no slope: it keeps going the way it goes.
     pub const LOST: i32 = 5;
 }
 
@@ -34,7 +34,7 @@ pub struct Front {
 impl Front {
     fn decide(&self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
         let points = fit::neighbourhood(i, view);
-        let lost = ([0.0, 0.0], state::LOST);
+        let lost = (crate::ridge::bearing(i, view).unwrap_or([0.0, 0.0]), state::LOST);
         let Some(q) = fit::quadratic(&points) else { return lost };
         let Some(n) = unit(q.gradient) else { return lost };
         let h = q.hessian;

@@ -34,8 +34,8 @@ pub use align::Align;
 pub use attract::Attract;
 pub use avoid::Avoid;
 pub use behavior::{
-    Behavior, CHUNK_ROBOTS, Cause, Failure, Feature, Failures, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors, Records,
-    Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
+    Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
+    Records, Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cohere::Cohere;
 pub use contour::{Contour, Turn};

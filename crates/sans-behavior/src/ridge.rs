@@ -99,8 +99,7 @@ impl Ridge {
     /// The vector and the state of robot `i`.
     fn decide(&self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
         let s = self.sign;
-        let points: Vec<([f64; 2], f64)> =
-            fit::neighbourhood(i, view).into_iter().map(|(d, v)| (d, s * v)).collect();
+        let points: Vec<([f64; 2], f64)> = fit::neighbourhood(i, view).into_iter().map(|(d, v)| (d, s * v)).collect();
         let g = gradient_sum(i, view);
         let up = [s * g[0], s * g[1]];
         let top = points.iter().enumerate().max_by(|a, b| a.1.1.total_cmp(&b.1.1).then(b.0.cmp(&a.0))).map(|t| t.0);
@@ -135,7 +134,14 @@ impl Ridge {
     }
 
     /// SCUSANS's test, from robot `i`'s neighbourhood `points` (readings times `sign`).
-    fn test(&self, points: &[([f64; 2], f64)], top: usize, i: usize, view: &SwarmView<'_>, up: [f64; 2]) -> ([f64; 2], i32) {
+    fn test(
+        &self,
+        points: &[([f64; 2], f64)],
+        top: usize,
+        i: usize,
+        view: &SwarmView<'_>,
+        up: [f64; 2],
+    ) -> ([f64; 2], i32) {
         let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         let least_drop = 0.1 * (hi - lo);
         let (pt, ft) = points[top];
@@ -154,8 +160,7 @@ impl Ridge {
         let Some(u) = unit([points[r].0[0] - pt[0], points[r].0[1] - pt[1]]) else { return climb };
         let along = oriented(u, self.direction, bearing(i, view), up);
         let n = left(along);
-        let lateral: Vec<(f64, f64)> =
-            points.iter().map(|(d, f)| (dot([d[0] - pt[0], d[1] - pt[1]], n), *f)).collect();
+        let lateral: Vec<(f64, f64)> = points.iter().map(|(d, f)| (dot([d[0] - pt[0], d[1] - pt[1]], n), *f)).collect();
         // Each side's fit includes the robots on the line (SCUSANS's `>= 0`).
         let on_left: Vec<(f64, f64)> = lateral.iter().copied().filter(|(y, _)| *y >= 0.0).collect();
         let on_right: Vec<(f64, f64)> = lateral.iter().copied().filter(|(y, _)| *y <= 0.0).collect();
@@ -240,8 +245,7 @@ mod tests {
     /// Robots on a 3 x 3 grid, 2 m apart, centred at `(0, y0)`, reading the ridge
     /// `s = 10 + x / 2 - y^2` (its crest the x axis, rising east).
     fn grid(y0: f64) -> (Vec<[f64; 2]>, Vec<f64>) {
-        let p: Vec<[f64; 2]> =
-            (0..9).map(|k| [2.0 * (k % 3) as f64 - 2.0, y0 + 2.0 * (k / 3) as f64 - 2.0]).collect();
+        let p: Vec<[f64; 2]> = (0..9).map(|k| [2.0 * (k % 3) as f64 - 2.0, y0 + 2.0 * (k / 3) as f64 - 2.0]).collect();
         let s = p.iter().map(|q| 10.0 + 0.5 * q[0] - q[1] * q[1]).collect();
         (p, s)
     }

@@ -325,7 +325,12 @@ mod tests {
         // R2: the circle of radius 200 around (-200, 250), where the envelope is flat.
         let r2 = ridges.iter().find(|l| l.points.iter().any(|p| p[0] < -250.0)).unwrap();
         // Its left part: further right, M2 draws the crest of the sum toward itself.
-        let off = r2.points.iter().filter(|p| p[0] < -150.0).map(|p| ((p[0] + 200.0).hypot(p[1] - 250.0) - 200.0).abs()).fold(0.0, f64::max);
+        let off = r2
+            .points
+            .iter()
+            .filter(|p| p[0] < -150.0)
+            .map(|p| ((p[0] + 200.0).hypot(p[1] - 250.0) - 200.0).abs())
+            .fold(0.0, f64::max);
         assert!(off < 8.0, "{off}");
         // T: the line 300 x - 175 y + 3750 = 0 near the centre.
         let t = trenches.iter().max_by(|a, b| a.length.total_cmp(&b.length)).unwrap();

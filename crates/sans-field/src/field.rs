@@ -239,7 +239,11 @@ impl Field {
     pub fn saddles(&self) -> Arc<Vec<[f64; 2]>> {
         Arc::clone(self.saddles.get_or_init(|| {
             Arc::new(
-                self.critical_points().into_iter().filter(|c| c.kind == extrema::CriticalKind::Saddle).map(|c| c.at).collect(),
+                self.critical_points()
+                    .into_iter()
+                    .filter(|c| c.kind == extrema::CriticalKind::Saddle)
+                    .map(|c| c.at)
+                    .collect(),
             )
         }))
     }

@@ -1,7 +1,7 @@
 use std::sync::Arc;
 
-use sans_behavior::{Feature, Goal};
 use sans_behavior::Space;
+use sans_behavior::{Feature, Goal};
 use sans_engine::exec::{Exec, zip};
 use sans_engine::{Observer, Sample, Scenario, permute_in_place};
 use sans_field::{Contours, Polyline};
