@@ -32,5 +32,20 @@ pub fn info(path: &Path) -> Result<(), Failure> {
             println!("  {kind:<8} F = {:>12.6} at ({:.6}, {:.6})", c.value, c.at[0], c.at[1]);
         }
     }
+    // The lines the feature primitives seek (docs/primitives.md).
+    let lines = [("ridge", field.crests(1.0)), ("trench", field.crests(-1.0)), ("front", field.fronts())];
+    if lines.iter().any(|(_, l)| !l.is_empty()) {
+        println!("feature lines (docs/primitives.md):");
+    }
+    for (what, lines) in lines {
+        for l in lines.iter() {
+            let (a, b) = (l.points[0], l.points[l.points.len() - 1]);
+            let shape = if l.closed { "closed" } else { "open" };
+            println!(
+                "  {what:<8} {shape} line, {:.1} m, from ({:.2}, {:.2}) to ({:.2}, {:.2})",
+                l.length, a[0], a[1], b[0], b[1]
+            );
+        }
+    }
     Ok(())
 }
