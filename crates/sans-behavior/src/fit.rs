@@ -147,7 +147,7 @@ mod tests {
         assert!(close(q.hessian[0][0], 1.0) && close(q.hessian[0][1], -0.4) && close(q.hessian[1][1], 3.0), "{q:?}");
         assert!(quadratic(&points[..5]).is_none(), "five robots cannot pin six unknowns");
         // Robots on a line cannot tell the curvature across it.
-        let line: Vec<_> = (0..8).map(|k| ([k as f64, 0.0], s([k as f64, 0.0]))).collect();
+        let line: Vec<_> = (0..8usize).map(|k| ([k as f64, 0.0], s([k as f64, 0.0]))).collect();
         assert!(quadratic(&line).is_none());
     }
 

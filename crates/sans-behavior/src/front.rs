@@ -99,7 +99,7 @@ mod tests {
     /// distinct offsets along the slope to fit a cubic).
     fn grid(x0: f64) -> (Vec<[f64; 2]>, Vec<f64>) {
         let jitter = [0.3, -0.2, 0.1, -0.35, 0.0, 0.25, -0.15, 0.4, -0.05];
-        let p: Vec<[f64; 2]> = (0..9)
+        let p: Vec<[f64; 2]> = (0..9usize)
             .map(|k| [x0 + 2.0 * (k % 3) as f64 - 2.0 + jitter[k], 2.0 * (k / 3) as f64 - 2.0 - jitter[8 - k]])
             .collect();
         let s = p.iter().map(|q| (q[0] / 10.0).tanh()).collect();

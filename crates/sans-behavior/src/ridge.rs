@@ -75,6 +75,12 @@ pub(crate) fn bearing(i: usize, view: &SwarmView<'_>) -> Option<[f64; 2]> {
     view.bearings.get(i).copied()
 }
 
+/// Moving `toward` the crest, right or left of the way `along` the robot goes.
+fn shift(toward: [f64; 2], along: [f64; 2]) -> ([f64; 2], i32) {
+    let crest_on_the_right = along[0] * toward[1] - along[1] * toward[0] < 0.0;
+    (toward, if crest_on_the_right { state::OFF_LEFT } else { state::OFF_RIGHT })
+}
+
 /// The slope and the R^2 of the straight-line fit of `f` against `y`.
 fn line_fit(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     let n = points.len() as f64;
@@ -120,17 +126,11 @@ impl Ridge {
                     let k = offset / self.buffer.max(f64::MIN_POSITIVE);
                     ([along[0] + k * e1[0], along[1] + k * e1[1]], state::ON)
                 } else {
-                    self.shift([offset.signum() * e1[0], offset.signum() * e1[1]], along)
+                    shift([offset.signum() * e1[0], offset.signum() * e1[1]], along)
                 }
             }
             Law::Test => self.test(&points, top.unwrap_or(0), i, view, up),
         }
-    }
-
-    /// Moving `toward` the crest, right or left of the way `along` the robot goes.
-    fn shift(&self, toward: [f64; 2], along: [f64; 2]) -> ([f64; 2], i32) {
-        let crest_on_the_right = along[0] * toward[1] - along[1] * toward[0] < 0.0;
-        (toward, if crest_on_the_right { state::OFF_LEFT } else { state::OFF_RIGHT })
     }
 
     /// SCUSANS's test, from robot `i`'s neighbourhood `points` (readings times `sign`).
@@ -217,7 +217,7 @@ pub(crate) fn read(r: &mut TableReader<'_>, sign: f64) -> Result<Ridge, ConfigEr
 
 /// `direction`: "uphill" (default), "downhill", "bearing", or a vector `[x, y]`.
 pub(crate) fn read_direction(r: &mut TableReader<'_>) -> Result<Direction, ConfigError> {
-    if r.raw_value("direction").is_some_and(|v| v.is_array()) {
+    if matches!(r.raw_value("direction"), Some(v) if v.is_array()) {
         let w = r.req_array::<2>("direction")?;
         if w[0].hypot(w[1]) == 0.0 {
             return Err(r.error("direction", "expected a vector [x, y] that is not zero"));
@@ -245,7 +245,8 @@ mod tests {
     /// Robots on a 3 x 3 grid, 2 m apart, centred at `(0, y0)`, reading the ridge
     /// `s = 10 + x / 2 - y^2` (its crest the x axis, rising east).
     fn grid(y0: f64) -> (Vec<[f64; 2]>, Vec<f64>) {
-        let p: Vec<[f64; 2]> = (0..9).map(|k| [2.0 * (k % 3) as f64 - 2.0, y0 + 2.0 * (k / 3) as f64 - 2.0]).collect();
+        let p: Vec<[f64; 2]> =
+            (0..9usize).map(|k| [2.0 * (k % 3) as f64 - 2.0, y0 + 2.0 * (k / 3) as f64 - 2.0]).collect();
         let s = p.iter().map(|q| 10.0 + 0.5 * q[0] - q[1] * q[1]).collect();
         (p, s)
     }

@@ -24,7 +24,7 @@ pub struct Saddle {
 }
 
 impl Saddle {
-    fn decide(&self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
+    fn decide(self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
         let Some(q) = fit::quadratic(&fit::neighbourhood(i, view)) else { return ([0.0, 0.0], state::TOO_FEW) };
         let (l1, e1, l2, e2) = fit::principal(q.hessian);
         let (a, b) = (dot(q.gradient, e1), dot(q.gradient, e2));
@@ -64,14 +64,14 @@ mod tests {
     fn every_robot_near_a_saddle_is_drawn_to_it() {
         // s = x^2 - y^2 has its saddle at the origin; a 3 x 3 grid around (3, 2).
         let all = Neighbors::all_pairs(9);
-        let p: Vec<[f64; 2]> = (0..9).map(|k| [3.0 + (k % 3) as f64 - 1.0, 2.0 + (k / 3) as f64 - 1.0]).collect();
+        let p: Vec<[f64; 2]> = (0..9usize).map(|k| [3.0 + (k % 3) as f64 - 1.0, 2.0 + (k / 3) as f64 - 1.0]).collect();
         let s: Vec<f64> = p.iter().map(|q| q[0] * q[0] - q[1] * q[1]).collect();
         let v = view(&p, &s, &all, 1.0);
         let saddle = Saddle { buffer: 1.0 };
-        for i in 0..9 {
+        for (i, q) in p.iter().enumerate() {
             let (d, st) = saddle.decide(i, &v);
             // Toward the origin: -2 x along x, -2 y along y (the exact gradient's parts).
-            assert!((d[0] + 2.0 * p[i][0]).abs() < 1e-9 && (d[1] + 2.0 * p[i][1]).abs() < 1e-9, "{i}: {d:?}");
+            assert!((d[0] + 2.0 * q[0]).abs() < 1e-9 && (d[1] + 2.0 * q[1]).abs() < 1e-9, "{i}: {d:?}");
             assert_eq!(st, state::SEEKING);
         }
         // Around the origin, the centre robot is at it.

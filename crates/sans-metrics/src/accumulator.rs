@@ -152,11 +152,6 @@ impl FeatureGoal {
             m.distance_along_feature = per(&|r| self.progress[r].abs());
         }
     }
-
-    /// Every robot counted arrived, and was on the feature at least half the time since.
-    fn succeeded(&self, m: &Metrics) -> bool {
-        m.time_to_feature_s.is_some() && m.percent_time_on_feature.is_some_and(|p| p >= 50.0)
-    }
 }
 
 /// An arc-length change along `line`, across the seam of a closed line the short way.
@@ -325,7 +320,9 @@ impl Accumulator {
         }
         if let Some(f) = self.feature.as_ref().filter(|_| !torus) {
             f.finish(&mut m);
-            success = Some(success.unwrap_or(true) && f.succeeded(&m));
+            // Every robot counted arrived, and was on the feature at least half the time since.
+            let ok = m.time_to_feature_s.is_some() && m.percent_time_on_feature.is_some_and(|p| p >= 50.0);
+            success = Some(success.unwrap_or(true) && ok);
         }
         if success.is_none() && !torus {
             success = self.goto.map(near);

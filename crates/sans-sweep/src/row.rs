@@ -77,8 +77,8 @@ impl Columns {
 /// How a run ended, as its row records it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
-    /// It ran to its end: its metrics.
-    Ok(MetricValues),
+    /// It ran to its end: its metrics (boxed: they are many, a failure's message small).
+    Ok(Box<MetricValues>),
     /// It failed (a scenario made invalid by an override, a non-finite state, a
     /// behaviour's failure, a panic): why, on one line.
     Failed(String),
@@ -88,7 +88,7 @@ impl Outcome {
     /// A finished run's outcome.
     #[must_use]
     pub fn done(metrics: &Metrics) -> Self {
-        Outcome::Ok(metrics.entries().map(|(_, v)| v))
+        Outcome::Ok(Box::new(metrics.entries().map(|(_, v)| v)))
     }
 
     /// A failed run's outcome; line breaks become spaces, so a row is one line.
@@ -161,7 +161,7 @@ impl Outcome {
                         (Metric::Count(_), x) => Metric::Count(x.parse().map_err(|_| bad("a count"))?),
                     };
                 }
-                Ok(Outcome::Ok(values))
+                Ok(Outcome::Ok(Box::new(values)))
             }
             other => {
                 Err(RowError::Cell { column: "status".to_string(), found: other.to_string(), expected: "ok or failed" })
