@@ -231,7 +231,7 @@ pub(crate) fn read_direction(r: &mut TableReader<'_>) -> Result<Direction, Confi
     })
 }
 
-/// `kind = "ridge"`: see [`read`].
+/// `kind = "ridge"`: `law`, `buffer`, `min_robots`, `direction` (docs/primitives.md).
 pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     Ok(Box::new(read(r, 1.0)?))
 }
