@@ -1,5 +1,5 @@
 //! The features the feature primitives seek (docs/primitives.md): crest lines of ridges
-//! and trenches, fronts, and (in [`crate::extrema`]) saddles, computed from the field.
+//! and trenches, fronts, and ([`crate::Field::saddles`]) saddles, computed from the field.
 //!
 //! - A **crest** (ridge: `sign = 1`; trench: `sign = -1`, the ridge of `-F`) is where,
 //!   across the direction of most negative curvature of `sign * F`, the field is at its
