@@ -4,7 +4,7 @@
 //! and, for fronts, a cubic along one direction. The feature primitives (ridge, trench,
 //! saddle, front) steer by it.
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{SMatrix, SVector};
 
 use crate::behavior::SwarmView;
 
@@ -43,6 +43,20 @@ fn well_posed(diagonal: impl Iterator<Item = f64>) -> bool {
     largest > 0.0 && d.iter().all(|x| *x > PIVOT_RATIO * largest)
 }
 
+/// The least-squares coefficients of `rows` (each a row of the design matrix and its
+/// reading), by Cholesky on the normal equations; `None` when they are not well posed.
+fn least_squares<const N: usize>(rows: impl Iterator<Item = ([f64; N], f64)>) -> Option<SVector<f64, N>> {
+    let mut m = SMatrix::<f64, N, N>::zeros();
+    let mut r = SVector::<f64, N>::zeros();
+    for (row, s) in rows {
+        let phi = SVector::<f64, N>::from(row);
+        m += phi * phi.transpose();
+        r += phi * s;
+    }
+    let chol = m.cholesky()?;
+    well_posed(chol.l_dirty().diagonal().iter().copied()).then(|| chol.solve(&r))
+}
+
 /// The least-squares quadratic through `points` (offsets from the robot and readings),
 /// or `None` with fewer than [`MIN_ROBOTS`] points or when they do not pin it down.
 #[must_use]
@@ -55,19 +69,10 @@ pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
     if scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    let mut m = Matrix6::<f64>::zeros();
-    let mut r = Vector6::<f64>::zeros();
-    for (d, s) in points {
+    let c = least_squares(points.iter().map(|(d, s)| {
         let (x, y) = (d[0] / scale, d[1] / scale);
-        let phi = Vector6::new(1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y);
-        m += phi * phi.transpose();
-        r += phi * *s;
-    }
-    let chol = m.cholesky()?;
-    if !well_posed(chol.l_dirty().diagonal().iter().copied()) {
-        return None;
-    }
-    let c = chol.solve(&r);
+        ([1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y], *s)
+    }))?;
     let (s1, s2) = (scale, scale * scale);
     let q = Quadratic { gradient: [c[1] / s1, c[2] / s1], hessian: [[c[3] / s2, c[4] / s2], [c[4] / s2, c[5] / s2]] };
     q.gradient.iter().chain(q.hessian.iter().flatten()).all(|v| v.is_finite()).then_some(q)
@@ -84,27 +89,16 @@ pub const MIN_ROBOTS_CUBIC: usize = 7;
 /// do not pin it down.
 #[must_use]
 pub fn cubic_along(points: &[([f64; 2], f64)], direction: [f64; 2]) -> Option<[f64; 4]> {
-    type M7 = nalgebra::SMatrix<f64, 7, 7>;
-    type V7 = nalgebra::SVector<f64, 7>;
     let uv: Vec<(f64, f64)> =
         points.iter().map(|(d, _)| (dot(*d, direction), d[1] * direction[0] - d[0] * direction[1])).collect();
     let scale = uv.iter().map(|(u, v)| u.hypot(*v)).fold(0.0, f64::max);
     if points.len() < MIN_ROBOTS_CUBIC || scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    let mut m = M7::zeros();
-    let mut r = V7::zeros();
-    for ((u, v), (_, s)) in uv.iter().zip(points) {
+    let c = least_squares(uv.iter().zip(points).map(|((u, v), (_, s))| {
         let (u, v) = (u / scale, v / scale);
-        let phi = V7::from([1.0, u, u * u, u * u * u, v, v * v, u * v]);
-        m += phi * phi.transpose();
-        r += phi * *s;
-    }
-    let chol = m.cholesky()?;
-    if !well_posed(chol.l_dirty().diagonal().iter().copied()) {
-        return None;
-    }
-    let c = chol.solve(&r);
+        ([1.0, u, u * u, u * u * u, v, v * v, u * v], *s)
+    }))?;
     let k = [c[0], c[1] / scale, c[2] / (scale * scale), c[3] / (scale * scale * scale)];
     k.iter().all(|v| v.is_finite()).then_some(k)
 }
