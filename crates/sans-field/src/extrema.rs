@@ -167,7 +167,7 @@ pub struct Critical {
 
 /// Every critical point of an analytic field inside its domain: local minima of
 /// `|grad F|^2` on the coarse grid, refined by Newton's method on `grad F = 0` (the
-/// Hessian by central differences of the gradient), classified by the Hessian's signs.
+/// Hessian of [`crate::features::hessian`]), classified by the Hessian's signs.
 /// A gridded field has no smooth critical points; it gives none.
 pub fn critical_points(field: &Field) -> Vec<Critical> {
     if matches!(field.kind(), FieldKind::Grid(_)) {
@@ -209,11 +209,7 @@ fn newton(field: &Field, start: [f64; 2], cell: f64) -> Option<Critical> {
     let mut p = start;
     for _ in 0..60 {
         let g = field.gradient(p);
-        let gx = [field.gradient([p[0] + h, p[1]]), field.gradient([p[0] - h, p[1]])];
-        let gy = [field.gradient([p[0], p[1] + h]), field.gradient([p[0], p[1] - h])];
-        let hxx = (gx[0][0] - gx[1][0]) / (2.0 * h);
-        let hxy = 0.5 * ((gx[0][1] - gx[1][1]) + (gy[0][0] - gy[1][0])) / (2.0 * h);
-        let hyy = (gy[0][1] - gy[1][1]) / (2.0 * h);
+        let [[hxx, hxy], [_, hyy]] = crate::features::hessian(field, p, h);
         let det = hxx * hyy - hxy * hxy;
         if det == 0.0 || !det.is_finite() {
             return None;
