@@ -103,12 +103,8 @@ pub fn cubic_along(points: &[([f64; 2], f64)], direction: [f64; 2]) -> Option<[f
     k.iter().all(|v| v.is_finite()).then_some(k)
 }
 
-/// The eigen-decomposition of a symmetric 2x2 matrix, `(lambda_1, e_1, lambda_2, e_2)`,
-/// `lambda_1 <= lambda_2` (`sans_field::features::principal`).
-#[must_use]
-pub fn principal(h: [[f64; 2]; 2]) -> (f64, [f64; 2], f64, [f64; 2]) {
-    sans_field::features::principal(h)
-}
+/// The eigen-decomposition of a symmetric 2x2 matrix, the one the field's features use.
+pub use sans_field::features::principal;
 
 /// The unit vector of `v`, or `None` when it is shorter than `1e-12`.
 pub(crate) fn unit(v: [f64; 2]) -> Option<[f64; 2]> {

@@ -105,7 +105,10 @@ impl Ridge {
     /// The vector and the state of robot `i`.
     fn decide(&self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
         let s = self.sign;
-        let points: Vec<([f64; 2], f64)> = fit::neighbourhood(i, view).into_iter().map(|(d, v)| (d, s * v)).collect();
+        let mut points = fit::neighbourhood(i, view);
+        for p in &mut points {
+            p.1 *= s;
+        }
         let g = gradient_sum(i, view);
         let up = [s * g[0], s * g[1]];
         let top = points.iter().enumerate().max_by(|a, b| a.1.1.total_cmp(&b.1.1).then(b.0.cmp(&a.0))).map(|t| t.0);
