@@ -193,6 +193,11 @@ impl Drop for StopAll<'_> {
     }
 }
 
+/// The scenario's `[testbed]` table, or the error that says it has none.
+fn testbed_of(scenario: &Scenario) -> Result<&Testbed, DriveError> {
+    scenario.testbed.as_ref().ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))
+}
+
 /// Opens a Zenoh client session on `endpoint`, trying until `wait_s` has passed or
 /// `stop` is set.
 ///
@@ -243,10 +248,7 @@ impl Link {
     /// [`DriveError::NoTestbed`] without a `[testbed]` table; [`DriveError::Zenoh`] when
     /// Zenoh refuses a declaration.
     pub fn open(session: &zenoh::Session, scenario: &Scenario) -> Result<Self, DriveError> {
-        let testbed = scenario
-            .testbed
-            .clone()
-            .ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))?;
+        let testbed = testbed_of(scenario)?.clone();
         let n = scenario.swarm.count;
         let node =
             Node { domain: testbed.domain_id, zid: session.zid().to_string(), id: 0, name: "sans_drive".to_string() };
@@ -381,8 +383,8 @@ pub fn drive(
     options: &DriveOptions,
     observer: &mut dyn Observer,
 ) -> Result<DriveReport, DriveError> {
-    let testbed: &Testbed =
-        scenario.testbed.as_ref().ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))?;
+    // Refused before the wait for a router, not after it.
+    let testbed = testbed_of(scenario)?;
     let session = connect(&options.endpoint, options.wait_s, &options.stop)?;
     let link = Link::open(&session, scenario)?;
     let stop_all = StopAll(&link);
