@@ -18,8 +18,8 @@ pub mod state {
 
 /// Find and follow a front, the line where the gradient's magnitude is greatest across
 /// it, as at the edge of a plume (docs/primitives.md). From the local fit's gradient
-/// direction `n = g / |g|`, a cubic of the readings along `n` puts the front, its
-/// inflection, at `u* = -c / (3 e)` along `n`: within the buffer the robot moves along
+/// direction `n = g / |g|`, a cubic of the readings along `n` ([`fit::cubic_along`],
+/// with quadratic terms across) puts the front, its inflection, at `u* = -c / (3 e)`: within the buffer the robot moves along
 /// the front (`n` turned by +-90 degrees) pulled by `u* / buffer` across; farther, it
 /// heads across toward it. Where the cubic says nothing (no inflection, or one beyond the
 /// robot's range), the curvature along `n` says which way the slope steepens.

@@ -13,9 +13,9 @@ pub struct Metrics {
     pub percent_time_in_buffer: Option<f64>,
     /// Mean net progress along the contour, in laps (1.0 = once around).
     pub distance_along_contour: Option<f64>,
-    /// Extremum runs: final centroid within the success radius; contour runs: every
-    /// robot reached the buffer and stayed in it at least half the time; go-to runs:
-    /// final centroid within the success radius of the goal.
+    /// Extremum runs: final centroid within the success radius; contour and feature
+    /// runs: every robot reached the buffer and stayed in it at least half the time;
+    /// go-to runs: final centroid within the success radius of the goal.
     pub success: Option<bool>,
     /// The least distance between two robots over the whole run.
     pub min_pairwise_distance_m: Option<f64>,
@@ -32,14 +32,16 @@ pub struct Metrics {
     pub failed: u64,
     /// `(robot, step)` pairs whose move an obstacle stopped.
     pub obstacle_contacts: u64,
-    /// Feature runs (ridge, trench, saddle, front): the first time the swarm's centroid
-    /// came within the behaviour's buffer of the feature.
+    /// Feature runs (ridge, trench, front: robot by robot; saddle: at the centroid): the
+    /// time by which every robot had come within the behaviour's buffer of the feature.
     pub time_to_feature_s: Option<f64>,
-    /// The centroid's mean distance to the feature from then on, metres.
+    /// Mean over the robots that arrived of their mean distance to the feature from
+    /// their arrival on, metres.
     pub mean_distance_to_feature_m: Option<f64>,
-    /// The share of the samples from then on with the centroid within the buffer, percent.
+    /// Mean over the robots that arrived of their share of samples within the buffer
+    /// from their arrival on, percent.
     pub percent_time_on_feature: Option<f64>,
-    /// The centroid's net progress along the feature line it reached, metres (lines only).
+    /// Mean net progress along the feature line each robot reached, metres (lines only).
     pub distance_along_feature: Option<f64>,
 }
 
