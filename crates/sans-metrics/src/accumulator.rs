@@ -20,19 +20,88 @@ struct ExtremumGoal {
     at: [f64; 2],
 }
 
-/// The contour a run seeks, with per-robot running state (indexed by robot number).
+/// What the contour and the feature metrics keep of each robot (by robot number) about
+/// a band it enters (a contour's buffer, a feature's): when it first entered, its
+/// working samples since and those inside, whether it failed before entering (then it
+/// is left out, model.md), and its net progress along a line.
+struct Entries {
+    first_s: Vec<Option<f64>>,
+    since: Vec<u64>,
+    inside: Vec<u64>,
+    left_out: Vec<bool>,
+    last_arc: Vec<Option<f64>>,
+    progress: Vec<f64>,
+}
+
+impl Entries {
+    fn new(n: usize) -> Self {
+        Entries {
+            first_s: vec![None; n],
+            since: vec![0; n],
+            inside: vec![0; n],
+            left_out: vec![false; n],
+            last_arc: vec![None; n],
+            progress: vec![0.0; n],
+        }
+    }
+
+    /// Robot `r` at a sample at `time_s`, working or not, inside the band or not (a
+    /// robot that is not working is never inside). A robot that failed after entering
+    /// counts over the samples it worked in.
+    fn observe(&mut self, r: usize, time_s: f64, working: bool, inside: bool) {
+        if !working && self.first_s[r].is_none() {
+            self.left_out[r] = true;
+        }
+        if inside && self.first_s[r].is_none() {
+            self.first_s[r] = Some(time_s);
+        }
+        if self.first_s[r].is_some() && working {
+            self.since[r] += 1;
+            self.inside[r] += u64::from(inside);
+        }
+    }
+
+    /// Robot `r` at arc length `arc` along `line`: its progress since the last.
+    fn advance(&mut self, r: usize, arc: f64, line: &Polyline) {
+        if let Some(prev) = self.last_arc[r] {
+            self.progress[r] += unwrapped(arc - prev, line);
+        }
+        self.last_arc[r] = Some(arc);
+    }
+
+    /// The robots that entered.
+    fn entered(&self) -> Vec<usize> {
+        (0..self.first_s.len()).filter(|&r| self.first_s[r].is_some()).collect()
+    }
+
+    /// The time by which every robot not left out had entered, if they all did.
+    fn all_entered_s(&self, entered: &[usize]) -> Option<f64> {
+        let counted = self.left_out.iter().filter(|l| !**l).count();
+        if entered.len() == counted && counted > 0 {
+            self.first_s.iter().flatten().copied().reduce(f64::max)
+        } else {
+            None
+        }
+    }
+
+    /// The mean over `entered` of `f(robot)`.
+    fn mean_over(entered: &[usize], f: impl Fn(usize) -> f64) -> Option<f64> {
+        mean(&entered.iter().map(|&r| f(r)).collect::<Vec<_>>())
+    }
+
+    /// The mean share of samples inside since entering, percent.
+    fn percent_inside(&self, entered: &[usize]) -> Option<f64> {
+        Self::mean_over(entered, |r| 100.0 * self.inside[r] as f64 / self.since[r] as f64)
+    }
+}
+
+/// The contour a run seeks.
 struct ContourGoal {
     value: f64,
     buffer: f64,
     lines: Arc<Contours>,
     component: Option<usize>,
-    first_entry_s: Vec<Option<f64>>,
-    samples_since_entry: Vec<u64>,
-    samples_in_buffer: Vec<u64>,
-    /// Robots that failed before they first entered the buffer: left out.
-    left_out: Vec<bool>,
-    last_arc: Vec<Option<f64>>,
-    progress: Vec<f64>,
+    entries: Entries,
 }
 
 /// What a feature is, for the metrics: lines (ridge, trench, front) or points (saddles).
@@ -47,18 +116,12 @@ enum Geometry {
 struct FeatureGoal {
     buffer: f64,
     geometry: Geometry,
-    /// Per robot (by number; one entry for the centroid of a saddle run):
-    arrived_s: Vec<Option<f64>>,
-    samples_since: Vec<u64>,
-    samples_on: Vec<u64>,
+    /// Per robot (by number; one entry for the centroid of a saddle run).
+    entries: Entries,
+    /// Each robot's summed distance to the feature since it arrived.
     distance_sum: Vec<f64>,
-    /// Robots that failed before they arrived: left out.
-    left_out: Vec<bool>,
-    /// The line each robot reached first, its arc length there at the last sample, and
-    /// its net progress along it.
+    /// The line each robot reached first.
     line: Vec<Option<usize>>,
-    last_arc: Vec<Option<f64>>,
-    progress: Vec<f64>,
 }
 
 impl FeatureGoal {
@@ -70,18 +133,7 @@ impl FeatureGoal {
             Feature::Saddle => Geometry::Points(field.saddles()),
         };
         let n = if matches!(geometry, Geometry::Points(_)) { 1 } else { robots };
-        FeatureGoal {
-            buffer,
-            geometry,
-            arrived_s: vec![None; n],
-            samples_since: vec![0; n],
-            samples_on: vec![0; n],
-            distance_sum: vec![0.0; n],
-            left_out: vec![false; n],
-            line: vec![None; n],
-            last_arc: vec![None; n],
-            progress: vec![0.0; n],
-        }
+        FeatureGoal { buffer, geometry, entries: Entries::new(n), distance_sum: vec![0.0; n], line: vec![None; n] }
     }
 
     /// The distance from `p` to the feature, and the nearest line.
@@ -108,48 +160,40 @@ impl FeatureGoal {
             let r = s.robot(i);
             if s.alive[i] {
                 self.observe_one(r, s.time_s, s.positions[i]);
-            } else if self.arrived_s[r].is_none() {
-                self.left_out[r] = true;
+            } else {
+                self.entries.observe(r, s.time_s, false, false);
             }
         }
     }
 
+    /// Working robot `r` (or the centroid) at `p`.
     fn observe_one(&mut self, r: usize, time_s: f64, p: [f64; 2]) {
         let (d, nearest) = self.distance(p);
-        if self.arrived_s[r].is_none() && d <= self.buffer {
-            self.arrived_s[r] = Some(time_s);
-            self.line[r] = nearest;
-        }
-        if self.arrived_s[r].is_none() {
+        let had_arrived = self.entries.first_s[r].is_some();
+        self.entries.observe(r, time_s, true, d <= self.buffer);
+        if self.entries.first_s[r].is_none() {
             return;
         }
-        self.samples_since[r] += 1;
-        self.samples_on[r] += u64::from(d <= self.buffer);
+        if !had_arrived {
+            self.line[r] = nearest;
+        }
         self.distance_sum[r] += d;
         if let (Some(k), Geometry::Lines(lines)) = (self.line[r], &self.geometry) {
-            let line = &lines[k];
-            let arc = line.project(p).1;
-            if let Some(prev) = self.last_arc[r] {
-                self.progress[r] += unwrapped(arc - prev, line);
-            }
-            self.last_arc[r] = Some(arc);
+            self.entries.advance(r, lines[k].project(p).1, &lines[k]);
         }
     }
 
     fn finish(&self, m: &mut Metrics) {
-        let counted = self.left_out.iter().filter(|l| !**l).count();
-        let arrived: Vec<usize> = (0..self.arrived_s.len()).filter(|&r| self.arrived_s[r].is_some()).collect();
-        if arrived.len() == counted && counted > 0 {
-            m.time_to_feature_s = self.arrived_s.iter().flatten().copied().reduce(f64::max);
-        }
+        let e = &self.entries;
+        let arrived = e.entered();
+        m.time_to_feature_s = e.all_entered_s(&arrived);
         if arrived.is_empty() {
             return;
         }
-        let per = |f: &dyn Fn(usize) -> f64| mean(&arrived.iter().map(|&r| f(r)).collect::<Vec<_>>());
-        m.mean_distance_to_feature_m = per(&|r| self.distance_sum[r] / self.samples_since[r] as f64);
-        m.percent_time_on_feature = per(&|r| 100.0 * self.samples_on[r] as f64 / self.samples_since[r] as f64);
+        m.mean_distance_to_feature_m = Entries::mean_over(&arrived, |r| self.distance_sum[r] / e.since[r] as f64);
+        m.percent_time_on_feature = e.percent_inside(&arrived);
         if matches!(self.geometry, Geometry::Lines(_)) {
-            m.distance_along_feature = per(&|r| self.progress[r].abs());
+            m.distance_along_feature = Entries::mean_over(&arrived, |r| e.progress[r].abs());
         }
     }
 }
@@ -219,18 +263,12 @@ impl Accumulator {
                     extremum = Some(ExtremumGoal { sign, value: e.value, at: e.at });
                 }
                 Goal::Contour { value, buffer } if contour.is_none() => {
-                    let n = scenario.swarm.count;
                     contour = Some(ContourGoal {
                         value,
                         buffer,
                         lines: field.contours(value),
                         component: None,
-                        first_entry_s: vec![None; n],
-                        samples_since_entry: vec![0; n],
-                        samples_in_buffer: vec![0; n],
-                        left_out: vec![false; n],
-                        last_arc: vec![None; n],
-                        progress: vec![0.0; n],
+                        entries: Entries::new(scenario.swarm.count),
                     });
                 }
                 Goal::Point(p) if goto.is_none() => goto = Some(p),
@@ -296,26 +334,17 @@ impl Accumulator {
             success = (!torus).then(|| near(e.at));
         }
         if let Some(c) = &self.contour {
-            let entered: Vec<usize> = (0..c.first_entry_s.len()).filter(|&i| c.first_entry_s[i].is_some()).collect();
-            // Robots that failed before entering are left out (model.md).
-            let counted = c.left_out.iter().filter(|l| !**l).count();
-            let all_entered = entered.len() == counted && counted > 0;
-            if all_entered {
-                m.time_to_contour_s = c.first_entry_s.iter().flatten().copied().reduce(f64::max);
-            }
+            let e = &c.entries;
+            let entered = e.entered();
+            m.time_to_contour_s = e.all_entered_s(&entered);
             if !entered.is_empty() {
-                let shares: Vec<f64> = entered
-                    .iter()
-                    .map(|&i| 100.0 * c.samples_in_buffer[i] as f64 / c.samples_since_entry[i] as f64)
-                    .collect();
-                m.percent_time_in_buffer = mean(&shares);
+                m.percent_time_in_buffer = e.percent_inside(&entered);
                 if let Some(comp) = c.component.filter(|_| !torus) {
                     let len = c.lines.components[comp].length;
-                    let laps: Vec<f64> = entered.iter().map(|&i| c.progress[i].abs() / len).collect();
-                    m.distance_along_contour = mean(&laps);
+                    m.distance_along_contour = Entries::mean_over(&entered, |r| e.progress[r].abs() / len);
                 }
             }
-            let ok = all_entered && m.percent_time_in_buffer.is_some_and(|p| p >= 50.0);
+            let ok = m.time_to_contour_s.is_some() && m.percent_time_in_buffer.is_some_and(|p| p >= 50.0);
             success = if torus && self.extremum.is_some() { None } else { Some(success.unwrap_or(true) && ok) };
         }
         if let Some(f) = self.feature.as_ref().filter(|_| !torus) {
@@ -386,19 +415,8 @@ impl Accumulator {
         let mut any_in = false;
         for i in 0..n {
             let inside = s.alive[i] && (s.values[i] - c.value).abs() <= c.buffer;
-            let r = s.robot(i);
-            if !s.alive[i] && c.first_entry_s[r].is_none() {
-                c.left_out[r] = true;
-            }
-            if inside && c.first_entry_s[r].is_none() {
-                c.first_entry_s[r] = Some(s.time_s);
-            }
+            c.entries.observe(s.robot(i), s.time_s, s.alive[i], inside);
             any_in |= inside;
-            // A robot that failed after entering counts over the samples it worked in.
-            if c.first_entry_s[r].is_some() && s.alive[i] {
-                c.samples_since_entry[r] += 1;
-                c.samples_in_buffer[r] += u64::from(inside);
-            }
         }
         if c.component.is_none() && any_in {
             c.component = c.lines.nearest(centroid(s));
@@ -407,14 +425,9 @@ impl Accumulator {
         let line: &Polyline = &c.lines.components[comp];
         for i in 0..n {
             let r = s.robot(i);
-            if c.first_entry_s[r].is_none() {
-                continue;
+            if c.entries.first_s[r].is_some() {
+                c.entries.advance(r, line.project(s.positions[i]).1, line);
             }
-            let (_, arc) = line.project(s.positions[i]);
-            if let Some(prev) = c.last_arc[r] {
-                c.progress[r] += unwrapped(arc - prev, line);
-            }
-            c.last_arc[r] = Some(arc);
         }
     }
 
