@@ -22,8 +22,9 @@ use sans_testbed::drive::{DriveReport, Link, connect};
 use sans_testbed::ros::{self, FLOAT64, POSE_STAMPED, TWIST};
 use zenoh::Wait;
 
-/// `scenarios/testbed_min.toml` with `n` robots on a grid around the sink.
-fn scenario(n: usize) -> (Scenario, Vec<[f64; 2]>) {
+/// `scenarios/testbed_min.toml` with `n` robots on a grid around the sink, their
+/// positions and their readings (the scenario's field there).
+fn scenario(n: usize) -> (Scenario, Vec<[f64; 2]>, Vec<f64>) {
     let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/testbed_min.toml"));
     let base = Scenario::load(path).expect("the shipped scenario loads");
     let mut table = base.source.table().expect("its table");
@@ -40,7 +41,8 @@ fn scenario(n: usize) -> (Scenario, Vec<[f64; 2]>) {
     let robots = (0..n).map(|r| toml::Value::String(format!("r{r}"))).collect();
     set(&mut table, "testbed", "robots", toml_list(robots));
     let scenario = Scenario::from_table(base.source, &table, &Registry::builtin()).expect("the bench scenario");
-    (scenario, positions)
+    let readings = positions.iter().map(|p| scenario.field.value(*p)).collect();
+    (scenario, positions, readings)
 }
 
 /// A loopback port no one holds now.
@@ -88,12 +90,11 @@ impl Robots {
     }
 
     /// Publishes every robot's pose (stamped `stamp` seconds) and reading.
-    fn publish(&self, positions: &[[f64; 2]], stamp: i32) {
-        for (r, p) in positions.iter().enumerate() {
+    fn publish(&self, positions: &[[f64; 2]], readings: &[f64], stamp: i32) {
+        for (r, (p, reading)) in positions.iter().zip(readings).enumerate() {
             let pose = PoseStamped::planar((stamp, 0), "world", p[0], p[1], 0.0);
             self.poses[r].put(cdr::encode_pose(&pose)).wait().expect("a pose sent");
-            let reading = 5.0 * (0.015 * (p[0] * p[0] + p[1] * p[1]) + 1.0);
-            self.readings[r].put(cdr::encode_float64(reading)).wait().expect("a reading sent");
+            self.readings[r].put(cdr::encode_float64(*reading)).wait().expect("a reading sent");
         }
     }
 }
@@ -111,7 +112,7 @@ fn latency(c: &mut Criterion) {
     let mut group = c.benchmark_group("testbed/pose_in_to_command_out");
     group.measurement_time(Duration::from_secs(5));
     for n in [4, 16, 64] {
-        let (scenario, positions) = scenario(n);
+        let (scenario, positions, readings) = scenario(n);
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
         let robots = Robots::open(&endpoint, n);
         let session = connect(&endpoint, 10.0, &AtomicBool::new(false)).expect("the link connects");
@@ -122,7 +123,7 @@ fn latency(c: &mut Criterion) {
         let mut stamp = 1;
         loop {
             let before = link.accepted();
-            robots.publish(&positions, stamp);
+            robots.publish(&positions, &readings, stamp);
             stamp += 1;
             std::thread::sleep(Duration::from_millis(50));
             if link.accepted() == before + 2 * n as u64 {
@@ -136,7 +137,7 @@ fn latency(c: &mut Criterion) {
                 for _ in 0..iterations {
                     let (accepted, commands) = (link.accepted(), robots.commands.load(Ordering::Relaxed));
                     let start = Instant::now();
-                    robots.publish(&positions, stamp);
+                    robots.publish(&positions, &readings, stamp);
                     wait_for("poses", || link.accepted() == accepted + 2 * n as u64);
                     link.step(k, &mut controller, &mut (), &mut report).expect("a control step");
                     wait_for("commands", || robots.commands.load(Ordering::Relaxed) == commands + n as u64);
@@ -156,9 +157,8 @@ fn latency(c: &mut Criterion) {
 fn decision(c: &mut Criterion) {
     let mut group = c.benchmark_group("testbed/controller_step");
     for n in [4, 16, 64] {
-        let (scenario, positions) = scenario(n);
+        let (scenario, positions, readings) = scenario(n);
         let poses: Vec<[f64; 3]> = positions.iter().map(|p| [p[0], p[1], 0.0]).collect();
-        let readings: Vec<f64> = positions.iter().map(|p| 5.0 * (0.015 * (p[0] * p[0] + p[1] * p[1]) + 1.0)).collect();
         let mut controller = Controller::new(&scenario);
         let mut t = 0.0;
         group.bench_function(BenchmarkId::from_parameter(n), |b| {
