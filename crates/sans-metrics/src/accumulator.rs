@@ -136,13 +136,17 @@ impl FeatureGoal {
         FeatureGoal { buffer, geometry, entries: Entries::new(n), distance_sum: vec![0.0; n], line: vec![None; n] }
     }
 
-    /// The distance from `p` to the feature, and the nearest line.
-    fn distance(&self, p: [f64; 2]) -> (f64, Option<usize>) {
+    /// The distance from `p` to the feature, and the nearest line with `p`'s arc length
+    /// along it.
+    fn distance(&self, p: [f64; 2]) -> (f64, Option<(usize, f64)>) {
         match &self.geometry {
             Geometry::Lines(lines) => lines
                 .iter()
                 .enumerate()
-                .map(|(k, l)| (l.project(p).0, Some(k)))
+                .map(|(k, l)| {
+                    let (d, arc) = l.project(p);
+                    (d, Some((k, arc)))
+                })
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .unwrap_or((f64::INFINITY, None)),
             Geometry::Points(points) => (points.iter().map(|q| dist(p, *q)).fold(f64::INFINITY, f64::min), None),
@@ -175,11 +179,16 @@ impl FeatureGoal {
             return;
         }
         if !had_arrived {
-            self.line[r] = nearest;
+            self.line[r] = nearest.map(|(k, _)| k);
         }
         self.distance_sum[r] += d;
         if let (Some(k), Geometry::Lines(lines)) = (self.line[r], &self.geometry) {
-            self.entries.advance(r, lines[k].project(p).1, &lines[k]);
+            // The nearest line's projection is already at hand when it is the robot's.
+            let arc = match nearest {
+                Some((j, arc)) if j == k => arc,
+                _ => lines[k].project(p).1,
+            };
+            self.entries.advance(r, arc, &lines[k]);
         }
     }
 
