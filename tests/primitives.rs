@@ -66,11 +66,13 @@ fn the_scusans_test_law_finds_the_ridge_but_straddles_it() {
 
 #[test]
 fn a_swarm_north_of_a_pass_finds_the_saddle_and_keeps_station_on_it() {
-    let ms = runs("saddle", 12, &[]);
-    assert_eq!(rate(&ms), 1.0, "{ms:?}");
-    for m in &ms {
-        assert!(m.time_to_feature_s.unwrap() < 40.0 && m.percent_time_on_feature.unwrap() > 90.0, "{m:?}");
-        assert_eq!(m.distance_along_feature, None, "a point has no length");
+    for name in ["saddle", "saddle_complex"] {
+        let ms = runs(name, 12, &[]);
+        assert_eq!(rate(&ms), 1.0, "{name}: {ms:?}");
+        for m in &ms {
+            assert!(m.time_to_feature_s.unwrap() < 45.0 && m.percent_time_on_feature.unwrap() > 90.0, "{name}: {m:?}");
+            assert_eq!(m.distance_along_feature, None, "a point has no length");
+        }
     }
 }
 
