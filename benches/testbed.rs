@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use sans::behavior::Registry;
+use sans::sweep::plan::set_key;
 use sans::{Controller, Scenario};
 use sans_testbed::cdr::{self, PoseStamped};
 use sans_testbed::drive::{DriveReport, Link, connect};
@@ -31,15 +32,15 @@ fn scenario(n: usize) -> (Scenario, Vec<[f64; 2]>, Vec<f64>) {
     let side = (n as f64).sqrt().ceil() as usize;
     let positions: Vec<[f64; 2]> =
         (0..n).map(|i| [-3.0 + 0.8 * (i % side) as f64, -3.0 + 0.8 * (i / side) as f64]).collect();
-    let toml_list = |xs: Vec<toml::Value>| toml::Value::Array(xs);
-    let set = |table: &mut toml::Table, section: &str, key: &str, value: toml::Value| {
-        table[section].as_table_mut().expect("a table").insert(key.to_string(), value);
-    };
-    set(&mut table, "swarm", "count", toml::Value::Integer(n as i64));
-    let points = positions.iter().map(|p| toml_list(vec![p[0].into(), p[1].into()])).collect();
-    set(&mut table, "initial", "positions", toml_list(points));
+    let points = positions.iter().map(|p| toml::Value::Array(vec![p[0].into(), p[1].into()])).collect();
     let robots = (0..n).map(|r| toml::Value::String(format!("r{r}"))).collect();
-    set(&mut table, "testbed", "robots", toml_list(robots));
+    for (key, value) in [
+        ("swarm.count", toml::Value::Integer(n as i64)),
+        ("initial.positions", toml::Value::Array(points)),
+        ("testbed.robots", toml::Value::Array(robots)),
+    ] {
+        set_key(&mut table, key, value).expect("a key of the scenario");
+    }
     let scenario = Scenario::from_table(base.source, &table, &Registry::builtin()).expect("the bench scenario");
     let readings = positions.iter().map(|p| scenario.field.value(*p)).collect();
     (scenario, positions, readings)

@@ -6,26 +6,26 @@ use std::path::Path;
 
 use sans::behavior::Registry;
 use sans::run::metrics_only;
+use sans::sweep::plan::set_key;
 use sans::{Metrics, Scenario};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// `scenarios/<name>.toml` with its seed (its random start) set to `seed` and `extra`
-/// keys of its first behaviour.
-fn scenario(name: &str, seed: u64, behavior: &[(&str, toml::Value)]) -> Scenario {
+/// `scenarios/<name>.toml` with its seed (its random start) set to `seed` and the dotted
+/// keys of `set` set, as a sweep sets them.
+fn scenario(name: &str, seed: u64, set: &[(&str, toml::Value)]) -> Scenario {
     let base = Scenario::load(&Path::new(ROOT).join("scenarios").join(format!("{name}.toml"))).unwrap();
     let mut table = base.source.table().unwrap();
     table.insert("seed".to_string(), toml::Value::Integer(seed as i64));
-    let first = table["behavior"].as_array_mut().unwrap()[0].as_table_mut().unwrap();
-    for (k, v) in behavior {
-        first.insert((*k).to_string(), v.clone());
+    for (key, value) in set {
+        set_key(&mut table, key, value.clone()).unwrap();
     }
     Scenario::from_table(base.source, &table, &Registry::builtin()).unwrap()
 }
 
 /// The metrics of `runs` seeded runs of `name`.
-fn runs(name: &str, runs: u64, behavior: &[(&str, toml::Value)]) -> Vec<Metrics> {
-    (1..=runs).map(|seed| metrics_only(&scenario(name, seed, behavior)).unwrap()).collect()
+fn runs(name: &str, runs: u64, set: &[(&str, toml::Value)]) -> Vec<Metrics> {
+    (1..=runs).map(|seed| metrics_only(&scenario(name, seed, set)).unwrap()).collect()
 }
 
 fn rate(ms: &[Metrics]) -> f64 {
@@ -51,7 +51,7 @@ fn ridges_and_trenches_are_found_and_followed_from_every_start() {
 fn the_scusans_test_law_finds_the_ridge_but_straddles_it() {
     // SCUSANS's test wants robots on both sides of the crest, so the swarm reaches it
     // and follows it, but each robot is farther from the crest than the Hessian law's.
-    let law = [("law", toml::Value::String("test".into()))];
+    let law = [("behavior[0].law", toml::Value::String("test".into()))];
     let test = runs("ridge", 8, &law);
     let hessian = runs("ridge", 8, &[]);
     let mean = |ms: &[Metrics], f: fn(&Metrics) -> Option<f64>| {
