@@ -118,8 +118,8 @@ impl Crests<'_> {
         let max_steps = (4.0 * (d.width() + d.height()) / self.step) as usize;
         let mut halves: [Vec<[f64; 2]>; 2] = [Vec::new(), Vec::new()];
         let mut closed = false;
+        let first = self.local(seed).along;
         for (half, way) in [1.0, -1.0].into_iter().enumerate() {
-            let first = self.local(seed).along;
             let mut t = [way * first[0], way * first[1]];
             let mut p = seed;
             for k in 0..max_steps {
