@@ -405,6 +405,11 @@ pub struct SwarmView<'a> {
     /// Where a behaviour reports that it failed ([`SwarmView::fail`]); `None` outside a
     /// run.
     pub failures: Option<&'a Failures>,
+    /// The places a mission has marked so far (docs/missions.md), in the order marked;
+    /// empty outside a mission.
+    pub marks: &'a [[f64; 2]],
+    /// The step the mission's current phase began at (0 outside a mission).
+    pub phase_step: usize,
 }
 
 impl<'a> SwarmView<'a> {
@@ -431,6 +436,8 @@ impl<'a> SwarmView<'a> {
             seed: 0,
             records: None,
             failures: None,
+            marks: &[],
+            phase_step: 0,
         }
     }
 

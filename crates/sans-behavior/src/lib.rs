@@ -12,6 +12,7 @@
 mod align;
 mod attract;
 mod avoid;
+mod avoid_marks;
 mod behavior;
 mod cohere;
 mod contour;
@@ -21,18 +22,21 @@ mod find_min;
 pub mod fit;
 mod front;
 mod goto;
+mod heading;
 mod momentum;
 pub mod random;
 mod records;
 mod registry;
 pub mod ridge;
 mod saddle;
+mod stay_within;
 mod trench;
 mod wander;
 
 pub use align::Align;
 pub use attract::Attract;
 pub use avoid::Avoid;
+pub use avoid_marks::AvoidMarks;
 pub use behavior::{
     Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
     Records, Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
@@ -44,8 +48,10 @@ pub use find_max::FindMax;
 pub use find_min::FindMin;
 pub use front::Front;
 pub use goto::GoTo;
+pub use heading::Heading;
 pub use momentum::Momentum;
 pub use registry::{Configured, Constructor, Registry};
 pub use ridge::Ridge;
 pub use saddle::Saddle;
+pub use stay_within::StayWithin;
 pub use wander::Wander;

@@ -71,6 +71,9 @@ pub mod purpose {
     pub const FAILURE: u32 = 9;
     /// Which robots `failures.count` picks: robot `robot`'s rank, once (step 0).
     pub const FAILURE_CHOICE: u32 = 10;
+    /// `heading`'s random direction, once per phase of a mission: robot 0, the step the
+    /// phase began (docs/missions.md).
+    pub const HEADING: u32 = 11;
 }
 
 #[cfg(test)]

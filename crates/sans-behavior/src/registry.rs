@@ -68,6 +68,9 @@ impl Registry {
         r.register("trench", crate::trench::build);
         r.register("saddle", crate::saddle::build);
         r.register("front", crate::front::build);
+        r.register("avoid_marks", crate::avoid_marks::build);
+        r.register("heading", crate::heading::build);
+        r.register("stay_within", crate::stay_within::build);
         r
     }
 

@@ -9,6 +9,7 @@
 mod controller;
 mod error;
 pub mod exec;
+pub mod mission;
 mod initial;
 mod neighbors;
 mod observer;

@@ -54,6 +54,11 @@ pub struct Sample<'a> {
     pub obstacle_stops: u64,
     /// The plane, or a torus (differences of positions are then minimum images).
     pub space: Space,
+    /// The mission's phase whose behaviours decided this step (docs/missions.md);
+    /// `None` outside a mission. The marks made so far are `view.marks`.
+    pub phase: Option<usize>,
+    /// The change of phase made at this step, if one was.
+    pub change: Option<crate::mission::Change>,
     /// The snapshot behaviours decided from (neighbour lists included).
     pub view: SwarmView<'a>,
 }

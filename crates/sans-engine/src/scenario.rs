@@ -10,6 +10,7 @@ use sans_robot::{Omnibot, RobotModel};
 
 use crate::error::ScenarioError;
 use crate::initial::Initial;
+use crate::mission::{self, Mission};
 use crate::real_world::{self, RealWorld};
 
 /// The most samples one run may have (`K + 1`): a typo like `dt_s = 1e-9` is an error,
@@ -65,8 +66,11 @@ pub struct Scenario {
     pub robot: RobotModel,
     /// `[initial]`.
     pub initial: Initial,
-    /// `[[behavior]]`, in file order (the order they are summed in).
+    /// `[[behavior]]`, in file order (the order they are summed in); in a mission,
+    /// these apply in every phase, before the phase's own.
     pub behaviors: Vec<Configured>,
+    /// `[[phase]]` (docs/missions.md): empty unless the scenario is a mission.
+    pub mission: Mission,
     /// `[metrics]`.
     pub metrics: MetricsParams,
     /// `[world]`: the plane, or (`wrap = true`) the field's domain as a torus.
@@ -145,9 +149,22 @@ impl Scenario {
         })
     }
 
-    /// The goals of the behaviours, in scenario order.
+    /// The goals of the behaviours, in scenario order: the scenario's own, then each
+    /// phase's.
     pub fn goals(&self) -> impl Iterator<Item = Goal> + '_ {
-        self.behaviors.iter().map(|b| b.behavior.goal())
+        self.behaviors.iter().chain(self.mission.behaviors()).map(|b| b.behavior.goal())
+    }
+
+    /// The behaviours that decide in `phase` (`None` outside a mission): the
+    /// scenario's own, then that phase's.
+    pub fn deciding(&self, phase: Option<usize>) -> impl Iterator<Item = &Configured> {
+        let own = phase.and_then(|p| self.mission.phases.get(p)).map_or(&[][..], |p| &p.behaviors[..]);
+        self.behaviors.iter().chain(own)
+    }
+
+    /// Every configured behaviour: the scenario's own, then each phase's.
+    pub fn all_behaviors(&self) -> impl Iterator<Item = &Configured> {
+        self.behaviors.iter().chain(self.mission.behaviors())
     }
 }
 
@@ -250,6 +267,8 @@ fn parse(
     };
 
     let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
+    let base = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(Goal::None);
+    let mission = mission::read(&mut r, registry, base, duration_s)?;
 
     let metrics = match r.table("metrics")? {
         Some(mut t) => {
@@ -277,6 +296,7 @@ fn parse(
         robot,
         initial,
         behaviors,
+        mission,
         metrics,
         space,
         world,

@@ -15,6 +15,7 @@ use sans_behavior::{Avoid, Behavior, Failures, Neighbors, Records, SwarmView, We
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
+use crate::mission::{MissionState, Seen};
 use crate::neighbors::{NeighborSearch, Ranges, Searcher};
 use crate::observer::{Observer, Sample, permute};
 use crate::obstacles;
@@ -70,6 +71,8 @@ fn snapshot<'a>(
         seed: scenario.seed,
         records: None,
         failures: None,
+        marks: &[],
+        phase_step: 0,
     }
 }
 
@@ -240,6 +243,8 @@ pub struct Simulation<'s> {
     decay: f64,
     block: BlockScratch,
     stop: Option<&'s AtomicBool>,
+    /// The mission's phase and marks, when the scenario has `[[phase]]`s.
+    mission: Option<MissionState>,
 }
 
 impl<'s> Simulation<'s> {
@@ -296,7 +301,10 @@ impl<'s> Simulation<'s> {
         let readings = if scenario.world.has_readings() { vec![0.0; n] } else { Vec::new() };
         let wheels = if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] };
         let close_below = close_below(scenario);
-        let units = scenario.behaviors.iter().any(|b| b.behavior.reads_unit_vectors());
+        let units = scenario.all_behaviors().any(|b| b.behavior.reads_unit_vectors());
+        let mission = (!scenario.mission.is_empty()).then(|| {
+            MissionState::new(&scenario.mission, &scenario.field, scenario.metrics.success_radius_m, scenario.dt_s)
+        });
         Self {
             scenario: held,
             k: 0,
@@ -329,6 +337,7 @@ impl<'s> Simulation<'s> {
             block: BlockScratch::default(),
             failures: Failures::default(),
             stop: None,
+            mission,
         }
     }
 
@@ -368,6 +377,7 @@ impl<'s> Simulation<'s> {
         self.reorder();
         self.fail();
         self.sense()?;
+        self.supervise();
         self.find_neighbors()?;
         self.decide()?;
         observer.observe(&self.sample());
@@ -556,6 +566,27 @@ impl<'s> Simulation<'s> {
         found
     }
 
+    /// A mission's supervisor: the current phase's exit, checked on the sensed state
+    /// before the robots decide (docs/missions.md).
+    fn supervise(&mut self) {
+        let Some(mission) = self.mission.as_mut() else { return };
+        let readings = if self.readings.is_empty() { &self.values } else { &self.readings };
+        let seen = Seen {
+            positions: &self.positions,
+            values: &self.values,
+            readings,
+            working: &self.alive,
+            space: self.scenario.space,
+        };
+        mission.update(&self.scenario.mission, self.k, &seen);
+    }
+
+    /// The mission's state, when the scenario is a mission.
+    #[must_use]
+    pub fn mission(&self) -> Option<&MissionState> {
+        self.mission.as_ref()
+    }
+
     fn view(&self) -> SwarmView<'_> {
         let readings = if self.readings.is_empty() { &self.values } else { &self.readings };
         let heard = match self.world.as_deref() {
@@ -564,17 +595,23 @@ impl<'s> Simulation<'s> {
             }
             _ => (&[][..], &[][..], &[][..]),
         };
-        snapshot(
-            &self.scenario,
-            self.k,
-            &self.positions,
-            &self.headings,
-            readings,
-            &self.directions,
-            heard,
-            &self.robots,
-            &self.neighbors,
-        )
+        let marks = self.mission.as_ref().map_or(&[][..], |m| &m.marks[..]);
+        let phase_step = self.mission.as_ref().and_then(|m| m.changes.last()).map_or(0, |c| c.k);
+        SwarmView {
+            marks,
+            phase_step,
+            ..snapshot(
+                &self.scenario,
+                self.k,
+                &self.positions,
+                &self.headings,
+                readings,
+                &self.directions,
+                heard,
+                &self.robots,
+                &self.neighbors,
+            )
+        }
     }
 
     /// Stages 3 and 4, block by block: each behaviour's weighted vectors, summed
@@ -586,6 +623,7 @@ impl<'s> Simulation<'s> {
         let mut scratch = std::mem::take(&mut self.block);
         let view = SwarmView { failures: Some(&self.failures), ..self.view() };
         let behaviors = &self.scenario.behaviors;
+        let phase = self.mission.as_ref().map_or(&[][..], |m| &self.scenario.mission.phases[m.phase()].behaviors[..]);
         let avoid = Weighting { gain: self.scenario.swarm.avoid_gain, normalize: false };
         let obstacles = &self.scenario.world.obstacles[..];
         let (alive, last) = (&self.alive, &self.directions);
@@ -626,7 +664,7 @@ impl<'s> Simulation<'s> {
                     }
                 }
             }
-            for b in behaviors {
+            for b in behaviors.iter().chain(phase) {
                 b.behavior.add_weighted(&view, b.weighting, sums);
             }
             for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
@@ -690,6 +728,8 @@ impl<'s> Simulation<'s> {
             contact_onsets: self.pairs.onsets,
             obstacle_stops: self.world.as_deref().map_or(0, |w| w.stops),
             space: self.scenario.space,
+            phase: self.mission.as_ref().map(MissionState::phase),
+            change: self.mission.as_ref().and_then(|m| m.changes.last().copied()).filter(|c| c.k == self.k),
             view: self.view(),
         }
     }
@@ -826,6 +866,7 @@ impl<'s> Simulation<'s> {
         }
         self.reorder();
         self.read();
+        self.supervise();
         self.find_neighbors()?;
         self.decide()?;
         observer.observe(&self.sample());

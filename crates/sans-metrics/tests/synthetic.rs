@@ -45,6 +45,8 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             contact_onsets: 0,
             obstacle_stops: 0,
             space: s.space,
+            phase: None,
+            change: None,
             view,
         });
         previous = Some(positions);

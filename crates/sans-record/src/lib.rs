@@ -6,6 +6,7 @@ pub mod files;
 pub mod live;
 mod mcap_file;
 mod metrics_json;
+mod mission_csv;
 pub mod plot;
 mod samples;
 pub mod scene;
@@ -14,8 +15,9 @@ mod trace;
 pub use error::RecordError;
 pub use mcap_file::McapRecorder;
 pub use metrics_json::{MetricsFile, write_metrics_json};
+pub use mission_csv::{MISSION_COLUMNS, MissionCsv};
 pub use samples::SamplesCsv;
-pub use trace::{Trace, TraceRecorder};
+pub use trace::{PhaseChange, Trace, TraceRecorder};
 
 /// Small scenarios for the writers' unit tests.
 #[cfg(test)]

@@ -25,6 +25,8 @@ pub struct McapRecorder<'s> {
     /// by robot ([`scene::per_robot`]).
     per_robot: Option<(u16, Vec<u16>, SceneBuilder)>,
     metrics_channel: u16,
+    /// A mission's `/mission` (its changes of phase, as log lines) and `/marks`.
+    mission: Option<(u16, u16)>,
     sequence: u32,
     buf: Vec<u8>,
     last_time_ns: u64,
@@ -32,8 +34,9 @@ pub struct McapRecorder<'s> {
 }
 
 /// The channels a recording opens: `/swarm`, the per-robot ones (`/robots` and
-/// `/robot/<i>`) where the swarm is small, `/metrics`; and the last sequence number.
-type Opened = (u16, Option<(u16, Vec<u16>)>, u16, u32);
+/// `/robot/<i>`) where the swarm is small, `/metrics`, a mission's `/mission` and
+/// `/marks`; and the last sequence number.
+type Opened = (u16, Option<(u16, Vec<u16>)>, u16, Option<(u16, u16)>, u32);
 
 fn schema_of<T: Encode>(w: &mut mcap::Writer<BufWriter<File>>) -> Result<u16, mcap::McapError> {
     let s = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("unknown", "protobuf", Vec::new()));
@@ -93,6 +96,14 @@ impl<'s> McapRecorder<'s> {
                 None
             };
             let metrics_channel = w.add_channel(metrics_schema, "/metrics", "json", &none)?;
+            let mission = if scenario.mission.is_empty() {
+                None
+            } else {
+                Some((
+                    w.add_channel(log_schema, "/mission", "protobuf", &none)?,
+                    w.add_channel(scene_schema, "/marks", "protobuf", &none)?,
+                ))
+            };
             let mut seq = 0;
             let mut put = |w: &mut mcap::Writer<BufWriter<File>>, channel_id: u16, data: &[u8]| {
                 seq += 1;
@@ -115,9 +126,9 @@ impl<'s> McapRecorder<'s> {
                 encode(&scene::obstacle_scene(obstacles, scenario.field.domain().width()), &mut buf)?;
                 put(&mut w, ch, &buf)?;
             }
-            Ok((swarm, per_robot, metrics_channel, seq))
+            Ok((swarm, per_robot, metrics_channel, mission, seq))
         };
-        let (swarm, per_robot, metrics_channel, sequence) = open().map_err(|e| err(&e))?;
+        let (swarm, per_robot, metrics_channel, mission, sequence) = open().map_err(|e| err(&e))?;
         Ok(Self {
             path: path.to_path_buf(),
             scenario,
@@ -127,6 +138,7 @@ impl<'s> McapRecorder<'s> {
             cloud: scene::SwarmCloud::default(),
             per_robot: per_robot.map(|(robots, channels)| (robots, channels, SceneBuilder::new(scenario))),
             metrics_channel,
+            mission,
             sequence,
             buf: Vec::new(),
             last_time_ns: 0,
@@ -158,9 +170,38 @@ impl<'s> McapRecorder<'s> {
     }
 }
 
+impl McapRecorder<'_> {
+    /// A mission's start and every change of phase, whatever samples are kept: the log
+    /// line, and the marks when the change made one.
+    fn observe_mission(&mut self, s: &Sample<'_>) {
+        let Some((log_channel, marks_channel)) = self.mission else { return };
+        if s.k != 0 && s.change.is_none() {
+            return;
+        }
+        let t = scene::nanos(s.time_s);
+        if let Err(e) = encode(&scene::mission_log(self.scenario, s), &mut self.buf) {
+            self.error = Some(RecordError::new(&self.path, e));
+            return;
+        }
+        self.put(log_channel, t);
+        if s.change.is_some_and(|c| c.mark.is_some()) {
+            let size = self.scenario.metrics.success_radius_m;
+            if let Err(e) = encode(&scene::marks_scene(s.view.marks, s.time_s, size), &mut self.buf) {
+                self.error = Some(RecordError::new(&self.path, e));
+                return;
+            }
+            self.put(marks_channel, t);
+        }
+    }
+}
+
 impl Observer for McapRecorder<'_> {
     fn observe(&mut self, s: &Sample<'_>) {
-        if self.writer.is_none() || !s.k.is_multiple_of(self.every) {
+        if self.writer.is_none() {
+            return;
+        }
+        self.observe_mission(s);
+        if !s.k.is_multiple_of(self.every) {
             return;
         }
         let t = scene::nanos(s.time_s);

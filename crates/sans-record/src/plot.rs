@@ -297,6 +297,7 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     }
     layer.draw_desired(&mut chart, true).map_err(|e| err(&e))?;
     draw_obstacles(&mut chart, scenario).map_err(|e| err(&e))?;
+    draw_mission(&mut chart, scenario, trace).map_err(|e| err(&e))?;
     // Where each robot failed: its position at its first sample not working.
     let failures: Vec<(f64, f64)> = (0..n)
         .filter_map(|i| {
@@ -334,6 +335,60 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     colour_bar(&side, layer.lo, layer.hi).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(map)
+}
+
+/// How many of a mission's changes of phase the trajectories name.
+const MISSION_LABELS: usize = 12;
+
+/// The kept sample at or just after `time_s`.
+fn sample_at(trace: &Trace, time_s: f64) -> usize {
+    trace.times.partition_point(|t| *t < time_s).min(trace.times.len().saturating_sub(1))
+}
+
+/// A mission's changes of phase: a diamond at the working robots' centroid where each
+/// phase began, labelled with its name, and each mark a red star.
+fn draw_mission(chart: &mut Chart<'_, '_>, scenario: &Scenario, trace: &Trace) -> Result<(), DrawError> {
+    if trace.changes.is_empty() || trace.times.is_empty() {
+        return Ok(());
+    }
+    let name = |p: usize| scenario.mission.phases.get(p).map_or("?", |p| p.name.as_str()).to_string();
+    let centroid = |k: usize| {
+        let (mut c, mut n) = ([0.0, 0.0], 0.0);
+        for (p, w) in trace.positions[k].iter().zip(&trace.working[k]) {
+            if *w {
+                c = [c[0] + p[0], c[1] + p[1]];
+                n += 1.0;
+            }
+        }
+        if n > 0.0 { (c[0] / n, c[1] / n) } else { (c[0], c[1]) }
+    };
+    let starts: Vec<((f64, f64), String)> =
+        trace.changes.iter().map(|c| (centroid(sample_at(trace, c.time_s)), name(c.to))).collect();
+    chart
+        .draw_series(starts.iter().map(|(p, _)| {
+            EmptyElement::at(*p)
+                + Polygon::new(vec![(0, -7), (7, 0), (0, 7), (-7, 0)], BLACK.filled())
+                + Polygon::new(vec![(0, -5), (5, 0), (0, 5), (-5, 0)], YELLOW.filled())
+        }))?
+        .label("phase began")
+        .legend(|(x, y)| Polygon::new(vec![(x + 10, y - 6), (x + 16, y), (x + 10, y + 6), (x + 4, y)], YELLOW.filled()));
+    // Names for the first changes only: a long mission's would cover the map.
+    chart.draw_series(
+        starts
+            .iter()
+            .take(MISSION_LABELS)
+            .map(|(p, label)| Text::new(label.clone(), *p, ("sans-serif", 14).into_font().color(&BLACK))),
+    )?;
+    let marks: Vec<(f64, f64)> = trace.changes.iter().filter_map(|c| c.mark).map(|m| (m[0], m[1])).collect();
+    if !marks.is_empty() {
+        chart
+            .draw_series(marks.iter().map(|p| {
+                EmptyElement::at(*p) + Cross::new((0, 0), 9, BLACK.stroke_width(5)) + Cross::new((0, 0), 8, RED.stroke_width(3))
+            }))?
+            .label("marked")
+            .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(3)));
+    }
+    Ok(())
 }
 
 /// The scenario's obstacles, filled grey with a black edge.
@@ -410,6 +465,20 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
             .map_err(|e| err(&e))?
             .label(format!("{name} F = {v:.4}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    }
+    // A mission's changes of phase: a grey line at each, its new phase named at the top.
+    for c in &trace.changes {
+        let name = scenario.mission.phases.get(c.to).map_or("?", |p| p.name.as_str());
+        chart
+            .draw_series(LineSeries::new([(c.time_s, lo - pad), (c.time_s, hi + pad)], RGBColor(110, 110, 110).stroke_width(1)))
+            .map_err(|e| err(&e))?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                name.to_string(),
+                (c.time_s, hi + 0.6 * pad),
+                ("sans-serif", 13).into_font().color(&RGBColor(60, 60, 60)),
+            )))
+            .map_err(|e| err(&e))?;
     }
     for i in 0..trace.robots() {
         let rgb = robot_rgb(i);
@@ -522,7 +591,11 @@ pub fn plot_run(scenario: &Scenario, run_dir: &Path, out: &Path) -> Result<Vec<P
             "the run has no samples to plot (it was run with `--record none`): run it again without it",
         ));
     }
-    let trace = Trace::read_csv(&samples)?;
+    let mut trace = Trace::read_csv(&samples)?;
+    let mission = run_dir.join("mission.csv");
+    if !scenario.mission.is_empty() && mission.exists() {
+        trace.read_mission_csv(&mission, scenario)?;
+    }
     let files = [out.join("trajectories.png"), out.join("values.png"), out.join("run.gif")];
     plot_trajectories(scenario, &trace, &files[0])?;
     plot_values(scenario, &trace, &files[1])?;

@@ -11,13 +11,19 @@ use crate::RecordError;
 pub const COLUMNS: [&str; 9] =
     ["t_s", "robot", "x_m", "y_m", "heading_rad", "value", "bearing_rad", "reading", "working"];
 
+/// The column a mission's samples add after [`COLUMNS`].
+pub const PHASE_COLUMN: &str = "phase";
+
 /// `samples.csv`: `t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working`, one
 /// row per robot per kept sample (every `every`-th), in robot order, floats in shortest
 /// round-trip form; `value` is the true field value, `reading` what the robot's
-/// behaviours used (through the `[sensor]` model, held once it failed), `working` 1 or 0.
+/// behaviours used (through the `[sensor]` model, held once it failed), `working` 1 or 0;
+/// in a mission (docs/missions.md) a last column, `phase`, the index of the phase whose
+/// behaviours decided the sample.
 pub struct SamplesCsv {
     path: PathBuf,
     every: usize,
+    phase: bool,
     writer: csv::Writer<BufWriter<File>>,
     error: Option<RecordError>,
 }
@@ -25,10 +31,17 @@ pub struct SamplesCsv {
 impl SamplesCsv {
     /// Creates the file and writes the header.
     pub fn create(path: &Path, every: usize) -> Result<Self, RecordError> {
+        Self::create_for(path, every, false)
+    }
+
+    /// Like [`SamplesCsv::create`], with the `phase` column when `phase` is set (a
+    /// mission's samples).
+    pub fn create_for(path: &Path, every: usize, phase: bool) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|e| RecordError::new(path, e))?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
-        writer.write_record(COLUMNS).map_err(|e| RecordError::new(path, e))?;
-        Ok(Self { path: path.to_path_buf(), every: every.max(1), writer, error: None })
+        let phase_column = phase.then_some(PHASE_COLUMN);
+        writer.write_record(COLUMNS.iter().copied().chain(phase_column)).map_err(|e| RecordError::new(path, e))?;
+        Ok(Self { path: path.to_path_buf(), every: every.max(1), phase, writer, error: None })
     }
 
     /// Flushes the file; reports the first write error of the run, if any.
@@ -46,7 +59,11 @@ impl Observer for SamplesCsv {
             return;
         }
         // Display of f64 is the shortest string that reads back to the same bits.
-        let mut cells: [String; 9] = Default::default();
+        let mut cells: [String; 10] = Default::default();
+        let used = if self.phase { 10 } else { 9 };
+        if let Some(phase) = s.phase {
+            cells[9] = phase.to_string();
+        }
         for r in 0..s.len() {
             let i = s.slot(r);
             let p = s.positions[i];
@@ -59,7 +76,7 @@ impl Observer for SamplesCsv {
                     _ => write!(cell, "{v}"),
                 };
             }
-            if let Err(e) = self.writer.write_record(&cells) {
+            if let Err(e) = self.writer.write_record(&cells[..used]) {
                 self.error = Some(RecordError::new(&self.path, e));
                 return;
             }

@@ -268,6 +268,50 @@ pub fn obstacle_scene(obstacles: &[sans_engine::obstacles::Obstacle], domain_wid
     lines_at_start("obstacles", lines, Vec::new())
 }
 
+/// A mission's change of phase as a log line (`/mission`): at the start (`change`
+/// `None`), or when the sample's step changed the phase.
+#[must_use]
+pub fn mission_log(scenario: &Scenario, s: &Sample<'_>) -> Log {
+    let name = |p: usize| scenario.mission.phases.get(p).map_or("?", |p| p.name.as_str());
+    let message = match s.change {
+        Some(c) => {
+            let mark = c.mark.map(|m| format!(", marked ({:.2}, {:.2})", m[0], m[1])).unwrap_or_default();
+            format!("phase `{}` -> `{}` at t = {} s{mark}", name(c.from), name(c.to), s.time_s)
+        }
+        None => format!("phase `{}` at t = {} s", name(s.phase.unwrap_or(0)), s.time_s),
+    };
+    Log {
+        timestamp: Some(timestamp(s.time_s)),
+        level: log::Level::Info as i32,
+        message,
+        name: "mission".to_string(),
+        file: scenario.source.path().display().to_string(),
+        line: 0,
+    }
+}
+
+/// Every mark a mission has made so far, as spheres `size_m` across (`/marks`).
+#[must_use]
+pub fn marks_scene(marks: &[[f64; 2]], time_s: f64, size_m: f64) -> SceneUpdate {
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![SceneEntity {
+            timestamp: Some(timestamp(time_s)),
+            frame_id: FRAME.to_string(),
+            id: "marks".to_string(),
+            spheres: marks
+                .iter()
+                .map(|m| SpherePrimitive {
+                    pose: Some(pose(*m, 0.0)),
+                    size: Some(Vector3 { x: size_m, y: size_m, z: size_m }),
+                    color: Some(color([0.85, 0.1, 0.1], 0.8)),
+                })
+                .collect(),
+            ..SceneEntity::default()
+        }],
+    }
+}
+
 /// One robot's plottable state (`/robot/<i>`).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct RobotState {
@@ -290,6 +334,9 @@ pub struct RobotState {
     pub working: u8,
     /// The first behaviour state any behaviour reports (contour: -1 below, 0 on, 1 above), else 0.
     pub state: i32,
+    /// The mission's phase (docs/missions.md), left out outside a mission.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase: Option<usize>,
 }
 
 /// Builds the per-sample messages, keeping each robot's recent trail.
@@ -374,7 +421,7 @@ impl SceneBuilder {
 /// Robot `r`'s plottable state at this sample (`r` a robot number, not a slot).
 pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, r: usize) -> RobotState {
     let i = s.slot(r);
-    let state = scenario.behaviors.iter().find_map(|b| b.behavior.state(i, &s.view)).unwrap_or(0);
+    let state = scenario.deciding(s.phase).find_map(|b| b.behavior.state(i, &s.view)).unwrap_or(0);
     RobotState {
         t_s: s.time_s,
         x_m: s.positions[i][0],
@@ -385,11 +432,12 @@ pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, r: usize) -> RobotState 
         reading: s.view.readings[i],
         working: u8::from(s.alive[i]),
         state,
+        phase: s.phase,
     }
 }
 
 /// The JSON schema of [`RobotState`], for the `/robot/<i>` channels.
-pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"reading":{"type":"number","description":"what the behaviours read"},"working":{"type":"integer","description":"1 working, 0 failed"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"}}}"#;
+pub const ROBOT_STATE_SCHEMA: &str = r#"{"type":"object","title":"sans.RobotState","properties":{"t_s":{"type":"number"},"x_m":{"type":"number"},"y_m":{"type":"number"},"heading_rad":{"type":"number"},"value":{"type":"number"},"bearing_rad":{"type":"number"},"reading":{"type":"number","description":"what the behaviours read"},"working":{"type":"integer","description":"1 working, 0 failed"},"state":{"type":"integer","description":"contour branch: -1 below, 0 on, 1 above; 0 otherwise"},"phase":{"type":"integer","description":"the mission's phase, by its index in the scenario (missions only)"}}}"#;
 
 /// The JSON schema of the `/metrics` message.
 pub const METRICS_SCHEMA: &str =

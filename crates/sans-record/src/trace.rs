@@ -7,7 +7,7 @@ use std::path::Path;
 use sans_engine::{Observer, Sample};
 
 use crate::RecordError;
-use crate::samples::COLUMNS;
+use crate::samples::{COLUMNS, PHASE_COLUMN};
 
 /// Every kept sample of a run, per sample then robot (in robot order).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -26,6 +26,21 @@ pub struct Trace {
     pub readings: Vec<Vec<f64>>,
     /// Whether each robot was working.
     pub working: Vec<Vec<bool>>,
+    /// The mission's phase at each sample (docs/missions.md); empty outside a mission.
+    pub phases: Vec<usize>,
+    /// The mission's changes of phase, every one whatever samples were kept.
+    pub changes: Vec<PhaseChange>,
+}
+
+/// A change of phase, for the pictures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseChange {
+    /// When, seconds.
+    pub time_s: f64,
+    /// The phase entered.
+    pub to: usize,
+    /// The mark it made, if any.
+    pub mark: Option<[f64; 2]>,
 }
 
 impl Trace {
@@ -51,6 +66,35 @@ impl Trace {
         self.bearings.push(by_robot(&|i| s.bearing(i)));
         self.readings.push(by_robot(&|i| s.view.readings[i]));
         self.working.push((0..s.len()).map(|r| s.alive[s.slot(r)]).collect());
+        self.phases.extend(s.phase);
+    }
+
+    /// Reads a run's `mission.csv` into [`Trace::changes`], naming phases by their
+    /// index in `scenario`.
+    pub fn read_mission_csv(&mut self, path: &Path, scenario: &sans_engine::Scenario) -> Result<(), RecordError> {
+        let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
+        let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
+        for (line, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| err(&e))?;
+            let cell = |c: usize| record.get(c).unwrap_or("");
+            if cell(2).is_empty() {
+                continue; // the start
+            }
+            let bad = |what: &str| err(&format!("row {}: {what}", line + 2));
+            let time_s: f64 = cell(0).parse().map_err(|_| bad("t_s is not a number"))?;
+            let to = scenario
+                .mission
+                .phases
+                .iter()
+                .position(|p| p.name == cell(3))
+                .ok_or_else(|| bad(&format!("the scenario has no phase `{}`", cell(3))))?;
+            let mark = match (cell(4).parse::<f64>(), cell(5).parse::<f64>()) {
+                (Ok(x), Ok(y)) => Some([x, y]),
+                _ => None,
+            };
+            self.changes.push(PhaseChange { time_s, to, mark });
+        }
+        Ok(())
     }
 
     /// Reads `samples.csv`, finding its columns by name (spec/files.md: later columns
@@ -68,6 +112,7 @@ impl Trace {
         let [t, robot, x, y, heading, value, bearing, reading, working] = COLUMNS.map(column);
         let (t, robot, x, y, heading, value, bearing, reading, working) =
             (t?, robot?, x?, y?, heading?, value?, bearing?, reading?, working?);
+        let phase = header.iter().position(|h| h == PHASE_COLUMN);
         let mut trace = Trace::default();
         for (line, record) in reader.records().enumerate() {
             let record = record.map_err(|e| err(&e))?;
@@ -85,6 +130,9 @@ impl Trace {
                 trace.bearings.push(Vec::new());
                 trace.readings.push(Vec::new());
                 trace.working.push(Vec::new());
+                if let Some(c) = phase {
+                    trace.phases.push(num(c)? as usize);
+                }
             }
             let Some(ps) = trace.positions.last_mut() else { return Err(err(&"the first row is not robot 0")) };
             ps.push([num(x)?, num(y)?]);
@@ -121,6 +169,9 @@ impl TraceRecorder {
 
 impl Observer for TraceRecorder {
     fn observe(&mut self, s: &Sample<'_>) {
+        if let Some(c) = s.change {
+            self.trace.changes.push(PhaseChange { time_s: s.time_s, to: c.to, mark: c.mark });
+        }
         if s.k.is_multiple_of(self.every) {
             self.trace.push(s);
         }

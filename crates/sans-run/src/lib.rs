@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use sans_engine::{EngineError, Observer, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::files::{partial, publish};
-use sans_record::{McapRecorder, MetricsFile, RecordError, SamplesCsv, write_metrics_json};
+use sans_record::{McapRecorder, MetricsFile, MissionCsv, RecordError, SamplesCsv, write_metrics_json};
 
 /// Why a run produced no complete outputs.
 #[derive(Debug, thiserror::Error)]
@@ -77,7 +77,8 @@ impl std::str::FromStr for Record {
 }
 
 /// Runs the scenario, writing into `dir` (which must exist): `scenario.toml` (the run
-/// as a standalone file), `samples.csv` and `run.mcap` as `record` says, `metrics.json`.
+/// as a standalone file), `samples.csv` and `run.mcap` as `record` says, a mission's
+/// `mission.csv`, `metrics.json`.
 pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<RunOutput, RunError> {
     run_to_dir_observed(scenario, dir, record, &mut ())
 }
@@ -144,15 +145,23 @@ pub fn record_into(
     let mut metrics = Accumulator::new(scenario);
     let samples_path = dir.join("samples.csv");
     let mcap_path = dir.join("run.mcap");
+    let mission_path = dir.join("mission.csv");
+    let is_mission = !scenario.mission.is_empty();
+    let mut mission = is_mission.then(|| MissionCsv::create(&partial(&mission_path), scenario)).transpose()?;
+    let mut no_mission = ();
+    let mission_observer: &mut dyn Observer = match mission.as_mut() {
+        Some(m) => m,
+        None => &mut no_mission,
+    };
     let metrics = match record {
         Record::None => {
-            source(&mut (&mut metrics, extra))?;
+            source(&mut (&mut metrics, &mut (mission_observer, extra)))?;
             metrics.finish().check_finite()?
         }
         Record::Every(every) => {
-            let mut samples = SamplesCsv::create(&partial(&samples_path), every)?;
+            let mut samples = SamplesCsv::create_for(&partial(&samples_path), every, is_mission)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, extra))))?;
+            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, &mut (mission_observer, extra)))))?;
             let metrics = metrics.finish().check_finite()?;
             samples.finish()?;
             mcap.finish(&metrics)?;
@@ -161,6 +170,10 @@ pub fn record_into(
             metrics
         }
     };
+    if let Some(m) = mission {
+        m.finish()?;
+        files.push(publish(&mission_path)?);
+    }
     let metrics_path = dir.join("metrics.json");
     write_metrics_json(
         &partial(&metrics_path),
