@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use sans_behavior::{Configured, Feature, Goal, Registry, Space};
 use sans_config::{ConfigError, TableReader, suggest};
-use sans_field::{Contours, Field, Polyline};
+use sans_field::{Contours, CriticalKind, Field, Polyline};
 
 /// The most phases one mission may have.
 pub const MAX_PHASES: usize = 1000;
@@ -268,6 +268,18 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
     Ok(exit)
 }
 
+/// The field's maxima or minima inside its domain: its critical points of that kind
+/// (not the domain's corners and edges, where the sampled extrema may also lie), or
+/// for a field without them (a grid) its sampled local extrema.
+fn extrema(field: &Field, kind: CriticalKind) -> Vec<[f64; 2]> {
+    let inside: Vec<[f64; 2]> = field.critical_points().into_iter().filter(|c| c.kind == kind).map(|c| c.at).collect();
+    if !inside.is_empty() {
+        return inside;
+    }
+    let sign = if kind == CriticalKind::Maximum { 1.0 } else { -1.0 };
+    field.local_extrema(sign).into_iter().map(|e| e.at).collect()
+}
+
 /// Where a goal's feature lies, for the exits.
 enum Target {
     None,
@@ -282,8 +294,8 @@ impl Target {
     fn of(goal: Goal, field: &Field) -> Target {
         match goal {
             Goal::None => Target::None,
-            Goal::Maximum => Target::Points(field.local_extrema(1.0).into_iter().map(|e| e.at).collect(), true),
-            Goal::Minimum => Target::Points(field.local_extrema(-1.0).into_iter().map(|e| e.at).collect(), true),
+            Goal::Maximum => Target::Points(extrema(field, CriticalKind::Maximum), true),
+            Goal::Minimum => Target::Points(extrema(field, CriticalKind::Minimum), true),
             Goal::Point(p) => Target::Points(vec![p], false),
             Goal::Contour { value, buffer } => Target::Contour(value, buffer, field.contours(value)),
             Goal::Feature { feature: Feature::Ridge, buffer } => Target::Lines(field.crests(1.0), buffer),
@@ -487,5 +499,141 @@ impl MissionState {
         self.entered_s = time_s;
         self.holds.clear();
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use sans_behavior::Registry;
+
+    use crate::{Scenario, Simulation};
+
+    const SOURCE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fields/single_source.toml");
+
+    fn load(body: &str) -> Result<Scenario, String> {
+        load_at("[[-60.0, 0.0], [-60.0, 4.0], [-56.0, 0.0]]", body)
+    }
+
+    /// Three point robots at `positions`, 2 m/s, on the single source (peak at (215, 150)).
+    fn load_at(positions: &str, body: &str) -> Result<Scenario, String> {
+        let text = format!(
+            "name = \"unit\"\nduration_s = 20.0\ndt_s = 0.1\n[field]\npath = \"{SOURCE}\"\n[robot]\nmodel = \"point\"\n\
+             [swarm]\ncount = 3\nspeed_mps = 2.0\n[initial]\nkind = \"manual\"\npositions = {positions}\n{body}"
+        );
+        Scenario::from_text(Path::new("unit.toml"), &text, &Registry::builtin()).map_err(|e| e.to_string())
+    }
+
+    /// The run's changes as `(step, from, to, marked)`.
+    fn changes(body: &str) -> Vec<(usize, usize, usize, bool)> {
+        let s = load(body).unwrap();
+        let mut sim = Simulation::new(&s);
+        sim.run(&mut ()).unwrap();
+        sim.mission().unwrap().changes.iter().map(|c| (c.k, c.from, c.to, c.mark.is_some())).collect()
+    }
+
+    const GO: &str = "[[phase.behavior]]\nkind = \"goto\"\ngoal = [200.0, 0.0]\n";
+
+    #[test]
+    fn a_time_exit_ends_its_phase_on_the_step_it_is_due_and_phases_may_loop() {
+        let body = format!(
+            "[[phase]]\nname = \"a\"\n{GO}[phase.exit]\nafter_s = 0.5\n\
+             [[phase]]\nname = \"b\"\n{GO}[phase.exit]\nafter_s = 1.0\nnext = \"a\"\n"
+        );
+        let c = changes(&body);
+        // a lasts 5 steps, b 10, then a again: steps 5, 15, 20, 30, ...
+        assert_eq!(&c[..4], &[(5, 0, 1, false), (15, 1, 0, false), (20, 0, 1, false), (30, 1, 0, false)]);
+        assert_eq!(c.len(), 2 * 200 / 15 + 1);
+    }
+
+    #[test]
+    fn the_first_exit_that_holds_is_taken_and_marks_where_it_says() {
+        // The swarm walks east from -60 toward the source's peak: the reading rises.
+        let s = load("").unwrap();
+        let reading = |x: f64| s.field.value([x, 0.0]);
+        let body = format!(
+            "[[phase]]\nname = \"walk\"\n{GO}\
+             [[phase.exit]]\nreading_above = {}\nmark = true\nnext = \"rest\"\n\
+             [[phase.exit]]\nafter_s = 1.0\nnext = \"rest\"\n\
+             [[phase]]\nname = \"rest\"\n",
+            reading(-40.0)
+        );
+        // 1 s comes first: the time exit, no mark.
+        assert_eq!(changes(&body), [(10, 0, 1, false)]);
+        let late = body.replace("after_s = 1.0", "after_s = 19.0");
+        let c = changes(&late);
+        assert_eq!(c.len(), 1);
+        let (k, _, _, marked) = c[0];
+        assert!(marked);
+        // The mean reading passes the bound once the centroid (x - 60 + 4/3) is about -40.
+        assert!((85..=100).contains(&k), "{k}");
+    }
+
+    #[test]
+    fn on_the_feature_needs_the_whole_hold_and_skips_marked_extrema() {
+        // find_max climbs to the source's peak and sits there: marked after 1 s on it,
+        // then the same peak no longer counts, so the second climb never ends.
+        let body = "[[behavior]]\nkind = \"attract\"\n\
+                    [[phase]]\nname = \"climb\"\n[[phase.behavior]]\nkind = \"find_max\"\nnormalize = true\n\
+                    [phase.exit]\non_feature_s = 1.0\nmark = true\nnext = \"again\"\n\
+                    [[phase]]\nname = \"again\"\n[[phase.behavior]]\nkind = \"find_max\"\nnormalize = true\n\
+                    [phase.exit]\non_feature_s = 0.0\nnext = \"climb\"\n";
+        let s = load_at("[[185.0, 130.0], [185.0, 134.0], [189.0, 130.0]]", body).unwrap();
+        let mut sim = Simulation::new(&s);
+        sim.run(&mut ()).unwrap();
+        let m = sim.mission().unwrap();
+        assert_eq!(m.changes.len(), 1, "{:?}", m.changes);
+        // Arrived within the 20 m success radius (32 m to go at 2 m/s), then 1 s more.
+        assert!((60..=160).contains(&m.changes[0].k), "{:?}", m.changes);
+        let peak = s.field.global_max().at;
+        let mark = m.marks[0];
+        assert!((mark[0] - peak[0]).hypot(mark[1] - peak[1]) <= s.metrics.success_radius_m);
+        assert_eq!(m.phase(), 1);
+    }
+
+    #[test]
+    fn a_metric_exit_holds_for_its_time_and_distance_to_mark_needs_a_mark() {
+        let body = format!(
+            "[[phase]]\nname = \"walk\"\n{GO}[phase.exit]\n\
+             metric = {{ name = \"spread_m\", below = 100.0, for_s = 2.0 }}\nnext = \"far\"\n\
+             [[phase]]\nname = \"far\"\n{GO}[phase.exit]\n\
+             metric = {{ name = \"distance_to_mark_m\", above = 0.0 }}\nnext = \"walk\"\n"
+        );
+        // The spread is always below 100 m: 2 s held, then `far` waits for a mark forever.
+        assert_eq!(changes(&body), [(20, 0, 1, false)]);
+        let speed = body.replace("spread_m\", below = 100.0", "centroid_speed_mps\", above = 1.9");
+        // The centroid moves at 2 m/s from the first step on (sample 0 has no speed).
+        assert_eq!(changes(&speed), [(21, 0, 1, false)]);
+    }
+
+    #[test]
+    fn bad_missions_are_refused_naming_the_key() {
+        let cases = [
+            ("[[phase]]\nname = \"a\"\n[phase.exit]\nafter_s = 1.0\n", "phase[0].exit", "nowhere to go"),
+            ("[[phase]]\n[phase.exit]\nafter_s = 1.0\nnext = \"clmb\"\n[[phase]]\nname = \"climb\"\n", "next", "did you mean `climb`"),
+            ("[[phase]]\nname = \"a\"\n[[phase]]\nname = \"a\"\n", "phase[1].name", "names two phases"),
+            ("[[phase]]\n[phase.exit]\nnext = \"phase0\"\n", "phase[0].exit", "has no condition"),
+            ("[[phase]]\n[phase.exit]\non_feature_s = 1.0\nnext = \"phase0\"\n", "on_feature_s", "seek no feature"),
+            ("[[phase]]\n[phase.exit]\nafter_s = -1.0\nnext = \"phase0\"\n", "after_s", "expected seconds"),
+            ("[[phase]]\n[phase.exit]\nafter_s = 99.0\nnext = \"phase0\"\n", "after_s", "duration_s = 20"),
+            (
+                "[[phase]]\n[phase.exit]\nmetric = { name = \"sprad_m\", below = 1.0 }\nnext = \"phase0\"\n",
+                "metric.name",
+                "did you mean `spread_m`",
+            ),
+            (
+                "[[phase]]\n[phase.exit]\nmetric = { name = \"spread_m\", below = 1.0, above = 2.0 }\nnext = \"phase0\"\n",
+                "metric",
+                "exactly one of",
+            ),
+            ("[[phase]]\n[phase.exit]\nafter_s = 1.0\nnext = \"phase0\"\nmrak = true\n", "mrak", "did you mean `mark`"),
+            ("[[phase]]\n[[phase.behavior]]\nkind = \"find_maxx\"\n", "kind", "did you mean `find_max`"),
+        ];
+        for (body, key, message) in cases {
+            let err = load(body).expect_err(body);
+            assert!(err.contains(key) && err.contains(message), "{body}\n=> {err}");
+            assert!(err.contains("unit.toml"), "{err}");
+        }
     }
 }
