@@ -8,7 +8,7 @@ use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2, Array3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use sans_engine::{EngineError, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::{McapRecorder, TraceRecorder};
@@ -88,6 +88,21 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
     d.set_item("readings", flat(trace.readings)?.into_pyarray(py))?;
     let working = Array2::from_shape_vec((samples, n), trace.working.concat()).map_err(shape_err)?;
     d.set_item("working", working.into_pyarray(py))?;
+    if !scenario.mission.is_empty() {
+        let phases: Vec<i64> = trace.phases.iter().map(|&p| p as i64).collect();
+        d.set_item("phase", Array1::from_vec(phases).into_pyarray(py))?;
+        let name = |p: usize| scenario.mission.phases[p].name.clone();
+        let changes = PyList::empty(py);
+        for c in &trace.changes {
+            let change = PyDict::new(py);
+            change.set_item("t_s", c.time_s)?;
+            change.set_item("from", name(c.from))?;
+            change.set_item("to", name(c.to))?;
+            change.set_item("mark", c.mark.map(|m| (m[0], m[1])))?;
+            changes.append(change)?;
+        }
+        d.set_item("changes", changes)?;
+    }
     d.set_item("metrics", metrics_dict(py, &metrics)?)?;
     Ok(d)
 }

@@ -192,6 +192,12 @@ impl PyScenario {
         self.inner.behaviors.iter().map(|b| b.kind.clone()).collect()
     }
 
+    /// A mission's phase names, in file order (docs/missions.md); empty otherwise.
+    #[getter]
+    fn phases(&self) -> Vec<String> {
+        self.inner.mission.phases.iter().map(|p| p.name.clone()).collect()
+    }
+
     /// The file it was read from.
     #[getter]
     fn path(&self) -> String {

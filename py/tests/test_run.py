@@ -124,3 +124,27 @@ def test_the_real_world_reaches_python(cli, tmp_path):
     assert np.array_equal(csv["working"].to_numpy().reshape(run.working.shape), run.working.astype(int))
     with pytest.raises(sans.ConfigError, match="no key `sensor.nosie_sd`; did you mean `noise_sd`"):
         s.replace(**{"sensor.nosie_sd": 1.0})
+
+
+def test_a_mission_gives_its_phases_changes_and_marks_as_the_cli_writes_them(cli, tmp_path):
+    out = tmp_path / "cli"
+    cli("run", "scenarios/map_maxima.toml", "--out", str(out), "--record", "every=10")
+    run = sans.run("scenarios/map_maxima.toml", every=10)
+    assert run.scenario.phases == ["climb", "leave"]
+    from_cli = pd.read_csv(out / "samples.csv")
+    assert list(from_cli.columns)[-1] == "phase"
+    from_py = run.to_pandas()
+    assert list(from_py.columns) == list(from_cli.columns)
+    assert np.array_equal(from_py["phase"].to_numpy(), from_cli["phase"].to_numpy())
+    mission = pd.read_csv(out / "mission.csv")
+    assert len(mission) == len(run.changes) + 1
+    assert list(mission["to"][1:]) == [c["to"] for c in run.changes]
+    assert np.allclose(mission[["mark_x_m", "mark_y_m"]].dropna().to_numpy(), run.marks)
+    # The shipped mission marks both maxima of complex.toml.
+    assert len(run.marks) == 2
+    maxima = np.array([[215.716, 128.104], [-9.386, 154.330]])
+    assert all(np.linalg.norm(run.marks - m, axis=1).min() <= 20.0 for m in maxima)
+    # Outside a mission: no phase column, no changes.
+    plain = sans.run("scenarios/goto.toml", every=100)
+    assert plain.phase is None and plain.changes == [] and plain.marks.shape == (0, 2)
+    assert "phase" not in plain.to_pandas().columns

@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum};
+use crate::fit;
 use crate::records::gradient_sums;
 
 /// Which way a robot on the contour turns from the estimated gradient.
@@ -28,12 +29,80 @@ pub struct Contour {
     pub seek: Option<Weighting>,
 }
 
+/// The contour with an adaptive buffer (`band_m`): the same law, each robot's band
+/// its own ([`Band`]).
+#[derive(Debug, Clone, Copy)]
+pub struct AdaptiveContour {
+    /// The law, `buffer` the band where the plane is not pinned down (and what the
+    /// metrics count as on the contour).
+    pub contour: Contour,
+    /// How the band adapts.
+    pub band: Band,
+}
+
+/// An adaptive buffer (docs/primitives.md, "Adaptive sizing"): robot `i`'s band is
+/// `b_i = clamp(|g_i| w, b_min, b_max)`, `g_i` the least-squares plane's slope through
+/// its own and its neighbours' readings ([`fit::plane`]), so the band is about `w`
+/// metres wide wherever the robot is; `b` itself where the plane is not pinned down.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Band {
+    /// `w`, metres.
+    pub width_m: f64,
+    /// `b_min`.
+    pub min: f64,
+    /// `b_max`.
+    pub max: f64,
+}
+
+impl AdaptiveContour {
+    /// Robot `i`'s band half-width `b_i`.
+    #[must_use]
+    pub fn buffer_of(&self, i: usize, view: &SwarmView<'_>) -> f64 {
+        match fit::plane(&fit::neighbourhood(i, view)) {
+            Some(g) => (g[0].hypot(g[1]) * self.band.width_m).clamp(self.band.min, self.band.max),
+            None => self.contour.buffer,
+        }
+    }
+}
+
+impl Behavior for AdaptiveContour {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        self.contour.branch(view.readings[i] - self.contour.value, gradient_sum(i, view), self.buffer_of(i, view))
+    }
+
+    fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
+        let e = view.readings[i] - self.contour.value;
+        let b = self.buffer_of(i, view);
+        self.contour.weighting(e, b, weighting).apply(self.contour.branch(e, gradient_sum(i, view), b))
+    }
+
+    fn goal(&self) -> Goal {
+        self.contour.goal()
+    }
+
+    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
+        Some(self.contour.state_for(view.readings[i] - self.contour.value, self.buffer_of(i, view)))
+    }
+}
+
 impl Contour {
-    /// The branch's vector for the reading error `e = s_i - c` and the find-max sum `g`.
-    fn branch(&self, e: f64, g: [f64; 2]) -> [f64; 2] {
-        if e > self.buffer {
+    /// The branch index of the reading error `e` in band `b`: 1 above, -1 below, 0 on.
+    fn state_for(&self, e: f64, b: f64) -> i32 {
+        if e > b {
+            1
+        } else if e < -b {
+            -1
+        } else {
+            0
+        }
+    }
+
+    /// The branch's vector for the reading error `e = s_i - c`, the find-max sum `g`
+    /// and the band `b`.
+    fn branch(&self, e: f64, g: [f64; 2], b: f64) -> [f64; 2] {
+        if e > b {
             [-g[0], -g[1]]
-        } else if e < -self.buffer {
+        } else if e < -b {
             g
         } else {
             match self.turn {
@@ -43,20 +112,21 @@ impl Contour {
         }
     }
 
-    /// The weighting of the branch for `e`: the seeking branches may have their own.
-    fn weighting(&self, e: f64, on_contour: Weighting) -> Weighting {
-        if e.abs() <= self.buffer { on_contour } else { self.seek.unwrap_or(on_contour) }
+    /// The weighting of the branch for `e` and band `b`: the seeking branches may have
+    /// their own.
+    fn weighting(&self, e: f64, b: f64, on_contour: Weighting) -> Weighting {
+        if e.abs() <= b { on_contour } else { self.seek.unwrap_or(on_contour) }
     }
 }
 
 impl Behavior for Contour {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        self.branch(view.readings[i] - self.value, gradient_sum(i, view))
+        self.branch(view.readings[i] - self.value, gradient_sum(i, view), self.buffer)
     }
 
     fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
         let e = view.readings[i] - self.value;
-        self.weighting(e, weighting).apply(self.vector(i, view))
+        self.weighting(e, self.buffer, weighting).apply(self.vector(i, view))
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
@@ -64,7 +134,7 @@ impl Behavior for Contour {
         let start = view.block().start;
         gradient_sums(r, view, |k, g| {
             let e = view.readings[start + k] - self.value;
-            self.weighting(e, weighting).add_to(&mut sums[k], self.branch(e, g));
+            self.weighting(e, self.buffer, weighting).add_to(&mut sums[k], self.branch(e, g, self.buffer));
         });
     }
 
@@ -73,20 +143,14 @@ impl Behavior for Contour {
     }
 
     fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        let e = view.readings[i] - self.value;
-        Some(if e > self.buffer {
-            1
-        } else if e < -self.buffer {
-            -1
-        } else {
-            0
-        })
+        Some(self.state_for(view.readings[i] - self.value, self.buffer))
     }
 }
 
 /// `kind = "contour"`: `value` (required), `buffer` (default 1), `turn` ("left" or
 /// "right", default "left"), `seek_gain` and `seek_normalize` (default: the
-/// behaviour's own `gain` and `normalize`).
+/// behaviour's own `gain` and `normalize`); adaptive sizing with `band_m = w` (metres),
+/// `buffer_min` (default `buffer / 4`) and `buffer_max` (default `4 buffer`).
 pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     let value = r.req_f64("value")?;
     let buffer = r.non_negative("buffer", 1.0)?;
@@ -96,7 +160,25 @@ pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavio
     };
     let seek =
         Weighting { gain: r.f64_or("seek_gain", base.gain)?, normalize: r.bool_or("seek_normalize", base.normalize)? };
-    Ok(Box::new(Contour { value, buffer, turn, seek: Some(seek) }))
+    let band = match r.f64("band_m")? {
+        None => None,
+        Some(w) if !(w > 0.0 && w.is_finite()) => {
+            return Err(r.error("band_m", format!("expected a width in metres greater than 0, found {w}")));
+        }
+        Some(width_m) => {
+            let min = r.non_negative("buffer_min", 0.25 * buffer)?;
+            let max = r.non_negative("buffer_max", 4.0 * buffer)?;
+            if min > max {
+                return Err(r.error("buffer_min", format!("expected at most buffer_max = {max}, found {min}")));
+            }
+            Some(Band { width_m, min, max })
+        }
+    };
+    let contour = Contour { value, buffer, turn, seek: Some(seek) };
+    Ok(match band {
+        None => Box::new(contour),
+        Some(band) => Box::new(AdaptiveContour { contour, band }),
+    })
 }
 
 #[cfg(test)]
@@ -134,5 +216,27 @@ mod tests {
         for b in [c(12.0, Turn::Left), c(12.0, Turn::Right), seek] {
             assert_block_agrees(&b, &v, Weighting { gain: 2.0, normalize: false });
         }
+    }
+
+    #[test]
+    fn an_adaptive_band_is_the_slope_times_its_width_within_its_bounds() {
+        // Readings rise 2 per metre to the east: a 0.75 m band is 1.5 wide in readings.
+        let positions = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let n = Neighbors::all_pairs(3);
+        let v = view(&positions, &[10.0, 12.0, 10.0], &n, 1.0);
+        let contour = Contour { value: 11.2, buffer: 1.0, turn: Turn::Left, seek: None };
+        let band = |width_m: f64| AdaptiveContour { contour, band: Band { width_m, min: 0.25, max: 4.0 } };
+        assert!((band(0.75).buffer_of(0, &v) - 1.5).abs() < 1e-12);
+        assert_eq!(band(10.0).buffer_of(0, &v), 4.0);
+        assert_eq!(band(0.01).buffer_of(0, &v), 0.25);
+        // e = 10 - 11.2: on the contour in a 1.5 band (north, the left turn), below it in 0.5.
+        assert_close(band(0.75).vector(0, &v), [0.0, 2.0]);
+        assert_close(band(0.25).vector(0, &v), [2.0, 0.0]);
+        assert_eq!((band(0.75).state(0, &v), band(0.25).state(0, &v)), (Some(0), Some(-1)));
+        // Two robots cannot pin a plane: the fixed buffer.
+        let two = Neighbors::all_pairs(2);
+        let pair = view(&positions[..2], &[10.0, 12.0], &two, 1.0);
+        assert_eq!(band(0.75).buffer_of(0, &pair), 1.0);
+        assert_eq!(band(0.75).goal(), contour.goal());
     }
 }

@@ -78,6 +78,24 @@ pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
     q.gradient.iter().chain(q.hessian.iter().flatten()).all(|v| v.is_finite()).then_some(q)
 }
 
+/// The fewest robots (the robot itself included) a plane takes: three unknowns.
+pub const MIN_ROBOTS_PLANE: usize = 3;
+
+/// The gradient of the least-squares plane `s ~ a + g . d` through `points` (offsets
+/// from the robot and readings): with exactly three robots, the plane through their
+/// three readings (Kitts et al.'s cluster estimate). `None` with fewer than
+/// [`MIN_ROBOTS_PLANE`] points or when they lie too near a line to pin it down.
+#[must_use]
+pub fn plane(points: &[([f64; 2], f64)]) -> Option<[f64; 2]> {
+    let scale = points.iter().map(|(d, _)| d[0].hypot(d[1])).fold(0.0, f64::max);
+    if points.len() < MIN_ROBOTS_PLANE || scale <= 0.0 || !scale.is_finite() {
+        return None;
+    }
+    let c = least_squares(points.iter().map(|(d, s)| ([1.0, d[0] / scale, d[1] / scale], *s)))?;
+    let g = [c[1] / scale, c[2] / scale];
+    g.iter().all(|v| v.is_finite()).then_some(g)
+}
+
 /// The fewest robots (the robot itself included) a cubic along a direction takes:
 /// seven unknowns.
 pub const MIN_ROBOTS_CUBIC: usize = 7;
@@ -139,6 +157,22 @@ mod tests {
         // Robots on a line cannot tell the curvature across it.
         let line: Vec<_> = (0..8usize).map(|k| ([k as f64, 0.0], s([k as f64, 0.0]))).collect();
         assert!(quadratic(&line).is_none());
+    }
+
+    #[test]
+    fn a_plane_is_recovered_from_three_robots_and_fitted_through_more() {
+        let s = |d: [f64; 2]| 4.0 + 0.3 * d[0] - 1.2 * d[1];
+        let three = [([0.0, 0.0], s([0.0, 0.0])), ([5.0, 1.0], s([5.0, 1.0])), ([-2.0, 4.0], s([-2.0, 4.0]))];
+        let g = plane(&three).unwrap();
+        assert!((g[0] - 0.3).abs() < 1e-12 && (g[1] + 1.2).abs() < 1e-12, "{g:?}");
+        assert!(plane(&three[..2]).is_none(), "two robots cannot pin a plane");
+        let line = [([0.0, 0.0], 1.0), ([1.0, 1.0], 2.0), ([2.0, 2.0], 3.0)];
+        assert!(plane(&line).is_none(), "robots on a line cannot tell the slope across it");
+        // More robots: the least-squares slope of a curved field at its centre.
+        let curved = |d: [f64; 2]| 0.5 * d[0] + 0.1 * (d[0] * d[0] + d[1] * d[1]);
+        let ring: Vec<_> = (0..8).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_4).map(|a| [a.cos(), a.sin()]).collect();
+        let g = plane(&ring.iter().map(|d| (*d, curved(*d))).collect::<Vec<_>>()).unwrap();
+        assert!((g[0] - 0.5).abs() < 1e-12 && g[1].abs() < 1e-12, "{g:?}");
     }
 
     #[test]

@@ -12,6 +12,7 @@
 mod align;
 mod attract;
 mod avoid;
+mod avoid_adaptive;
 mod avoid_marks;
 mod behavior;
 mod cohere;
@@ -36,13 +37,14 @@ mod wander;
 pub use align::Align;
 pub use attract::Attract;
 pub use avoid::Avoid;
+pub use avoid_adaptive::AvoidAdaptive;
 pub use avoid_marks::AvoidMarks;
 pub use behavior::{
     Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
     Records, Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cohere::Cohere;
-pub use contour::{Contour, Turn};
+pub use contour::{AdaptiveContour, Band, Contour, Turn};
 pub use disperse::Disperse;
 pub use find_max::FindMax;
 pub use find_min::FindMin;

@@ -69,6 +69,7 @@ impl Registry {
         r.register("saddle", crate::saddle::build);
         r.register("front", crate::front::build);
         r.register("avoid_marks", crate::avoid_marks::build);
+        r.register("avoid_adaptive", crate::avoid_adaptive::build);
         r.register("heading", crate::heading::build);
         r.register("stay_within", crate::stay_within::build);
         r

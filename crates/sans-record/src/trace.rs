@@ -37,6 +37,8 @@ pub struct Trace {
 pub struct PhaseChange {
     /// When, seconds.
     pub time_s: f64,
+    /// The phase left.
+    pub from: usize,
     /// The phase entered.
     pub to: usize,
     /// The mark it made, if any.
@@ -82,17 +84,20 @@ impl Trace {
             }
             let bad = |what: &str| err(&format!("row {}: {what}", line + 2));
             let time_s: f64 = cell(0).parse().map_err(|_| bad("t_s is not a number"))?;
-            let to = scenario
-                .mission
-                .phases
-                .iter()
-                .position(|p| p.name == cell(3))
-                .ok_or_else(|| bad(&format!("the scenario has no phase `{}`", cell(3))))?;
+            let index = |name: &str| {
+                scenario
+                    .mission
+                    .phases
+                    .iter()
+                    .position(|p| p.name == name)
+                    .ok_or_else(|| bad(&format!("the scenario has no phase `{name}`")))
+            };
+            let (from, to) = (index(cell(2))?, index(cell(3))?);
             let mark = match (cell(4).parse::<f64>(), cell(5).parse::<f64>()) {
                 (Ok(x), Ok(y)) => Some([x, y]),
                 _ => None,
             };
-            self.changes.push(PhaseChange { time_s, to, mark });
+            self.changes.push(PhaseChange { time_s, from, to, mark });
         }
         Ok(())
     }
@@ -170,7 +175,7 @@ impl TraceRecorder {
 impl Observer for TraceRecorder {
     fn observe(&mut self, s: &Sample<'_>) {
         if let Some(c) = s.change {
-            self.trace.changes.push(PhaseChange { time_s: s.time_s, to: c.to, mark: c.mark });
+            self.trace.changes.push(PhaseChange { time_s: s.time_s, from: c.from, to: c.to, mark: c.mark });
         }
         if s.k.is_multiple_of(self.every) {
             self.trace.push(s);

@@ -45,6 +45,12 @@ class Run:
         once a robot failed.
     working : numpy.ndarray
         Whether each robot works, shape (S, N), bool.
+    phase : numpy.ndarray or None
+        A mission's phase at each sample, shape (S,), the index into
+        ``scenario.phases`` (docs/missions.md); ``None`` outside a mission.
+    changes : list of dict
+        A mission's changes of phase, every one whatever ``every`` keeps: ``t_s``,
+        ``from`` and ``to`` (phase names) and ``mark`` (``(x, y)`` or ``None``).
     metrics : dict
         The run's metrics by the names runs.csv uses (``None`` where undefined).
     every : int
@@ -61,6 +67,14 @@ class Run:
     working: np.ndarray
     metrics: dict[str, Any] = field(default_factory=dict)
     every: int = 1
+    phase: np.ndarray | None = None
+    changes: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def marks(self) -> np.ndarray:
+        """The places a mission marked, in order, shape (M, 2), metres."""
+        marks = [c["mark"] for c in self.changes if c["mark"] is not None]
+        return np.asarray(marks, dtype=float).reshape(len(marks), 2)
 
     def to_pandas(self) -> pd.DataFrame:
         """The samples in samples.csv's long layout: one row per robot per sample.
@@ -75,8 +89,7 @@ class Run:
         True
         """
         s, n = self.values.shape
-        return pd.DataFrame(
-            {
+        columns = {
                 "t_s": np.repeat(self.t, n),
                 "robot": np.tile(np.arange(n, dtype=np.int64), s),
                 "x_m": self.positions[:, :, 0].ravel(),
@@ -86,9 +99,12 @@ class Run:
                 "bearing_rad": self.bearing.ravel(),
                 "reading": self.readings.ravel(),
                 "working": self.working.ravel().astype(np.int64),
-            },
-            columns=SAMPLE_COLUMNS,
-        )
+        }
+        if self.phase is None:
+            return pd.DataFrame(columns, columns=SAMPLE_COLUMNS)
+        # A mission's samples.csv has a last column, its phase.
+        columns["phase"] = np.repeat(self.phase.astype(np.int64), n)
+        return pd.DataFrame(columns, columns=[*SAMPLE_COLUMNS, "phase"])
 
     def write_mcap(self, path: PathLike, every: int | None = None) -> Path:
         """Writes the run as MCAP (what ``sans run`` writes as run.mcap), for Foxglove.
@@ -165,6 +181,8 @@ def run(scenario: Scenario | PathLike, *, every: int = 1) -> Run:
         working=arrays["working"],
         metrics=arrays["metrics"],
         every=every,
+        phase=arrays.get("phase"),
+        changes=arrays.get("changes", []),
     )
 
 

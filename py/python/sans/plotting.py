@@ -72,6 +72,17 @@ def trajectories(run: Run) -> Any:
         ax.plot(p[:, 0], p[:, 1], color=c, linewidth=1.2)
         ax.plot(p[0, 0], p[0, 1], "o", color=c, markeredgecolor="black")
         ax.plot(p[-1, 0], p[-1, 1], "X", color=c, markeredgecolor="black", markersize=9)
+    if run.changes:
+        # A mission's phases: where each began (the swarm's centroid) and its marks.
+        for c in run.changes:
+            k = min(int(np.searchsorted(run.t, c["t_s"])), len(run.t) - 1)
+            x, y = run.positions[k][run.working[k]].mean(axis=0)
+            ax.plot([x], [y], "D", color="yellow", markeredgecolor="black", markersize=7)
+            ax.annotate(c["to"], (x, y), fontsize=8, xytext=(4, 4), textcoords="offset points")
+        marks = run.marks
+        if len(marks):
+            ax.plot(marks[:, 0], marks[:, 1], "P", color="red", markeredgecolor="black", markersize=12, label="marked")
+            ax.legend(loc="upper left")
     ax.set_title(f"{run.scenario.name}: trajectories ({run.positions.shape[1]} robots, {run.t[-1]:g} s)")
     fig.tight_layout()
     return fig
@@ -94,6 +105,9 @@ def values(run: Run) -> Any:
         ax.axhline(run.scenario.field.global_max[2], color="grey", linestyle="--", label="global maximum")
     elif "find_min" in kinds:
         ax.axhline(run.scenario.field.global_min[2], color="grey", linestyle="--", label="global minimum")
+    for c in run.changes:
+        ax.axvline(c["t_s"], color="grey", linewidth=0.8)
+        ax.annotate(c["to"], (c["t_s"], 1.0), xycoords=("data", "axes fraction"), fontsize=8, va="top")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("F at the robot")
     ax.set_title(f"{run.scenario.name}: readings")
