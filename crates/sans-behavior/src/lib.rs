@@ -15,6 +15,7 @@ mod avoid;
 mod avoid_adaptive;
 mod avoid_marks;
 mod behavior;
+pub mod cluster;
 mod cohere;
 mod contour;
 mod disperse;
@@ -43,6 +44,7 @@ pub use behavior::{
     Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
     Records, Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
+pub use cluster::Cluster;
 pub use cohere::Cohere;
 pub use contour::{AdaptiveContour, Band, Contour, Turn};
 pub use disperse::Disperse;

@@ -72,6 +72,7 @@ impl Registry {
         r.register("avoid_adaptive", crate::avoid_adaptive::build);
         r.register("heading", crate::heading::build);
         r.register("stay_within", crate::stay_within::build);
+        r.register("cluster", crate::cluster::build);
         r
     }
 

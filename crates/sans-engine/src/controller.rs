@@ -15,8 +15,9 @@ use crate::stepper::Simulation;
 pub struct Commands {
     /// `phi_i`, radians (the last one held where a robot had no fresh data).
     pub bearing_rad: Vec<f64>,
-    /// The desired world-frame velocity `v* = M_v (cos phi, sin phi)`, m/s; zero where
-    /// a robot had no fresh data.
+    /// The desired world-frame velocity `v* = M_v (cos phi, sin phi)`, m/s (under
+    /// `swarm.command = "velocity"`, `min(|V_i|, M_v)` along it); zero where a robot had
+    /// no fresh data.
     pub velocity: Vec<[f64; 2]>,
     /// The same in the robot's frame, with the yaw-rate command: `(R(theta)^T v*, 0)`
     /// (the omnibot's command before its inverse Jacobian, thesis 2.1); zero where a
@@ -94,7 +95,7 @@ impl<'s> Controller<'s> {
         readings: &[f64],
         observer: &mut dyn Observer,
     ) -> Result<Commands, ControlError> {
-        let (count, speed) = (self.sim.scenario().swarm.count, self.sim.scenario().swarm.speed_mps);
+        let count = self.sim.scenario().swarm.count;
         for (what, found) in [("poses", poses.len()), ("readings", readings.len())] {
             if found != count {
                 return Err(ControlError::Count { what, expected: count, found });
@@ -107,6 +108,7 @@ impl<'s> Controller<'s> {
         let fresh: Vec<bool> =
             poses.iter().zip(readings).map(|(p, s)| p.iter().all(|x| x.is_finite()) && s.is_finite()).collect();
         let (directions, phis) = self.sim.decide_on(poses, readings, &fresh, observer)?;
+        let speeds = self.sim.speeds();
         let mut out = Commands {
             bearing_rad: phis,
             velocity: vec![[0.0; 2]; count],
@@ -114,7 +116,7 @@ impl<'s> Controller<'s> {
             valid: fresh,
         };
         for r in (0..count).filter(|&r| out.valid[r]) {
-            let d = directions[r];
+            let (d, speed) = (directions[r], speeds[r]);
             let v = [speed * d[0], speed * d[1]];
             let (sin, cos) = libm::sincos(poses[r][2]);
             out.velocity[r] = v;

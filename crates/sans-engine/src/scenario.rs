@@ -34,6 +34,11 @@ pub struct SwarmParams {
     pub avoid_gain: f64,
     /// For the collision metric only; default 0.5 m.
     pub robot_radius_m: f64,
+    /// `command = "velocity"` (docs/swarm-vs-cluster.md): the behaviours' sum `V_i` is a
+    /// velocity in m/s, and the robot moves along it at `min(|V_i|, M_v)`, stopping where
+    /// it vanishes. The default, `"bearing"`, is model.md's: `V_i` gives the bearing only,
+    /// and the speed is always `M_v`.
+    pub velocity_command: bool,
 }
 
 /// What the metrics need from the scenario (`[metrics]`).
@@ -448,6 +453,7 @@ fn read_swarm(t: &mut TableReader<'_>) -> Result<SwarmParams, ConfigError> {
         avoid_range_m: t.positive("avoid_range_m", Some(10.0))?,
         avoid_gain: t.non_negative("avoid_gain", 1.0)?,
         robot_radius_m: t.non_negative("robot_radius_m", 0.5)?,
+        velocity_command: t.choice("command", &["bearing", "velocity"], "bearing")? == "velocity",
     })
 }
 

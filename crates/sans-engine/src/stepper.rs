@@ -211,6 +211,9 @@ pub struct Simulation<'s> {
     next_directions: Vec<[f64; 2]>,
     /// `phi_i`, radians, kept only when an observer wants it.
     bearings: Vec<f64>,
+    /// Under `swarm.command = "velocity"`, each robot's `|V_i|` from this step's
+    /// decision, m/s (its speed is that, at most `M_v`); empty otherwise.
+    throttles: Vec<f64>,
     wants_samples: bool,
     wheels: Vec<[f64; 3]>,
     /// Which robots work (sense, decide and move): all but the failed ones.
@@ -302,6 +305,7 @@ impl<'s> Simulation<'s> {
         let wheels = if matches!(scenario.robot, RobotModel::Point) { Vec::new() } else { vec![[0.0; 3]; n] };
         let close_below = close_below(scenario);
         let units = scenario.all_behaviors().any(|b| b.behavior.reads_unit_vectors());
+        let throttles = if scenario.swarm.velocity_command { vec![0.0; n] } else { Vec::new() };
         let mission = (!scenario.mission.is_empty()).then(|| {
             MissionState::new(&scenario.mission, &scenario.field, scenario.metrics.success_radius_m, scenario.dt_s)
         });
@@ -314,6 +318,7 @@ impl<'s> Simulation<'s> {
             next_directions: directions.clone(),
             directions,
             bearings: Vec::new(),
+            throttles,
             wants_samples: false,
             headings,
             // Wheel states only for a robot model that has wheels.
@@ -414,6 +419,7 @@ impl<'s> Simulation<'s> {
         permute(&mut self.directions, order, &mut s.pairs);
         permute(&mut self.headings, order, &mut s.singles);
         permute(&mut self.bearings, order, &mut s.singles);
+        permute(&mut self.throttles, order, &mut s.singles);
         permute(&mut self.wheels, order, &mut s.wheels);
         permute(&mut self.alive, order, &mut s.flags);
         permute(&mut self.broadcasting, order, &mut s.flags);
@@ -620,6 +626,7 @@ impl<'s> Simulation<'s> {
     fn decide(&mut self) -> Result<(), EngineError> {
         // What the decision writes is taken out while the view borrows the rest.
         let (mut next, mut bearings) = (std::mem::take(&mut self.next_directions), std::mem::take(&mut self.bearings));
+        let mut throttles = std::mem::take(&mut self.throttles);
         let mut scratch = std::mem::take(&mut self.block);
         let view = SwarmView { failures: Some(&self.failures), ..self.view() };
         let behaviors = &self.scenario.behaviors;
@@ -630,7 +637,11 @@ impl<'s> Simulation<'s> {
         let (close_below, min_d, space) = (self.close_below, view.min_distance_m(), view.space);
         let units = self.units;
         let previous = (self.k > 0).then_some(self.previous.as_slice());
-        let decide_block = |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64]| {
+        let decide_block = |scratch: &mut BlockScratch,
+                            b: usize,
+                            dirs: &mut [[f64; 2]],
+                            phis: &mut [f64],
+                            speeds: &mut [f64]| {
             let start = b * BLOCK_ROBOTS;
             let block = start..start + dirs.len();
             scratch.records.fill(&view, block.clone(), units);
@@ -670,6 +681,9 @@ impl<'s> Simulation<'s> {
             for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
                 *dir = last[i];
                 let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                if let Some(speed) = speeds.get_mut(k) {
+                    *speed = if alive[i] && n > 1e-12 { n } else { 0.0 };
+                }
                 if alive[i] && n > 1e-12 {
                     *dir = [v[0] / n, v[1] / n];
                     if let Some(phi) = phis.get_mut(k) {
@@ -682,15 +696,29 @@ impl<'s> Simulation<'s> {
         // The least distance and the onset count do not depend on the order blocks
         // are combined in.
         let blocks = chunks(&mut next, BLOCK_ROBOTS);
-        let pairs = if self.wants_samples {
-            let with_bearings = zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS));
-            let decide = |s: &mut BlockScratch, b, (dirs, phis)| decide_block(s, b, dirs, phis);
-            self.exec.map_reduce(with_bearings, &mut scratch, BlockScratch::default, decide, || Pairs::NONE, Pairs::and)
-        } else {
-            let decide = |s: &mut BlockScratch, b, dirs| decide_block(s, b, dirs, &mut []);
-            self.exec.map_reduce(blocks, &mut scratch, BlockScratch::default, decide, || Pairs::NONE, Pairs::and)
+        let (init, none) = (BlockScratch::default, || Pairs::NONE);
+        let pairs = match (self.wants_samples, throttles.is_empty()) {
+            (true, true) => {
+                let with_bearings = zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS));
+                let decide = |s: &mut BlockScratch, b, (dirs, phis)| decide_block(s, b, dirs, phis, &mut []);
+                self.exec.map_reduce(with_bearings, &mut scratch, init, decide, none, Pairs::and)
+            }
+            (false, true) => {
+                let decide = |s: &mut BlockScratch, b, dirs| decide_block(s, b, dirs, &mut [], &mut []);
+                self.exec.map_reduce(blocks, &mut scratch, init, decide, none, Pairs::and)
+            }
+            (true, false) => {
+                let lanes = zip(zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS)), chunks(&mut throttles, BLOCK_ROBOTS));
+                let decide = |s: &mut BlockScratch, b, ((dirs, phis), v)| decide_block(s, b, dirs, phis, v);
+                self.exec.map_reduce(lanes, &mut scratch, init, decide, none, Pairs::and)
+            }
+            (false, false) => {
+                let lanes = zip(blocks, chunks(&mut throttles, BLOCK_ROBOTS));
+                let decide = |s: &mut BlockScratch, b, (dirs, v)| decide_block(s, b, dirs, &mut [], v);
+                self.exec.map_reduce(lanes, &mut scratch, init, decide, none, Pairs::and)
+            }
         };
-        (self.pairs, self.block, self.bearings) = (pairs, scratch, bearings);
+        (self.pairs, self.block, self.bearings, self.throttles) = (pairs, scratch, bearings, throttles);
         if self.scenario.world.failures.is_some() || self.scenario.world.comm.is_some() {
             self.pairs = self.physical_pairs();
         }
@@ -749,8 +777,10 @@ impl<'s> Simulation<'s> {
         let world = &self.scenario.world;
         let failed = self.world.as_deref().map(|w| &w.failed[..]);
         let (robots, k, seed) = (&self.robots[..], self.k, self.scenario.seed);
+        let throttles = &self.throttles[..];
         // The robot's bearing and speed this step, when it moves.
         let command = |i: usize| -> Option<([f64; 2], f64)> {
+            let speed = throttles.get(i).map_or(speed, |t| t.min(speed));
             let Some(failed) = failed else { return alive[i].then_some((directions[i], speed)) };
             let r = robot_in(robots, i);
             if !alive[i] && !failed[r].is_some_and(FailureMode::moves) {
@@ -873,6 +903,17 @@ impl<'s> Simulation<'s> {
         let (directions, phis) = (self.in_robot_order(&self.directions), self.in_robot_order(&self.bearings));
         self.k += 1;
         Ok((directions, phis))
+    }
+
+    /// Each robot's speed at the last decision, robot order: `M_v`, or under
+    /// `swarm.command = "velocity"` `min(|V_i|, M_v)`.
+    #[must_use]
+    pub fn speeds(&self) -> Vec<f64> {
+        let speed = self.scenario.swarm.speed_mps;
+        if self.throttles.is_empty() {
+            return vec![speed; self.positions.len()];
+        }
+        self.in_robot_order(&self.throttles).into_iter().map(|t| t.min(speed)).collect()
     }
 
     /// The scenario being stepped.
