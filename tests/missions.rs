@@ -108,9 +108,8 @@ fn contour_to_goal_follows_the_contour_to_its_goal() {
     Simulation::new(&s).run(&mut trace).unwrap();
     let t = &trace.trace;
     let (start, end) = (changes[0].k, changes[1].k);
-    let near = (start..=end)
-        .filter(|&k| t.values[k].iter().map(|v| (v + 15.0).abs()).sum::<f64>() / 5.0 <= 2.0)
-        .count();
+    let near =
+        (start..=end).filter(|&k| t.values[k].iter().map(|v| (v + 15.0).abs()).sum::<f64>() / 5.0 <= 2.0).count();
     assert!(near as f64 >= 0.8 * (end - start + 1) as f64, "{near} of {} samples near the contour", end - start + 1);
     let centroid = |k: usize| {
         let p = &t.positions[k];

@@ -248,7 +248,7 @@ fn every_shipped_sweep_runs_cut_down() {
         .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 17, "{files:?}");
+    assert_eq!(files.len(), 18, "{files:?}");
     for f in files {
         let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
         let o = sans(&[

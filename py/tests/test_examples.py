@@ -13,3 +13,18 @@ def test_the_thesis_figure_example_draws_its_picture(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 50_000
+
+
+def test_the_swarm_against_cluster_example_prints_its_table():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "swarm_vs_cluster.py"), "--quick"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in done.stdout.splitlines() if line.startswith("| ") and "---" not in line]
+    # The header, then 2 tasks x 2 controllers x 3 failure cases.
+    assert len(rows) == 1 + 12, done.stdout
+    cluster_max = [r for r in rows if r.startswith("| maximum | cluster")]
+    assert "| none | 2 of 2 |" in cluster_max[0], cluster_max
+    assert "| robot 1 silent at 5 s | 0 of 2 |" in cluster_max[1], cluster_max

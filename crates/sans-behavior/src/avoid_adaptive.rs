@@ -45,7 +45,13 @@ impl AvoidAdaptive {
             },
         };
         let d = self.reading_step;
-        let r = if k > 1e-12 { (2.0 * d) / (g + (g * g + 2.0 * k * d).sqrt()) } else if g > 0.0 { d / g } else { self.max_m };
+        let r = if k > 1e-12 {
+            (2.0 * d) / (g + (g * g + 2.0 * k * d).sqrt())
+        } else if g > 0.0 {
+            d / g
+        } else {
+            self.max_m
+        };
         if r.is_finite() { r.clamp(self.min_m, self.max_m) } else { self.max_m }
     }
 }

@@ -304,10 +304,8 @@ mod tests {
         // On a curved field: the plane through the three points, whichever origin.
         let curved = |p: [f64; 2]| (0.01 * p[0] * p[0] - 0.03 * p[0] * p[1]).sin();
         let seen = Seen { me: 1, positions: TRIANGLE, readings: TRIANGLE.map(curved) };
-        let from_robot_1: Vec<([f64; 2], f64)> = TRIANGLE
-            .iter()
-            .map(|p| ([p[0] - TRIANGLE[0][0], p[1] - TRIANGLE[0][1]], curved(*p)))
-            .collect();
+        let from_robot_1: Vec<([f64; 2], f64)> =
+            TRIANGLE.iter().map(|p| ([p[0] - TRIANGLE[0][0], p[1] - TRIANGLE[0][1]], curved(*p))).collect();
         let (a, b) = (Cluster::gradient(&seen).unwrap(), fit::plane(&from_robot_1).unwrap());
         assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12, "{a:?} vs {b:?}");
         // The plane passes through all three readings.

@@ -81,13 +81,13 @@ impl Behavior for AdaptiveContour {
     }
 
     fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(self.contour.state_for(view.readings[i] - self.contour.value, self.buffer_of(i, view)))
+        Some(Contour::state_for(view.readings[i] - self.contour.value, self.buffer_of(i, view)))
     }
 }
 
 impl Contour {
     /// The branch index of the reading error `e` in band `b`: 1 above, -1 below, 0 on.
-    fn state_for(&self, e: f64, b: f64) -> i32 {
+    fn state_for(e: f64, b: f64) -> i32 {
         if e > b {
             1
         } else if e < -b {
@@ -143,7 +143,7 @@ impl Behavior for Contour {
     }
 
     fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(self.state_for(view.readings[i] - self.value, self.buffer))
+        Some(Self::state_for(view.readings[i] - self.value, self.buffer))
     }
 }
 

@@ -170,7 +170,8 @@ mod tests {
         assert!(plane(&line).is_none(), "robots on a line cannot tell the slope across it");
         // More robots: the least-squares slope of a curved field at its centre.
         let curved = |d: [f64; 2]| 0.5 * d[0] + 0.1 * (d[0] * d[0] + d[1] * d[1]);
-        let ring: Vec<_> = (0..8).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_4).map(|a| [a.cos(), a.sin()]).collect();
+        let ring: Vec<_> =
+            (0..8).map(|k| f64::from(k) * std::f64::consts::FRAC_PI_4).map(|a| [a.cos(), a.sin()]).collect();
         let g = plane(&ring.iter().map(|d| (*d, curved(*d))).collect::<Vec<_>>()).unwrap();
         assert!((g[0] - 0.5).abs() < 1e-12 && g[1].abs() < 1e-12, "{g:?}");
     }

@@ -63,7 +63,7 @@ mod tests {
         let n = Neighbors::all_pairs(2);
         let v = SwarmView::new(&positions, &[0.0; 2], &n);
         assert_close(Heading::Fixed(90f64.to_radians()).vector(0, &v), [0.0, 1.0]);
-        let at = |step: usize, phase_step: usize, seed: u64| SwarmView { step, phase_step, seed, ..v };
+        let at = |step: usize, phase_step: usize, seed: u64| SwarmView { step, seed, phase_step, ..v };
         let first = Heading::Random.vector(0, &at(10, 10, 3));
         // Every robot, every step of the phase: the same direction.
         assert_eq!(Heading::Random.vector(1, &at(500, 10, 3)), first);

@@ -34,12 +34,18 @@ impl Behavior for StayWithin {
 pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     let region: [f64; 4] = r.req_array("region")?;
     if !(region[0] < region[1] && region[2] < region[3]) {
-        return Err(r.error("region", format!("expected [xmin, xmax, ymin, ymax] with xmin < xmax and ymin < ymax, found {region:?}")));
+        return Err(r.error(
+            "region",
+            format!("expected [xmin, xmax, ymin, ymax] with xmin < xmax and ymin < ymax, found {region:?}"),
+        ));
     }
     let margin_m = r.positive("margin_m", Some(10.0))?;
     let half = 0.5 * (region[1] - region[0]).min(region[3] - region[2]);
     if margin_m >= half {
-        return Err(r.error("margin_m", format!("expected less than half the region's narrower side ({half} m), found {margin_m}")));
+        return Err(r.error(
+            "margin_m",
+            format!("expected less than half the region's narrower side ({half} m), found {margin_m}"),
+        ));
     }
     Ok(Box::new(StayWithin { region, margin_m }))
 }

@@ -9,8 +9,8 @@
 mod controller;
 mod error;
 pub mod exec;
-pub mod mission;
 mod initial;
+pub mod mission;
 mod neighbors;
 mod observer;
 pub mod obstacles;

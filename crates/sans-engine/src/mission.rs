@@ -92,7 +92,8 @@ pub enum Measure {
 
 impl Measure {
     /// The names `metric = { name = ... }` takes, in the order of [`Measure::ALL`].
-    pub const NAMES: [&'static str; 4] = ["distance_to_feature_m", "spread_m", "centroid_speed_mps", "distance_to_mark_m"];
+    pub const NAMES: [&'static str; 4] =
+        ["distance_to_feature_m", "spread_m", "centroid_speed_mps", "distance_to_mark_m"];
     /// Every measure.
     pub const ALL: [Measure; 4] =
         [Measure::DistanceToFeature, Measure::Spread, Measure::CentroidSpeed, Measure::DistanceToMark];
@@ -158,7 +159,10 @@ pub(crate) fn read(
     for (i, mut t) in tables.into_iter().enumerate() {
         let name = t.string("name")?.map_or_else(|| format!("phase{i}"), str::to_string);
         if name.is_empty() || name.chars().any(|c| c.is_control() || c == ',' || c == '"') {
-            return Err(t.error("name", format!("expected a name without commas, quotes or control characters, found {name:?}")));
+            return Err(t.error(
+                "name",
+                format!("expected a name without commas, quotes or control characters, found {name:?}"),
+            ));
         }
         if phases.iter().any(|p: &Phase| p.name == name) {
             return Err(t.error("name", format!("`{name}` names two phases")));
@@ -190,16 +194,17 @@ pub(crate) fn read(
     }
     for (i, x, next, err) in nexts {
         let Some(next) = next else { continue };
-        match phases.iter().position(|p| p.name == next) {
-            Some(j) => phases[i].exits[x].next = j,
-            None => {
-                let names = phases.iter().map(|p| format!("`{}`", p.name)).collect::<Vec<_>>().join(", ");
-                let hint = suggest(&next, phases.iter().map(|p| p.name.as_str()))
-                    .map(|s| format!("; did you mean `{s}`?"))
-                    .unwrap_or_default();
-                return Err(ConfigError { message: format!("no phase is named `{next}`: expected one of {names}{hint}"), ..err });
-            }
-        }
+        let Some(j) = phases.iter().position(|p| p.name == next) else {
+            let names = phases.iter().map(|p| format!("`{}`", p.name)).collect::<Vec<_>>().join(", ");
+            let hint = suggest(&next, phases.iter().map(|p| p.name.as_str()))
+                .map(|s| format!("; did you mean `{s}`?"))
+                .unwrap_or_default();
+            return Err(ConfigError {
+                message: format!("no phase is named `{next}`: expected one of {names}{hint}"),
+                ..err
+            });
+        };
+        phases[i].exits[x].next = j;
     }
     Ok(Mission { phases })
 }
@@ -214,10 +219,9 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
     let on_feature_s = e.f64("on_feature_s")?;
     if let Some(v) = on_feature_s {
         if !(0.0..=max_duration_s).contains(&v) {
-            return Err(e.error(
-                "on_feature_s",
-                format!("expected seconds in [0, duration_s = {max_duration_s}], found {v}"),
-            ));
+            return Err(
+                e.error("on_feature_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {v}"))
+            );
         }
         if goal == Goal::None {
             return Err(e.error(
@@ -234,9 +238,7 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
             let name = m.req_string("name")?;
             let Some(at) = Measure::NAMES.iter().position(|n| *n == name) else {
                 let list = Measure::NAMES.map(|n| format!("`{n}`")).join(", ");
-                let hint = suggest(name, Measure::NAMES.into_iter())
-                    .map(|s| format!("; did you mean `{s}`?"))
-                    .unwrap_or_default();
+                let hint = suggest(name, Measure::NAMES).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
                 return Err(m.error("name", format!("unknown measure `{name}`, expected one of {list}{hint}")));
             };
             let measure = Measure::ALL[at];
@@ -247,11 +249,17 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
             let (above, bound) = match (above, below) {
                 (Some(b), None) => (true, b),
                 (None, Some(b)) => (false, b),
-                _ => return Err(m.table_error(format!("expected exactly one of `{0}.above` or `{0}.below`", m.prefix()))),
+                _ => {
+                    return Err(
+                        m.table_error(format!("expected exactly one of `{0}.above` or `{0}.below`", m.prefix()))
+                    );
+                }
             };
             let for_s = m.non_negative("for_s", 0.0)?;
             if for_s > max_duration_s {
-                return Err(m.error("for_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {for_s}")));
+                return Err(
+                    m.error("for_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {for_s}"))
+                );
             }
             m.finish()?;
             Some(MetricExit { measure, above, bound, for_s })
@@ -463,7 +471,10 @@ impl MissionState {
             Measure::Spread => centroid.and_then(|c| seen.mean(|i| dist(c, seen.positions[i], seen.space))),
             Measure::CentroidSpeed => speed,
             Measure::DistanceToMark => centroid.and_then(|c| {
-                self.marks.iter().map(|m| dist(*m, c, seen.space)).fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))))
+                self.marks
+                    .iter()
+                    .map(|m| dist(*m, c, seen.space))
+                    .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))))
             }),
         };
         // Whole steps: a time bound is met within half a step of rounding.
@@ -611,7 +622,11 @@ mod tests {
     fn bad_missions_are_refused_naming_the_key() {
         let cases = [
             ("[[phase]]\nname = \"a\"\n[phase.exit]\nafter_s = 1.0\n", "phase[0].exit", "nowhere to go"),
-            ("[[phase]]\n[phase.exit]\nafter_s = 1.0\nnext = \"clmb\"\n[[phase]]\nname = \"climb\"\n", "next", "did you mean `climb`"),
+            (
+                "[[phase]]\n[phase.exit]\nafter_s = 1.0\nnext = \"clmb\"\n[[phase]]\nname = \"climb\"\n",
+                "next",
+                "did you mean `climb`",
+            ),
             ("[[phase]]\nname = \"a\"\n[[phase]]\nname = \"a\"\n", "phase[1].name", "names two phases"),
             ("[[phase]]\n[phase.exit]\nnext = \"phase0\"\n", "phase[0].exit", "has no condition"),
             ("[[phase]]\n[phase.exit]\non_feature_s = 1.0\nnext = \"phase0\"\n", "on_feature_s", "seek no feature"),

@@ -637,62 +637,59 @@ impl<'s> Simulation<'s> {
         let (close_below, min_d, space) = (self.close_below, view.min_distance_m(), view.space);
         let units = self.units;
         let previous = (self.k > 0).then_some(self.previous.as_slice());
-        let decide_block = |scratch: &mut BlockScratch,
-                            b: usize,
-                            dirs: &mut [[f64; 2]],
-                            phis: &mut [f64],
-                            speeds: &mut [f64]| {
-            let start = b * BLOCK_ROBOTS;
-            let block = start..start + dirs.len();
-            scratch.records.fill(&view, block.clone(), units);
-            // The pairs, for the metrics: each close pair once, from its lower slot, new
-            // when it was not close at the previous sample.
-            let r = &scratch.records;
-            let onsets = match previous {
-                // Robots without size never touch.
-                _ if close_below == f64::NEG_INFINITY => 0,
-                None => r.count_pairs_within(close_below, |_, _| true),
-                Some(p) => r.count_pairs_within(close_below, |i, j| {
-                    let o = space.offset(p[i], p[j]);
-                    o[0] * o[0] + o[1] * o[1] >= close_below
-                }),
-            };
-            let least = r.least_squared();
-            let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { least };
-            let pairs = Pairs { least_m, onsets };
-            let view = view.with_records(&scratch.records);
-            let sums = &mut scratch.sums;
-            sums.clear();
-            sums.resize(dirs.len(), [0.0; 2]);
-            Avoid.add_weighted(&view, avoid, sums);
-            // The obstacles' terms follow the robots' in V_avoid, in file order.
-            if !obstacles.is_empty() {
-                for (k, i) in block.clone().enumerate() {
-                    for o in obstacles {
-                        if let Some(v) = o.avoidance(view.positions[i], view.avoid_range_m) {
-                            avoid.add_to(&mut sums[k], v);
+        let decide_block =
+            |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64], speeds: &mut [f64]| {
+                let start = b * BLOCK_ROBOTS;
+                let block = start..start + dirs.len();
+                scratch.records.fill(&view, block.clone(), units);
+                // The pairs, for the metrics: each close pair once, from its lower slot, new
+                // when it was not close at the previous sample.
+                let r = &scratch.records;
+                let onsets = match previous {
+                    // Robots without size never touch.
+                    _ if close_below == f64::NEG_INFINITY => 0,
+                    None => r.count_pairs_within(close_below, |_, _| true),
+                    Some(p) => r.count_pairs_within(close_below, |i, j| {
+                        let o = space.offset(p[i], p[j]);
+                        o[0] * o[0] + o[1] * o[1] >= close_below
+                    }),
+                };
+                let least = r.least_squared();
+                let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { least };
+                let pairs = Pairs { least_m, onsets };
+                let view = view.with_records(&scratch.records);
+                let sums = &mut scratch.sums;
+                sums.clear();
+                sums.resize(dirs.len(), [0.0; 2]);
+                Avoid.add_weighted(&view, avoid, sums);
+                // The obstacles' terms follow the robots' in V_avoid, in file order.
+                if !obstacles.is_empty() {
+                    for (k, i) in block.clone().enumerate() {
+                        for o in obstacles {
+                            if let Some(v) = o.avoidance(view.positions[i], view.avoid_range_m) {
+                                avoid.add_to(&mut sums[k], v);
+                            }
                         }
                     }
                 }
-            }
-            for b in behaviors.iter().chain(phase) {
-                b.behavior.add_weighted(&view, b.weighting, sums);
-            }
-            for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
-                *dir = last[i];
-                let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
-                if let Some(speed) = speeds.get_mut(k) {
-                    *speed = if alive[i] && n > 1e-12 { n } else { 0.0 };
+                for b in behaviors.iter().chain(phase) {
+                    b.behavior.add_weighted(&view, b.weighting, sums);
                 }
-                if alive[i] && n > 1e-12 {
-                    *dir = [v[0] / n, v[1] / n];
-                    if let Some(phi) = phis.get_mut(k) {
-                        *phi = libm::atan2(v[1], v[0]);
+                for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
+                    *dir = last[i];
+                    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                    if let Some(speed) = speeds.get_mut(k) {
+                        *speed = if alive[i] && n > 1e-12 { n } else { 0.0 };
+                    }
+                    if alive[i] && n > 1e-12 {
+                        *dir = [v[0] / n, v[1] / n];
+                        if let Some(phi) = phis.get_mut(k) {
+                            *phi = libm::atan2(v[1], v[0]);
+                        }
                     }
                 }
-            }
-            pairs
-        };
+                pairs
+            };
         // The least distance and the onset count do not depend on the order blocks
         // are combined in.
         let blocks = chunks(&mut next, BLOCK_ROBOTS);

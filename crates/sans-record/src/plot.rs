@@ -371,7 +371,9 @@ fn draw_mission(chart: &mut Chart<'_, '_>, scenario: &Scenario, trace: &Trace) -
                 + Polygon::new(vec![(0, -5), (5, 0), (0, 5), (-5, 0)], YELLOW.filled())
         }))?
         .label("phase began")
-        .legend(|(x, y)| Polygon::new(vec![(x + 10, y - 6), (x + 16, y), (x + 10, y + 6), (x + 4, y)], YELLOW.filled()));
+        .legend(|(x, y)| {
+            Polygon::new(vec![(x + 10, y - 6), (x + 16, y), (x + 10, y + 6), (x + 4, y)], YELLOW.filled())
+        });
     // Names for the first changes only: a long mission's would cover the map.
     chart.draw_series(
         starts
@@ -383,7 +385,9 @@ fn draw_mission(chart: &mut Chart<'_, '_>, scenario: &Scenario, trace: &Trace) -
     if !marks.is_empty() {
         chart
             .draw_series(marks.iter().map(|p| {
-                EmptyElement::at(*p) + Cross::new((0, 0), 9, BLACK.stroke_width(5)) + Cross::new((0, 0), 8, RED.stroke_width(3))
+                EmptyElement::at(*p)
+                    + Cross::new((0, 0), 9, BLACK.stroke_width(5))
+                    + Cross::new((0, 0), 8, RED.stroke_width(3))
             }))?
             .label("marked")
             .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(3)));
@@ -470,7 +474,10 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
     for c in &trace.changes {
         let name = scenario.mission.phases.get(c.to).map_or("?", |p| p.name.as_str());
         chart
-            .draw_series(LineSeries::new([(c.time_s, lo - pad), (c.time_s, hi + pad)], RGBColor(110, 110, 110).stroke_width(1)))
+            .draw_series(LineSeries::new(
+                [(c.time_s, lo - pad), (c.time_s, hi + pad)],
+                RGBColor(110, 110, 110).stroke_width(1),
+            ))
             .map_err(|e| err(&e))?;
         chart
             .draw_series(std::iter::once(Text::new(
