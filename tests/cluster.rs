@@ -78,7 +78,8 @@ fn a_silent_member_stops_the_cluster_but_not_the_swarm() {
     let mut sim = Simulation::new(&cluster);
     sim.run(&mut ()).unwrap();
     // Robot 0 and 2 no longer hear robot 1: no plane, no command, no motion.
-    assert!(sim.speeds().iter().all(|v| *v == 0.0), "{:?}", sim.speeds());
+    let speeds = sim.speeds();
+    assert!(speeds[0] == 0.0 && speeds[2] == 0.0, "{speeds:?}");
     // Over the comparison's starts: the cluster never arrives; the thesis's swarm, losing
     // one robot of five the same way, still does from most (7 of 12 measured).
     let arrived = |name: &str| {
@@ -162,4 +163,15 @@ fn a_velocity_command_moves_a_robot_at_its_length_capped_at_the_speed() {
     let bad = Scenario::from_text(Path::new("unit.toml"), &text([1.0, 0.0], "velocty"), &Registry::builtin());
     let err = bad.unwrap_err().to_string();
     assert!(err.contains("swarm.command") && err.contains("did you mean `velocity`"), "{err}");
+}
+
+#[test]
+fn a_cluster_the_swarm_cannot_run_is_refused_naming_its_key() {
+    let text = std::fs::read_to_string(Path::new(ROOT).join("scenarios/cluster_max.toml")).unwrap();
+    let path = Path::new(ROOT).join("scenarios/bad_cluster.toml");
+    let load = |text: &str| Scenario::from_text(&path, text, &Registry::builtin()).unwrap_err().to_string();
+    let bearing = load(&text.replace("command = \"velocity\"", "command = \"bearing\""));
+    assert!(bearing.contains("behavior[0].kind") && bearing.contains("command = \"velocity\""), "{bearing}");
+    let two = load(&text.replace("count = 3 ", "count = 2 "));
+    assert!(two.contains("behavior[0].members") && two.contains("robot 2 is not in the swarm"), "{two}");
 }

@@ -192,6 +192,12 @@ impl PyScenario {
         self.inner.behaviors.iter().map(|b| b.kind.clone()).collect()
     }
 
+    /// Every behaviour kind: the scenario's own, then each mission phase's.
+    #[getter]
+    fn all_behaviors(&self) -> Vec<String> {
+        self.inner.all_behaviors().map(|b| b.kind.clone()).collect()
+    }
+
     /// A mission's phase names, in file order (docs/missions.md); empty otherwise.
     #[getter]
     fn phases(&self) -> Vec<String> {

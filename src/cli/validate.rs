@@ -15,7 +15,7 @@ pub fn validate(path: &Path) -> Result<(), Failure> {
         return validate_sweep(path);
     }
     let s = Scenario::load(path).map_err(|e| Failure::Input(e.to_string()))?;
-    let kinds: Vec<&str> = s.behaviors.iter().map(|b| b.kind.as_str()).collect();
+    let kinds: Vec<&str> = s.all_behaviors().map(|b| b.kind.as_str()).collect();
     println!(
         "{}: ok: scenario `{}`, {} robots ({}), field `{}`, {} steps of {} s, behaviours: avoid (always on){}{}",
         path.display(),

@@ -11,7 +11,7 @@ pub struct Avoid;
 /// One neighbour's term, `(R_a / d)^4` with `1 / d` given: `q = R_a * (1 / d); q2 = q *
 /// q; q2 * q2` (model.md pins `q = R_a / d`; its rounding freedom allows the product).
 #[inline]
-fn magnitude(ra: f64, inverse: f64) -> f64 {
+pub(crate) fn magnitude(ra: f64, inverse: f64) -> f64 {
     let q = ra * inverse;
     let q2 = q * q;
     q2 * q2

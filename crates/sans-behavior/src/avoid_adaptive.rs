@@ -4,6 +4,7 @@
 
 use sans_config::{ConfigError, TableReader};
 
+use crate::avoid::magnitude;
 use crate::behavior::{Behavior, SwarmView, Weighting};
 use crate::fit;
 
@@ -62,9 +63,7 @@ impl Behavior for AvoidAdaptive {
         let mut v = [0.0, 0.0];
         for n in view.neighbors_of(i) {
             if n.distance_m < ra {
-                let q = ra * (1.0 / n.distance_m);
-                let q2 = q * q;
-                let w = q2 * q2;
+                let w = magnitude(ra, 1.0 / n.distance_m);
                 v[0] -= w * n.unit[0];
                 v[1] -= w * n.unit[1];
             }

@@ -657,6 +657,15 @@ pub trait Behavior: Send + Sync {
         Goal::None
     }
 
+    /// Whether the behaviour can run on a swarm of `robots` robots whose behaviours'
+    /// sum is a velocity (`velocity_command`, `swarm.command = "velocity"`) or a bearing:
+    /// `Err((key, what is wrong))` names one of its own keys (the scenario names the
+    /// table). The default accepts any swarm.
+    fn check_swarm(&self, robots: usize, velocity_command: bool) -> Result<(), (&'static str, String)> {
+        let _ = (robots, velocity_command);
+        Ok(())
+    }
+
     /// Robot `i`'s discrete state under this behaviour, for recordings (the contour's
     /// branch: `-1` below, `0` on, `1` above); `None` for a behaviour without states.
     fn state(&self, _i: usize, _view: &SwarmView<'_>) -> Option<i32> {

@@ -201,8 +201,9 @@ impl Cluster {
         out
     }
 
-    /// Every member's velocity `r' = J^-1 c'`, or `None` where `J` is singular (the three
-    /// on one line).
+    /// Every member's velocity `r' = J^-1 c'`, or `None` where `J` is singular (robot 1
+    /// on the centroid, or two robots on one spot). Three on a line have no plane, so
+    /// the centroid gets no command, but the shape law still acts.
     #[must_use]
     pub fn velocities(&self, seen: &Seen) -> Option<[[f64; 2]; 3]> {
         let j = jacobian(seen.positions);
@@ -219,6 +220,19 @@ impl Behavior for Cluster {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let Some(seen) = self.seen(i, view) else { return [0.0, 0.0] };
         self.velocities(&seen).map_or([0.0, 0.0], |v| v[seen.me])
+    }
+
+    fn check_swarm(&self, robots: usize, velocity_command: bool) -> Result<(), (&'static str, String)> {
+        if let Some(m) = self.members.iter().find(|&&m| m as usize >= robots) {
+            return Err(("members", format!("robot {m} is not in the swarm (swarm.count = {robots})")));
+        }
+        if !velocity_command {
+            return Err((
+                "kind",
+                "the cluster commands velocities: set `command = \"velocity\"` in [swarm]".to_string(),
+            ));
+        }
+        Ok(())
     }
 
     fn goal(&self) -> Goal {

@@ -330,8 +330,8 @@ fn dist(a: [f64; 2], b: [f64; 2], space: Space) -> f64 {
 }
 
 impl Seen<'_> {
-    /// The working robots' centroid (on a torus, their mean offset from the first one),
-    /// and their count.
+    /// The working robots' centroid (on a torus, their mean offset from the working
+    /// robot in the lowest slot).
     fn centroid(&self) -> Option<[f64; 2]> {
         let first = self.working.iter().position(|w| *w)?;
         let origin = self.positions[first];
@@ -437,6 +437,9 @@ impl MissionState {
                 .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))))
         };
         let to_lines = |lines: &[Polyline]| {
+            if lines.is_empty() {
+                return None;
+            }
             seen.mean(|i| lines.iter().map(|l| l.project(seen.positions[i]).0).fold(f64::INFINITY, f64::min))
         };
         match target {

@@ -274,6 +274,17 @@ fn parse(
     let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
     let base = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(Goal::None);
     let mission = mission::read(&mut r, registry, base, duration_s)?;
+    let tables = (0..behaviors.len()).map(|i| format!("behavior[{i}]"));
+    let phase_tables = mission
+        .phases
+        .iter()
+        .enumerate()
+        .flat_map(|(p, phase)| (0..phase.behaviors.len()).map(move |i| format!("phase[{p}].behavior[{i}]")));
+    for (table, b) in tables.chain(phase_tables).zip(behaviors.iter().chain(mission.behaviors())) {
+        if let Err((key, message)) = b.behavior.check_swarm(swarm.count, swarm.velocity_command) {
+            return Err(r.error(&format!("{table}.{key}"), message).into());
+        }
+    }
 
     let metrics = match r.table("metrics")? {
         Some(mut t) => {

@@ -678,8 +678,11 @@ impl<'s> Simulation<'s> {
                 for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
                     *dir = last[i];
                     let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
-                    if let Some(speed) = speeds.get_mut(k) {
-                        *speed = if alive[i] && n > 1e-12 { n } else { 0.0 };
+                    // A failed robot keeps its last speed (a stuck one moves on at it).
+                    if alive[i]
+                        && let Some(speed) = speeds.get_mut(k)
+                    {
+                        *speed = if n > 1e-12 { n } else { 0.0 };
                     }
                     if alive[i] && n > 1e-12 {
                         *dir = [v[0] / n, v[1] / n];

@@ -71,6 +71,8 @@ pub struct Field {
     trenches: OnceLock<Arc<Vec<Polyline>>>,
     fronts: OnceLock<Arc<Vec<Polyline>>>,
     saddles: OnceLock<Arc<Vec<[f64; 2]>>>,
+    /// Every critical point inside the domain: computed once, on first use.
+    critical: OnceLock<Vec<extrema::Critical>>,
 }
 
 impl Field {
@@ -90,6 +92,7 @@ impl Field {
             trenches: OnceLock::new(),
             fronts: OnceLock::new(),
             saddles: OnceLock::new(),
+            critical: OnceLock::new(),
         }
     }
 
@@ -198,10 +201,10 @@ impl Field {
         extrema::local(self, sign)
     }
 
-    /// Every critical point (maxima, minima, saddles) inside the domain.
+    /// Every critical point (maxima, minima, saddles) inside the domain, computed once.
     #[must_use]
     pub fn critical_points(&self) -> Vec<extrema::Critical> {
-        extrema::critical_points(self)
+        self.critical.get_or_init(|| extrema::critical_points(self)).clone()
     }
 
     /// The contour lines at `level` traced on one grid of `nodes` a side (for plots:

@@ -179,11 +179,16 @@ impl McapRecorder<'_> {
             return;
         }
         let t = scene::nanos(s.time_s);
-        if let Err(e) = encode(&scene::mission_log(self.scenario, s), &mut self.buf) {
-            self.error = Some(RecordError::new(&self.path, e));
-            return;
+        // The start, then the change (a phase may end at the step it starts).
+        let start = (s.k == 0).then(|| s.change.map_or(s.phase.unwrap_or(0), |c| c.from));
+        let lines = start.map(|p| (p, None)).into_iter().chain(s.change.map(|c| (c.to, Some(c))));
+        for (phase, change) in lines.collect::<Vec<_>>() {
+            if let Err(e) = encode(&scene::mission_log(self.scenario, s.time_s, phase, change), &mut self.buf) {
+                self.error = Some(RecordError::new(&self.path, e));
+                return;
+            }
+            self.put(log_channel, t);
         }
-        self.put(log_channel, t);
         if s.change.is_some_and(|c| c.mark.is_some()) {
             let size = self.scenario.metrics.success_radius_m;
             if let Err(e) = encode(&scene::marks_scene(s.view.marks, s.time_s, size), &mut self.buf) {

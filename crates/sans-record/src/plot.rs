@@ -346,7 +346,7 @@ fn sample_at(trace: &Trace, time_s: f64) -> usize {
 }
 
 /// A mission's changes of phase: a diamond at the working robots' centroid where each
-/// phase began, labelled with its name, and each mark a red star.
+/// phase began, labelled with its name, and each mark a red cross.
 fn draw_mission(chart: &mut Chart<'_, '_>, scenario: &Scenario, trace: &Trace) -> Result<(), DrawError> {
     if trace.changes.is_empty() || trace.times.is_empty() {
         return Ok(());

@@ -268,20 +268,25 @@ pub fn obstacle_scene(obstacles: &[sans_engine::obstacles::Obstacle], domain_wid
     lines_at_start("obstacles", lines, Vec::new())
 }
 
-/// A mission's change of phase as a log line (`/mission`): at the start (`change`
-/// `None`), or when the sample's step changed the phase.
+/// A mission's log line (`/mission`) at `time_s`: the phase it starts in (`change`
+/// `None`, `phase` that phase), or a change of phase.
 #[must_use]
-pub fn mission_log(scenario: &Scenario, s: &Sample<'_>) -> Log {
+pub fn mission_log(
+    scenario: &Scenario,
+    time_s: f64,
+    phase: usize,
+    change: Option<sans_engine::mission::Change>,
+) -> Log {
     let name = |p: usize| scenario.mission.phases.get(p).map_or("?", |p| p.name.as_str());
-    let message = match s.change {
+    let message = match change {
         Some(c) => {
             let mark = c.mark.map(|m| format!(", marked ({:.2}, {:.2})", m[0], m[1])).unwrap_or_default();
-            format!("phase `{}` -> `{}` at t = {} s{mark}", name(c.from), name(c.to), s.time_s)
+            format!("phase `{}` -> `{}` at t = {time_s} s{mark}", name(c.from), name(c.to))
         }
-        None => format!("phase `{}` at t = {} s", name(s.phase.unwrap_or(0)), s.time_s),
+        None => format!("phase `{}` at t = {time_s} s", name(phase)),
     };
     Log {
-        timestamp: Some(timestamp(s.time_s)),
+        timestamp: Some(timestamp(time_s)),
         level: log::Level::Info as i32,
         message,
         name: "mission".to_string(),

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use sans_engine::{Observer, Sample};
 
+use crate::MISSION_COLUMNS;
 use crate::RecordError;
 use crate::samples::{COLUMNS, PHASE_COLUMN};
 
@@ -76,14 +77,23 @@ impl Trace {
     pub fn read_mission_csv(&mut self, path: &Path, scenario: &sans_engine::Scenario) -> Result<(), RecordError> {
         let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
         let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
+        let header = reader.headers().map_err(|e| err(&e))?.clone();
+        let column = |name: &str| {
+            header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| err(&format!("no column `{name}` (expected {})", MISSION_COLUMNS.join(","))))
+        };
+        let [t, _, from, to, x, y] = MISSION_COLUMNS.map(column);
+        let (t, from, to, x, y) = (t?, from?, to?, x?, y?);
         for (line, record) in reader.records().enumerate() {
             let record = record.map_err(|e| err(&e))?;
             let cell = |c: usize| record.get(c).unwrap_or("");
-            if cell(2).is_empty() {
+            if cell(from).is_empty() {
                 continue; // the start
             }
             let bad = |what: &str| err(&format!("row {}: {what}", line + 2));
-            let time_s: f64 = cell(0).parse().map_err(|_| bad("t_s is not a number"))?;
+            let time_s: f64 = cell(t).parse().map_err(|_| bad("t_s is not a number"))?;
             let index = |name: &str| {
                 scenario
                     .mission
@@ -92,8 +102,8 @@ impl Trace {
                     .position(|p| p.name == name)
                     .ok_or_else(|| bad(&format!("the scenario has no phase `{name}`")))
             };
-            let (from, to) = (index(cell(2))?, index(cell(3))?);
-            let mark = match (cell(4).parse::<f64>(), cell(5).parse::<f64>()) {
+            let (from, to) = (index(cell(from))?, index(cell(to))?);
+            let mark = match (cell(x).parse::<f64>(), cell(y).parse::<f64>()) {
                 (Ok(x), Ok(y)) => Some([x, y]),
                 _ => None,
             };

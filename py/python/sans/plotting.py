@@ -43,7 +43,7 @@ def draw_field(ax: Axes, run: Run, levels: int = 30) -> None:
     filled = ax.contourf(X, Y, Z, levels=levels, cmap="viridis", alpha=0.85)
     ax.figure.colorbar(filled, ax=ax, label="F(x, y)")
     goal = run.scenario.contour_goal
-    kinds = run.scenario.behaviors
+    kinds = run.scenario.all_behaviors
     if goal is not None:
         value, buffer = goal
         ax.contour(X, Y, Z, levels=[value], colors="white", linewidths=1.5)
@@ -96,7 +96,7 @@ def values(run: Run) -> Any:
         ax.plot(run.t, run.values[:, i], color=c, linewidth=0.8, alpha=0.7)
     ax.plot(run.t, run.values.mean(axis=1), color="black", linewidth=2.0, label="mean")
     goal = run.scenario.contour_goal
-    kinds = run.scenario.behaviors
+    kinds = run.scenario.all_behaviors
     if goal is not None:
         value, buffer = goal
         ax.axhspan(value - buffer, value + buffer, color="grey", alpha=0.2, label="buffer")
