@@ -3,24 +3,17 @@
 //! shape, and stops when a member falls silent; `swarm.command = "velocity"` moves a
 //! robot at the commanded speed, at most `M_v`.
 
+mod common;
+
 use std::path::Path;
 
+use common::shipped as scenario;
 use sans::behavior::Registry;
 use sans::behavior::cluster::{Cluster, Seen, variables};
 use sans::run::metrics_only;
-use sans::sweep::plan::set_key;
 use sans::{Scenario, Simulation};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-fn scenario(name: &str, set: &[(&str, toml::Value)]) -> Scenario {
-    let base = Scenario::load(&Path::new(ROOT).join("scenarios").join(format!("{name}.toml"))).unwrap();
-    let mut table = base.source.table().unwrap();
-    for (key, value) in set {
-        set_key(&mut table, key, value.clone()).unwrap();
-    }
-    Scenario::from_table(base.source, &table, &Registry::builtin()).unwrap()
-}
 
 /// The comparison's twelve starts (`scenarios/swarm_vs_cluster.toml`).
 fn starts() -> Vec<[(&'static str, toml::Value); 2]> {

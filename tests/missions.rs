@@ -2,24 +2,13 @@
 //! complex.toml from most starts, "contour while going to a goal" follows the contour to
 //! its goal, and a mission's phases are in its samples, mission.csv, MCAP and pictures.
 
-use std::path::{Path, PathBuf};
+mod common;
 
-use sans::behavior::Registry;
+use std::path::PathBuf;
+
+use common::shipped as scenario;
 use sans::engine::mission::Change;
-use sans::sweep::plan::set_key;
 use sans::{Scenario, Simulation};
-
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// `scenarios/<name>.toml` with the dotted keys of `set` set, as a sweep sets them.
-fn scenario(name: &str, set: &[(&str, toml::Value)]) -> Scenario {
-    let base = Scenario::load(&Path::new(ROOT).join("scenarios").join(format!("{name}.toml"))).unwrap();
-    let mut table = base.source.table().unwrap();
-    for (key, value) in set {
-        set_key(&mut table, key, value.clone()).unwrap();
-    }
-    Scenario::from_table(base.source, &table, &Registry::builtin()).unwrap()
-}
 
 /// Runs `scenario` keeping nothing; its marks and changes of phase.
 fn mission_of(scenario: &Scenario) -> (Vec<[f64; 2]>, Vec<Change>) {

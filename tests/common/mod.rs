@@ -12,6 +12,17 @@ pub fn scenario(text: &str) -> Scenario {
     Scenario::from_text(Path::new("scenarios/test.toml"), text, &Registry::builtin()).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `scenarios/<name>.toml` with the dotted keys of `set` set, as a sweep sets them.
+pub fn shipped(name: &str, set: &[(&str, toml::Value)]) -> Scenario {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let base = Scenario::load(&root.join("scenarios").join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+    let mut table = base.source.table().unwrap();
+    for (key, value) in set {
+        sans::sweep::plan::set_key(&mut table, key, value.clone()).unwrap();
+    }
+    Scenario::from_table(base.source, &table, &Registry::builtin()).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Every sample of a run, kept: SANS's own [`sans::record::Trace`] (positions, headings,
 /// values, bearings by robot), with each sample's neighbour lists as robot numbers.
 #[derive(Default, Debug, Clone, PartialEq)]

@@ -11,24 +11,28 @@ pub struct Avoid;
 /// One neighbour's term, `(R_a / d)^4` with `1 / d` given: `q = R_a * (1 / d); q2 = q *
 /// q; q2 * q2` (model.md pins `q = R_a / d`; its rounding freedom allows the product).
 #[inline]
-pub(crate) fn magnitude(ra: f64, inverse: f64) -> f64 {
+fn magnitude(ra: f64, inverse: f64) -> f64 {
     let q = ra * inverse;
     let q2 = q * q;
     q2 * q2
 }
 
+/// Thesis Eq. 3 for robot `i` with range `ra`, neighbour by neighbour.
+pub(crate) fn push_away(i: usize, view: &SwarmView<'_>, ra: f64) -> [f64; 2] {
+    let mut v = [0.0, 0.0];
+    for n in view.neighbors_of(i) {
+        if n.distance_m < ra {
+            let w = magnitude(ra, 1.0 / n.distance_m);
+            v[0] -= w * n.unit[0];
+            v[1] -= w * n.unit[1];
+        }
+    }
+    v
+}
+
 impl Behavior for Avoid {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let ra = view.avoid_range_m;
-        let mut v = [0.0, 0.0];
-        for n in view.neighbors_of(i) {
-            if n.distance_m < ra {
-                let w = magnitude(ra, 1.0 / n.distance_m);
-                v[0] -= w * n.unit[0];
-                v[1] -= w * n.unit[1];
-            }
-        }
-        v
+        push_away(i, view, view.avoid_range_m)
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {

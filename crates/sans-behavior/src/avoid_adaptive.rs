@@ -4,7 +4,7 @@
 
 use sans_config::{ConfigError, TableReader};
 
-use crate::avoid::magnitude;
+use crate::avoid::push_away;
 use crate::behavior::{Behavior, SwarmView, Weighting};
 use crate::fit;
 
@@ -59,16 +59,7 @@ impl AvoidAdaptive {
 
 impl Behavior for AvoidAdaptive {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
-        let ra = self.range_of(i, view);
-        let mut v = [0.0, 0.0];
-        for n in view.neighbors_of(i) {
-            if n.distance_m < ra {
-                let w = magnitude(ra, 1.0 / n.distance_m);
-                v[0] -= w * n.unit[0];
-                v[1] -= w * n.unit[1];
-            }
-        }
-        v
+        push_away(i, view, self.range_of(i, view))
     }
 }
 

@@ -271,20 +271,7 @@ fn parse(
         None => Initial::default(),
     };
 
-    let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
-    let base = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(Goal::None);
-    let mission = mission::read(&mut r, registry, base, duration_s)?;
-    let tables = (0..behaviors.len()).map(|i| format!("behavior[{i}]"));
-    let phase_tables = mission
-        .phases
-        .iter()
-        .enumerate()
-        .flat_map(|(p, phase)| (0..phase.behaviors.len()).map(move |i| format!("phase[{p}].behavior[{i}]")));
-    for (table, b) in tables.chain(phase_tables).zip(behaviors.iter().chain(mission.behaviors())) {
-        if let Err((key, message)) = b.behavior.check_swarm(swarm.count, swarm.velocity_command) {
-            return Err(r.error(&format!("{table}.{key}"), message).into());
-        }
-    }
+    let (behaviors, mission) = read_behaviors(&mut r, registry, &swarm, duration_s)?;
 
     let metrics = match r.table("metrics")? {
         Some(mut t) => {
@@ -320,6 +307,32 @@ fn parse(
         source: source.clone(),
         table: toml::Table::new(),
     })
+}
+
+/// `[[behavior]]` and a mission's `[[phase]]`s, each behaviour then checked that it can
+/// run on this swarm ([`sans_behavior::Behavior::check_swarm`]), its error naming its
+/// table's key.
+fn read_behaviors(
+    r: &mut TableReader<'_>,
+    registry: &Registry,
+    swarm: &SwarmParams,
+    duration_s: f64,
+) -> Result<(Vec<Configured>, Mission), ConfigError> {
+    let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
+    let base = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(Goal::None);
+    let mission = mission::read(r, registry, base, duration_s)?;
+    let tables = (0..behaviors.len()).map(|i| format!("behavior[{i}]"));
+    let phase_tables = mission
+        .phases
+        .iter()
+        .enumerate()
+        .flat_map(|(p, phase)| (0..phase.behaviors.len()).map(move |i| format!("phase[{p}].behavior[{i}]")));
+    for (table, b) in tables.chain(phase_tables).zip(behaviors.iter().chain(mission.behaviors())) {
+        if let Err((key, message)) = b.behavior.check_swarm(swarm.count, swarm.velocity_command) {
+            return Err(r.error(&format!("{table}.{key}"), message));
+        }
+    }
+    Ok((behaviors, mission))
 }
 
 /// `[testbed]` (files.md): the robots `sans drive` reaches through ROS 2, and the loop's

@@ -78,13 +78,7 @@ impl Trace {
         let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
         let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
         let header = reader.headers().map_err(|e| err(&e))?.clone();
-        let column = |name: &str| {
-            header
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| err(&format!("no column `{name}` (expected {})", MISSION_COLUMNS.join(","))))
-        };
-        let [t, _, from, to, x, y] = MISSION_COLUMNS.map(column);
+        let [t, _, from, to, x, y] = MISSION_COLUMNS.map(|name| column(&header, name, &MISSION_COLUMNS, path));
         let (t, from, to, x, y) = (t?, from?, to?, x?, y?);
         for (line, record) in reader.records().enumerate() {
             let record = record.map_err(|e| err(&e))?;
@@ -118,13 +112,8 @@ impl Trace {
         let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
         let mut reader = csv::Reader::from_path(path).map_err(|e| err(&e))?;
         let header = reader.headers().map_err(|e| err(&e))?.clone();
-        let column = |name: &str| {
-            header
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| err(&format!("no column `{name}` (expected {})", COLUMNS.join(","))))
-        };
-        let [t, robot, x, y, heading, value, bearing, reading, working] = COLUMNS.map(column);
+        let [t, robot, x, y, heading, value, bearing, reading, working] =
+            COLUMNS.map(|name| column(&header, name, &COLUMNS, path));
         let (t, robot, x, y, heading, value, bearing, reading, working) =
             (t?, robot?, x?, y?, heading?, value?, bearing?, reading?, working?);
         let phase = header.iter().position(|h| h == PHASE_COLUMN);
@@ -163,6 +152,15 @@ impl Trace {
         }
         Ok(trace)
     }
+}
+
+/// The index of the column `name` in a CSV file's `header`, found by name (spec/files.md:
+/// later columns may be added), or an error naming the columns `expected`.
+fn column(header: &csv::StringRecord, name: &str, expected: &[&str], path: &Path) -> Result<usize, RecordError> {
+    header
+        .iter()
+        .position(|h| h == name)
+        .ok_or_else(|| RecordError::reading(path, format!("no column `{name}` (expected {})", expected.join(","))))
 }
 
 /// Keeps every `every`-th sample of a run (the samples `--record every=K` keeps).
