@@ -105,3 +105,44 @@ fn metrics_are_the_same_on_one_and_many_threads() {
         assert_eq!(on(n), one, "{n} threads");
     }
 }
+
+#[test]
+fn a_large_mission_with_velocity_commands_is_the_same_on_one_and_many_threads() {
+    // 600 robots: the parallel stages and the grid's reordered slots carry the mission's
+    // phase, its marks and the robots' commanded speeds.
+    let text = SWARM
+        .replace("count = 600", "count = 600\ncommand = \"velocity\"")
+        .replace("duration_s = 0.5", "duration_s = 1.0")
+        .replace(
+            "[[behavior]]\n    kind = \"find_max\"\n    gain = 8.0\n    normalize = true\n",
+            "[[phase]]\n    name = \"climb\"\n    [[phase.behavior]]\n    kind = \"find_max\"\n    gain = 4.0\n    \
+             [[phase.exit]]\n    after_s = 0.3\n    mark = true\n    next = \"away\"\n    \
+             [[phase]]\n    name = \"away\"\n    [[phase.behavior]]\n    kind = \"avoid_marks\"\n    range_m = 80.0\n    \
+             gain = 3.0\n    [[phase.exit]]\n    metric = { name = \"spread_m\", above = 0.0, for_s = 0.4 }\n    \
+             next = \"climb\"\n",
+        );
+    let s = common::scenario(&text);
+    assert_eq!(s.mission.phases.len(), 2);
+    let run = |n: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| {
+            let mut t = common::Trace::default();
+            let mut sim = sans::Simulation::new(&s);
+            sim.run(&mut t).unwrap();
+            let m = sim.mission().unwrap();
+            (t, m.changes.clone(), m.marks.clone(), sim.speeds())
+        })
+    };
+    let one = run(1);
+    // climb 0.3 s, away 0.4 s, climb again: two changes, one mark.
+    assert_eq!(one.1.len(), 2, "{:?}", one.1);
+    assert_eq!(one.2.len(), 1);
+    assert!(one.3.iter().any(|v| *v > 0.0 && *v < 5.0), "some robots move below M_v");
+    for n in [2, 8] {
+        let other = run(n);
+        if let Some(d) = common::first_difference(&one.0, &other.0) {
+            panic!("1 and {n} threads diverged at {d}");
+        }
+        assert_eq!(one.0.phases, other.0.phases);
+        assert_eq!((&one.1, &one.2, &one.3), (&other.1, &other.2, &other.3), "{n} threads");
+    }
+}
