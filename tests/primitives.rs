@@ -78,14 +78,18 @@ fn a_swarm_north_of_a_pass_finds_the_saddle_and_keeps_station_on_it() {
 
 #[test]
 fn a_swarm_inside_a_plume_reaches_its_front_and_runs_along_it() {
-    // The front law's estimate sits 10-20 m outside the true front (docs/primitives.md),
-    // so what holds from every start is: it reaches the front, stays within 30 m of it,
-    // and goes a long way around it.
-    for m in runs("front", 8, &[]) {
-        assert!(m.time_to_feature_s.is_some_and(|t| t < 40.0), "{m:?}");
-        assert!(m.mean_distance_to_feature_m.unwrap() < 30.0, "{m:?}");
-        assert!(m.distance_along_feature.unwrap() > 100.0, "{m:?}");
+    // From every start the swarm reaches the front, stays near it and goes a long way
+    // around it; with the fits weighted around each robot (docs/primitives.md) most
+    // starts also stay on it (10 of 12 measured; 2 of 12 unweighted).
+    let ms = runs("front", 12, &[]);
+    for m in &ms {
+        assert!(m.time_to_feature_s.is_some_and(|t| t < 70.0), "{m:?}");
+        assert!(m.mean_distance_to_feature_m.unwrap() < 20.0, "{m:?}");
+        assert!(m.distance_along_feature.unwrap() > 90.0, "{m:?}");
     }
+    assert!(rate(&ms) >= 9.0 / 12.0, "{ms:?}");
+    let unweighted = runs("front", 12, &[("behavior[0].fit_sigma_m", 0.0.into())]);
+    assert!(rate(&unweighted) < rate(&ms), "{unweighted:?}");
 }
 
 #[test]

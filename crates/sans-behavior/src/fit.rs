@@ -43,15 +43,16 @@ fn well_posed(diagonal: impl Iterator<Item = f64>) -> bool {
     largest > 0.0 && d.iter().all(|x| *x > PIVOT_RATIO * largest)
 }
 
-/// The least-squares coefficients of `rows` (each a row of the design matrix and its
-/// reading), by Cholesky on the normal equations; `None` when they are not well posed.
-fn least_squares<const N: usize>(rows: impl Iterator<Item = ([f64; N], f64)>) -> Option<SVector<f64, N>> {
+/// The least-squares coefficients of `rows` (each a row of the design matrix, its
+/// reading and its weight), by Cholesky on the normal equations; `None` when they are
+/// not well posed. A weight of 1 leaves a row's terms as they are, bit for bit.
+fn least_squares<const N: usize>(rows: impl Iterator<Item = ([f64; N], f64, f64)>) -> Option<SVector<f64, N>> {
     let mut m = SMatrix::<f64, N, N>::zeros();
     let mut r = SVector::<f64, N>::zeros();
-    for (row, s) in rows {
+    for (row, s, w) in rows {
         let phi = SVector::<f64, N>::from(row);
-        m += phi * phi.transpose();
-        r += phi * s;
+        m += phi * phi.transpose() * w;
+        r += phi * (s * w);
     }
     let chol = m.cholesky()?;
     well_posed(chol.l_dirty().diagonal().iter().copied()).then(|| chol.solve(&r))
@@ -61,6 +62,19 @@ fn least_squares<const N: usize>(rows: impl Iterator<Item = ([f64; N], f64)>) ->
 /// or `None` with fewer than [`MIN_ROBOTS`] points or when they do not pin it down.
 #[must_use]
 pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
+    quadratic_weighted(points, None)
+}
+
+/// The weight of a point at offset `d` under a Gaussian of width `sigma_m` around the
+/// robot, `exp(-|d|^2 / (2 sigma^2))`; 1 for every point without one.
+fn weight(d: [f64; 2], sigma_m: Option<f64>) -> f64 {
+    sigma_m.map_or(1.0, |s| (-(d[0] * d[0] + d[1] * d[1]) / (2.0 * s * s)).exp())
+}
+
+/// [`quadratic`] with each point weighted by a Gaussian of width `sigma_m` around the
+/// robot (`None`: unweighted), so a robot's own surroundings count most.
+#[must_use]
+pub fn quadratic_weighted(points: &[([f64; 2], f64)], sigma_m: Option<f64>) -> Option<Quadratic> {
     if points.len() < MIN_ROBOTS {
         return None;
     }
@@ -71,7 +85,7 @@ pub fn quadratic(points: &[([f64; 2], f64)]) -> Option<Quadratic> {
     }
     let c = least_squares(points.iter().map(|(d, s)| {
         let (x, y) = (d[0] / scale, d[1] / scale);
-        ([1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y], *s)
+        ([1.0, x, y, 0.5 * x * x, x * y, 0.5 * y * y], *s, weight(*d, sigma_m))
     }))?;
     let (s1, s2) = (scale, scale * scale);
     let q = Quadratic { gradient: [c[1] / s1, c[2] / s1], hessian: [[c[3] / s2, c[4] / s2], [c[4] / s2, c[5] / s2]] };
@@ -91,7 +105,7 @@ pub fn plane(points: &[([f64; 2], f64)]) -> Option<[f64; 2]> {
     if points.len() < MIN_ROBOTS_PLANE || scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    let c = least_squares(points.iter().map(|(d, s)| ([1.0, d[0] / scale, d[1] / scale], *s)))?;
+    let c = least_squares(points.iter().map(|(d, s)| ([1.0, d[0] / scale, d[1] / scale], *s, 1.0)))?;
     let g = [c[1] / scale, c[2] / scale];
     g.iter().all(|v| v.is_finite()).then_some(g)
 }
@@ -107,15 +121,22 @@ pub const MIN_ROBOTS_CUBIC: usize = 7;
 /// do not pin it down.
 #[must_use]
 pub fn cubic_along(points: &[([f64; 2], f64)], direction: [f64; 2]) -> Option<[f64; 4]> {
+    cubic_along_weighted(points, direction, None)
+}
+
+/// [`cubic_along`] with each point weighted by a Gaussian of width `sigma_m` around the
+/// robot (`None`: unweighted).
+#[must_use]
+pub fn cubic_along_weighted(points: &[([f64; 2], f64)], direction: [f64; 2], sigma_m: Option<f64>) -> Option<[f64; 4]> {
     let uv: Vec<(f64, f64)> =
         points.iter().map(|(d, _)| (dot(*d, direction), d[1] * direction[0] - d[0] * direction[1])).collect();
     let scale = uv.iter().map(|(u, v)| u.hypot(*v)).fold(0.0, f64::max);
     if points.len() < MIN_ROBOTS_CUBIC || scale <= 0.0 || !scale.is_finite() {
         return None;
     }
-    let c = least_squares(uv.iter().zip(points).map(|((u, v), (_, s))| {
+    let c = least_squares(uv.iter().zip(points).map(|((u, v), (d, s))| {
         let (u, v) = (u / scale, v / scale);
-        ([1.0, u, u * u, u * u * u, v, v * v, u * v], *s)
+        ([1.0, u, u * u, u * u * u, v, v * v, u * v], *s, weight(*d, sigma_m))
     }))?;
     let k = [c[0], c[1] / scale, c[2] / (scale * scale), c[3] / (scale * scale * scale)];
     k.iter().all(|v| v.is_finite()).then_some(k)
@@ -157,6 +178,22 @@ mod tests {
         // Robots on a line cannot tell the curvature across it.
         let line: Vec<_> = (0..8usize).map(|k| ([k as f64, 0.0], s([k as f64, 0.0]))).collect();
         assert!(quadratic(&line).is_none());
+    }
+
+    #[test]
+    fn weighted_fits_recover_an_exact_field_and_favour_the_robots_surroundings() {
+        let s = |d: [f64; 2]| 3.0 + 2.0 * d[0] - d[1] + 0.5 * d[0] * d[0] - 0.4 * d[0] * d[1] + 1.5 * d[1] * d[1];
+        let offsets = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.5], [0.7, -0.8], [-0.3, -1.1], [9.0, 8.0]];
+        let exact: Vec<_> = offsets.iter().map(|d| (*d, s(*d))).collect();
+        let q = quadratic_weighted(&exact, Some(2.0)).unwrap();
+        assert!((q.gradient[0] - 2.0).abs() < 1e-6 && (q.hessian[1][1] - 3.0).abs() < 1e-6, "{q:?}");
+        // The far robot reads 50 too much: unweighted, the fit bends toward it; weighted
+        // at 2 m, it barely counts.
+        let mut off = exact.clone();
+        off[6].1 += 50.0;
+        let (plain, near) = (quadratic(&off).unwrap(), quadratic_weighted(&off, Some(2.0)).unwrap());
+        assert!((plain.gradient[0] - 2.0).abs() > 10.0 * (near.gradient[0] - 2.0).abs(), "{plain:?} {near:?}");
+        assert_eq!(quadratic_weighted(&off, None), quadratic(&off));
     }
 
     #[test]

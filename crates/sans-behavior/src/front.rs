@@ -29,13 +29,16 @@ pub struct Front {
     pub buffer: f64,
     /// The turn on the front.
     pub turn: Turn,
+    /// `fit_sigma_m`: the cubic's points weighted by a Gaussian of this width around the
+    /// robot, the quadratic's by one twice as wide; `None`, unweighted.
+    pub sigma_m: Option<f64>,
 }
 
 impl Front {
     fn decide(&self, i: usize, view: &SwarmView<'_>) -> ([f64; 2], i32) {
         let points = fit::neighbourhood(i, view);
         let lost = (crate::ridge::bearing(i, view).unwrap_or([0.0, 0.0]), state::LOST);
-        let Some(q) = fit::quadratic(&points) else { return lost };
+        let Some(q) = fit::quadratic_weighted(&points, self.sigma_m.map(|s| 2.0 * s)) else { return lost };
         let Some(n) = unit(q.gradient) else { return lost };
         let h = q.hessian;
         let hn = [h[0][0] * n[0] + h[0][1] * n[1], h[1][0] * n[0] + h[1][1] * n[1]];
@@ -43,7 +46,7 @@ impl Front {
         let reach = points.iter().map(|(d, _)| d[0].hypot(d[1])).fold(0.0, f64::max);
         // The slope is greatest where the cubic's second derivative vanishes and its
         // third is negative (along n the slope is positive).
-        let inflection = fit::cubic_along(&points, n)
+        let inflection = fit::cubic_along_weighted(&points, n, self.sigma_m)
             .filter(|k| k[3] < 0.0)
             .map(|k| -k[2] / (3.0 * k[3]))
             .filter(|u| u.abs() <= reach);
@@ -78,14 +81,17 @@ impl Behavior for Front {
 }
 
 /// `kind = "front"`: `buffer` (metres, default 5), `turn` ("left" or "right", default
-/// "left": the high side on the robot's right, as for `contour`).
+/// "left": the high side on the robot's right, as for `contour`), `fit_sigma_m` (metres,
+/// default 12; 0 fits unweighted).
 pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     let buffer = r.positive("buffer", Some(5.0))?;
     let turn = match r.choice("turn", &["left", "right"], "left")? {
         "left" => Turn::Left,
         _ => Turn::Right,
     };
-    Ok(Box::new(Front { buffer, turn }))
+    let sigma = r.non_negative("fit_sigma_m", 12.0)?;
+    let sigma_m = (sigma > 0.0).then_some(sigma);
+    Ok(Box::new(Front { buffer, turn, sigma_m }))
 }
 
 #[cfg(test)]
@@ -109,7 +115,7 @@ mod tests {
     #[test]
     fn a_follower_heads_for_the_front_and_runs_along_it() {
         let all = Neighbors::all_pairs(9);
-        let front = Front { buffer: 1.0, turn: Turn::Left };
+        let front = Front { buffer: 1.0, turn: Turn::Left, sigma_m: None };
         let (p, s) = grid(0.0);
         let (d, st) = front.decide(4, &view(&p, &s, &all, 1.0));
         assert_eq!(st, state::ON);
