@@ -91,17 +91,19 @@ pub enum Measure {
 }
 
 impl Measure {
-    /// The names `metric = { name = ... }` takes, in the order of [`Measure::ALL`].
+    /// The names `metric = { name = ... }` takes.
     pub const NAMES: [&'static str; 4] =
         ["distance_to_feature_m", "spread_m", "centroid_speed_mps", "distance_to_mark_m"];
-    /// Every measure.
-    pub const ALL: [Measure; 4] =
-        [Measure::DistanceToFeature, Measure::Spread, Measure::CentroidSpeed, Measure::DistanceToMark];
 
-    /// Its name in a scenario.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        Self::NAMES[Self::ALL.iter().position(|m| *m == self).unwrap_or(0)]
+    /// The measure a scenario names (one of [`Measure::NAMES`]).
+    fn from_name(name: &str) -> Option<Measure> {
+        match name {
+            "distance_to_feature_m" => Some(Measure::DistanceToFeature),
+            "spread_m" => Some(Measure::Spread),
+            "centroid_speed_mps" => Some(Measure::CentroidSpeed),
+            "distance_to_mark_m" => Some(Measure::DistanceToMark),
+            _ => None,
+        }
     }
 }
 
@@ -185,7 +187,9 @@ pub(crate) fn read(
                     e.prefix()
                 )));
             }
-            nexts.push((phases.len(), exits.len(), next, e.error("next", "")));
+            if let Some(next) = next {
+                nexts.push((phases.len(), exits.len(), next, e.error("next", "")));
+            }
             e.finish()?;
             exits.push(Exit { when, next: i + 1, mark });
         }
@@ -193,7 +197,6 @@ pub(crate) fn read(
         phases.push(Phase { name, behaviors, exits, goal });
     }
     for (i, x, next, err) in nexts {
-        let Some(next) = next else { continue };
         let Some(j) = phases.iter().position(|p| p.name == next) else {
             let names = phases.iter().map(|p| format!("`{}`", p.name)).collect::<Vec<_>>().join(", ");
             let hint = suggest(&next, phases.iter().map(|p| p.name.as_str()))
@@ -235,13 +238,11 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
     let reading_below = e.f64("reading_below")?;
     let metric = match e.table("metric")? {
         Some(mut m) => {
-            let name = m.req_string("name")?;
-            let Some(at) = Measure::NAMES.iter().position(|n| *n == name) else {
-                let list = Measure::NAMES.map(|n| format!("`{n}`")).join(", ");
-                let hint = suggest(name, Measure::NAMES).map(|s| format!("; did you mean `{s}`?")).unwrap_or_default();
-                return Err(m.error("name", format!("unknown measure `{name}`, expected one of {list}{hint}")));
+            // The reader's choice names the options and the nearest; `name` is required.
+            let name = m.choice("name", &Measure::NAMES, "")?;
+            let Some(measure) = Measure::from_name(name) else {
+                return Err(m.req_string("name").err().unwrap_or_else(|| m.error("name", "expected a measure")));
             };
-            let measure = Measure::ALL[at];
             if measure == Measure::DistanceToFeature && goal == Goal::None {
                 return Err(m.error("name", "this phase's behaviours seek no feature to measure the distance to"));
             }
@@ -434,7 +435,7 @@ impl MissionState {
                 .iter()
                 .filter(|q| !skip_marked || !self.marks.iter().any(|m| dist(*m, **q, space) <= self.success_radius_m))
                 .map(|q| dist(at, *q, space))
-                .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))))
+                .reduce(f64::min)
         };
         let to_lines = |lines: &[Polyline]| {
             if lines.is_empty() {
@@ -468,17 +469,15 @@ impl MissionState {
         let mut holds = std::mem::take(&mut self.holds);
         let target = &self.targets[self.phase];
         let on_feature = phase.exits.iter().any(|e| e.when.on_feature_s.is_some()) && self.on_feature(target, seen);
-        let reading = seen.mean(|i| seen.readings[i]);
+        let reads = phase.exits.iter().any(|e| e.when.reading_above.is_some() || e.when.reading_below.is_some());
+        let reading = if reads { seen.mean(|i| seen.readings[i]) } else { None };
         let measure = |m: Measure| match m {
             Measure::DistanceToFeature => self.distance(target, seen),
             Measure::Spread => centroid.and_then(|c| seen.mean(|i| dist(c, seen.positions[i], seen.space))),
             Measure::CentroidSpeed => speed,
-            Measure::DistanceToMark => centroid.and_then(|c| {
-                self.marks
-                    .iter()
-                    .map(|m| dist(*m, c, seen.space))
-                    .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.min(d))))
-            }),
+            Measure::DistanceToMark => {
+                centroid.and_then(|c| self.marks.iter().map(|m| dist(*m, c, seen.space)).reduce(f64::min))
+            }
         };
         // Whole steps: a time bound is met within half a step of rounding.
         let reached = |since: f64, bound: f64| time_s - since >= bound - 0.5 * self.dt_s;
