@@ -175,28 +175,30 @@ impl McapRecorder<'_> {
     /// line, and the marks when the change made one.
     fn observe_mission(&mut self, s: &Sample<'_>) {
         let Some((log_channel, marks_channel)) = self.mission else { return };
-        if s.k != 0 && s.change.is_none() {
-            return;
-        }
         let t = scene::nanos(s.time_s);
         // The start, then the change (a phase may end at the step it starts).
-        let start = (s.k == 0).then(|| s.change.map_or(s.phase.unwrap_or(0), |c| c.from));
-        let lines = start.map(|p| (p, None)).into_iter().chain(s.change.map(|c| (c.to, Some(c))));
-        for (phase, change) in lines.collect::<Vec<_>>() {
-            if let Err(e) = encode(&scene::mission_log(self.scenario, s.time_s, phase, change), &mut self.buf) {
-                self.error = Some(RecordError::new(&self.path, e));
+        if s.k == 0 {
+            let first = s.change.map_or(s.phase.unwrap_or(0), |c| c.from);
+            if !self.send(log_channel, t, &scene::mission_log(self.scenario, s.time_s, first, None)) {
                 return;
             }
-            self.put(log_channel, t);
         }
-        if s.change.is_some_and(|c| c.mark.is_some()) {
+        let Some(c) = s.change else { return };
+        if self.send(log_channel, t, &scene::mission_log(self.scenario, s.time_s, c.to, Some(c))) && c.mark.is_some() {
             let size = self.scenario.metrics.success_radius_m;
-            if let Err(e) = encode(&scene::marks_scene(s.view.marks, s.time_s, size), &mut self.buf) {
-                self.error = Some(RecordError::new(&self.path, e));
-                return;
-            }
-            self.put(marks_channel, t);
+            self.send(marks_channel, t, &scene::marks_scene(s.view.marks, s.time_s, size));
         }
+    }
+
+    /// Encodes `message` and writes it to `channel_id` at `log_time`; false (the error
+    /// kept) when it could not be encoded.
+    fn send<T: Encode>(&mut self, channel_id: u16, log_time: u64, message: &T) -> bool {
+        if let Err(e) = encode(message, &mut self.buf) {
+            self.error = Some(RecordError::new(&self.path, e));
+            return false;
+        }
+        self.put(channel_id, log_time);
+        true
     }
 }
 
@@ -217,12 +219,10 @@ impl Observer for McapRecorder<'_> {
         }
         self.put(self.swarm, t);
         let Some((robots, channels, builder)) = self.per_robot.as_mut() else { return };
-        let (robots, channels) = (*robots, channels.clone());
-        if let Err(e) = encode(&builder.robots(s), &mut self.buf) {
-            self.error = Some(RecordError::new(&self.path, e));
+        let (robots, channels, update) = (*robots, channels.clone(), builder.robots(s));
+        if !self.send(robots, t, &update) {
             return;
         }
-        self.put(robots, t);
         for (r, channel) in channels.into_iter().enumerate() {
             self.buf.clear();
             let state = scene::robot_state(self.scenario, s, r);
