@@ -164,7 +164,11 @@ impl Cluster {
     /// ([`fit::plane`] on the members' offsets from the centroid).
     #[must_use]
     pub fn gradient(seen: &Seen) -> Option<[f64; 2]> {
-        let c = variables(seen.positions);
+        Self::gradient_about(seen, variables(seen.positions))
+    }
+
+    /// [`Cluster::gradient`] with the cluster variables `c` already computed.
+    fn gradient_about(seen: &Seen, c: [f64; 6]) -> Option<[f64; 2]> {
         let points: Vec<([f64; 2], f64)> =
             seen.positions.iter().zip(seen.readings).map(|(p, s)| ([p[0] - c[0], p[1] - c[1]], s)).collect();
         fit::plane(&points)
@@ -175,7 +179,7 @@ impl Cluster {
     pub fn command(&self, seen: &Seen) -> [f64; 6] {
         let c = variables(seen.positions);
         let mut out = [0.0; 6];
-        if let Some(u) = Self::gradient(seen).and_then(fit::unit) {
+        if let Some(u) = Self::gradient_about(seen, c).and_then(fit::unit) {
             let heading = match self.task {
                 Task::Maximum => Some(u),
                 Task::Minimum => Some([-u[0], -u[1]]),
