@@ -2,25 +2,21 @@
 //! feature from many seeded random starts, a success rate and not one lucky run; the
 //! features themselves are where the fields put them.
 
+mod common;
+
 use std::path::Path;
 
-use sans::behavior::Registry;
+use sans::Metrics;
 use sans::run::metrics_only;
-use sans::sweep::plan::set_key;
-use sans::{Metrics, Scenario};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// `scenarios/<name>.toml` with its seed (its random start) set to `seed` and the dotted
 /// keys of `set` set, as a sweep sets them.
-fn scenario(name: &str, seed: u64, set: &[(&str, toml::Value)]) -> Scenario {
-    let base = Scenario::load(&Path::new(ROOT).join("scenarios").join(format!("{name}.toml"))).unwrap();
-    let mut table = base.source.table().unwrap();
-    table.insert("seed".to_string(), toml::Value::Integer(seed as i64));
-    for (key, value) in set {
-        set_key(&mut table, key, value.clone()).unwrap();
-    }
-    Scenario::from_table(base.source, &table, &Registry::builtin()).unwrap()
+fn scenario(name: &str, seed: u64, set: &[(&str, toml::Value)]) -> sans::Scenario {
+    let mut keys = vec![("seed", toml::Value::Integer(seed as i64))];
+    keys.extend(set.iter().cloned());
+    common::shipped(name, &keys)
 }
 
 /// The metrics of `runs` seeded runs of `name`.
