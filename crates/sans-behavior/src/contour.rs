@@ -72,8 +72,7 @@ impl Behavior for AdaptiveContour {
 
     fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
         let e = view.readings[i] - self.contour.value;
-        let b = self.buffer_of(i, view);
-        self.contour.weighting(e, b, weighting).apply(self.contour.branch(e, gradient_sum(i, view), b))
+        self.contour.weighted_branch(e, gradient_sum(i, view), self.buffer_of(i, view), weighting)
     }
 
     fn goal(&self) -> Goal {
@@ -117,6 +116,11 @@ impl Contour {
     fn weighting(&self, e: f64, b: f64, on_contour: Weighting) -> Weighting {
         if e.abs() <= b { on_contour } else { self.seek.unwrap_or(on_contour) }
     }
+
+    /// The branch's vector, weighted as its branch is.
+    fn weighted_branch(&self, e: f64, g: [f64; 2], b: f64, on_contour: Weighting) -> [f64; 2] {
+        self.weighting(e, b, on_contour).apply(self.branch(e, g, b))
+    }
 }
 
 impl Behavior for Contour {
@@ -126,7 +130,7 @@ impl Behavior for Contour {
 
     fn weighted(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> [f64; 2] {
         let e = view.readings[i] - self.value;
-        self.weighting(e, self.buffer, weighting).apply(self.vector(i, view))
+        self.weighted_branch(e, gradient_sum(i, view), self.buffer, weighting)
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
