@@ -142,6 +142,11 @@ impl Mission {
     }
 }
 
+/// The goal of the first of `behaviors` that has one.
+pub(crate) fn first_goal(behaviors: &[Configured]) -> Option<Goal> {
+    behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None)
+}
+
 /// Reads `[[phase]]` (none: an empty mission). `base` is the goal of the scenario's own
 /// behaviours, what a phase whose behaviours seek nothing measures.
 pub(crate) fn read(
@@ -170,7 +175,7 @@ pub(crate) fn read(
             return Err(t.error("name", format!("`{name}` names two phases")));
         }
         let behaviors = t.tables("behavior")?.into_iter().map(|b| registry.build(b)).collect::<Result<Vec<_>, _>>()?;
-        let goal = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(base);
+        let goal = first_goal(&behaviors).unwrap_or(base);
         let exit_tables = match t.raw_value("exit") {
             Some(toml::Value::Table(_)) => t.table("exit")?.into_iter().collect(),
             _ => t.tables("exit")?,

@@ -157,7 +157,7 @@ impl Scenario {
     /// The goals of the behaviours, in scenario order: the scenario's own, then each
     /// phase's.
     pub fn goals(&self) -> impl Iterator<Item = Goal> + '_ {
-        self.behaviors.iter().chain(self.mission.behaviors()).map(|b| b.behavior.goal())
+        self.all_behaviors().map(|b| b.behavior.goal())
     }
 
     /// The behaviours that decide in `phase` (`None` outside a mission): the
@@ -319,7 +319,7 @@ fn read_behaviors(
     duration_s: f64,
 ) -> Result<(Vec<Configured>, Mission), ConfigError> {
     let behaviors = r.tables("behavior")?.into_iter().map(|t| registry.build(t)).collect::<Result<Vec<_>, _>>()?;
-    let base = behaviors.iter().map(|b| b.behavior.goal()).find(|g| *g != Goal::None).unwrap_or(Goal::None);
+    let base = mission::first_goal(&behaviors).unwrap_or(Goal::None);
     let mission = mission::read(r, registry, base, duration_s)?;
     let tables = (0..behaviors.len()).map(|i| format!("behavior[{i}]"));
     let phase_tables = mission
