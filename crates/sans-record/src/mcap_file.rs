@@ -179,12 +179,12 @@ impl McapRecorder<'_> {
         // The start, then the change (a phase may end at the step it starts).
         if s.k == 0 {
             let first = s.change.map_or(s.phase.unwrap_or(0), |c| c.from);
-            if !self.send(log_channel, t, &scene::mission_log(self.scenario, s.time_s, first, None)) {
+            if !self.send(log_channel, t, &scene::mission_start(self.scenario, s.time_s, first)) {
                 return;
             }
         }
         let Some(c) = s.change else { return };
-        if self.send(log_channel, t, &scene::mission_log(self.scenario, s.time_s, c.to, Some(c))) && c.mark.is_some() {
+        if self.send(log_channel, t, &scene::mission_change(self.scenario, s.time_s, c)) && c.mark.is_some() {
             let size = self.scenario.metrics.success_radius_m;
             self.send(marks_channel, t, &scene::marks_scene(s.view.marks, s.time_s, size));
         }

@@ -268,23 +268,26 @@ pub fn obstacle_scene(obstacles: &[sans_engine::obstacles::Obstacle], domain_wid
     lines_at_start("obstacles", lines, Vec::new())
 }
 
-/// A mission's log line (`/mission`) at `time_s`: the phase it starts in (`change`
-/// `None`, `phase` that phase), or a change of phase.
+/// A mission's first phase as a log line (`/mission`), at `time_s`.
 #[must_use]
-pub fn mission_log(
-    scenario: &Scenario,
-    time_s: f64,
-    phase: usize,
-    change: Option<sans_engine::mission::Change>,
-) -> Log {
-    let name = |p: usize| scenario.mission.phases.get(p).map_or("?", |p| p.name.as_str());
-    let message = match change {
-        Some(c) => {
-            let mark = c.mark.map(|m| format!(", marked ({:.2}, {:.2})", m[0], m[1])).unwrap_or_default();
-            format!("phase `{}` -> `{}` at t = {time_s} s{mark}", name(c.from), name(c.to))
-        }
-        None => format!("phase `{}` at t = {time_s} s", name(phase)),
-    };
+pub fn mission_start(scenario: &Scenario, time_s: f64, phase: usize) -> Log {
+    mission_line(scenario, time_s, format!("phase `{}` at t = {time_s} s", phase_name(scenario, phase)))
+}
+
+/// A mission's change of phase as a log line (`/mission`), at `time_s`.
+#[must_use]
+pub fn mission_change(scenario: &Scenario, time_s: f64, c: sans_engine::mission::Change) -> Log {
+    let mark = c.mark.map(|m| format!(", marked ({:.2}, {:.2})", m[0], m[1])).unwrap_or_default();
+    let (from, to) = (phase_name(scenario, c.from), phase_name(scenario, c.to));
+    mission_line(scenario, time_s, format!("phase `{from}` -> `{to}` at t = {time_s} s{mark}"))
+}
+
+fn phase_name(scenario: &Scenario, phase: usize) -> &str {
+    scenario.mission.phases.get(phase).map_or("?", |p| p.name.as_str())
+}
+
+/// An info line from the scenario's file, named `mission`.
+fn mission_line(scenario: &Scenario, time_s: f64, message: String) -> Log {
     Log {
         timestamp: Some(timestamp(time_s)),
         level: log::Level::Info as i32,
