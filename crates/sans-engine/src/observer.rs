@@ -177,6 +177,23 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
     }
 }
 
+/// An observer that may be absent (a writer only some runs have).
+impl<T: Observer> Observer for Option<T> {
+    fn observe(&mut self, sample: &Sample<'_>) {
+        if let Some(o) = self {
+            o.observe(sample);
+        }
+    }
+
+    fn wants_gradients(&self) -> bool {
+        self.as_ref().is_some_and(Observer::wants_gradients)
+    }
+
+    fn wants_samples(&self) -> bool {
+        self.as_ref().is_some_and(Observer::wants_samples)
+    }
+}
+
 /// An observer that keeps nothing (a run for its final state alone).
 impl Observer for () {
     fn observe(&mut self, _: &Sample<'_>) {}

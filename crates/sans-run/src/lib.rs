@@ -148,20 +148,15 @@ pub fn record_into(
     let mission_path = dir.join("mission.csv");
     let is_mission = !scenario.mission.is_empty();
     let mut mission = is_mission.then(|| MissionCsv::create(&partial(&mission_path), scenario)).transpose()?;
-    let mut no_mission = ();
-    let mission_observer: &mut dyn Observer = match mission.as_mut() {
-        Some(m) => m,
-        None => &mut no_mission,
-    };
     let metrics = match record {
         Record::None => {
-            source(&mut (&mut metrics, &mut (mission_observer, extra)))?;
+            source(&mut (&mut metrics, &mut (&mut mission, extra)))?;
             metrics.finish().check_finite()?
         }
         Record::Every(every) => {
             let mut samples = SamplesCsv::create_for(&partial(&samples_path), every, is_mission)?;
             let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, &mut (mission_observer, extra)))))?;
+            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, &mut (&mut mission, extra)))))?;
             let metrics = metrics.finish().check_finite()?;
             samples.finish()?;
             mcap.finish(&metrics)?;
