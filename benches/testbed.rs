@@ -90,12 +90,16 @@ impl Robots {
         Robots { _session: session, poses, readings, commands, _subscriber: subscriber }
     }
 
-    /// Publishes every robot's pose (stamped `stamp` seconds) and reading.
+    /// Publishes every robot's pose (stamped `stamp` seconds) and reading, each with
+    /// `rmw_zenoh`'s attachment (sequence number `stamp`; a robot's two publishers have
+    /// GIDs of their own).
     fn publish(&self, positions: &[[f64; 2]], readings: &[f64], stamp: i32) {
+        let attachment = |gid: u8| ros::attachment(i64::from(stamp), 0, &[gid; 16]).to_vec();
         for (r, (p, reading)) in positions.iter().zip(readings).enumerate() {
             let pose = PoseStamped::planar((stamp, 0), "world", p[0], p[1], 0.0);
-            self.poses[r].put(cdr::encode_pose(&pose)).wait().expect("a pose sent");
-            self.readings[r].put(cdr::encode_float64(*reading)).wait().expect("a reading sent");
+            self.poses[r].put(cdr::encode_pose(&pose)).attachment(attachment(0)).wait().expect("a pose sent");
+            let reading = cdr::encode_float64(*reading);
+            self.readings[r].put(reading).attachment(attachment(1)).wait().expect("a reading sent");
         }
     }
 }

@@ -9,53 +9,61 @@ use std::path::Path;
 
 use common::shipped as scenario;
 use sans::behavior::Registry;
-use sans::behavior::cluster::{Cluster, Seen, variables};
-use sans::run::metrics_only;
+use sans::behavior::cluster::{Cluster, variables};
 use sans::{Scenario, Simulation};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The comparison's twelve starts (`scenarios/swarm_vs_cluster.toml`).
-fn starts() -> Vec<[(&'static str, toml::Value); 2]> {
-    let mut out = Vec::new();
-    for c in [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0], [10.0, 10.0]] {
-        for t in [0.0, 0.7, 1.4] {
-            out.push([
-                ("initial.center", toml::Value::Array(vec![c[0].into(), c[1].into()])),
-                ("initial.rotation_rad", t.into()),
-            ]);
-        }
+/// The metrics of `base`'s twelve starts in `scenarios/swarm_vs_cluster.toml` (the runs
+/// docs/swarm-vs-cluster.md's tables come from) with failure `failure` of the sweep's
+/// three: 0 none, 1 robot 1 silent at 5 s, 2 robot 1 static at 5 s.
+fn comparison(base: &str, failure: usize) -> Vec<sans::Metrics> {
+    common::sweep_metrics("swarm_vs_cluster.toml", base, |run| failure_of(run) == failure)
+}
+
+/// Which of the sweep's failures a run has.
+fn failure_of(run: &common::SweepRun) -> usize {
+    match run.grid["failures.scheduled"].as_array().and_then(|a| a.first()).map(|f| f["mode"].as_str()) {
+        None => 0,
+        Some(Some("silent")) => 1,
+        _ => 2,
     }
-    out
 }
 
 #[test]
 fn the_cluster_finds_the_maximum_from_every_start_and_holds_its_shape() {
-    for set in starts() {
-        let s = scenario("cluster_max", &set);
-        let m = metrics_only(&s).unwrap();
-        assert_eq!(m.success, Some(true), "{set:?}: {m:?}");
-        assert!(m.rise_time_s.unwrap() < 12.0 && m.steady_state_error.unwrap() < 2.0, "{m:?}");
-        assert_eq!(m.collisions, 0);
-        // At the end the triangle is the set shape, within a metre and a few degrees.
-        let mut sim = Simulation::new(&s);
+    // docs/swarm-vs-cluster.md: 12 of 12, at 8.56 s, a steady-state error of 1.10.
+    let ms = comparison("cluster_max", 0);
+    assert_eq!((ms.len(), common::successes(&ms)), (12, 12), "{ms:?}");
+    common::assert_printed(common::mean_of(&ms, |m| m.rise_time_s).0, "8.56", "mean rise time");
+    common::assert_printed(common::mean_of(&ms, |m| m.steady_state_error).0, "1.10", "mean steady-state error");
+    assert!(ms.iter().all(|m| m.collisions == 0));
+    // At the end the triangle is the set shape, within a metre and a few degrees.
+    for run in common::sweep_runs("swarm_vs_cluster.toml") {
+        if run.base != "cluster_max" || failure_of(&run) != 0 {
+            continue;
+        }
+        let mut sim = Simulation::new(&run.scenario);
         sim.run(&mut ()).unwrap();
         let p = sim.positions();
         let c = variables([p[0], p[1], p[2]]);
-        assert!((c[3] - 20.0).abs() < 1.0 && (c[4] - 20.0).abs() < 1.0, "{c:?}");
-        assert!((c[5].abs().to_degrees() - 60.0).abs() < 5.0, "{c:?}");
+        assert!((c[3] - 20.0).abs() < 1.0 && (c[4] - 20.0).abs() < 1.0, "{}: {c:?}", run.plan.id);
+        assert!((c[5].abs().to_degrees() - 60.0).abs() < 5.0, "{}: {c:?}", run.plan.id);
     }
 }
 
 #[test]
 fn the_cluster_follows_the_contour_from_every_start() {
-    for set in starts() {
-        let m = metrics_only(&scenario("cluster_contour", &set)).unwrap();
-        assert!(m.time_to_contour_s.unwrap() < 5.0, "{set:?}: {m:?}");
-        // Faster around than the swarm, which makes about 1.2 laps (docs/swarm-vs-cluster.md).
-        assert!(m.distance_along_contour.unwrap() > 2.0, "{m:?}");
-        assert!(m.percent_time_in_buffer.unwrap() > 40.0, "{m:?}");
-    }
+    // docs/swarm-vs-cluster.md: on the contour from every start in 3.69 s, 47.7% in the
+    // buffer, 2.79 laps (the swarm: 1.18).
+    let ms = comparison("cluster_contour", 0);
+    let (arrival, arrived) = common::mean_of(&ms, |m| m.time_to_contour_s);
+    assert_eq!(arrived, 12);
+    common::assert_printed(arrival, "3.69", "mean time to the contour");
+    common::assert_printed(common::mean_of(&ms, |m| m.percent_time_in_buffer).0, "47.7", "mean % in buffer");
+    common::assert_printed(common::mean_of(&ms, |m| m.distance_along_contour).0, "2.79", "mean laps");
+    let swarm = comparison("contour_complex", 0);
+    common::assert_printed(common::mean_of(&swarm, |m| m.distance_along_contour).0, "1.18", "the swarm's laps");
 }
 
 #[test]
@@ -73,19 +81,11 @@ fn a_silent_member_stops_the_cluster_but_not_the_swarm() {
     // Robot 0 and 2 no longer hear robot 1: no plane, no command, no motion.
     let speeds = sim.speeds();
     assert!(speeds[0] == 0.0 && speeds[2] == 0.0, "{speeds:?}");
-    // Over the comparison's starts: the cluster never arrives; the thesis's swarm, losing
-    // one robot of five the same way, still does from most (7 of 12 measured).
-    let arrived = |name: &str| {
-        starts()
-            .into_iter()
-            .filter(|[a, b]| {
-                let set = [a.clone(), b.clone(), silent.clone()];
-                metrics_only(&scenario(name, &set)).unwrap().success == Some(true)
-            })
-            .count()
-    };
-    assert_eq!(arrived("cluster_max"), 0);
-    assert!(arrived("max_complex") >= 6, "{}", arrived("max_complex"));
+    // Over the comparison's starts (docs/swarm-vs-cluster.md): the cluster never arrives;
+    // the thesis's swarm, losing one robot of five the same way, still does from 7 of 12.
+    assert_eq!(common::successes(&comparison("cluster_max", 1)), 0);
+    assert_eq!(common::successes(&comparison("max_complex", 1)), 7);
+    assert_eq!(common::successes(&comparison("max_complex", 0)), 9);
 }
 
 #[test]
@@ -105,7 +105,9 @@ fn the_cluster_estimate_equals_the_plane_fit_of_its_three_readings_in_a_run() {
             let Some(seen) = cluster.seen(0, &sample.view) else { return };
             let positions = [0, 1, 2].map(|r| sample.positions[sample.slot(r)]);
             let readings = [0, 1, 2].map(|r| sample.values[sample.slot(r)]);
-            assert_eq!(seen, Seen { me: 0, positions: seen.positions, readings });
+            // Its own reading and position exact, the others' as heard: each one's
+            // reading, and its position rebuilt from the neighbour's distance and bearing.
+            assert_eq!((seen.me, seen.readings, seen.positions[0]), (0, readings, positions[0]));
             for (a, b) in seen.positions.iter().zip(positions) {
                 assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
             }

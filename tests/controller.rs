@@ -76,3 +76,78 @@ fn a_robot_without_fresh_data_is_left_out_and_stopped() {
     assert!(c.command(1.0, &poses[..2], &[0.0; 2]).unwrap_err().to_string().contains("expected 3 poses"));
     assert!(c.command(f64::NAN, &poses, &[0.0; 3]).is_err());
 }
+
+/// The robots that appear in any neighbour list of a control step's sample.
+#[derive(Default)]
+struct Heard(Vec<bool>);
+
+impl Observer for Heard {
+    fn observe(&mut self, s: &Sample<'_>) {
+        self.0 = vec![false; s.len()];
+        for i in 0..s.len() {
+            for &j in s.view.neighbor_indices(i) {
+                self.0[s.robot(j as usize)] = true;
+            }
+        }
+    }
+}
+
+#[test]
+fn what_a_real_loop_sees_a_nan_reading_data_gone_stale_and_stamps_out_of_order() {
+    // The simulation's own states, fed back, except that robot 2's reading is NaN at
+    // steps 10-19 (its sensor gave nothing, or the data went stale: the loop passes NaN).
+    let s = Scenario::load("scenarios/max_complex.toml".as_ref()).unwrap();
+    let mut states = States::default();
+    Simulation::new(&s).run(&mut states).unwrap();
+    let mut c = Controller::new(&s);
+    let mut last_bearing = 0.0;
+    for k in 0..40 {
+        let mut readings = states.values[k].clone();
+        let stale = (10..20).contains(&k);
+        if stale {
+            readings[2] = f64::NAN;
+        }
+        let mut heard = Heard::default();
+        let cmd = c.command_observed(k as f64 * s.dt_s, &states.poses[k], &readings, &mut heard).unwrap();
+        if k < 10 {
+            // Until then, the simulation's commands bit for bit.
+            assert_eq!(cmd.bearing_rad[2].to_bits(), states.phis[k][2].to_bits(), "step {k}");
+        }
+        assert_eq!(cmd.valid[2], !stale, "step {k}");
+        if stale {
+            // Left out of every other robot's neighbours, a zero command, and its last
+            // bearing kept (the one it broadcast before it went stale).
+            assert!(!heard.0[2], "step {k}: robot 2 is still someone's neighbour");
+            assert_eq!((cmd.velocity[2], cmd.body_velocity[2]), ([0.0; 2], [0.0; 3]), "step {k}");
+            assert_eq!(cmd.bearing_rad[2].to_bits(), f64::to_bits(last_bearing), "step {k}");
+            // The others still decide: they heard one another.
+            assert!(heard.0[0] && heard.0[1], "step {k}");
+            assert!((0..5).filter(|&r| r != 2).all(|r| cmd.valid[r] && cmd.velocity[r] != [0.0; 2]));
+        } else {
+            assert!(heard.0[2] && cmd.velocity[2] != [0.0; 2], "step {k}: back with fresh data");
+        }
+        last_bearing = cmd.bearing_rad[2];
+    }
+    // A pose with a NaN heading is no fresh data either; an infinite reading neither.
+    let (mut poses, mut readings) = (states.poses[40].clone(), states.values[40].clone());
+    poses[0][2] = f64::NAN;
+    readings[4] = f64::INFINITY;
+    let cmd = c.command(40.0 * s.dt_s, &poses, &readings).unwrap();
+    assert_eq!(cmd.valid, [false, true, true, true, false]);
+
+    // Stamps out of order: a time before the last one, or equal to it, is refused and
+    // changes nothing: the next good step gives what it would have given without it.
+    let mut a = Controller::new(&s);
+    let mut b = Controller::new(&s);
+    for k in 0..5 {
+        let t = k as f64 * s.dt_s;
+        let want = a.command(t, &states.poses[k], &states.values[k]).unwrap();
+        if k == 3 {
+            for late in [t - 2.0 * s.dt_s, (k - 1) as f64 * s.dt_s] {
+                let err = b.command(late, &states.poses[k], &states.values[k]).unwrap_err();
+                assert!(err.to_string().contains("finite time after"), "{err}");
+            }
+        }
+        assert_eq!(b.command(t, &states.poses[k], &states.values[k]).unwrap(), want, "step {k}");
+    }
+}

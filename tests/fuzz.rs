@@ -189,7 +189,11 @@ fn mutants_of_the_shipped_files_never_crash_and_never_pass_non_finite_as_ok() {
                 robots.zip(steps).is_some_and(|(n, k)| n * k <= 2e6)
             };
             if small {
-                let Some(o) = run_limited(&path, &dir.join("out"), Duration::from_secs(30)) else { continue };
+                // A run of at most 2e6 robot-steps takes well under a second here: one
+                // still running after 30 s hangs, and a hang is a failure.
+                let Some(o) = run_limited(&path, &dir.join("out"), Duration::from_secs(30)) else {
+                    panic!("{what}\nstill running after 30 s: a hang")
+                };
                 ran += 1;
                 assert_no_crash(&o, &what);
                 let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));

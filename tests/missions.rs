@@ -50,36 +50,33 @@ fn mapping_all_maxima_marks_every_maximum_of_complex_from_most_starts() {
     }
     assert!(changes.iter().all(|c| c.mark.is_none() || c.from == 0), "only the climb marks");
 
-    // Twenty starts across the domain: ten centres, each at two rotations.
-    let centres = [
-        [5.0, 5.0],
-        [-200.0, -200.0],
-        [200.0, -200.0],
-        [-200.0, 200.0],
-        [0.0, -250.0],
-        [250.0, 250.0],
-        [-250.0, 0.0],
-        [100.0, 0.0],
-        [-100.0, -50.0],
-        [150.0, 250.0],
-    ];
-    let mut both = 0;
-    let mut any = 0;
-    for c in centres {
-        for rotation in [0.0, 1.3] {
-            let set = [
-                ("initial.center", toml::Value::Array(vec![c[0].into(), c[1].into()])),
-                ("initial.rotation_rad", rotation.into()),
-            ];
-            let (marks, _) = mission_of(&scenario("map_maxima", &set));
-            both += usize::from(mapped(&marks));
-            any += usize::from(!marks.is_empty());
-        }
-    }
-    // Measured: 18 of 20 (docs/missions.md); every start finds at least one.
-    assert!(both >= 17, "both maxima mapped from {both} of 20 starts");
-    assert_eq!(any, 20);
+    // Twenty starts across the domain (scenarios/map_maxima_starts.toml: ten centres,
+    // each at two rotations, with the sweep's seeds): docs/missions.md's table.
+    let runs = common::sweep_runs("map_maxima_starts.toml");
+    assert_eq!(runs.len(), 20);
+    let counts = {
+        use rayon::prelude::*;
+        runs.par_iter()
+            .map(|run| {
+                let (marks, _) = mission_of(&run.scenario);
+                let on = |q: &[f64; 2]| marks.iter().any(|m| dist(*m, *q) <= radius);
+                (on(&maxima[0]), on(&maxima[1]))
+            })
+            .collect::<Vec<_>>()
+    };
+    let count = |want: (bool, bool)| counts.iter().filter(|c| **c == want).count();
+    assert_eq!(
+        [count((true, true)), count((true, false)), count((false, true)), count((false, false))],
+        MAP_MAXIMA_TABLE,
+        "both, M1 only, M2 only, none (M1 = {:?}, M2 = {:?})",
+        maxima[0],
+        maxima[1]
+    );
 }
+
+/// docs/missions.md's table: of scenarios/map_maxima_starts.toml's 20 starts, those that
+/// map both maxima, M1 only, M2 only, and neither.
+const MAP_MAXIMA_TABLE: [usize; 4] = [20, 0, 0, 0];
 
 #[test]
 fn contour_to_goal_follows_the_contour_to_its_goal() {

@@ -70,9 +70,53 @@ fn sensor_noise_has_the_asked_mean_and_spread() {
     // 20,200 draws: the mean within 4 standard errors, the spread within 3%.
     assert!(m.abs() < 4.0 * 0.5 / (errors.len() as f64).sqrt(), "mean {m}");
     assert!((sd / 0.5 - 1.0).abs() < 0.03, "sd {sd}");
-    // The metrics read the true values: the same run without noise has the same values
-    // at sample 0 (the start does not depend on the sensor).
-    assert_eq!(t.values[0], trace(&run_text(200, 10.0, "")).values[0]);
+}
+
+/// Two metric accumulators over one run: one sees each sample as the run made it (the
+/// robots' noisy readings in its view), the other the same sample with the readings
+/// replaced by the true values.
+struct AsRunAndTrue {
+    as_run: sans::metrics::Accumulator,
+    truth: sans::metrics::Accumulator,
+    readings_differ: bool,
+}
+
+impl Observer for AsRunAndTrue {
+    fn wants_gradients(&self) -> bool {
+        self.as_run.wants_gradients()
+    }
+
+    fn observe(&mut self, s: &Sample<'_>) {
+        self.as_run.observe(s);
+        let mut truth = *s;
+        truth.view.readings = s.values;
+        truth.view.heard_readings = &[];
+        self.readings_differ |= s.view.readings != s.values;
+        self.truth.observe(&truth);
+    }
+}
+
+#[test]
+fn a_noisy_runs_metrics_are_computed_from_its_true_values() {
+    // The thesis's extremum and contour runs with a poor, lagging, quantised sensor:
+    // the metrics of the run equal those computed from its true values alone, and the
+    // sensor did change the run (its metrics are not the noiseless run's).
+    let sensor = "\n[sensor]\nnoise_sd = 3.0\ntau_s = 0.05\nquantum = 0.5\ngain_sd = 0.1\noffset_sd = 1.0\n";
+    for name in ["max_complex", "contour_complex"] {
+        let text = std::fs::read_to_string(format!("scenarios/{name}.toml")).unwrap();
+        let noisy = scenario(&(text.clone() + sensor));
+        let mut both = AsRunAndTrue {
+            as_run: sans::metrics::Accumulator::new(&noisy),
+            truth: sans::metrics::Accumulator::new(&noisy),
+            readings_differ: false,
+        };
+        Simulation::new(&noisy).run(&mut both).unwrap();
+        assert!(both.readings_differ, "{name}: the sensor changed the readings");
+        let (as_run, truth) = (both.as_run.finish(), both.truth.finish());
+        assert_eq!(as_run, truth, "{name}: metrics from the readings, not the true values");
+        assert_eq!(sans::run::metrics_only(&noisy).unwrap(), as_run, "{name}: the run's own metrics");
+        assert_ne!(sans::run::metrics_only(&scenario(&text)).unwrap(), as_run, "{name}: the sensor changed nothing");
+    }
 }
 
 #[test]
@@ -107,23 +151,79 @@ fn the_lag_is_a_first_order_filter_of_the_raw_reading() {
     }
 }
 
+/// A flat field of value `value` on [0, 1000]^2, written once per test binary and value.
+fn flat_field(value: f64) -> PathBuf {
+    let path = std::env::temp_dir().join(format!("sans-real-world-flat-{value}-{}.toml", std::process::id()));
+    let text = format!(
+        "name = \"flat\"\ndomain = [0.0, 1000.0, 0.0, 1000.0]\noffset = {value:?}\n[[term]]\nkind = \"plane\"\ngradient = [0.0, 0.0]\n"
+    );
+    // Written under a name of its own, then renamed: a reader never sees it half-written.
+    let part = path.with_extension(format!("part{:?}", std::thread::current().id()).replace(['(', ')'], ""));
+    std::fs::write(&part, text).unwrap();
+    std::fs::rename(&part, &path).unwrap();
+    path
+}
+
 #[test]
-fn quantised_and_calibrated_readings() {
+fn quantised_readings_are_the_nearest_multiple_halves_away_from_zero() {
+    // model.md: to the nearest multiple of `quantum`, halves away from zero.
     let t = trace(&run_text(300, 2.0, "[sensor]\nquantum = 0.25\n"));
-    for reading in t.readings.iter().flatten() {
-        assert_eq!((reading / 0.25).fract(), 0.0, "{reading} is a multiple of the quantum");
-    }
-    let t = trace(&run_text(400, 0.5, "[sensor]\noffset_sd = 2.0\n"));
-    // Per robot, a constant offset: the reading less the value, the same at every sample.
-    let offsets: Vec<f64> = (0..400).map(|r| t.readings[0][r] - t.values[0][r]).collect();
-    for k in 1..t.samples() {
-        for (r, o) in offsets.iter().enumerate() {
-            assert!((t.readings[k][r] - t.values[k][r] - o).abs() < 1e-9, "robot {r} sample {k}");
+    let mut changed = 0;
+    for (readings, values) in t.readings.iter().zip(&t.values) {
+        for (r, v) in readings.iter().zip(values) {
+            assert_eq!(r.to_bits(), ((v / 0.25).round() * 0.25).to_bits(), "{v} quantised to {r}");
+            changed += usize::from(r != v);
         }
     }
-    let (m, sd) = mean_sd(&offsets);
-    assert!(m.abs() < 4.0 * 2.0 / 20.0, "mean offset {m}");
-    assert!((sd / 2.0 - 1.0).abs() < 0.12, "offset sd {sd}");
+    assert!(changed > 300 * 20, "the readings were rounded ({changed} of them)");
+    // Exact halves, on flat fields: 0.125 is half a quantum of 0.25 (away from zero:
+    // 0.25, not 0 as halves to even would give), 0.625 two and a half (0.75, not 0.5).
+    for (value, want) in [(0.125, 0.25), (-0.125, -0.25), (0.625, 0.75), (-0.625, -0.75), (0.1, 0.0)] {
+        let text = run_text(3, 0.2, "[sensor]\nquantum = 0.25\n")
+            .replace(&plane_field().display().to_string(), &flat_field(value).display().to_string());
+        let t = trace(&text);
+        assert!(t.values.iter().flatten().all(|v| *v == value));
+        assert!(t.readings.iter().flatten().all(|r| *r == want), "{value}: {:?}", t.readings[0]);
+    }
+}
+
+#[test]
+fn each_robot_has_its_own_calibration_gain_and_offset_drawn_once() {
+    // `g_i ~ N(1, gain_sd)`, `o_i ~ N(0, offset_sd)`, per robot, once per run: every
+    // reading is `g_i s + o_i` for that robot's one pair, and over 1,000 robots the pairs
+    // have the asked means and spreads and are uncorrelated.
+    let (n, gain_sd, offset_sd) = (1000, 0.1, 2.0);
+    let t = trace(&run_text(n, 3.0, &format!("[sensor]\ngain_sd = {gain_sd}\noffset_sd = {offset_sd}\n")));
+    let last = t.samples() - 1;
+    let (mut gains, mut offsets) = (Vec::new(), Vec::new());
+    for r in 0..n {
+        // The robot climbs the plane, so its first and last values differ by about 3:
+        // two equations for its two unknowns.
+        let (v0, v1, r0, r1) = (t.values[0][r], t.values[last][r], t.readings[0][r], t.readings[last][r]);
+        assert!((v1 - v0).abs() > 1.0, "robot {r} moved");
+        let g = (r1 - r0) / (v1 - v0);
+        let o = r0 - g * v0;
+        for k in 0..t.samples() {
+            let want = g * t.values[k][r] + o;
+            assert!((t.readings[k][r] - want).abs() < 1e-9 * want.abs(), "robot {r} sample {k}");
+        }
+        gains.push(g);
+        offsets.push(o);
+    }
+    let (gm, gs) = mean_sd(&gains);
+    let (om, os) = mean_sd(&offsets);
+    let se = |sd: f64| 4.0 * sd / (n as f64).sqrt();
+    assert!((gm - 1.0).abs() < se(gain_sd), "mean gain {gm}");
+    assert!(om.abs() < se(offset_sd), "mean offset {om}");
+    // The standard error of a standard deviation is sd / sqrt(2 n): 2.2% at 1,000.
+    assert!((gs / gain_sd - 1.0).abs() < 0.09, "gain sd {gs}");
+    assert!((os / offset_sd - 1.0).abs() < 0.09, "offset sd {os}");
+    let cov = gains.iter().zip(&offsets).map(|(g, o)| (g - gm) * (o - om)).sum::<f64>() / (n as f64 - 1.0);
+    assert!((cov / (gs * os)).abs() < 4.0 / (n as f64).sqrt(), "gain and offset correlate: {}", cov / (gs * os));
+    // The same robot, the same draws, whatever else is on: the noise's stream is another.
+    let noisy =
+        trace(&run_text(n, 0.2, &format!("[sensor]\ngain_sd = {gain_sd}\noffset_sd = {offset_sd}\nnoise_sd = 0.0\n")));
+    assert_eq!(noisy.readings[0], t.readings[0]);
 }
 
 #[test]

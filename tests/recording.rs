@@ -47,6 +47,7 @@ fn robots_in_the_recording_are_the_samples() {
     let mut scenes = 0;
     let mut last_time = 0;
     let mut robot0_values = Vec::new();
+    let mut metrics_messages = 0;
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let m = message.unwrap();
         assert!(m.log_time >= last_time, "messages in time order");
@@ -92,13 +93,19 @@ fn robots_in_the_recording_are_the_samples() {
                 assert!(!scene.entities[0].lines.is_empty());
             }
             "/metrics" => {
+                // The run's metrics, every one as metrics.json has it (58% in the buffer).
                 let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-                assert!(v["percent_time_in_buffer"].as_f64().unwrap() > 50.0);
+                let file: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+                assert_eq!(v, file["metrics"]);
+                assert_eq!(format!("{:.0}", v["percent_time_in_buffer"].as_f64().unwrap()), "58");
+                metrics_messages += 1;
             }
             _ => {}
         }
     }
     assert_eq!(scenes, 451);
+    assert_eq!(metrics_messages, 1);
     let csv_values: Vec<f64> = {
         let mut r = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
         r.records().map(|x| x.unwrap()).filter(|x| &x[1] == "0").map(|x| x[5].parse().unwrap()).collect()

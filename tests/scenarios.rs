@@ -1,5 +1,7 @@
 //! Every shipped scenario and field loads and runs; the thesis's primitives work.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use sans::{Field, Scenario};
@@ -101,8 +103,9 @@ fn contour_following_on_the_complex_field_stays_in_the_buffer() {
     let s = Scenario::load("scenarios/contour_complex.toml".as_ref()).unwrap();
     let m = sans::run::metrics_only(&s).unwrap();
     assert!(m.time_to_contour_s.is_some(), "{m:?}");
-    assert!(m.percent_time_in_buffer.unwrap() > 50.0, "{m:?}");
-    assert!(m.distance_along_contour.unwrap() > 0.1, "{m:?}");
+    // The README's figures: 58% of the time in the buffer, 1.21 laps.
+    common::assert_printed(m.percent_time_in_buffer.unwrap(), "58", "% in buffer");
+    common::assert_printed(m.distance_along_contour.unwrap(), "1.21", "laps");
     assert_eq!(m.success, Some(true));
 }
 

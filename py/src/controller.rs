@@ -1,13 +1,16 @@
 //! `sans.Controller`: testbed mode's decision half, for a lab's own control loop (an
 //! rclpy node, a Crazyswarm2 or Robotarium script).
 
+use std::path::PathBuf;
 use std::sync::Mutex;
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use sans_engine::{ControlError, Controller};
+use sans_run::{Record, RunFolder};
 
 use crate::behavior::engine_error;
 use crate::scenario::PyScenario;
@@ -21,6 +24,11 @@ use crate::scenario::PyScenario;
 /// scenario : Scenario or str
 ///     The scenario (or its file): its robots, behaviours and models. Its `dt_s` is
 ///     the control period: the k-th call is step k.
+/// out : str or path, optional
+///     A run folder to write, as `sans drive` writes it: `scenario.toml`, then every
+///     step's sample into `samples.csv` and `run.mcap` (its `value` the reading given),
+///     and on `close()` `metrics.json`. The folder is made; one that is not empty is
+///     refused.
 ///
 /// Examples
 /// --------
@@ -31,8 +39,14 @@ use crate::scenario::PyScenario;
 /// ((3, 2), True)
 #[pyclass(name = "Controller", module = "sans")]
 pub struct PyController {
-    inner: Mutex<Controller<'static>>,
+    inner: Mutex<Inner>,
     count: usize,
+}
+
+/// The controller and the run folder it writes, if any.
+struct Inner {
+    controller: Controller<'static>,
+    folder: Option<RunFolder<'static>>,
 }
 
 /// One control step's commands, by robot.
@@ -63,10 +77,27 @@ pub struct PyCommands {
 #[pymethods]
 impl PyController {
     #[new]
-    fn new(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, out = None))]
+    fn new(py: Python<'_>, scenario: &Bound<'_, PyAny>, out: Option<PathBuf>) -> PyResult<Self> {
         let scenario = PyScenario::from_any(py, scenario)?;
         let count = scenario.swarm.count;
-        Ok(Self { inner: Mutex::new(Controller::shared(scenario)), count })
+        let folder = match out {
+            None => None,
+            Some(dir) => {
+                let os = |e: std::io::Error| crate::errors::SansError::new_err(format!("{}: {e}", dir.display()));
+                std::fs::create_dir_all(&dir).map_err(os)?;
+                if std::fs::read_dir(&dir).map_err(os)?.next().is_some() {
+                    return Err(PyValueError::new_err(format!(
+                        "out: {} exists and is not empty: give a new folder",
+                        dir.display()
+                    )));
+                }
+                let folder = RunFolder::create(std::sync::Arc::clone(&scenario), &dir, Record::Every(1))
+                    .map_err(|e| crate::errors::SansError::new_err(e.to_string()))?;
+                Some(folder)
+            }
+        };
+        Ok(Self { inner: Mutex::new(Inner { controller: Controller::shared(scenario), folder }), count })
     }
 
     /// The commands at time `t` (seconds since the start, increasing) for robots at
@@ -94,8 +125,9 @@ impl PyController {
         }
         let poses: Vec<[f64; 3]> = poses.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
         let readings: Vec<f64> = readings.as_array().iter().copied().collect();
-        let mut c = self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let cmd = c.command(t, &poses, &readings).map_err(|e| match e {
+        let mut guard = self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let Inner { controller, folder } = &mut *guard;
+        let cmd = controller.command_observed(t, &poses, &readings, folder).map_err(|e| match e {
             ControlError::Engine(e) => engine_error(py, &e),
             e => PyValueError::new_err(e.to_string()),
         })?;
@@ -111,6 +143,24 @@ impl PyController {
             body_velocity: body.into_pyarray(py).unbind(),
             valid: Array1::from(cmd.valid).into_pyarray(py).unbind(),
         })
+    }
+
+    /// Finishes the run folder given as `out`: its files put under their names and
+    /// `metrics.json` written. Returns a dict of `metrics` (as `Run.metrics`) and
+    /// `files` (the paths written); None without `out`, or when closed already.
+    ///
+    /// Raises
+    /// ------
+    /// SansError
+    ///     A file could not be written, or a metric is not finite.
+    fn close<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let folder = self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner).folder.take();
+        let Some(folder) = folder else { return Ok(None) };
+        let out = folder.finish().map_err(|e| crate::errors::SansError::new_err(e.to_string()))?;
+        let d = PyDict::new(py);
+        d.set_item("metrics", crate::run::metrics_dict(py, &out.metrics)?)?;
+        d.set_item("files", out.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>())?;
+        Ok(Some(d))
     }
 
     /// The number of robots.

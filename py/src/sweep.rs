@@ -78,10 +78,7 @@ impl PySweep {
             spec.set_override(&key, value).map_err(|e| ConfigError::new_err(format!("set: {e}")))?;
         }
         if let Some(r) = replicas {
-            if r == 0 {
-                return Err(ConfigError::new_err("replicas: expected at least 1"));
-            }
-            spec.replicas = r;
+            spec.set_replicas(r).map_err(|e| ConfigError::new_err(format!("replicas: {e}")))?;
         }
         Ok(Self { spec })
     }

@@ -67,12 +67,51 @@ def test_the_swarm_finds_the_minimum_on_the_emulated_testbed_as_in_simulation(cl
     assert (out / "run.mcap").stat().st_size > 1000
 
 
-def test_hostile_input_is_counted_and_dropped_and_moves_nothing(cli, tmp_path):
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    # Robot r3 is dead: it sends nothing, and only junk arrives in its name.
-    emu, log = emulator(endpoint, tmp_path, "--duration", "12", "--silent", "r3")
+STILL = ("--lag", "inf", "--pose-noise", "0", "--reading-noise", "0", "--drop", "0")
+
+
+def drive_counts(line: str) -> dict[str, int]:
+    """The counts of `sans drive`'s summary line, by name."""
+    names = ["control steps", "stale robot-steps", "malformed", "unknown robot", "without attachment", "rejected",
+             "replayed", "flooding", "commands held to the speed limit"]
+    return {name: int(line.split(f" {name}")[0].split()[-1]) for name in names}
+
+
+def moving_commands(log, robot: str) -> set[tuple[float, float, float]]:
+    """The distinct commands a robot received other than a stop, after its first three
+    (while the first poses and readings arrive, robot by robot, its neighbours differ)."""
+    commands = [json.loads(l) for l in log.read_text().splitlines()]
+    moving = [(c["vx"], c["vy"], c["wz"]) for c in commands if c["robot"] == robot and (c["vx"], c["vy"]) != (0.0, 0.0)]
+    return set(moving[3:])
+
+
+def still_drive(cli, tmp_path, name: str, scenario: str = SCENARIO, attack=None, *extra: str):
+    """`sans drive` for 4 s against robots held still and seen exactly (every input the
+    same at every step, so every step's commands are the same), with `attack` run
+    against it meanwhile; the drive's summary line and the emulator's command log."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    folder = tmp_path / name
+    folder.mkdir()
+    emu, log = emulator(endpoint, folder, "--duration", "9", *STILL, *extra)
     time.sleep(2)
+    stop = threading.Event()
+    thread = threading.Thread(target=attack, args=(endpoint, stop)) if attack else None
+    if thread:
+        thread.start()
+    try:
+        done = cli("drive", scenario, "--endpoint", endpoint, "--duration", "4", "--out", str(folder / "drive"),
+                   check=False)
+    finally:
+        stop.set()
+        if thread:
+            thread.join()
+    assert done.returncode == 0, done.stderr
+    s = summary(emu)
+    assert s["mismatched_bytes"] == 0 and s["unattached"] == 0
+    return drive_counts(done.stdout.splitlines()[0]), log
+
+
+def test_hostile_input_is_counted_and_dropped_and_changes_no_command(cli, tmp_path):
     store = get_typestore(Stores.ROS2_JAZZY)
     T = store.types
     pose_hash = "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"
@@ -89,47 +128,62 @@ def test_hostile_input_is_counted_and_dropped_and_moves_nothing(cli, tmp_path):
         )
         return bytes(store.serialize_cdr(T["geometry_msgs/msg/PoseStamped"](header=header, pose=p), "geometry_msgs/msg/PoseStamped"))
 
-    config = zenoh.Config()
-    config.insert_json5("mode", '"client"')
-    config.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    config.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(config)
-    stop = threading.Event()
+    forged = bytes(store.serialize_cdr(T["std_msgs/msg/Float64"](data=6.0), "std_msgs/msg/Float64"))
 
-    def attack():
+    def attack(endpoint, stop):
+        config = zenoh.Config()
+        config.insert_json5("mode", '"client"')
+        config.insert_json5("connect/endpoints", json.dumps([endpoint]))
+        config.insert_json5("scouting/multicast/enabled", "false")
+        session = zenoh.open(config)
         k = 0
+        attached = lambda: (k).to_bytes(8, "little") + time.time_ns().to_bytes(8, "little") + b"\x10" + bytes(16)
         while not stop.is_set():
             k += 1
-            session.put(pose_key("r3"), b"\x00\x01\x00\x00garbage")  # malformed
-            session.put(pose_key("r9"), pose(0.0, 0.0, k))  # no such robot
-            session.put(pose_key("r3"), pose(math.nan, 1.0, k))  # not finite
-            session.put(pose_key("r3"), pose(1e9, 1.0, k))  # absurd
-            session.put(reading_key("r3"), b"\x00\x01")  # cut short
-            session.put(pose_key("r0"), pose(-3.5, -2.5, 1))  # a replay of an old stamp
-            for _ in range(40):  # a flood
-                session.put(reading_key("r2"), bytes(store.serialize_cdr(T["std_msgs/msg/Float64"](data=6.0), "std_msgs/msg/Float64")))
+            session.put(pose_key("r3"), b"\x00\x01\x00\x00garbage", attachment=attached())  # malformed
+            session.put(pose_key("r9"), pose(0.0, 0.0, k), attachment=attached())  # no such robot
+            session.put(pose_key("r3"), pose(math.nan, 1.0, k), attachment=attached())  # not finite
+            session.put(pose_key("r3"), pose(1e9, 1.0, k), attachment=attached())  # absurd
+            session.put(reading_key("r3"), b"\x00\x01", attachment=attached())  # cut short
+            session.put(pose_key("r0"), pose(-3.5, -2.5, 1), attachment=attached())  # a replay of an old stamp
+            for _ in range(40):  # a flood of poses for the dead robot
+                session.put(pose_key("r3"), pose(2.0, 2.0, k), attachment=attached())
+            for _ in range(40):  # forged readings without rmw_zenoh's attachment, which rmw_zenoh drops
+                session.put(reading_key("r2"), forged)
             time.sleep(0.05)
-
-    t = threading.Thread(target=attack)
-    t.start()
-    try:
-        out = tmp_path / "drive"
-        done = cli("drive", SCENARIO, "--endpoint", endpoint, "--duration", "6", "--out", str(out), check=False)
-    finally:
-        stop.set()
-        t.join()
         session.close()
-    assert done.returncode == 0, done.stderr
-    line = done.stdout.splitlines()[0]
-    counts = {name: int(line.split(f" {name}")[0].split()[-1]) for name in ["malformed", "unknown robot", "rejected", "replayed", "flooding"]}
-    assert all(v > 0 for v in counts.values()), line
-    s = summary(emu)
-    assert s["mismatched_bytes"] == 0
-    # The dead robot was never commanded to move; the others were.
+
+    # Robot r3 is dead: it sends nothing, and only junk arrives in its name.
+    quiet, quiet_log = still_drive(cli, tmp_path, "quiet", SCENARIO, None, "--silent", "r3")
+    counts, log = still_drive(cli, tmp_path, "attacked", SCENARIO, attack, "--silent", "r3")
+    assert all(counts[k] > 0 for k in ["malformed", "unknown robot", "without attachment", "rejected", "replayed",
+                                        "flooding"]), counts
+    assert all(quiet[k] == 0 for k in ["malformed", "unknown robot", "without attachment", "rejected", "flooding"]), quiet
+    # The attacked robots' commands are the unattacked run's: nothing forged reached the
+    # controller. Held still, each robot gets one command at every fresh step.
+    for robot in ["r0", "r1", "r2"]:
+        same = moving_commands(quiet_log, robot)
+        assert len(same) == 1, (robot, same)
+        assert moving_commands(log, robot) == same, robot
+    # The dead robot was never commanded to move.
+    assert moving_commands(log, "r3") == set() and moving_commands(quiet_log, "r3") == set()
+
+
+def test_every_command_is_held_to_the_speed_limit(cli, tmp_path):
+    # The scenario commands 0.3 m/s; a limit of 0.2 holds every fresh command to it.
+    text = open(SCENARIO).read().replace("max_speed_mps = 0.35", "max_speed_mps = 0.2")
+    limited = tmp_path / "limited.toml"
+    limited.write_text(text.replace('"../fields/', f'"{ROOT}/fields/'))
+    counts, log = still_drive(cli, tmp_path, "limited", str(limited))
+    fresh = 4 * counts["control steps"] - counts["stale robot-steps"]
+    assert counts["commands held to the speed limit"] == fresh > 0, counts
     commands = [json.loads(l) for l in log.read_text().splitlines()]
-    r3 = [c for c in commands if c["robot"] == "r3"]
-    assert r3 and all(c["vx"] == 0.0 and c["vy"] == 0.0 and c["wz"] == 0.0 for c in r3)
-    assert any(c["vx"] != 0.0 for c in commands if c["robot"] == "r0")
+    speeds = [math.hypot(c["vx"], c["vy"]) for c in commands]
+    assert max(speeds) <= 0.2 * (1 + 1e-12)
+    assert sum(abs(v - 0.2) < 1e-12 for v in speeds) == fresh
+    # Under the shipped limit (0.35, above the commanded 0.3) nothing is held.
+    counts, _ = still_drive(cli, tmp_path, "unlimited")
+    assert counts["commands held to the speed limit"] == 0 and counts["control steps"] == 41
 
 
 def test_drive_gives_up_clearly_when_no_router_answers(cli, tmp_path):

@@ -94,7 +94,7 @@ pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
     };
     let r = &report;
     println!(
-        "{}: {} control steps at {} Hz on {} ({} missed deadlines); dropped: {} stale robot-steps, {} malformed, {} unknown robot, {} rejected, {} replayed, {} flooding; {} commands held to the speed limit{}",
+        "{}: {} control steps at {} Hz on {} ({} missed deadlines); dropped: {} stale robot-steps, {} malformed, {} unknown robot, {} without attachment, {} rejected, {} replayed, {} flooding; {} commands held to the speed limit{}",
         scenario.name,
         r.steps,
         scenario.testbed.as_ref().map_or(0.0, |t| t.rate_hz),
@@ -103,6 +103,7 @@ pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
         r.stale,
         r.malformed,
         r.unknown,
+        r.unattached,
         r.rejected,
         r.replays,
         r.floods,

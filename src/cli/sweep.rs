@@ -80,10 +80,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         spec.set_override(&key, value).map_err(|e| Failure::Input(format!("--set {e}")))?;
     }
     if let Some(r) = args.replicas {
-        if r == 0 {
-            return Err(Failure::Input("--replicas must be at least 1".to_string()));
-        }
-        spec.replicas = r;
+        spec.set_replicas(r).map_err(|e| Failure::Input(format!("--replicas: {e}")))?;
     }
     // Checked before the output folder is made (run_sweep checks it again).
     if let Some(n) = args.jobs {

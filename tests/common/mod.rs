@@ -77,3 +77,60 @@ pub fn first_difference(a: &Trace, b: &Trace) -> Option<String> {
     }
     None
 }
+
+/// One run of a shipped sweep, as `sans sweep` plans it.
+pub struct SweepRun {
+    /// Its plan: base, point, replica, derived seed.
+    pub plan: sans::sweep::RunPlan,
+    /// Its scenario, every override and the derived seed applied.
+    pub scenario: Scenario,
+    /// Its base's file stem.
+    pub base: String,
+    /// The grid keys' values at its point.
+    pub grid: std::collections::BTreeMap<String, toml::Value>,
+}
+
+/// The runs of the shipped sweep `scenarios/<file>`, as `sans sweep` plans them. A rate a
+/// doc gives from that sweep is computed over exactly these starts, so the doc and the
+/// test cannot drift apart.
+pub fn sweep_runs(file: &str) -> Vec<SweepRun> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spec = sans::sweep::SweepSpec::load(&root.join("scenarios").join(file)).unwrap_or_else(|e| panic!("{e}"));
+    let fields = sans::engine::FieldCache::default();
+    sans::sweep::plan(&spec)
+        .into_iter()
+        .map(|plan| {
+            let scenario = sans::sweep::plan::scenario_of(&spec, &plan, &Registry::builtin(), &fields)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let grid = spec.grid.iter().map(|(k, _)| k.clone()).zip(plan.grid.iter().cloned()).collect();
+            SweepRun { base: spec.bases[plan.base].name.clone(), plan, scenario, grid }
+        })
+        .collect()
+}
+
+/// The metrics of the runs of `scenarios/<file>` whose base is `scenarios/<base>.toml` and
+/// that `keep` keeps, in plan order, run on every core.
+pub fn sweep_metrics(file: &str, base: &str, keep: impl Fn(&SweepRun) -> bool + Sync) -> Vec<sans::Metrics> {
+    use rayon::prelude::*;
+    let runs: Vec<SweepRun> = sweep_runs(file).into_iter().filter(|run| run.base == base && keep(run)).collect();
+    assert!(!runs.is_empty(), "{file} has no run of {base}");
+    runs.par_iter().map(|run| sans::run::metrics_only(&run.scenario).unwrap_or_else(|e| panic!("{e}"))).collect()
+}
+
+/// How many of `ms` succeeded.
+pub fn successes(ms: &[sans::Metrics]) -> usize {
+    ms.iter().filter(|m| m.success == Some(true)).count()
+}
+
+/// The mean of a metric over the runs where it is defined, and over how many.
+pub fn mean_of(ms: &[sans::Metrics], f: impl Fn(&sans::Metrics) -> Option<f64>) -> (f64, usize) {
+    let xs: Vec<f64> = ms.iter().filter_map(f).collect();
+    (xs.iter().sum::<f64>() / xs.len() as f64, xs.len())
+}
+
+/// `got` printed to `places` decimals is `doc`, the figure a doc prints.
+#[track_caller]
+pub fn assert_printed(got: f64, doc: &str, what: &str) {
+    let places = doc.split_once('.').map_or(0, |(_, d)| d.len());
+    assert_eq!(format!("{got:.places$}"), doc, "{what}: {got}");
+}

@@ -27,7 +27,7 @@ pub use initial::Initial;
 pub use neighbors::{GRID_MIN_ROBOTS, MAX_NEIGHBOR_ENTRIES, NeighborSearch};
 pub use observer::{Observer, Sample, permute, permute_in_place};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
-pub use scenario::{FieldCache, MetricsParams, Scenario, SwarmParams, Testbed};
+pub use scenario::{FieldCache, Held, MetricsParams, Scenario, SwarmParams, Testbed};
 pub use stepper::{BLOCK_ROBOTS, PARALLEL_MIN_ROBOTS, RunSummary, Simulation};
 
 /// Threads per core a run or a sweep may ask for: more only waits on the cores.

@@ -173,6 +173,39 @@ impl Scenario {
     }
 }
 
+/// A scenario as a simulation or a recorder holds it: borrowed, or shared (a controller
+/// or a writer that outlives its caller's borrow, such as Python's).
+#[derive(Debug, Clone)]
+pub enum Held<'s> {
+    /// Borrowed for the holder's life.
+    Borrowed(&'s Scenario),
+    /// Shared, owned with others.
+    Shared(Arc<Scenario>),
+}
+
+impl std::ops::Deref for Held<'_> {
+    type Target = Scenario;
+
+    fn deref(&self) -> &Scenario {
+        match self {
+            Held::Borrowed(s) => s,
+            Held::Shared(s) => s,
+        }
+    }
+}
+
+impl<'s> From<&'s Scenario> for Held<'s> {
+    fn from(s: &'s Scenario) -> Self {
+        Held::Borrowed(s)
+    }
+}
+
+impl From<Arc<Scenario>> for Held<'static> {
+    fn from(s: Arc<Scenario>) -> Self {
+        Held::Shared(s)
+    }
+}
+
 /// Fields loaded once and shared, keyed by their path.
 #[derive(Debug, Default)]
 pub struct FieldCache(std::sync::Mutex<Vec<(PathBuf, Arc<Field>)>>);

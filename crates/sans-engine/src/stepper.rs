@@ -21,7 +21,7 @@ use crate::observer::{Observer, Sample, permute};
 use crate::obstacles;
 use crate::pairs;
 use crate::real_world::{FailureMode, State};
-use crate::scenario::Scenario;
+use crate::scenario::{Held, Scenario};
 
 /// From this many robots on, stages run across rayon's threads; below it the
 /// per-stage hand-off costs more than it saves. Either way every robot's result is
@@ -152,24 +152,6 @@ struct Scratch {
     wheels: Vec<[f64; 3]>,
     numbers: Vec<u32>,
     flags: Vec<bool>,
-}
-
-/// The scenario a simulation steps: borrowed, or shared (a controller that outlives
-/// its caller's borrow, such as Python's).
-enum Held<'s> {
-    Borrowed(&'s Scenario),
-    Shared(Arc<Scenario>),
-}
-
-impl std::ops::Deref for Held<'_> {
-    type Target = Scenario;
-
-    fn deref(&self) -> &Scenario {
-        match self {
-            Held::Borrowed(s) => s,
-            Held::Shared(s) => s,
-        }
-    }
 }
 
 /// A swarm being stepped through one scenario.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
 use mcap::records::MessageHeader;
-use sans_engine::{Observer, Sample, Scenario};
+use sans_engine::{Held, Observer, Sample};
 use sans_metrics::Metrics;
 
 use crate::RecordError;
@@ -16,7 +16,7 @@ use crate::scene::{self, SceneBuilder};
 /// Writes one run's recording as samples arrive (every `every`-th sample).
 pub struct McapRecorder<'s> {
     path: PathBuf,
-    scenario: &'s Scenario,
+    scenario: Held<'s>,
     every: usize,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     swarm: u16,
@@ -52,7 +52,9 @@ fn encode<T: Encode>(message: &T, buf: &mut Vec<u8>) -> Result<(), mcap::McapErr
 impl<'s> McapRecorder<'s> {
     /// Creates the file and writes what is known before the run: the scenario, the
     /// field and the desired contour, all at `t = 0`.
-    pub fn create(path: &Path, scenario: &'s Scenario, every: usize) -> Result<Self, RecordError> {
+    pub fn create(path: &Path, scenario: impl Into<Held<'s>>, every: usize) -> Result<Self, RecordError> {
+        let held = scenario.into();
+        let scenario: &sans_engine::Scenario = &held;
         let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
         let file = File::create(path).map_err(|e| err(&e))?;
         let options = mcap::WriteOptions::new()
@@ -131,12 +133,12 @@ impl<'s> McapRecorder<'s> {
         let (swarm, per_robot, metrics_channel, mission, sequence) = open().map_err(|e| err(&e))?;
         Ok(Self {
             path: path.to_path_buf(),
-            scenario,
             every: every.max(1),
             writer: Some(w),
             swarm,
             cloud: scene::SwarmCloud::default(),
             per_robot: per_robot.map(|(robots, channels)| (robots, channels, SceneBuilder::new(scenario))),
+            scenario: held.clone(),
             metrics_channel,
             mission,
             sequence,
@@ -179,12 +181,12 @@ impl McapRecorder<'_> {
         // The start, then the change (a phase may end at the step it starts).
         if s.k == 0 {
             let first = s.change.map_or(s.phase.unwrap_or(0), |c| c.from);
-            if !self.send(log_channel, t, &scene::mission_start(self.scenario, s.time_s, first)) {
+            if !self.send(log_channel, t, &scene::mission_start(&self.scenario, s.time_s, first)) {
                 return;
             }
         }
         let Some(c) = s.change else { return };
-        if self.send(log_channel, t, &scene::mission_change(self.scenario, s.time_s, c)) && c.mark.is_some() {
+        if self.send(log_channel, t, &scene::mission_change(&self.scenario, s.time_s, c)) && c.mark.is_some() {
             let size = self.scenario.metrics.success_radius_m;
             self.send(marks_channel, t, &scene::marks_scene(s.view.marks, s.time_s, size));
         }
@@ -225,7 +227,7 @@ impl Observer for McapRecorder<'_> {
         }
         for (r, channel) in channels.into_iter().enumerate() {
             self.buf.clear();
-            let state = scene::robot_state(self.scenario, s, r);
+            let state = scene::robot_state(&self.scenario, s, r);
             if let Err(e) = serde_json::to_writer(&mut self.buf, &state) {
                 self.error = Some(RecordError::new(&self.path, e));
                 return;

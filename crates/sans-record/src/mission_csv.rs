@@ -5,7 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use sans_engine::{Observer, Sample, Scenario};
+use sans_engine::{Held, Observer, Sample};
 
 use crate::RecordError;
 
@@ -17,14 +17,15 @@ pub const MISSION_COLUMNS: [&str; 6] = ["t_s", "step", "from", "to", "mark_x_m",
 /// is written, whatever `--record every=K` keeps of the samples.
 pub struct MissionCsv<'s> {
     path: PathBuf,
-    scenario: &'s Scenario,
+    scenario: Held<'s>,
     writer: csv::Writer<BufWriter<File>>,
     error: Option<RecordError>,
 }
 
 impl<'s> MissionCsv<'s> {
     /// Creates the file and writes the header.
-    pub fn create(path: &Path, scenario: &'s Scenario) -> Result<Self, RecordError> {
+    pub fn create(path: &Path, scenario: impl Into<Held<'s>>) -> Result<Self, RecordError> {
+        let scenario = scenario.into();
         let file = File::create(path).map_err(|e| RecordError::new(path, e))?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         writer.write_record(MISSION_COLUMNS).map_err(|e| RecordError::new(path, e))?;

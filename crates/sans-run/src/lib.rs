@@ -17,7 +17,7 @@
 
 use std::path::{Path, PathBuf};
 
-use sans_engine::{EngineError, Observer, Scenario, Simulation};
+use sans_engine::{EngineError, Held, Observer, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::files::{partial, publish};
 use sans_record::{McapRecorder, MetricsFile, MissionCsv, RecordError, SamplesCsv, write_metrics_json};
@@ -138,49 +138,107 @@ pub fn record_into(
     extra: &mut dyn Observer,
     source: impl FnOnce(&mut dyn Observer) -> Result<(), RunError>,
 ) -> Result<RunOutput, RunError> {
-    let scenario_path = dir.join("scenario.toml");
-    std::fs::write(&scenario_path, scenario.to_standalone_toml())
-        .map_err(|e| RecordError::writing(&scenario_path, e))?;
-    let mut files = vec![scenario_path];
-    let mut metrics = Accumulator::new(scenario);
-    let samples_path = dir.join("samples.csv");
-    let mcap_path = dir.join("run.mcap");
-    let mission_path = dir.join("mission.csv");
-    let is_mission = !scenario.mission.is_empty();
-    let mut mission = is_mission.then(|| MissionCsv::create(&partial(&mission_path), scenario)).transpose()?;
-    let metrics = match record {
-        Record::None => {
-            source(&mut (&mut metrics, &mut (&mut mission, extra)))?;
-            metrics.finish().check_finite()?
-        }
-        Record::Every(every) => {
-            let mut samples = SamplesCsv::create_for(&partial(&samples_path), every, is_mission)?;
-            let mut mcap = McapRecorder::create(&partial(&mcap_path), scenario, every)?;
-            source(&mut (&mut metrics, &mut (&mut samples, &mut (&mut mcap, &mut (&mut mission, extra)))))?;
-            let metrics = metrics.finish().check_finite()?;
+    let mut folder = RunFolder::create(scenario, dir, record)?;
+    source(&mut (&mut folder, extra))?;
+    folder.finish()
+}
+
+/// A run folder being written, sample by sample: `scenario.toml` at once, then every
+/// sample handed to the metrics, the recorders [`Record`] asks for and a mission's
+/// `mission.csv` ([`Observer`]), then `metrics.json` and the files under their names
+/// ([`RunFolder::finish`]). [`record_into`] is one; a loop that cannot be a closure (a
+/// ROS 2 node's timer, through Python's `sans.Controller(..., out=DIR)`) keeps one.
+pub struct RunFolder<'s> {
+    dir: PathBuf,
+    name: String,
+    seed: u64,
+    files: Vec<PathBuf>,
+    metrics: Accumulator,
+    recorders: Option<(SamplesCsv, McapRecorder<'s>)>,
+    mission: Option<MissionCsv<'s>>,
+}
+
+impl<'s> RunFolder<'s> {
+    /// Starts the run folder of `scenario` (borrowed, or shared) in `dir` (which must
+    /// exist).
+    ///
+    /// # Errors
+    /// An output that could not be written.
+    pub fn create(scenario: impl Into<Held<'s>>, dir: &Path, record: Record) -> Result<Self, RunError> {
+        let scenario: Held<'s> = scenario.into();
+        let scenario_path = dir.join("scenario.toml");
+        std::fs::write(&scenario_path, scenario.to_standalone_toml())
+            .map_err(|e| RecordError::writing(&scenario_path, e))?;
+        let is_mission = !scenario.mission.is_empty();
+        let mission =
+            is_mission.then(|| MissionCsv::create(&partial(&dir.join("mission.csv")), scenario.clone())).transpose()?;
+        let recorders = match record {
+            Record::None => None,
+            Record::Every(every) => Some((
+                SamplesCsv::create_for(&partial(&dir.join("samples.csv")), every, is_mission)?,
+                McapRecorder::create(&partial(&dir.join("run.mcap")), scenario.clone(), every)?,
+            )),
+        };
+        Ok(RunFolder {
+            dir: dir.to_path_buf(),
+            name: scenario.name.clone(),
+            seed: scenario.seed,
+            files: vec![scenario_path],
+            metrics: Accumulator::new(&scenario),
+            recorders,
+            mission,
+        })
+    }
+
+    /// The metrics so far, the files finished and put under their names, and
+    /// `metrics.json` written.
+    ///
+    /// # Errors
+    /// A metric that is not finite, or an output that could not be written.
+    pub fn finish(self) -> Result<RunOutput, RunError> {
+        let RunFolder { dir, name, seed, mut files, metrics, recorders, mission } = self;
+        let metrics = metrics.finish().check_finite()?;
+        if let Some((samples, mcap)) = recorders {
             samples.finish()?;
             mcap.finish(&metrics)?;
-            files.push(publish(&samples_path)?);
-            files.push(publish(&mcap_path)?);
-            metrics
+            files.push(publish(&dir.join("samples.csv"))?);
+            files.push(publish(&dir.join("run.mcap"))?);
         }
-    };
-    if let Some(m) = mission {
-        m.finish()?;
-        files.push(publish(&mission_path)?);
+        if let Some(m) = mission {
+            m.finish()?;
+            files.push(publish(&dir.join("mission.csv"))?);
+        }
+        let metrics_path = dir.join("metrics.json");
+        write_metrics_json(
+            &partial(&metrics_path),
+            &MetricsFile { scenario: &name, seed, sans_version: env!("CARGO_PKG_VERSION"), metrics: &metrics },
+        )?;
+        files.push(publish(&metrics_path)?);
+        Ok(RunOutput { metrics, files })
     }
-    let metrics_path = dir.join("metrics.json");
-    write_metrics_json(
-        &partial(&metrics_path),
-        &MetricsFile {
-            scenario: &scenario.name,
-            seed: scenario.seed,
-            sans_version: env!("CARGO_PKG_VERSION"),
-            metrics: &metrics,
-        },
-    )?;
-    files.push(publish(&metrics_path)?);
-    Ok(RunOutput { metrics, files })
+}
+
+impl Observer for RunFolder<'_> {
+    fn observe(&mut self, s: &sans_engine::Sample<'_>) {
+        self.metrics.observe(s);
+        if let Some((samples, mcap)) = &mut self.recorders {
+            samples.observe(s);
+            mcap.observe(s);
+        }
+        self.mission.observe(s);
+    }
+
+    fn wants_gradients(&self) -> bool {
+        self.metrics.wants_gradients()
+            || self.recorders.as_ref().is_some_and(|(a, b)| a.wants_gradients() || b.wants_gradients())
+            || self.mission.wants_gradients()
+    }
+
+    fn wants_samples(&self) -> bool {
+        self.metrics.wants_samples()
+            || self.recorders.as_ref().is_some_and(|(a, b)| a.wants_samples() || b.wants_samples())
+            || self.mission.wants_samples()
+    }
 }
 
 /// Runs the scenario keeping nothing but its metrics.

@@ -196,6 +196,26 @@ impl SweepSpec {
         self.grid.iter().map(|(_, v)| v.len()).product()
     }
 
+    /// Sets the replicas per point (`--replicas`, Python's `replicas=`), held to the
+    /// file's own limits: at least 1, and at most [`MAX_RUNS`] runs in all.
+    ///
+    /// # Errors
+    /// What is wrong with `replicas`, with the figures.
+    pub fn set_replicas(&mut self, replicas: usize) -> Result<(), String> {
+        if replicas == 0 {
+            return Err("expected a whole number of at least 1, found 0".to_string());
+        }
+        let runs = replicas.checked_mul(self.bases.len()).and_then(|n| n.checked_mul(self.points()));
+        if runs.is_none_or(|n| n > MAX_RUNS) {
+            let total = replicas as f64 * self.bases.len() as f64 * self.points() as f64;
+            return Err(format!(
+                "{replicas} replicas make {total:.3e} runs, more than the {MAX_RUNS} one sweep may have (its plan is made before any run): split it into several sweeps"
+            ));
+        }
+        self.replicas = replicas;
+        Ok(())
+    }
+
     /// The sweep's identity for shards and resumption: its text, its bases' texts and
     /// the overrides.
     pub fn fingerprint(&self) -> String {

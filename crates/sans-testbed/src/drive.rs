@@ -6,9 +6,11 @@
 //! is not fresh and the robot is left out; a robot with no fresh data gets a zero
 //! command; every command is held to the speed limit; on the end of the run, Ctrl-C, an
 //! error or a panic of the loop, every robot gets a zero command. Malformed messages,
-//! unknown robots, non-finite or absurd poses and readings, replays (a stamp or sequence
-//! number not newer than the last) and floods (more than [`FLOOD_PER_STEP`] messages of
-//! a kind from one robot in one control period) are counted and dropped.
+//! unknown robots, messages without `rmw_zenoh`'s attachment (which `rmw_zenoh` itself
+//! drops: its subscription logs "Unable to obtain attachment" and delivers nothing),
+//! non-finite or absurd poses and readings, replays (a stamp or sequence number not
+//! newer than the last) and floods (more than [`FLOOD_PER_STEP`] messages of a kind from
+//! one robot in one control period) are counted and dropped.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -50,6 +52,8 @@ pub struct DriveReport {
     pub malformed: u64,
     /// Messages for robots the scenario does not name.
     pub unknown: u64,
+    /// Messages without `rmw_zenoh`'s 33-byte attachment.
+    pub unattached: u64,
     /// Poses or readings that were not finite, or absurd.
     pub rejected: u64,
     /// Messages not newer than the last of their kind from their robot.
@@ -107,6 +111,7 @@ struct Counters {
     accepted: AtomicU64,
     malformed: AtomicU64,
     unknown: AtomicU64,
+    unattached: AtomicU64,
     rejected: AtomicU64,
     replays: AtomicU64,
     floods: AtomicU64,
@@ -118,7 +123,8 @@ impl Counters {
         let get = |c: &AtomicU64| c.load(Ordering::Relaxed);
         (report.malformed, report.unknown, report.rejected) =
             (get(&self.malformed), get(&self.unknown), get(&self.rejected));
-        (report.replays, report.floods) = (get(&self.replays), get(&self.floods));
+        (report.unattached, report.replays, report.floods) =
+            (get(&self.unattached), get(&self.replays), get(&self.floods));
     }
 }
 
@@ -131,6 +137,11 @@ fn take<'c>(
     counters: &'c Counters,
 ) -> Result<(), &'c AtomicU64> {
     let received = Instant::now();
+    // As `rmw_zenoh`'s subscription: no attachment, nothing delivered.
+    let attachment = sample.attachment().and_then(|a| ros::parse_attachment(&a.to_bytes()));
+    let Some((sequence, _, gid)) = attachment else {
+        return Err(&counters.unattached);
+    };
     let bytes = sample.payload().to_bytes();
     if pose {
         l.poses_this_step += 1;
@@ -156,12 +167,10 @@ fn take<'c>(
         if !x.is_finite() || x.abs() > 1e300 {
             return Err(&counters.rejected);
         }
-        if let Some((s, _, gid)) = sample.attachment().and_then(|a| ros::parse_attachment(&a.to_bytes())) {
-            if l.reading_seq.is_some_and(|(g, last)| g == gid && s <= last) {
-                return Err(&counters.replays);
-            }
-            l.reading_seq = Some((gid, s));
+        if l.reading_seq.is_some_and(|(g, last)| g == gid && sequence <= last) {
+            return Err(&counters.replays);
         }
+        l.reading_seq = Some((gid, sequence));
         l.reading = Some((x, received));
     }
     Ok(())
@@ -231,10 +240,11 @@ pub fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::
 /// into commands. [`drive`] runs it at the testbed's rate; a bench can step it at will.
 pub struct Link {
     testbed: Testbed,
-    publishers: Vec<(zenoh::pubsub::Publisher<'static>, [u8; 16])>,
+    /// Each robot's command publisher, its GID and its sequence number (`rmw_zenoh`
+    /// numbers each publisher's messages from 1).
+    publishers: Vec<(zenoh::pubsub::Publisher<'static>, [u8; 16], AtomicU64)>,
     latest: Arc<Mutex<Vec<Latest>>>,
     counters: Arc<Counters>,
-    sequence: AtomicU64,
     timeout: Duration,
     limit: f64,
     _subscribers: [zenoh::pubsub::Subscriber<()>; 2],
@@ -262,7 +272,7 @@ impl Link {
             entity += 1;
             let publisher =
                 session.declare_publisher(ros::topic_key(testbed.domain_id, &t, &TWIST)).wait().map_err(zerr)?;
-            publishers.push((publisher, ros::gid(&token)));
+            publishers.push((publisher, ros::gid(&token), AtomicU64::new(1)));
             tokens.push(session.liveliness().declare_token(token).wait().map_err(zerr)?);
             for (pattern, ty) in [(&testbed.pose_topic, &POSE_STAMPED), (&testbed.reading_topic, &FLOAT64)] {
                 let token = node.entity_token(entity, Entity::Subscription, &topic(pattern, r), ty);
@@ -301,7 +311,6 @@ impl Link {
             publishers,
             latest,
             counters,
-            sequence: AtomicU64::new(1),
             _subscribers: subscribers,
             _tokens: tokens,
         })
@@ -313,8 +322,8 @@ impl Link {
     }
 
     fn send(&self, r: usize, twist: &Twist) -> Result<(), DriveError> {
-        let (p, gid) = &self.publishers[r];
-        let seq = self.sequence.fetch_add(1, Ordering::SeqCst) as i64;
+        let (p, gid, sequence) = &self.publishers[r];
+        let seq = sequence.fetch_add(1, Ordering::SeqCst) as i64;
         p.put(cdr::encode_twist(twist)).attachment(ros::attachment(seq, now_ns(), gid).to_vec()).wait().map_err(zerr)
     }
 

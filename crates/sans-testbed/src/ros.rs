@@ -43,10 +43,17 @@ pub const FLOAT64: RosType = RosType {
     hash: "RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a",
 };
 
-/// The quality of service of every SANS topic, as `rmw_zenoh` writes it: reliable, volatile, keep last
-/// 10 (`rmw_zenoh` writes only what differs from its defaults: reliable, volatile, keep
-/// last 42).
-pub const QOS: &str = "::,10:,:,:,,";
+/// The history depth of every SANS topic (reliable, volatile, keep last 10: rclpy's
+/// `create_publisher(..., 10)`).
+pub const QOS_DEPTH: u32 = 10;
+
+/// A reliable, volatile, keep-last-`depth` quality of service as `rmw_zenoh`'s
+/// `qos_to_keyexpr` writes it: only what differs from its defaults (reliable, volatile,
+/// keep last 42), so `::,10:,:,:,,` for SANS's depth of 10.
+#[must_use]
+pub fn qos(depth: u32) -> String {
+    if depth == 42 { "::,:,:,:,,".to_string() } else { format!("::,{depth}:,:,:,,") }
+}
 
 /// The key expression of a topic's data.
 #[must_use]
@@ -89,22 +96,29 @@ impl Node {
         format!("@ros2_lv/{}/{}/{}/{}/NN/%/%/{}", self.domain, self.zid, self.id, self.id, mangle(&self.name))
     }
 
-    /// An entity's liveliness token.
+    /// An entity's liveliness token, at SANS's [`QOS_DEPTH`].
     #[must_use]
     pub fn entity_token(&self, entity_id: u64, kind: Entity, topic: &str, ty: &RosType) -> String {
+        self.entity_token_at_depth(entity_id, kind, topic, ty, QOS_DEPTH)
+    }
+
+    /// An entity's liveliness token with history depth `depth`.
+    #[must_use]
+    pub fn entity_token_at_depth(&self, entity_id: u64, kind: Entity, topic: &str, ty: &RosType, depth: u32) -> String {
         let kind = match kind {
             Entity::Publisher => "MP",
             Entity::Subscription => "MS",
         };
         format!(
-            "@ros2_lv/{}/{}/{}/{entity_id}/{kind}/%/%/{}/{}/{}/{}/{QOS}",
+            "@ros2_lv/{}/{}/{}/{entity_id}/{kind}/%/%/{}/{}/{}/{}/{}",
             self.domain,
             self.zid,
             self.id,
             mangle(&self.name),
             mangle(topic),
             mangle(ty.dds),
-            ty.hash
+            ty.hash,
+            qos(depth)
         )
     }
 }
@@ -162,6 +176,47 @@ mod tests {
         assert_eq!(
             node.entity_token(10, Entity::Subscription, "/chatter", &FLOAT64),
             "@ros2_lv/0/aac3178e146ba6f1fc6e6a4085e77f21/0/10/MS/%/%/listener/%chatter/std_msgs::msg::dds_::Float64_/RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a/::,10:,:,:,,"
+        );
+    }
+
+    /// `std_msgs/msg/String`, the type of `rmw_zenoh`'s design document's examples.
+    const STRING: RosType = RosType {
+        name: "std_msgs/msg/String",
+        dds: "std_msgs::msg::dds_::String_",
+        hash: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+    };
+
+    #[test]
+    fn the_design_documents_own_examples_verbatim() {
+        // rmw_zenoh's docs/design.md, "Topic and Service name mapping to Zenoh key
+        // expressions" and "Graph Cache": its talker and listener on `chatter`.
+        assert_eq!(
+            topic_key(0, "/chatter", &STRING),
+            "0/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+        );
+        assert_eq!(
+            topic_key(0, "/robot1/chatter", &STRING),
+            "0/robot1/chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+        );
+        let node = |zid: &str, name: &str| Node { domain: 2, zid: zid.to_string(), id: 0, name: name.to_string() };
+        let listener = node("aac3178e146ba6f1fc6e6a4085e77f21", "listener");
+        assert_eq!(listener.token(), "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/%/%/listener");
+        assert_eq!(
+            listener.entity_token(10, Entity::Subscription, "/chatter", &STRING),
+            "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/10/MS/%/%/listener/%chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18/::,10:,:,:,,"
+        );
+        let talker = node("8b20917502ee955ac4476e0266340d5c", "talker");
+        assert_eq!(
+            talker.entity_token_at_depth(10, Entity::Publisher, "/chatter", &STRING, 7),
+            "@ros2_lv/2/8b20917502ee955ac4476e0266340d5c/0/10/MP/%/%/talker/%chatter/std_msgs::msg::dds_::String_/RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18/::,7:,:,:,,"
+        );
+        // The attachment, as the document lays it out: 8 bytes of sequence number and 8
+        // of timestamp (int64, little-endian), 1 byte of GID length (16), the GID.
+        let gid = gid(&talker.entity_token_at_depth(10, Entity::Publisher, "/chatter", &STRING, 7));
+        let a = attachment(1, 2, &gid);
+        assert_eq!(
+            (a.len(), &a[..8], &a[8..16], a[16], &a[17..]),
+            (33, &1i64.to_le_bytes()[..], &2i64.to_le_bytes()[..], 16, &gid[..])
         );
     }
 

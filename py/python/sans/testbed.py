@@ -8,12 +8,16 @@ type and type hash, 33-byte attachments), publishes each robot's
 ``geometry_msgs/msg/PoseStamped`` and ``std_msgs/msg/Float64`` reading, and moves each
 robot by the body-frame ``geometry_msgs/msg/Twist`` it receives, through a first-order
 lag, with noise on poses and readings and messages lost at random. A robot whose last
-command is older than ``--watchdog`` seconds stops, as a real robot's firmware would.
+command is older than ``--watchdog`` seconds stops, as a real robot's firmware would;
+a command without rmw_zenoh's attachment is dropped, as rmw_zenoh's subscription drops
+it.
 
 Messages are written and read by ``rosbags``' CDR serialiser (an implementation
-independent of SANS's): every command SANS sends is decoded and encoded again, and the
-bytes are compared. It logs every command (JSON lines, ``--log``) and prints a JSON
-summary on exit. Nothing in SANS knows it is an emulator.
+independent of SANS's), or with ``--serializer rclpy`` by ROS 2's own (rclpy's, with
+the type hashes of the installation's type descriptions): every command SANS sends is
+decoded and encoded again, and the bytes are compared. It logs every command (JSON
+lines, ``--log``) and prints a JSON summary on exit, with every liveliness token on the
+graph. Nothing in SANS knows it is an emulator.
 """
 
 from __future__ import annotations
@@ -21,16 +25,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import random
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import xxhash
 import zenoh
-from rosbags.typesys import Stores, get_typestore
 
 import sans
 
@@ -81,42 +86,174 @@ class Robot:
         self.command_at = -math.inf
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sans.testbed", description=__doc__.splitlines()[0])
+def robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """The robots' own options, shared by every stand-in for a lab (this one over Zenoh,
+    ``examples/rclpy_robots.py`` over ROS 2 itself)."""
     parser.add_argument("scenario")
-    parser.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="where to listen")
     parser.add_argument("--duration", type=float, default=math.inf, help="seconds to run (default: until Ctrl-C)")
     parser.add_argument("--rate", type=float, default=30.0, help="poses and readings per second")
     parser.add_argument("--pose-noise", type=float, default=0.005, help="motion capture noise, metres")
     parser.add_argument("--reading-noise", type=float, default=0.01, help="sensor noise, field units")
-    parser.add_argument("--lag", type=float, default=0.3, help="the robots' velocity lag, seconds")
+    parser.add_argument("--lag", type=float, default=0.3, help="the robots' velocity lag, seconds (inf: they never move)")
     parser.add_argument("--drop", type=float, default=0.05, help="share of messages lost")
     parser.add_argument("--watchdog", type=float, default=0.5, help="a robot stops when its last command is older")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--log", help="write every received command here, JSON lines")
     parser.add_argument("--silent", nargs="*", default=[], help="robots that publish nothing (a dead robot)")
-    args = parser.parse_args(argv)
 
-    scenario = sans.Scenario.load(args.scenario)
-    d = scenario.to_dict()
-    tb = d.get("testbed")
-    if tb is None:
-        print(f"{args.scenario}: no [testbed] table", file=sys.stderr)
-        return 2
-    domain = int(tb.get("domain_id", 0))
-    names = list(tb["robots"])
-    topics = {k: tb.get(f"{k}_topic", default) for k, default in
-              [("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel")]}
-    start = sans.run(scenario.replace(duration_s=scenario.dt_s))
-    field = scenario.field
-    p0, h0 = start.positions[0], start.heading[0]
-    robots = [Robot(n, float(p0[i][0]), float(p0[i][1]), float(h0[i])) for i, n in enumerate(names)]
-    rng = random.Random(args.seed)
-    store = get_typestore(Stores.ROS2_JAZZY)
-    T = store.types
-    log = open(args.log, "w") if args.log else None
-    stats = {"commands": 0, "mismatched_bytes": 0, "undecodable": 0, "published": 0, "dropped": 0}
-    lock = threading.Lock()
+
+class Fleet:
+    """A scenario's ``[testbed]`` robots as a lab's stand-in simulates them: each starts
+    where the scenario starts it, moves by the body-frame velocity it was last
+    commanded through a first-order lag (stopping when its last command is older than
+    the watchdog), and is seen with noise on its pose and reading."""
+
+    def __init__(self, args: argparse.Namespace):
+        scenario = sans.Scenario.load(args.scenario)
+        tb = scenario.to_dict().get("testbed")
+        if tb is None:
+            raise SystemExit(f"{args.scenario}: no [testbed] table")
+        self.args = args
+        self.domain = int(tb.get("domain_id", 0))
+        self.topics = {k: tb.get(f"{k}_topic", default) for k, default in
+                       [("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel")]}
+        start = sans.run(scenario.replace(duration_s=scenario.dt_s))
+        self.field = scenario.field
+        p0, h0 = start.positions[0], start.heading[0]
+        self.robots = [Robot(n, float(p0[i][0]), float(p0[i][1]), float(h0[i])) for i, n in enumerate(tb["robots"])]
+        self.rng = random.Random(args.seed)
+        self.lock = threading.Lock()
+        self.log = open(args.log, "w") if args.log else None
+        self.commands = 0
+
+    def topic(self, kind: str, i: int) -> str:
+        return self.topics[kind].replace("{robot}", self.robots[i].name)
+
+    def command(self, i: int, cmd: tuple[float, float, float], **logged: Any) -> None:
+        """Robot ``i`` received ``cmd`` (vx, vy, wz in its frame)."""
+        with self.lock:
+            self.commands += 1
+            self.robots[i].command = cmd
+            self.robots[i].command_at = time.monotonic()
+            if self.log:
+                self.log.write(json.dumps({"t": time.monotonic(), "robot": self.robots[i].name, "vx": cmd[0],
+                                           "vy": cmd[1], "wz": cmd[2], **logged}) + "\n")
+
+    def move(self, dt: float) -> None:
+        """Every robot moves for ``dt`` seconds."""
+        now = time.monotonic()
+        a = 1.0 - math.exp(-dt / self.args.lag) if self.args.lag > 0 else 1.0
+        with self.lock:
+            for r in self.robots:
+                vx, vy, wz = r.command if now - r.command_at <= self.args.watchdog else (0.0, 0.0, 0.0)
+                c, s = math.cos(r.heading), math.sin(r.heading)
+                target = np.array([c * vx - s * vy, s * vx + c * vy])
+                r.v += a * (target - r.v)
+                r.w += a * (wz - r.w)
+                r.x += dt * r.v[0]
+                r.y += dt * r.v[1]
+                r.heading += dt * r.w
+
+    def seen(self, i: int) -> tuple[float, float, float, float] | None:
+        """Robot ``i``'s measured pose (x, y, heading) and reading, or None for a silent one."""
+        r = self.robots[i]
+        if r.name in self.args.silent:
+            return None
+        noise = lambda sd: self.rng.gauss(0.0, sd) if sd > 0 else 0.0
+        x, y = r.x + noise(self.args.pose_noise), r.y + noise(self.args.pose_noise)
+        return x, y, r.heading, float(self.field.value(r.x, r.y)) + noise(self.args.reading_noise)
+
+    def dropped(self) -> bool:
+        """Whether the next message is lost."""
+        return self.rng.random() < self.args.drop
+
+    def summary(self, **stats: Any) -> str:
+        with self.lock:
+            last = [list(r.command) for r in self.robots]
+            positions = [[r.x, r.y] for r in self.robots]
+        if self.log:
+            self.log.close()
+        return json.dumps(dict(stats, commands=self.commands, positions=positions, last_commands=last))
+
+
+class Serializer:
+    """Writes and reads the three messages: ``rosbags``' CDR (an implementation
+    independent of SANS's), or ``rclpy``'s own (``--serializer rclpy``: ROS 2 Jazzy's
+    type support, with the type hashes of its type descriptions)."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        if kind == "rclpy":
+            from geometry_msgs.msg import PoseStamped, Twist
+            from rclpy.serialization import deserialize_message, serialize_message
+            from std_msgs.msg import Float64
+
+            self.types = {POSE[0]: PoseStamped, FLOAT64[0]: Float64, TWIST[0]: Twist}
+            self._ser, self._de = serialize_message, deserialize_message
+            self.hashes = {name: jazzy_hash(name) for name in self.types}
+        else:
+            from rosbags.typesys import Stores, get_typestore
+
+            self.store = get_typestore(Stores.ROS2_JAZZY)
+            self.hashes = {POSE[0]: POSE[1], FLOAT64[0]: FLOAT64[1], TWIST[0]: TWIST[1]}
+
+    def pose(self, x: float, y: float, heading: float, stamp_ns: int) -> bytes:
+        h = heading / 2.0
+        if self.kind == "rclpy":
+            m = self.types[POSE[0]]()
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp_ns // 10**9, stamp_ns % 10**9
+            m.header.frame_id = "world"
+            m.pose.position.x, m.pose.position.y = x, y
+            m.pose.orientation.z, m.pose.orientation.w = math.sin(h), math.cos(h)
+            return bytes(self._ser(m))
+        T = self.store.types
+        header = T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="world")
+        pose = T["geometry_msgs/msg/Pose"](
+            position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(h), w=math.cos(h)))
+        return bytes(self.store.serialize_cdr(T[POSE[0]](header=header, pose=pose), POSE[0]))
+
+    def reading(self, value: float) -> bytes:
+        if self.kind == "rclpy":
+            return bytes(self._ser(self.types[FLOAT64[0]](data=value)))
+        return bytes(self.store.serialize_cdr(self.store.types[FLOAT64[0]](data=value), FLOAT64[0]))
+
+    def twist(self, raw: bytes) -> tuple[tuple[float, float, float], bytes]:
+        """A command's (vx, vy, wz) and the bytes this serialiser writes for it."""
+        if self.kind == "rclpy":
+            m = self._de(raw, self.types[TWIST[0]])
+            return (m.linear.x, m.linear.y, m.angular.z), bytes(self._ser(m))
+        m = self.store.deserialize_cdr(raw, TWIST[0])
+        return (m.linear.x, m.linear.y, m.angular.z), bytes(self.store.serialize_cdr(m, TWIST[0]))
+
+
+def jazzy_hash(name: str) -> str:
+    """A type's RIHS01 hash from its type description in the ROS 2 installation
+    (``share/<package>/msg/<Type>.json``)."""
+    pkg, _, msg = name.split("/")
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
+    for prefix in prefixes:
+        path = Path(prefix) / "share" / pkg / "msg" / f"{msg}.json"
+        if path.is_file():
+            hashes = json.loads(path.read_text())["type_hashes"]
+            return next(h["hash_string"] for h in hashes if h["type_name"] == name)
+    raise SystemExit(f"no type description of {name} under {prefixes}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sans.testbed", description=__doc__.splitlines()[0])
+    robot_arguments(parser)
+    parser.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="where to listen")
+    parser.add_argument("--serializer", choices=["rosbags", "rclpy"], default="rosbags",
+                        help="whose CDR writes and reads the messages (rclpy: ROS 2's own, with its type hashes)")
+    args = parser.parse_args(argv)
+    fleet = Fleet(args)
+    codec = Serializer(args.serializer)
+    typed = {name: (name, h) for name, h in codec.hashes.items()}
+    pose_type, reading_type, twist_type = typed[POSE[0]], typed[FLOAT64[0]], typed[TWIST[0]]
+    domain = fleet.domain
+    stats = {"mismatched_bytes": 0, "undecodable": 0, "unattached": 0, "published": 0, "dropped": 0}
 
     config = zenoh.Config()
     config.insert_json5("mode", '"peer"')
@@ -126,46 +263,42 @@ def main(argv: list[str] | None = None) -> int:
     zid = str(session.zid())
     tokens, publishers, subscribers = [], [], []
     entity = 0
-    for i, r in enumerate(robots):
+    for i, r in enumerate(fleet.robots):
         node = entity = entity + 1
         tokens.append(session.liveliness().declare_token(token(domain, zid, node, node, "NN", r.name)))
         pubs = {}
-        for kind, ty in (("pose", POSE), ("reading", FLOAT64)):
+        for kind, ty in (("pose", pose_type), ("reading", reading_type)):
             entity += 1
-            topic = topics[kind].replace("{robot}", r.name)
+            topic = fleet.topic(kind, i)
             key = token(domain, zid, node, entity, "MP", r.name, topic, ty)
             tokens.append(session.liveliness().declare_token(key))
             pubs[kind] = (session.declare_publisher(topic_key(domain, topic, ty)), gid(key))
         publishers.append(pubs)
         entity += 1
-        topic = topics["command"].replace("{robot}", r.name)
-        tokens.append(session.liveliness().declare_token(token(domain, zid, node, entity, "MS", r.name, topic, TWIST)))
+        topic = fleet.topic("command", i)
+        tokens.append(session.liveliness().declare_token(token(domain, zid, node, entity, "MS", r.name, topic, twist_type)))
 
         def on_command(sample: zenoh.Sample, i: int = i) -> None:
+            # As rmw_zenoh's subscription: a sample without its attachment is dropped.
+            attached = sample.attachment
+            if attached is None or len(bytes(attached.to_bytes())) != 33:
+                stats["unattached"] += 1
+                return
             raw = bytes(sample.payload.to_bytes())
             try:
-                msg: Any = store.deserialize_cdr(raw, TWIST[0])
+                cmd, again = codec.twist(raw)
             except Exception:  # noqa: BLE001 - anything undecodable is counted, not fatal
-                with lock:
-                    stats["undecodable"] += 1
+                stats["undecodable"] += 1
                 return
-            again = bytes(store.serialize_cdr(msg, TWIST[0]))
-            cmd = (msg.linear.x, msg.linear.y, msg.angular.z)
-            with lock:
-                stats["commands"] += 1
-                stats["mismatched_bytes"] += int(again != raw)
-                robots[i].command = cmd
-                robots[i].command_at = time.monotonic()
-                if log:
-                    log.write(json.dumps({"t": time.monotonic(), "robot": robots[i].name, "vx": cmd[0], "vy": cmd[1],
-                                          "wz": cmd[2], "bytes": len(raw), "attachment": sample.attachment is not None}) + "\n")
+            stats["mismatched_bytes"] += int(again != raw)
+            fleet.command(i, cmd, bytes=len(raw), attachment=bytes(attached.to_bytes()).hex())
 
-        subscribers.append(session.declare_subscriber(topic_key(domain, topic, TWIST), on_command))
+        subscribers.append(session.declare_subscriber(topic_key(domain, topic, twist_type), on_command))
 
     seqs: dict[bytes, int] = {}
 
     def publish(pub: tuple[Any, bytes], payload: bytes) -> None:
-        if rng.random() < args.drop:
+        if fleet.dropped():
             stats["dropped"] += 1
             return
         p, g = pub
@@ -179,43 +312,24 @@ def main(argv: list[str] | None = None) -> int:
         k = 0
         while time.monotonic() - t0 < args.duration:
             k += 1
-            now = time.monotonic()
-            with lock:
-                for r in robots:
-                    vx, vy, wz = r.command if now - r.command_at <= args.watchdog else (0.0, 0.0, 0.0)
-                    c, s = math.cos(r.heading), math.sin(r.heading)
-                    target = np.array([c * vx - s * vy, s * vx + c * vy])
-                    a = 1.0 - math.exp(-dt / args.lag) if args.lag > 0 else 1.0
-                    r.v += a * (target - r.v)
-                    r.w += a * (wz - r.w)
-                    r.x += dt * r.v[0]
-                    r.y += dt * r.v[1]
-                    r.heading += dt * r.w
+            fleet.move(dt)
             stamp = time.time_ns()
-            for r, pubs in zip(robots, publishers):
-                if r.name in args.silent:
+            for i, pubs in enumerate(publishers):
+                seen = fleet.seen(i)
+                if seen is None:
                     continue
-                x = r.x + rng.gauss(0.0, args.pose_noise)
-                y = r.y + rng.gauss(0.0, args.pose_noise)
-                h = r.heading / 2.0
-                header = T["std_msgs/msg/Header"](
-                    stamp=T["builtin_interfaces/msg/Time"](sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id="world")
-                pose = T["geometry_msgs/msg/Pose"](
-                    position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
-                    orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(h), w=math.cos(h)))
-                publish(pubs["pose"], bytes(store.serialize_cdr(T[POSE[0]](header=header, pose=pose), POSE[0])))
-                value = float(field.value(r.x, r.y)) + rng.gauss(0.0, args.reading_noise)
-                publish(pubs["reading"], bytes(store.serialize_cdr(T[FLOAT64[0]](data=value), FLOAT64[0])))
+                x, y, heading, value = seen
+                publish(pubs["pose"], codec.pose(x, y, heading, stamp))
+                publish(pubs["reading"], codec.reading(value))
             time.sleep(max(0.0, t0 + k * dt - time.monotonic()))
     except KeyboardInterrupt:
         pass
     finally:
-        with lock:
-            last = [list(r.command) for r in robots]
-        summary = dict(stats, positions=[[r.x, r.y] for r in robots], last_commands=last)
-        print(json.dumps(summary), flush=True)
-        if log:
-            log.close()
+        # The graph as the robots see it: every liveliness token (SANS's node and
+        # entities among them).
+        graph = sorted(str(reply.ok.key_expr) for reply in session.liveliness().get("@ros2_lv/**", timeout=2.0)
+                       if reply.ok is not None)
+        print(fleet.summary(**stats, graph=graph, hashes=codec.hashes), flush=True)
         session.close()  # type: ignore[no-untyped-call]
     return 0
 

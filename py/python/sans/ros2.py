@@ -1,0 +1,315 @@
+"""Testbed mode as a ROS 2 node: a scenario's behaviours drive its ``[testbed]`` robots
+through rclpy, on whatever middleware the lab's ROS 2 runs (Fast DDS, Jazzy's default;
+Cyclone DDS; rmw_zenoh).
+
+    python -m sans.ros2 SCENARIO [--duration S] [--rate HZ] [--out DIR] [--force]
+
+It is ``sans drive`` for labs that do not run Zenoh: the same controller
+(``sans.Controller``), the same ``[testbed]`` table and topics (each robot's
+``geometry_msgs/msg/PoseStamped`` and ``std_msgs/msg/Float64`` reading in, its body-frame
+``geometry_msgs/msg/Twist`` out, reliable, keep last 10), the same safety rules and the
+same run folder:
+
+- data older than ``timeout_s`` (by when it arrived, on a monotonic clock) is not fresh:
+  the robot is left out of the others' neighbours and gets a zero command;
+- every command is held to ``max_speed_mps`` (default ``swarm.speed_mps``);
+- at the end of the run, on Ctrl-C or SIGTERM, and on any error, every robot gets a
+  zero ``Twist`` (three times over: a lost message must not leave a robot moving);
+- non-finite or absurd poses and readings, replays (a stamp not newer than the last)
+  and floods (more than 20 messages of a kind from one robot in one control period)
+  are counted and dropped (rclpy itself drops what does not deserialise);
+- the run folder is ``sans drive``'s: ``scenario.toml``, ``samples.csv`` (whose
+  ``value`` is the reading the robot reported), ``run.mcap``, ``metrics.json``.
+
+rclpy comes from the lab's ROS 2 (a sourced installation, or the ``ros-jazzy-*``
+packages from pip) and is imported only here: it is not a requirement of the wheel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import sans
+
+#: Messages of one kind from one robot accepted per control period (as ``sans drive``).
+FLOOD_PER_STEP = 20
+#: Positions beyond this (metres) are absurd for a testbed (as ``sans drive``).
+MAX_POSITION_M = 1e6
+#: The history depth of every topic.
+QOS_DEPTH = 10
+
+
+def yaw(q: Any) -> float:
+    """The heading of a quaternion (rotation about z)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class Counts:
+    """What the node dropped, and why."""
+
+    def __init__(self) -> None:
+        self.steps = 0
+        self.missed_deadlines = 0
+        self.stale = 0
+        self.rejected = 0
+        self.replays = 0
+        self.floods = 0
+        self.limited = 0
+
+    def line(self, name: str, rate: float, rmw: str, interrupted: bool) -> str:
+        return (
+            f"{name}: {self.steps} control steps at {rate:g} Hz on ROS 2 ({rmw}) ({self.missed_deadlines} missed "
+            f"deadlines); dropped: {self.stale} stale robot-steps, {self.rejected} rejected, {self.replays} "
+            f"replayed, {self.floods} flooding; {self.limited} commands held to the speed limit"
+            + (" (stopped by a signal)" if interrupted else "")
+        )
+
+
+class Latest:
+    """One robot's latest data, by when it arrived."""
+
+    def __init__(self) -> None:
+        self.pose: tuple[list[float], float] | None = None
+        self.reading: tuple[float, float] | None = None
+        self.pose_stamp: tuple[int, int] | None = None
+        self.reading_stamp: int | None = None
+        self.poses_this_step = 0
+        self.readings_this_step = 0
+
+
+def take_pose(latest: Latest, msg: Any, counts: Counts) -> None:
+    """Keeps a pose as the robot's latest, or counts why not."""
+    latest.poses_this_step += 1
+    if latest.poses_this_step > FLOOD_PER_STEP:
+        counts.floods += 1
+        return
+    p = msg.pose
+    pose = [p.position.x, p.position.y, yaw(p.orientation)]
+    if not all(math.isfinite(x) for x in pose) or max(abs(pose[0]), abs(pose[1])) > MAX_POSITION_M:
+        counts.rejected += 1
+        return
+    stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    if latest.pose_stamp is not None and stamp <= latest.pose_stamp:
+        counts.replays += 1
+        return
+    latest.pose_stamp = stamp
+    latest.pose = (pose, time.monotonic())
+
+
+def take_reading(latest: Latest, msg: Any, source_ns: int | None, counts: Counts) -> None:
+    """Keeps a reading as the robot's latest, or counts why not (a reading has no stamp
+    of its own: the middleware's source timestamp, where it gives one, orders them)."""
+    latest.readings_this_step += 1
+    if latest.readings_this_step > FLOOD_PER_STEP:
+        counts.floods += 1
+        return
+    x = float(msg.data)
+    if not math.isfinite(x) or abs(x) > 1e300:
+        counts.rejected += 1
+        return
+    if source_ns:
+        if latest.reading_stamp is not None and source_ns <= latest.reading_stamp:
+            counts.replays += 1
+            return
+        latest.reading_stamp = source_ns
+    latest.reading = (x, time.monotonic())
+
+
+def metrics_table(metrics: dict[str, Any]) -> str:
+    """The metrics as ``sans run`` and ``sans drive`` print them."""
+    width = max(len(k) for k in metrics)
+    rows = [f"{'metric':<{width}}  value", f"{'-' * width}  ------------"]
+    for k, v in metrics.items():
+        text = "-" if v is None else ("yes" if v is True else "no" if v is False else f"{v:.4f}" if isinstance(v, float) else str(v))
+        rows.append(f"{k:<{width}}  {text}")
+    return "\n".join(rows)
+
+
+def prepare(out: str | None, name: str, force: bool) -> Path:
+    """The run folder: ``out``, or ``out/<name>-<YYYYmmdd-HHMMSS>/``; an explicit one that
+    is not empty is refused unless ``force`` replaces it."""
+    if out is None:
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        base = Path("out") / f"{name}-{stamp}"
+        path, n = base, 1
+        while path.exists():
+            n += 1
+            path = Path(f"{base}-{n}")
+        return path
+    path = Path(out)
+    if path.exists() and any(path.iterdir()):
+        if not force:
+            raise SystemExit(f"error: {path} exists and is not empty: give --force to replace it")
+        shutil.rmtree(path)
+    return path
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM: stop the robots and end."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m sans.ros2", description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="the scenario file; its [testbed] table names the robots and their topics")
+    parser.add_argument("--duration", type=float, help="how long to drive, seconds (default: the scenario's duration)")
+    parser.add_argument("--rate", type=float, help="the control rate, Hz (default: the [testbed] rate)")
+    parser.add_argument("--out", help="output folder (default: out/<name>-<YYYYmmdd-HHMMSS>/)")
+    parser.add_argument("--force", action="store_true", help="replace --out if it exists and is not empty")
+    args = parser.parse_args(argv)
+
+    try:
+        scenario = sans.Scenario.load(args.scenario)
+    except sans.SansError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    testbed = scenario.to_dict().get("testbed")
+    if testbed is None:
+        print(
+            f"error: {args.scenario}: no [testbed] table: name the robots (`robots = [...]`) and their topics there",
+            file=sys.stderr,
+        )
+        return 2
+    for flag, v in (("--duration", args.duration), ("--rate", args.rate)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            print(f"error: {flag} must be a number greater than 0, found {v}", file=sys.stderr)
+            return 2
+    rate = args.rate or float(testbed.get("rate_hz") or 1.0 / scenario.dt_s)
+    keys: dict[str, Any] = {"dt_s": 1.0 / rate, "testbed.rate_hz": rate}
+    if args.duration is not None:
+        keys["duration_s"] = args.duration
+    try:
+        scenario = scenario.replace(**keys)
+    except sans.SansError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        import rclpy
+        from geometry_msgs.msg import PoseStamped, Twist
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import Float64
+    except ImportError as e:
+        print(
+            f"error: python -m sans.ros2 needs ROS 2's rclpy, geometry_msgs and std_msgs ({e}): source the lab's "
+            "ROS 2 setup, or `pip install ros-jazzy-rclpy ros-jazzy-geometry-msgs ros-jazzy-std-msgs "
+            "ros-jazzy-rmw-fastrtps-cpp`",
+            file=sys.stderr,
+        )
+        return 2
+
+    robots = list(testbed["robots"])
+    topic = {
+        kind: str(testbed.get(f"{kind}_topic", default))
+        for kind, default in (("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel"))
+    }
+    timeout = float(testbed.get("timeout_s", 0.5))
+    limit = float(testbed.get("max_speed_mps") or scenario.to_dict()["swarm"]["speed_mps"])
+    out = prepare(args.out, scenario.name, args.force)
+    controller = sans.Controller(scenario, out=out)
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise Interrupted(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    # Our handlers, not rclpy's: rclpy's would shut the context down before the robots
+    # could be told to stop.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("sans_swarm")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    counts = Counts()
+    latest = [Latest() for _ in robots]
+    twists = [node.create_publisher(Twist, topic["command"].replace("{robot}", r), qos) for r in robots]
+
+    def on_reading(i: int) -> Any:
+        def callback(msg: Any, info: Any = None) -> None:
+            source = info.get("source_timestamp") if isinstance(info, dict) else None
+            take_reading(latest[i], msg, source, counts)
+
+        return callback
+
+    for i, r in enumerate(robots):
+        node.create_subscription(PoseStamped, topic["pose"].replace("{robot}", r), lambda m, i=i: take_pose(latest[i], m, counts), qos)
+        node.create_subscription(Float64, topic["reading"].replace("{robot}", r), on_reading(i), qos)
+
+    def send(i: int, vx: float, vy: float, wz: float) -> None:
+        t = Twist()
+        t.linear.x, t.linear.y, t.angular.z = float(vx), float(vy), float(wz)
+        twists[i].publish(t)
+
+    def stop_all() -> None:
+        for _ in range(3):
+            for i in range(len(robots)):
+                send(i, 0.0, 0.0, 0.0)
+        # Give the middleware a moment to hand the zero commands over before the end.
+        executor.spin_once(timeout_sec=0.05)
+
+    period = 1.0 / rate
+    interrupted = False
+    code = 0
+    result = None
+    try:
+        start = time.monotonic()
+        for k in range(scenario.steps + 1):
+            deadline = start + k * period
+            while (wait := deadline - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=wait)
+            if time.monotonic() > deadline + period:
+                counts.missed_deadlines += 1
+            now = time.monotonic()
+            poses = np.full((len(robots), 3), np.nan)
+            readings = np.full(len(robots), np.nan)
+            for i, l in enumerate(latest):
+                if l.pose and l.reading and now - l.pose[1] <= timeout and now - l.reading[1] <= timeout:
+                    poses[i], readings[i] = l.pose[0], l.reading[0]
+                else:
+                    counts.stale += 1
+                l.poses_this_step = l.readings_this_step = 0
+            cmd = controller.command(k * period, poses, readings)
+            for i, (vx, vy, wz) in enumerate(cmd.body_velocity):
+                speed = math.sqrt(vx * vx + vy * vy)
+                if speed > limit:
+                    vx, vy = vx * limit / speed, vy * limit / speed
+                    counts.limited += 1
+                send(i, vx, vy, wz)
+            counts.steps += 1
+    except (Interrupted, KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
+    except Exception as e:  # noqa: BLE001 - the robots are stopped first, then it is reported
+        print(f"error: {e}", file=sys.stderr)
+        code = 1
+    finally:
+        stop_all()
+        for s, h in previous.items():
+            signal.signal(s, h)
+        try:
+            result = controller.close()
+        except sans.SansError as e:
+            print(f"error: {e}", file=sys.stderr)
+            code = code or 3
+        rmw = rclpy.get_rmw_implementation_identifier()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(counts.line(scenario.name, rate, rmw, interrupted))
+    if result is not None:
+        print(metrics_table(result["metrics"]))
+        print(f"wrote {out} (not reproducible: a drive run's samples are what the robots did)")
+        for f in result["files"]:
+            print(f"  {f}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
