@@ -190,3 +190,39 @@ fn a_swarm_of_70000_robots_records_as_a_point_cloud() {
     assert_eq!(clouds, 2);
     assert_eq!(rows.len(), 2 * 70_000);
 }
+
+#[test]
+fn a_sweeps_recorded_run_reruns_to_its_recording_as_its_scenario_says() {
+    // A sweep keeps every 10th sample; the run's scenario.toml says so on its first line,
+    // and the command it gives repeats samples.csv and run.mcap byte for byte.
+    let dir = std::env::temp_dir().join(format!("sans-rec-{}-sweep", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "name = \"rerun\"\n[sweep]\nbase = [\"{}/scenarios/goto.toml\"]\nreplicas = 1\nrecord = \"all\"\n",
+            env!("CARGO_MANIFEST_DIR")
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = sans(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let recorded = out.join("runs").join("goto-p0-r0");
+    let text = std::fs::read_to_string(recorded.join("scenario.toml")).unwrap();
+    let first = text.lines().next().unwrap();
+    assert_eq!(
+        first,
+        "# samples.csv and run.mcap keep every 10th sample: `sans run scenario.toml --record every=10` repeats them"
+    );
+    let again = run(recorded.join("scenario.toml").to_str().unwrap(), "sweep-again", &["--record", "every=10"]);
+    for file in ["samples.csv", "run.mcap", "metrics.json"] {
+        assert_eq!(std::fs::read(recorded.join(file)).unwrap(), std::fs::read(again.join(file)).unwrap(), "{file}");
+    }
+    // Without --record the rerun keeps every sample: ten times the rows, the same metrics.
+    let every = run(recorded.join("scenario.toml").to_str().unwrap(), "sweep-every", &[]);
+    assert_eq!(std::fs::read(recorded.join("metrics.json")).unwrap(), std::fs::read(every.join("metrics.json")).unwrap());
+    let _ = std::fs::remove_dir_all(&dir);
+}

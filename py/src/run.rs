@@ -123,7 +123,7 @@ pub fn write_mcap<'py>(
     let scenario = PyScenario::from_any(py, scenario)?;
     let s = Arc::clone(&scenario);
     let result = guarded(py, move |stop| {
-        let mut mcap = match McapRecorder::create(&sans_record::files::partial(&path), &s, every) {
+        let mut mcap = match McapRecorder::create(&sans_record::files::partial(&path), &*s, every) {
             Ok(m) => m,
             Err(e) => return Ok(Err(e.to_string())),
         };

@@ -70,6 +70,9 @@ pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
     if !(args.wait.is_finite() && args.wait >= 0.0) {
         return Err(Failure::Input(format!("--wait must be a number of 0 or more, found {}", args.wait)));
     }
+    if let Some(problem) = sans_testbed::drive::endpoint_problem(&args.endpoint) {
+        return Err(Failure::Input(format!("--endpoint `{}`: {problem}", args.endpoint)));
+    }
     let scenario = scenario(args)?;
     let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
     let stop = Arc::new(AtomicBool::new(false));

@@ -104,15 +104,15 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(message)) => {
-            eprintln!("error: {message}");
+            eprintln!("error: {}", sans::config::one_line(&message));
             ExitCode::from(2)
         }
         Err(Failure::Run(message)) => {
-            eprintln!("error: {message}");
+            eprintln!("error: {}", sans::config::one_line(&message));
             ExitCode::from(1)
         }
         Err(Failure::Output(message)) => {
-            eprintln!("error: {message}");
+            eprintln!("error: {}", sans::config::one_line(&message));
             ExitCode::from(3)
         }
     }

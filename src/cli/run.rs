@@ -49,8 +49,11 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| Failure::Input(e.to_string()))?;
     // Every flag is checked before the output folder is touched (`--force` replaces it).
-    if !(args.live_speed.is_finite() && args.live_speed > 0.0) {
-        return Err(Failure::Input(format!("--live-speed must be a number greater than 0, found {}", args.live_speed)));
+    if !(args.live_speed.is_finite() && (1e-6..=1e6).contains(&args.live_speed)) {
+        return Err(Failure::Input(format!(
+            "--live-speed must be a number from 1e-6 to 1e6 (times real time), found {}",
+            args.live_speed
+        )));
     }
     if args.plot && args.record == Record::None {
         return Err(Failure::Input("--plot needs the samples: drop --record none".to_string()));

@@ -68,17 +68,17 @@ def jazzy_hash(name: str) -> str:
     return next(h["hash_string"] for h in hashes if h["type_name"] == name)
 
 
-def sim_with_dead(robot: int) -> dict:
-    """The scenario's own simulation with `robot` silent from the start."""
-    s = sans.Scenario.load(SCENARIO).replace(**{"failures.scheduled": [{"robot": robot, "at_s": 0.0, "mode": "silent"}]})
+def sim_with_dead(robot: int, at_s: float) -> dict:
+    """The scenario's own simulation with `robot` falling silent at `at_s`."""
+    s = sans.Scenario.load(SCENARIO).replace(**{"failures.scheduled": [{"robot": robot, "at_s": at_s, "mode": "silent"}]})
     return sans.run(s).metrics
 
 
 def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(domain, tmp_path):
-    # Four robots as rclpy nodes with a velocity lag, noise and lost messages; r3 is
-    # dead (it sends nothing).
+    # Four robots as rclpy nodes with a velocity lag, noise and lost messages; r3 dies
+    # 12 s after they start, 10 s into the drive (it sends nothing more).
     log = tmp_path / "commands.jsonl"
-    robots = python(*ROBOTS, SCENARIO, "--duration", "32", "--silent", "r3", "--log", str(log))
+    robots = python(*ROBOTS, SCENARIO, "--duration", "32", "--die", "r3:12", "--log", str(log))
     time.sleep(2)
     out = tmp_path / "run"
     started = time.monotonic()
@@ -89,21 +89,27 @@ def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(doma
     line = stdout.splitlines()[0]
     assert "241 control steps at 10 Hz on ROS 2 (rmw_fastrtps_cpp)" in line, stdout
     assert took < 40, f"24 s of driving took {took:.0f} s"
-    # r3 was stale at every step, the others almost never.
+    # r3 was stale from its death on (half a second of timeout later), the others
+    # almost never.
     stale = int(line.split(" stale robot-steps")[0].split()[-1])
-    assert 241 <= stale <= 241 + 30, line
-    # The swarm of three ends on the sink, as the simulation with r3 dead does.
+    assert 130 <= stale <= 160, line
+    # The three left end on the sink, as the simulation with r3 failing at 10 s does.
     real = json.loads((out / "metrics.json").read_text())["metrics"]
-    sim = sim_with_dead(3)
+    sim = sim_with_dead(3, 10.0)
     assert real["success"] and sim["success"], (real, sim)
     assert real["steady_state_error"] < 0.05 and sim["steady_state_error"] < 0.05, (real, sim)
     ends = np.array(summary["positions"][:3])
     assert np.linalg.norm(ends.mean(axis=0)) < 1.0, ends
-    # Every robot's last command is a stop; the dead robot was never told to move.
+    # Every robot's last command is a stop; once dead (stale) r3 was told only to stop.
     assert all(c == [0.0, 0.0, 0.0] for c in summary["last_commands"])
     commands = [json.loads(l) for l in log.read_text().splitlines()]
     r3 = [c for c in commands if c["robot"] == "r3"]
-    assert r3 and all(c["vx"] == c["vy"] == c["wz"] == 0.0 for c in r3)
+    moving = [i for i, c in enumerate(r3) if (c["vx"], c["vy"]) != (0.0, 0.0)]
+    assert moving and len(r3) - moving[-1] > 120, "r3 was commanded to move after it died"
+    samples = [r.split(",") for r in (out / "samples.csv").read_text().splitlines()[1:]]
+    working = [r[8] for r in samples if r[1] == "3"]
+    # (Its first steps may come before the middleware has matched the topics.)
+    assert working[10:90] == ["1"] * 80 and working[-100:] == ["0"] * 100, "r3 works, then not"
     # The run folder is sans drive's: samples.csv with the readings, run.mcap.
     csv = (out / "samples.csv").read_text().splitlines()
     assert csv[0] == "t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working" and len(csv) == 1 + 4 * 241

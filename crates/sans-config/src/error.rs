@@ -67,14 +67,46 @@ impl ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.path.display())?;
+        write!(f, "{}", one_line(&self.path.display().to_string()))?;
         if let (Some(line), Some(column)) = (self.line, self.column) {
             write!(f, ":{line}:{column}")?;
         }
         write!(f, ": ")?;
         if let Some(key) = &self.key {
-            write!(f, "key `{key}`: ")?;
+            write!(f, "key `{}`: ", one_line(key))?;
         }
-        write!(f, "{}", self.message)
+        write!(f, "{}", one_line(&self.message))
+    }
+}
+
+/// `text` on one line, safe for a terminal: every control character (a newline, a
+/// carriage return, a terminal escape) written as its escape (`\n`, `\r`, `\u{1b}`), so
+/// what a user wrote can neither split an error nor drive the terminal.
+#[must_use]
+pub fn one_line(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_characters_are_escaped_and_nothing_else() {
+        assert_eq!(one_line("a\nb\rc\u{1b}[31md\te"), "a\\nb\\rc\\u{1b}[31md\\te");
+        assert_eq!(one_line("plain, même ümlauts"), "plain, même ümlauts");
+        let e = ConfigError::new(Path::new("x.toml"), "unknown kind `a\nerror: forged`");
+        assert_eq!(e.to_string(), "x.toml: unknown kind `a\\nerror: forged`");
     }
 }

@@ -72,17 +72,37 @@ pub fn polygon_problem(points: &[[f64; 2]]) -> Option<String> {
     if signed_area2(points).abs() <= 0.0 {
         return Some("the points enclose no area".to_string());
     }
-    for i in 0..n {
-        for j in i + 1..n {
-            let neighbours = j == i + 1 || (i == 0 && j == n - 1);
-            let (a, b, c, d) = (points[i], points[(i + 1) % n], points[j], points[(j + 1) % n]);
+    if n > MAX_POLYGON_POINTS {
+        return Some(format!("expected at most {MAX_POLYGON_POINTS} points, found {n}"));
+    }
+    // Edges by their least x; each is tested only against those whose x-ranges overlap
+    // its own (a sweep along x), not against every other.
+    let edge = |i: usize| (points[i], points[(i + 1) % n]);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| {
+        let (a, b) = (edge(i), edge(j));
+        a.0[0].min(a.1[0]).total_cmp(&b.0[0].min(b.1[0]))
+    });
+    for (k, &i) in order.iter().enumerate() {
+        let (a, b) = edge(i);
+        let right = a[0].max(b[0]);
+        for &j in &order[k + 1..] {
+            let (c, d) = edge(j);
+            if c[0].min(d[0]) > right {
+                break;
+            }
+            let (lo, hi) = (i.min(j), i.max(j));
+            let neighbours = hi == lo + 1 || (lo == 0 && hi == n - 1);
             if !neighbours && segments_meet(a, b, c, d) {
-                return Some(format!("edges {i} and {j} cross or touch: expected a simple polygon"));
+                return Some(format!("edges {lo} and {hi} cross or touch: expected a simple polygon"));
             }
         }
     }
     None
 }
+
+/// The most vertices a polygon obstacle may have (each robot tests every edge each step).
+pub const MAX_POLYGON_POINTS: usize = 10_000;
 
 impl Obstacle {
     /// A polygon with its vertices counter-clockwise.

@@ -331,13 +331,14 @@ fn read_failures(t: &mut TableReader<'_>, count: usize) -> Result<Option<Failure
     let n = t.count("count", 0, Some(0))?;
     let at_s = t.non_negative("at_s", 0.0)?;
     let mut scheduled = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for mut s in t.tables("scheduled")? {
         let robot = s.count("robot", 0, None)?;
         if robot >= count as i64 {
             return Err(s.error("robot", format!("expected a robot number below swarm.count = {count}, found {robot}")));
         }
         let robot = robot as usize;
-        if scheduled.iter().any(|&(r, _, _)| r == robot) {
+        if !seen.insert(robot) {
             return Err(s.error("robot", format!("robot {robot} is scheduled to fail twice")));
         }
         let at = s.non_negative("at_s", 0.0)?;

@@ -9,6 +9,14 @@ use crate::scenario::Scenario;
 /// dozen neighbours) and its metrics (measured: 199 bytes at W2's density, BENCHMARKS.md).
 pub const BYTES_PER_ROBOT: u64 = 256;
 
+/// What one step's messages cost beyond their robots' bytes: four arrays, each a
+/// header and an allocation's bookkeeping.
+pub const STEP_ARRAYS_BYTES: u64 = 4 * (24 + 16);
+
+/// The share of the memory a run may plan to fill: the rest is left for what no
+/// estimate counts (the allocator's arenas, threads' stacks, the writers' buffers).
+pub const PLANNED_SHARE: f64 = 0.875;
+
 /// What a run will need.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Needs {
@@ -25,11 +33,13 @@ pub struct Needs {
 pub fn needs(scenario: &Scenario) -> Needs {
     let n = scenario.swarm.count as u64;
     // The real world's history: the sensor's last `d + 1` true values, and the last
-    // `D + 1` steps' messages (41 bytes a robot each), per robot.
+    // `D + 1` steps' messages (41 bytes a robot each, and each step's four arrays:
+    // [`STEP_ARRAYS_BYTES`]), per robot.
     let world = &scenario.world;
     let history = world.sensor.as_ref().map_or(0, |s| 8 * (s.delay_steps as u64 + 1))
         + world.comm.as_ref().map_or(0, |c| 41 * (c.delay_steps as u64 + 1));
-    let bytes = n.saturating_mul(BYTES_PER_ROBOT.saturating_add(history));
+    let steps = world.comm.as_ref().map_or(0, |c| c.delay_steps as u64 + 1);
+    let bytes = n.saturating_mul(BYTES_PER_ROBOT.saturating_add(history)).saturating_add(steps * STEP_ARRAYS_BYTES);
     // Placing a swarm that does not fit would itself exhaust the memory: the pairs are
     // counted only for swarms that fit.
     if available_memory().is_some_and(|have| bytes > have) {
@@ -98,11 +108,12 @@ pub fn check(scenario: &Scenario) -> Result<(), String> {
         ));
     }
     match available_memory() {
-        Some(have) if needs.bytes > have => Err(format!(
-            "{} robots need at least {} MB, and {} MB are available (the memory available, the address-space limit and the control group's, the least of them)",
+        Some(have) if needs.bytes as f64 > PLANNED_SHARE * have as f64 => Err(format!(
+            "{} robots need at least {} MB, and {} MB are available (the memory available, the address-space limit and the control group's, the least of them; a run plans to fill at most {:.1}% of it)",
             scenario.swarm.count,
             needs.bytes / 1_000_000,
-            have / 1_000_000
+            have / 1_000_000,
+            100.0 * PLANNED_SHARE
         )),
         _ => Ok(()),
     }

@@ -424,6 +424,7 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Test
     if robots.len() != count {
         return Err(t.error("robots", format!("expected swarm.count = {count} names, found {}", robots.len())));
     }
+    let mut seen = std::collections::HashSet::new();
     for (i, name) in robots.iter().enumerate() {
         if let Some(problem) = ros_name_problem(name) {
             return Err(t.error(
@@ -431,7 +432,7 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Test
                 format!("robot {i}'s name `{name}` {problem} (a ROS 2 name is letters, digits and `_`)"),
             ));
         }
-        if robots[..i].contains(name) {
+        if !seen.insert(name) {
             return Err(t.error("robots", format!("`{name}` names two robots")));
         }
     }

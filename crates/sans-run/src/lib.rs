@@ -167,7 +167,14 @@ impl<'s> RunFolder<'s> {
     pub fn create(scenario: impl Into<Held<'s>>, dir: &Path, record: Record) -> Result<Self, RunError> {
         let scenario: Held<'s> = scenario.into();
         let scenario_path = dir.join("scenario.toml");
-        std::fs::write(&scenario_path, scenario.to_standalone_toml())
+        // A recording thinned to every k-th sample says how to repeat it.
+        let note = match record {
+            Record::Every(k) if k > 1 => format!(
+                "# samples.csv and run.mcap keep every {k}th sample: `sans run scenario.toml --record every={k}` repeats them\n"
+            ),
+            _ => String::new(),
+        };
+        std::fs::write(&scenario_path, note + &scenario.to_standalone_toml())
             .map_err(|e| RecordError::writing(&scenario_path, e))?;
         let is_mission = !scenario.mission.is_empty();
         let mission =

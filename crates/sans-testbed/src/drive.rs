@@ -207,13 +207,47 @@ fn testbed_of(scenario: &Scenario) -> Result<&Testbed, DriveError> {
     scenario.testbed.as_ref().ok_or_else(|| DriveError::NoTestbed(scenario.source.path().display().to_string()))
 }
 
+/// Why an endpoint is not a Zenoh locator SANS can connect to, if it is not: it must be
+/// `tcp/HOST:PORT`, `udp/HOST:PORT`, `tls/HOST:PORT`, `quic/HOST:PORT`, `ws/HOST:PORT`
+/// or `unixsock-stream/PATH`.
+#[must_use]
+pub fn endpoint_problem(endpoint: &str) -> Option<String> {
+    let expected = "expected PROTOCOL/ADDRESS, such as tcp/127.0.0.1:7447 (tcp, udp, tls, quic, ws or unixsock-stream)";
+    let Some((protocol, address)) = endpoint.split_once('/') else {
+        return Some(expected.to_string());
+    };
+    match protocol {
+        "unixsock-stream" if !address.is_empty() => None,
+        "tcp" | "udp" | "tls" | "quic" | "ws" => {
+            let port = address.rsplit_once(':').map(|(host, port)| (host, port.parse::<u16>()));
+            match port {
+                Some((host, Ok(p))) if !host.is_empty() && p > 0 => None,
+                _ => Some(format!("expected HOST:PORT after `{protocol}/`, with a port from 1 to 65535")),
+            }
+        }
+        _ => Some(expected.to_string()),
+    }
+}
+
+/// Zenoh's error, its first line without the source location Zenoh appends (a path in
+/// the build machine's cargo registry means nothing to a user).
+fn zenoh_message(e: &impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let first = text.lines().next().unwrap_or("").trim();
+    match first.find(" at /").or_else(|| first.find(" at ")).filter(|&i| first[i..].contains(".rs:")) {
+        Some(i) => first[..i].trim_end().to_string(),
+        None => first.to_string(),
+    }
+}
+
 /// Opens a Zenoh client session on `endpoint`, trying until `wait_s` has passed or
 /// `stop` is set.
 ///
 /// # Errors
 /// [`DriveError::NoRouter`] when nothing answered in time.
 pub fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::Session, DriveError> {
-    let until = Instant::now() + Duration::from_secs_f64(wait_s);
+    // A wait too long for the clock (`--wait 1e19`) has no deadline: until `stop`.
+    let until = Duration::try_from_secs_f64(wait_s).ok().and_then(|d| Instant::now().checked_add(d));
     loop {
         let mut config = zenoh::Config::default();
         for (key, value) in [
@@ -225,9 +259,9 @@ pub fn connect(endpoint: &str, wait_s: f64, stop: &AtomicBool) -> Result<zenoh::
         }
         let last = match zenoh::open(config).wait() {
             Ok(s) => return Ok(s),
-            Err(e) => e.to_string(),
+            Err(e) => zenoh_message(&e),
         };
-        if Instant::now() >= until || stop.load(Ordering::Relaxed) {
+        if until.is_some_and(|u| Instant::now() >= u) || stop.load(Ordering::Relaxed) {
             return Err(DriveError::NoRouter { endpoint: endpoint.to_string(), wait_s, error: last });
         }
         std::thread::sleep(Duration::from_millis(500));
@@ -421,6 +455,19 @@ pub fn drive(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn endpoints_are_checked_and_zenohs_errors_lose_their_source_paths() {
+        for good in ["tcp/127.0.0.1:7447", "udp/localhost:1", "tcp/[::1]:7447", "unixsock-stream//tmp/z.sock"] {
+            assert_eq!(endpoint_problem(good), None, "{good}");
+        }
+        for bad in ["127.0.0.1:7447", "tcp/127.0.0.1", "tcp/:7447", "tcp/h:0", "tcp/h:70000", "http/h:80", ""] {
+            assert!(endpoint_problem(bad).is_some(), "{bad}");
+        }
+        let e = "Unable to connect to any of [tcp/127.0.0.1:1]!  at /root/.cargo/registry/src/index/zenoh-1.10.2/src/net/runtime/orchestrator.rs:400.";
+        assert_eq!(zenoh_message(&e), "Unable to connect to any of [tcp/127.0.0.1:1]!");
+        assert_eq!(zenoh_message(&"plain"), "plain");
+    }
 
     #[test]
     fn robots_are_found_by_their_topics_and_strangers_are_not() {

@@ -100,6 +100,8 @@ def robot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--log", help="write every received command here, JSON lines")
     parser.add_argument("--silent", nargs="*", default=[], help="robots that publish nothing (a dead robot)")
+    parser.add_argument("--die", nargs="*", default=[], metavar="NAME:SECONDS",
+                        help="robots that fall silent that many seconds after the start (a robot that dies)")
 
 
 class Fleet:
@@ -124,6 +126,8 @@ class Fleet:
         self.rng = random.Random(args.seed)
         self.lock = threading.Lock()
         self.log = open(args.log, "w") if args.log else None
+        self.start = time.monotonic()
+        self.deaths = {name: float(at) for name, at in (d.rsplit(":", 1) for d in args.die)}
         self.commands = 0
 
     def topic(self, kind: str, i: int) -> str:
@@ -157,7 +161,7 @@ class Fleet:
     def seen(self, i: int) -> tuple[float, float, float, float] | None:
         """Robot ``i``'s measured pose (x, y, heading) and reading, or None for a silent one."""
         r = self.robots[i]
-        if r.name in self.args.silent:
+        if r.name in self.args.silent or time.monotonic() - self.start >= self.deaths.get(r.name, math.inf):
             return None
         noise = lambda sd: self.rng.gauss(0.0, sd) if sd > 0 else 0.0
         x, y = r.x + noise(self.args.pose_noise), r.y + noise(self.args.pose_noise)
@@ -295,6 +299,15 @@ def main(argv: list[str] | None = None) -> int:
 
         subscribers.append(session.declare_subscriber(topic_key(domain, topic, twist_type), on_command))
 
+    # The graph as the robots see it: every liveliness token that appeared on it (SANS's
+    # node and entities among them), kept in the summary.
+    graph: set[str] = set()
+
+    def on_token(sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            graph.add(str(sample.key_expr))
+
+    watcher = session.liveliness().declare_subscriber("@ros2_lv/**", on_token, history=True)
     seqs: dict[bytes, int] = {}
 
     def publish(pub: tuple[Any, bytes], payload: bytes) -> None:
@@ -325,11 +338,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        # The graph as the robots see it: every liveliness token (SANS's node and
-        # entities among them).
-        graph = sorted(str(reply.ok.key_expr) for reply in session.liveliness().get("@ros2_lv/**", timeout=2.0)
-                       if reply.ok is not None)
-        print(fleet.summary(**stats, graph=graph, hashes=codec.hashes), flush=True)
+        watcher.undeclare()
+        print(fleet.summary(**stats, graph=sorted(graph), hashes=codec.hashes), flush=True)
         session.close()  # type: ignore[no-untyped-call]
     return 0
 

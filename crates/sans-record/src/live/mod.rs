@@ -166,7 +166,8 @@ impl Observer for LiveServer<'_> {
             return;
         }
         let start = *self.start.get_or_insert_with(Instant::now);
-        let due = Duration::from_secs_f64((s.time_s / self.options.speed).max(0.0));
+        // A speed so slow the due time overflows the clock waits for ever, never panics.
+        let due = Duration::try_from_secs_f64((s.time_s / self.options.speed).max(0.0)).unwrap_or(Duration::MAX);
         if let Some(wait) = due.checked_sub(start.elapsed()) {
             std::thread::sleep(wait);
         }
