@@ -279,6 +279,11 @@ fn parse_errors_name_the_key_and_say_what_was_expected() {
             base.replace("fields/complex.toml", "fields"),
             "key `field.path`: expected a field file (TOML), found a folder",
         ),
+        // A broken table header is named, not the key above it (`field.path`).
+        (base.replace("[swarm]", "[swarm"), ":5:7: table header `[swarm`: unclosed table, expected `]`"),
+        (base.replace("[swarm]", "[swa rm]"), ":5:5: table header `[swa rm]`: unclosed table"),
+        (base.replace("[swarm]", "[swarm]]"), ":5:8: table header `[swarm]]`: unexpected key or value"),
+        (base.replace("[[behavior]]", "[[behavior]"), ":10:12: table header `[[behavior]`: unclosed array table"),
     ];
     for (text, want) in cases {
         std::fs::write(dir.join("s.toml"), &text).unwrap();

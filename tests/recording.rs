@@ -210,19 +210,34 @@ fn a_sweeps_recorded_run_reruns_to_its_recording_as_its_scenario_says() {
     let out = dir.join("out");
     let o = sans(&["sweep", sweep.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let recorded = out.join("runs").join("goto-p0-r0");
+    let recorded = out.join("runs").join("goto-p0000-r000");
     let text = std::fs::read_to_string(recorded.join("scenario.toml")).unwrap();
     let first = text.lines().next().unwrap();
     assert_eq!(
         first,
-        "# samples.csv and run.mcap keep every 10th sample: `sans run scenario.toml --record every=10` repeats them"
+        "# samples.csv and run.mcap keep every 10th sample: `sans run scenario.toml --record every=10` records the same samples"
     );
     let again = run(recorded.join("scenario.toml").to_str().unwrap(), "sweep-again", &["--record", "every=10"]);
-    for file in ["samples.csv", "run.mcap", "metrics.json"] {
+    for file in ["samples.csv", "metrics.json"] {
         assert_eq!(std::fs::read(recorded.join(file)).unwrap(), std::fs::read(again.join(file)).unwrap(), "{file}");
     }
+    // The recording's every message but `/scenario`, which logs the file that was run.
+    let messages = |dir: &Path| -> Vec<(String, u64, Vec<u8>)> {
+        let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
+        mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .filter(|m| m.channel.topic != "/scenario")
+            .map(|m| (m.channel.topic.clone(), m.log_time, m.data.to_vec()))
+            .collect()
+    };
+    let (a, b) = (messages(&recorded), messages(&again));
+    assert!(a.len() > 100 && a == b, "{} and {} messages", a.len(), b.len());
     // Without --record the rerun keeps every sample: ten times the rows, the same metrics.
     let every = run(recorded.join("scenario.toml").to_str().unwrap(), "sweep-every", &[]);
-    assert_eq!(std::fs::read(recorded.join("metrics.json")).unwrap(), std::fs::read(every.join("metrics.json")).unwrap());
+    assert_eq!(
+        std::fs::read(recorded.join("metrics.json")).unwrap(),
+        std::fs::read(every.join("metrics.json")).unwrap()
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -152,6 +152,11 @@ fn a_killed_sweep_resumes_to_the_same_rows() {
     assert!(!cut.join("runs.csv").exists(), "a killed sweep leaves no runs.csv that looks complete");
     let partial = std::fs::read_to_string(&journal).unwrap().lines().count();
     assert!(partial > 0 && partial < 45, "killed after {partial} rows");
+    // Run again as it was: refused, and told both ways on.
+    let o = small(&cut, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("did not finish") && err.contains("--resume") && err.contains("--force"), "{err}");
     // A half-written last line (as a kill mid-write leaves) is redone, not kept.
     let mut text = std::fs::read_to_string(&journal).unwrap();
     text.push_str("max_complex-p0004-r002,max_complex,20,");
@@ -248,7 +253,7 @@ fn every_shipped_sweep_runs_cut_down() {
         .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 18, "{files:?}");
+    assert_eq!(files.len(), 20, "{files:?}");
     for f in files {
         let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
         let o = sans(&[

@@ -86,6 +86,16 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     if let Some(n) = args.jobs {
         sans::engine::check_thread_count(n).map_err(|e| Failure::Input(format!("--jobs: {e}")))?;
     }
+    // A folder a sweep was cut short in (Ctrl-C, a kill): --resume finishes it.
+    if let Some(d) = args.out.as_deref().filter(|_| !args.resume && !args.force)
+        && let Some((done, runs)) = unfinished(d)
+    {
+        return Err(Failure::Input(format!(
+            "output folder {} holds a sweep that did not finish ({done} of {runs} runs done): \
+             pass --resume to finish it, keeping the runs done, or --force to replace it",
+            d.display()
+        )));
+    }
     let out = match (&args.out, args.resume) {
         (Some(d), true) => {
             output::not_a_file(d)?;
@@ -126,6 +136,18 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         )));
     }
     Ok(())
+}
+
+/// A sweep cut short in `d` (a manifest, no runs.csv yet, and no sweep running there
+/// now): the rows its journal holds and the runs its manifest counts.
+fn unfinished(d: &Path) -> Option<(usize, usize)> {
+    use sans::sweep::execute::{JOURNAL, MANIFEST, Manifest, folder_in_use};
+    if !d.join(MANIFEST).is_file() || d.join("runs.csv").exists() || folder_in_use(d) {
+        return None;
+    }
+    let runs = Manifest::read(d).ok()?.runs;
+    let done = std::fs::read_to_string(d.join(JOURNAL)).map_or(0, |t| t.matches('\n').count());
+    Some((done.min(runs), runs))
 }
 
 fn print_files(out: &Path, files: &[PathBuf]) {

@@ -85,6 +85,27 @@ impl Source {
             let message = err.message().trim();
             let Some(span) = err.span() else { return ConfigError::new(&self.path, message.to_string()) };
             let written = self.text.get(span.clone()).unwrap_or("").trim();
+            let (line, column) = locate::line_column(&self.text, span.start);
+            // A table header that does not parse (`[swarm`, `[swa rm]`, `[swarm]]`) has no
+            // key to name, and the nearest key above it is another table's: name the
+            // header. A line opening with `[` is a header when the text before it is
+            // whole (not a line of an array written over several lines).
+            let start = span.start.min(self.text.len());
+            let line_start = self.text[..start].rfind('\n').map_or(0, |i| i + 1);
+            let here = self.text[line_start..].lines().next().unwrap_or("").trim();
+            if here.starts_with('[')
+                && !message.starts_with("duplicate key")
+                && self.text[..line_start].parse::<toml::Table>().is_ok()
+            {
+                return ConfigError::new(
+                    &self.path,
+                    format!(
+                        "table header `{here}`: {message}; a header is `[name]` or `[[name]]` alone on its line, \
+                         the name of letters, digits, `_` and `-` (or quoted), dotted for a subtable"
+                    ),
+                )
+                .at(line, column);
+            }
             let key = locate::key_at(&self.text, span.start);
             let is_table = self.text[span.start.min(self.text.len())..].trim_start().starts_with('[')
                 || self.text[..span.start.min(self.text.len())].trim_end().ends_with('[');
@@ -104,7 +125,6 @@ impl Source {
             } else {
                 message.to_string()
             };
-            let (line, column) = locate::line_column(&self.text, span.start);
             let out = ConfigError::new(&self.path, message).at(line, column);
             match key {
                 Some(key) => out.with_key(key),

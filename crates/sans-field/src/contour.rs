@@ -142,8 +142,12 @@ pub(crate) fn trace_values(d: &Domain, values: &[f64], n: usize, level: f64) -> 
     let hx = d.width() / (n - 1) as f64;
     let hy = d.height() / (n - 1) as f64;
     // The crate puts value (i, j) at (i + 0.5, j + 0.5) in its own units and pads the
-    // grid with "below" outside, so rings close along the border; those border runs
-    // are cut away below, leaving the open pieces.
+    // grid with "below" outside, so rings close along the border, half a cell outside
+    // the domain; those runs are cut away below, leaving the open pieces. Where a line
+    // meets the border its vertex lies on the border itself (interpolated between two
+    // border nodes) and is kept: dropping it lost a segment per end, an error of the
+    // order of a cell that kept `extract` refining to 2049 nodes for a line that meets
+    // the border at a slant (complex.toml's 20 contour).
     let builder = contour::ContourBuilder::new(n, n, true)
         .x_origin(d.xmin - 0.5 * hx)
         .y_origin(d.ymin - 0.5 * hy)
@@ -152,9 +156,8 @@ pub(crate) fn trace_values(d: &Domain, values: &[f64], n: usize, level: f64) -> 
     let lines = builder.lines(values, &[level]).unwrap_or_default();
     let tol_x = 1e-6 * hx;
     let tol_y = 1e-6 * hy;
-    let on_border = |p: [f64; 2]| {
-        p[0] <= d.xmin + tol_x || p[0] >= d.xmax - tol_x || p[1] <= d.ymin + tol_y || p[1] >= d.ymax - tol_y
-    };
+    let outside =
+        |p: [f64; 2]| p[0] < d.xmin - tol_x || p[0] > d.xmax + tol_x || p[1] < d.ymin - tol_y || p[1] > d.ymax + tol_y;
     let mut components = Vec::new();
     for line in lines {
         for ring in &line.geometry().0 {
@@ -162,20 +165,21 @@ pub(crate) fn trace_values(d: &Domain, values: &[f64], n: usize, level: f64) -> 
             if pts.len() > 1 && pts.first() == pts.last() {
                 pts.pop();
             }
-            split_at_border(&pts, &on_border, &mut components);
+            split_at_border(&pts, &outside, &mut components);
         }
     }
     Contours { level, components, nodes: n }
 }
 
-/// Keeps the runs of a ring that lie inside the domain: the whole ring when it never
-/// touches the border, otherwise each maximal inside run as an open piece.
-fn split_at_border(ring: &[[f64; 2]], on_border: &dyn Fn([f64; 2]) -> bool, out: &mut Vec<Polyline>) {
+/// Keeps the runs of a ring that lie inside the domain (its border included): the
+/// whole ring when it never leaves it, otherwise each maximal inside run as an open
+/// piece.
+fn split_at_border(ring: &[[f64; 2]], outside: &dyn Fn([f64; 2]) -> bool, out: &mut Vec<Polyline>) {
     let n = ring.len();
     if n < 2 {
         return;
     }
-    let Some(first_border) = (0..n).find(|&k| on_border(ring[k])) else {
+    let Some(first_border) = (0..n).find(|&k| outside(ring[k])) else {
         out.push(Polyline::new(ring.to_vec(), true));
         return;
     };
@@ -183,7 +187,7 @@ fn split_at_border(ring: &[[f64; 2]], on_border: &dyn Fn([f64; 2]) -> bool, out:
     let mut run: Vec<[f64; 2]> = Vec::new();
     for step in 1..=n {
         let p = ring[(first_border + step) % n];
-        if on_border(p) {
+        if outside(p) {
             if run.len() >= 2 {
                 out.push(Polyline::new(std::mem::take(&mut run), false));
             }
@@ -197,6 +201,19 @@ fn split_at_border(ring: &[[f64; 2]], on_border: &dyn Fn([f64; 2]) -> bool, out:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_cut_by_the_border_runs_to_it() {
+        // F = x on [0, 10]^2: the level 4.3 is the segment x = 4.3 from y = 0 to 10.
+        let n = 11;
+        let d = Domain { xmin: 0.0, xmax: 10.0, ymin: 0.0, ymax: 10.0 };
+        let values: Vec<f64> = (0..n * n).map(|k| (k % n) as f64).collect();
+        let c = trace_values(&d, &values, n, 4.3);
+        assert_eq!(c.components.len(), 1);
+        let l = &c.components[0];
+        assert!(!l.closed && (l.length - 10.0).abs() < 1e-9, "{l:?}");
+        assert!(l.points.iter().all(|p| (p[0] - 4.3).abs() < 1e-9), "{l:?}");
+    }
 
     #[test]
     fn projection_on_a_closed_square() {

@@ -7,6 +7,11 @@
 //!   negative and larger in size than the curvature along the line ([`CREST_RATIO`]
 //!   times). Seeds are found on a grid, and each line is traced from a seed by steps
 //!   along the line, each pulled back onto the crest by Newton's method across it.
+//!   The zero of `g . e_1` must be a crossing, not an identity: across the line its
+//!   slope, `lambda_1 + g . de_1/ds`, is at least [`CREST_TRANSVERSAL`] of `lambda_1`
+//!   (the slope Newton's step assumes). On a round mound `e_1` is tangential and `g`
+//!   radial, the two terms cancel and `g . e_1` is zero all over the band where the
+//!   curvature ratio holds: its rounding noise is no crest.
 //! - A **front** is where the gradient's magnitude is greatest across it: the zero
 //!   level of `g^T H g` (the curvature along the gradient), traced by marching squares,
 //!   kept where the gradient is at least [`FRONT_MIN_GRADIENT`] of its largest value over
@@ -23,6 +28,9 @@ const SEED_NODES: usize = 129;
 pub const CREST_RATIO: f64 = 1.5;
 /// Across-the-line curvature must exceed this fraction of the largest over the domain.
 const CREST_MIN_CURVATURE: f64 = 0.02;
+/// Across the line, `g . e_1` must change at least this fraction of `lambda_1` per
+/// metre (1 on a straight crest; 0 on a round mound, where it is zero everywhere).
+pub const CREST_TRANSVERSAL: f64 = 0.5;
 /// A front is kept where `|grad F|` is at least this fraction of its largest value.
 pub const FRONT_MIN_GRADIENT: f64 = 0.2;
 /// A front is at least this fraction of the domain's larger side long.
@@ -92,6 +100,21 @@ impl Crests<'_> {
         l.across_curvature < -self.min_curvature && -l.across_curvature > CREST_RATIO * l.along_curvature.abs()
     }
 
+    /// Whether `g . e_1` crosses zero at `p` rather than being zero all around: its
+    /// slope across, by central differences one step either side (`e_1` there turned
+    /// to agree with `e_1` at `p`), is at least [`CREST_TRANSVERSAL`] of `lambda_1`.
+    fn transversal(&self, p: [f64; 2], l: &Local) -> bool {
+        let h = self.step;
+        let across = |k: f64| {
+            let m = self.local([p[0] + k * h * l.across[0], p[1] + k * h * l.across[1]]);
+            let s = if dot(m.across, l.across) >= 0.0 { 1.0 } else { -1.0 };
+            s * dot(m.gradient, m.across)
+        };
+        let slope = (across(1.0) - across(-1.0)) / (2.0 * h);
+        // Both negative on a crest: lambda_1 < 0 and g . e_1 falls across it.
+        slope <= CREST_TRANSVERSAL * l.across_curvature
+    }
+
     /// `p` pulled onto the crest across it, or `None` when it is not near one.
     fn refine(&self, mut p: [f64; 2]) -> Option<[f64; 2]> {
         let start = p;
@@ -109,7 +132,7 @@ impl Crests<'_> {
                 break;
             }
         }
-        self.field.domain().contains(p).then_some(p)
+        (self.field.domain().contains(p) && self.transversal(p, &self.local(p))).then_some(p)
     }
 
     /// The crest line through `seed`, traced both ways.
@@ -297,6 +320,16 @@ mod tests {
         assert!(l.points.iter().all(|p| p[1].abs() < 1e-6), "every point on y = 0");
         assert!(l.length > 400.0, "most of the line: {}", l.length);
         assert!(crest_lines(&f, -1.0).is_empty(), "no trench");
+    }
+
+    #[test]
+    fn round_mounds_and_pits_have_no_crest_lines() {
+        // `g . e_1` is zero all over the band where the curvature ratio holds; no line.
+        let plume =
+            field("[[term]]\nkind = \"gaussian\"\namplitude = 50.0\ncenter = [0.0, 0.0]\nsigma_m = [100.0, 100.0]\n");
+        assert!(crest_lines(&plume, 1.0).is_empty() && crest_lines(&plume, -1.0).is_empty());
+        let pit = field("[[term]]\nkind = \"mound\"\namplitude = -25.0\nrolloff = 1e-4\ncenter = [-100.0, -150.0]\n");
+        assert!(crest_lines(&pit, 1.0).is_empty() && crest_lines(&pit, -1.0).is_empty());
     }
 
     #[test]

@@ -170,7 +170,7 @@ impl<'s> RunFolder<'s> {
         // A recording thinned to every k-th sample says how to repeat it.
         let note = match record {
             Record::Every(k) if k > 1 => format!(
-                "# samples.csv and run.mcap keep every {k}th sample: `sans run scenario.toml --record every={k}` repeats them\n"
+                "# samples.csv and run.mcap keep every {k}th sample: `sans run scenario.toml --record every={k}` records the same samples\n"
             ),
             _ => String::new(),
         };

@@ -63,15 +63,16 @@ def draw_field(ax: Axes, run: Run, levels: int = 30) -> None:
 
 
 def trajectories(run: Run) -> Any:
-    """Every robot's path over the field, start as a circle and end as a cross."""
+    """Every robot's path over the field, start as a cross (x) and end as a circle (o),
+    as ``sans plot`` marks them."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 7))
     draw_field(ax, run)
     for i, c in enumerate(_robot_colors(run.positions.shape[1])):
         p = run.positions[:, i, :]
         ax.plot(p[:, 0], p[:, 1], color=c, linewidth=1.2)
-        ax.plot(p[0, 0], p[0, 1], "o", color=c, markeredgecolor="black")
-        ax.plot(p[-1, 0], p[-1, 1], "X", color=c, markeredgecolor="black", markersize=9)
+        ax.plot(p[0, 0], p[0, 1], "X", color=c, markeredgecolor="black", markersize=9)
+        ax.plot(p[-1, 0], p[-1, 1], "o", color=c, markeredgecolor="black")
     if run.changes:
         # A mission's phases: where each began (the swarm's centroid) and its marks.
         for c in run.changes:
