@@ -6,8 +6,8 @@ against the global maximum (bottom). With R_a = 20 m the swarm cannot close in o
 maximum, and the readings settle further below it (thesis section 4.1.2).
 
     pip install "./py[plot]"
-    python examples/avoid_range_figure.py            # writes docs/images/figure45_46.png
-    python examples/avoid_range_figure.py --out x.png
+    python examples/avoid_range_figure.py            # writes out/figure45_46.png
+    python examples/avoid_range_figure.py --out docs/images/figure45_46.png   # the README's
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "images" / "figure45_46.png")
+    # Not the tracked docs/images/figure45_46.png unless asked: a run with no arguments
+    # must not change the repository.
+    parser.add_argument("--out", type=Path, default=Path("out") / "figure45_46.png")
     args = parser.parse_args()
 
     base = sans.Scenario.load(ROOT / "scenarios" / "max_complex.toml")
