@@ -50,11 +50,7 @@ fn mapping_all_maxima_marks_every_maximum_of_complex_from_most_starts() {
     }
     assert!(changes.iter().all(|c| c.mark.is_none() || c.from == 0), "only the climb marks");
     // docs/missions.md and the README: M1 marked at 17.8 s, M2 at 105.4 s.
-    let marked: Vec<String> = changes
-        .iter()
-        .filter(|c| c.mark.is_some())
-        .map(|c| format!("{:.1}", c.time_s))
-        .collect();
+    let marked: Vec<String> = changes.iter().filter(|c| c.mark.is_some()).map(|c| format!("{:.1}", c.time_s)).collect();
     assert_eq!(marked, ["17.8", "105.4"]);
     assert!(dist(marks[0], maxima[0]) <= radius && dist(marks[1], maxima[1]) <= radius, "M1, then M2");
 

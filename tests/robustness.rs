@@ -79,7 +79,8 @@ fn lost_messages_cost_little() {
 
 #[test]
 fn among_obstacles_the_small_swarm_gets_round_and_the_large_one_gets_caught() {
-    let at = |base: &'static str, count: f64| rate("robust_obstacles.toml", base, move |r| num(r, "swarm.count") == count);
+    let at =
+        |base: &'static str, count: f64| rate("robust_obstacles.toml", base, move |r| num(r, "swarm.count") == count);
     // 5 robots reach the maximum in 90% of the runs among the obstacles (35% without);
     // 10 in only 25%.
     assert_eq!([at("max_obstacles", 5.0), at("max_complex", 5.0), at("max_obstacles", 10.0)], [18, 7, 5]);
