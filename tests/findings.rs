@@ -108,30 +108,30 @@ fn a_message_delay_that_cannot_be_allocated_is_refused_never_aborts() {
 #[test]
 fn validate_answers_long_lists_at_once() {
     // `sans validate` grew as n^2 on a polygon's points, `[testbed] robots` and
-    // `failures.scheduled` (10^5 entries: 13-20 s; a few more and it never answered).
+    // `failures.scheduled` (10^5 entries: 13-20 s; the 3 x 10^5 here, minutes; a polygon
+    // of 10^5 points, never).
     let dir = temp("lists");
-    let n = 100_000;
+    let n = 300_000;
     let head = |count: usize| {
         format!(
             "duration_s = 0.1\ndt_s = 0.1\n[field]\npath = \"{ROOT}/fields/flat.toml\"\n[swarm]\ncount = {count}\nspeed_mps = 1.0\ncomm_range_m = 1.0\n\
              [initial]\nkind = \"random\"\n[[behavior]]\nkind = \"wander\"\n"
         )
     };
-    let scheduled: String = (0..n).map(|r| format!("{{ robot = {r}, at_s = 0.05 }},")).collect();
-    let robots: String = (0..n).map(|r| format!("\"r{r}\",")).collect();
-    let polygon: String = (0..n)
-        .map(|i| {
-            let a = i as f64 / n as f64 * std::f64::consts::TAU;
-            format!("[{}, {}],", 50.0 + 10.0 * a.cos(), 50.0 + 10.0 * a.sin())
-        })
-        .collect();
+    let list = |item: &dyn Fn(usize) -> String| (0..n).map(item).collect::<Vec<String>>().join(",");
+    let scheduled = list(&|r| format!("{{ robot = {r}, at_s = 0.05 }}")) + ",";
+    let robots = list(&|r| format!("\"r{r}\""));
+    let polygon = list(&|i| {
+        let a = i as f64 / n as f64 * std::f64::consts::TAU;
+        format!("[{}, {}]", 50.0 + 10.0 * a.cos(), 50.0 + 10.0 * a.sin())
+    });
     let cases = [
         ("scheduled", format!("{}[failures]\nscheduled = [{scheduled}]\n", head(n)), None),
         ("robots", format!("{}[testbed]\nrobots = [{robots}]\n", head(n)), None),
         (
             "polygon",
             format!("{}[[obstacle]]\nkind = \"polygon\"\npoints = [{polygon}]\n", head(3)),
-            Some("expected at most 10000 points, found 100000"),
+            Some("expected at most 10000 points, found 300000"),
         ),
         (
             "twice",

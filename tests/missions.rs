@@ -78,7 +78,7 @@ fn mapping_all_maxima_marks_every_maximum_of_complex_from_most_starts() {
     );
 }
 
-/// docs/missions.md's table: of scenarios/map_maxima_starts.toml's 20 starts, those that
+/// docs/missions.md's table: of `scenarios/map_maxima_starts.toml`'s 20 starts, those that
 /// map both maxima, M1 only, M2 only, and neither.
 const MAP_MAXIMA_TABLE: [usize; 4] = [20, 0, 0, 0];
 

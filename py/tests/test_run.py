@@ -148,3 +148,20 @@ def test_a_mission_gives_its_phases_changes_and_marks_as_the_cli_writes_them(cli
     plain = sans.run("scenarios/goto.toml", every=100)
     assert plain.phase is None and plain.changes == [] and plain.marks.shape == (0, 2)
     assert "phase" not in plain.to_pandas().columns
+
+
+def test_python_plots_mark_starts_and_ends_as_sans_plot_does():
+    # `sans plot` draws a start as a cross and an end as a circle; run.plot had them the
+    # other way round.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from sans import plotting
+
+    run = sans.run("scenarios/goto.toml", every=100)
+    fig = plotting.trajectories(run)
+    markers = [(line.get_marker(), tuple(line.get_xydata()[0])) for line in fig.axes[0].lines if line.get_marker() != "None"]
+    p = run.positions
+    for i in range(p.shape[1]):
+        assert ("X", (p[0, i, 0], p[0, i, 1])) in markers, i
+        assert ("o", (p[-1, i, 0], p[-1, i, 1])) in markers, i
