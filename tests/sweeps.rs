@@ -255,7 +255,10 @@ fn every_shipped_sweep_runs_cut_down() {
     files.sort();
     assert_eq!(files.len(), 20, "{files:?}");
     for f in files {
-        let out = temp(&format!("shipped-{}", f.file_stem().unwrap().to_string_lossy()));
+        let stem = f.file_stem().unwrap().to_string_lossy().to_string();
+        let out = temp(&format!("shipped-{stem}"));
+        // 2 s a run, or what a mission's exits need (map_maxima's climb may last 30 s).
+        let duration = if stem == "map_maxima_starts" { "duration_s=40.0" } else { "duration_s=2.0" };
         let o = sans(&[
             "sweep",
             f.to_str().unwrap(),
@@ -264,7 +267,7 @@ fn every_shipped_sweep_runs_cut_down() {
             "--replicas",
             "2",
             "--set",
-            "duration_s=2.0",
+            duration,
         ]);
         assert!(o.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
         assert!(runs_csv(&out).lines().count() > 2);
