@@ -15,6 +15,9 @@ pub fn validate(path: &Path) -> Result<(), Failure> {
         return validate_sweep(path);
     }
     let s = Scenario::load(path).map_err(|e| Failure::Input(e.to_string()))?;
+    // What `sans run` refuses before it starts: a swarm too large for the memory, or too
+    // dense for the neighbour lists.
+    sans::engine::resources::check(&s).map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
     let kinds: Vec<&str> = s.all_behaviors().map(|b| b.kind.as_str()).collect();
     println!(
         "{}: ok: scenario `{}`, {} robots ({}), field `{}`, {} steps of {} s, behaviours: avoid (always on){}{}",

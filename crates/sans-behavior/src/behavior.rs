@@ -622,6 +622,20 @@ pub fn normalized(v: [f64; 2]) -> [f64; 2] {
     if n < 1e-12 { [0.0, 0.0] } else { [v[0] / n, v[1] / n] }
 }
 
+/// What a behaviour may check of the swarm that runs it ([`Behavior::check_swarm`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwarmFacts {
+    /// `swarm.count`.
+    pub robots: usize,
+    /// Whether the behaviours' sum is a velocity (`swarm.command = "velocity"`), not a
+    /// bearing.
+    pub velocity_command: bool,
+    /// `R_s`, metres.
+    pub comm_range_m: f64,
+    /// `M_v`, m/s.
+    pub speed_mps: f64,
+}
+
 /// One behaviour: a world-frame vector for each robot from what it can sense.
 pub trait Behavior: Send + Sync {
     /// `V_m,i`, before weighting, for the robot in slot `i`.
@@ -657,12 +671,10 @@ pub trait Behavior: Send + Sync {
         Goal::None
     }
 
-    /// Whether the behaviour can run on a swarm of `robots` robots whose behaviours'
-    /// sum is a velocity (`velocity_command`, `swarm.command = "velocity"`) or a bearing:
-    /// `Err((key, what is wrong))` names one of its own keys (the scenario names the
-    /// table). The default accepts any swarm.
-    fn check_swarm(&self, robots: usize, velocity_command: bool) -> Result<(), (&'static str, String)> {
-        let _ = (robots, velocity_command);
+    /// Whether the behaviour can run on `swarm`: `Err((key, what is wrong))` names one
+    /// of its own keys (the scenario names the table). The default accepts any swarm.
+    fn check_swarm(&self, swarm: &SwarmFacts) -> Result<(), (&'static str, String)> {
+        let _ = swarm;
         Ok(())
     }
 

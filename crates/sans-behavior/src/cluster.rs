@@ -28,7 +28,7 @@
 use nalgebra::{SMatrix, SVector};
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting};
+use crate::behavior::{Behavior, Goal, SwarmFacts, SwarmView, Weighting};
 use crate::contour::Turn;
 use crate::fit;
 
@@ -226,11 +226,36 @@ impl Behavior for Cluster {
         self.velocities(&seen).map_or([0.0, 0.0], |v| v[seen.me])
     }
 
-    fn check_swarm(&self, robots: usize, velocity_command: bool) -> Result<(), (&'static str, String)> {
+    fn check_swarm(&self, swarm: &SwarmFacts) -> Result<(), (&'static str, String)> {
+        let robots = swarm.robots;
         if let Some(m) = self.members.iter().find(|&&m| m as usize >= robots) {
             return Err(("members", format!("robot {m} is not in the swarm (swarm.count = {robots})")));
         }
-        if !velocity_command {
+        // The members must hear one another to see the plane: every side of the set
+        // triangle within the communication range.
+        let [p, q, beta] = self.shape;
+        let third = (p * p + q * q - 2.0 * p * q * beta.cos()).max(0.0).sqrt();
+        let longest = p.max(q).max(third);
+        if longest > swarm.comm_range_m {
+            return Err((
+                "shape",
+                format!(
+                    "a triangle whose longest side is {longest:.4} m, longer than comm_range_m = {} m: the members could not hear one another",
+                    swarm.comm_range_m
+                ),
+            ));
+        }
+        if self.speed_mps > swarm.speed_mps {
+            return Err((
+                "speed_mps",
+                format!(
+                    "expected at most swarm.speed_mps = {} (the velocity command's cap), found {}",
+                    swarm.speed_mps,
+                    sans_config::shown(self.speed_mps)
+                ),
+            ));
+        }
+        if !swarm.velocity_command {
             return Err((
                 "kind",
                 "the cluster commands velocities: set `command = \"velocity\"` in [swarm]".to_string(),
@@ -248,6 +273,9 @@ impl Behavior for Cluster {
     }
 }
 
+/// The largest `shape_gain`, per second: past it the shape's correction overflows.
+pub const MAX_SHAPE_GAIN: f64 = 1e6;
+
 /// `kind = "cluster"`: `task` ("max", "min" or "contour"; for a contour `value`,
 /// `buffer` (default 1), `turn` (default "left") and `contour_gain` (default 1)),
 /// `members` (default `[0, 1, 2]`), `speed_mps` (required), `shape = [p, q, beta_deg]`
@@ -258,7 +286,7 @@ pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>,
         "min" => Task::Minimum,
         _ => Task::Contour {
             value: r.req_f64("value")?,
-            buffer: r.non_negative("buffer", 1.0)?,
+            buffer: r.positive("buffer", Some(1.0))?,
             turn: if r.choice("turn", &["left", "right"], "left")? == "left" { Turn::Left } else { Turn::Right },
             gain: r.non_negative("contour_gain", 1.0)?,
         },
@@ -282,6 +310,12 @@ pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>,
         ));
     }
     let shape_gain = r.positive("shape_gain", Some(1.0))?;
+    if shape_gain > MAX_SHAPE_GAIN {
+        return Err(r.error(
+            "shape_gain",
+            format!("expected at most {MAX_SHAPE_GAIN:e} (per second), found {}", sans_config::shown(shape_gain)),
+        ));
+    }
     Ok(Box::new(Cluster { task, members, speed_mps, shape: [p, q, beta_deg.to_radians()], shape_gain }))
 }
 

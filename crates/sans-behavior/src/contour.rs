@@ -157,7 +157,8 @@ impl Behavior for Contour {
 /// `buffer_min` (default `buffer / 4`) and `buffer_max` (default `4 buffer`).
 pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     let value = r.req_f64("value")?;
-    let buffer = r.non_negative("buffer", 1.0)?;
+    // An empty band: nothing would ever count as on the contour.
+    let buffer = r.positive("buffer", Some(1.0))?;
     let turn = match r.choice("turn", &["left", "right"], "left")? {
         "left" => Turn::Left,
         _ => Turn::Right,
@@ -170,10 +171,20 @@ pub fn build(r: &mut TableReader<'_>, base: Weighting) -> Result<Box<dyn Behavio
             return Err(r.error("band_m", format!("expected a width in metres greater than 0, found {w}")));
         }
         Some(width_m) => {
+            let given_min = r.raw_value("buffer_min").is_some();
             let min = r.non_negative("buffer_min", 0.25 * buffer)?;
-            let max = r.non_negative("buffer_max", 4.0 * buffer)?;
+            let max = r.positive("buffer_max", Some(4.0 * buffer))?;
             if min > max {
-                return Err(r.error("buffer_min", format!("expected at most buffer_max = {max}, found {min}")));
+                // Blame the key the user wrote: buffer_max below buffer_min's default, or
+                // buffer_min above buffer_max.
+                return Err(if given_min {
+                    r.error("buffer_min", format!("expected at most buffer_max = {max}, found {min}"))
+                } else {
+                    r.error(
+                        "buffer_max",
+                        format!("expected at least buffer_min = {min} (its default, buffer / 4), found {max}"),
+                    )
+                });
             }
             Some(Band { width_m, min, max })
         }

@@ -42,7 +42,7 @@ pub use avoid_adaptive::AvoidAdaptive;
 pub use avoid_marks::AvoidMarks;
 pub use behavior::{
     Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
-    Records, Space, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
+    Records, Space, SwarmFacts, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cluster::Cluster;
 pub use cohere::Cohere;

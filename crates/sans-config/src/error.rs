@@ -79,6 +79,13 @@ impl fmt::Display for ConfigError {
     }
 }
 
+/// A number as an error message shows it: as written for everyday magnitudes, in
+/// scientific notation past 1e15 or below 1e-5 (`1e300`, not three hundred digits).
+#[must_use]
+pub fn shown(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-5..1e15).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
+}
+
 /// `text` on one line, safe for a terminal: every control character (a newline, a
 /// carriage return, a terminal escape) written as its escape (`\n`, `\r`, `\u{1b}`), so
 /// what a user wrote can neither split an error nor drive the terminal.
@@ -108,5 +115,12 @@ mod tests {
         assert_eq!(one_line("plain, même ümlauts"), "plain, même ümlauts");
         let e = ConfigError::new(Path::new("x.toml"), "unknown kind `a\nerror: forged`");
         assert_eq!(e.to_string(), "x.toml: unknown kind `a\\nerror: forged`");
+    }
+
+    #[test]
+    fn numbers_are_shown_short() {
+        assert_eq!(shown(1e300), "1e300");
+        assert_eq!(shown(-2.5e-300), "-2.5e-300");
+        assert_eq!((shown(0.25), shown(0.0), shown(1000.0), shown(-3.0)), ("0.25".into(), "0".into(), "1000".into(), "-3".into()));
     }
 }

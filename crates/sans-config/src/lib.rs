@@ -9,7 +9,7 @@ mod locate;
 mod reader;
 mod suggest;
 
-pub use error::{ConfigError, UnknownKey, one_line};
+pub use error::{ConfigError, UnknownKey, one_line, shown};
 pub use locate::{KeyError, Segment, segments};
 pub use reader::TableReader;
 pub use suggest::suggest;

@@ -95,7 +95,7 @@ impl<'a> TableReader<'a> {
             other => return Err(self.expect(key, "a number", other)),
         };
         if !x.is_finite() {
-            return Err(self.error(key, format!("expected a finite number, found {x}")));
+            return Err(self.error(key, format!("expected a finite number, found {}", crate::shown(x))));
         }
         Ok(Some(x))
     }
@@ -116,7 +116,7 @@ impl<'a> TableReader<'a> {
             return Err(self.missing(key, "a number greater than 0"));
         };
         if x <= 0.0 {
-            return Err(self.error(key, format!("expected a number greater than 0, found {x}")));
+            return Err(self.error(key, format!("expected a number greater than 0, found {}", crate::shown(x))));
         }
         Ok(x)
     }
@@ -125,7 +125,17 @@ impl<'a> TableReader<'a> {
     pub fn non_negative(&mut self, key: &str, default: f64) -> Result<f64, ConfigError> {
         let x = self.f64_or(key, default)?;
         if x < 0.0 {
-            return Err(self.error(key, format!("expected a number of 0 or more, found {x}")));
+            return Err(self.error(key, format!("expected a number of 0 or more, found {}", crate::shown(x))));
+        }
+        Ok(x)
+    }
+
+    /// A number from 0 to `max`, with a default (a spread, a time constant: past `max` it
+    /// means nothing, and its arithmetic overflows).
+    pub fn up_to(&mut self, key: &str, default: f64, max: f64) -> Result<f64, ConfigError> {
+        let x = self.non_negative(key, default)?;
+        if x > max {
+            return Err(self.error(key, format!("expected a number from 0 to {}, found {}", crate::shown(max), crate::shown(x))));
         }
         Ok(x)
     }

@@ -17,6 +17,9 @@ use sans_field::{Contours, CriticalKind, Field, Polyline};
 /// The most phases one mission may have.
 pub const MAX_PHASES: usize = 1000;
 
+/// The longest phase name, bytes.
+pub const MAX_PHASE_NAME: usize = 256;
+
 /// One phase of a mission (`[[phase]]`).
 #[derive(Debug)]
 pub struct Phase {
@@ -165,11 +168,24 @@ pub(crate) fn read(
     let mut nexts = Vec::with_capacity(count);
     for (i, mut t) in tables.into_iter().enumerate() {
         let name = t.string("name")?.map_or_else(|| format!("phase{i}"), str::to_string);
-        if name.is_empty() || name.chars().any(|c| c.is_control() || c == ',' || c == '"') {
+        // A name is printed in mission.csv, the recording and the pictures: one that
+        // prints as another, or as nothing, is refused.
+        let invisible = |c: char| {
+            matches!(c, '\u{00AD}' | '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2060}'..='\u{2069}' | '\u{FEFF}')
+        };
+        if name.trim().is_empty()
+            || name.trim() != name
+            || name.chars().any(|c| c.is_control() || invisible(c) || c == ',' || c == '"')
+        {
             return Err(t.error(
                 "name",
-                format!("expected a name without commas, quotes or control characters, found {name:?}"),
+                format!(
+                    "expected a name without commas, quotes, control or invisible characters, and no space at either end, found {name:?}"
+                ),
             ));
+        }
+        if name.len() > MAX_PHASE_NAME {
+            return Err(t.error("name", format!("expected at most {MAX_PHASE_NAME} bytes, found {}", name.len())));
         }
         if phases.iter().any(|p: &Phase| p.name == name) {
             return Err(t.error("name", format!("`{name}` names two phases")));
@@ -222,13 +238,13 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
     if let Some(v) = after_s
         && !(v > 0.0 && v <= max_duration_s)
     {
-        return Err(e.error("after_s", format!("expected seconds in (0, duration_s = {max_duration_s}], found {v}")));
+        return Err(e.error("after_s", format!("expected seconds in (0, duration_s = {max_duration_s}], found {}", sans_config::shown(v))));
     }
     let on_feature_s = e.f64("on_feature_s")?;
     if let Some(v) = on_feature_s {
         if !(0.0..=max_duration_s).contains(&v) {
             return Err(
-                e.error("on_feature_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {v}"))
+                e.error("on_feature_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {}", sans_config::shown(v)))
             );
         }
         if goal == Goal::None {
@@ -261,10 +277,22 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
                     );
                 }
             };
+            // Every measure is a distance or a speed: never below 0.
+            if bound < 0.0 {
+                let key = if above { "above" } else { "below" };
+                return Err(m.error(
+                    key,
+                    format!(
+                        "expected 0 or more ({name} is never negative, so this exit would {}), found {}",
+                        if above { "hold at once" } else { "never hold" },
+                        sans_config::shown(bound)
+                    ),
+                ));
+            }
             let for_s = m.non_negative("for_s", 0.0)?;
             if for_s > max_duration_s {
                 return Err(
-                    m.error("for_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {for_s}"))
+                    m.error("for_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {}", sans_config::shown(for_s)))
                 );
             }
             m.finish()?;

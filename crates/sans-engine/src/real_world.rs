@@ -117,6 +117,13 @@ pub struct RealWorld {
     pub obstacles: Vec<Obstacle>,
 }
 
+/// The widest spread (standard deviation), time constant or quantum a real-world key
+/// may have: past it a reading's arithmetic overflows.
+pub const MAX_SPREAD: f64 = 1e100;
+
+/// The least non-zero quantum.
+pub const MIN_QUANTUM: f64 = 1e-300;
+
 /// The longest delay a sensor or the messages may have, steps (each keeps that many
 /// past states per robot).
 pub const MAX_DELAY_STEPS: i64 = 100_000;
@@ -256,21 +263,31 @@ pub(crate) fn read(r: &mut TableReader<'_>, count: usize) -> Result<RealWorld, C
     let mut world = RealWorld::default();
     if let Some(mut t) = r.table("sensor")? {
         let s = SensorModel {
-            noise_sd: t.non_negative("noise_sd", 0.0)?,
+            noise_sd: t.up_to("noise_sd", 0.0, MAX_SPREAD)?,
             delay_steps: delay(&mut t)?,
-            tau_s: t.non_negative("tau_s", 0.0)?,
-            quantum: t.non_negative("quantum", 0.0)?,
-            gain_sd: t.non_negative("gain_sd", 0.0)?,
-            offset_sd: t.non_negative("offset_sd", 0.0)?,
+            tau_s: t.up_to("tau_s", 0.0, MAX_SPREAD)?,
+            quantum: t.up_to("quantum", 0.0, MAX_SPREAD)?,
+            // A gain's spread past 100% of the gain means nothing (and g s overflows).
+            gain_sd: t.up_to("gain_sd", 0.0, 1.0)?,
+            offset_sd: t.up_to("offset_sd", 0.0, MAX_SPREAD)?,
         };
+        // A quantum so small that `s / quantum` overflows rounds nothing.
+        if s.quantum > 0.0 && s.quantum < MIN_QUANTUM {
+            return Err(t.error(
+                "quantum",
+                format!("expected 0 (none) or at least {MIN_QUANTUM:e}, found {}", sans_config::shown(s.quantum)),
+            ));
+        }
         t.finish()?;
         let off = SensorModel { noise_sd: 0.0, delay_steps: 0, tau_s: 0.0, quantum: 0.0, gain_sd: 0.0, offset_sd: 0.0 };
         world.sensor = (s != off).then_some(s);
     }
     if let Some(mut t) = r.table("actuation")? {
         let a = ActuationModel {
-            bearing_sd_rad: t.non_negative("bearing_sd_rad", 0.0)?,
-            speed_sd: t.non_negative("speed_sd", 0.0)?,
+            // Past a full turn a bearing's spread is no wider; past 100% of the speed, a
+            // speed's is a robot driving backwards as often as not.
+            bearing_sd_rad: t.up_to("bearing_sd_rad", 0.0, std::f64::consts::TAU)?,
+            speed_sd: t.up_to("speed_sd", 0.0, 1.0)?,
         };
         t.finish()?;
         world.actuation = (a.bearing_sd_rad > 0.0 || a.speed_sd > 0.0).then_some(a);
@@ -285,7 +302,7 @@ pub(crate) fn read(r: &mut TableReader<'_>, count: usize) -> Result<RealWorld, C
         let c = CommModel {
             drop_probability,
             delay_steps: delay(&mut t)?,
-            position_sd_m: t.non_negative("position_sd_m", 0.0)?,
+            position_sd_m: t.up_to("position_sd_m", 0.0, sans_field::MAX_COORDINATE_M)?,
         };
         t.finish()?;
         world.comm = (c.drop_probability > 0.0 || c.delay_steps > 0 || c.position_sd_m > 0.0).then_some(c);
@@ -341,7 +358,10 @@ fn read_failures(t: &mut TableReader<'_>, count: usize) -> Result<Option<Failure
         if !seen.insert(robot) {
             return Err(s.error("robot", format!("robot {robot} is scheduled to fail twice")));
         }
-        let at = s.non_negative("at_s", 0.0)?;
+        let at = s.req_f64("at_s")?;
+        if at < 0.0 {
+            return Err(s.error("at_s", format!("expected seconds of 0 or more, found {}", sans_config::shown(at))));
+        }
         let m = s.choice("mode", &FailureMode::WORDS, "silent")?;
         let m = if s.raw_value("mode").is_some() { FailureMode::from_word(m) } else { mode };
         s.finish()?;

@@ -245,7 +245,7 @@ fn parse(
     let dt_s = r.positive("dt_s", Some(0.01))?;
     if dt_s > duration_s {
         return Err(r
-            .error("dt_s", format!("expected a step no longer than duration_s = {duration_s}, found {dt_s}"))
+            .error("dt_s", format!("expected a step no longer than duration_s = {}, found {}", sans_config::shown(duration_s), sans_config::shown(dt_s)))
             .into());
     }
     if duration_s / dt_s + 1.0 > MAX_SAMPLES {
@@ -316,7 +316,7 @@ fn parse(
     };
     let space = read_space(&mut r, field.domain())?;
     let world = real_world::read(&mut r, swarm.count)?;
-    let testbed = read_testbed_table(&mut r, swarm.count, dt_s)?;
+    let testbed = read_testbed_table(&mut r, swarm.count, dt_s, duration_s)?;
     if !world.obstacles.is_empty() {
         check_starts(&r, &initial, &world, swarm.count, seed, field.domain())?;
     }
@@ -361,7 +361,13 @@ fn read_behaviors(
         .enumerate()
         .flat_map(|(p, phase)| (0..phase.behaviors.len()).map(move |i| format!("phase[{p}].behavior[{i}]")));
     for (table, b) in tables.chain(phase_tables).zip(behaviors.iter().chain(mission.behaviors())) {
-        if let Err((key, message)) = b.behavior.check_swarm(swarm.count, swarm.velocity_command) {
+        let facts = sans_behavior::SwarmFacts {
+            robots: swarm.count,
+            velocity_command: swarm.velocity_command,
+            comm_range_m: swarm.comm_range_m,
+            speed_mps: swarm.speed_mps,
+        };
+        if let Err((key, message)) = b.behavior.check_swarm(&facts) {
             return Err(r.error(&format!("{table}.{key}"), message));
         }
     }
@@ -403,14 +409,27 @@ fn ros_name_problem(name: &str) -> Option<&'static str> {
     }
 }
 
-fn read_testbed_table(r: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Option<Testbed>, ConfigError> {
+fn read_testbed_table(
+    r: &mut TableReader<'_>,
+    count: usize,
+    dt_s: f64,
+    duration_s: f64,
+) -> Result<Option<Testbed>, ConfigError> {
     let Some(mut t) = r.table("testbed")? else { return Ok(None) };
-    let tb = read_testbed(&mut t, count, dt_s)?;
+    let tb = read_testbed(&mut t, count, dt_s, duration_s)?;
     t.finish()?;
     Ok(Some(tb))
 }
 
-fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Testbed, ConfigError> {
+/// The longest topic name ROS 2 takes (rmw's `RMW_TOPIC_MAX_NAME_LENGTH`).
+pub const ROS_TOPIC_MAX_LENGTH: usize = 247;
+
+/// The shortest and the longest `[testbed] timeout_s`, seconds.
+pub const MIN_TIMEOUT_S: f64 = 0.01;
+/// See [`MIN_TIMEOUT_S`].
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
+
+fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f64) -> Result<Testbed, ConfigError> {
     let robots: Vec<String> = match t.raw("robots") {
         Some(toml::Value::Array(items)) => items
             .iter()
@@ -436,18 +455,28 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Test
             return Err(t.error("robots", format!("`{name}` names two robots")));
         }
     }
+    let longest = robots.iter().map(String::len).max().unwrap_or(0);
     let mut topic = |key: &str, default: &str| -> Result<String, ConfigError> {
         let topic = t.string(key)?.unwrap_or(default).to_string();
-        let sample = topic.replace("{robot}", "r");
-        let ok = sample.starts_with('/')
-            && !sample.ends_with('/')
-            && sample[1..].split('/').all(|part| ros_name_problem(part).is_none());
-        if !ok || !topic.contains("{robot}") {
+        // `{robot}` is one whole segment, once: the drive subscribes with `*` in its
+        // place, which Zenoh takes only as a whole segment.
+        let parts: Vec<&str> = topic.strip_prefix('/').map_or(Vec::new(), |rest| rest.split('/').collect());
+        let ok = !parts.is_empty()
+            && parts.iter().filter(|p| **p == "{robot}").count() == 1
+            && parts.iter().all(|p| *p == "{robot}" || ros_name_problem(p).is_none());
+        if !ok {
             return Err(t.error(
                 key,
                 format!(
-                    "expected an absolute ROS 2 topic with `{{robot}}` in it, such as `{default}`, found `{topic}`"
+                    "expected an absolute ROS 2 topic with `{{robot}}` as one whole segment, such as `{default}`, found `{topic}`"
                 ),
+            ));
+        }
+        let length = topic.len() - "{robot}".len() + longest;
+        if length > ROS_TOPIC_MAX_LENGTH {
+            return Err(t.error(
+                key,
+                format!("expected topics of at most {ROS_TOPIC_MAX_LENGTH} characters (ROS 2's limit), and the longest robot name makes one of {length}"),
             ));
         }
         Ok(topic)
@@ -455,15 +484,48 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64) -> Result<Test
     let pose_topic = topic("pose_topic", "/{robot}/pose")?;
     let reading_topic = topic("reading_topic", "/{robot}/reading")?;
     let command_topic = topic("command_topic", "/{robot}/cmd_vel")?;
+    // Every robot's three topics are topics of their own: one topic with two types, or
+    // two robots on one topic, would cross their messages.
+    let mut topics = std::collections::HashMap::new();
+    for (key, template) in [("pose_topic", &pose_topic), ("reading_topic", &reading_topic), ("command_topic", &command_topic)] {
+        for name in &robots {
+            let expanded = template.replace("{robot}", name);
+            if let Some((other_key, other)) = topics.insert(expanded.clone(), (key, name.clone())) {
+                return Err(t.error(
+                    key,
+                    format!("gives robot `{name}` the topic `{expanded}`, which {other_key} gives robot `{other}`: every robot's three topics must differ from all others"),
+                ));
+            }
+        }
+    }
     let domain_id = t.count("domain_id", 0, Some(0))?;
     if domain_id > 232 {
         return Err(t.error("domain_id", format!("expected a ROS domain id from 0 to 232, found {domain_id}")));
     }
     let rate_hz = t.positive("rate_hz", Some(1.0 / dt_s))?;
     if rate_hz > 1000.0 {
-        return Err(t.error("rate_hz", format!("expected at most 1000 Hz, found {rate_hz}")));
+        return Err(t.error("rate_hz", format!("expected at most 1000 Hz, found {}", sans_config::shown(rate_hz))));
+    }
+    // The control period becomes the run's dt_s: at least one step in the run.
+    if rate_hz * duration_s < 1.0 {
+        return Err(t.error(
+            "rate_hz",
+            format!(
+                "expected at least one control step in duration_s = {duration_s} s, that is at least {} Hz, found {}",
+                sans_config::shown(1.0 / duration_s),
+                sans_config::shown(rate_hz)
+            ),
+        ));
     }
     let timeout_s = t.positive("timeout_s", Some(0.5))?;
+    // Data must be able to be fresh (no motion capture or sensor publishes faster than
+    // every 10 ms), and stale within the hour.
+    if !(MIN_TIMEOUT_S..=MAX_TIMEOUT_S).contains(&timeout_s) {
+        return Err(t.error(
+            "timeout_s",
+            format!("expected seconds from {MIN_TIMEOUT_S} to {MAX_TIMEOUT_S}, found {}", sans_config::shown(timeout_s)),
+        ));
+    }
     let max_speed_mps = match t.f64("max_speed_mps")? {
         Some(v) if v <= 0.0 => {
             return Err(t.error("max_speed_mps", format!("expected a number greater than 0, found {v}")));
