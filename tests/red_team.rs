@@ -8,14 +8,28 @@ use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// `scenarios/<base>.toml` with `from` replaced by `to` (which must occur), validated.
+/// `scenarios/<base>.toml` with `from` replaced by `to` (which must occur; an empty
+/// `from` appends `to`), validated.
 fn refused(base: &str, from: &str, to: &str, key: &str, want: &str) {
-    let text = std::fs::read_to_string(Path::new(ROOT).join("scenarios").join(format!("{base}.toml"))).unwrap();
-    assert!(text.contains(from), "{base}.toml has no `{from}`");
+    refused_with(base, &[(from, to)], key, want);
+}
+
+/// `scenarios/<base>.toml` with each `(from, to)` of `changes` made, validated.
+fn refused_with(base: &str, changes: &[(&str, &str)], key: &str, want: &str) {
+    let mut text = std::fs::read_to_string(Path::new(ROOT).join("scenarios").join(format!("{base}.toml"))).unwrap();
+    for (from, to) in changes {
+        if from.is_empty() {
+            text.push_str(to);
+        } else {
+            assert!(text.contains(from), "{base}.toml has no `{from}`");
+            text = text.replacen(from, to, 1);
+        }
+    }
+    let to = changes.iter().map(|(_, to)| *to).collect::<Vec<_>>().join("; ");
     let dir = std::env::temp_dir().join(format!("sans-red-team-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("{base}-{}.toml", text.len() ^ to.len() ^ from.len() ^ want.len()));
-    let text = text.replacen(from, to, 1).replace("\"../fields/", &format!("\"{ROOT}/fields/"));
+    let path = dir.join(format!("{base}-{}.toml", text.len() ^ to.len() ^ want.len()));
+    let text = text.replace("\"../fields/", &format!("\"{ROOT}/fields/"));
     std::fs::write(&path, text).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_sans")).args(["validate", path.to_str().unwrap()]).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
@@ -26,7 +40,7 @@ fn refused(base: &str, from: &str, to: &str, key: &str, want: &str) {
 
 #[test]
 fn real_world_spreads_are_bounded_where_their_arithmetic_would_overflow() {
-    let sensor = |body: &str| format!("[metrics]\n[sensor]\n{body}\n");
+    let sensor = |body: &str| format!("\n[sensor]\n{body}\n");
     for (body, key, want) in [
         ("noise_sd = 1e308", "sensor.noise_sd", "expected a number from 0 to 1e100, found 1e308"),
         ("offset_sd = 1e200", "sensor.offset_sd", "from 0 to 1e100"),
@@ -34,7 +48,7 @@ fn real_world_spreads_are_bounded_where_their_arithmetic_would_overflow() {
         ("quantum = 1e-320", "sensor.quantum", "expected 0 (none) or at least 1e-300"),
         ("tau_s = 1e308", "sensor.tau_s", "from 0 to 1e100"),
     ] {
-        refused("max_complex", "[metrics]\n", &sensor(body), key, want);
+        refused("max_complex", "", &sensor(body), key, want);
     }
     for (body, key, want) in [
         ("[actuation]\nbearing_sd_rad = 1e308", "actuation.bearing_sd_rad", "from 0 to 6.28"),
@@ -42,7 +56,7 @@ fn real_world_spreads_are_bounded_where_their_arithmetic_would_overflow() {
         ("[comm]\nposition_sd_m = 1e308", "comm.position_sd_m", "from 0 to 1e150"),
         ("[failures]\nscheduled = [{ robot = 1 }]", "failures.scheduled[0].at_s", "missing"),
     ] {
-        refused("max_complex", "[metrics]\n", &format!("{body}\n[metrics]\n"), key, want);
+        refused("max_complex", "", &format!("\n{body}\n"), key, want);
     }
 }
 
@@ -59,26 +73,37 @@ fn testbed_keys_that_sans_drive_could_not_drive_are_refused_before_it_tries() {
         ("\"/{robot}/pose\"", "\"/{robot}/{robot}\"", "testbed.pose_topic", "one whole segment"),
         // One topic for two kinds, or for two robots.
         ("\"/{robot}/reading\"", "\"/{robot}/pose\"", "testbed.reading_topic", "which pose_topic gives robot `r0`"),
-        (
-            "robots = [\"r0\", \"r1\", \"r2\", \"r3\"]",
-            "robots = [\"r0\", \"r1\", \"pose\", \"lab\"]\npose_topic = \"/lab/{robot}\"\nreading_topic = \"/{robot}/pose\"",
-            "testbed.reading_topic",
-            "gives robot `lab` the topic `/lab/pose`",
-        ),
         // ROS 2's limit on a topic's length.
         ("\"r3\"", &format!("\"r{}\"", "x".repeat(300)), "testbed.pose_topic", "at most 247 characters"),
     ] {
         refused("testbed_min", from, to, key, want);
     }
+    // Two robots' topics that meet: robot `pose`'s pose is `/lab/pose`, and so is robot
+    // `lab`'s reading.
+    refused_with(
+        "testbed_min",
+        &[
+            ("robots = [\"r0\", \"r1\", \"r2\", \"r3\"]", "robots = [\"r0\", \"r1\", \"pose\", \"lab\"]"),
+            ("\"/{robot}/pose\"", "\"/lab/{robot}\""),
+            ("\"/{robot}/reading\"", "\"/{robot}/pose\""),
+        ],
+        "testbed.reading_topic",
+        "gives robot `lab` the topic `/lab/pose`, which pose_topic gives robot `pose`",
+    );
 }
 
 #[test]
 fn a_cluster_its_members_could_not_hold_is_refused() {
     for (from, to, key, want) in [
-        ("shape = [20.0, 20.0, 60.0]", "shape = [1e200, 20.0, 60.0]", "behavior[0].shape", "longer than comm_range_m = 150"),
+        (
+            "shape = [20.0, 20.0, 60.0]",
+            "shape = [1e200, 20.0, 60.0]",
+            "behavior[0].shape",
+            "longer than comm_range_m = 150",
+        ),
         ("shape = [20.0, 20.0, 60.0]", "shape = [100.0, 100.0, 120.0]", "behavior[0].shape", "173.2051 m"),
         ("speed_mps = 40.0", "speed_mps = 1e308", "behavior[0].speed_mps", "at most swarm.speed_mps = 45"),
-        ("speed_mps = 40.0", "speed_mps = 40.0\nshape_gain = 1e308", "behavior[0].shape_gain", "at most 1e6"),
+        ("shape_gain = 1.0", "shape_gain = 1e308", "behavior[0].shape_gain", "at most 1e6"),
     ] {
         refused("cluster_max", from, to, key, want);
     }
@@ -87,14 +112,22 @@ fn a_cluster_its_members_could_not_hold_is_refused() {
 #[test]
 fn contours_and_missions_refuse_what_could_never_hold() {
     refused("contour_complex", "buffer = 1.0", "buffer = 0.0", "behavior[0].buffer", "greater than 0");
-    refused("contour_adaptive", "band_m = 2.5", "band_m = 2.5\nbuffer_max = 0.1", "behavior[0].buffer_max", "its default");
+    refused(
+        "contour_adaptive",
+        "band_m = 2.5",
+        "band_m = 2.5\nbuffer_max = 0.1",
+        "behavior[0].buffer_max",
+        "its default",
+    );
     for (to, key, want) in [
         ("below = -1.0", "phase[0].exit[1].metric.below", "never hold"),
         ("below = 75.0, for_s = 1e300", "phase[0].exit[1].metric.for_s", "found 1e300"),
     ] {
         refused("map_maxima", "below = 75.0", to, key, want);
     }
-    for (name, want) in [("\" \"", "no space at either end"), ("\"climb \"", "no space"), ("\"cl\\u200bimb\"", "invisible")] {
+    for (name, want) in
+        [("\" \"", "no space at either end"), ("\"climb \"", "no space"), ("\"cl\\u200bimb\"", "invisible")]
+    {
         refused("map_maxima", "name = \"climb\"", &format!("name = {name}"), "phase[0].name", want);
     }
 }

@@ -259,16 +259,8 @@ fn every_shipped_sweep_runs_cut_down() {
         let out = temp(&format!("shipped-{stem}"));
         // 2 s a run, or what a mission's exits need (map_maxima's climb may last 30 s).
         let duration = if stem == "map_maxima_starts" { "duration_s=40.0" } else { "duration_s=2.0" };
-        let o = sans(&[
-            "sweep",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--replicas",
-            "2",
-            "--set",
-            duration,
-        ]);
+        let o =
+            sans(&["sweep", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--replicas", "2", "--set", duration]);
         assert!(o.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
         assert!(runs_csv(&out).lines().count() > 2);
     }

@@ -121,6 +121,9 @@ mod tests {
     fn numbers_are_shown_short() {
         assert_eq!(shown(1e300), "1e300");
         assert_eq!(shown(-2.5e-300), "-2.5e-300");
-        assert_eq!((shown(0.25), shown(0.0), shown(1000.0), shown(-3.0)), ("0.25".into(), "0".into(), "1000".into(), "-3".into()));
+        assert_eq!(
+            (shown(0.25), shown(0.0), shown(1000.0), shown(-3.0)),
+            ("0.25".into(), "0".into(), "1000".into(), "-3".into())
+        );
     }
 }

@@ -135,7 +135,8 @@ impl<'a> TableReader<'a> {
     pub fn up_to(&mut self, key: &str, default: f64, max: f64) -> Result<f64, ConfigError> {
         let x = self.non_negative(key, default)?;
         if x > max {
-            return Err(self.error(key, format!("expected a number from 0 to {}, found {}", crate::shown(max), crate::shown(x))));
+            return Err(self
+                .error(key, format!("expected a number from 0 to {}, found {}", crate::shown(max), crate::shown(x))));
         }
         Ok(x)
     }

@@ -170,9 +170,7 @@ pub(crate) fn read(
         let name = t.string("name")?.map_or_else(|| format!("phase{i}"), str::to_string);
         // A name is printed in mission.csv, the recording and the pictures: one that
         // prints as another, or as nothing, is refused.
-        let invisible = |c: char| {
-            matches!(c, '\u{00AD}' | '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2060}'..='\u{2069}' | '\u{FEFF}')
-        };
+        let invisible = |c: char| matches!(c, '\u{00AD}' | '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2060}'..='\u{2069}' | '\u{FEFF}');
         if name.trim().is_empty()
             || name.trim() != name
             || name.chars().any(|c| c.is_control() || invisible(c) || c == ',' || c == '"')
@@ -238,14 +236,18 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
     if let Some(v) = after_s
         && !(v > 0.0 && v <= max_duration_s)
     {
-        return Err(e.error("after_s", format!("expected seconds in (0, duration_s = {max_duration_s}], found {}", sans_config::shown(v))));
+        return Err(e.error(
+            "after_s",
+            format!("expected seconds in (0, duration_s = {max_duration_s}], found {}", sans_config::shown(v)),
+        ));
     }
     let on_feature_s = e.f64("on_feature_s")?;
     if let Some(v) = on_feature_s {
         if !(0.0..=max_duration_s).contains(&v) {
-            return Err(
-                e.error("on_feature_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {}", sans_config::shown(v)))
-            );
+            return Err(e.error(
+                "on_feature_s",
+                format!("expected seconds in [0, duration_s = {max_duration_s}], found {}", sans_config::shown(v)),
+            ));
         }
         if goal == Goal::None {
             return Err(e.error(
@@ -291,9 +293,13 @@ fn read_conditions(e: &mut TableReader<'_>, goal: Goal, max_duration_s: f64) -> 
             }
             let for_s = m.non_negative("for_s", 0.0)?;
             if for_s > max_duration_s {
-                return Err(
-                    m.error("for_s", format!("expected seconds in [0, duration_s = {max_duration_s}], found {}", sans_config::shown(for_s)))
-                );
+                return Err(m.error(
+                    "for_s",
+                    format!(
+                        "expected seconds in [0, duration_s = {max_duration_s}], found {}",
+                        sans_config::shown(for_s)
+                    ),
+                ));
             }
             m.finish()?;
             Some(MetricExit { measure, above, bound, for_s })

@@ -229,23 +229,20 @@ fn steps(duration_s: f64, dt_s: f64) -> usize {
     (duration_s / dt_s).round() as usize
 }
 
-/// The top-level keys of a scenario, checked one by one.
-fn parse(
-    source: &Source,
-    table: &toml::Table,
-    registry: &Registry,
-    fields: &FieldCache,
-) -> Result<Scenario, ScenarioError> {
-    let mut r = source.reader(table);
-    if table.contains_key("sweep") {
-        return Err(r.error("sweep", "this is a sweep file (it has a [sweep] table): run it with `sans sweep`").into());
-    }
-    let name = r.string("name")?.unwrap_or("scenario").to_string();
+/// `duration_s` and `dt_s`: at least one step, at most [`MAX_SAMPLES`] samples.
+fn read_times(r: &mut TableReader<'_>) -> Result<(f64, f64), ScenarioError> {
     let duration_s = r.positive("duration_s", None)?;
     let dt_s = r.positive("dt_s", Some(0.01))?;
     if dt_s > duration_s {
         return Err(r
-            .error("dt_s", format!("expected a step no longer than duration_s = {}, found {}", sans_config::shown(duration_s), sans_config::shown(dt_s)))
+            .error(
+                "dt_s",
+                format!(
+                    "expected a step no longer than duration_s = {}, found {}",
+                    sans_config::shown(duration_s),
+                    sans_config::shown(dt_s)
+                ),
+            )
             .into());
     }
     if duration_s / dt_s + 1.0 > MAX_SAMPLES {
@@ -259,6 +256,22 @@ fn parse(
             )
             .into());
     }
+    Ok((duration_s, dt_s))
+}
+
+/// The top-level keys of a scenario, checked one by one.
+fn parse(
+    source: &Source,
+    table: &toml::Table,
+    registry: &Registry,
+    fields: &FieldCache,
+) -> Result<Scenario, ScenarioError> {
+    let mut r = source.reader(table);
+    if table.contains_key("sweep") {
+        return Err(r.error("sweep", "this is a sweep file (it has a [sweep] table): run it with `sans sweep`").into());
+    }
+    let name = r.string("name")?.unwrap_or("scenario").to_string();
+    let (duration_s, dt_s) = read_times(&mut r)?;
     let seed = r.count("seed", 0, Some(0))? as u64;
 
     let mut field_t = r
@@ -429,32 +442,10 @@ pub const MIN_TIMEOUT_S: f64 = 0.01;
 /// See [`MIN_TIMEOUT_S`].
 pub const MAX_TIMEOUT_S: f64 = 3600.0;
 
-fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f64) -> Result<Testbed, ConfigError> {
-    let robots: Vec<String> = match t.raw("robots") {
-        Some(toml::Value::Array(items)) => items
-            .iter()
-            .map(|v| v.as_str().map(str::to_string).ok_or_else(|| t.error("robots", "expected a list of robot names")))
-            .collect::<Result<_, _>>()?,
-        Some(_) => return Err(t.error("robots", "expected a list of robot names")),
-        None => {
-            return Err(t.table_error(format!("missing key `{}`: expected one name per robot", t.path_of("robots"))));
-        }
-    };
-    if robots.len() != count {
-        return Err(t.error("robots", format!("expected swarm.count = {count} names, found {}", robots.len())));
-    }
-    let mut seen = std::collections::HashSet::new();
-    for (i, name) in robots.iter().enumerate() {
-        if let Some(problem) = ros_name_problem(name) {
-            return Err(t.error(
-                "robots",
-                format!("robot {i}'s name `{name}` {problem} (a ROS 2 name is letters, digits and `_`)"),
-            ));
-        }
-        if !seen.insert(name) {
-            return Err(t.error("robots", format!("`{name}` names two robots")));
-        }
-    }
+/// The `[testbed]` topic templates, `pose_topic`, `reading_topic` and `command_topic`:
+/// each absolute, with `{robot}` one whole segment, no topic longer than ROS 2 takes,
+/// and no two robots' topics alike.
+fn read_topics(t: &mut TableReader<'_>, robots: &[String]) -> Result<[String; 3], ConfigError> {
     let longest = robots.iter().map(String::len).max().unwrap_or(0);
     let mut topic = |key: &str, default: &str| -> Result<String, ConfigError> {
         let topic = t.string(key)?.unwrap_or(default).to_string();
@@ -487,8 +478,10 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f6
     // Every robot's three topics are topics of their own: one topic with two types, or
     // two robots on one topic, would cross their messages.
     let mut topics = std::collections::HashMap::new();
-    for (key, template) in [("pose_topic", &pose_topic), ("reading_topic", &reading_topic), ("command_topic", &command_topic)] {
-        for name in &robots {
+    for (key, template) in
+        [("pose_topic", &pose_topic), ("reading_topic", &reading_topic), ("command_topic", &command_topic)]
+    {
+        for name in robots {
             let expanded = template.replace("{robot}", name);
             if let Some((other_key, other)) = topics.insert(expanded.clone(), (key, name.clone())) {
                 return Err(t.error(
@@ -498,6 +491,36 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f6
             }
         }
     }
+    Ok([pose_topic, reading_topic, command_topic])
+}
+
+fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f64) -> Result<Testbed, ConfigError> {
+    let robots: Vec<String> = match t.raw("robots") {
+        Some(toml::Value::Array(items)) => items
+            .iter()
+            .map(|v| v.as_str().map(str::to_string).ok_or_else(|| t.error("robots", "expected a list of robot names")))
+            .collect::<Result<_, _>>()?,
+        Some(_) => return Err(t.error("robots", "expected a list of robot names")),
+        None => {
+            return Err(t.table_error(format!("missing key `{}`: expected one name per robot", t.path_of("robots"))));
+        }
+    };
+    if robots.len() != count {
+        return Err(t.error("robots", format!("expected swarm.count = {count} names, found {}", robots.len())));
+    }
+    let mut seen = std::collections::HashSet::new();
+    for (i, name) in robots.iter().enumerate() {
+        if let Some(problem) = ros_name_problem(name) {
+            return Err(t.error(
+                "robots",
+                format!("robot {i}'s name `{name}` {problem} (a ROS 2 name is letters, digits and `_`)"),
+            ));
+        }
+        if !seen.insert(name) {
+            return Err(t.error("robots", format!("`{name}` names two robots")));
+        }
+    }
+    let [pose_topic, reading_topic, command_topic] = read_topics(t, &robots)?;
     let domain_id = t.count("domain_id", 0, Some(0))?;
     if domain_id > 232 {
         return Err(t.error("domain_id", format!("expected a ROS domain id from 0 to 232, found {domain_id}")));
@@ -523,7 +546,10 @@ fn read_testbed(t: &mut TableReader<'_>, count: usize, dt_s: f64, duration_s: f6
     if !(MIN_TIMEOUT_S..=MAX_TIMEOUT_S).contains(&timeout_s) {
         return Err(t.error(
             "timeout_s",
-            format!("expected seconds from {MIN_TIMEOUT_S} to {MAX_TIMEOUT_S}, found {}", sans_config::shown(timeout_s)),
+            format!(
+                "expected seconds from {MIN_TIMEOUT_S} to {MAX_TIMEOUT_S}, found {}",
+                sans_config::shown(timeout_s)
+            ),
         ));
     }
     let max_speed_mps = match t.f64("max_speed_mps")? {
