@@ -193,12 +193,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     try:
-        import rclpy
-        from geometry_msgs.msg import PoseStamped, Twist
-        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-        from std_msgs.msg import Float64
+        # The lab's ROS 2, which ships no type stubs: checked where it is installed.
+        import rclpy  # type: ignore[import-not-found, unused-ignore]
+        from geometry_msgs.msg import PoseStamped, Twist  # type: ignore[import-not-found, unused-ignore]
+        from rclpy.executors import (  # type: ignore[import-not-found, unused-ignore]
+            ExternalShutdownException,
+            SingleThreadedExecutor,
+        )
+        from rclpy.qos import QoSProfile, ReliabilityPolicy  # type: ignore[import-not-found, unused-ignore]
+        from rclpy.signals import SignalHandlerOptions  # type: ignore[import-not-found, unused-ignore]
+        from std_msgs.msg import Float64  # type: ignore[import-not-found, unused-ignore]
     except ImportError as e:
         print(
             f"error: python -m sans.ros2 needs ROS 2's rclpy, geometry_msgs and std_msgs ({e}): source the lab's "

@@ -131,7 +131,7 @@ class Fleet:
         self.commands = 0
 
     def topic(self, kind: str, i: int) -> str:
-        return self.topics[kind].replace("{robot}", self.robots[i].name)
+        return str(self.topics[kind]).replace("{robot}", self.robots[i].name)
 
     def command(self, i: int, cmd: tuple[float, float, float], **logged: Any) -> None:
         """Robot ``i`` received ``cmd`` (vx, vy, wz in its frame)."""
@@ -163,13 +163,15 @@ class Fleet:
         r = self.robots[i]
         if r.name in self.args.silent or time.monotonic() - self.start >= self.deaths.get(r.name, math.inf):
             return None
-        noise = lambda sd: self.rng.gauss(0.0, sd) if sd > 0 else 0.0
+        def noise(sd: float) -> float:
+            return self.rng.gauss(0.0, sd) if sd > 0 else 0.0
+
         x, y = r.x + noise(self.args.pose_noise), r.y + noise(self.args.pose_noise)
         return x, y, r.heading, float(self.field.value(r.x, r.y)) + noise(self.args.reading_noise)
 
     def dropped(self) -> bool:
         """Whether the next message is lost."""
-        return self.rng.random() < self.args.drop
+        return bool(self.rng.random() < self.args.drop)
 
     def summary(self, **stats: Any) -> str:
         with self.lock:
@@ -188,9 +190,12 @@ class Serializer:
     def __init__(self, kind: str):
         self.kind = kind
         if kind == "rclpy":
-            from geometry_msgs.msg import PoseStamped, Twist
-            from rclpy.serialization import deserialize_message, serialize_message
-            from std_msgs.msg import Float64
+            from geometry_msgs.msg import PoseStamped, Twist  # type: ignore[import-not-found, unused-ignore]
+            from rclpy.serialization import (  # type: ignore[import-not-found, unused-ignore]
+                deserialize_message,
+                serialize_message,
+            )
+            from std_msgs.msg import Float64  # type: ignore[import-not-found, unused-ignore]
 
             self.types = {POSE[0]: PoseStamped, FLOAT64[0]: Float64, TWIST[0]: Twist}
             self._ser, self._de = serialize_message, deserialize_message
@@ -226,7 +231,7 @@ class Serializer:
     def twist(self, raw: bytes) -> tuple[tuple[float, float, float], bytes]:
         """A command's (vx, vy, wz) and the bytes this serialiser writes for it."""
         if self.kind == "rclpy":
-            m = self._de(raw, self.types[TWIST[0]])
+            m: Any = self._de(raw, self.types[TWIST[0]])
             return (m.linear.x, m.linear.y, m.angular.z), bytes(self._ser(m))
         m = self.store.deserialize_cdr(raw, TWIST[0])
         return (m.linear.x, m.linear.y, m.angular.z), bytes(self.store.serialize_cdr(m, TWIST[0]))
@@ -241,7 +246,7 @@ def jazzy_hash(name: str) -> str:
         path = Path(prefix) / "share" / pkg / "msg" / f"{msg}.json"
         if path.is_file():
             hashes = json.loads(path.read_text())["type_hashes"]
-            return next(h["hash_string"] for h in hashes if h["type_name"] == name)
+            return str(next(h["hash_string"] for h in hashes if h["type_name"] == name))
     raise SystemExit(f"no type description of {name} under {prefixes}")
 
 
@@ -338,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        watcher.undeclare()
+        watcher.undeclare()  # type: ignore[no-untyped-call]
         print(fleet.summary(**stats, graph=sorted(graph), hashes=codec.hashes), flush=True)
         session.close()  # type: ignore[no-untyped-call]
     return 0
