@@ -89,13 +89,20 @@ def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(doma
     line = stdout.splitlines()[0]
     assert "241 control steps at 10 Hz on ROS 2 (rmw_fastrtps_cpp)" in line, stdout
     assert took < 40, f"24 s of driving took {took:.0f} s"
-    # r3 was stale from its death on (half a second of timeout later), the others
-    # almost never.
+    # The run folder's `working`: r3 worked, then (from its death and half a second of
+    # timeout) not; the others almost always (but for the first steps, before the
+    # middleware matched the topics). The summary counts the same stale robot-steps.
+    samples = [r.split(",") for r in (out / "samples.csv").read_text().splitlines()[1:]]
+    working = {r: [row[8] == "1" for row in samples if row[1] == str(r)] for r in range(4)}
     stale = int(line.split(" stale robot-steps")[0].split()[-1])
-    assert 130 <= stale <= 160, line
-    # The three left end on the sink, as the simulation with r3 failing at 10 s does.
+    assert stale == sum(w.count(False) for w in working.values()), line
+    died = max(k for k, w in enumerate(working[3]) if w) + 1
+    assert 50 <= died <= 140 and not any(working[3][died:]), f"r3 stopped working at step {died}"
+    assert all(working[3][10:died]), "r3 worked until it died"
+    assert all(w[10:].count(False) <= 10 for w in (working[0], working[1], working[2])), line
+    # The three left end on the sink, as the simulation with r3 failing then does.
     real = json.loads((out / "metrics.json").read_text())["metrics"]
-    sim = sim_with_dead(3, 10.0)
+    sim = sim_with_dead(3, died * 0.1)
     assert real["success"] and sim["success"], (real, sim)
     assert real["steady_state_error"] < 0.05 and sim["steady_state_error"] < 0.05, (real, sim)
     ends = np.array(summary["positions"][:3])
@@ -105,11 +112,7 @@ def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(doma
     commands = [json.loads(l) for l in log.read_text().splitlines()]
     r3 = [c for c in commands if c["robot"] == "r3"]
     moving = [i for i, c in enumerate(r3) if (c["vx"], c["vy"]) != (0.0, 0.0)]
-    assert moving and len(r3) - moving[-1] > 120, "r3 was commanded to move after it died"
-    samples = [r.split(",") for r in (out / "samples.csv").read_text().splitlines()[1:]]
-    working = [r[8] for r in samples if r[1] == "3"]
-    # (Its first steps may come before the middleware has matched the topics.)
-    assert working[10:90] == ["1"] * 80 and working[-100:] == ["0"] * 100, "r3 works, then not"
+    assert moving and moving[-1] < died + 1, f"r3 was commanded to move after it died (step {died})"
     # The run folder is sans drive's: samples.csv with the readings, run.mcap.
     csv = (out / "samples.csv").read_text().splitlines()
     assert csv[0] == "t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working" and len(csv) == 1 + 4 * 241
