@@ -12,7 +12,7 @@ it receives through a first-order lag, with noise on poses and readings, message
 at random, a watchdog that stops it without fresh commands and ``--silent`` for a dead
 robot: the motion of ``python -m sans.testbed`` (its ``Fleet``), on ROS 2 itself. It logs
 every command (``--log``, JSON lines) and prints a JSON summary on exit.
-``py/tests/test_ros2.py`` runs it against the node over Fast DDS on loopback.
+``tests/ros2/test_ros2.py`` runs it against the node over Fast DDS on loopback.
 """
 
 from __future__ import annotations
@@ -69,10 +69,10 @@ def main(argv: list[str] | None = None) -> int:
 
     def publish(publisher: object, msg: object) -> None:
         if fleet.dropped():
-            stats["dropped"] += 1
+            fleet.count(stats, "dropped")
             return
         publisher.publish(msg)  # type: ignore[attr-defined]
-        stats["published"] += 1
+        fleet.count(stats, "published")
 
     dt = 1.0 / args.rate
     t0 = time.monotonic()
@@ -99,7 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     except (Stop, KeyboardInterrupt):
         pass
     finally:
-        print(fleet.summary(**stats), flush=True)
+        with fleet.lock:
+            counted = dict(stats)
+        print(fleet.summary(**counted), flush=True)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()

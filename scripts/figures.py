@@ -51,6 +51,9 @@ class Figure:
     render: Callable[[Path], str]
     #: Cheap and exact: run in full and checked even with --quick.
     cheap: bool = False
+    #: Run in the figure's own folder (with links to scenarios/ and fields/), not the
+    #: repository's root.
+    here: bool = False
 
 
 class Runner:
@@ -60,6 +63,13 @@ class Runner:
     def run(self, figure: Figure) -> Path:
         folder = self.out / figure.name
         folder.mkdir(parents=True, exist_ok=True)
+        cwd = ROOT
+        if figure.here:
+            cwd = folder
+            for sub in ("scenarios", "fields"):
+                link = folder / sub
+                if not link.exists():
+                    link.symlink_to(ROOT / sub)
         for words in figure.commands:
             args = [w.replace("{out}", str(folder)).replace("{python}", sys.executable) for w in words]
             if args[0] == "sans":
@@ -68,7 +78,7 @@ class Runner:
                     args += ["--replicas", "2"]
                 if args[1] in ("sweep", "run") and "--out" in args:
                     args.append("--force")
-            done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+            done = subprocess.run(args, cwd=cwd, capture_output=True, text=True)
             if done.returncode != 0:
                 raise SystemExit(f"{' '.join(words)} failed (exit {done.returncode}):\n{done.stderr}")
             (folder / "stdout.txt").write_text(done.stdout)
@@ -274,9 +284,11 @@ ROBUSTNESS = [s for s, _, _ in robustness.SWEEPS]
 
 FIGURES = [
     Figure("field-info", "README.md", [["sans", "field", "info", "fields/complex.toml"]], stdout_of, cheap=True),
+    # The README's own command, run where it writes nothing of the user's: in this
+    # figure's folder, beside links to scenarios/ and fields/.
     Figure("run-max-complex", "README.md", [["sans", "run", "scenarios/max_complex.toml", "--out", "out/max"]],
-           stdout_of, cheap=True),
-    Figure("primitives-laws", "docs/primitives.md", sweeps_of("primitives")[:1],
+           stdout_of, cheap=True, here=True),
+    Figure("primitives-laws", "docs/primitives.md", sweeps_of("primitives"),
            lambda d: primitives_laws(d / "primitives")),
     Figure("primitives-points", "docs/primitives.md", sweeps_of("primitives_points"),
            lambda d: primitives_points(d / "primitives_points")),

@@ -89,7 +89,12 @@ fn a_message_delay_that_cannot_be_allocated_is_refused_never_aborts() {
         let out = dir.join(format!("out-{mb}"));
         let o = Command::new("bash")
             .arg("-c")
-            .arg(format!("ulimit -v {}; exec \"$0\" run \"$1\" --out \"$2\" --record none", mb * 1000))
+            // One thread and one malloc arena: the address space a run takes does not
+            // then depend on the machine's cores.
+            .arg(format!(
+                "ulimit -v {}; MALLOC_ARENA_MAX=1 exec \"$0\" run \"$1\" --out \"$2\" --record none --threads 1",
+                mb * 1000
+            ))
             .args([sans, scenario.to_str().unwrap(), out.to_str().unwrap()])
             .output()
             .unwrap();

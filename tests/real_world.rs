@@ -220,10 +220,16 @@ fn each_robot_has_its_own_calibration_gain_and_offset_drawn_once() {
     assert!((os / offset_sd - 1.0).abs() < 0.09, "offset sd {os}");
     let cov = gains.iter().zip(&offsets).map(|(g, o)| (g - gm) * (o - om)).sum::<f64>() / (n as f64 - 1.0);
     assert!((cov / (gs * os)).abs() < 4.0 / (n as f64).sqrt(), "gain and offset correlate: {}", cov / (gs * os));
-    // The same robot, the same draws, whatever else is on: the noise's stream is another.
-    let noisy =
-        trace(&run_text(n, 0.2, &format!("[sensor]\ngain_sd = {gain_sd}\noffset_sd = {offset_sd}\nnoise_sd = 0.0\n")));
-    assert_eq!(noisy.readings[0], t.readings[0]);
+    // The same robot, the same draws, whatever else is on: with actuation noise and
+    // lost messages too (streams of their own), sample 0 (which no move has touched yet)
+    // reads the same calibrated values, bit for bit.
+    let others = format!(
+        "[sensor]\ngain_sd = {gain_sd}\noffset_sd = {offset_sd}\n[actuation]\nspeed_sd = 0.2\n[comm]\ndrop_probability = 0.5\n"
+    );
+    let with_others = trace(&run_text(n, 0.2, &others));
+    assert_eq!(with_others.values[0], t.values[0]);
+    assert_eq!(with_others.readings[0], t.readings[0]);
+    assert_ne!(with_others.positions[1], trace(&run_text(n, 0.2, "")).positions[1], "the others are on");
 }
 
 #[test]

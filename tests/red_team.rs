@@ -93,16 +93,17 @@ fn testbed_keys_that_sans_drive_could_not_drive_are_refused_before_it_tries() {
 }
 
 #[test]
-fn a_cluster_its_members_could_not_hold_is_refused() {
+fn a_cluster_whose_arithmetic_would_overflow_is_refused() {
+    // Past 1e6 m or m/s the cluster stood still without a word; a triangle wider than the
+    // communication range stays allowed (its members stop, as when one falls silent).
     for (from, to, key, want) in [
         (
             "shape = [20.0, 20.0, 60.0]",
             "shape = [1e200, 20.0, 60.0]",
             "behavior[0].shape",
-            "longer than comm_range_m = 150",
+            "at most 1e6 m, found [1e200, 20, 60]",
         ),
-        ("shape = [20.0, 20.0, 60.0]", "shape = [100.0, 100.0, 120.0]", "behavior[0].shape", "173.2051 m"),
-        ("speed_mps = 40.0", "speed_mps = 1e308", "behavior[0].speed_mps", "at most swarm.speed_mps = 45"),
+        ("speed_mps = 40.0", "speed_mps = 1e308", "behavior[0].speed_mps", "at most 1e6 m/s, found 1e308"),
         ("shape_gain = 1.0", "shape_gain = 1e308", "behavior[0].shape_gain", "at most 1e6"),
     ] {
         refused("cluster_max", from, to, key, want);

@@ -2,6 +2,7 @@
 
 import json
 import math
+import signal
 import socket
 import subprocess
 import sys
@@ -92,7 +93,7 @@ def still_drive(cli, tmp_path, name: str, scenario: str = SCENARIO, attack=None,
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     folder = tmp_path / name
     folder.mkdir()
-    emu, log = emulator(endpoint, folder, "--duration", "9", *STILL, *extra)
+    emu, log = emulator(endpoint, folder, "--duration", "60", *STILL, *extra)
     time.sleep(2)
     stop = threading.Event()
     thread = threading.Thread(target=attack, args=(endpoint, stop)) if attack else None
@@ -106,6 +107,8 @@ def still_drive(cli, tmp_path, name: str, scenario: str = SCENARIO, attack=None,
         if thread:
             thread.join()
     assert done.returncode == 0, done.stderr
+    # The drive has stopped every robot: the emulator ends on Ctrl-C, as a lab's would.
+    emu.send_signal(signal.SIGINT)
     s = summary(emu)
     assert s["mismatched_bytes"] == 0 and s["unattached"] == 0
     return drive_counts(done.stdout.splitlines()[0]), log

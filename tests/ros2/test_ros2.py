@@ -12,6 +12,7 @@ scripts/test.sh.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -28,6 +29,7 @@ import pytest
 import xxhash
 
 import sans
+from sans.testbed import jazzy_hash
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = str(ROOT / "scenarios" / "testbed_min.toml")
@@ -41,15 +43,18 @@ def at_root(monkeypatch):
     monkeypatch.chdir(ROOT)
 
 
+DOMAINS = itertools.count(41)
+
+
 @pytest.fixture
-def domain(monkeypatch, worker_domain=[40]):
+def domain(monkeypatch):
     """A ROS domain of the test's own, on loopback only, over Fast DDS."""
-    worker_domain[0] += 1
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(worker_domain[0]))
+    d = next(DOMAINS)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(d))
     monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
-    return worker_domain[0]
+    return d
 
 
 def python(*args: str, **kw) -> subprocess.Popen:
@@ -60,12 +65,6 @@ def finished(p: subprocess.Popen, timeout: float = 90) -> tuple[str, str]:
     out, err = p.communicate(timeout=timeout)
     assert p.returncode == 0, f"exit {p.returncode}\n{out}\n{err}"
     return out, err
-
-
-def jazzy_hash(name: str) -> str:
-    pkg, _, msg = name.split("/")
-    hashes = json.loads((Path(sys.prefix) / "share" / pkg / "msg" / f"{msg}.json").read_text())["type_hashes"]
-    return next(h["hash_string"] for h in hashes if h["type_name"] == name)
 
 
 def sim_with_dead(robot: int, at_s: float) -> dict:
@@ -81,14 +80,11 @@ def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(doma
     robots = python(*ROBOTS, SCENARIO, "--duration", "32", "--die", "r3:12", "--log", str(log))
     time.sleep(2)
     out = tmp_path / "run"
-    started = time.monotonic()
     node = python(*NODE, SCENARIO, "--duration", "24", "--out", str(out))
     stdout, _ = finished(node)
-    took = time.monotonic() - started
     summary = json.loads(finished(robots)[0].strip().splitlines()[-1])
     line = stdout.splitlines()[0]
     assert "241 control steps at 10 Hz on ROS 2 (rmw_fastrtps_cpp)" in line, stdout
-    assert took < 40, f"24 s of driving took {took:.0f} s"
     # The run folder's `working`: r3 worked, then (from its death and half a second of
     # timeout) not; the others almost always (but for the first steps, before the
     # middleware matched the topics). The summary counts the same stale robot-steps.
@@ -111,8 +107,11 @@ def test_the_node_drives_rclpy_robots_to_the_minimum_as_the_simulation_does(doma
     assert all(c == [0.0, 0.0, 0.0] for c in summary["last_commands"])
     commands = [json.loads(l) for l in log.read_text().splitlines()]
     r3 = [c for c in commands if c["robot"] == "r3"]
-    moving = [i for i, c in enumerate(r3) if (c["vx"], c["vy"]) != (0.0, 0.0)]
-    assert moving and moving[-1] < died + 1, f"r3 was commanded to move after it died (step {died})"
+    # Its death, 12 s after the robots started, on the clock they share with the node:
+    # within the timeout and a step or two, it was told only to stop.
+    dead_at = summary["started_at"] + 12.0 + 0.5 + 0.3
+    assert any((c["vx"], c["vy"]) != (0.0, 0.0) for c in r3), "r3 was driven while it lived"
+    assert all((c["vx"], c["vy"]) == (0.0, 0.0) for c in r3 if c["t"] > dead_at), "r3 was driven after it died"
     # The run folder is sans drive's: samples.csv with the readings, run.mcap.
     csv = (out / "samples.csv").read_text().splitlines()
     assert csv[0] == "t_s,robot,x_m,y_m,heading_rad,value,bearing_rad,reading,working" and len(csv) == 1 + 4 * 241

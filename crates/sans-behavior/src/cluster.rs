@@ -231,30 +231,6 @@ impl Behavior for Cluster {
         if let Some(m) = self.members.iter().find(|&&m| m as usize >= robots) {
             return Err(("members", format!("robot {m} is not in the swarm (swarm.count = {robots})")));
         }
-        // The members must hear one another to see the plane: every side of the set
-        // triangle within the communication range.
-        let [p, q, beta] = self.shape;
-        let third = (p * p + q * q - 2.0 * p * q * beta.cos()).max(0.0).sqrt();
-        let longest = p.max(q).max(third);
-        if longest > swarm.comm_range_m {
-            return Err((
-                "shape",
-                format!(
-                    "a triangle whose longest side is {longest:.4} m, longer than comm_range_m = {} m: the members could not hear one another",
-                    swarm.comm_range_m
-                ),
-            ));
-        }
-        if self.speed_mps > swarm.speed_mps {
-            return Err((
-                "speed_mps",
-                format!(
-                    "expected at most swarm.speed_mps = {} (the velocity command's cap), found {}",
-                    swarm.speed_mps,
-                    sans_config::shown(self.speed_mps)
-                ),
-            ));
-        }
         if !swarm.velocity_command {
             return Err((
                 "kind",
@@ -275,6 +251,9 @@ impl Behavior for Cluster {
 
 /// The largest `shape_gain`, per second: past it the shape's correction overflows.
 pub const MAX_SHAPE_GAIN: f64 = 1e6;
+
+/// The largest side of the cluster's triangle (m) and its speed (m/s).
+pub const MAX_CLUSTER_VALUE: f64 = 1e6;
 
 /// `kind = "cluster"`: `task` ("max", "min" or "contour"; for a contour `value`,
 /// `buffer` (default 1), `turn` (default "left") and `contour_gain` (default 1)),
@@ -302,7 +281,26 @@ pub fn build(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>,
         }
     };
     let speed_mps = r.positive("speed_mps", None)?;
+    if speed_mps > MAX_CLUSTER_VALUE {
+        return Err(r.error(
+            "speed_mps",
+            format!("expected at most {MAX_CLUSTER_VALUE:e} m/s, found {}", sans_config::shown(speed_mps)),
+        ));
+    }
     let [p, q, beta_deg] = r.array::<3>("shape")?.unwrap_or([20.0, 20.0, 60.0]);
+    // Past 1e6 m (and 1e6 m/s) the cluster's arithmetic overflows and it stands still; a
+    // triangle wider than the communication range is allowed (its members do not hear
+    // one another and stop, as when one falls silent: a case worth sweeping).
+    if p > MAX_CLUSTER_VALUE || q > MAX_CLUSTER_VALUE {
+        return Err(r.error(
+            "shape",
+            format!(
+                "expected sides p, q of at most {MAX_CLUSTER_VALUE:e} m, found [{}, {}, {beta_deg}]",
+                sans_config::shown(p),
+                sans_config::shown(q)
+            ),
+        ));
+    }
     if !(p > 0.0 && q > 0.0 && beta_deg.abs() > 0.0 && beta_deg.abs() < 180.0) {
         return Err(r.error(
             "shape",

@@ -208,7 +208,9 @@ impl SensorModel {
     /// To the nearest multiple of the quantum, halves away from zero.
     #[must_use]
     pub fn quantise(&self, y: f64) -> f64 {
-        if self.quantum > 0.0 { (y / self.quantum).round() * self.quantum } else { y }
+        let n = y / self.quantum;
+        // A reading so far past the quantum that `y / quantum` overflows stays as it is.
+        if self.quantum > 0.0 && n.is_finite() { n.round() * self.quantum } else { y }
     }
 }
 

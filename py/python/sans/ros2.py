@@ -33,6 +33,7 @@ import math
 import shutil
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -140,7 +141,9 @@ def prepare(out: str | None, name: str, force: bool) -> Path:
     is not empty is refused unless ``force`` replaces it."""
     if out is None:
         stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-        base = Path("out") / f"{name}-{stamp}"
+        # The scenario's name as one safe folder name (no `/`, no `..`).
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name).strip(".") or "run"
+        base = Path("out") / f"{safe}-{stamp}"
         path, n = base, 1
         while path.exists():
             n += 1
@@ -152,10 +155,6 @@ def prepare(out: str | None, name: str, force: bool) -> Path:
             raise SystemExit(f"error: {path} exists and is not empty: give --force to replace it")
         shutil.rmtree(path)
     return path
-
-
-class Interrupted(Exception):
-    """SIGINT or SIGTERM: stop the robots and end."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -196,10 +195,8 @@ def main(argv: list[str] | None = None) -> int:
         # The lab's ROS 2, which ships no type stubs: checked where it is installed.
         import rclpy  # type: ignore[import-not-found, unused-ignore]
         from geometry_msgs.msg import PoseStamped, Twist  # type: ignore[import-not-found, unused-ignore]
-        from rclpy.executors import (  # type: ignore[import-not-found, unused-ignore]
-            ExternalShutdownException,
-            SingleThreadedExecutor,
-        )
+        from rclpy.duration import Duration  # type: ignore[import-not-found, unused-ignore]
+        from rclpy.executors import SingleThreadedExecutor  # type: ignore[import-not-found, unused-ignore]
         from rclpy.qos import QoSProfile, ReliabilityPolicy  # type: ignore[import-not-found, unused-ignore]
         from rclpy.signals import SignalHandlerOptions  # type: ignore[import-not-found, unused-ignore]
         from std_msgs.msg import Float64  # type: ignore[import-not-found, unused-ignore]
@@ -222,12 +219,12 @@ def main(argv: list[str] | None = None) -> int:
     out = prepare(args.out, scenario.name, args.force)
     controller = sans.Controller(scenario, out=out)
 
-    def interrupt(signum: int, frame: Any) -> None:
-        raise Interrupted(signal.Signals(signum).name)
-
-    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
-    # Our handlers, not rclpy's: rclpy's would shut the context down before the robots
-    # could be told to stop.
+    # Ctrl-C and SIGTERM set a flag the loop reads at each step (and while it waits), so
+    # a signal never lands half-way through a step or through the stop. Our handlers,
+    # not rclpy's: rclpy's would shut the context down before the robots were stopped.
+    stop = threading.Event()
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda signum, frame: stop.set()) for s in signals}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("sans_swarm")
     executor = SingleThreadedExecutor()
@@ -235,18 +232,34 @@ def main(argv: list[str] | None = None) -> int:
     qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
     counts = Counts()
     latest = [Latest() for _ in robots]
+    # The callbacks run on the executor's thread, as soon as a message arrives (so its
+    # arrival time is when it came, whatever the loop is doing); the loop reads under
+    # the same lock.
+    lock = threading.Lock()
     twists = [node.create_publisher(Twist, topic["command"].replace("{robot}", r), qos) for r in robots]
 
+    def on_pose(i: int) -> Any:
+        def callback(msg: Any) -> None:
+            with lock:
+                take_pose(latest[i], msg, counts)
+
+        return callback
+
     def on_reading(i: int) -> Any:
-        def callback(msg: Any, info: Any = None) -> None:
-            source = info.get("source_timestamp") if isinstance(info, dict) else None
-            take_reading(latest[i], msg, source, counts)
+        # Two parameters: rclpy then hands over the message's info, with the writer's
+        # source timestamp that orders readings.
+        def callback(msg: Any, info: Any) -> None:
+            source = info.get("source_timestamp") if isinstance(info, dict) else getattr(info, "source_timestamp", None)
+            with lock:
+                take_reading(latest[i], msg, source, counts)
 
         return callback
 
     for i, r in enumerate(robots):
-        node.create_subscription(PoseStamped, topic["pose"].replace("{robot}", r), lambda m, i=i: take_pose(latest[i], m, counts), qos)
+        node.create_subscription(PoseStamped, topic["pose"].replace("{robot}", r), on_pose(i), qos)
         node.create_subscription(Float64, topic["reading"].replace("{robot}", r), on_reading(i), qos)
+    spinner = threading.Thread(target=executor.spin, name="sans-ros2-spin", daemon=True)
+    spinner.start()
 
     def send(i: int, vx: float, vy: float, wz: float) -> None:
         t = Twist()
@@ -254,33 +267,42 @@ def main(argv: list[str] | None = None) -> int:
         twists[i].publish(t)
 
     def stop_all() -> None:
+        """Three zero commands to every robot, each send on its own (one that fails does
+        not keep the others from going), then up to half a second for them to leave."""
         for _ in range(3):
             for i in range(len(robots)):
-                send(i, 0.0, 0.0, 0.0)
-        # Give the middleware a moment to hand the zero commands over before the end.
-        executor.spin_once(timeout_sec=0.05)
+                try:
+                    send(i, 0.0, 0.0, 0.0)
+                except Exception as e:  # noqa: BLE001 - the other robots must still be stopped
+                    print(f"error: the stop to robot {robots[i]}: {e}", file=sys.stderr)
+        until = time.monotonic() + 0.5
+        for publisher in twists:
+            try:
+                publisher.wait_for_all_acked(Duration(seconds=max(0.0, until - time.monotonic())))
+            except Exception:  # noqa: BLE001, S110 - a middleware without acknowledgements
+                pass
 
     period = 1.0 / rate
-    interrupted = False
     code = 0
     result = None
     try:
         start = time.monotonic()
         for k in range(scenario.steps + 1):
             deadline = start + k * period
-            while (wait := deadline - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=wait)
-            if time.monotonic() > deadline + period:
-                counts.missed_deadlines += 1
+            if stop.wait(max(0.0, deadline - time.monotonic())):
+                break
             now = time.monotonic()
+            if now > deadline + period:
+                counts.missed_deadlines += 1
             poses = np.full((len(robots), 3), np.nan)
             readings = np.full(len(robots), np.nan)
-            for i, l in enumerate(latest):
-                if l.pose and l.reading and now - l.pose[1] <= timeout and now - l.reading[1] <= timeout:
-                    poses[i], readings[i] = l.pose[0], l.reading[0]
-                else:
-                    counts.stale += 1
-                l.poses_this_step = l.readings_this_step = 0
+            with lock:
+                for i, l in enumerate(latest):
+                    if l.pose and l.reading and now - l.pose[1] <= timeout and now - l.reading[1] <= timeout:
+                        poses[i], readings[i] = l.pose[0], l.reading[0]
+                    else:
+                        counts.stale += 1
+                    l.poses_this_step = l.readings_this_step = 0
             cmd = controller.command(k * period, poses, readings)
             for i, (vx, vy, wz) in enumerate(cmd.body_velocity):
                 speed = math.sqrt(vx * vx + vy * vy)
@@ -289,23 +311,27 @@ def main(argv: list[str] | None = None) -> int:
                     counts.limited += 1
                 send(i, vx, vy, wz)
             counts.steps += 1
-    except (Interrupted, KeyboardInterrupt, ExternalShutdownException):
-        interrupted = True
     except Exception as e:  # noqa: BLE001 - the robots are stopped first, then it is reported
         print(f"error: {e}", file=sys.stderr)
         code = 1
     finally:
+        # From here on a second signal is ignored: the stop must go out whole.
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN)
         stop_all()
-        for s, h in previous.items():
-            signal.signal(s, h)
         try:
             result = controller.close()
         except sans.SansError as e:
             print(f"error: {e}", file=sys.stderr)
             code = code or 3
         rmw = rclpy.get_rmw_implementation_identifier()
+        executor.shutdown()
+        spinner.join(timeout=2.0)
         node.destroy_node()
         rclpy.try_shutdown()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    interrupted = stop.is_set()
     print(counts.line(scenario.name, rate, rmw, interrupted))
     if result is not None:
         print(metrics_table(result["metrics"]))

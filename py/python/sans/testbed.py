@@ -173,13 +173,23 @@ class Fleet:
         """Whether the next message is lost."""
         return bool(self.rng.random() < self.args.drop)
 
+    def count(self, stats: dict[str, int], key: str) -> None:
+        """One more `key` in `stats`, under the fleet's lock (callbacks run on the
+        middleware's threads)."""
+        with self.lock:
+            stats[key] += 1
+
     def summary(self, **stats: Any) -> str:
+        """The run as JSON; the log is closed (a command arriving later is not logged)."""
         with self.lock:
             last = [list(r.command) for r in self.robots]
             positions = [[r.x, r.y] for r in self.robots]
-        if self.log:
-            self.log.close()
-        return json.dumps(dict(stats, commands=self.commands, positions=positions, last_commands=last))
+            if self.log:
+                self.log.close()
+                self.log = None
+            commands = self.commands
+        return json.dumps(dict(stats, commands=commands, positions=positions, last_commands=last,
+                               started_at=self.start))
 
 
 class Serializer:
@@ -291,15 +301,16 @@ def main(argv: list[str] | None = None) -> int:
             # As rmw_zenoh's subscription: a sample without its attachment is dropped.
             attached = sample.attachment
             if attached is None or len(bytes(attached.to_bytes())) != 33:
-                stats["unattached"] += 1
+                fleet.count(stats, "unattached")
                 return
             raw = bytes(sample.payload.to_bytes())
             try:
                 cmd, again = codec.twist(raw)
             except Exception:  # noqa: BLE001 - anything undecodable is counted, not fatal
-                stats["undecodable"] += 1
+                fleet.count(stats, "undecodable")
                 return
-            stats["mismatched_bytes"] += int(again != raw)
+            if again != raw:
+                fleet.count(stats, "mismatched_bytes")
             fleet.command(i, cmd, bytes=len(raw), attachment=bytes(attached.to_bytes()).hex())
 
         subscribers.append(session.declare_subscriber(topic_key(domain, topic, twist_type), on_command))
@@ -317,12 +328,12 @@ def main(argv: list[str] | None = None) -> int:
 
     def publish(pub: tuple[Any, bytes], payload: bytes) -> None:
         if fleet.dropped():
-            stats["dropped"] += 1
+            fleet.count(stats, "dropped")
             return
         p, g = pub
         seqs[g] = seqs.get(g, 0) + 1
         p.put(payload, attachment=attachment(seqs[g], g))
-        stats["published"] += 1
+        fleet.count(stats, "published")
 
     dt = 1.0 / args.rate
     t0 = time.monotonic()
@@ -344,7 +355,9 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         watcher.undeclare()  # type: ignore[no-untyped-call]
-        print(fleet.summary(**stats, graph=sorted(graph), hashes=codec.hashes), flush=True)
+        with fleet.lock:
+            counted = dict(stats)
+        print(fleet.summary(**counted, graph=sorted(graph), hashes=codec.hashes), flush=True)
         session.close()  # type: ignore[no-untyped-call]
     return 0
 
