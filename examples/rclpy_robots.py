@@ -74,28 +74,23 @@ def main(argv: list[str] | None = None) -> int:
         publisher.publish(msg)  # type: ignore[attr-defined]
         fleet.count(stats, "published")
 
-    dt = 1.0 / args.rate
-    t0 = time.monotonic()
+    def publish_robot(i: int, x: float, y: float, heading: float, value: float, stamp: int) -> None:
+        poses, readings = publishers[i]
+        pose = PoseStamped()
+        pose.header.stamp.sec, pose.header.stamp.nanosec = stamp // 10**9, stamp % 10**9
+        pose.header.frame_id = "world"
+        pose.pose.position.x, pose.pose.position.y = x, y
+        pose.pose.orientation.z, pose.pose.orientation.w = math.sin(heading / 2.0), math.cos(heading / 2.0)
+        publish(poses, pose)
+        publish(readings, Float64(data=value))
+
+    def spin_for(seconds: float) -> None:
+        until = time.monotonic() + seconds
+        while (left := until - time.monotonic()) > 0:
+            executor.spin_once(timeout_sec=left)
+
     try:
-        k = 0
-        while time.monotonic() - t0 < args.duration:
-            k += 1
-            fleet.move(dt)
-            stamp = time.time_ns()
-            for i, (poses, readings) in enumerate(publishers):
-                seen = fleet.seen(i)
-                if seen is None:
-                    continue
-                x, y, heading, value = seen
-                pose = PoseStamped()
-                pose.header.stamp.sec, pose.header.stamp.nanosec = stamp // 10**9, stamp % 10**9
-                pose.header.frame_id = "world"
-                pose.pose.position.x, pose.pose.position.y = x, y
-                pose.pose.orientation.z, pose.pose.orientation.w = math.sin(heading / 2.0), math.cos(heading / 2.0)
-                publish(poses, pose)
-                publish(readings, Float64(data=value))
-            while (wait := t0 + k * dt - time.monotonic()) > 0:
-                executor.spin_once(timeout_sec=wait)
+        fleet.run(publish_robot, spin_for)
     except (Stop, KeyboardInterrupt):
         pass
     finally:

@@ -2,9 +2,11 @@
 //! surface, found (issue 20, part 5): each finding checked as it was found, so that it
 //! stays mended.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -25,23 +27,7 @@ fn stderr(o: &Output) -> String {
 
 /// Runs `sans args`, killing it after `limit`; `None` if it was still running then.
 fn limited(args: &[&str], limit: Duration) -> Option<Output> {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(args)
-        .current_dir(ROOT)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while start.elapsed() < limit {
-        if child.try_wait().unwrap().is_some() {
-            return Some(child.wait_with_output().unwrap());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    None
+    common::output_within(Command::new(env!("CARGO_BIN_EXE_sans")).args(args).current_dir(ROOT), limit)
 }
 
 #[test]

@@ -4,9 +4,11 @@
 //! panic or abort, every refusal is one `error:` line naming the file, and no run that
 //! says ok reports a non-finite metric.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// Mutants per shipped file.
@@ -101,22 +103,18 @@ fn sans(args: &[&str], dir: &Path) -> Output {
 
 /// `sans run` with a time limit: a mutant may legitimately ask for a long run.
 fn run_limited(scenario: &Path, out: &Path, limit: Duration) -> Option<Output> {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap(), "--force", "--record", "none"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while start.elapsed() < limit {
-        if child.try_wait().unwrap().is_some() {
-            return Some(child.wait_with_output().unwrap());
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    None
+    common::output_within(
+        Command::new(env!("CARGO_BIN_EXE_sans")).args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+            "--record",
+            "none",
+        ]),
+        limit,
+    )
 }
 
 /// A status that is not a crash: the process exited (no signal), and not with Rust's

@@ -134,3 +134,20 @@ pub fn assert_printed(got: f64, doc: &str, what: &str) {
     let places = doc.split_once('.').map_or(0, |(_, d)| d.len());
     assert_eq!(format!("{got:.places$}"), doc, "{what}: {got}");
 }
+
+/// `command`'s output, or `None` if it was still running after `limit` (it is then
+/// killed): a hang checked as a failure, not waited on.
+pub fn output_within(command: &mut std::process::Command, limit: std::time::Duration) -> Option<std::process::Output> {
+    use std::process::Stdio;
+    let mut child = command.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        if child.try_wait().unwrap().is_some() {
+            return Some(child.wait_with_output().unwrap());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}

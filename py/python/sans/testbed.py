@@ -31,7 +31,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import xxhash
@@ -168,6 +168,31 @@ class Fleet:
 
         x, y = r.x + noise(self.args.pose_noise), r.y + noise(self.args.pose_noise)
         return x, y, r.heading, float(self.field.value(r.x, r.y)) + noise(self.args.reading_noise)
+
+    def run(
+        self,
+        publish: Callable[[int, float, float, float, float, int], None],
+        wait: Callable[[float], None] = time.sleep,
+    ) -> None:
+        """The robots' loop at ``--rate`` for ``--duration`` (or until Ctrl-C): each period
+        they move, then each robot that is not silent has its pose (x, y, heading), its
+        reading and the stamp (ns) handed to ``publish``; ``wait`` passes the rest of the
+        period (a middleware's spin, or a sleep)."""
+        dt = 1.0 / self.args.rate
+        t0 = time.monotonic()
+        k = 0
+        try:
+            while time.monotonic() - t0 < self.args.duration:
+                k += 1
+                self.move(dt)
+                stamp = time.time_ns()
+                for i in range(len(self.robots)):
+                    seen = self.seen(i)
+                    if seen is not None:
+                        publish(i, *seen, stamp)
+                wait(max(0.0, t0 + k * dt - time.monotonic()))
+        except KeyboardInterrupt:
+            pass
 
     def dropped(self) -> bool:
         """Whether the next message is lost."""
@@ -335,24 +360,12 @@ def main(argv: list[str] | None = None) -> int:
         p.put(payload, attachment=attachment(seqs[g], g))
         fleet.count(stats, "published")
 
-    dt = 1.0 / args.rate
-    t0 = time.monotonic()
+    def publish_robot(i: int, x: float, y: float, heading: float, value: float, stamp: int) -> None:
+        publish(publishers[i]["pose"], codec.pose(x, y, heading, stamp))
+        publish(publishers[i]["reading"], codec.reading(value))
+
     try:
-        k = 0
-        while time.monotonic() - t0 < args.duration:
-            k += 1
-            fleet.move(dt)
-            stamp = time.time_ns()
-            for i, pubs in enumerate(publishers):
-                seen = fleet.seen(i)
-                if seen is None:
-                    continue
-                x, y, heading, value = seen
-                publish(pubs["pose"], codec.pose(x, y, heading, stamp))
-                publish(pubs["reading"], codec.reading(value))
-            time.sleep(max(0.0, t0 + k * dt - time.monotonic()))
-    except KeyboardInterrupt:
-        pass
+        fleet.run(publish_robot)
     finally:
         watcher.undeclare()  # type: ignore[no-untyped-call]
         with fleet.lock:
