@@ -155,3 +155,57 @@ fn validate_refuses_what_run_would_before_it_starts() {
         assert!(o.status.code() == Some(2) && err.contains(want), "{count}: {err}");
     }
 }
+
+#[test]
+fn the_issues_list_of_bad_values_is_refused_naming_each_key() {
+    // The new tables' keys the issue names, each out of its domain in a shipped file.
+    let cases: &[(&str, &str, &str, &str, &str)] = &[
+        // Negative or NaN times, rates, widths and sigmas.
+        ("map_maxima", "after_s = 30.0", "after_s = -1.0", "phase[0].exit[2].after_s", "expected seconds in (0"),
+        ("map_maxima", "on_feature_s = 2.0", "on_feature_s = nan", "phase[0].exit[0].on_feature_s", "finite"),
+        ("map_maxima", "range_m = 60.0", "range_m = -60.0", "phase[0].behavior[1].range_m", "greater than 0"),
+        ("contour_adaptive", "band_m = 2.5", "band_m = nan", "behavior[0].band_m", "finite"),
+        ("max_complex", "", "\n[sensor]\nnoise_sd = -0.5\n", "sensor.noise_sd", "0 or more"),
+        ("max_complex", "", "\n[failures]\nrate_per_s = nan\n", "failures.rate_per_s", "finite"),
+        ("max_complex", "", "\n[comm]\nposition_sd_m = -1.0\n", "comm.position_sd_m", "0 or more"),
+        // Probabilities past 1; counts past the swarm; a robot that does not exist.
+        ("max_complex", "", "\n[comm]\ndrop_probability = 1.5\n", "comm.drop_probability", "in [0, 1]"),
+        ("max_complex", "", "\n[failures]\ncount = 6\n", "failures.count", "expected at most 5 robots"),
+        (
+            "max_complex",
+            "",
+            "\n[failures]\nscheduled = [{ robot = 5, at_s = 1.0 }]\n",
+            "failures.scheduled[0].robot",
+            "below swarm.count = 5",
+        ),
+        // A polygon of fewer than three points.
+        (
+            "max_complex",
+            "",
+            "\n[[obstacle]]\nkind = \"polygon\"\npoints = [[0.0, 0.0], [1.0, 1.0]]\n",
+            "obstacle[0].points",
+            "at least 3 points",
+        ),
+        // Two phases of one name; two robots of one name; a name ROS 2 would refuse.
+        ("map_maxima", "name = \"leave\"", "name = \"climb\"", "phase[1].name", "`climb` names two phases"),
+        ("testbed_min", "\"r3\"", "\"r0\"", "testbed.robots", "`r0` names two robots"),
+        ("testbed_min", "\"r3\"", "\"3r\"", "testbed.robots", "starts with a digit"),
+        ("testbed_min", "\"r3\"", "\"r-3\"", "testbed.robots", "a character other than"),
+        // A delay that cannot be allocated is refused at run time with the figures
+        // (`tests/findings.rs`); one past the limit is refused here.
+        ("max_complex", "", "\n[comm]\ndelay_steps = 100001\n", "comm.delay_steps", "at most 100000 steps"),
+        // A degenerate cluster shape.
+        ("cluster_max", "shape = [20.0, 20.0, 60.0]", "shape = [20.0, 20.0, 180.0]", "behavior[0].shape", "a triangle"),
+        ("cluster_max", "shape = [20.0, 20.0, 60.0]", "shape = [0.0, 20.0, 60.0]", "behavior[0].shape", "p, q > 0"),
+        (
+            "cluster_max",
+            "shape = [20.0, 20.0, 60.0]",
+            "shape = [20.0, 20.0, 60.0]\nmembers = [0, 1, 1]",
+            "behavior[0].members",
+            "three different",
+        ),
+    ];
+    for (base, from, to, key, want) in cases {
+        refused(base, from, to, key, want);
+    }
+}
