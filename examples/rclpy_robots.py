@@ -11,7 +11,8 @@ reading on the scenario's topics, and moves by the body-frame ``geometry_msgs/ms
 it receives through a first-order lag, with noise on poses and readings, messages lost
 at random, a watchdog that stops it without fresh commands and ``--silent`` for a dead
 robot: the motion of ``python -m sans.testbed`` (its ``Fleet``), on ROS 2 itself. It logs
-every command (``--log``, JSON lines) and prints a JSON summary on exit.
+every command (``--log``, JSON lines), prints ``ready`` once its robots are up and a
+JSON summary on exit.
 ``tests/ros2/test_ros2.py`` runs it against the node over Fast DDS on loopback.
 """
 
@@ -89,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         while (left := until - time.monotonic()) > 0:
             executor.spin_once(timeout_sec=left)
 
+    # The robots are up: a supervisor (or a test) may start the swarm's node now.
+    print("ready", flush=True)
     try:
         fleet.run(publish_robot, spin_for)
     except (Stop, KeyboardInterrupt):
