@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 import sans
+from sans.testbed import testbed_topics
 
 #: Messages of one kind from one robot accepted per control period (as ``sans drive``).
 FLOOD_PER_STEP = 20
@@ -210,10 +211,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     robots = list(testbed["robots"])
-    topic = {
-        kind: str(testbed.get(f"{kind}_topic", default))
-        for kind, default in (("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel"))
-    }
+    topic = testbed_topics(testbed)
     timeout = float(testbed.get("timeout_s", 0.5))
     limit = float(testbed.get("max_speed_mps") or scenario.to_dict()["swarm"]["speed_mps"])
     out = prepare(args.out, scenario.name, args.force)

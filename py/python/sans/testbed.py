@@ -104,6 +104,16 @@ def robot_arguments(parser: argparse.ArgumentParser) -> None:
                         help="robots that fall silent that many seconds after the start (a robot that dies)")
 
 
+#: The `[testbed]` topic templates' defaults, as the scenario reader has them.
+DEFAULT_TOPICS = {"pose": "/{robot}/pose", "reading": "/{robot}/reading", "command": "/{robot}/cmd_vel"}
+
+
+def testbed_topics(testbed: dict[str, Any]) -> dict[str, str]:
+    """A `[testbed]` table's topic templates by kind (`pose`, `reading`, `command`),
+    defaults filled in (`Scenario.to_dict()` gives the file's table as written)."""
+    return {kind: str(testbed.get(f"{kind}_topic", default)) for kind, default in DEFAULT_TOPICS.items()}
+
+
 class Fleet:
     """A scenario's ``[testbed]`` robots as a lab's stand-in simulates them: each starts
     where the scenario starts it, moves by the body-frame velocity it was last
@@ -117,8 +127,7 @@ class Fleet:
             raise SystemExit(f"{args.scenario}: no [testbed] table")
         self.args = args
         self.domain = int(tb.get("domain_id", 0))
-        self.topics = {k: tb.get(f"{k}_topic", default) for k, default in
-                       [("pose", "/{robot}/pose"), ("reading", "/{robot}/reading"), ("command", "/{robot}/cmd_vel")]}
+        self.topics = testbed_topics(tb)
         start = sans.run(scenario.replace(duration_s=scenario.dt_s))
         self.field = scenario.field
         p0, h0 = start.positions[0], start.heading[0]
