@@ -7,7 +7,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sans::Scenario;
-use sans::run::{Record, metrics_only, run_to_dir};
+use sans::run::{Record, RunOptions, metrics_only, run};
 
 fn recording(c: &mut Criterion) {
     let scenario = Scenario::load("scenarios/max_complex.toml".as_ref()).expect("the shipped scenario loads");
@@ -17,10 +17,14 @@ fn recording(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("off", |b| b.iter(|| black_box(metrics_only(&scenario).expect("the run finishes"))));
     group.bench_function("every_10", |b| {
-        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(10)).expect("the run finishes")));
+        b.iter(|| {
+            black_box(run(&scenario, RunOptions::new().out(&dir).record(Record::Every(10))).expect("the run finishes"))
+        });
     });
     group.bench_function("every_1", |b| {
-        b.iter(|| black_box(run_to_dir(&scenario, &dir, Record::Every(1)).expect("the run finishes")));
+        b.iter(|| {
+            black_box(run(&scenario, RunOptions::new().out(&dir).record(Record::Every(1))).expect("the run finishes"))
+        });
     });
     group.finish();
     let _ = std::fs::remove_dir_all(&dir);

@@ -92,8 +92,8 @@ fn a_silent_member_stops_the_cluster_but_not_the_swarm() {
 fn the_cluster_estimate_equals_the_plane_fit_of_its_three_readings_in_a_run() {
     struct Check<'a>(&'a Scenario, usize);
     impl sans::engine::Observer for Check<'_> {
-        fn observe(&mut self, sample: &sans::engine::Sample<'_>) {
-            let Some(b) = self.0.behaviors.first() else { return };
+        fn observe(&mut self, sample: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
+            let Some(b) = self.0.behaviors.first() else { return Ok(()) };
             assert_eq!(b.kind, "cluster");
             let cluster = Cluster {
                 task: sans::behavior::cluster::Task::Maximum,
@@ -102,7 +102,7 @@ fn the_cluster_estimate_equals_the_plane_fit_of_its_three_readings_in_a_run() {
                 shape: [20.0, 20.0, 60f64.to_radians()],
                 shape_gain: 1.0,
             };
-            let Some(seen) = cluster.seen(0, &sample.view) else { return };
+            let Some(seen) = cluster.seen(0, &sample.view) else { return Ok(()) };
             let positions = [0, 1, 2].map(|r| sample.positions[sample.slot(r)]);
             let readings = [0, 1, 2].map(|r| sample.values[sample.slot(r)]);
             // Its own reading and position exact, the others' as heard: each one's
@@ -123,6 +123,7 @@ fn the_cluster_estimate_equals_the_plane_fit_of_its_three_readings_in_a_run() {
             let scale = want[0].hypot(want[1]).max(1e-6);
             assert!((got[0] - want[0]).abs() < 1e-6 * scale && (got[1] - want[1]).abs() < 1e-6 * scale);
             self.1 += 1;
+            Ok(())
         }
     }
     let s = scenario("cluster_max", &[]);

@@ -17,12 +17,13 @@ struct States {
 }
 
 impl Observer for States {
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), sans::engine::OutputError> {
         let by = |f: &dyn Fn(usize) -> [f64; 3]| (0..s.len()).map(|r| f(s.slot(r))).collect::<Vec<_>>();
         self.poses.push(by(&|i| [s.positions[i][0], s.positions[i][1], s.headings[i]]));
         self.values.push((0..s.len()).map(|r| s.values[s.slot(r)]).collect());
         self.directions.push((0..s.len()).map(|r| s.directions[s.slot(r)]).collect());
         self.phis.push((0..s.len()).map(|r| s.bearing(s.slot(r))).collect());
+        Ok(())
     }
 }
 
@@ -82,13 +83,14 @@ fn a_robot_without_fresh_data_is_left_out_and_stopped() {
 struct Heard(Vec<bool>);
 
 impl Observer for Heard {
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), sans::engine::OutputError> {
         self.0 = vec![false; s.len()];
         for i in 0..s.len() {
             for &j in s.view.neighbor_indices(i) {
                 self.0[s.robot(j as usize)] = true;
             }
         }
+        Ok(())
     }
 }
 

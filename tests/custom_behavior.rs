@@ -116,13 +116,17 @@ fn a_behaviour_that_fails_ends_its_run_with_the_failure_as_a_value() {
         (a.join().unwrap(), b.join().unwrap())
     });
     for (result, step) in [(a, 3), (b, 150)] {
-        let Err(sans::engine::EngineError::Behavior { step: at, failure, .. }) = &result else {
+        let Err(sans::run::RunError::Engine(sans::engine::EngineError::Behavior { step: at, failure, .. })) = &result
+        else {
             panic!("expected a behaviour failure, got {result:?}")
         };
         assert_eq!((*at, failure.kind.as_str(), failure.robot), (step, "flaky", 1));
         let cause = failure.cause.as_ref().unwrap().0.to_string();
         assert_eq!(cause, format!("no reading at step {step}"));
         let message = result.as_ref().unwrap_err().to_string();
-        assert!(message.starts_with(&format!("behaviour `flaky` failed at robot 1, step {step}")), "{message}");
+        assert!(
+            message.starts_with(&format!("run failed: behaviour `flaky` failed at robot 1, step {step}")),
+            "{message}"
+        );
     }
 }

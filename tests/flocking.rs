@@ -141,8 +141,9 @@ fn a_torus_keeps_every_robot_in_the_domain_and_finds_neighbours_across_its_edges
 struct Reorders(usize);
 
 impl sans::engine::Observer for Reorders {
-    fn observe(&mut self, s: &sans::engine::Sample<'_>) {
+    fn observe(&mut self, s: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
         self.0 += usize::from(s.moved_from.is_some());
+        Ok(())
     }
 }
 

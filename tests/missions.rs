@@ -117,7 +117,7 @@ fn contour_to_goal_follows_the_contour_to_its_goal() {
 fn a_missions_phases_are_in_its_samples_mission_csv_recording_and_pictures() {
     let s = scenario("map_maxima", &[("duration_s", 30.0.into())]);
     let dir = folder("outputs");
-    let out = sans::run::run_to_dir(&s, &dir, sans::run::Record::Every(10)).unwrap();
+    let out = sans::run::run(&s, sans::run::RunOptions::new().out(&dir).record(sans::run::Record::Every(10))).unwrap();
     let (marks, changes) = mission_of(&s);
     assert!(!marks.is_empty() && !changes.is_empty());
 
@@ -186,7 +186,7 @@ fn a_missions_phases_are_in_its_samples_mission_csv_recording_and_pictures() {
 fn a_plain_scenario_has_no_phase_column_and_no_mission_file() {
     let s = scenario("max_complex", &[("duration_s", 1.0.into())]);
     let dir = folder("plain");
-    sans::run::run_to_dir(&s, &dir, sans::run::Record::Every(10)).unwrap();
+    sans::run::run(&s, sans::run::RunOptions::new().out(&dir).record(sans::run::Record::Every(10))).unwrap();
     let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
     assert!(text.lines().next().unwrap().ends_with(",working"));
     assert!(!dir.join("mission.csv").exists());

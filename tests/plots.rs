@@ -22,7 +22,7 @@ fn recorded(scenario: &str, name: &str) -> (Scenario, Trace, std::path::PathBuf)
     let dir = std::env::temp_dir().join(format!("sans-plot-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    sans::run::run_to_dir(&s, &dir, sans::run::Record::Every(5)).unwrap();
+    sans::run::run(&s, sans::run::RunOptions::new().out(&dir).record(sans::run::Record::Every(5))).unwrap();
     let trace = Trace::read_csv(&dir.join("samples.csv")).unwrap();
     (s, trace, dir)
 }
@@ -134,7 +134,7 @@ fn obstacles_are_drawn_and_failures_marked() {
     let dir = std::env::temp_dir().join(format!("sans-plot-{}-obstacles", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    sans::run::run_to_dir(&s, &dir, sans::run::Record::Every(5)).unwrap();
+    sans::run::run(&s, sans::run::RunOptions::new().out(&dir).record(sans::run::Record::Every(5))).unwrap();
     let trace = Trace::read_csv(&dir.join("samples.csv")).unwrap();
     let path = dir.join("trajectories.png");
     let map = plot_trajectories(&s, &trace, &path).unwrap();

@@ -98,9 +98,10 @@ proptest! {
 struct FirstSample(sans::metrics::Accumulator);
 
 impl sans::engine::Observer for FirstSample {
-    fn observe(&mut self, sample: &sans::engine::Sample<'_>) {
+    fn observe(&mut self, sample: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
         if sample.k == 0 {
-            self.0.observe(sample);
+            self.0.observe(sample)?;
         }
+        Ok(())
     }
 }

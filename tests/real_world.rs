@@ -86,13 +86,14 @@ impl Observer for AsRunAndTrue {
         self.as_run.wants_gradients()
     }
 
-    fn observe(&mut self, s: &Sample<'_>) {
-        self.as_run.observe(s);
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), sans::engine::OutputError> {
+        self.as_run.observe(s)?;
         let mut truth = *s;
         truth.view.readings = s.values;
         truth.view.heard_readings = &[];
         self.readings_differ |= s.view.readings != s.values;
-        self.truth.observe(&truth);
+        self.truth.observe(&truth)?;
+        Ok(())
     }
 }
 
@@ -261,7 +262,7 @@ struct Messages {
 }
 
 impl Observer for Messages {
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), sans::engine::OutputError> {
         let n = s.len();
         self.lists.push(
             (0..n).map(|r| s.view.neighbor_indices(s.slot(r)).iter().map(|&j| s.robot(j as usize)).collect()).collect(),
@@ -269,6 +270,7 @@ impl Observer for Messages {
         self.positions.push((0..n).map(|r| s.positions[s.slot(r)]).collect());
         self.broadcast.push((0..n).map(|r| s.view.heard_positions()[s.slot(r)]).collect());
         self.working.push((0..n).map(|r| s.alive[s.slot(r)]).collect());
+        Ok(())
     }
 }
 

@@ -91,10 +91,11 @@ fn extrema_finding_on_the_single_source_reaches_the_maximum() {
 struct LastPositions<'a>(&'a mut Vec<[f64; 2]>);
 
 impl sans::engine::Observer for LastPositions<'_> {
-    fn observe(&mut self, s: &sans::engine::Sample<'_>) {
+    fn observe(&mut self, s: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
         if s.k == s.last {
             *self.0 = s.positions.to_vec();
         }
+        Ok(())
     }
 }
 

@@ -92,8 +92,7 @@ pub fn drive(args: &DriveArgs) -> Result<(), Failure> {
     let out = match out {
         Ok(o) => o,
         Err(e @ RunError::Source(_)) => return Err(Failure::Input(e.to_string())),
-        Err(e @ RunError::Record(_)) => return Err(Failure::Output(e.to_string())),
-        Err(e) => return Err(Failure::Run(e.to_string())),
+        Err(e) => return Err(Failure::of(e.kind(), e.to_string())),
     };
     let r = &report;
     println!(

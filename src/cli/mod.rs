@@ -89,6 +89,18 @@ pub enum Failure {
     Output(String),
 }
 
+impl Failure {
+    /// The failure of an error of `kind` (an interrupted run is a failed one).
+    pub fn of(kind: sans::engine::ErrorKind, message: String) -> Failure {
+        use sans::engine::ErrorKind;
+        match kind {
+            ErrorKind::Input => Failure::Input(message),
+            ErrorKind::Run | ErrorKind::Interrupted => Failure::Run(message),
+            ErrorKind::Output => Failure::Output(message),
+        }
+    }
+}
+
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {

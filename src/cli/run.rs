@@ -2,8 +2,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use sans::Scenario;
+use sans::engine::ErrorKind;
 use sans::record::live::{LiveOptions, LiveServer};
-use sans::run::{Record, RunError, run_to_dir_observed};
+use sans::run::{Record, RunError, RunOptions};
 
 use super::Failure;
 use super::output;
@@ -44,6 +45,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores); results are the same for any number.
     #[arg(long)]
     threads: Option<usize>,
+    /// Print each stage's time (and the observers', in `observe`), one line a stage.
+    #[arg(long)]
+    profile: bool,
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -82,9 +86,12 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    let mut job = || match live.as_mut() {
-        Some(server) => run_to_dir_observed(&scenario, &dir, args.record, server),
-        None => run_to_dir_observed(&scenario, &dir, args.record, &mut ()),
+    let mut job = || {
+        let options = RunOptions::new().out(&dir).record(args.record).profile(args.profile);
+        match live.as_mut() {
+            Some(server) => sans::run::run(&scenario, options.observer(server)),
+            None => sans::run::run(&scenario, options),
+        }
     };
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
@@ -100,6 +107,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     match result {
         Ok(out) => {
             print!("{}", output::metrics_table(&out.metrics));
+            if let Some(profile) = &out.profile {
+                println!("stage times ({} steps):\n{profile}", scenario.steps());
+            }
             let mut files = out.files;
             if args.plot {
                 files.extend(
@@ -112,10 +122,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Err(RunError::Engine(e)) => {
+        Err(RunError::Engine(e)) if e.kind() != ErrorKind::Output => {
             Err(Failure::Run(format!("{}: {e} (partial outputs in {})", args.scenario.display(), dir.display())))
         }
-        Err(e @ RunError::Source(_)) => Err(Failure::Run(e.to_string())),
-        Err(e @ RunError::Record(_)) => Err(Failure::Output(e.to_string())),
+        Err(e) => Err(Failure::of(e.kind(), e.to_string())),
     }
 }

@@ -40,7 +40,7 @@ impl std::ops::Deref for Trace {
 }
 
 impl Observer for Trace {
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), sans::engine::OutputError> {
         self.run.push(s);
         // Neighbour lists as robot numbers, in the search's order.
         self.neighbors.push(
@@ -48,6 +48,7 @@ impl Observer for Trace {
                 .map(|r| s.view.neighbor_indices(s.slot(r)).iter().map(|&j| s.robot(j as usize) as u32).collect())
                 .collect(),
         );
+        Ok(())
     }
 }
 

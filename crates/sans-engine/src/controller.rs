@@ -7,7 +7,8 @@ use std::sync::Arc;
 
 use crate::error::EngineError;
 use crate::observer::Observer;
-use crate::scenario::Scenario;
+use crate::scenario::{Held, Scenario};
+use crate::schedule::{Measured, Schedule, Source};
 use crate::stepper::Simulation;
 
 /// One control step's commands, by robot.
@@ -53,12 +54,15 @@ pub enum ControlError {
     Engine(#[from] EngineError),
 }
 
-/// The engine's decision half on measured state: neighbours, behaviours and conversion,
-/// and the scenario's sensor and message models where it asks for them (not its
-/// actuation noise, failures or robot model: the robots are real).
+/// The engine's decision half on measured state: the simulation's own [`Schedule`], run
+/// with the measurements as its source and without the plant's stages (the robots'
+/// failures, the field's true values, the move and its actuation noise: the robots are
+/// real). The sensor and message models, a mission's supervisor, the neighbours, the
+/// behaviours and the conversion run as they do in a simulation.
 ///
 /// Step `k` of the scenario is the `k`-th call (the scenario's `dt_s` is the control
-/// period; `t` is checked to increase).
+/// period); the step's time is the `t` given (checked to increase), and it is the time
+/// the sample, the behaviours and a mission's exits see.
 pub struct Controller<'s> {
     sim: Simulation<'s>,
     last_t: f64,
@@ -68,14 +72,33 @@ impl<'s> Controller<'s> {
     /// A controller for `scenario`'s robots.
     #[must_use]
     pub fn new(scenario: &'s Scenario) -> Self {
-        Self { sim: Simulation::new(scenario), last_t: f64::NEG_INFINITY }
+        Self::with_schedule(scenario, Schedule::standard())
+    }
+
+    /// A controller that runs `schedule`'s measurement and control stages (a stage
+    /// added to it runs here as in a [`Simulation`] of the same schedule).
+    #[must_use]
+    pub fn with_schedule(scenario: impl Into<Held<'s>>, schedule: Schedule) -> Self {
+        Self { sim: Simulation::with_schedule(scenario, schedule, Source::Measured), last_t: f64::NEG_INFINITY }
+    }
+
+    /// The stages each control step runs, in order.
+    #[must_use]
+    pub fn stages(&self) -> Vec<&'static str> {
+        self.sim.stages()
+    }
+
+    /// The simulation the controller steps (its state is the measured swarm's).
+    #[must_use]
+    pub fn simulation(&self) -> &Simulation<'s> {
+        &self.sim
     }
 
     /// A controller that shares its scenario (for a caller that cannot lend it, such as
     /// Python).
     #[must_use]
     pub fn shared(scenario: Arc<Scenario>) -> Controller<'static> {
-        Controller { sim: Simulation::shared(scenario), last_t: f64::NEG_INFINITY }
+        Controller::with_schedule(scenario, Schedule::standard())
     }
 
     /// The commands at time `t` (seconds since the start) for robots at `poses` (x, y,
@@ -107,8 +130,8 @@ impl<'s> Controller<'s> {
         self.last_t = t;
         let fresh: Vec<bool> =
             poses.iter().zip(readings).map(|(p, s)| p.iter().all(|x| x.is_finite()) && s.is_finite()).collect();
-        let (directions, phis) = self.sim.decide_on(poses, readings, &fresh, observer)?;
-        let speeds = self.sim.speeds();
+        self.sim.step_measured(t, Measured { poses, readings, fresh: &fresh }, observer)?;
+        let (directions, phis, speeds) = (self.sim.directions(), self.sim.bearings(), self.sim.speeds());
         let mut out = Commands {
             bearing_rad: phis,
             velocity: vec![[0.0; 2]; count],

@@ -21,6 +21,29 @@ pub enum ScenarioError {
     },
 }
 
+/// What kind of failure an error is, whichever crate raised it: the CLI's exit status,
+/// a sweep's split between a failed row and an unwritten output, and Python's exception
+/// classes all read it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ErrorKind {
+    /// Unusable input (a file, a key, a value, a run too large): nothing was run.
+    Input,
+    /// The run started and failed (a non-finite state, a behaviour's error).
+    Run,
+    /// An output could not be written (a full disk).
+    Output,
+    /// The run was asked to stop (Ctrl-C).
+    Interrupted,
+}
+
+impl ScenarioError {
+    /// Always [`ErrorKind::Input`].
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        ErrorKind::Input
+    }
+}
+
 /// Why a run stopped before its end.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EngineError {
@@ -69,10 +92,34 @@ pub enum EngineError {
         /// What failed, with its cause.
         failure: sans_behavior::Failure,
     },
+    /// An observer could not take a sample (a write failed): the run stops there.
+    #[error("could not write the run's output at step {step}: {message}")]
+    Output {
+        /// The step whose sample was not taken.
+        step: usize,
+        /// What failed.
+        message: String,
+    },
     /// A run was asked to stop (Ctrl-C).
     #[error("interrupted at step {step}")]
     Interrupted {
         /// The step reached.
         step: usize,
     },
+}
+
+impl EngineError {
+    /// What kind of failure this is.
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            EngineError::TooLarge(_) => ErrorKind::Input,
+            EngineError::Output { .. } => ErrorKind::Output,
+            EngineError::Interrupted { .. } => ErrorKind::Interrupted,
+            EngineError::NonFinite { .. }
+            | EngineError::NonFiniteMetric { .. }
+            | EngineError::TooManyNeighbors { .. }
+            | EngineError::Behavior { .. } => ErrorKind::Run,
+        }
+    }
 }

@@ -19,15 +19,20 @@ pub mod real_world;
 pub mod resources;
 mod rng;
 mod scenario;
+pub mod schedule;
+mod stages;
+mod state;
 mod stepper;
 
 pub use controller::{Commands, ControlError, Controller};
-pub use error::{EngineError, ScenarioError};
+pub use error::{EngineError, ErrorKind, ScenarioError};
 pub use initial::Initial;
 pub use neighbors::{GRID_MIN_ROBOTS, MAX_NEIGHBOR_ENTRIES, NeighborSearch};
-pub use observer::{Observer, Sample, permute, permute_in_place};
+pub use observer::{Observer, OutputError, Sample, permute, permute_in_place};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, Held, MetricsParams, Scenario, SwarmParams, Testbed};
+pub use schedule::{Measured, Profile, Schedule, Source, Stage, StageKind, Step};
+pub use state::{Clock, SwarmState};
 pub use stepper::{BLOCK_ROBOTS, PARALLEL_MIN_ROBOTS, RunSummary, Simulation};
 
 /// Threads per core a run or a sweep may ask for: more only waits on the cores.

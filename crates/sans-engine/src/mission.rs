@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use crate::state::Clock;
 use sans_behavior::{Configured, Feature, Goal, Registry, Space};
 use sans_config::{ConfigError, TableReader, suggest};
 use sans_field::{Contours, CriticalKind, Field, Polyline};
@@ -493,8 +494,8 @@ impl MissionState {
 
     /// Checks the current phase's exit at step `k` and moves on when it holds; returns
     /// whether the phase changed.
-    pub(crate) fn update(&mut self, mission: &Mission, k: usize, seen: &Seen<'_>) -> bool {
-        let time_s = k as f64 * self.dt_s;
+    pub(crate) fn update(&mut self, mission: &Mission, clock: Clock, seen: &Seen<'_>) -> bool {
+        let (k, time_s) = (clock.k, clock.time_s);
         let centroid = seen.centroid();
         let speed = match (self.last_centroid, centroid) {
             (Some(a), Some(b)) => Some(dist(a, b, seen.space) / self.dt_s),

@@ -141,10 +141,22 @@ pub fn permute_in_place<T: Copy>(data: &mut [T], moved_from: &[u32]) {
     }
 }
 
+/// Why an observer could not take a sample (a write failed, a disk is full): the run
+/// stops at that step with [`crate::EngineError::Output`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct OutputError(pub String);
+
+impl From<std::io::Error> for OutputError {
+    fn from(e: std::io::Error) -> Self {
+        OutputError(e.to_string())
+    }
+}
+
 /// Receives every sample of a run, in order.
 pub trait Observer {
-    /// Called for sample `k = 0, 1, ..., K`.
-    fn observe(&mut self, sample: &Sample<'_>);
+    /// Called for sample `k = 0, 1, ..., K`; an error stops the run at this step.
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<(), OutputError>;
 
     /// Whether samples should carry the field's gradient at each robot (computed with
     /// the reading, in one pass over the field's terms). Asked once, before sample 0.
@@ -163,9 +175,9 @@ pub trait Observer {
 
 /// Two observers fed the same samples, the first one first.
 impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
-    fn observe(&mut self, sample: &Sample<'_>) {
-        self.0.observe(sample);
-        self.1.observe(sample);
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<(), OutputError> {
+        self.0.observe(sample)?;
+        self.1.observe(sample)
     }
 
     fn wants_gradients(&self) -> bool {
@@ -179,9 +191,10 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
 
 /// An observer that may be absent (a writer only some runs have).
 impl<T: Observer> Observer for Option<T> {
-    fn observe(&mut self, sample: &Sample<'_>) {
-        if let Some(o) = self {
-            o.observe(sample);
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<(), OutputError> {
+        match self {
+            Some(o) => o.observe(sample),
+            None => Ok(()),
         }
     }
 
@@ -196,10 +209,28 @@ impl<T: Observer> Observer for Option<T> {
 
 /// An observer that keeps nothing (a run for its final state alone).
 impl Observer for () {
-    fn observe(&mut self, _: &Sample<'_>) {}
+    fn observe(&mut self, _: &Sample<'_>) -> Result<(), OutputError> {
+        Ok(())
+    }
 
     fn wants_samples(&self) -> bool {
         false
+    }
+}
+
+/// Observers in a list, fed the same samples in list order; the first error stops the
+/// run (the rest do not see that sample).
+impl Observer for Vec<&mut dyn Observer> {
+    fn observe(&mut self, sample: &Sample<'_>) -> Result<(), OutputError> {
+        self.iter_mut().try_for_each(|o| o.observe(sample))
+    }
+
+    fn wants_gradients(&self) -> bool {
+        self.iter().any(|o| o.wants_gradients())
+    }
+
+    fn wants_samples(&self) -> bool {
+        self.iter().any(|o| o.wants_samples())
     }
 }
 

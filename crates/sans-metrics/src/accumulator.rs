@@ -3,7 +3,7 @@ use std::sync::Arc;
 use sans_behavior::Space;
 use sans_behavior::{Feature, Goal};
 use sans_engine::exec::{Exec, zip};
-use sans_engine::{Observer, Sample, Scenario, permute_in_place};
+use sans_engine::{Observer, OutputError, Sample, Scenario, permute_in_place};
 use sans_field::{Contours, Polyline};
 
 use crate::Metrics;
@@ -522,7 +522,7 @@ impl Observer for Accumulator {
         false
     }
 
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
         let (sum, count) =
             s.values.iter().zip(s.alive).filter(|(_, a)| **a).fold((0.0, 0usize), |(sum, n), (v, _)| (sum + v, n + 1));
         let m = if count > 0 { sum / count as f64 } else { f64::NAN };
@@ -533,6 +533,7 @@ impl Observer for Accumulator {
         }
         self.observe_pairs(s);
         self.observe_motion(s);
+        Ok(())
     }
 }
 

@@ -48,7 +48,8 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             phase: None,
             change: None,
             view,
-        });
+        })
+        .unwrap();
         previous = Some(positions);
     }
     acc.finish()

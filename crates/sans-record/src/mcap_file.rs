@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
 use mcap::records::MessageHeader;
-use sans_engine::{Held, Observer, Sample};
+use sans_engine::{Held, Observer, OutputError, Sample};
 use sans_metrics::Metrics;
 
 use crate::RecordError;
@@ -204,8 +204,8 @@ impl McapRecorder<'_> {
     }
 }
 
-impl Observer for McapRecorder<'_> {
-    fn observe(&mut self, s: &Sample<'_>) {
+impl McapRecorder<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
         if self.writer.is_none() {
             return;
         }
@@ -234,6 +234,18 @@ impl Observer for McapRecorder<'_> {
             }
             self.put(channel, t);
         }
+    }
+
+    /// The first write error, which stops the run.
+    fn status(&self) -> Result<(), OutputError> {
+        self.error.as_ref().map_or(Ok(()), |e| Err(OutputError(e.to_string())))
+    }
+}
+
+impl Observer for McapRecorder<'_> {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        self.record(s);
+        self.status()
     }
 }
 

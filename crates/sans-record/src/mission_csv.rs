@@ -5,7 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use sans_engine::{Held, Observer, Sample};
+use sans_engine::{Held, Observer, OutputError, Sample};
 
 use crate::RecordError;
 
@@ -45,8 +45,8 @@ impl<'s> MissionCsv<'s> {
     }
 }
 
-impl Observer for MissionCsv<'_> {
-    fn observe(&mut self, s: &Sample<'_>) {
+impl MissionCsv<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
         if self.error.is_some() {
             return;
         }
@@ -66,6 +66,18 @@ impl Observer for MissionCsv<'_> {
                 return;
             }
         }
+    }
+
+    /// The first write error, which stops the run.
+    fn status(&self) -> Result<(), OutputError> {
+        self.error.as_ref().map_or(Ok(()), |e| Err(OutputError(e.to_string())))
+    }
+}
+
+impl Observer for MissionCsv<'_> {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        self.record(s);
+        self.status()
     }
 
     fn wants_samples(&self) -> bool {

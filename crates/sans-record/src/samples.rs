@@ -3,7 +3,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use sans_engine::{Observer, Sample};
+use sans_engine::{Observer, OutputError, Sample};
 
 use crate::RecordError;
 
@@ -53,8 +53,8 @@ impl SamplesCsv {
     }
 }
 
-impl Observer for SamplesCsv {
-    fn observe(&mut self, s: &Sample<'_>) {
+impl SamplesCsv {
+    fn record(&mut self, s: &Sample<'_>) {
         if self.error.is_some() || !s.k.is_multiple_of(self.every) {
             return;
         }
@@ -81,6 +81,18 @@ impl Observer for SamplesCsv {
                 return;
             }
         }
+    }
+
+    /// The first write error, which stops the run.
+    fn status(&self) -> Result<(), OutputError> {
+        self.error.as_ref().map_or(Ok(()), |e| Err(OutputError(e.to_string())))
+    }
+}
+
+impl Observer for SamplesCsv {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        self.record(s);
+        self.status()
     }
 }
 

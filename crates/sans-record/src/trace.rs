@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use sans_engine::{Observer, Sample};
+use sans_engine::{Observer, OutputError, Sample};
 
 use crate::MISSION_COLUMNS;
 use crate::RecordError;
@@ -180,13 +180,20 @@ impl TraceRecorder {
     }
 }
 
-impl Observer for TraceRecorder {
-    fn observe(&mut self, s: &Sample<'_>) {
+impl TraceRecorder {
+    fn record(&mut self, s: &Sample<'_>) {
         if let Some(c) = s.change {
             self.trace.changes.push(PhaseChange { time_s: s.time_s, from: c.from, to: c.to, mark: c.mark });
         }
         if s.k.is_multiple_of(self.every) {
             self.trace.push(s);
         }
+    }
+}
+
+impl Observer for TraceRecorder {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        self.record(s);
+        Ok(())
     }
 }

@@ -6,8 +6,9 @@
 //! watches it and what is written: `scenario.toml`, then the samples and the recording
 //! as [`Record`] says, then `metrics.json`, each under a `.partial` name until complete
 //! ([`sans_record::files`]). `sans run`, every run of a sweep and Python's `sans.run`
-//! with `out` come through [`run_to_dir`] and its variants; [`metrics_only`] keeps
-//! nothing but the metrics.
+//! come through [`run`] with their [`RunOptions`]; [`metrics_only`] is `run` keeping
+//! nothing but the metrics, and [`record_into`] writes a folder from samples another
+//! loop hands it (the testbed's).
 //!
 //! ```
 //! let scenario = sans_engine::Scenario::load("../../scenarios/find_max_source.toml".as_ref()).unwrap();
@@ -17,7 +18,11 @@
 
 use std::path::{Path, PathBuf};
 
-use sans_engine::{EngineError, Held, Observer, Scenario, Simulation};
+use std::sync::atomic::AtomicBool;
+
+use sans_engine::{
+    EngineError, ErrorKind, Held, Observer, OutputError, Profile, Scenario, Schedule, Simulation, Source,
+};
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::files::{partial, publish};
 use sans_record::{McapRecorder, MetricsFile, MissionCsv, RecordError, SamplesCsv, write_metrics_json};
@@ -36,6 +41,19 @@ pub enum RunError {
     Source(Box<dyn std::error::Error + Send + Sync>),
 }
 
+impl RunError {
+    /// What kind of failure this is (the CLI's exit status, a sweep's failed row or
+    /// unwritten output, Python's exception class read it).
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            RunError::Engine(e) => e.kind(),
+            RunError::Record(_) => ErrorKind::Output,
+            RunError::Source(_) => ErrorKind::Run,
+        }
+    }
+}
+
 /// What a run wrote.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
@@ -43,6 +61,8 @@ pub struct RunOutput {
     pub metrics: Metrics,
     /// The files written.
     pub files: Vec<PathBuf>,
+    /// Each stage's time, when [`RunOptions::profile`] asked for it.
+    pub profile: Option<Profile>,
 }
 
 /// What a run writes besides its metrics.
@@ -76,56 +96,112 @@ impl std::str::FromStr for Record {
     }
 }
 
-/// Runs the scenario, writing into `dir` (which must exist): `scenario.toml` (the run
-/// as a standalone file), `samples.csv` and `run.mcap` as `record` says, a mission's
-/// `mission.csv`, `metrics.json`.
-pub fn run_to_dir(scenario: &Scenario, dir: &Path, record: Record) -> Result<RunOutput, RunError> {
-    run_to_dir_observed(scenario, dir, record, &mut ())
-}
-
-/// Like [`run_to_dir`], also handing every sample to `extra` (a live server).
-pub fn run_to_dir_observed(
-    scenario: &Scenario,
-    dir: &Path,
+/// How to run a scenario: where its folder goes and what it keeps, who else watches
+/// the samples, when to stop, whether to time the stages. [`run`] takes it.
+///
+/// ```
+/// # let scenario = sans_engine::Scenario::load("../../scenarios/find_max_source.toml".as_ref()).unwrap();
+/// let dir = tempfile::tempdir().unwrap();
+/// let out = sans_run::run(&scenario, sans_run::RunOptions::new().out(dir.path()).record(sans_run::Record::Every(10)))
+///     .unwrap();
+/// assert!(out.files.iter().any(|f| f.ends_with("samples.csv")));
+/// ```
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    out: Option<PathBuf>,
     record: Record,
-    extra: &mut dyn Observer,
-) -> Result<RunOutput, RunError> {
-    run_in(scenario, dir, record, extra, None)
+    observers: Vec<&'a mut dyn Observer>,
+    stop: Option<&'a AtomicBool>,
+    profile: bool,
+    schedule: Option<Schedule>,
 }
 
-/// Like [`run_to_dir`], stopping with [`EngineError::Interrupted`] once `stop` is set
-/// (the files of a run stopped early are left `.partial`).
-pub fn run_to_dir_until(
-    scenario: &Scenario,
-    dir: &Path,
-    record: Record,
-    stop: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<RunOutput, RunError> {
-    run_in(scenario, dir, record, &mut (), stop)
-}
+impl<'a> RunOptions<'a> {
+    /// A run that keeps its metrics and nothing else.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
 
-/// The simulation of `scenario`, stopping once `stop` is set.
-fn simulation<'s>(scenario: &'s Scenario, stop: Option<&'s std::sync::atomic::AtomicBool>) -> Simulation<'s> {
-    let sim = Simulation::new(scenario);
-    match stop {
-        Some(flag) => sim.with_stop_flag(flag),
-        None => sim,
+    /// Writes the run folder into `dir` (which must exist): `scenario.toml`,
+    /// `samples.csv` and `run.mcap` as [`RunOptions::record`] says, a mission's
+    /// `mission.csv`, `metrics.json`.
+    #[must_use]
+    pub fn out(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out = Some(dir.into());
+        self
+    }
+
+    /// What the folder keeps besides `metrics.json` (default every sample).
+    #[must_use]
+    pub fn record(mut self, record: Record) -> Self {
+        self.record = record;
+        self
+    }
+
+    /// Also hands every sample to `observer` (a live server), after the run's own.
+    #[must_use]
+    pub fn observer(mut self, observer: &'a mut dyn Observer) -> Self {
+        self.observers.push(observer);
+        self
+    }
+
+    /// Stops with [`EngineError::Interrupted`] once `flag` is set (the files of a run
+    /// stopped early are left `.partial`).
+    #[must_use]
+    pub fn stop(mut self, flag: Option<&'a AtomicBool>) -> Self {
+        self.stop = flag;
+        self
+    }
+
+    /// Times each stage ([`RunOutput::profile`]).
+    #[must_use]
+    pub fn profile(mut self, on: bool) -> Self {
+        self.profile = on;
+        self
+    }
+
+    /// Steps through `schedule` instead of the standard one (a stage of one's own).
+    #[must_use]
+    pub fn schedule(mut self, schedule: Schedule) -> Self {
+        self.schedule = Some(schedule);
+        self
     }
 }
 
-/// The drive loop: checks what the run needs, then runs it into `dir`, every sample
-/// handed to the metrics, the recorders `record` asks for and `extra`.
-fn run_in(
-    scenario: &Scenario,
-    dir: &Path,
-    record: Record,
-    extra: &mut dyn Observer,
-    stop: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<RunOutput, RunError> {
+/// The one way to run a scenario to its end: checks what the run needs, then steps it,
+/// every sample handed to its metrics, the folder's writers ([`RunOptions::out`]) and
+/// the observers given, in that order; an output error stops it there.
+///
+/// ```
+/// let scenario = sans_engine::Scenario::load("../../scenarios/find_max_source.toml".as_ref()).unwrap();
+/// let out = sans_run::run(&scenario, sans_run::RunOptions::new()).unwrap();
+/// assert_eq!(out.metrics.success, Some(true));
+/// ```
+pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunOutput, RunError> {
     sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
-    record_into(scenario, dir, record, extra, |observer| {
-        simulation(scenario, stop).run(observer).map(drop).map_err(RunError::Engine)
-    })
+    let RunOptions { out, record, mut observers, stop, profile, schedule } = options;
+    let mut sim = Simulation::with_schedule(scenario, schedule.unwrap_or_default(), Source::Simulated);
+    if let Some(flag) = stop {
+        sim = sim.with_stop_flag(flag);
+    }
+    if profile {
+        sim = sim.with_profile();
+    }
+    let mut output = if let Some(dir) = out {
+        record_into(scenario, &dir, record, &mut observers, |o| sim.run(o).map(drop).map_err(RunError::Engine))?
+    } else {
+        let mut metrics = Accumulator::new(scenario);
+        sim.run(&mut (&mut metrics, &mut observers))?;
+        RunOutput { metrics: metrics.finish().check_finite()?, files: Vec::new(), profile: None }
+    };
+    output.profile = sim.profile();
+    Ok(output)
+}
+
+/// Runs the scenario keeping nothing but its metrics: `run(scenario, RunOptions::new())`.
+pub fn metrics_only(scenario: &Scenario) -> Result<Metrics, RunError> {
+    run(scenario, RunOptions::new()).map(|o| o.metrics)
 }
 
 /// Writes a run folder as [`run_to_dir`] does (`scenario.toml`, `samples.csv` and
@@ -221,18 +297,18 @@ impl<'s> RunFolder<'s> {
             &MetricsFile { scenario: &name, seed, sans_version: env!("CARGO_PKG_VERSION"), metrics: &metrics },
         )?;
         files.push(publish(&metrics_path)?);
-        Ok(RunOutput { metrics, files })
+        Ok(RunOutput { metrics, files, profile: None })
     }
 }
 
 impl Observer for RunFolder<'_> {
-    fn observe(&mut self, s: &sans_engine::Sample<'_>) {
-        self.metrics.observe(s);
+    fn observe(&mut self, s: &sans_engine::Sample<'_>) -> Result<(), OutputError> {
+        self.metrics.observe(s)?;
         if let Some((samples, mcap)) = &mut self.recorders {
-            samples.observe(s);
-            mcap.observe(s);
+            samples.observe(s)?;
+            mcap.observe(s)?;
         }
-        self.mission.observe(s);
+        self.mission.observe(s)
     }
 
     fn wants_gradients(&self) -> bool {
@@ -246,20 +322,4 @@ impl Observer for RunFolder<'_> {
             || self.recorders.as_ref().is_some_and(|(a, b)| a.wants_samples() || b.wants_samples())
             || self.mission.wants_samples()
     }
-}
-
-/// Runs the scenario keeping nothing but its metrics.
-pub fn metrics_only(scenario: &Scenario) -> Result<Metrics, EngineError> {
-    metrics_until(scenario, None)
-}
-
-/// Like [`metrics_only`], stopping with [`EngineError::Interrupted`] once `stop` is set.
-pub fn metrics_until(
-    scenario: &Scenario,
-    stop: Option<&std::sync::atomic::AtomicBool>,
-) -> Result<Metrics, EngineError> {
-    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
-    let mut metrics = Accumulator::new(scenario);
-    simulation(scenario, stop).run(&mut metrics)?;
-    metrics.finish().check_finite()
 }

@@ -9,9 +9,9 @@ use std::sync::{Arc, Mutex};
 use rayon::prelude::*;
 use sans_behavior::Registry;
 use sans_engine::FieldCache;
-use sans_engine::{EngineError, Scenario};
+use sans_engine::{ErrorKind, Scenario};
 use sans_metrics::Metrics;
-use sans_run::{Record, RunError, metrics_until, run_to_dir_until};
+use sans_run::{Record, RunError, RunOptions};
 
 use crate::output;
 use crate::plan::{RunPlan, plan, scenario_of};
@@ -167,18 +167,18 @@ fn recorded(policy: RecordPolicy, run: &RunPlan, failed: bool) -> bool {
 }
 
 /// A run that keeps only its metrics (`Ok(None)` when `stop` ended it early: no row).
-pub fn run_metrics(scenario: &Scenario, stop: Option<&AtomicBool>) -> Result<Option<Metrics>, EngineError> {
-    match metrics_until(scenario, stop) {
-        Ok(m) => Ok(Some(m)),
-        Err(EngineError::Interrupted { .. }) => Ok(None),
+pub fn run_metrics(scenario: &Scenario, stop: Option<&AtomicBool>) -> Result<Option<Metrics>, RunError> {
+    match sans_run::run(scenario, RunOptions::new().stop(stop)) {
+        Ok(o) => Ok(Some(o.metrics)),
+        Err(e) if e.kind() == ErrorKind::Interrupted => Ok(None),
         Err(e) => Err(e),
     }
 }
 
-/// A failed run's row outcome.
+/// A failed run's row outcome (`run failed: ...`).
 #[must_use]
-pub fn run_failed(e: &EngineError) -> Outcome {
-    Outcome::failed(format!("run failed: {e}"))
+pub fn run_failed(e: &RunError) -> Outcome {
+    Outcome::failed(e.to_string())
 }
 
 /// Turns a panic's payload into a row's message.
@@ -215,22 +215,23 @@ fn run_one(
             Err(e) => return RunEnd::Row(Outcome::failed(e)),
         };
         let dir = out.join("runs").join(&run.id);
-        let end = if recorded(spec.record, run, false) {
+        let mut options = RunOptions::new().stop(stop);
+        if recorded(spec.record, run, false) {
             if let Err(e) = std::fs::create_dir_all(&dir) {
                 return RunEnd::Unwritten(SweepError::output(&dir, e));
             }
-            match run_to_dir_until(&scenario, &dir, Record::Every(spec.record_every), stop) {
-                Ok(o) => RunEnd::Row(Outcome::done(&o.metrics)),
-                Err(RunError::Engine(EngineError::Interrupted { .. })) => RunEnd::Stopped,
-                Err(e @ (RunError::Engine(_) | RunError::Source(_))) => RunEnd::Row(Outcome::failed(e)),
-                Err(RunError::Record(e)) => RunEnd::Unwritten(SweepError::output(&e.path, e.message)),
-            }
-        } else {
-            match run_metrics(&scenario, stop) {
-                Ok(Some(m)) => RunEnd::Row(Outcome::done(&m)),
-                Ok(None) => RunEnd::Stopped,
-                Err(e) => RunEnd::Row(run_failed(&e)),
-            }
+            options = options.out(&dir).record(Record::Every(spec.record_every));
+        }
+        let end = match sans_run::run(&scenario, options) {
+            Ok(o) => RunEnd::Row(Outcome::done(&o.metrics)),
+            Err(e) => match e.kind() {
+                ErrorKind::Interrupted => RunEnd::Stopped,
+                ErrorKind::Output => RunEnd::Unwritten(match &e {
+                    RunError::Record(r) => SweepError::output(&r.path, &r.message),
+                    _ => SweepError::output(&dir, e),
+                }),
+                ErrorKind::Input | ErrorKind::Run => RunEnd::Row(run_failed(&e)),
+            },
         };
         if matches!(&end, RunEnd::Row(o) if o.is_failed()) && recorded(spec.record, run, true) {
             // The exact scenario of a failed run, to rerun it alone.

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use foxglove::messages::{Grid, Log, PointCloud, SceneUpdate};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
-use sans_engine::{Observer, Sample, Scenario};
+use sans_engine::{Observer, OutputError, Sample, Scenario};
 
 use crate::scene::{self, SceneBuilder};
 
@@ -160,8 +160,8 @@ impl<'s> LiveServer<'s> {
     }
 }
 
-impl Observer for LiveServer<'_> {
-    fn observe(&mut self, s: &Sample<'_>) {
+impl LiveServer<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
         if !s.k.is_multiple_of(self.options.every.max(1)) {
             return;
         }
@@ -188,5 +188,12 @@ impl Observer for LiveServer<'_> {
         if let Some(h) = &self.handle {
             h.broadcast_time(t);
         }
+    }
+}
+
+impl Observer for LiveServer<'_> {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        self.record(s);
+        Ok(())
     }
 }

@@ -1,0 +1,613 @@
+//! The built-in stages of the step (spec/model.md's stages, in [`crate::Schedule`]'s
+//! order), each a function of the [`Step`] it runs in.
+
+use sans_behavior::{Avoid, Behavior, Neighbors, SwarmView, Weighting};
+use sans_robot::RobotModel;
+
+use crate::error::EngineError;
+use crate::exec::{chunks, zip};
+use crate::mission::Seen;
+use crate::observer::{Sample, permute};
+use crate::obstacles;
+use crate::pairs;
+use crate::real_world::FailureMode;
+use crate::scenario::Scenario;
+use crate::schedule::{Stage, StageKind, Step};
+use crate::state::{BlockScratch, Pairs, SwarmState, Workspace, robot_in};
+
+/// Robots per block of the decision stage: a block's neighbour records are computed
+/// together, column by column (a loop that vectorises), and each behaviour then runs
+/// over the whole block ([`Behavior::add_weighted`]). A robot's result never depends on
+/// its block.
+pub const BLOCK_ROBOTS: usize = 64;
+
+/// A built-in stage: its name, kind and function.
+struct Builtin {
+    name: &'static str,
+    kind: StageKind,
+    run: fn(&mut Step<'_>) -> Result<(), EngineError>,
+}
+
+impl Stage for Builtin {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn kind(&self) -> StageKind {
+        self.kind
+    }
+
+    fn run(&mut self, step: &mut Step<'_>) -> Result<(), EngineError> {
+        (self.run)(step)
+    }
+}
+
+/// The built-in stages, in order.
+pub(crate) fn standard() -> Vec<Box<dyn Stage>> {
+    use StageKind::{Control, Measurement, Plant};
+    let stage = |name, kind, run| Box::new(Builtin { name, kind, run }) as Box<dyn Stage>;
+    vec![
+        stage("measure", Measurement, measure),
+        stage("reorder", Control, reorder),
+        stage("fail", Plant, fail),
+        stage("sense", Plant, sense),
+        stage("read", Control, read),
+        stage("supervise", Control, supervise),
+        stage("hear", Control, hear),
+        stage("decide", Control, decide),
+        stage("contacts", Control, contacts),
+        stage("observe", Control, observe),
+        stage("actuate", Plant, actuate),
+    ]
+}
+
+/// `buffer` emptied and filled from `items`, keeping its allocation.
+fn refill<T>(buffer: &mut Vec<T>, items: impl Iterator<Item = T>) {
+    buffer.clear();
+    buffer.extend(items);
+}
+
+/// What a step's moves found: the longest (squared), and how many an obstacle stopped.
+#[derive(Debug, Clone, Copy)]
+struct Moves {
+    longest2: f64,
+    stops: u64,
+}
+
+impl Moves {
+    const NONE: Moves = Moves { longest2: 0.0, stops: 0 };
+
+    fn and(self, other: Moves) -> Moves {
+        Moves { longest2: self.longest2.max(other.longest2), stops: self.stops + other.stops }
+    }
+}
+
+/// Buffers a reorder moves the state through (one per element type).
+#[derive(Debug, Default)]
+struct Scratch {
+    pairs: Vec<[f64; 2]>,
+    singles: Vec<f64>,
+    wheels: Vec<[f64; 3]>,
+    numbers: Vec<u32>,
+    flags: Vec<bool>,
+}
+
+/// An error naming robot number (not slot) of slot `i`.
+fn non_finite(state: &SwarmState, i: usize, what: &'static str) -> EngineError {
+    let robot = robot_in(&state.robots, i);
+    EngineError::NonFinite { step: state.clock.k, robot, time_s: state.clock.time_s, what }
+}
+
+/// `measure`: the measured poses and readings become the state (a robot without fresh
+/// data keeps its last ones and stops working for the step); the longest move tells
+/// the search when its candidates may be stale, as the simulator's own moves do.
+fn measure(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let Some(m) = step.measured else { return Ok(()) };
+    let (state, space) = (&mut *step.state, step.scenario.space);
+    let n = state.positions.len();
+    if state.clock.k == 0 {
+        // The bearings start at the measured headings, as a run's at its initial ones
+        // (a robot with no data yet keeps its scenario's start until it has some).
+        for (r, pose) in m.poses.iter().enumerate().filter(|(r, _)| m.fresh[*r]) {
+            state.headings[r] = pose[2];
+            let (sin, cos) = libm::sincos(pose[2]);
+            state.directions[r] = [cos, sin];
+        }
+        state.bearings.clone_from(&state.headings);
+    }
+    let mut longest = 0.0_f64;
+    for r in 0..n {
+        let i = if state.slots.is_empty() { r } else { state.slots[r] as usize };
+        let fresh = m.fresh[r];
+        let p = space.wrap([m.poses[r][0], m.poses[r][1]]);
+        if state.clock.k > 0 && fresh {
+            let o = space.offset(state.positions[i], p);
+            longest = longest.max((o[0] * o[0] + o[1] * o[1]).sqrt());
+        }
+        if fresh {
+            state.previous[i] = state.positions[i];
+            state.positions[i] = p;
+            state.headings[i] = m.poses[r][2];
+            state.values[i] = m.readings[r];
+        }
+        state.alive[i] = fresh;
+        if let Some(b) = state.broadcasting.get_mut(i) {
+            *b = fresh;
+        }
+    }
+    if state.clock.k > 0 {
+        step.work.searcher.moved(longest);
+    }
+    Ok(())
+}
+
+/// `reorder`: when the grid is rebuilt, every per-slot array follows the permutation
+/// that puts the slots in cell order (large swarms; no result depends on it).
+fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (state, work) = (&mut *step.state, &mut *step.work);
+    let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
+    let Some(order) = work.searcher.rebuild(&state.positions, heard, work.exec) else {
+        state.reordered = false;
+        return Ok(());
+    };
+    // The buffers live for the reorder only: at a million robots they are tens of
+    // megabytes, and the state is at its largest while they do.
+    let s = &mut Scratch::default();
+    permute(&mut state.positions, order, &mut s.pairs);
+    permute(&mut state.previous, order, &mut s.pairs);
+    permute(&mut state.directions, order, &mut s.pairs);
+    permute(&mut state.headings, order, &mut s.singles);
+    permute(&mut state.bearings, order, &mut s.singles);
+    permute(&mut state.throttles, order, &mut s.singles);
+    permute(&mut state.wheels, order, &mut s.wheels);
+    permute(&mut state.alive, order, &mut s.flags);
+    permute(&mut state.broadcasting, order, &mut s.flags);
+    permute(&mut state.readings, order, &mut s.singles);
+    permute(&mut state.robots, order, &mut s.numbers);
+    if state.wants_samples {
+        state.slots.resize(state.robots.len(), 0);
+        for (slot, &r) in state.robots.iter().enumerate() {
+            state.slots[r as usize] = slot as u32;
+        }
+    }
+    state.reordered = true;
+    Ok(())
+}
+
+/// `fail`: at the start of the step the robots that fail now stop working (and,
+/// silent, stop being heard). Nothing when no failures are configured.
+fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state) = (step.scenario, &mut *step.state);
+    let Some(world_state) = state.world.as_deref_mut() else { return Ok(()) };
+    if scenario.world.failures.is_none() {
+        return Ok(());
+    }
+    let (world, k, seed) = (&scenario.world, state.clock.k, scenario.seed);
+    for i in 0..state.alive.len() {
+        if !state.alive[i] {
+            continue;
+        }
+        let r = robot_in(&state.robots, i);
+        if let Some(mode) = world_state.fails(world, r, k, seed) {
+            state.alive[i] = false;
+            state.broadcasting[i] = mode.broadcasts();
+            world_state.failed[r] = Some(mode);
+        }
+    }
+    Ok(())
+}
+
+/// `sense`: `s_i = F(p_i)`, the true value (with the gradient, in one pass over the
+/// field's terms, when an observer wants it).
+fn sense(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (state, exec) = (&mut *step.state, step.work.exec);
+    let field = &*step.scenario.field;
+    let values = zip(&mut state.values[..], &state.positions[..]);
+    if state.gradients.is_empty() {
+        exec.for_each(values, |_, (v, p)| *v = field.value(*p));
+    } else {
+        exec.for_each(zip(values, &mut state.gradients[..]), |_, ((v, p), g)| {
+            (*v, *g) = field.value_and_gradient(*p);
+        });
+    }
+    match state.values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(non_finite(state, i, "reading")),
+        None => Ok(()),
+    }
+}
+
+/// `read`: the readings behaviours use, from the sensor model (or the true values); a
+/// failed robot keeps its last one (its first, failing at 0).
+fn read(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state) = (step.scenario, &mut *step.state);
+    if state.readings.is_empty() {
+        return Ok(());
+    }
+    let Some(world) = state.world.as_deref_mut() else { return Ok(()) };
+    let (k, seed) = (state.clock.k, scenario.seed);
+    for i in (0..state.readings.len()).filter(|&i| state.alive[i] || k == 0) {
+        let r = robot_in(&state.robots, i);
+        state.readings[i] = match &scenario.world.sensor {
+            Some(sensor) => world.read(sensor, r, k, state.values[i], seed),
+            None => state.values[i],
+        };
+    }
+    match state.readings.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(non_finite(state, i, "sensor reading")),
+        None => Ok(()),
+    }
+}
+
+/// `supervise`: a mission's current phase's exit, checked on the sensed state before
+/// the robots decide (docs/missions.md).
+fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state) = (step.scenario, &mut *step.state);
+    let Some(mission) = state.mission.as_mut() else { return Ok(()) };
+    let readings = if state.readings.is_empty() { &state.values } else { &state.readings };
+    let seen = Seen {
+        positions: &state.positions,
+        values: &state.values,
+        readings,
+        working: &state.alive,
+        space: scenario.space,
+    };
+    mission.update(&scenario.mission, state.clock, &seen);
+    Ok(())
+}
+
+/// `hear`: neighbours within `R_s`, each list in the search's fixed order; under the
+/// message model what each robot heard.
+fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
+    if scenario.world.comm.is_some() {
+        hear_messages(scenario, state);
+        return Ok(());
+    }
+    let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
+    let clock = state.clock;
+    work.searcher
+        .fill(&state.positions, heard, &mut state.neighbors, work.exec)
+        .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
+}
+
+/// `hear` under the message model: every robot heard broadcasts (its position with the
+/// localisation error, its reading, its bearing held from the last step); each robot
+/// knows the others by what they sent `D` steps ago (at step 0 before that), less the
+/// messages lost, and its own state exactly.
+fn hear_messages(scenario: &Scenario, state: &mut SwarmState) {
+    let (Some(world), Some(comm)) = (state.world.as_deref_mut(), &scenario.world.comm) else { return };
+    let (k, seed, n) = (state.clock.k, scenario.seed, state.positions.len());
+    let robots = &state.robots;
+    let robot = |i: usize| robot_in(robots, i);
+    let readings = if state.readings.is_empty() { &state.values } else { &state.readings };
+    let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
+    let slot = k % world.sent.len();
+    let sent = &mut world.sent[slot];
+    for i in 0..n {
+        let r = robot(i);
+        sent.positions[r] = comm.broadcast_position(state.positions[i], r, k, seed);
+        sent.readings[r] = readings[i];
+        sent.bearings[r] = state.directions[i];
+        sent.heard[r] = heard[i];
+    }
+    // What each slot's robot sent `D` steps ago, in the buffers of the last step.
+    let from = &world.sent[k.saturating_sub(comm.delay_steps) % world.sent.len()];
+    refill(&mut world.heard_positions, (0..n).map(|i| from.positions[robot(i)]));
+    refill(&mut world.heard_readings, (0..n).map(|i| from.readings[robot(i)]));
+    refill(&mut world.heard_bearings, (0..n).map(|i| from.bearings[robot(i)]));
+    refill(&mut world.heard, (0..n).map(|i| from.heard[robot(i)]));
+    let keep = |i: usize, j: usize| !comm.lost(robot(i), robot(j), k, seed);
+    let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
+    pairs::within(
+        &state.positions,
+        &state.alive,
+        &world.heard_positions,
+        &world.heard,
+        range,
+        space,
+        keep,
+        &mut world.lists,
+    );
+    state.neighbors = Neighbors::from_lists(&world.lists);
+}
+
+/// The snapshot every robot decides from at this step.
+pub(crate) fn view<'a>(scenario: &'a Scenario, state: &'a SwarmState) -> SwarmView<'a> {
+    let s = &scenario.swarm;
+    let readings = if state.readings.is_empty() { &state.values } else { &state.readings };
+    let heard = match state.world.as_deref() {
+        Some(w) if scenario.world.comm.is_some() => {
+            (&w.heard_positions[..], &w.heard_readings[..], &w.heard_bearings[..])
+        }
+        _ => (&[][..], &[][..], &[][..]),
+    };
+    let mission = state.mission.as_ref();
+    SwarmView {
+        positions: &state.positions,
+        headings: &state.headings,
+        readings,
+        bearings: &state.directions,
+        heard_positions: heard.0,
+        heard_readings: heard.1,
+        heard_bearings: heard.2,
+        robots: &state.robots,
+        neighbors: &state.neighbors,
+        space: scenario.space,
+        avoid_range_m: s.avoid_range_m,
+        comm_range_m: s.comm_range_m,
+        step: state.clock.k,
+        time_s: state.clock.time_s,
+        seed: scenario.seed,
+        records: None,
+        failures: None,
+        marks: mission.map_or(&[][..], |m| &m.marks[..]),
+        phase_step: mission.and_then(|m| m.changes.last()).map_or(0, |c| c.k),
+    }
+}
+
+/// `decide`, block by block: each behaviour's weighted vectors, summed avoidance first
+/// and then in scenario order, and the conversion to a bearing `V_i / |V_i|` (and
+/// `phi_i = atan2(V_i)` when an observer wants it); a robot's bearing keeps its
+/// previous value when the sum vanishes.
+fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
+    // What the decision writes is taken out while the view borrows the rest.
+    let (mut next, mut bearings) = (std::mem::take(&mut work.next_directions), std::mem::take(&mut state.bearings));
+    let mut throttles = std::mem::take(&mut state.throttles);
+    let mut scratch = std::mem::take(&mut work.block);
+    let view = SwarmView { failures: Some(&work.failures), ..view(scenario, state) };
+    let behaviors = &scenario.behaviors;
+    let phase = state.mission.as_ref().map_or(&[][..], |m| &scenario.mission.phases[m.phase()].behaviors[..]);
+    let avoid = Weighting { gain: scenario.swarm.avoid_gain, normalize: false };
+    let obstacles = &scenario.world.obstacles[..];
+    let (alive, last) = (&state.alive, &state.directions);
+    let (close_below, min_d, space) = (work.close_below, view.min_distance_m(), view.space);
+    let units = work.units;
+    let previous = (state.clock.k > 0).then_some(state.previous.as_slice());
+    let decide_block =
+        |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64], speeds: &mut [f64]| {
+            let start = b * BLOCK_ROBOTS;
+            let block = start..start + dirs.len();
+            scratch.records.fill(&view, block.clone(), units);
+            // The pairs, for the metrics: each close pair once, from its lower slot, new
+            // when it was not close at the previous sample.
+            let r = &scratch.records;
+            let onsets = match previous {
+                // Robots without size never touch.
+                _ if close_below == f64::NEG_INFINITY => 0,
+                None => r.count_pairs_within(close_below, |_, _| true),
+                Some(p) => r.count_pairs_within(close_below, |i, j| {
+                    let o = space.offset(p[i], p[j]);
+                    o[0] * o[0] + o[1] * o[1] >= close_below
+                }),
+            };
+            let least = r.least_squared();
+            let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { least };
+            let pairs = Pairs { least_m, onsets };
+            let view = view.with_records(&scratch.records);
+            let sums = &mut scratch.sums;
+            sums.clear();
+            sums.resize(dirs.len(), [0.0; 2]);
+            Avoid.add_weighted(&view, avoid, sums);
+            // The obstacles' terms follow the robots' in V_avoid, in file order.
+            if !obstacles.is_empty() {
+                for (k, i) in block.clone().enumerate() {
+                    for o in obstacles {
+                        if let Some(v) = o.avoidance(view.positions[i], view.avoid_range_m) {
+                            avoid.add_to(&mut sums[k], v);
+                        }
+                    }
+                }
+            }
+            for b in behaviors.iter().chain(phase) {
+                b.behavior.add_weighted(&view, b.weighting, sums);
+            }
+            for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
+                *dir = last[i];
+                let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                // A failed robot keeps its last speed (a stuck one moves on at it).
+                if alive[i]
+                    && let Some(speed) = speeds.get_mut(k)
+                {
+                    *speed = if n > 1e-12 { n } else { 0.0 };
+                }
+                if alive[i] && n > 1e-12 {
+                    *dir = [v[0] / n, v[1] / n];
+                    if let Some(phi) = phis.get_mut(k) {
+                        *phi = libm::atan2(v[1], v[0]);
+                    }
+                }
+            }
+            pairs
+        };
+    // The least distance and the onset count do not depend on the order blocks are
+    // combined in.
+    let blocks = chunks(&mut next, BLOCK_ROBOTS);
+    let (init, none) = (BlockScratch::default, || Pairs::NONE);
+    let exec = work.exec;
+    let pairs = match (state.wants_samples, throttles.is_empty()) {
+        (true, true) => {
+            let with_bearings = zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS));
+            let decide = |s: &mut BlockScratch, b, (dirs, phis)| decide_block(s, b, dirs, phis, &mut []);
+            exec.map_reduce(with_bearings, &mut scratch, init, decide, none, Pairs::and)
+        }
+        (false, true) => {
+            let decide = |s: &mut BlockScratch, b, dirs| decide_block(s, b, dirs, &mut [], &mut []);
+            exec.map_reduce(blocks, &mut scratch, init, decide, none, Pairs::and)
+        }
+        (true, false) => {
+            let lanes = zip(zip(blocks, chunks(&mut bearings, BLOCK_ROBOTS)), chunks(&mut throttles, BLOCK_ROBOTS));
+            let decide = |s: &mut BlockScratch, b, ((dirs, phis), v)| decide_block(s, b, dirs, phis, v);
+            exec.map_reduce(lanes, &mut scratch, init, decide, none, Pairs::and)
+        }
+        (false, false) => {
+            let lanes = zip(blocks, chunks(&mut throttles, BLOCK_ROBOTS));
+            let decide = |s: &mut BlockScratch, b, (dirs, v)| decide_block(s, b, dirs, &mut [], v);
+            exec.map_reduce(lanes, &mut scratch, init, decide, none, Pairs::and)
+        }
+    };
+    (state.pairs, work.block, state.bearings, state.throttles) = (pairs, scratch, bearings, throttles);
+    // A behaviour that could not decide (a Python exception) ends the run here.
+    if let Some(failure) = work.failures.take() {
+        work.next_directions = next;
+        return Err(EngineError::Behavior { step: state.clock.k, time_s: state.clock.time_s, failure });
+    }
+    // This step's bearings become the current ones; the last step's buffer is next.
+    work.next_directions = std::mem::replace(&mut state.directions, next);
+    match state.directions.iter().position(|d| !(d[0].is_finite() && d[1].is_finite())) {
+        Some(i) => Err(non_finite(state, i, "bearing command")),
+        None => Ok(()),
+    }
+}
+
+/// `contacts`: the physical pairs (model.md: every robot, failed or not, by its true
+/// position), the least distance between two robots within `R_s` and the contact
+/// onsets, for runs whose neighbour lists leave robots out or hold what they heard.
+fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state, work) = (step.scenario, &mut *step.state, &*step.work);
+    if scenario.world.failures.is_none() && scenario.world.comm.is_none() {
+        return Ok(());
+    }
+    let Some(world) = state.world.as_deref_mut() else { return Ok(()) };
+    let (everyone, lists) = (&world.everyone, &mut world.physical);
+    let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
+    let positions = &state.positions;
+    pairs::within(positions, everyone, positions, everyone, range, space, |_, _| true, lists);
+    let min_d = 1e-9 * scenario.swarm.avoid_range_m;
+    let d2 = |p: &[[f64; 2]], i: usize, j: usize| {
+        let o = space.offset(p[i], p[j]);
+        o[0] * o[0] + o[1] * o[1]
+    };
+    let mut found = Pairs::NONE;
+    let (k, close_below) = (state.clock.k, work.close_below);
+    for (i, list) in lists.iter().enumerate() {
+        for &j in list.iter().filter(|&&j| j as usize > i) {
+            let now = d2(positions, i, j as usize);
+            found.least_m = found.least_m.min(now.sqrt().max(min_d));
+            if now < close_below && (k == 0 || d2(&state.previous, i, j as usize) >= close_below) {
+                found.onsets += 1;
+            }
+        }
+    }
+    state.pairs = found;
+    Ok(())
+}
+
+/// The sample of the current step.
+pub(crate) fn sample<'a>(scenario: &'a Scenario, state: &'a SwarmState, work: &'a Workspace) -> Sample<'a> {
+    let (clock, mission) = (state.clock, state.mission.as_ref());
+    Sample {
+        k: clock.k,
+        last: clock.last,
+        time_s: clock.time_s,
+        positions: &state.positions,
+        previous_positions: (clock.k > 0).then_some(state.previous.as_slice()),
+        headings: &state.headings,
+        values: &state.values,
+        gradients: (!state.gradients.is_empty()).then_some(state.gradients.as_slice()),
+        directions: &state.directions,
+        bearings: state.wants_samples.then_some(state.bearings.as_slice()),
+        alive: &state.alive,
+        robots: &state.robots,
+        slots: &state.slots,
+        moved_from: state.reordered.then(|| work.searcher.order()),
+        closest_pair_m: (state.pairs.least_m < f64::INFINITY).then_some(state.pairs.least_m),
+        contact_onsets: state.pairs.onsets,
+        obstacle_stops: state.world.as_deref().map_or(0, |w| w.stops),
+        space: scenario.space,
+        phase: mission.map(crate::mission::MissionState::phase),
+        change: mission.and_then(|m| m.changes.last().copied()).filter(|c| c.k == clock.k),
+        view: view(scenario, state),
+    }
+}
+
+/// `observe`: sample `k` to the observers; an output error stops the run.
+fn observe(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let sample = sample(step.scenario, step.state, step.work);
+    step.observer.observe(&sample).map_err(|e| EngineError::Output { step: sample.k, message: e.to_string() })
+}
+
+/// `actuate` (unless this was the last sample): desired velocity `v* = M_v V / |V|`,
+/// through the robot model, then `p += dt v` (wrapped on a torus), `theta += dt
+/// omega`. In the real world the bearing and speed carry the actuation noise, a robot
+/// stuck after failing moves on its last bearing, and a move into an obstacle stops at
+/// its boundary.
+fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
+    let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
+    if state.clock.k >= state.clock.last {
+        return Ok(());
+    }
+    let dt = state.clock.dt_s;
+    let speed = scenario.swarm.speed_mps;
+    let space = scenario.space;
+    let robot = &scenario.robot;
+    let decay = work.decay;
+    let first = state.clock.k == 0;
+    let (alive, directions) = (&state.alive, &state.directions);
+    let world = &scenario.world;
+    let failed = state.world.as_deref().map(|w| &w.failed[..]);
+    let (robots, k, seed) = (&state.robots[..], state.clock.k, scenario.seed);
+    let throttles = &state.throttles[..];
+    // The robot's bearing and speed this step, when it moves.
+    let command = |i: usize| -> Option<([f64; 2], f64)> {
+        let speed = throttles.get(i).map_or(speed, |t| t.min(speed));
+        let Some(failed) = failed else { return alive[i].then_some((directions[i], speed)) };
+        let r = robot_in(robots, i);
+        if !alive[i] && !failed[r].is_some_and(FailureMode::moves) {
+            return None;
+        }
+        let d = directions[i];
+        match &world.actuation {
+            None => Some((d, speed)),
+            Some(a) => {
+                let (turn, factor) = a.draws(r, k, seed);
+                let (sin, cos) = libm::sincos(turn);
+                Some(([d[0] * cos - d[1] * sin, d[0] * sin + d[1] * cos], speed * factor))
+            }
+        }
+    };
+    let obstacles = &world.obstacles[..];
+    // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
+    // Returns the squared length of the move, and 1 if an obstacle stopped it.
+    let move_one = |i: usize, p: &[f64; 2], next: &mut [f64; 2], theta: &mut f64, wheel: Option<&mut [f64; 3]>| {
+        let Some((d, speed)) = command(i) else {
+            *next = *p;
+            return Moves::NONE;
+        };
+        let v_star = [speed * d[0], speed * d[1]];
+        let (v, omega) = match (robot, wheel) {
+            (RobotModel::Omnibot(bot), Some(w)) => bot.step(*theta, v_star, w, decay, first),
+            _ => (v_star, 0.0),
+        };
+        let step = [dt * v[0], dt * v[1]];
+        let mut to = [p[0] + step[0], p[1] + step[1]];
+        let mut stops = 0;
+        if !obstacles.is_empty()
+            && let Some(at) = obstacles::stop(obstacles, *p, to)
+        {
+            to = at;
+            stops = 1;
+        }
+        *next = space.wrap(to);
+        *theta += dt * omega;
+        Moves { longest2: step[0] * step[0] + step[1] * step[1], stops }
+    };
+    let (positions, next, headings) = (&state.positions, &mut state.previous, &mut state.headings);
+    let moves = zip(&mut next[..], &mut headings[..]);
+    let done = if state.wheels.is_empty() {
+        let one = |(): &mut (), i, (n, th)| move_one(i, &positions[i], n, th, None);
+        work.exec.map_reduce(moves, &mut (), || (), one, || Moves::NONE, Moves::and)
+    } else {
+        let one = |(): &mut (), i, ((n, th), w)| move_one(i, &positions[i], n, th, Some(w));
+        work.exec.map_reduce(zip(moves, &mut state.wheels[..]), &mut (), || (), one, || Moves::NONE, Moves::and)
+    };
+    if let Some(w) = state.world.as_deref_mut() {
+        w.stops = done.stops;
+    }
+    std::mem::swap(&mut state.positions, &mut state.previous);
+    work.searcher.moved(done.longest2.sqrt());
+    match state.positions.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        Some(i) => Err(non_finite(state, i, "position")),
+        None => Ok(()),
+    }
+}
