@@ -28,14 +28,21 @@ impl Observer for States {
 }
 
 fn replay(s: &Scenario) {
-    let mut states = States::default();
-    Simulation::new(s).run(&mut states).unwrap();
+    let (mut states, mut speeds, mut phases) = (States::default(), Vec::new(), Vec::new());
+    let mut sim = Simulation::new(s);
+    while !sim.is_done() {
+        sim.step(&mut states).unwrap();
+        speeds.push(sim.speeds());
+        phases.push(sim.mission().map(|m| (m.phase(), m.marks.clone())));
+    }
     let mut c = Controller::new(s);
     for k in 0..states.poses.len() {
         let cmd = c.command(k as f64 * s.dt_s, &states.poses[k], &states.values[k]).unwrap();
+        let mission = c.simulation().mission().map(|m| (m.phase(), m.marks.clone()));
+        assert_eq!(mission, phases[k], "{}: step {k}: the mission's phase and marks", s.name);
         for r in 0..s.swarm.count {
             let d = states.directions[k][r];
-            let want = [s.swarm.speed_mps * d[0], s.swarm.speed_mps * d[1]];
+            let want = [speeds[k][r] * d[0], speeds[k][r] * d[1]];
             assert_eq!(cmd.bearing_rad[r].to_bits(), states.phis[k][r].to_bits(), "{}: step {k} robot {r}", s.name);
             assert_eq!(cmd.velocity[r], want, "{}: step {k} robot {r}", s.name);
             assert!(cmd.valid[r]);
@@ -60,6 +67,83 @@ fn fed_the_simulations_states_it_gives_the_simulations_commands() {
     let noisy = std::fs::read_to_string("scenarios/max_complex.toml").unwrap()
         + "\n[sensor]\nnoise_sd = 1.0\ndelay_steps = 3\ntau_s = 0.05\n[comm]\ndrop_probability = 0.2\ndelay_steps = 2\nposition_sd_m = 0.5\n";
     replay(&common::scenario(&noisy));
+    // A mission (its supervisor's phases and marks), velocity commands (cluster control)
+    // and a wrapped world under velocity commands.
+    let mission = Scenario::load("scenarios/map_maxima.toml".as_ref()).unwrap();
+    assert!(mission.mission.phases.len() > 1);
+    replay(&mission);
+    let cluster = Scenario::load("scenarios/cluster_max.toml".as_ref()).unwrap();
+    assert!(cluster.swarm.velocity_command);
+    replay(&cluster);
+    let wrapped = std::fs::read_to_string("scenarios/boids.toml")
+        .unwrap()
+        .replace("duration_s = 200.0", "duration_s = 10.0")
+        .replace("[swarm]\n", "[swarm]\ncommand = \"velocity\"\n");
+    let wrapped = common::scenario(&wrapped);
+    assert!(wrapped.space.is_torus() && wrapped.swarm.velocity_command);
+    replay(&wrapped);
+}
+
+/// A stage of one's own, counting the steps it ran in and checking it runs after
+/// `decide` (the bearings of the step are there).
+struct Counting(std::sync::Arc<std::sync::atomic::AtomicUsize>);
+
+impl sans::engine::Stage for Counting {
+    fn name(&self) -> &'static str {
+        "counting"
+    }
+
+    fn run(&mut self, step: &mut sans::engine::Step<'_>) -> Result<(), sans::engine::EngineError> {
+        assert!(step.state().directions().iter().all(|d| (d[0].hypot(d[1]) - 1.0).abs() < 1e-12));
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_stage_added_to_the_schedule_runs_in_the_simulation_and_the_controller() {
+    use sans::engine::{Schedule, Source};
+    let s = Scenario::load("scenarios/goto.toml".as_ref()).unwrap();
+    let count = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let schedule = || {
+        let mut schedule = Schedule::standard();
+        schedule.insert_after("decide", Box::new(Counting(std::sync::Arc::clone(&count)))).unwrap();
+        schedule
+    };
+    let mut states = States::default();
+    let mut sim = Simulation::with_schedule(&s, schedule(), Source::Simulated);
+    sim.run(&mut states).unwrap();
+    let samples = states.poses.len();
+    assert_eq!(count.load(std::sync::atomic::Ordering::Relaxed), samples, "once a step in the simulation");
+    let mut c = Controller::with_schedule(&s, schedule());
+    for k in 0..samples {
+        c.command(k as f64 * s.dt_s, &states.poses[k], &states.values[k]).unwrap();
+    }
+    assert_eq!(count.load(std::sync::atomic::Ordering::Relaxed), 2 * samples, "and once a control step");
+    let (sim, control) = (sim.stages(), c.stages());
+    assert_eq!(
+        sim,
+        [
+            "reorder",
+            "fail",
+            "sense",
+            "read",
+            "supervise",
+            "hear",
+            "decide",
+            "counting",
+            "contacts",
+            "observe",
+            "actuate"
+        ]
+    );
+    assert_eq!(
+        control,
+        ["measure", "reorder", "read", "supervise", "hear", "decide", "counting", "contacts", "observe"]
+    );
+    // A stage placed after one that does not exist is refused, naming the stages.
+    let err = Schedule::standard().insert_after("decde", Box::new(Counting(count))).unwrap_err();
+    assert!(err.contains("`decde`") && err.contains("decide"), "{err}");
 }
 
 #[test]

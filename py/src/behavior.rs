@@ -201,6 +201,21 @@ pub fn engine_error(py: Python<'_>, e: &EngineError) -> PyErr {
     err
 }
 
+/// The Python exception of a run's error, by its kind: a behaviour's failure, a failed
+/// run, an unusable input, an unwritten output, an interrupted run.
+pub fn run_error(py: Python<'_>, e: &sans_run::RunError) -> PyErr {
+    use sans_engine::ErrorKind;
+    match (e, e.kind()) {
+        (sans_run::RunError::Engine(engine), _) if matches!(engine, EngineError::Behavior { .. }) => {
+            engine_error(py, engine)
+        }
+        (_, ErrorKind::Input) => crate::errors::ConfigError::new_err(e.to_string()),
+        (_, ErrorKind::Output) => crate::errors::OutputError::new_err(e.to_string()),
+        (_, ErrorKind::Interrupted) => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
+        (_, ErrorKind::Run) => crate::errors::RunError::new_err(e.to_string()),
+    }
+}
+
 /// The error a run raises for a caught panic: an internal error (a Python behaviour's
 /// failure is a value, [`engine_error`], never a panic inside a run).
 pub fn panic_error(payload: &(dyn std::any::Any + Send)) -> PyErr {

@@ -28,6 +28,7 @@ create_exception!(
     "A Python behaviour raised, or returned something other than two finite numbers."
 );
 create_exception!(sans, SweepError, SansError, "A sweep could not run or write its outputs.");
+create_exception!(sans, OutputError, SansError, "An output could not be written (a full disk): the run stopped there.");
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -37,6 +38,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RunError", py.get_type::<RunError>())?;
     m.add("BehaviorError", py.get_type::<BehaviorError>())?;
     m.add("SweepError", py.get_type::<SweepError>())?;
+    m.add("OutputError", py.get_type::<OutputError>())?;
     Ok(())
 }
 

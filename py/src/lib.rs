@@ -14,6 +14,7 @@ mod convert;
 mod errors;
 mod field;
 mod interrupt;
+mod player;
 mod run;
 mod scenario;
 mod sweep;
@@ -31,6 +32,7 @@ fn _sans(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sweep::PySweep>()?;
     m.add_class::<controller::PyController>()?;
     m.add_class::<controller::PyCommands>()?;
+    m.add_class::<player::PyPlayer>()?;
     m.add_function(wrap_pyfunction!(run::run_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(run::write_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::run_task, m)?)?;

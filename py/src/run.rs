@@ -9,22 +9,22 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use sans_engine::{EngineError, Scenario, Simulation};
-use sans_metrics::{Accumulator, Metrics};
+use sans_metrics::Metrics;
 use sans_record::{McapRecorder, TraceRecorder};
+use sans_run::{RunError as SansRunError, RunOptions};
 
-use crate::behavior::{engine_error, panic_error};
+use crate::behavior::{panic_error, run_error};
 use crate::errors::RunError;
 use crate::interrupt::interruptible;
 use crate::scenario::PyScenario;
 
-/// A run's outcome on the worker thread: the engine's error, or a caught panic.
-type Outcome<T> = Result<Result<T, EngineError>, Box<dyn std::any::Any + Send>>;
+/// A run's outcome on the worker thread: the run's error, or a caught panic.
+type Outcome<T> = Result<Result<T, SansRunError>, Box<dyn std::any::Any + Send>>;
 
 /// Runs `go` on a worker thread, stopping on Ctrl-C; errors become Python's.
 fn guarded<T: Send + 'static>(
     py: Python<'_>,
-    go: impl FnOnce(&AtomicBool) -> Result<T, EngineError> + Send + 'static,
+    go: impl FnOnce(&AtomicBool) -> Result<T, SansRunError> + Send + 'static,
 ) -> PyResult<T> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
@@ -32,7 +32,7 @@ fn guarded<T: Send + 'static>(
         interruptible(py, &stop, move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| go(&flag))))?;
     match outcome {
         Ok(Ok(v)) => Ok(v),
-        Ok(Err(e)) => Err(engine_error(py, &e)),
+        Ok(Err(e)) => Err(run_error(py, &e)),
         Err(payload) => Err(panic_error(payload.as_ref())),
     }
 }
@@ -51,12 +51,6 @@ pub fn metrics_dict<'py>(py: Python<'py>, m: &Metrics) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-/// The run's simulation, once what it needs is checked against what there is.
-fn simulation<'s>(scenario: &'s Scenario, stop: &'s AtomicBool) -> Result<Simulation<'s>, EngineError> {
-    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
-    Ok(Simulation::new(scenario).with_stop_flag(stop))
-}
-
 /// Runs a scenario keeping every `every`-th sample: a dict of numpy arrays `t` [S],
 /// `positions` [S, N, 2], `heading`, `values`, `bearing` [S, N], and `metrics`.
 /// `sans.run` wraps it in a `Run`.
@@ -71,9 +65,8 @@ pub fn run_arrays<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, every: usi
     let s = Arc::clone(&scenario);
     let (trace, metrics) = guarded(py, move |stop| {
         let mut recorder = TraceRecorder::new(every);
-        let mut metrics = Accumulator::new(&s);
-        simulation(&s, stop)?.run(&mut (&mut metrics, &mut recorder))?;
-        Ok((recorder.trace, metrics.finish().check_finite()?))
+        let out = sans_run::run(&s, RunOptions::new().stop(Some(stop)).observer(&mut recorder))?;
+        Ok((recorder.trace, out.metrics))
     })?;
     let (samples, n) = (trace.samples(), robots);
     let shape_err = |e: numpy::ndarray::ShapeError| RunError::new_err(e.to_string());
@@ -127,9 +120,7 @@ pub fn write_mcap<'py>(
             Ok(m) => m,
             Err(e) => return Ok(Err(e.to_string())),
         };
-        let mut metrics = Accumulator::new(&s);
-        simulation(&s, stop)?.run(&mut (&mut metrics, &mut mcap))?;
-        let metrics = metrics.finish().check_finite()?;
+        let metrics = sans_run::run(&s, RunOptions::new().stop(Some(stop)).observer(&mut mcap))?.metrics;
         let written =
             mcap.finish(&metrics).and_then(|()| sans_record::files::publish(&path)).map_err(|e| e.to_string());
         Ok(written.map(|_| metrics))

@@ -165,3 +165,24 @@ def test_python_plots_mark_starts_and_ends_as_sans_plot_does():
     for i in range(p.shape[1]):
         assert ("X", (p[0, i, 0], p[0, i, 1])) in markers, i
         assert ("o", (p[-1, i, 0], p[-1, i, 1])) in markers, i
+
+
+def test_a_player_steps_the_run_that_sans_run_gives_and_resets_to_its_start() -> None:
+    whole = sans.run("scenarios/find_max_source.toml", every=1)
+    p = sans.Player("scenarios/find_max_source.toml")
+    assert p.k is None and not p.done
+    assert "decide" in p.stages and p.stages[-1] == "actuate"
+    assert p.step()
+    np.testing.assert_array_equal(p.positions, whole.positions[0])
+    p.run_until(500)
+    assert p.k == 500 and p.t == whole.t[500]
+    np.testing.assert_array_equal(p.positions, whole.positions[500])
+    np.testing.assert_array_equal(p.bearing, whole.bearing[500])
+    np.testing.assert_array_equal(p.readings, whole.readings[500])
+    assert p.step(n=10**9)
+    assert p.done and not p.step()
+    assert p.metrics() == whole.metrics
+    p.reset()
+    assert p.k is None
+    p.step()
+    np.testing.assert_array_equal(p.positions, whole.positions[0])

@@ -16,6 +16,8 @@
 //! assert_eq!(metrics.success, Some(true));
 //! ```
 
+mod player;
+
 use std::path::{Path, PathBuf};
 
 use std::sync::atomic::AtomicBool;
@@ -26,6 +28,8 @@ use sans_engine::{
 use sans_metrics::{Accumulator, Metrics};
 use sans_record::files::{partial, publish};
 use sans_record::{McapRecorder, MetricsFile, MissionCsv, RecordError, SamplesCsv, write_metrics_json};
+
+pub use player::{Player, Snapshot};
 
 /// Why a run produced no complete outputs.
 #[derive(Debug, thiserror::Error)]

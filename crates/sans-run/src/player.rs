@@ -1,0 +1,148 @@
+//! A run played step by step: the stepping handle behind Python's `sans.Player` and the
+//! studio's play, pause and step buttons.
+
+use std::sync::Arc;
+
+use sans_engine::{EngineError, Observer, OutputError, Sample, Scenario, Simulation};
+use sans_metrics::{Accumulator, Metrics};
+
+use crate::RunError;
+
+/// The last sample taken, robot by robot (robot order).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Snapshot {
+    /// The sample's index `k` (`None` before the first step).
+    pub k: Option<usize>,
+    /// `t_k`, seconds.
+    pub time_s: f64,
+    /// Positions, metres.
+    pub positions: Vec<[f64; 2]>,
+    /// Headings, radians.
+    pub headings: Vec<f64>,
+    /// The true values `F(p_i)`.
+    pub values: Vec<f64>,
+    /// The readings the behaviours used.
+    pub readings: Vec<f64>,
+    /// The bearing commands `phi_i`, radians.
+    pub bearings: Vec<f64>,
+    /// Whether each robot works.
+    pub working: Vec<bool>,
+    /// A mission's phase.
+    pub phase: Option<usize>,
+}
+
+impl Observer for Snapshot {
+    fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
+        let slots: Vec<usize> = (0..s.len()).map(|r| s.slot(r)).collect();
+        self.k = Some(s.k);
+        self.time_s = s.time_s;
+        self.positions = slots.iter().map(|&i| s.positions[i]).collect();
+        self.headings = slots.iter().map(|&i| s.headings[i]).collect();
+        self.values = slots.iter().map(|&i| s.values[i]).collect();
+        self.readings = slots.iter().map(|&i| s.view.readings[i]).collect();
+        self.bearings = slots.iter().map(|&i| s.bearing(i)).collect();
+        self.working = slots.iter().map(|&i| s.alive[i]).collect();
+        self.phase = s.phase;
+        Ok(())
+    }
+}
+
+/// A scenario's run, stepped on demand: [`Player::step`] takes one sample (the robots
+/// then move), [`Player::run_until`] plays on, [`Player::reset`] goes back to the
+/// start. The samples and metrics are those of [`crate::run`], bit for bit.
+pub struct Player {
+    scenario: Arc<Scenario>,
+    sim: Simulation<'static>,
+    metrics: Accumulator,
+    last: Snapshot,
+}
+
+impl Player {
+    /// A run of `scenario` at its initial conditions, once what it needs is checked.
+    pub fn new(scenario: Arc<Scenario>) -> Result<Player, RunError> {
+        sans_engine::resources::check(&scenario).map_err(EngineError::TooLarge)?;
+        let sim = Simulation::shared(Arc::clone(&scenario));
+        let metrics = Accumulator::new(&scenario);
+        Ok(Player { scenario, sim, metrics, last: Snapshot::default() })
+    }
+
+    /// Takes the next sample (and, unless it was the last, moves the robots); `false`
+    /// once every sample was taken.
+    pub fn step(&mut self) -> Result<bool, RunError> {
+        if self.sim.is_done() {
+            return Ok(false);
+        }
+        self.sim.step(&mut (&mut self.metrics, &mut self.last))?;
+        Ok(true)
+    }
+
+    /// Steps until sample `k` was taken (or the last one, if `k` is past it).
+    pub fn run_until(&mut self, k: usize) -> Result<(), RunError> {
+        self.sim.run_until(k, &mut (&mut self.metrics, &mut self.last))?;
+        Ok(())
+    }
+
+    /// Back to the initial conditions, nothing taken.
+    pub fn reset(&mut self) {
+        self.sim = Simulation::shared(Arc::clone(&self.scenario));
+        self.metrics = Accumulator::new(&self.scenario);
+        self.last = Snapshot::default();
+    }
+
+    /// Whether every sample was taken.
+    #[must_use]
+    pub fn is_done(&self) -> bool {
+        self.sim.is_done()
+    }
+
+    /// The last sample taken.
+    #[must_use]
+    pub fn last(&self) -> &Snapshot {
+        &self.last
+    }
+
+    /// The metrics of the samples taken so far (the run's, once it is done).
+    #[must_use]
+    pub fn metrics(&self) -> Metrics {
+        self.metrics.finish()
+    }
+
+    /// The simulation being played (its state, its stages).
+    #[must_use]
+    pub fn simulation(&self) -> &Simulation<'static> {
+        &self.sim
+    }
+
+    /// The scenario.
+    #[must_use]
+    pub fn scenario(&self) -> &Arc<Scenario> {
+        &self.scenario
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn played_step_by_step_a_run_gives_the_runs_metrics_and_resets_to_its_start() {
+        let scenario = Arc::new(Scenario::load("../../scenarios/find_max_source.toml".as_ref()).unwrap());
+        let whole = crate::metrics_only(&scenario).unwrap();
+        let mut player = Player::new(Arc::clone(&scenario)).unwrap();
+        assert_eq!(player.last().k, None);
+        assert!(player.step().unwrap());
+        let first = player.last().clone();
+        assert_eq!((first.k, first.positions.len()), (Some(0), scenario.swarm.count));
+        player.run_until(100).unwrap();
+        assert_eq!(player.last().k, Some(100));
+        assert!(!player.is_done());
+        player.run_until(usize::MAX).unwrap();
+        assert!(player.is_done() && !player.step().unwrap());
+        assert_eq!(player.last().k, Some(scenario.steps()));
+        assert_eq!(player.metrics(), whole, "the whole run's metrics, bit for bit");
+        player.reset();
+        assert_eq!(player.last().k, None);
+        player.step().unwrap();
+        assert_eq!(player.last(), &first, "the same first sample after a reset");
+    }
+}
