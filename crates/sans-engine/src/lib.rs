@@ -10,6 +10,7 @@ mod controller;
 mod error;
 pub mod exec;
 mod initial;
+pub mod measures;
 pub mod mission;
 mod neighbors;
 mod observer;

@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use crate::measures::{self, distance as dist};
 use crate::state::Clock;
 use sans_behavior::{Configured, Feature, Goal, Registry, Space};
 use sans_config::{ConfigError, TableReader, suggest};
@@ -365,33 +366,14 @@ pub(crate) struct Seen<'a> {
     pub space: Space,
 }
 
-fn dist(a: [f64; 2], b: [f64; 2], space: Space) -> f64 {
-    let o = space.offset(a, b);
-    (o[0] * o[0] + o[1] * o[1]).sqrt()
-}
-
 impl Seen<'_> {
-    /// The working robots' centroid (on a torus, their mean offset from the working
-    /// robot in the lowest slot).
+    /// The working robots' centroid ([`crate::measures::centroid`]).
     fn centroid(&self) -> Option<[f64; 2]> {
-        let first = self.working.iter().position(|w| *w)?;
-        let origin = self.positions[first];
-        let (mut sum, mut n) = ([0.0, 0.0], 0.0);
-        for (p, _) in self.positions.iter().zip(self.working).filter(|(_, w)| **w) {
-            let o = self.space.offset(origin, *p);
-            sum = [sum[0] + o[0], sum[1] + o[1]];
-            n += 1.0;
-        }
-        Some(self.space.wrap([origin[0] + sum[0] / n, origin[1] + sum[1] / n]))
+        measures::centroid(self.positions, self.working, self.space)
     }
 
     fn mean(&self, of: impl Fn(usize) -> f64) -> Option<f64> {
-        let (mut sum, mut n) = (0.0, 0.0);
-        for i in (0..self.working.len()).filter(|&i| self.working[i]) {
-            sum += of(i);
-            n += 1.0;
-        }
-        (n > 0.0).then(|| sum / n)
+        measures::mean_over(self.working, of)
     }
 
     fn all(&self, test: impl Fn(usize) -> bool) -> bool {
@@ -497,10 +479,7 @@ impl MissionState {
     pub(crate) fn update(&mut self, mission: &Mission, clock: Clock, seen: &Seen<'_>) -> bool {
         let (k, time_s) = (clock.k, clock.time_s);
         let centroid = seen.centroid();
-        let speed = match (self.last_centroid, centroid) {
-            (Some(a), Some(b)) => Some(dist(a, b, seen.space) / self.dt_s),
-            _ => None,
-        };
+        let speed = measures::speed(self.last_centroid, centroid, seen.space, self.dt_s);
         self.last_centroid = centroid;
         let phase = &mission.phases[self.phase];
         if phase.exits.is_empty() {
@@ -513,11 +492,9 @@ impl MissionState {
         let reading = if reads { seen.mean(|i| seen.readings[i]) } else { None };
         let measure = |m: Measure| match m {
             Measure::DistanceToFeature => self.distance(target, seen),
-            Measure::Spread => centroid.and_then(|c| seen.mean(|i| dist(c, seen.positions[i], seen.space))),
+            Measure::Spread => centroid.and_then(|c| measures::spread(seen.positions, seen.working, seen.space, c)),
             Measure::CentroidSpeed => speed,
-            Measure::DistanceToMark => {
-                centroid.and_then(|c| self.marks.iter().map(|m| dist(*m, c, seen.space)).reduce(f64::min))
-            }
+            Measure::DistanceToMark => centroid.and_then(|c| measures::nearest(&self.marks, c, seen.space)),
         };
         // Whole steps: a time bound is met within half a step of rounding.
         let reached = |since: f64, bound: f64| time_s - since >= bound - 0.5 * self.dt_s;

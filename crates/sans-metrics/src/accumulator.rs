@@ -523,9 +523,7 @@ impl Observer for Accumulator {
     }
 
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
-        let (sum, count) =
-            s.values.iter().zip(s.alive).filter(|(_, a)| **a).fold((0.0, 0usize), |(sum, n), (v, _)| (sum + v, n + 1));
-        let m = if count > 0 { sum / count as f64 } else { f64::NAN };
+        let m = sans_engine::measures::mean_over(s.alive, |i| s.values[i]).unwrap_or(f64::NAN);
         self.observe_extremum(s, m);
         self.observe_contour(s);
         if let Some(f) = self.feature.as_mut().filter(|_| !self.space.is_torus()) {
@@ -556,17 +554,10 @@ fn mean(xs: &[f64]) -> Option<f64> {
     (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
 }
 
+/// The working robots' centroid ([`sans_engine::measures::centroid`]; the origin when
+/// none works or it is undefined).
 fn centroid(s: &Sample<'_>) -> [f64; 2] {
-    let mut c = [0.0, 0.0];
-    let mut n = 0.0;
-    for (p, a) in s.positions.iter().zip(s.alive) {
-        if *a {
-            c[0] += p[0];
-            c[1] += p[1];
-            n += 1.0;
-        }
-    }
-    if n > 0.0 { [c[0] / n, c[1] / n] } else { c }
+    sans_engine::measures::centroid(s.positions, s.alive, s.space).unwrap_or([0.0, 0.0])
 }
 
 /// Union-find's root, halving the path on the way.
