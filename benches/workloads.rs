@@ -223,8 +223,13 @@ const EVERY_MODEL: &str = "\n[sensor]\nnoise_sd = 0.5\ndelay_steps = 3\ntau_s = 
 [failures]\nrate_per_s = 0.001\ncount = 1\nat_s = 1.0\nmode = \"static\"\n\
 [[obstacle]]\ncenter = [200.0, 200.0]\nradius_m = 1.0\n[[obstacle]]\nkind = \"polygon\"\npoints = [[250.0, 250.0], [251.0, 250.0], [251.0, 251.0]]\n";
 
-/// The cost of the real world: the thesis run and W2 at 10^4 robots, plain and with every
-/// model on.
+/// Every real-world table present, every value at its default: the run is the plain
+/// model's, and should cost what it does.
+const EVERY_TABLE_OFF: &str = "\n[sensor]\nnoise_sd = 0.0\ndelay_steps = 0\n[actuation]\nbearing_sd_rad = 0.0\n\
+[comm]\ndrop_probability = 0.0\ndelay_steps = 0\nposition_sd_m = 0.0\n[failures]\nrate_per_s = 0.0\n";
+
+/// The cost of the real world: the thesis run and W2 at 10^4 robots, plain, with every
+/// table present but off, and with every model on.
 fn real_world(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/max_complex.toml");
     let plain = Scenario::load(path.as_ref()).expect("shipped");
@@ -238,8 +243,12 @@ fn real_world(c: &mut Criterion) {
     let n = 10_000;
     let w2_plain = w2(n, 20);
     let w2_on = scenario(&format!("{}{EVERY_MODEL}", w2_plain.source.text()));
+    let w2_off = scenario(&format!("{}{EVERY_TABLE_OFF}", w2_plain.source.text()));
+    assert!(w2_off.world.is_off(), "every table present, each off");
     g.throughput(Throughput::Elements((n * 21) as u64));
-    for (name, s) in [("w2_10000_plain", &w2_plain), ("w2_10000_every_model", &w2_on)] {
+    for (name, s) in
+        [("w2_10000_plain", &w2_plain), ("w2_10000_every_table_off", &w2_off), ("w2_10000_every_model", &w2_on)]
+    {
         g.bench_function(name, |b| b.iter(|| pool(1).install(|| black_box(metrics_only(s).expect("runs")))));
     }
     g.finish();

@@ -24,8 +24,11 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 echo "== cargo test (release: the scenarios run at full length)"
 cargo test --workspace --release --locked
 
-echo "== Python checks of the outputs (mcap reader, Foxglove schemas), in a fresh venv"
+echo "== The engine's outputs bit-identical to tests/identical.sha256 (scripts/identical.py, cut down)"
 cargo build --release --locked
+python3 scripts/identical.py --quick --sans "$PWD/target/release/sans"
+
+echo "== Python checks of the outputs (mcap reader, Foxglove schemas), in a fresh venv"
 rm -rf target/test-venv
 python3 -m venv target/test-venv
 target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt

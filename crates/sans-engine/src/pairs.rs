@@ -1,109 +1,195 @@
-//! A neighbour search for the real world's two asymmetric cases: a robot's own (exact)
+//! The neighbour search for the real world's two asymmetric cases: a robot's own (exact)
 //! position against the positions others broadcast (the message model), and every
-//! robot against every robot, failed ones too (the physical metrics). Each list is in
-//! ascending slot order. The stepper's own search (`neighbors`) stays the one for
-//! runs without these models.
+//! robot against every robot, failed ones too (the physical contacts). Each list is in
+//! ascending slot order, as the plain model's all-pairs reference is.
+//!
+//! The candidates are binned by counting sort into cells at least `range` wide (kept
+//! from step to step: nothing is allocated once the buffers have grown), so a query's
+//! candidates are the runs of the 3 x 3 cells around it; the queries run in chunks of
+//! [`sans_behavior::CHUNK_ROBOTS`] through [`Exec`], each chunk writing its own lists.
+//! The stepper's own search (`neighbors`) stays the one for runs without these models.
 
-use sans_behavior::{Space, sqrt_below};
+use sans_behavior::{NeighborChunk, Neighbors, Space, sqrt_below};
 
-/// Above this many candidates, a grid of cells `range` wide; below, every pair.
+use crate::exec::Exec;
+
+/// Below this many candidates, every pair; above, the grid.
 const GRID_MIN: usize = 64;
 
-/// The cell of a coordinate.
-fn cell(v: f64, origin: f64, size: f64) -> i64 {
-    ((v - origin) / size).floor() as i64
+/// At most this many cells per candidate (a sparse swarm's cells grow instead).
+const CELLS_PER_CANDIDATE: usize = 4;
+
+/// The candidates binned by cell, reused from step to step.
+#[derive(Debug, Default)]
+pub(crate) struct PairSearch {
+    /// Where each cell's run of candidates starts in `sorted` (one more than cells).
+    starts: Vec<u32>,
+    /// The candidates, by cell, ascending within a cell.
+    sorted: Vec<u32>,
+    /// Each candidate's cell (`u32::MAX`: not offered).
+    cell_of: Vec<u32>,
+    shape: Shape,
 }
 
-/// For each query `i` with `asks[i]`, the candidates `j != i` with `offers[j]` whose
-/// distance to `query[i]` is below `range` (`d^2 < sqrt_below(range)`, exactly `d <
-/// range`) and that `keep(i, j)` keeps, in ascending `j`, into `lists[i]` (others left
-/// empty).
-#[allow(clippy::too_many_arguments, reason = "the two sides of the search and their filters")]
-pub(crate) fn within(
-    query: &[[f64; 2]],
-    asks: &[bool],
-    candidates: &[[f64; 2]],
-    offers: &[bool],
-    range: f64,
-    space: Space,
-    mut keep: impl FnMut(usize, usize) -> bool,
-    lists: &mut Vec<Vec<u32>>,
-) {
-    let n = query.len();
-    lists.resize_with(n, Vec::new);
-    for l in lists.iter_mut() {
-        l.clear();
-    }
-    let below = sqrt_below(range);
-    let mut test = |i: usize, j: usize, lists: &mut Vec<Vec<u32>>| {
-        if j != i && offers[j] {
-            let o = space.offset(query[i], candidates[j]);
-            if o[0] * o[0] + o[1] * o[1] < below && keep(i, j) {
-                lists[i].push(j as u32);
+/// The grid's cells: origin, size, count, and whether they wrap (a torus).
+#[derive(Debug, Default, Clone, Copy)]
+struct Shape {
+    origin: [f64; 2],
+    size: [f64; 2],
+    n: [i64; 2],
+    wrap: bool,
+    /// Every pair is tested (few candidates, or a torus too small for 3 cells a side).
+    all: bool,
+}
+
+impl Shape {
+    fn of(candidates: &[[f64; 2]], offers: &[bool], range: f64, space: Space) -> Shape {
+        let offered = candidates.iter().zip(offers).filter(|(_, o)| **o).map(|(p, _)| *p);
+        let count = offers.iter().filter(|o| **o).count();
+        match space {
+            Space::Torus { x0, y0, width, height } => {
+                let (nx, ny) = ((width / range).floor(), (height / range).floor());
+                let all = count < GRID_MIN || nx < 3.0 || ny < 3.0 || !range.is_finite();
+                let (nx, ny) = (nx.max(1.0), ny.max(1.0));
+                Shape { origin: [x0, y0], size: [width / nx, height / ny], n: [nx as i64, ny as i64], wrap: true, all }
             }
-        }
-    };
-    // A torus's cells wrap; with fewer than three across, every pair is as quick.
-    let (origin, size, wrap) = match space {
-        Space::Plane => ([0.0, 0.0], [range, range], None),
-        Space::Torus { x0, y0, width, height } => {
-            let (nx, ny) = ((width / range).floor(), (height / range).floor());
-            ([x0, y0], [width / nx.max(1.0), height / ny.max(1.0)], Some([nx as i64, ny as i64]))
-        }
-    };
-    let small = candidates.len() < GRID_MIN || wrap.is_some_and(|[nx, ny]| nx < 3 || ny < 3) || !range.is_finite();
-    if small {
-        for i in (0..n).filter(|&i| asks[i]) {
-            for j in 0..candidates.len() {
-                test(i, j, lists);
-            }
-        }
-        return;
-    }
-    let key = |p: [f64; 2]| {
-        let c = [cell(p[0], origin[0], size[0]), cell(p[1], origin[1], size[1])];
-        match wrap {
-            Some([nx, ny]) => [c[0].rem_euclid(nx), c[1].rem_euclid(ny)],
-            None => c,
-        }
-    };
-    // The candidates sorted by cell, then slot: a cell is a run of them.
-    let mut order: Vec<(i64, i64, u32)> = (0..candidates.len())
-        .filter(|&j| offers[j])
-        .map(|j| {
-            let [cx, cy] = key(candidates[j]);
-            (cy, cx, j as u32)
-        })
-        .collect();
-    order.sort_unstable();
-    let run = |cx: i64, cy: i64| {
-        let lo = order.partition_point(|&(y, x, _)| (y, x) < (cy, cx));
-        let hi = order.partition_point(|&(y, x, _)| (y, x) <= (cy, cx));
-        &order[lo..hi]
-    };
-    let (mut seen, mut cells): (Vec<u32>, Vec<[i64; 2]>) = (Vec::new(), Vec::with_capacity(9));
-    for i in (0..n).filter(|&i| asks[i]) {
-        let [cx, cy] = key(query[i]);
-        seen.clear();
-        cells.clear();
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let c = match wrap {
-                    Some([nx, ny]) => [(cx + dx).rem_euclid(nx), (cy + dy).rem_euclid(ny)],
-                    None => [cx + dx, cy + dy],
-                };
-                if !cells.contains(&c) {
-                    cells.push(c);
+            Space::Plane => {
+                let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for p in offered {
+                    lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+                    hi = [hi[0].max(p[0]), hi[1].max(p[1])];
                 }
+                let mut size = range;
+                let cells =
+                    |size: f64| [((hi[0] - lo[0]) / size).floor() + 1.0, ((hi[1] - lo[1]) / size).floor() + 1.0];
+                let most = (CELLS_PER_CANDIDATE * count.max(1)) as f64;
+                // A sparse swarm's cells widen until there are few enough of them.
+                while size.is_finite() && cells(size)[0] * cells(size)[1] > most {
+                    size *= 2.0;
+                }
+                let all = count < GRID_MIN || !range.is_finite() || !size.is_finite() || !lo[0].is_finite();
+                let n = if all { [1.0, 1.0] } else { cells(size) };
+                Shape { origin: lo, size: [size, size], n: [n[0] as i64, n[1] as i64], wrap: false, all }
             }
         }
-        for &[x, y] in &cells {
-            seen.extend(run(x, y).iter().map(|&(_, _, j)| j));
+    }
+
+    /// The cell of `p`, not wrapped nor clamped.
+    fn cell(&self, p: [f64; 2]) -> [i64; 2] {
+        let c = |a: usize| ((p[a] - self.origin[a]) / self.size[a]).floor() as i64;
+        let c = [c(0), c(1)];
+        if self.wrap { [c[0].rem_euclid(self.n[0]), c[1].rem_euclid(self.n[1])] } else { c }
+    }
+
+    /// The index of cell `c`, wrapped on a torus; `None` outside the plane's grid.
+    fn index(&self, c: [i64; 2]) -> Option<usize> {
+        let c = if self.wrap { [c[0].rem_euclid(self.n[0]), c[1].rem_euclid(self.n[1])] } else { c };
+        ((0..self.n[0]).contains(&c[0]) && (0..self.n[1]).contains(&c[1])).then(|| (c[1] * self.n[0] + c[0]) as usize)
+    }
+}
+
+impl PairSearch {
+    /// For each query `i` with `asks[i]`, the candidates `j != i` with `offers[j]` whose
+    /// distance to `query[i]` is below `range` (`d^2 < sqrt_below(range)`, exactly `d <
+    /// range`) and that `keep(i, j)` keeps, in ascending `j`, into `out` (one list per
+    /// query; the others left empty). `out` keeps its buffers.
+    #[allow(clippy::too_many_arguments, reason = "the two sides of the search and their filters")]
+    pub(crate) fn fill(
+        &mut self,
+        query: &[[f64; 2]],
+        asks: &[bool],
+        candidates: &[[f64; 2]],
+        offers: &[bool],
+        range: f64,
+        space: Space,
+        keep: impl Fn(usize, usize) -> bool + Sync,
+        out: &mut Neighbors,
+        exec: Exec,
+    ) {
+        let n = query.len();
+        if out.chunks.iter().map(|c| c.offsets.len() - 1).sum::<usize>() != n {
+            *out = Neighbors::new(n);
         }
-        seen.sort_unstable();
-        for &j in &seen {
-            test(i, j as usize, lists);
+        self.bin(candidates, offers, range, space);
+        let below = sqrt_below(range);
+        let this = &*self;
+        let test = |i: usize, j: usize| {
+            if j == i || !offers[j] {
+                return false;
+            }
+            let o = space.offset(query[i], candidates[j]);
+            o[0] * o[0] + o[1] * o[1] < below && keep(i, j)
+        };
+        exec.for_each(&mut out.chunks[..], |_, chunk: &mut NeighborChunk| {
+            chunk.items.clear();
+            let rows = chunk.offsets.len() - 1;
+            for local in 0..rows {
+                let i = chunk.start + local;
+                chunk.offsets[local] = chunk.items.len() as u32;
+                if !asks[i] {
+                    continue;
+                }
+                let first = chunk.items.len();
+                if this.shape.all {
+                    chunk.items.extend((0..candidates.len()).filter(|&j| test(i, j)).map(|j| j as u32));
+                    continue;
+                }
+                let [cx, cy] = this.shape.cell(query[i]);
+                let mut cells = [usize::MAX; 9];
+                let mut k = 0;
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        // A torus two or three cells wide meets a cell twice: once only.
+                        if let Some(c) = this.shape.index([cx + dx, cy + dy])
+                            && !cells[..k].contains(&c)
+                        {
+                            cells[k] = c;
+                            k += 1;
+                        }
+                    }
+                }
+                for &c in &cells[..k] {
+                    let run = &this.sorted[this.starts[c] as usize..this.starts[c + 1] as usize];
+                    chunk.items.extend(run.iter().copied().filter(|&j| test(i, j as usize)));
+                }
+                chunk.items[first..].sort_unstable();
+            }
+            chunk.offsets[rows] = chunk.items.len() as u32;
+        });
+    }
+
+    /// Bins the offered candidates by cell (counting sort, ascending within a cell).
+    fn bin(&mut self, candidates: &[[f64; 2]], offers: &[bool], range: f64, space: Space) {
+        self.shape = Shape::of(candidates, offers, range, space);
+        if self.shape.all {
+            return;
         }
+        let cells = (self.shape.n[0] * self.shape.n[1]) as usize;
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
+        self.cell_of.clear();
+        for (p, &o) in candidates.iter().zip(offers) {
+            let c = if o { self.shape.index(self.shape.cell(*p)).map_or(u32::MAX, |c| c as u32) } else { u32::MAX };
+            self.cell_of.push(c);
+            if c != u32::MAX {
+                self.starts[c as usize + 1] += 1;
+            }
+        }
+        for c in 0..cells {
+            self.starts[c + 1] += self.starts[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(self.starts[cells] as usize, 0);
+        // `starts[c]` moves along as cell `c` fills, then is put back.
+        for (j, &c) in self.cell_of.iter().enumerate().filter(|(_, c)| **c != u32::MAX) {
+            let at = &mut self.starts[c as usize];
+            self.sorted[*at as usize] = j as u32;
+            *at += 1;
+        }
+        for c in (1..=cells).rev() {
+            self.starts[c] = self.starts[c - 1];
+        }
+        self.starts[0] = 0;
     }
 }
 
@@ -118,26 +204,49 @@ mod tests {
             x = (x * 9301.0 + 0.49297).fract();
             x
         };
+        let mut search = PairSearch::default();
+        let mut grid = Neighbors::default();
         for space in [Space::Plane, Space::Torus { x0: 0.0, y0: 0.0, width: 50.0, height: 40.0 }] {
-            let query: Vec<[f64; 2]> = (0..300).map(|_| [50.0 * next(), 40.0 * next()]).collect();
-            let heard: Vec<[f64; 2]> = query.iter().map(|p| [p[0] + next() - 0.5, p[1] + next() - 0.5]).collect();
-            let offers: Vec<bool> = (0..300).map(|j| j % 7 != 3).collect();
-            let asks: Vec<bool> = (0..300).map(|i| i % 5 != 1).collect();
-            let keep = |i: usize, j: usize| !(i * 31 + j).is_multiple_of(11);
-            let mut grid = Vec::new();
-            within(&query, &asks, &heard, &offers, 4.0, space, keep, &mut grid);
-            let below = sqrt_below(4.0);
-            for i in 0..300 {
-                let expected: Vec<u32> = (0..300)
-                    .filter(|&j| {
-                        let o = space.offset(query[i], heard[j]);
-                        asks[i] && j != i && offers[j] && o[0] * o[0] + o[1] * o[1] < below && keep(i, j)
-                    })
-                    .map(|j| j as u32)
-                    .collect();
-                assert_eq!(grid[i], expected, "{space:?} robot {i}");
+            for n in [30, 300, 2000] {
+                let query: Vec<[f64; 2]> = (0..n).map(|_| [50.0 * next(), 40.0 * next()]).collect();
+                let heard: Vec<[f64; 2]> = query.iter().map(|p| [p[0] + next() - 0.5, p[1] + next() - 0.5]).collect();
+                let offers: Vec<bool> = (0..n).map(|j| j % 7 != 3).collect();
+                let asks: Vec<bool> = (0..n).map(|i| i % 5 != 1).collect();
+                let keep = |i: usize, j: usize| !(i * 31 + j).is_multiple_of(11);
+                for exec in [Exec::Serial, Exec::Parallel] {
+                    search.fill(&query, &asks, &heard, &offers, 4.0, space, keep, &mut grid, exec);
+                    let below = sqrt_below(4.0);
+                    for i in 0..n {
+                        let expected: Vec<u32> = (0..n)
+                            .filter(|&j| {
+                                let o = space.offset(query[i], heard[j]);
+                                asks[i] && j != i && offers[j] && o[0] * o[0] + o[1] * o[1] < below && keep(i, j)
+                            })
+                            .map(|j| j as u32)
+                            .collect();
+                        let chunk = &grid.chunks[i / sans_behavior::CHUNK_ROBOTS];
+                        let local = i - chunk.start;
+                        let got = &chunk.items[chunk.offsets[local] as usize..chunk.offsets[local + 1] as usize];
+                        assert_eq!(got, &expected[..], "{space:?} {n} robot {i}");
+                    }
+                }
+                let entries: usize = grid.chunks.iter().map(|c| c.items.len()).sum();
+                assert!(n < 300 || entries > 1000, "the lists are not trivially empty");
             }
-            assert!(grid.iter().map(Vec::len).sum::<usize>() > 1000, "the lists are not trivially empty");
         }
+    }
+
+    #[test]
+    fn a_sparse_swarm_widens_its_cells_and_finds_the_same_pairs() {
+        // Two clusters a kilometre apart: without widening, a million cells.
+        let mut positions: Vec<[f64; 2]> = (0..100).map(|i| [f64::from(i) * 0.5, 0.0]).collect();
+        positions.extend((0..100).map(|i| [1000.0 + f64::from(i) * 0.5, 1000.0]));
+        let all = vec![true; positions.len()];
+        let mut search = PairSearch::default();
+        let mut out = Neighbors::default();
+        search.fill(&positions, &all, &positions, &all, 1.0, Space::Plane, |_, _| true, &mut out, Exec::Serial);
+        assert!(search.starts.len() <= CELLS_PER_CANDIDATE * positions.len() + 1);
+        let chunk = &out.chunks[0];
+        assert_eq!(&chunk.items[chunk.offsets[5] as usize..chunk.offsets[6] as usize], &[4, 6]);
     }
 }

@@ -12,6 +12,8 @@ use sans_behavior::random::{normal, purpose, uniforms};
 use sans_config::{ConfigError, TableReader};
 
 use crate::obstacles::{Obstacle, polygon_problem};
+use crate::pairs::PairSearch;
+use sans_behavior::Neighbors;
 
 /// `[sensor]`: what behaviours read and broadcast,
 /// `r_i(k) = quantise(lag(g_i s_i(k - d) + o_i + n_i(k)))`.
@@ -450,17 +452,18 @@ pub(crate) struct State {
     pub heard_readings: Vec<f64>,
     pub heard_bearings: Vec<[f64; 2]>,
     pub heard: Vec<bool>,
-    /// Neighbour lists under construction, by slot.
-    pub lists: Vec<Vec<u32>>,
+    /// The search of what each robot heard (its binned candidates).
+    pub heard_search: PairSearch,
     /// Moves stopped by an obstacle in the step before the current sample.
     pub stops: u64,
     /// The sensor lag's `1 - exp(-dt / tau)` (1: no lag), fixed for the run.
     pub lag_gain: f64,
     /// A working robot's chance to fail at random in one step, `1 - exp(-rate dt)`.
     pub failure_chance: f64,
-    /// Every robot, for the physical pairs' search; and that search's lists.
+    /// Every robot, for the physical pairs' search; that search, and its lists.
     pub everyone: Vec<bool>,
-    pub physical: Vec<Vec<u32>>,
+    pub physical_search: PairSearch,
+    pub physical: Neighbors,
 }
 
 impl State {

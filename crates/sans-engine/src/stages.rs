@@ -1,7 +1,7 @@
 //! The built-in stages of the step (spec/model.md's stages, in [`crate::Schedule`]'s
 //! order), each a function of the [`Step`] it runs in.
 
-use sans_behavior::{Avoid, Behavior, Neighbors, SwarmView, Weighting};
+use sans_behavior::{Avoid, Behavior, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
@@ -9,7 +9,6 @@ use crate::exec::{chunks, zip};
 use crate::mission::Seen;
 use crate::observer::{Sample, permute};
 use crate::obstacles;
-use crate::pairs;
 use crate::real_world::FailureMode;
 use crate::scenario::Scenario;
 use crate::schedule::{Stage, StageKind, Step};
@@ -260,7 +259,7 @@ fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
 fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
     if scenario.world.comm.is_some() {
-        hear_messages(scenario, state);
+        hear_messages(scenario, state, work.exec);
         return Ok(());
     }
     let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
@@ -274,7 +273,7 @@ fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
 /// localisation error, its reading, its bearing held from the last step); each robot
 /// knows the others by what they sent `D` steps ago (at step 0 before that), less the
 /// messages lost, and its own state exactly.
-fn hear_messages(scenario: &Scenario, state: &mut SwarmState) {
+fn hear_messages(scenario: &Scenario, state: &mut SwarmState, exec: crate::exec::Exec) {
     let (Some(world), Some(comm)) = (state.world.as_deref_mut(), &scenario.world.comm) else { return };
     let (k, seed, n) = (state.clock.k, scenario.seed, state.positions.len());
     let robots = &state.robots;
@@ -298,7 +297,7 @@ fn hear_messages(scenario: &Scenario, state: &mut SwarmState) {
     refill(&mut world.heard, (0..n).map(|i| from.heard[robot(i)]));
     let keep = |i: usize, j: usize| !comm.lost(robot(i), robot(j), k, seed);
     let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
-    pairs::within(
+    world.heard_search.fill(
         &state.positions,
         &state.alive,
         &world.heard_positions,
@@ -306,9 +305,9 @@ fn hear_messages(scenario: &Scenario, state: &mut SwarmState) {
         range,
         space,
         keep,
-        &mut world.lists,
+        &mut state.neighbors,
+        exec,
     );
-    state.neighbors = Neighbors::from_lists(&world.lists);
 }
 
 /// The snapshot every robot decides from at this step.
@@ -472,7 +471,7 @@ fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (everyone, lists) = (&world.everyone, &mut world.physical);
     let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
     let positions = &state.positions;
-    pairs::within(positions, everyone, positions, everyone, range, space, |_, _| true, lists);
+    world.physical_search.fill(positions, everyone, positions, everyone, range, space, |_, _| true, lists, work.exec);
     let min_d = 1e-9 * scenario.swarm.avoid_range_m;
     let d2 = |p: &[[f64; 2]], i: usize, j: usize| {
         let o = space.offset(p[i], p[j]);
@@ -480,7 +479,9 @@ fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
     };
     let mut found = Pairs::NONE;
     let (k, close_below) = (state.clock.k, work.close_below);
-    for (i, list) in lists.iter().enumerate() {
+    for (i, list) in lists.chunks.iter().flat_map(|c| {
+        (0..c.offsets.len() - 1).map(move |l| (c.start + l, &c.items[c.offsets[l] as usize..c.offsets[l + 1] as usize]))
+    }) {
         for &j in list.iter().filter(|&&j| j as usize > i) {
             let now = d2(positions, i, j as usize);
             found.least_m = found.least_m.min(now.sqrt().max(min_d));
