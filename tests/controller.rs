@@ -40,9 +40,10 @@ fn replay(s: &Scenario) {
         let cmd = c.command(k as f64 * s.dt_s, &states.poses[k], &states.values[k]).unwrap();
         let mission = c.simulation().mission().map(|m| (m.phase(), m.marks.clone()));
         assert_eq!(mission, phases[k], "{}: step {k}: the mission's phase and marks", s.name);
-        for r in 0..s.swarm.count {
+        assert_eq!(speeds[k].len(), s.swarm.count);
+        for (r, &speed) in speeds[k].iter().enumerate() {
             let d = states.directions[k][r];
-            let want = [speeds[k][r] * d[0], speeds[k][r] * d[1]];
+            let want = [speed * d[0], speed * d[1]];
             assert_eq!(cmd.bearing_rad[r].to_bits(), states.phis[k][r].to_bits(), "{}: step {k} robot {r}", s.name);
             assert_eq!(cmd.velocity[r], want, "{}: step {k} robot {r}", s.name);
             assert!(cmd.valid[r]);
