@@ -33,7 +33,7 @@ pub use observer::{Observer, OutputError, Sample, permute, permute_in_place};
 pub use rng::{STREAM_INITIAL, STREAM_SWEEP_DRAWS, UnitStream};
 pub use scenario::{FieldCache, Held, MetricsParams, Scenario, SwarmParams, Testbed};
 pub use schedule::{Measured, Profile, Schedule, Source, Stage, StageKind, Step};
-pub use state::{Clock, SwarmState};
+pub use state::{Clock, SwarmState, Workspace};
 pub use stepper::{BLOCK_ROBOTS, PARALLEL_MIN_ROBOTS, RunSummary, Simulation};
 
 /// Threads per core a run or a sweep may ask for: more only waits on the cores.

@@ -208,7 +208,7 @@ pub fn metrics_only(scenario: &Scenario) -> Result<Metrics, RunError> {
     run(scenario, RunOptions::new()).map(|o| o.metrics)
 }
 
-/// Writes a run folder as [`run_to_dir`] does (`scenario.toml`, `samples.csv` and
+/// Writes a run folder as [`run`] with [`RunOptions::out`] does (`scenario.toml`, `samples.csv` and
 /// `run.mcap` as `record` says, `metrics.json`) from samples that `source` hands to
 /// the observer it is given: a simulation's, or a testbed's (`sans drive`).
 pub fn record_into(
