@@ -2,7 +2,8 @@
 //! ([`crate::mission`]): the working robots' centroid, their spread, the centroid's
 //! speed, distances to a feature or a mark, and means over the working robots.
 //!
-//! On the plane the centroid is the mean position. On a wrapped world (a torus) a mean
+//! On the plane the centroid is the mean position (the mean offset from the first
+//! working robot, added to it). On a wrapped world (a torus) a mean
 //! of coordinates means nothing (it depends on where the domain is cut), so the centroid
 //! is the *circular* mean of each coordinate: `x` is read as an angle
 //! `2 pi (x - x0) / W`, the angles' unit vectors are averaged, and the centroid is the
@@ -45,12 +46,16 @@ pub fn centroid(positions: &[[f64; 2]], working: &[bool], space: Space) -> Optio
     let at = |axis: usize| positions.iter().zip(working).filter(|(_, w)| **w).map(move |(p, _)| p[axis]);
     match space {
         Space::Plane => {
-            let (mut c, n) = ([0.0, 0.0], n as f64);
+            // The mean offset from the first working robot: the mean position, without
+            // the cancellation of summing large coordinates.
+            let first = working.iter().position(|w| *w)?;
+            let origin = positions[first];
+            let mut sum = [0.0, 0.0];
             for (p, _) in positions.iter().zip(working).filter(|(_, w)| **w) {
-                c[0] += p[0];
-                c[1] += p[1];
+                sum = [sum[0] + (p[0] - origin[0]), sum[1] + (p[1] - origin[1])];
             }
-            Some([c[0] / n, c[1] / n])
+            let n = n as f64;
+            Some([origin[0] + sum[0] / n, origin[1] + sum[1] / n])
         }
         Space::Torus { x0, y0, width, height } => {
             let circular = |values: &mut dyn Iterator<Item = f64>, origin: f64, size: f64| {
