@@ -6,7 +6,7 @@ mod common;
 use std::path::Path;
 
 use sans::Scenario;
-use sans::behavior::{Behavior, Registry, SwarmView, Weighting};
+use sans::behavior::{Behavior, Decide, Describe, Registry, SwarmView, Weighting};
 use sans::config::{ConfigError, TableReader};
 
 /// Circles a centre counter-clockwise: the example of the README.
@@ -14,12 +14,14 @@ struct Orbit {
     center: [f64; 2],
 }
 
-impl Behavior for Orbit {
+impl Decide for Orbit {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let p = view.positions[i];
         [-(p[1] - self.center[1]), p[0] - self.center[0]]
     }
 }
+
+impl Describe for Orbit {}
 
 fn build_orbit(r: &mut TableReader<'_>, _: Weighting) -> Result<Box<dyn Behavior>, ConfigError> {
     Ok(Box::new(Orbit { center: r.req_array("center")? }))
@@ -78,7 +80,7 @@ struct Flaky {
     from: usize,
 }
 
-impl Behavior for Flaky {
+impl Decide for Flaky {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         if view.robot(i) == 1 && view.step >= self.from {
             let cause = std::sync::Arc::new(std::io::Error::other(format!("no reading at step {}", view.step)));
@@ -93,6 +95,8 @@ impl Behavior for Flaky {
         [1.0, 0.0]
     }
 }
+
+impl Describe for Flaky {}
 
 #[test]
 fn a_behaviour_that_fails_ends_its_run_with_the_failure_as_a_value() {
@@ -129,4 +133,72 @@ fn a_behaviour_that_fails_ends_its_run_with_the_failure_as_a_value() {
             "{message}"
         );
     }
+}
+
+/// Toward the neighbours' centroid direction, written with the public block helpers as
+/// the built-in behaviours are, with a state (whether it has neighbours).
+struct Gather {
+    fast: bool,
+}
+
+impl Decide for Gather {
+    fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+        sans::behavior::blocks::unit_sum(i, view)
+    }
+
+    fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        if !self.fast {
+            // The per-robot default, by hand.
+            for (sum, i) in sums.iter_mut().zip(view.block()) {
+                weighting.add_to(sum, self.vector(i, view));
+            }
+            return;
+        }
+        let r = sans::behavior::blocks::block_records(view);
+        sans::behavior::blocks::add_block_sums(r, sums, weighting, |_, row| sans::behavior::blocks::unit_term(r, row));
+    }
+
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        (self.weighted(i, view, weighting), Some(i32::from(view.neighbors_of(i).len() > 0)))
+    }
+}
+
+impl Describe for Gather {
+    fn needs(&self) -> sans::behavior::Needs {
+        sans::behavior::Needs::UNIT_VECTORS | sans::behavior::Needs::STATES
+    }
+}
+
+/// Every sample's states, robot by robot.
+struct States(Vec<i32>);
+impl sans::engine::Observer for States {
+    fn observe(&mut self, s: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
+        assert!(s.states.is_some(), "a behaviour with states, an observer that reads samples");
+        self.0.extend((0..s.len()).map(|i| s.state(i)));
+        Ok(())
+    }
+}
+
+#[test]
+fn a_behaviour_outside_sans_uses_the_block_helpers_and_its_states_reach_the_samples() {
+    let mut registry = Registry::builtin();
+    registry.register("gather_fast", |_, _| Ok(Box::new(Gather { fast: true })));
+    registry.register("gather_slow", |_, _| Ok(Box::new(Gather { fast: false })));
+    let text = |kind: &str| {
+        std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 5.0")
+            + &format!("\n[[behavior]]\nkind = \"{kind}\"\ngain = 0.5\n")
+    };
+    let load = |kind: &str| Scenario::from_text(Path::new("scenarios/gather.toml"), &text(kind), &registry).unwrap();
+    let (fast, slow) = (load("gather_fast"), load("gather_slow"));
+    assert!(fast.swarm.count > 64, "large enough for blocks of records");
+    let (a, b) = (
+        common::trace(&fast, sans::engine::NeighborSearch::Auto),
+        common::trace(&slow, sans::engine::NeighborSearch::Auto),
+    );
+    assert_eq!(a.positions, b.positions, "the block path's sums are the per-robot loop's, bit for bit");
+    // The states, written as the robots decided, are what a recorder reads.
+    let mut states = States(Vec::new());
+    sans::Simulation::new(&fast).run(&mut states).unwrap();
+    assert!(states.0.iter().all(|s| *s == 0 || *s == 1));
+    assert!(states.0.contains(&1), "robots with neighbours are in state 1");
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use sans::behavior::{Align, Behavior, Cohere, Momentum, Neighbors, Space, SwarmView, Wander};
+use sans::behavior::{Align, Cohere, Decide, Momentum, Neighbors, Space, SwarmView, Wander};
 use sans::engine::NeighborSearch;
 
 /// Lists with every other robot in range, in ascending order.

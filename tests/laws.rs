@@ -2,7 +2,7 @@
 
 mod common;
 
-use sans::behavior::{Avoid, Behavior, Contour, FindMax, FindMin, Neighbors, SwarmView, Turn, Weighting};
+use sans::behavior::{Avoid, Contour, Decide, FindMax, FindMin, Neighbors, SwarmView, Turn, Weighting};
 
 /// A view with every pair in range (the view computes distances and unit vectors).
 fn view<'a>(

@@ -15,7 +15,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sans_behavior::{Behavior, Cause, Failure, Registry, SwarmView, Weighting};
+use sans_behavior::{Behavior, Cause, Decide, Describe, Failure, Registry, SwarmView, Weighting};
 use sans_config::{ConfigError, TableReader};
 use sans_engine::EngineError;
 
@@ -162,7 +162,7 @@ impl PythonBehavior {
     }
 }
 
-impl Behavior for PythonBehavior {
+impl Decide for PythonBehavior {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         Python::attach(|py| match self.call(py, i, view) {
             Ok(v) => v,
@@ -187,6 +187,8 @@ impl Behavior for PythonBehavior {
         })
     }
 }
+
+impl Describe for PythonBehavior {}
 
 /// The Python error a run's failure raises: a `BehaviorError` with the Python exception
 /// as its `__cause__` for a Python behaviour's failure, else `RunError`.

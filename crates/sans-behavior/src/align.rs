@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
 use crate::records::add_block_means;
 
 /// Alignment (Reynolds 1987; krABMaga's Flockers calls it "consistency"): the mean over
@@ -23,11 +23,7 @@ pub(crate) fn mean_over(xs: impl Iterator<Item = [f64; 2]>) -> [f64; 2] {
     if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
 }
 
-impl Behavior for Align {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for Align {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         mean_over(view.neighbor_indices(i).iter().map(|&j| view.heard_bearings()[j as usize]))
     }
@@ -40,6 +36,12 @@ impl Behavior for Align {
             let (x, y) = ([j(0)[0], j(1)[0], j(2)[0], j(3)[0]], [j(0)[1], j(1)[1], j(2)[1], j(3)[1]]);
             (wide::f64x4::new(x), wide::f64x4::new(y))
         });
+    }
+}
+
+impl Describe for Align {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

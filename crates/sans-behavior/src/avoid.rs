@@ -1,6 +1,6 @@
 use wide::f64x4;
 
-use crate::behavior::{Behavior, SwarmView, Weighting, block_records, sqrt_below};
+use crate::behavior::{Decide, Describe, SwarmView, Weighting, block_records, sqrt_below};
 use crate::records::add_block_sums;
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
@@ -30,7 +30,7 @@ pub(crate) fn push_away(i: usize, view: &SwarmView<'_>, ra: f64) -> [f64; 2] {
     v
 }
 
-impl Behavior for Avoid {
+impl Decide for Avoid {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         push_away(i, view, view.avoid_range_m)
     }
@@ -63,6 +63,8 @@ impl Behavior for Avoid {
         }
     }
 }
+
+impl Describe for Avoid {}
 
 #[cfg(test)]
 mod tests {

@@ -5,7 +5,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::avoid::push_away;
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, SwarmView, Weighting};
 use crate::fit;
 
 /// Adaptive avoidance: thesis Eq. 3 with robot `i`'s own range `R_i`, `sum over j in
@@ -57,11 +57,13 @@ impl AvoidAdaptive {
     }
 }
 
-impl Behavior for AvoidAdaptive {
+impl Decide for AvoidAdaptive {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         push_away(i, view, self.range_of(i, view))
     }
 }
+
+impl Describe for AvoidAdaptive {}
 
 /// `kind = "avoid_adaptive"`: `reading_step` (required), `min_m` (default 2) and
 /// `max_m` (default 40). Set `swarm.avoid_gain = 0` to replace the fixed avoidance

@@ -2,7 +2,7 @@
 
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 
 /// Avoid marks: `sum over marks m with d = |p_i - m| < R_m of (1 - d / R_m) (p_i - m) / d`,
 /// a push straight away from each mark within `R_m`, 1 at the mark and fading to 0 at
@@ -14,11 +14,7 @@ pub struct AvoidMarks {
     pub range_m: f64,
 }
 
-impl Behavior for AvoidMarks {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for AvoidMarks {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let p = view.positions[i];
         let mut v = [0.0, 0.0];
@@ -37,6 +33,12 @@ impl Behavior for AvoidMarks {
             }
         }
         v
+    }
+}
+
+impl Describe for AvoidMarks {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

@@ -636,8 +636,39 @@ pub struct SwarmFacts {
     pub speed_mps: f64,
 }
 
-/// One behaviour: a world-frame vector for each robot from what it can sense.
-pub trait Behavior: Send + Sync {
+/// What a behaviour needs of the engine, as one set of flags ([`Describe::needs`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Needs(u8);
+
+impl Needs {
+    /// Nothing beyond the view's positions, readings and neighbour slots.
+    pub const NONE: Needs = Needs(0);
+    /// The neighbours' distances and unit vectors (`d_ij`, `u_ij`): when no behaviour of
+    /// a scenario needs them, the engine does not compute them (a square root and a
+    /// division per neighbour).
+    pub const UNIT_VECTORS: Needs = Needs(1);
+    /// A discrete state per robot ([`Decide::decision`]), which recordings show: the
+    /// engine asks for it when a recorder reads it.
+    pub const STATES: Needs = Needs(2);
+
+    /// Whether every flag of `other` is set here.
+    #[must_use]
+    pub fn contains(self, other: Needs) -> bool {
+        self.0 & other.0 == other.0
+    }
+}
+
+impl std::ops::BitOr for Needs {
+    type Output = Needs;
+
+    fn bitor(self, other: Needs) -> Needs {
+        Needs(self.0 | other.0)
+    }
+}
+
+/// What decides: a behaviour's world-frame vector for each robot from what it senses,
+/// and (for a behaviour with states) the robot's state, in one pass.
+pub trait Decide: Send + Sync {
     /// `V_m,i`, before weighting, for the robot in slot `i`.
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2];
 
@@ -647,10 +678,18 @@ pub trait Behavior: Send + Sync {
         weighting.apply(self.vector(i, view))
     }
 
+    /// `K_m * V_m,i` and robot `i`'s discrete state under this behaviour (the contour's
+    /// branch: `-1` below, `0` on, `1` above), computed together: a behaviour with
+    /// states ([`Needs::STATES`]) overrides it. The default is [`Decide::weighted`] and
+    /// no state.
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        (self.weighted(i, view, weighting), None)
+    }
+
     /// Adds `K_m * V_m,i` to `sums[k]` for every robot `i = block.start + k` of the
     /// block deciding (`view.block()`, whose neighbour records `view.records` holds).
-    /// The default calls [`Behavior::weighted`] robot by robot; the built-in behaviours
-    /// loop over the records' columns instead.
+    /// The default calls [`Decide::weighted`] robot by robot; the built-in behaviours
+    /// loop over the records' columns instead ([`crate::blocks`] has their helpers).
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         for (sum, i) in sums.iter_mut().zip(view.block()) {
             let w = self.weighted(i, view, weighting);
@@ -659,16 +698,40 @@ pub trait Behavior: Send + Sync {
         }
     }
 
-    /// Whether the behaviour reads the neighbours' distances or unit vectors (`d_ij`,
-    /// `u_ij`). When no behaviour of a scenario does, the engine does not compute them
-    /// for every neighbour (a square root and a division each). The default is `true`.
-    fn reads_unit_vectors(&self) -> bool {
-        true
+    /// Like [`Decide::add_weighted`], also writing each robot's state into `states[k]`
+    /// where no behaviour before it in the scenario wrote one: what the engine calls,
+    /// for a behaviour with [`Needs::STATES`], when a recorder reads the states. The
+    /// default calls [`Decide::decision`] robot by robot.
+    fn add_decided(
+        &self,
+        view: &SwarmView<'_>,
+        weighting: Weighting,
+        sums: &mut [[f64; 2]],
+        states: &mut [Option<i32>],
+    ) {
+        for ((sum, state), i) in sums.iter_mut().zip(states.iter_mut()).zip(view.block()) {
+            let (w, s) = self.decision(i, view, weighting);
+            sum[0] += w[0];
+            sum[1] += w[1];
+            if state.is_none() {
+                *state = s;
+            }
+        }
     }
+}
 
+/// What describes a behaviour: its goal (for the metrics), what it needs of the engine,
+/// and whether it can run on a swarm.
+pub trait Describe {
     /// What the behaviour steers toward, for the metrics.
     fn goal(&self) -> Goal {
         Goal::None
+    }
+
+    /// What the behaviour needs of the engine. The default is
+    /// [`Needs::UNIT_VECTORS`].
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS
     }
 
     /// Whether the behaviour can run on `swarm`: `Err((key, what is wrong))` names one
@@ -677,26 +740,26 @@ pub trait Behavior: Send + Sync {
         let _ = swarm;
         Ok(())
     }
-
-    /// Robot `i`'s discrete state under this behaviour, for recordings (the contour's
-    /// branch: `-1` below, `0` on, `1` above); `None` for a behaviour without states.
-    fn state(&self, _i: usize, _view: &SwarmView<'_>) -> Option<i32> {
-        None
-    }
 }
 
-/// The block's records, for a built-in behaviour's [`Behavior::add_weighted`].
+/// One behaviour: what decides ([`Decide`]) and what describes it ([`Describe`]).
+/// Implement those two; every type that does is a `Behavior`.
+pub trait Behavior: Decide + Describe {}
+
+impl<T: Decide + Describe + ?Sized> Behavior for T {}
+
+/// The block's records, for a behaviour's [`Decide::add_weighted`].
 ///
 /// # Panics
 ///
 /// When the view holds no records (the engine always gives them).
-pub(crate) fn block_records<'a>(view: &SwarmView<'a>) -> &'a Records {
+pub fn block_records<'a>(view: &SwarmView<'a>) -> &'a Records {
     view.records.expect("the engine hands a block of records to add_weighted")
 }
 
 /// `sum over j in N_i of (s_j - s_i) * u_ij`, thesis Eq. 10 read as the text says
 /// (find-max ascends; see model.md).
-pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+pub fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     let si = view.readings[i];
     let mut v = [0.0, 0.0];
     for n in view.neighbors_of(i) {
@@ -708,7 +771,7 @@ pub(crate) fn gradient_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
 }
 
 /// `sum over j in N_i of u_ij`, thesis Eq. 5-8.
-pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
+pub fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
     let mut v = [0.0, 0.0];
     for n in view.neighbors_of(i) {
         v[0] += n.unit[0];
@@ -719,7 +782,8 @@ pub(crate) fn unit_sum(i: usize, view: &SwarmView<'_>) -> [f64; 2] {
 
 /// `-v`.
 #[inline]
-pub(crate) fn negated(v: [f64; 2]) -> [f64; 2] {
+#[must_use]
+pub fn negated(v: [f64; 2]) -> [f64; 2] {
     [-v[0], -v[1]]
 }
 
@@ -728,7 +792,7 @@ pub(crate) fn negated(v: [f64; 2]) -> [f64; 2] {
 /// gives its per-robot vector.
 #[cfg(test)]
 pub(crate) mod testing {
-    use super::{Behavior, Neighbors, SwarmView, Weighting};
+    use super::{Behavior, Needs, Neighbors, SwarmView, Weighting};
     use crate::records::Records;
 
     /// A view of robots at `positions` reading `readings`, each in range of every other,
@@ -751,15 +815,24 @@ pub(crate) mod testing {
     /// vectors to 1e-12 (the rounding model.md allows between the two).
     pub(crate) fn assert_block_agrees(b: &dyn Behavior, view: &SwarmView<'_>, weighting: Weighting) {
         let mut records = Records::default();
-        records.fill(view, 0..view.len(), b.reads_unit_vectors());
+        records.fill(view, 0..view.len(), b.needs().contains(Needs::UNIT_VECTORS));
         let with = view.with_records(&records);
         let mut sums = vec![[0.0; 2]; view.len()];
         b.add_weighted(&with, weighting, &mut sums);
+        // The one pass that also writes the states gives the same sums, and each robot's
+        // state as `decision` does.
+        let (mut decided, mut states) = (vec![[0.0; 2]; view.len()], vec![None; view.len()]);
+        b.add_decided(&with, weighting, &mut decided, &mut states);
+        assert_eq!(decided, sums, "add_decided's sums are add_weighted's");
         for (i, got) in sums.iter().enumerate() {
             let want = b.weighted(i, view, weighting);
             let close = (got[0] - want[0]).abs() <= 1e-12 * (1.0 + want[0].abs())
                 && (got[1] - want[1]).abs() <= 1e-12 * (1.0 + want[1].abs());
             assert!(close, "robot {i}: block {got:?}, per robot {want:?}");
+            let (v, state) = b.decision(i, view, weighting);
+            assert_eq!(v, want, "robot {i}: decision's vector is weighted's");
+            assert_eq!(states[i], state, "robot {i}: the block's state is decision's");
+            assert_eq!(state.is_some(), b.needs().contains(Needs::STATES), "robot {i}: a state exactly when needed");
         }
     }
 

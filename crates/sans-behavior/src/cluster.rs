@@ -28,7 +28,7 @@
 use nalgebra::{SMatrix, SVector};
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmFacts, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Goal, SwarmFacts, SwarmView, Weighting};
 use crate::contour::Turn;
 use crate::fit;
 
@@ -220,12 +220,14 @@ impl Cluster {
     }
 }
 
-impl Behavior for Cluster {
+impl Decide for Cluster {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let Some(seen) = self.seen(i, view) else { return [0.0, 0.0] };
         self.velocities(&seen).map_or([0.0, 0.0], |v| v[seen.me])
     }
+}
 
+impl Describe for Cluster {
     fn check_swarm(&self, swarm: &SwarmFacts) -> Result<(), (&'static str, String)> {
         let robots = swarm.robots;
         if let Some(m) = self.members.iter().find(|&&m| m as usize >= robots) {

@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::align::mean_over;
-use crate::behavior::{Behavior, SwarmView, Weighting, block_records};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
 use crate::records::add_block_means;
 
 /// Cohesion (Reynolds 1987; krABMaga's Flockers' "cohesion"): the mean over `j in N_i`
@@ -10,11 +10,7 @@ use crate::records::add_block_means;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Cohere;
 
-impl Behavior for Cohere {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for Cohere {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let pi = view.positions[i];
         mean_over(view.neighbor_indices(i).iter().map(|&j| view.space.offset(pi, view.heard_positions()[j as usize])))
@@ -23,6 +19,12 @@ impl Behavior for Cohere {
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
         add_block_means(r, sums, weighting, |_, row| (r.dx[row], r.dy[row]));
+    }
+}
+
+impl Describe for Cohere {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

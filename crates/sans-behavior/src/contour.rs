@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum};
+use crate::behavior::{Behavior, Decide, Describe, Goal, Needs, SwarmView, Weighting, block_records, gradient_sum};
 use crate::fit;
 use crate::records::gradient_sums;
 
@@ -65,7 +65,7 @@ impl AdaptiveContour {
     }
 }
 
-impl Behavior for AdaptiveContour {
+impl Decide for AdaptiveContour {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         self.contour.branch(view.readings[i] - self.contour.value, gradient_sum(i, view), self.buffer_of(i, view))
     }
@@ -75,12 +75,20 @@ impl Behavior for AdaptiveContour {
         self.contour.weighted_branch(e, gradient_sum(i, view), self.buffer_of(i, view), weighting)
     }
 
-    fn goal(&self) -> Goal {
-        self.contour.goal()
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        // The band and the state from one fit.
+        let (e, b) = (view.readings[i] - self.contour.value, self.buffer_of(i, view));
+        (self.contour.weighted_branch(e, gradient_sum(i, view), b, weighting), Some(Contour::state_for(e, b)))
+    }
+}
+
+impl Describe for AdaptiveContour {
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS | Needs::STATES
     }
 
-    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(Contour::state_for(view.readings[i] - self.contour.value, self.buffer_of(i, view)))
+    fn goal(&self) -> Goal {
+        self.contour.goal()
     }
 }
 
@@ -123,7 +131,7 @@ impl Contour {
     }
 }
 
-impl Behavior for Contour {
+impl Decide for Contour {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         self.branch(view.readings[i] - self.value, gradient_sum(i, view), self.buffer)
     }
@@ -142,12 +150,37 @@ impl Behavior for Contour {
         });
     }
 
-    fn goal(&self) -> Goal {
-        Goal::Contour { value: self.value, buffer: self.buffer }
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        let e = view.readings[i] - self.value;
+        (self.weighted_branch(e, gradient_sum(i, view), self.buffer, weighting), Some(Self::state_for(e, self.buffer)))
     }
 
-    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(Self::state_for(view.readings[i] - self.value, self.buffer))
+    fn add_decided(
+        &self,
+        view: &SwarmView<'_>,
+        weighting: Weighting,
+        sums: &mut [[f64; 2]],
+        states: &mut [Option<i32>],
+    ) {
+        let r = block_records(view);
+        let start = view.block().start;
+        gradient_sums(r, view, |k, g| {
+            let e = view.readings[start + k] - self.value;
+            self.weighting(e, self.buffer, weighting).add_to(&mut sums[k], self.branch(e, g, self.buffer));
+            if states[k].is_none() {
+                states[k] = Some(Self::state_for(e, self.buffer));
+            }
+        });
+    }
+}
+
+impl Describe for Contour {
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS | Needs::STATES
+    }
+
+    fn goal(&self) -> Goal {
+        Goal::Contour { value: self.value, buffer: self.buffer }
     }
 }
 
@@ -202,6 +235,11 @@ mod tests {
     use crate::Neighbors;
     use crate::behavior::testing::{assert_block_agrees, assert_close, view};
 
+    /// Robot 0's state, as the engine records it.
+    fn state(b: &dyn Decide, v: &SwarmView<'_>) -> Option<i32> {
+        b.decision(0, v, Weighting { gain: 1.0, normalize: false }).1
+    }
+
     #[test]
     fn contour_descends_ascends_or_turns_by_its_branch() {
         // Find-max points east (+2, 0) for every robot: readings rise with x.
@@ -218,7 +256,7 @@ mod tests {
         assert_close(c(10.5, Turn::Left).vector(0, &v), [0.0, 2.0]);
         assert_close(c(10.5, Turn::Right).vector(0, &v), [0.0, -2.0]);
         assert_eq!(
-            [c(20.0, Turn::Left).state(0, &v), c(5.0, Turn::Left).state(0, &v), c(10.5, Turn::Left).state(0, &v)],
+            [state(&c(20.0, Turn::Left), &v), state(&c(5.0, Turn::Left), &v), state(&c(10.5, Turn::Left), &v)],
             [Some(-1), Some(1), Some(0)]
         );
         // The seeking branches may be weighted apart from the "on" branch.
@@ -247,7 +285,7 @@ mod tests {
         // e = 10 - 11.2: on the contour in a 1.5 band (north, the left turn), below it in 0.5.
         assert_close(band(0.75).vector(0, &v), [0.0, 2.0]);
         assert_close(band(0.25).vector(0, &v), [2.0, 0.0]);
-        assert_eq!((band(0.75).state(0, &v), band(0.25).state(0, &v)), (Some(0), Some(-1)));
+        assert_eq!((state(&band(0.75), &v), state(&band(0.25), &v)), (Some(0), Some(-1)));
         // Two robots cannot pin a plane: the fixed buffer.
         let two = Neighbors::all_pairs(2);
         let pair = view(&positions[..2], &[10.0, 12.0], &two, 1.0);

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum};
+use crate::behavior::{Behavior, Decide, Describe, Goal, SwarmView, Weighting, block_records, gradient_sum};
 use crate::records::gradient_sums;
 
 /// Find max, thesis Eq. 10: `sum over j in N_i of (s_j - s_i) * u_ij`, which points
@@ -8,7 +8,7 @@ use crate::records::gradient_sums;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct FindMax;
 
-impl Behavior for FindMax {
+impl Decide for FindMax {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         gradient_sum(i, view)
     }
@@ -17,7 +17,9 @@ impl Behavior for FindMax {
         let r = block_records(view);
         gradient_sums(r, view, |k, v| weighting.add_to(&mut sums[k], v));
     }
+}
 
+impl Describe for FindMax {
     fn goal(&self) -> Goal {
         Goal::Maximum
     }

@@ -1,13 +1,13 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting, block_records, gradient_sum, negated};
+use crate::behavior::{Behavior, Decide, Describe, Goal, SwarmView, Weighting, block_records, gradient_sum, negated};
 use crate::records::gradient_sums;
 
 /// Find min (thesis 3.3.2): `-find_max`, down the estimated gradient.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct FindMin;
 
-impl Behavior for FindMin {
+impl Decide for FindMin {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         negated(gradient_sum(i, view))
     }
@@ -16,7 +16,9 @@ impl Behavior for FindMin {
         let r = block_records(view);
         gradient_sums(r, view, |k, v| weighting.add_to(&mut sums[k], negated(v)));
     }
+}
 
+impl Describe for FindMin {
     fn goal(&self) -> Goal {
         Goal::Minimum
     }

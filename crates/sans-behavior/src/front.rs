@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Feature, Goal, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Feature, Goal, Needs, SwarmView, Weighting};
 use crate::contour::Turn;
 use crate::fit::{self, dot, left, unit};
 
@@ -66,17 +66,25 @@ impl Front {
     }
 }
 
-impl Behavior for Front {
+impl Decide for Front {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         self.decide(i, view).0
     }
 
-    fn goal(&self) -> Goal {
-        Goal::Feature { feature: Feature::Front, buffer: self.buffer }
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        // The vector and the state from one fit.
+        let (v, state) = self.decide(i, view);
+        (weighting.apply(v), Some(state))
+    }
+}
+
+impl Describe for Front {
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS | Needs::STATES
     }
 
-    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(self.decide(i, view).1)
+    fn goal(&self) -> Goal {
+        Goal::Feature { feature: Feature::Front, buffer: self.buffer }
     }
 }
 

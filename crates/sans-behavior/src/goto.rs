@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Goal, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Goal, Needs, SwarmView, Weighting};
 
 /// Go-to coordinates, thesis Eq. 4: `goal - p_i`, not normalised; the thesis's `K_g`
 /// is the behaviour's gain. On a wrapped world, the minimum image of `goal - p_i`.
@@ -10,14 +10,16 @@ pub struct GoTo {
     pub goal: [f64; 2],
 }
 
-impl Behavior for GoTo {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for GoTo {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         // On a torus the goal is taken into the domain, then the minimum image.
         view.space.offset(view.positions[i], view.space.wrap(self.goal))
+    }
+}
+
+impl Describe for GoTo {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 
     fn goal(&self) -> Goal {

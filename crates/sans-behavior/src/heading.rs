@@ -3,7 +3,7 @@
 
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 use crate::random::{purpose, uniforms};
 
 /// Heading: the unit vector `(cos a, sin a)`, the same for every robot. `a` is
@@ -19,11 +19,7 @@ pub enum Heading {
     Random,
 }
 
-impl Behavior for Heading {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for Heading {
     fn vector(&self, _: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let a = match *self {
             Heading::Fixed(a) => a,
@@ -34,6 +30,12 @@ impl Behavior for Heading {
         };
         let (s, c) = libm::sincos(a);
         [c, s]
+    }
+}
+
+impl Describe for Heading {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

@@ -15,6 +15,7 @@ mod avoid;
 mod avoid_adaptive;
 mod avoid_marks;
 mod behavior;
+pub mod blocks;
 pub mod cluster;
 mod cohere;
 mod contour;
@@ -41,8 +42,8 @@ pub use avoid::Avoid;
 pub use avoid_adaptive::AvoidAdaptive;
 pub use avoid_marks::AvoidMarks;
 pub use behavior::{
-    Behavior, CHUNK_ROBOTS, Cause, Failure, Failures, Feature, Goal, Neighbor, NeighborChunk, NeighborIter, Neighbors,
-    Records, Space, SwarmFacts, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
+    Behavior, CHUNK_ROBOTS, Cause, Decide, Describe, Failure, Failures, Feature, Goal, Needs, Neighbor, NeighborChunk,
+    NeighborIter, Neighbors, Records, Space, SwarmFacts, SwarmView, Weighting, minimum_image, normalized, sqrt_below,
 };
 pub use cluster::Cluster;
 pub use cohere::Cohere;

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 
 /// Momentum: `(cos phi_i, sin phi_i)`, the robot's own bearing from the previous step
 /// (initially its heading's), so a robot keeps going the way it went (model.md, "More
@@ -8,13 +8,15 @@ use crate::behavior::{Behavior, SwarmView, Weighting};
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Momentum;
 
-impl Behavior for Momentum {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for Momentum {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         view.bearings[i]
+    }
+}
+
+impl Describe for Momentum {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

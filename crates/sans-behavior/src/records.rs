@@ -278,18 +278,14 @@ impl Records {
 /// record add `+0` in its place, which leaves a sum as it is (a sum that starts at `+0`
 /// is never `-0`), so each lane's sum is bit for bit a plain loop's.
 #[inline]
-pub(crate) fn block_sums(
-    r: &Records,
-    term: impl Fn(usize, usize) -> (f64x4, f64x4),
-    each: impl FnMut(usize, [f64; 2]),
-) {
+pub fn block_sums(r: &Records, term: impl Fn(usize, usize) -> (f64x4, f64x4), each: impl FnMut(usize, [f64; 2])) {
     block_sums_with(r, |g| g, |&g, row| term(g, row), each);
 }
 
 /// [`block_sums`] with a value `group(g)` computed once per group and handed to
 /// `term(&value, row)`.
 #[inline]
-pub(crate) fn block_sums_with<G>(
+pub fn block_sums_with<G>(
     r: &Records,
     group: impl Fn(usize) -> G,
     term: impl Fn(&G, usize) -> (f64x4, f64x4),
@@ -319,7 +315,7 @@ pub(crate) fn block_sums_with<G>(
 
 /// Adds `weighting` of each block robot's [`block_sums`] of `term` to `sums`.
 #[inline]
-pub(crate) fn add_block_sums(
+pub fn add_block_sums(
     r: &Records,
     sums: &mut [[f64; 2]],
     weighting: Weighting,
@@ -330,7 +326,7 @@ pub(crate) fn add_block_sums(
 
 /// Adds `weighting` of each block robot's mean of `term` over its records to `sums`:
 /// the sum in list order ([`block_sums`]), then divided by the count (zero for none).
-pub(crate) fn add_block_means(
+pub fn add_block_means(
     r: &Records,
     sums: &mut [[f64; 2]],
     weighting: Weighting,
@@ -345,14 +341,14 @@ pub(crate) fn add_block_means(
 
 /// The `u_ij` of a row.
 #[inline]
-pub(crate) fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
+pub fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
     (r.ux[row], r.uy[row])
 }
 
 /// For each robot of the block, `sum over j of (s_j - s_i) u_ij` ([`block_sums`]),
 /// handed to `each(k, sum)`.
 #[inline]
-pub(crate) fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2])) {
+pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2])) {
     let (readings, heard) = (view.readings, view.heard_readings());
     block_sums_with(
         r,

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Feature, Goal, SwarmView, Weighting, gradient_sum};
+use crate::behavior::{Behavior, Decide, Describe, Feature, Goal, Needs, SwarmView, Weighting, gradient_sum};
 use crate::fit::{self, dot, left, unit};
 
 /// The states of a ridge (or trench) follower, for recordings (SCUSANS's codes).
@@ -190,17 +190,25 @@ impl Ridge {
     }
 }
 
-impl Behavior for Ridge {
+impl Decide for Ridge {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         self.decide(i, view).0
     }
 
-    fn goal(&self) -> Goal {
-        Goal::Feature { feature: if self.sign > 0.0 { Feature::Ridge } else { Feature::Trench }, buffer: self.buffer }
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        // The vector and the state from one fit.
+        let (v, state) = self.decide(i, view);
+        (weighting.apply(v), Some(state))
+    }
+}
+
+impl Describe for Ridge {
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS | Needs::STATES
     }
 
-    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(self.decide(i, view).1)
+    fn goal(&self) -> Goal {
+        Goal::Feature { feature: if self.sign > 0.0 { Feature::Ridge } else { Feature::Trench }, buffer: self.buffer }
     }
 }
 

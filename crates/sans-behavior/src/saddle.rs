@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, Feature, Goal, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Feature, Goal, Needs, SwarmView, Weighting};
 use crate::fit::{self, dot};
 
 /// The states of a saddle seeker, for recordings.
@@ -35,17 +35,25 @@ impl Saddle {
     }
 }
 
-impl Behavior for Saddle {
+impl Decide for Saddle {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         self.decide(i, view).0
     }
 
-    fn goal(&self) -> Goal {
-        Goal::Feature { feature: Feature::Saddle, buffer: self.buffer }
+    fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
+        // The vector and the state from one fit.
+        let (v, state) = self.decide(i, view);
+        (weighting.apply(v), Some(state))
+    }
+}
+
+impl Describe for Saddle {
+    fn needs(&self) -> Needs {
+        Needs::UNIT_VECTORS | Needs::STATES
     }
 
-    fn state(&self, i: usize, view: &SwarmView<'_>) -> Option<i32> {
-        Some(self.decide(i, view).1)
+    fn goal(&self) -> Goal {
+        Goal::Feature { feature: Feature::Saddle, buffer: self.buffer }
     }
 }
 

@@ -2,7 +2,7 @@
 
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 
 /// Stay within: `(q - p_i) / m`, where `q` is `p_i` clamped into the region shrunk by
 /// the margin `m` on every side: nothing well inside, a pull back growing by 1 per
@@ -15,17 +15,19 @@ pub struct StayWithin {
     pub margin_m: f64,
 }
 
-impl Behavior for StayWithin {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for StayWithin {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let p = view.positions[i];
         let [x0, x1, y0, y1] = self.region;
         let m = self.margin_m;
         let q = [p[0].clamp(x0 + m, x1 - m), p[1].clamp(y0 + m, y1 - m)];
         [(q[0] - p[0]) / m, (q[1] - p[1]) / m]
+    }
+}
+
+impl Describe for StayWithin {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

@@ -1,6 +1,6 @@
 use sans_config::{ConfigError, TableReader};
 
-use crate::behavior::{Behavior, SwarmView, Weighting};
+use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 use crate::random::{purpose, uniforms};
 
 /// Wander: a unit vector at an angle drawn uniformly in `[0, 2 pi)` per robot per
@@ -10,15 +10,17 @@ use crate::random::{purpose, uniforms};
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Wander;
 
-impl Behavior for Wander {
-    fn reads_unit_vectors(&self) -> bool {
-        false
-    }
-
+impl Decide for Wander {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let [u, _] = uniforms(view.seed, purpose::WANDER, view.robot(i) as usize, view.step, 0);
         let (s, c) = libm::sincos(std::f64::consts::TAU * u);
         [c, s]
+    }
+}
+
+impl Describe for Wander {
+    fn needs(&self) -> Needs {
+        Needs::NONE
     }
 }
 

@@ -1,5 +1,7 @@
 //! The recorder hook: what each sample hands to metrics and writers.
 
+use std::sync::atomic::{AtomicI32, Ordering};
+
 use crate::exec::Exec;
 use sans_behavior::{Space, SwarmView};
 
@@ -59,6 +61,11 @@ pub struct Sample<'a> {
     pub phase: Option<usize>,
     /// The change of phase made at this step, if one was.
     pub change: Option<crate::mission::Change>,
+    /// Each robot's discrete state under the first deciding behaviour that has one
+    /// (the contour's branch, a feature primitive's), written as the robots decided,
+    /// when an observer asked for samples ([`Observer::wants_samples`]) and a behaviour
+    /// has states; [`Sample::state`] reads it.
+    pub states: Option<&'a [AtomicI32]>,
     /// The snapshot behaviours decided from (neighbour lists included).
     pub view: SwarmView<'a>,
 }
@@ -88,6 +95,12 @@ impl Sample<'_> {
     #[must_use]
     pub fn bearing(&self, i: usize) -> f64 {
         self.bearings.map_or_else(|| libm::atan2(self.directions[i][1], self.directions[i][0]), |b| b[i])
+    }
+
+    /// The discrete state of the robot in slot `i` (0 without one).
+    #[must_use]
+    pub fn state(&self, i: usize) -> i32 {
+        self.states.map_or(0, |s| s[i].load(Ordering::Relaxed))
     }
 
     /// The number of robots.

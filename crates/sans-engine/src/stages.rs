@@ -1,7 +1,9 @@
 //! The built-in stages of the step (spec/model.md's stages, in [`crate::Schedule`]'s
 //! order), each a function of the [`Step`] it runs in.
 
-use sans_behavior::{Avoid, Behavior, SwarmView, Weighting};
+use std::sync::atomic::{AtomicI32, Ordering};
+
+use sans_behavior::{Avoid, Configured, Decide, Needs, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
@@ -344,6 +346,37 @@ pub(crate) fn view<'a>(scenario: &'a Scenario, state: &'a SwarmState) -> SwarmVi
     }
 }
 
+/// The deciding behaviours' weighted vectors added to a block's `sums`, in order; when a
+/// recorder reads the states (`states` not empty), those that have states write them in
+/// the same pass (the first one's counts), through `found`.
+fn add_behaviors<'b>(
+    behaviors: impl Iterator<Item = &'b Configured>,
+    view: &SwarmView<'_>,
+    sums: &mut [[f64; 2]],
+    found: &mut Vec<Option<i32>>,
+    states: &[AtomicI32],
+) {
+    if states.is_empty() {
+        for b in behaviors {
+            b.behavior.add_weighted(view, b.weighting, sums);
+        }
+        return;
+    }
+    found.clear();
+    found.resize(sums.len(), None);
+    for b in behaviors {
+        if b.behavior.needs().contains(Needs::STATES) {
+            b.behavior.add_decided(view, b.weighting, sums, found);
+        } else {
+            b.behavior.add_weighted(view, b.weighting, sums);
+        }
+    }
+    let start = view.block().start;
+    for (k, s) in found.iter().enumerate() {
+        states[start + k].store(s.unwrap_or(0), Ordering::Relaxed);
+    }
+}
+
 /// `decide`, block by block: each behaviour's weighted vectors, summed avoidance first
 /// and then in scenario order, and the conversion to a bearing `V_i / |V_i|` (and
 /// `phi_i = atan2(V_i)` when an observer wants it); a robot's bearing keeps its
@@ -363,6 +396,7 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (close_below, min_d, space) = (work.close_below, view.min_distance_m(), view.space);
     let units = work.units;
     let previous = (state.clock.k > 0).then_some(state.previous.as_slice());
+    let states = &state.states[..];
     let decide_block =
         |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64], speeds: &mut [f64]| {
             let start = b * BLOCK_ROBOTS;
@@ -398,9 +432,7 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
                     }
                 }
             }
-            for b in behaviors.iter().chain(phase) {
-                b.behavior.add_weighted(&view, b.weighting, sums);
-            }
+            add_behaviors(behaviors.iter().chain(phase), &view, sums, &mut scratch.states, states);
             for ((k, i), (dir, v)) in block.enumerate().zip(dirs.iter_mut().zip(sums.iter())) {
                 *dir = last[i];
                 let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
@@ -518,6 +550,7 @@ pub(crate) fn sample<'a>(scenario: &'a Scenario, state: &'a SwarmState, work: &'
         space: scenario.space,
         phase: mission.map(crate::mission::MissionState::phase),
         change: mission.and_then(|m| m.changes.last().copied()).filter(|c| c.k == clock.k),
+        states: (!state.states.is_empty()).then_some(state.states.as_slice()),
         view: view(scenario, state),
     }
 }

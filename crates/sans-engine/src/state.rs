@@ -8,7 +8,9 @@
 //! (`robots`, and its inverse `slots`), so the coincident rule, the random draws and
 //! every output stay in robot terms.
 
-use sans_behavior::{Failures, Neighbors, Records, sqrt_below};
+use std::sync::atomic::AtomicI32;
+
+use sans_behavior::{Failures, Needs, Neighbors, Records, sqrt_below};
 use sans_robot::RobotModel;
 
 use crate::exec::Exec;
@@ -106,6 +108,10 @@ pub struct SwarmState {
     pub(crate) world: Option<Box<WorldState>>,
     /// The mission's phase and marks, when the scenario has `[[phase]]`s.
     pub(crate) mission: Option<MissionState>,
+    /// Each robot's discrete state under the first deciding behaviour that has one
+    /// ([`Needs::STATES`]), written by `decide` (each block its own slots) when a
+    /// recorder reads them; empty otherwise.
+    pub(crate) states: Vec<AtomicI32>,
 }
 
 /// A block's working memory in the decision stage.
@@ -113,6 +119,8 @@ pub struct SwarmState {
 pub(crate) struct BlockScratch {
     pub records: Records,
     pub sums: Vec<[f64; 2]>,
+    /// The block's states, while its behaviours decide.
+    pub states: Vec<Option<i32>>,
 }
 
 /// The step's scratch and fixed settings: buffers kept from step to step so that a step
@@ -202,6 +210,7 @@ impl SwarmState {
             pairs: Pairs::NONE,
             world,
             mission,
+            states: Vec::new(),
         };
         let work = Workspace {
             next_directions: directions,
@@ -210,7 +219,7 @@ impl SwarmState {
             exec: Exec::for_robots(n),
             failures: Failures::default(),
             close_below: close_below(scenario),
-            units: scenario.all_behaviors().any(|b| b.behavior.reads_unit_vectors()),
+            units: scenario.all_behaviors().any(|b| b.behavior.needs().contains(Needs::UNIT_VECTORS)),
             decay,
         };
         (state, work)

@@ -2,7 +2,9 @@
 //! its initial conditions to its last sample.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+
+use sans_behavior::Needs;
 
 use crate::error::EngineError;
 use crate::mission::MissionState;
@@ -150,6 +152,10 @@ impl<'s> Simulation<'s> {
         }
         // The controller's commands need the bearings.
         state.wants_samples = self.source == Source::Measured || observer.wants_samples();
+        let stateful = self.scenario.all_behaviors().any(|b| b.behavior.needs().contains(Needs::STATES));
+        if state.wants_samples && stateful {
+            state.states = (0..state.positions.len()).map(|_| AtomicI32::new(0)).collect();
+        }
         if state.wants_samples {
             state.bearings.clone_from(&state.headings);
             // Slots start as robot numbers: their inverse is the same list.

@@ -47,6 +47,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
             space: s.space,
             phase: None,
             change: None,
+            states: None,
             view,
         })
         .unwrap();

@@ -227,7 +227,7 @@ impl McapRecorder<'_> {
         }
         for (r, channel) in channels.into_iter().enumerate() {
             self.buf.clear();
-            let state = scene::robot_state(&self.scenario, s, r);
+            let state = scene::robot_state(s, r);
             if let Err(e) = serde_json::to_writer(&mut self.buf, &state) {
                 self.error = Some(RecordError::new(&self.path, e));
                 return;

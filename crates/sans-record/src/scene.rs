@@ -427,9 +427,9 @@ impl SceneBuilder {
 }
 
 /// Robot `r`'s plottable state at this sample (`r` a robot number, not a slot).
-pub fn robot_state(scenario: &Scenario, s: &Sample<'_>, r: usize) -> RobotState {
+pub fn robot_state(s: &Sample<'_>, r: usize) -> RobotState {
     let i = s.slot(r);
-    let state = scenario.deciding(s.phase).find_map(|b| b.behavior.state(i, &s.view)).unwrap_or(0);
+    let state = s.state(i);
     RobotState {
         t_s: s.time_s,
         x_m: s.positions[i][0],

@@ -180,7 +180,7 @@ impl LiveServer<'_> {
         if let Some((robots, states, builder)) = self.per_robot.as_mut() {
             robots.log_with_time(&builder.robots(s), t);
             for (i, ch) in states.iter().enumerate() {
-                if let Ok(json) = serde_json::to_vec(&scene::robot_state(self.scenario, s, i)) {
+                if let Ok(json) = serde_json::to_vec(&scene::robot_state(s, i)) {
                     ch.log_with_meta(&json, PartialMetadata::with_log_time(t));
                 }
             }
