@@ -238,3 +238,18 @@ fn what_a_real_loop_sees_a_nan_reading_data_gone_stale_and_stamps_out_of_order()
         assert_eq!(b.command(t, &states.poses[k], &states.values[k]).unwrap(), want, "step {k}");
     }
 }
+
+#[test]
+fn the_control_rate_becomes_the_step_in_one_place() {
+    let s = Scenario::load("scenarios/testbed_min.toml".as_ref()).unwrap();
+    let registry = sans::behavior::Registry::builtin();
+    let rate = s.testbed.as_ref().unwrap().rate_hz;
+    let at = s.at_control_rate(None, None, &registry).unwrap();
+    assert_eq!(at.dt_s, 1.0 / rate, "the [testbed] rate's period");
+    let fast = s.at_control_rate(Some(40.0), Some(3.0), &registry).unwrap();
+    assert_eq!((fast.dt_s, fast.duration_s, fast.testbed.as_ref().unwrap().rate_hz), (1.0 / 40.0, 3.0, 40.0));
+    assert_eq!(fast.steps(), 120);
+    // A rate past the testbed's bound is refused naming its key.
+    let err = s.at_control_rate(Some(5000.0), None, &registry).unwrap_err().to_string();
+    assert!(err.contains("rate_hz") && err.contains("1000"), "{err}");
+}

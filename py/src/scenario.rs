@@ -139,6 +139,23 @@ impl PyScenario {
         checked_overrides(py, self.inner.source.clone(), &table, &added)
     }
 
+    /// The scenario as testbed mode runs it: `dt_s = 1 / rate` and `testbed.rate_hz =
+    /// rate`, the rate `rate_hz` or else the `[testbed]` table's; `duration_s` replaced
+    /// when given (what `sans drive` runs).
+    ///
+    /// Raises
+    /// ------
+    /// ConfigError
+    ///     The rate or duration is out of range.
+    #[pyo3(signature = (rate_hz = None, duration_s = None))]
+    fn at_control_rate(&self, py: Python<'_>, rate_hz: Option<f64>, duration_s: Option<f64>) -> PyResult<Self> {
+        let registry = registry();
+        let scenario = py
+            .detach(|| self.inner.at_control_rate(rate_hz, duration_s, &registry))
+            .map_err(|e| errors::scenario(py, &e))?;
+        Ok(PyScenario { inner: Arc::new(scenario) })
+    }
+
     /// The scenario as a dict (the file's layout, with every override applied).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         dict_of(py, &self.inner.table)

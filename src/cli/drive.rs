@@ -44,9 +44,9 @@ pub struct DriveArgs {
 fn scenario(args: &DriveArgs) -> Result<Scenario, Failure> {
     let input = |e: &dyn std::fmt::Display| Failure::Input(e.to_string());
     let first = Scenario::load(&args.scenario).map_err(|e| input(&e))?;
-    let Some(testbed) = &first.testbed else {
+    if first.testbed.is_none() {
         return Err(Failure::Input(DriveError::NoTestbed(args.scenario.display().to_string()).to_string()));
-    };
+    }
     for (flag, v) in [("--duration", args.duration), ("--rate", args.rate)] {
         if let Some(v) = v
             && !(v.is_finite() && v > 0.0)
@@ -54,16 +54,7 @@ fn scenario(args: &DriveArgs) -> Result<Scenario, Failure> {
             return Err(Failure::Input(format!("{flag} must be a number greater than 0, found {v}")));
         }
     }
-    let rate = args.rate.unwrap_or(testbed.rate_hz);
-    let mut table = first.source.table().map_err(|e| input(&e))?;
-    table.insert("dt_s".to_string(), toml::Value::Float(1.0 / rate));
-    if let Some(d) = args.duration {
-        table.insert("duration_s".to_string(), toml::Value::Float(d));
-    }
-    if let Some(toml::Value::Table(t)) = table.get_mut("testbed") {
-        t.insert("rate_hz".to_string(), toml::Value::Float(rate));
-    }
-    Scenario::from_table(first.source.clone(), &table, &Registry::builtin()).map_err(|e| input(&e))
+    first.at_control_rate(args.rate, args.duration, &Registry::builtin()).map_err(|e| input(&e))
 }
 
 pub fn drive(args: &DriveArgs) -> Result<(), Failure> {

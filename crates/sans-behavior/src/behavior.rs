@@ -622,7 +622,7 @@ pub fn normalized(v: [f64; 2]) -> [f64; 2] {
     if n < 1e-12 { [0.0, 0.0] } else { [v[0] / n, v[1] / n] }
 }
 
-/// What a behaviour may check of the swarm that runs it ([`Behavior::check_swarm`]).
+/// What a behaviour may check of the swarm that runs it ([`Describe::check_swarm`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwarmFacts {
     /// `swarm.count`.

@@ -45,7 +45,7 @@ pub struct Records {
     /// `dx^2 + dy^2`.
     pub d2: Vec<f64x4>,
     /// Whether the columns below are computed (only when a behaviour reads them,
-    /// [`crate::Behavior::reads_unit_vectors`]; else they are stale).
+    /// [`crate::Describe::needs`] with [`crate::Needs::UNIT_VECTORS`]; else they are stale).
     units: bool,
     /// `d_ij`, metres (never below `1e-9 * R_a`).
     pub distance: Vec<f64x4>,

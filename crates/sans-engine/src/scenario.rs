@@ -117,6 +117,30 @@ impl Scenario {
         Self::from_table_cached(source, table, registry, &FieldCache::default())
     }
 
+    /// The scenario as testbed mode runs it, the one place the control rate becomes the
+    /// step: `dt_s = 1 / rate` and `testbed.rate_hz = rate`, the rate `rate_hz` or else
+    /// the `[testbed]` table's; `duration_s` replaced when given. A scenario without a
+    /// `[testbed]` table keeps its `dt_s` unless a rate is given. `sans drive` and
+    /// Python's ROS 2 node (`Scenario.at_control_rate`) both run what it returns.
+    pub fn at_control_rate(
+        &self,
+        rate_hz: Option<f64>,
+        duration_s: Option<f64>,
+        registry: &Registry,
+    ) -> Result<Scenario, ScenarioError> {
+        let mut table = self.table.clone();
+        if let Some(rate) = rate_hz.or(self.testbed.as_ref().map(|t| t.rate_hz)) {
+            table.insert("dt_s".to_string(), toml::Value::Float(1.0 / rate));
+            if let Some(toml::Value::Table(t)) = table.get_mut("testbed") {
+                t.insert("rate_hz".to_string(), toml::Value::Float(rate));
+            }
+        }
+        if let Some(d) = duration_s {
+            table.insert("duration_s".to_string(), toml::Value::Float(d));
+        }
+        Self::from_table(self.source.clone(), &table, registry)
+    }
+
     /// Like [`Scenario::from_table`], taking fields from `fields` so the runs of a
     /// sweep share one loaded field (and its cached extrema and contours).
     pub fn from_table_cached(
@@ -356,7 +380,7 @@ fn parse(
 }
 
 /// `[[behavior]]` and a mission's `[[phase]]`s, each behaviour then checked that it can
-/// run on this swarm ([`sans_behavior::Behavior::check_swarm`]), its error naming its
+/// run on this swarm ([`sans_behavior::Describe::check_swarm`]), its error naming its
 /// table's key.
 fn read_behaviors(
     r: &mut TableReader<'_>,

@@ -18,7 +18,7 @@ use crate::state::{BlockScratch, Pairs, SwarmState, Workspace, robot_in};
 
 /// Robots per block of the decision stage: a block's neighbour records are computed
 /// together, column by column (a loop that vectorises), and each behaviour then runs
-/// over the whole block ([`Behavior::add_weighted`]). A robot's result never depends on
+/// over the whole block ([`sans_behavior::Decide::add_weighted`]). A robot's result never depends on
 /// its block.
 pub const BLOCK_ROBOTS: usize = 64;
 

@@ -183,15 +183,12 @@ def main(argv: list[str] | None = None) -> int:
         if v is not None and not (math.isfinite(v) and v > 0):
             print(f"error: {flag} must be a number greater than 0, found {v}", file=sys.stderr)
             return 2
-    rate = args.rate or float(testbed.get("rate_hz") or 1.0 / scenario.dt_s)
-    keys: dict[str, Any] = {"dt_s": 1.0 / rate, "testbed.rate_hz": rate}
-    if args.duration is not None:
-        keys["duration_s"] = args.duration
     try:
-        scenario = scenario.replace(**keys)
+        scenario = scenario.at_control_rate(args.rate, args.duration)
     except sans.SansError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    rate = float(scenario.to_dict()["testbed"]["rate_hz"])
     try:
         # The lab's ROS 2, which ships no type stubs: checked where it is installed.
         import rclpy  # type: ignore[import-not-found, unused-ignore]
