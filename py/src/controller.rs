@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 use sans_engine::{ControlError, Controller};
 use sans_run::{Record, RunFolder};
 
-use crate::behavior::engine_error;
+use crate::behavior::run_error;
 use crate::scenario::PyScenario;
 
 /// The scenario's control architecture on measured poses and readings: neighbours,
@@ -128,7 +128,7 @@ impl PyController {
         let mut guard = self.inner.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let Inner { controller, folder } = &mut *guard;
         let cmd = controller.command_observed(t, &poses, &readings, folder).map_err(|e| match e {
-            ControlError::Engine(e) => engine_error(py, &e),
+            ControlError::Engine(e) => run_error(py, &sans_run::RunError::Engine(e)),
             e => PyValueError::new_err(e.to_string()),
         })?;
         let n = cmd.valid.len();

@@ -12,6 +12,9 @@ use crate::behavior::run_error;
 use crate::run::metrics_dict;
 use crate::scenario::PyScenario;
 
+/// Steps between two looks for Ctrl-C in `run_until`.
+const SIGNAL_STEPS: usize = 64;
+
 /// A scenario's run, stepped on demand: `step()` takes the next sample (the robots then
 /// move), `run_until(k)` plays on to sample `k`, `reset()` goes back to the start. The
 /// last sample's arrays are attributes; the samples and metrics are those of
@@ -57,23 +60,40 @@ impl PyPlayer {
     }
 
     /// Takes `n` more samples (fewer at the run's end); returns whether one was taken.
+    /// The GIL is released while it runs (Python behaviours take it from the engine's
+    /// threads), and Ctrl-C stops it between steps (`KeyboardInterrupt`).
     #[pyo3(signature = (n = 1))]
     fn step(&self, py: Python<'_>, n: usize) -> PyResult<bool> {
-        self.with(|p| {
-            let mut any = false;
-            for _ in 0..n {
-                if !p.step().map_err(|e| run_error(py, &e))? {
-                    break;
-                }
-                any = true;
+        let mut any = false;
+        for _ in 0..n {
+            py.check_signals()?;
+            if !py.detach(|| self.with(sans_run::Player::step)).map_err(|e| run_error(py, &e))? {
+                break;
             }
-            Ok(any)
-        })
+            any = true;
+        }
+        Ok(any)
     }
 
-    /// Steps until sample `k` was taken (the last one if `k` is past it).
+    /// Steps until sample `k` was taken (the last one if `k` is past it), with the GIL
+    /// released, stopping on Ctrl-C between steps.
     fn run_until(&self, py: Python<'_>, k: usize) -> PyResult<()> {
-        self.with(|p| p.run_until(k).map_err(|e| run_error(py, &e)))
+        loop {
+            py.check_signals()?;
+            let more = py
+                .detach(|| {
+                    self.with(|p| {
+                        // A few steps at a time, then a look for signals.
+                        let next = p.last().k.map_or(0, |last| last + 1);
+                        p.run_until(k.min(next.saturating_add(SIGNAL_STEPS - 1)))?;
+                        Ok::<_, sans_run::RunError>(!p.is_done() && p.last().k.is_some_and(|last| last < k))
+                    })
+                })
+                .map_err(|e| run_error(py, &e))?;
+            if !more {
+                return Ok(());
+            }
+        }
     }
 
     /// Back to the initial conditions, no sample taken.

@@ -701,7 +701,9 @@ pub trait Decide: Send + Sync {
     /// Like [`Decide::add_weighted`], also writing each robot's state into `states[k]`
     /// where no behaviour before it in the scenario wrote one: what the engine calls,
     /// for a behaviour with [`Needs::STATES`], when a recorder reads the states. The
-    /// default calls [`Decide::decision`] robot by robot.
+    /// default calls [`Decide::decision`] robot by robot. Its sums must be
+    /// [`Decide::add_weighted`]'s bit for bit (a run must not depend on whether it is
+    /// recorded): a behaviour with states that overrides one overrides both.
     fn add_decided(
         &self,
         view: &SwarmView<'_>,

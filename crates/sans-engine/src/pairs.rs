@@ -48,8 +48,16 @@ impl Shape {
         let count = offers.iter().filter(|o| **o).count();
         match space {
             Space::Torus { x0, y0, width, height } => {
-                let (nx, ny) = ((width / range).floor(), (height / range).floor());
-                let all = count < GRID_MIN || nx < 3.0 || ny < 3.0 || !range.is_finite();
+                let (mut nx, mut ny) = ((width / range).floor(), (height / range).floor());
+                // A sparse swarm's cells widen (fewer across) until there are few enough.
+                let most = (CELLS_PER_CANDIDATE * count.max(1)) as f64;
+                while nx * ny > most && (nx >= 6.0 || ny >= 6.0) {
+                    (nx, ny) = (
+                        if nx >= 6.0 { (nx / 2.0).floor() } else { nx },
+                        if ny >= 6.0 { (ny / 2.0).floor() } else { ny },
+                    );
+                }
+                let all = count < GRID_MIN || nx < 3.0 || ny < 3.0 || !range.is_finite() || nx * ny > most;
                 let (nx, ny) = (nx.max(1.0), ny.max(1.0));
                 Shape { origin: [x0, y0], size: [width / nx, height / ny], n: [nx as i64, ny as i64], wrap: true, all }
             }
@@ -248,5 +256,12 @@ mod tests {
         assert!(search.starts.len() <= CELLS_PER_CANDIDATE * positions.len() + 1);
         let chunk = &out.chunks[0];
         assert_eq!(&chunk.items[chunk.offsets[5] as usize..chunk.offsets[6] as usize], &[4, 6]);
+        // On a wide torus with a short range too: few cells, the same pairs.
+        let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 2000.0, height: 2000.0 };
+        let wrapped: Vec<[f64; 2]> = positions.iter().map(|p| torus.wrap([p[0] - 0.2, p[1]])).collect();
+        search.fill(&wrapped, &all, &wrapped, &all, 0.6, torus, |_, _| true, &mut out, Exec::Serial);
+        assert!(search.starts.len() <= CELLS_PER_CANDIDATE * positions.len() + 1, "{}", search.starts.len());
+        let chunk = &out.chunks[0];
+        assert_eq!(&chunk.items[chunk.offsets[0] as usize..chunk.offsets[1] as usize], &[1], "across the seam");
     }
 }

@@ -210,15 +210,22 @@ impl Schedule {
     /// `stage` run right after the stage named `after`.
     pub fn insert_after(&mut self, after: &str, stage: Box<dyn Stage>) -> Result<(), String> {
         let at = self.position(after)? + 1;
-        self.stages.insert(at, stage);
+        self.insert(at, stage);
         Ok(())
     }
 
     /// `stage` run right before the stage named `before`.
     pub fn insert_before(&mut self, before: &str, stage: Box<dyn Stage>) -> Result<(), String> {
         let at = self.position(before)?;
-        self.stages.insert(at, stage);
+        self.insert(at, stage);
         Ok(())
+    }
+
+    fn insert(&mut self, at: usize, stage: Box<dyn Stage>) {
+        self.stages.insert(at, stage);
+        if let Some(timers) = &mut self.timers {
+            timers.insert(at, (Duration::ZERO, 0));
+        }
     }
 
     /// Times every stage from now on ([`Schedule::profile`] reads them).

@@ -127,14 +127,17 @@ mod tests {
     }
 
     #[test]
-    fn a_write_error_is_reported_at_finish_not_dropped() {
+    fn a_write_error_stops_the_run_and_is_reported_at_finish_not_dropped() {
         let dir = folder("samples-error");
         assert!(SamplesCsv::create(&dir.join("no-such-folder").join("samples.csv"), 1).is_err());
         let full = std::path::Path::new("/dev/full");
         if full.exists() {
             let scenario = dispersing(80);
             let mut csv = SamplesCsv::create(full, 1).unwrap();
-            Simulation::new(&scenario).run(&mut csv).unwrap();
+            // The first write that fails stops the run at its step, naming the file.
+            let stopped = Simulation::new(&scenario).run(&mut csv).unwrap_err();
+            let sans_engine::EngineError::Output { step, message } = &stopped else { panic!("{stopped}") };
+            assert!(*step < scenario.steps() && message.contains("/dev/full"), "{stopped}");
             let err = csv.finish().unwrap_err();
             assert!(!err.reading && err.path == full, "{err}");
         }

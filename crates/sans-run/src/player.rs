@@ -55,6 +55,8 @@ pub struct Player {
     sim: Simulation<'static>,
     metrics: Accumulator,
     last: Snapshot,
+    /// The error a step failed with: the run stays failed until [`Player::reset`].
+    failed: Option<EngineError>,
 }
 
 impl Player {
@@ -63,23 +65,34 @@ impl Player {
         sans_engine::resources::check(&scenario).map_err(EngineError::TooLarge)?;
         let sim = Simulation::shared(Arc::clone(&scenario));
         let metrics = Accumulator::new(&scenario);
-        Ok(Player { scenario, sim, metrics, last: Snapshot::default() })
+        Ok(Player { scenario, sim, metrics, last: Snapshot::default(), failed: None })
     }
 
     /// Takes the next sample (and, unless it was the last, moves the robots); `false`
     /// once every sample was taken.
     pub fn step(&mut self) -> Result<bool, RunError> {
+        if let Some(e) = &self.failed {
+            return Err(RunError::Engine(e.clone()));
+        }
         if self.sim.is_done() {
             return Ok(false);
         }
-        self.sim.step(&mut (&mut self.metrics, &mut self.last))?;
+        self.sim.step(&mut (&mut self.metrics, &mut self.last)).map_err(|e| self.fail(e))?;
         Ok(true)
     }
 
     /// Steps until sample `k` was taken (or the last one, if `k` is past it).
     pub fn run_until(&mut self, k: usize) -> Result<(), RunError> {
-        self.sim.run_until(k, &mut (&mut self.metrics, &mut self.last))?;
-        Ok(())
+        if let Some(e) = &self.failed {
+            return Err(RunError::Engine(e.clone()));
+        }
+        self.sim.run_until(k, &mut (&mut self.metrics, &mut self.last)).map_err(|e| self.fail(e))
+    }
+
+    /// A step's error, kept: a half-taken step is not taken again.
+    fn fail(&mut self, e: EngineError) -> RunError {
+        self.failed = Some(e.clone());
+        RunError::Engine(e)
     }
 
     /// Back to the initial conditions, nothing taken.
@@ -87,6 +100,7 @@ impl Player {
         self.sim = Simulation::shared(Arc::clone(&self.scenario));
         self.metrics = Accumulator::new(&self.scenario);
         self.last = Snapshot::default();
+        self.failed = None;
     }
 
     /// Whether every sample was taken.
