@@ -6,7 +6,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::behavior::SwarmView;
+use crate::behavior::{SwarmView, Weighting};
 
 /// The fewest robots (the robot itself included) a quadratic fit takes: six unknowns.
 pub const MIN_ROBOTS: usize = 6;
@@ -158,6 +158,13 @@ pub(crate) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// `v` turned by +90 degrees.
 pub(crate) fn left(v: [f64; 2]) -> [f64; 2] {
     [-v[1], v[0]]
+}
+
+/// A fitted law's vector, weighted, and its state: the vector and the state from one
+/// fit ([`crate::Decide::decision`] of the feature primitives).
+#[must_use]
+pub fn weighted_with_state((vector, state): ([f64; 2], i32), weighting: Weighting) -> ([f64; 2], Option<i32>) {
+    (weighting.apply(vector), Some(state))
 }
 
 #[cfg(test)]

@@ -72,9 +72,7 @@ impl Decide for Front {
     }
 
     fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
-        // The vector and the state from one fit.
-        let (v, state) = self.decide(i, view);
-        (weighting.apply(v), Some(state))
+        fit::weighted_with_state(self.decide(i, view), weighting)
     }
 }
 

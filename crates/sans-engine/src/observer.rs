@@ -82,12 +82,7 @@ impl Sample<'_> {
     #[inline]
     #[must_use]
     pub fn slot(&self, r: usize) -> usize {
-        match (self.slots.is_empty(), self.robots.is_empty()) {
-            (false, _) => self.slots[r] as usize,
-            (true, true) => r,
-            // Slots kept in cell order but their inverse not asked for: a search.
-            (true, false) => self.robots.iter().position(|&x| x as usize == r).unwrap_or(r),
-        }
+        slot_of(self.robots, self.slots, r)
     }
 
     /// `phi` of the robot in slot `i`, radians: the stepper's, or `atan2` of its
@@ -113,6 +108,18 @@ impl Sample<'_> {
     #[must_use]
     pub fn is_empty(&self) -> bool {
         self.positions.is_empty()
+    }
+}
+
+/// Robot `r`'s slot, from the slot-to-robot list `robots` and its inverse `slots` (each
+/// empty while slots are robot numbers; `slots` also when no observer asked for it).
+#[inline]
+pub(crate) fn slot_of(robots: &[u32], slots: &[u32], r: usize) -> usize {
+    match (slots.is_empty(), robots.is_empty()) {
+        (false, _) => slots[r] as usize,
+        (true, true) => r,
+        // Slots kept in cell order but their inverse not asked for: a search.
+        (true, false) => robots.iter().position(|&x| x as usize == r).unwrap_or(r),
     }
 }
 

@@ -294,11 +294,7 @@ impl SwarmState {
     /// Robot `r`'s slot.
     #[must_use]
     pub fn slot(&self, r: usize) -> usize {
-        match (self.slots.is_empty(), self.robots.is_empty()) {
-            (false, _) => self.slots[r] as usize,
-            (true, true) => r,
-            (true, false) => self.robots.iter().position(|&x| x as usize == r).unwrap_or(r),
-        }
+        crate::observer::slot_of(&self.robots, &self.slots, r)
     }
 
     /// The mission's state, when the scenario is a mission.
