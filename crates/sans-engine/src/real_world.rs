@@ -196,9 +196,13 @@ impl SensorModel {
     /// The raw reading before the lag: `g s + o + n_r(k)`.
     #[must_use]
     pub fn raw(&self, s: f64, (g, o): (f64, f64), r: usize, k: usize, seed: u64) -> f64 {
-        let noise =
-            if self.noise_sd > 0.0 { self.noise_sd * normal(seed, purpose::SENSOR_NOISE, r, k, 0) } else { 0.0 };
-        g * s + o + noise
+        g * s + o + self.noise(r, k, seed)
+    }
+
+    /// `n_r(k)`, robot `r`'s white noise in step `k`.
+    #[must_use]
+    pub fn noise(&self, r: usize, k: usize, seed: u64) -> f64 {
+        if self.noise_sd > 0.0 { self.noise_sd * normal(seed, purpose::SENSOR_NOISE, r, k, 0) } else { 0.0 }
     }
 
     /// The lag's `1 - exp(-dt / tau)` (1: no lag).
@@ -452,6 +456,10 @@ pub(crate) struct State {
     pub heard_readings: Vec<f64>,
     pub heard_bearings: Vec<[f64; 2]>,
     pub heard: Vec<bool>,
+    /// Per slot, this step's draws made across threads before the robot-numbered state
+    /// takes them: the sensor's noise, the broadcast positions.
+    pub noise: Vec<f64>,
+    pub broadcast: Vec<[f64; 2]>,
     /// The search of what each robot heard (its binned candidates).
     pub heard_search: PairSearch,
     /// Moves stopped by an obstacle in the step before the current sample.
@@ -506,8 +514,10 @@ impl State {
         }
     }
 
-    /// Robot `r`'s reading at step `k` from its true value `s` (the sensor model).
-    pub fn read(&mut self, sensor: &SensorModel, r: usize, k: usize, s: f64, seed: u64) -> f64 {
+    /// Robot `r`'s reading at step `k` from its true value `s` (the sensor model), with
+    /// the step's noise `n_r(k)` drawn already ([`SensorModel::noise`]: the draws run
+    /// across threads, keyed by robot number; this update is robot by robot).
+    pub fn read_with_noise(&mut self, sensor: &SensorModel, r: usize, k: usize, s: f64, noise: f64) -> f64 {
         let n = self.calibration.len();
         let d = sensor.delay_steps;
         if k == 0 {
@@ -515,7 +525,8 @@ impl State {
         }
         self.past[(k % (d + 1)) * n + r] = s;
         let delayed = if k < d { self.first[r] } else { self.past[((k - d) % (d + 1)) * n + r] };
-        let x = sensor.raw(delayed, self.calibration[r], r, k, seed);
+        let (g, o) = self.calibration[r];
+        let x = g * delayed + o + noise;
         let y = if k == 0 { x } else { self.lag[r] + self.lag_gain * (x - self.lag[r]) };
         self.lag[r] = y;
         sensor.quantise(y)

@@ -178,21 +178,24 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
 /// `fail`: at the start of the step the robots that fail now stop working (and,
 /// silent, stop being heard). Nothing when no failures are configured.
 fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
-    let (scenario, state) = (step.scenario, &mut *step.state);
+    let (scenario, state, exec) = (step.scenario, &mut *step.state, step.work.exec);
     let Some(world_state) = state.world.as_deref_mut() else { return Ok(()) };
     if scenario.world.failures.is_none() {
         return Ok(());
     }
-    let (world, k, seed) = (&scenario.world, state.clock.k, scenario.seed);
-    for i in 0..state.alive.len() {
-        if !state.alive[i] {
-            continue;
+    let (world, k, seed, robots) = (&scenario.world, state.clock.k, scenario.seed, &state.robots);
+    // The draws across threads, each keyed by its robot's number.
+    let drawn = &*world_state;
+    exec.for_each(zip(&mut state.alive[..], &mut state.broadcasting[..]), |i, (alive, heard)| {
+        if *alive && let Some(mode) = drawn.fails(world, robot_in(robots, i), k, seed) {
+            (*alive, *heard) = (false, mode.broadcasts());
         }
-        let r = robot_in(&state.robots, i);
-        if let Some(mode) = world_state.fails(world, r, k, seed) {
-            state.alive[i] = false;
-            state.broadcasting[i] = mode.broadcasts();
-            world_state.failed[r] = Some(mode);
+    });
+    // How the robots that failed now failed, by robot number (the same draw again).
+    for i in (0..state.alive.len()).filter(|&i| !state.alive[i]) {
+        let r = robot_in(robots, i);
+        if world_state.failed[r].is_none() {
+            world_state.failed[r] = world_state.fails(world, r, k, seed);
         }
     }
     Ok(())
@@ -225,11 +228,17 @@ fn read(step: &mut Step<'_>) -> Result<(), EngineError> {
         return Ok(());
     }
     let Some(world) = state.world.as_deref_mut() else { return Ok(()) };
-    let (k, seed) = (state.clock.k, scenario.seed);
+    let (k, seed, robots) = (state.clock.k, scenario.seed, &state.robots);
+    // The sensor's noise across threads, keyed by robot number; then each robot's
+    // delay, lag and quantisation, robot by robot.
+    if let Some(sensor) = &scenario.world.sensor {
+        let noise = |i: usize, _: &f64| sensor.noise(robot_in(robots, i), k, seed);
+        step.work.exec.map_collect(&state.values[..], noise, &mut world.noise);
+    }
     for i in (0..state.readings.len()).filter(|&i| state.alive[i] || k == 0) {
-        let r = robot_in(&state.robots, i);
+        let r = robot_in(robots, i);
         state.readings[i] = match &scenario.world.sensor {
-            Some(sensor) => world.read(sensor, r, k, state.values[i], seed),
+            Some(sensor) => world.read_with_noise(sensor, r, k, state.values[i], world.noise[i]),
             None => state.values[i],
         };
     }
@@ -282,11 +291,14 @@ fn hear_messages(scenario: &Scenario, state: &mut SwarmState, exec: crate::exec:
     let robot = |i: usize| robot_in(robots, i);
     let readings = if state.readings.is_empty() { &state.values } else { &state.readings };
     let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
+    // The localisation error's draws across threads, keyed by robot number.
+    let broadcast = |i: usize, p: &[f64; 2]| comm.broadcast_position(*p, robot(i), k, seed);
+    exec.map_collect(&state.positions[..], broadcast, &mut world.broadcast);
     let slot = k % world.sent.len();
     let sent = &mut world.sent[slot];
     for i in 0..n {
         let r = robot(i);
-        sent.positions[r] = comm.broadcast_position(state.positions[i], r, k, seed);
+        sent.positions[r] = world.broadcast[i];
         sent.readings[r] = readings[i];
         sent.bearings[r] = state.directions[i];
         sent.heard[r] = heard[i];
