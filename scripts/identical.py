@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks that the engine's outputs are bit-identical to the ones recorded in
-tests/identical.sha256: every shipped scenario's samples.csv, metrics.json, mission.csv
-and run.mcap (`sans run`), and the runs.csv and recorded runs of sweeps that turn every
+tests/identical.sha256: every shipped scenario's samples.csv, metrics.json and
+mission.csv (`sans run`), and the runs.csv and recorded runs of sweeps that turn every
 real-world model on, a large swarm (the grid search, the parallel stages), velocity
 commands and a wrapped world.
 
@@ -125,7 +125,8 @@ def outputs(sans: str, quick: bool, tmp: Path) -> dict[str, str]:
     for name in runs:
         out = tmp / name
         run([sans, "run", str(SCENARIOS / f"{name}.toml"), "--out", str(out), "--threads", "2"])
-        for f in ["samples.csv", "metrics.json", "mission.csv", "run.mcap"]:
+        # (run.mcap is compressed and names the scenario by absolute path: not compared.)
+        for f in ["samples.csv", "metrics.json", "mission.csv"]:
             if (out / f).exists():
                 found[f"run/{name}/{f}"] = digest(out / f)
     for name in sweeps:
