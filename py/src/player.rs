@@ -3,8 +3,8 @@
 
 use std::sync::Mutex;
 
-use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, ToPyArray};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -128,31 +128,31 @@ impl PyPlayer {
     /// The last sample's headings, shape (N,), radians.
     #[getter]
     fn heading(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
-        self.with(|p| Array1::from(p.last().headings.clone()).into_pyarray(py).unbind())
+        self.with(|p| p.last().headings.to_pyarray(py).unbind())
     }
 
     /// The last sample's true field values, shape (N,).
     #[getter]
     fn values(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
-        self.with(|p| Array1::from(p.last().values.clone()).into_pyarray(py).unbind())
+        self.with(|p| p.last().values.to_pyarray(py).unbind())
     }
 
     /// The last sample's readings (through the sensor model), shape (N,).
     #[getter]
     fn readings(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
-        self.with(|p| Array1::from(p.last().readings.clone()).into_pyarray(py).unbind())
+        self.with(|p| p.last().readings.to_pyarray(py).unbind())
     }
 
     /// The last sample's bearing commands, shape (N,), radians.
     #[getter]
     fn bearing(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
-        self.with(|p| Array1::from(p.last().bearings.clone()).into_pyarray(py).unbind())
+        self.with(|p| p.last().bearings.to_pyarray(py).unbind())
     }
 
     /// Whether each robot works, shape (N,), bool.
     #[getter]
     fn working(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
-        self.with(|p| Array1::from(p.last().working.clone()).into_pyarray(py).unbind())
+        self.with(|p| p.last().working.to_pyarray(py).unbind())
     }
 
     /// A mission's phase at the last sample (None outside a mission).

@@ -125,6 +125,26 @@ impl Contour {
         if e.abs() <= b { on_contour } else { self.seek.unwrap_or(on_contour) }
     }
 
+    /// The block path: each robot's weighted branch added to `sums`, and its state to
+    /// `states` (where none is yet) when asked, in one pass over the records.
+    fn add_block(
+        &self,
+        view: &SwarmView<'_>,
+        weighting: Weighting,
+        sums: &mut [[f64; 2]],
+        mut states: Option<&mut [Option<i32>]>,
+    ) {
+        let r = block_records(view);
+        let start = view.block().start;
+        gradient_sums(r, view, |k, g| {
+            let e = view.readings[start + k] - self.value;
+            self.weighting(e, self.buffer, weighting).add_to(&mut sums[k], self.branch(e, g, self.buffer));
+            if let Some(s) = states.as_deref_mut().map(|s| &mut s[k]).filter(|s| s.is_none()) {
+                *s = Some(Self::state_for(e, self.buffer));
+            }
+        });
+    }
+
     /// The branch's vector, weighted as its branch is.
     fn weighted_branch(&self, e: f64, g: [f64; 2], b: f64, on_contour: Weighting) -> [f64; 2] {
         self.weighting(e, b, on_contour).apply(self.branch(e, g, b))
@@ -142,12 +162,7 @@ impl Decide for Contour {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        let r = block_records(view);
-        let start = view.block().start;
-        gradient_sums(r, view, |k, g| {
-            let e = view.readings[start + k] - self.value;
-            self.weighting(e, self.buffer, weighting).add_to(&mut sums[k], self.branch(e, g, self.buffer));
-        });
+        self.add_block(view, weighting, sums, None);
     }
 
     fn decision(&self, i: usize, view: &SwarmView<'_>, weighting: Weighting) -> ([f64; 2], Option<i32>) {
@@ -162,15 +177,7 @@ impl Decide for Contour {
         sums: &mut [[f64; 2]],
         states: &mut [Option<i32>],
     ) {
-        let r = block_records(view);
-        let start = view.block().start;
-        gradient_sums(r, view, |k, g| {
-            let e = view.readings[start + k] - self.value;
-            self.weighting(e, self.buffer, weighting).add_to(&mut sums[k], self.branch(e, g, self.buffer));
-            if states[k].is_none() {
-                states[k] = Some(Self::state_for(e, self.buffer));
-            }
-        });
+        self.add_block(view, weighting, sums, Some(states));
     }
 }
 

@@ -88,6 +88,13 @@ impl<A: Lanes, B: Lanes> Lanes for Zip<A, B> {
     }
 }
 
+/// `buffer` emptied and filled from `items`, keeping its allocation (a step's buffers
+/// grow once and are then reused).
+pub fn refill<T>(buffer: &mut Vec<T>, items: impl Iterator<Item = T>) {
+    buffer.clear();
+    buffer.extend(items);
+}
+
 /// Where a pass runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Exec {

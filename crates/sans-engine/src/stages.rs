@@ -7,7 +7,7 @@ use sans_behavior::{Avoid, Configured, Decide, Needs, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
-use crate::exec::{chunks, zip};
+use crate::exec::{chunks, refill, zip};
 use crate::mission::Seen;
 use crate::observer::{Sample, permute};
 use crate::obstacles;
@@ -60,12 +60,6 @@ pub(crate) fn standard() -> Vec<Box<dyn Stage>> {
         stage("observe", Control, observe),
         stage("actuate", Plant, actuate),
     ]
-}
-
-/// `buffer` emptied and filled from `items`, keeping its allocation.
-fn refill<T>(buffer: &mut Vec<T>, items: impl Iterator<Item = T>) {
-    buffer.clear();
-    buffer.extend(items);
 }
 
 /// What a step's moves found: the longest (squared), and how many an obstacle stopped.

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use sans_engine::exec::refill;
 use sans_engine::{EngineError, Observer, OutputError, Sample, Scenario, Simulation};
 use sans_metrics::{Accumulator, Metrics};
 
@@ -33,15 +34,16 @@ pub struct Snapshot {
 
 impl Observer for Snapshot {
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
-        let slots: Vec<usize> = (0..s.len()).map(|r| s.slot(r)).collect();
         self.k = Some(s.k);
         self.time_s = s.time_s;
-        self.positions = slots.iter().map(|&i| s.positions[i]).collect();
-        self.headings = slots.iter().map(|&i| s.headings[i]).collect();
-        self.values = slots.iter().map(|&i| s.values[i]).collect();
-        self.readings = slots.iter().map(|&i| s.view.readings[i]).collect();
-        self.bearings = slots.iter().map(|&i| s.bearing(i)).collect();
-        self.working = slots.iter().map(|&i| s.alive[i]).collect();
+        // Robot order, into the buffers of the last sample.
+        let slots = || (0..s.len()).map(|r| s.slot(r));
+        refill(&mut self.positions, slots().map(|i| s.positions[i]));
+        refill(&mut self.headings, slots().map(|i| s.headings[i]));
+        refill(&mut self.values, slots().map(|i| s.values[i]));
+        refill(&mut self.readings, slots().map(|i| s.view.readings[i]));
+        refill(&mut self.bearings, slots().map(|i| s.bearing(i)));
+        refill(&mut self.working, slots().map(|i| s.alive[i]));
         self.phase = s.phase;
         Ok(())
     }
