@@ -37,7 +37,6 @@ pub fn philox4x32(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
 #[must_use]
 pub fn uniforms(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) -> [f64; 2] {
     let w = philox4x32([robot as u32, step as u32, purpose, other], [seed as u32, (seed >> 32) as u32]);
-    let unit = |hi: u32, lo: u32| ((u64::from(hi) << 32 | u64::from(lo)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
     [unit(w[1], w[0]), unit(w[3], w[2])]
 }
 
@@ -46,7 +45,80 @@ pub fn uniforms(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) 
 #[must_use]
 pub fn normal(seed: u64, purpose: u32, robot: usize, step: usize, other: u32) -> f64 {
     let [u1, u2] = uniforms(seed, purpose, robot, step, other);
+    box_muller(u1, u2)
+}
+
+#[inline]
+fn box_muller(u1: f64, u2: f64) -> f64 {
     libm::sqrt(-2.0 * libm::log(1.0 - u1)) * libm::cos(std::f64::consts::TAU * u2)
+}
+
+#[inline]
+fn unit(hi: u32, lo: u32) -> f64 {
+    ((u64::from(hi) << 32 | u64::from(lo)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Keys a batch of draws evaluates together. Each of Philox's rounds is one loop over
+/// the lanes, which the compiler turns into vector instructions (two or more 32 x
+/// 32-bit products at once, on any x86-64): a batch costs a fraction of its keys drawn
+/// one by one. The words are integers, so every lane's are [`philox4x32`]'s for its
+/// counter, bit for bit, on any machine.
+pub const LANES: usize = 8;
+
+/// [`philox4x32`] of each lane's counter `[c[0][l], c[1][l], c[2][l], c[3][l]]`, in place.
+#[inline]
+fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
+    let [mut k0, mut k1] = key;
+    for round in 0..10 {
+        if round > 0 {
+            k0 = k0.wrapping_add(W0);
+            k1 = k1.wrapping_add(W1);
+        }
+        for l in 0..LANES {
+            let p0 = u64::from(M0) * u64::from(c[0][l]);
+            let p1 = u64::from(M1) * u64::from(c[2][l]);
+            (c[0][l], c[1][l], c[2][l], c[3][l]) =
+                ((p1 >> 32) as u32 ^ c[1][l] ^ k0, p1 as u32, (p0 >> 32) as u32 ^ c[3][l] ^ k1, p0 as u32);
+        }
+    }
+}
+
+/// [`uniforms`] of [`LANES`] keys at once: lane `l` is `uniforms(seed, purpose,
+/// robots[l], step, others[l])`, its first uniform in `[0][l]` and its second in `[1][l]`.
+#[must_use]
+pub fn uniform_lanes(
+    seed: u64,
+    purpose: u32,
+    step: usize,
+    robots: [u32; LANES],
+    others: [u32; LANES],
+) -> [[f64; LANES]; 2] {
+    let mut c = [robots, [step as u32; LANES], [purpose; LANES], others];
+    philox_lanes(&mut c, [seed as u32, (seed >> 32) as u32]);
+    let mut u = [[0.0; LANES]; 2];
+    for l in 0..LANES {
+        u[0][l] = unit(c[1][l], c[0][l]);
+        u[1][l] = unit(c[3][l], c[2][l]);
+    }
+    u
+}
+
+/// [`normal`] of [`LANES`] keys at once: lane `l` is `normal(seed, purpose, robots[l],
+/// step, others[l])`, bit for bit.
+#[must_use]
+pub fn normal_lanes(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], others: [u32; LANES]) -> [f64; LANES] {
+    let [u1, u2] = uniform_lanes(seed, purpose, step, robots, others);
+    std::array::from_fn(|l| box_muller(u1[l], u2[l]))
+}
+
+/// `out[l] = normal(seed, purpose, robot(l), step, other)` for every `l`, a batch of
+/// [`LANES`] at a time.
+pub fn normals_into(seed: u64, purpose: u32, step: usize, other: u32, robot: impl Fn(usize) -> usize, out: &mut [f64]) {
+    for (b, out) in out.chunks_mut(LANES).enumerate() {
+        // A short last batch fills its other lanes with its first key (drawn, unused).
+        let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+        out.copy_from_slice(&normal_lanes(seed, purpose, step, robots, [other; LANES])[..out.len()]);
+    }
 }
 
 /// Purposes of the per-step draws (the counter's third word). The initial condition
@@ -88,6 +160,31 @@ mod tests {
             philox4x32([0x243f_6a88, 0x85a3_08d3, 0x1319_8a2e, 0x0370_7344], [0xa409_3822, 0x299f_31d0]),
             [0xd16c_fe09, 0x94fd_cceb, 0x5001_e420, 0x2412_6ea1]
         );
+    }
+
+    #[test]
+    fn a_batch_of_lanes_draws_each_key_bit_for_bit() {
+        for (seed, step) in [(0, 0), (7, 11), (u64::MAX, usize::MAX), (0x0123_4567_89ab_cdef, 1 << 31)] {
+            for purpose in [purpose::MESSAGE_DROP, purpose::ACTUATION, u32::MAX] {
+                let robots = std::array::from_fn(|l| (l as u32).wrapping_mul(0x9E37_79B9) ^ seed as u32);
+                let others = std::array::from_fn(|l| if l % 2 == 0 { l as u32 } else { u32::MAX - l as u32 });
+                let u = uniform_lanes(seed, purpose, step, robots, others);
+                let n = normal_lanes(seed, purpose, step, robots, others);
+                for l in 0..LANES {
+                    let one = uniforms(seed, purpose, robots[l] as usize, step, others[l]);
+                    assert_eq!([u[0][l].to_bits(), u[1][l].to_bits()], [one[0].to_bits(), one[1].to_bits()]);
+                    let one = normal(seed, purpose, robots[l] as usize, step, others[l]);
+                    assert_eq!(n[l].to_bits(), one.to_bits());
+                }
+            }
+        }
+        for len in [0, 1, LANES - 1, LANES, 3 * LANES + 5] {
+            let mut out = vec![f64::NAN; len];
+            normals_into(3, purpose::SENSOR_NOISE, 9, 1, |l| 1000 + 7 * l, &mut out);
+            for (l, x) in out.iter().enumerate() {
+                assert_eq!(x.to_bits(), normal(3, purpose::SENSOR_NOISE, 1000 + 7 * l, 9, 1).to_bits());
+            }
+        }
     }
 
     #[test]

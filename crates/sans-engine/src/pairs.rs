@@ -9,7 +9,7 @@
 //! [`sans_behavior::CHUNK_ROBOTS`] through [`Exec`], each chunk writing its own lists.
 //! The stepper's own search (`neighbors`) stays the one for runs without these models.
 
-use sans_behavior::{NeighborChunk, Neighbors, Space, sqrt_below};
+use sans_behavior::{CHUNK_ROBOTS, NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
 use crate::exec::Exec;
 
@@ -26,6 +26,9 @@ pub(crate) struct PairSearch {
     starts: Vec<u32>,
     /// The candidates, by cell, ascending within a cell.
     sorted: Vec<u32>,
+    /// Their coordinates, in the same order (the range test reads contiguous memory).
+    xs: Vec<f64>,
+    ys: Vec<f64>,
     /// Each candidate's cell (`u32::MAX`: not offered).
     cell_of: Vec<u32>,
     shape: Shape,
@@ -99,8 +102,10 @@ impl Shape {
 impl PairSearch {
     /// For each query `i` with `asks[i]`, the candidates `j != i` with `offers[j]` whose
     /// distance to `query[i]` is below `range` (`d^2 < sqrt_below(range)`, exactly `d <
-    /// range`) and that `keep(i, j)` keeps, in ascending `j`, into `out` (one list per
-    /// query; the others left empty). `out` keeps its buffers.
+    /// range`) and that `keep` keeps, in ascending `j`, into `out` (one list per query;
+    /// the others left empty). `keep(i, js)` moves the slots of `js` it keeps to the
+    /// front, in order, and returns how many (a filter that sees a query's candidates
+    /// together can draw for them in batches). `out` keeps its buffers.
     #[allow(clippy::too_many_arguments, reason = "the two sides of the search and their filters")]
     pub(crate) fn fill(
         &mut self,
@@ -110,7 +115,7 @@ impl PairSearch {
         offers: &[bool],
         range: f64,
         space: Space,
-        keep: impl Fn(usize, usize) -> bool + Sync,
+        keep: impl Fn(usize, &mut [u32]) -> usize + Sync,
         out: &mut Neighbors,
         exec: Exec,
     ) {
@@ -121,13 +126,6 @@ impl PairSearch {
         self.bin(candidates, offers, range, space);
         let below = sqrt_below(range);
         let this = &*self;
-        let test = |i: usize, j: usize| {
-            if j == i || !offers[j] {
-                return false;
-            }
-            let o = space.offset(query[i], candidates[j]);
-            o[0] * o[0] + o[1] * o[1] < below && keep(i, j)
-        };
         exec.for_each(&mut out.chunks[..], |_, chunk: &mut NeighborChunk| {
             chunk.items.clear();
             let rows = chunk.offsets.len() - 1;
@@ -138,35 +136,126 @@ impl PairSearch {
                     continue;
                 }
                 let first = chunk.items.len();
-                if this.shape.all {
-                    chunk.items.extend((0..candidates.len()).filter(|&j| test(i, j)).map(|j| j as u32));
-                    continue;
+                this.candidates_of(i, query[i], candidates, offers, below, space, &mut chunk.items);
+                let kept = keep(i, &mut chunk.items[first..]);
+                chunk.items.truncate(first + kept);
+                if !this.shape.all {
+                    chunk.items[first..].sort_unstable();
                 }
-                let [cx, cy] = this.shape.cell(query[i]);
-                let mut cells = [usize::MAX; 9];
-                let mut k = 0;
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        // A torus two or three cells wide meets a cell twice: once only.
-                        if let Some(c) = this.shape.index([cx + dx, cy + dy])
-                            && !cells[..k].contains(&c)
-                        {
-                            cells[k] = c;
-                            k += 1;
-                        }
-                    }
-                }
-                for &c in &cells[..k] {
-                    let run = &this.sorted[this.starts[c] as usize..this.starts[c + 1] as usize];
-                    chunk.items.extend(run.iter().copied().filter(|&j| test(i, j as usize)));
-                }
-                chunk.items[first..].sort_unstable();
             }
             chunk.offsets[rows] = chunk.items.len() as u32;
         });
     }
 
-    /// Bins the offered candidates by cell (counting sort, ascending within a cell).
+    /// `f(acc, i, j, d^2)` for every pair `i < j` of offered `points` (against
+    /// themselves) closer than `range` (as [`PairSearch::fill`] tests), each chunk of
+    /// queries folded from `identity()` across `exec`'s threads and the chunks combined
+    /// by `combine`, which must be associative and commutative (a least value, a
+    /// count). Nothing is listed.
+    #[allow(clippy::too_many_arguments, reason = "the search's inputs and the fold's three parts")]
+    pub(crate) fn fold_pairs<R: Send>(
+        &mut self,
+        points: &[[f64; 2]],
+        offers: &[bool],
+        range: f64,
+        space: Space,
+        exec: Exec,
+        identity: impl Fn() -> R + Sync + Send,
+        f: impl Fn(&mut R, usize, usize, f64) + Sync + Send,
+        combine: impl Fn(R, R) -> R + Sync + Send,
+    ) -> R {
+        self.bin(points, offers, range, space);
+        let below = sqrt_below(range);
+        let this = &*self;
+        let chunks = points.len().div_ceil(CHUNK_ROBOTS);
+        let chunk = |found: &mut Vec<u32>, c: usize, (): &mut ()| {
+            let mut acc = identity();
+            for i in (c * CHUNK_ROBOTS..points.len().min((c + 1) * CHUNK_ROBOTS)).filter(|&i| offers[i]) {
+                found.clear();
+                this.candidates_of(i, points[i], points, offers, below, space, found);
+                for &j in found.iter().filter(|&&j| j as usize > i) {
+                    let o = space.offset(points[i], points[j as usize]);
+                    f(&mut acc, i, j as usize, o[0] * o[0] + o[1] * o[1]);
+                }
+            }
+            acc
+        };
+        exec.map_reduce(&mut vec![(); chunks][..], &mut Vec::new(), Vec::new, chunk, &identity, combine)
+    }
+
+    /// Appends to `out` the offered candidates `j != i` within `below` of `q` (query
+    /// `i`): in ascending `j` when every pair is tested, else cell by cell.
+    #[allow(clippy::too_many_arguments, reason = "one query against the binned candidates")]
+    fn candidates_of(
+        &self,
+        i: usize,
+        q: [f64; 2],
+        candidates: &[[f64; 2]],
+        offers: &[bool],
+        below: f64,
+        space: Space,
+        out: &mut Vec<u32>,
+    ) {
+        if self.shape.all {
+            out.extend(
+                (0..candidates.len())
+                    .filter(|&j| j != i && offers[j])
+                    .filter(|&j| {
+                        let o = space.offset(q, candidates[j]);
+                        o[0] * o[0] + o[1] * o[1] < below
+                    })
+                    .map(|j| j as u32),
+            );
+            return;
+        }
+        let [cx, cy] = self.shape.cell(q);
+        let mut cells = [usize::MAX; 9];
+        let mut k = 0;
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                // A torus two or three cells wide meets a cell twice: once only.
+                if let Some(c) = self.shape.index([cx + dx, cy + dy])
+                    && !cells[..k].contains(&c)
+                {
+                    cells[k] = c;
+                    k += 1;
+                }
+            }
+        }
+        for &c in &cells[..k] {
+            let run = self.starts[c] as usize..self.starts[c + 1] as usize;
+            let (slots, xs, ys) = (&self.sorted[run.clone()], &self.xs[run.clone()], &self.ys[run]);
+            // Every candidate is written and the length advanced by the test: no branch
+            // on the unpredictable range test (the binned candidates are all offered).
+            let at = out.len();
+            out.resize(at + slots.len(), 0);
+            let within = &mut out[at..];
+            let me = i as u32;
+            let mut n = 0;
+            let mut test = |k: usize, d2: f64| {
+                within[n] = slots[k];
+                n += usize::from((d2 < below) & (slots[k] != me));
+            };
+            match space {
+                Space::Plane => {
+                    for k in 0..slots.len() {
+                        let (dx, dy) = (xs[k] - q[0], ys[k] - q[1]);
+                        test(k, dx * dx + dy * dy);
+                    }
+                }
+                Space::Torus { width, height, .. } => {
+                    for k in 0..slots.len() {
+                        let (dx, dy) = (minimum_image(xs[k] - q[0], width), minimum_image(ys[k] - q[1], height));
+                        test(k, dx * dx + dy * dy);
+                    }
+                }
+            }
+            out.truncate(at + n);
+        }
+    }
+
+    /// Bins the offered candidates by cell (counting sort, ascending within a cell),
+    /// their coordinates beside them.
     fn bin(&mut self, candidates: &[[f64; 2]], offers: &[bool], range: f64, space: Space) {
         self.shape = Shape::of(candidates, offers, range, space);
         if self.shape.all {
@@ -186,12 +275,15 @@ impl PairSearch {
         for c in 0..cells {
             self.starts[c + 1] += self.starts[c];
         }
-        self.sorted.clear();
-        self.sorted.resize(self.starts[cells] as usize, 0);
+        let binned = self.starts[cells] as usize;
+        self.sorted.resize(binned, 0);
+        self.xs.resize(binned, 0.0);
+        self.ys.resize(binned, 0.0);
         // `starts[c]` moves along as cell `c` fills, then is put back.
         for (j, &c) in self.cell_of.iter().enumerate().filter(|(_, c)| **c != u32::MAX) {
             let at = &mut self.starts[c as usize];
-            self.sorted[*at as usize] = j as u32;
+            let k = *at as usize;
+            (self.sorted[k], self.xs[k], self.ys[k]) = (j as u32, candidates[j][0], candidates[j][1]);
             *at += 1;
         }
         for c in (1..=cells).rev() {
@@ -221,8 +313,16 @@ mod tests {
                 let offers: Vec<bool> = (0..n).map(|j| j % 7 != 3).collect();
                 let asks: Vec<bool> = (0..n).map(|i| i % 5 != 1).collect();
                 let keep = |i: usize, j: usize| !(i * 31 + j).is_multiple_of(11);
+                let retain = |i: usize, js: &mut [u32]| {
+                    let mut n = 0;
+                    for k in 0..js.len() {
+                        js[n] = js[k];
+                        n += usize::from(keep(i, js[k] as usize));
+                    }
+                    n
+                };
                 for exec in [Exec::Serial, Exec::Parallel] {
-                    search.fill(&query, &asks, &heard, &offers, 4.0, space, keep, &mut grid, exec);
+                    search.fill(&query, &asks, &heard, &offers, 4.0, space, retain, &mut grid, exec);
                     let below = sqrt_below(4.0);
                     for i in 0..n {
                         let expected: Vec<u32> = (0..n)
@@ -252,14 +352,24 @@ mod tests {
         let all = vec![true; positions.len()];
         let mut search = PairSearch::default();
         let mut out = Neighbors::default();
-        search.fill(&positions, &all, &positions, &all, 1.0, Space::Plane, |_, _| true, &mut out, Exec::Serial);
+        search.fill(
+            &positions,
+            &all,
+            &positions,
+            &all,
+            1.0,
+            Space::Plane,
+            |_, js: &mut [u32]| js.len(),
+            &mut out,
+            Exec::Serial,
+        );
         assert!(search.starts.len() <= CELLS_PER_CANDIDATE * positions.len() + 1);
         let chunk = &out.chunks[0];
         assert_eq!(&chunk.items[chunk.offsets[5] as usize..chunk.offsets[6] as usize], &[4, 6]);
         // On a wide torus with a short range too: few cells, the same pairs.
         let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 2000.0, height: 2000.0 };
         let wrapped: Vec<[f64; 2]> = positions.iter().map(|p| torus.wrap([p[0] - 0.2, p[1]])).collect();
-        search.fill(&wrapped, &all, &wrapped, &all, 0.6, torus, |_, _| true, &mut out, Exec::Serial);
+        search.fill(&wrapped, &all, &wrapped, &all, 0.6, torus, |_, js: &mut [u32]| js.len(), &mut out, Exec::Serial);
         assert!(search.starts.len() <= CELLS_PER_CANDIDATE * positions.len() + 1, "{}", search.starts.len());
         let chunk = &out.chunks[0];
         assert_eq!(&chunk.items[chunk.offsets[0] as usize..chunk.offsets[1] as usize], &[1], "across the seam");

@@ -8,12 +8,11 @@
 //! listed in [`sans_behavior::random::purpose`]), so no draw depends on the thread count,
 //! on the order robots are stored in, on another robot or on another model.
 
-use sans_behavior::random::{normal, purpose, uniforms};
+use sans_behavior::random::{LANES, normal, purpose, uniform_lanes, uniforms};
 use sans_config::{ConfigError, TableReader};
 
 use crate::obstacles::{Obstacle, polygon_problem};
 use crate::pairs::PairSearch;
-use sans_behavior::Neighbors;
 
 /// `[sensor]`: what behaviours read and broadcast,
 /// `r_i(k) = quantise(lag(g_i s_i(k - d) + o_i + n_i(k)))`.
@@ -243,6 +242,26 @@ impl CommModel {
             && uniforms(seed, purpose::MESSAGE_DROP, to, k, from as u32)[0] < self.drop_probability
     }
 
+    /// Keeps, of the messages to robot `to` in step `k` from the slots `from` (robot
+    /// numbers `robot(j)`), those not lost ([`CommModel::lost`], drawn [`LANES`] at a
+    /// time): moved to the front in order; returns how many.
+    pub fn keep_heard(&self, to: usize, from: &mut [u32], robot: impl Fn(u32) -> u32, k: usize, seed: u64) -> usize {
+        if self.drop_probability <= 0.0 {
+            return from.len();
+        }
+        let mut kept = 0;
+        for b in (0..from.len()).step_by(LANES) {
+            let m = LANES.min(from.len() - b);
+            let others = std::array::from_fn(|l| robot(from[b + l.min(m - 1)]));
+            let [u, _] = uniform_lanes(seed, purpose::MESSAGE_DROP, k, [to as u32; LANES], others);
+            for (l, u) in u.iter().enumerate().take(m) {
+                from[kept] = from[b + l];
+                kept += usize::from(*u >= self.drop_probability);
+            }
+        }
+        kept
+    }
+
     /// The position robot `r` broadcasts in step `k`: its own plus the localisation error.
     #[must_use]
     pub fn broadcast_position(&self, p: [f64; 2], r: usize, k: usize, seed: u64) -> [f64; 2] {
@@ -468,10 +487,9 @@ pub(crate) struct State {
     pub lag_gain: f64,
     /// A working robot's chance to fail at random in one step, `1 - exp(-rate dt)`.
     pub failure_chance: f64,
-    /// Every robot, for the physical pairs' search; that search, and its lists.
+    /// Every robot, for the physical pairs' search; that search (its binned robots).
     pub everyone: Vec<bool>,
     pub physical_search: PairSearch,
-    pub physical: Neighbors,
 }
 
 impl State {

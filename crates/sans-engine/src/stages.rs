@@ -303,7 +303,7 @@ fn hear_messages(scenario: &Scenario, state: &mut SwarmState, exec: crate::exec:
     refill(&mut world.heard_readings, (0..n).map(|i| from.readings[robot(i)]));
     refill(&mut world.heard_bearings, (0..n).map(|i| from.bearings[robot(i)]));
     refill(&mut world.heard, (0..n).map(|i| from.heard[robot(i)]));
-    let keep = |i: usize, j: usize| !comm.lost(robot(i), robot(j), k, seed);
+    let keep = |i: usize, js: &mut [u32]| comm.keep_heard(robot(i), js, |j| robot(j as usize) as u32, k, seed);
     let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
     world.heard_search.fill(
         &state.positions,
@@ -506,29 +506,35 @@ fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
         return Ok(());
     }
     let Some(world) = state.world.as_deref_mut() else { return Ok(()) };
-    let (everyone, lists) = (&world.everyone, &mut world.physical);
     let (range, space) = (scenario.swarm.comm_range_m, scenario.space);
-    let positions = &state.positions;
-    world.physical_search.fill(positions, everyone, positions, everyone, range, space, |_, _| true, lists, work.exec);
-    let min_d = 1e-9 * scenario.swarm.avoid_range_m;
-    let d2 = |p: &[[f64; 2]], i: usize, j: usize| {
-        let o = space.offset(p[i], p[j]);
-        o[0] * o[0] + o[1] * o[1]
-    };
-    let mut found = Pairs::NONE;
-    let (k, close_below) = (state.clock.k, work.close_below);
-    for (i, list) in lists.chunks.iter().flat_map(|c| {
-        (0..c.offsets.len() - 1).map(move |l| (c.start + l, &c.items[c.offsets[l] as usize..c.offsets[l + 1] as usize]))
-    }) {
-        for &j in list.iter().filter(|&&j| j as usize > i) {
-            let now = d2(positions, i, j as usize);
-            found.least_m = found.least_m.min(now.sqrt().max(min_d));
-            if now < close_below && (k == 0 || d2(&state.previous, i, j as usize) >= close_below) {
-                found.onsets += 1;
-            }
+    let (k, close_below, previous) = (state.clock.k, work.close_below, &state.previous);
+    // The least squared distance (its root taken once: the root is monotone) and the
+    // onsets, each pair once.
+    let pair = |found: &mut (f64, u64), i: usize, j: usize, now: f64| {
+        found.0 = found.0.min(now);
+        if now < close_below
+            && (k == 0 || {
+                let o = space.offset(previous[i], previous[j]);
+                o[0] * o[0] + o[1] * o[1] >= close_below
+            })
+        {
+            found.1 += 1;
         }
-    }
-    state.pairs = found;
+    };
+    let both = |a: (f64, u64), b: (f64, u64)| (a.0.min(b.0), a.1 + b.1);
+    let (least, onsets) = world.physical_search.fold_pairs(
+        &state.positions,
+        &world.everyone,
+        range,
+        space,
+        work.exec,
+        || (f64::INFINITY, 0),
+        pair,
+        both,
+    );
+    let min_d = 1e-9 * scenario.swarm.avoid_range_m;
+    let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { f64::INFINITY };
+    state.pairs = Pairs { least_m, onsets };
     Ok(())
 }
 
