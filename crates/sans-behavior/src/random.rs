@@ -58,16 +58,29 @@ fn unit(hi: u32, lo: u32) -> f64 {
     ((u64::from(hi) << 32 | u64::from(lo)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
-/// Keys a batch of draws evaluates together. Each of Philox's rounds is one loop over
-/// the lanes, which the compiler turns into vector instructions (two or more 32 x
-/// 32-bit products at once, on any x86-64): a batch costs a fraction of its keys drawn
-/// one by one. The words are integers, so every lane's are [`philox4x32`]'s for its
-/// counter, bit for bit, on any machine.
+/// Keys a batch of draws evaluates together: each of Philox's rounds is one step for
+/// all of them, in vector instructions (AVX2's four 32 x 32-bit products at once where
+/// the CPU has it, found at run time; else a loop over the lanes). The words are
+/// integers, so every lane's are [`philox4x32`]'s for its counter, bit for bit, on
+/// either path (a unit test compares both with the one-key function).
 pub const LANES: usize = 8;
 
 /// [`philox4x32`] of each lane's counter `[c[0][l], c[1][l], c[2][l], c[3][l]]`, in place.
 #[inline]
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        unsafe { avx2::philox_lanes(c, key) };
+        return;
+    }
+    philox_lanes_portable(c, key);
+}
+
+/// [`philox_lanes`] as a loop over the lanes (any CPU).
+#[inline]
+fn philox_lanes_portable(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
     let [mut k0, mut k1] = key;
     for round in 0..10 {
         if round > 0 {
@@ -79,6 +92,56 @@ fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
             let p1 = u64::from(M1) * u64::from(c[2][l]);
             (c[0][l], c[1][l], c[2][l], c[3][l]) =
                 ((p1 >> 32) as u32 ^ c[1][l] ^ k0, p1 as u32, (p0 >> 32) as u32 ^ c[3][l] ^ k1, p0 as u32);
+        }
+    }
+}
+
+/// [`philox_lanes`] in AVX2: each word of four lanes in one register (a 32-bit value
+/// in each 64-bit lane, the form `_mm256_mul_epu32` multiplies), the two halves of the
+/// lanes interleaved.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "unaligned loads and stores of the lanes' words")]
+mod avx2 {
+    use std::arch::x86_64::{
+        __m256i, _mm_loadu_si128, _mm_storeu_si128, _mm256_castsi256_si128, _mm256_cvtepu32_epi64, _mm256_mul_epu32,
+        _mm256_permutevar8x32_epi32, _mm256_set1_epi64x, _mm256_setr_epi32, _mm256_srli_epi64, _mm256_xor_si256,
+    };
+
+    use super::{LANES, M0, M1, W0, W1};
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
+        // SAFETY: each load reads 4 of a word's 8 lanes, `w[4 * h..]` holding at least 4.
+        let load =
+            |w: &[u32; LANES], h: usize| unsafe { _mm256_cvtepu32_epi64(_mm_loadu_si128(w[4 * h..].as_ptr().cast())) };
+        let mut v: [[__m256i; 2]; 4] = std::array::from_fn(|w| [load(&c[w], 0), load(&c[w], 1)]);
+        let (m0, m1) = (_mm256_set1_epi64x(i64::from(M0)), _mm256_set1_epi64x(i64::from(M1)));
+        let [mut k0, mut k1] = key;
+        for round in 0..10 {
+            if round > 0 {
+                k0 = k0.wrapping_add(W0);
+                k1 = k1.wrapping_add(W1);
+            }
+            let (key0, key1) = (_mm256_set1_epi64x(i64::from(k0)), _mm256_set1_epi64x(i64::from(k1)));
+            for h in 0..2 {
+                // The products' high words are shifted down; their low words stay in
+                // place, the high half of each 64-bit lane ignored by the next product.
+                let p0 = _mm256_mul_epu32(m0, v[0][h]);
+                let p1 = _mm256_mul_epu32(m1, v[2][h]);
+                v[0][h] = _mm256_xor_si256(_mm256_xor_si256(_mm256_srli_epi64::<32>(p1), v[1][h]), key0);
+                v[1][h] = p1;
+                v[2][h] = _mm256_xor_si256(_mm256_xor_si256(_mm256_srli_epi64::<32>(p0), v[3][h]), key1);
+                v[3][h] = p0;
+            }
+        }
+        // The low word of each 64-bit lane, packed back into four 32-bit lanes.
+        let low = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+        for (w, v) in c.iter_mut().zip(v) {
+            for (h, v) in v.into_iter().enumerate() {
+                let packed = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(v, low));
+                // SAFETY: the store writes 4 of the word's 8 lanes, `w[4 * h..]` holding at least 4.
+                unsafe { _mm_storeu_si128(w[4 * h..].as_mut_ptr().cast(), packed) };
+            }
         }
     }
 }
@@ -178,6 +241,19 @@ mod tests {
                 }
             }
         }
+        // Both paths of the batch, where this CPU has both.
+        let mut c: [[u32; LANES]; 4] =
+            std::array::from_fn(|w| std::array::from_fn(|l| (w * 1000 + l) as u32 * 0x0101_0101));
+        let one: [[u32; 4]; LANES] = std::array::from_fn(|l| philox4x32(c.map(|w| w[l]), [9, u32::MAX]));
+        let mut portable = c;
+        philox_lanes_portable(&mut portable, [9, u32::MAX]);
+        philox_lanes(&mut c, [9, u32::MAX]);
+        for l in 0..LANES {
+            assert_eq!(portable.map(|w| w[l]), one[l]);
+            assert_eq!(c.map(|w| w[l]), one[l]);
+        }
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("the batch's AVX2 path: {}", std::arch::is_x86_feature_detected!("avx2"));
         for len in [0, 1, LANES - 1, LANES, 3 * LANES + 5] {
             let mut out = vec![f64::NAN; len];
             normals_into(3, purpose::SENSOR_NOISE, 9, 1, |l| 1000 + 7 * l, &mut out);

@@ -8,7 +8,7 @@
 //! listed in [`sans_behavior::random::purpose`]), so no draw depends on the thread count,
 //! on the order robots are stored in, on another robot or on another model.
 
-use sans_behavior::random::{LANES, normal, purpose, uniform_lanes, uniforms};
+use sans_behavior::random::{LANES, normal, normal_lanes, normals_into, purpose, uniform_lanes, uniforms};
 use sans_config::{ConfigError, TableReader};
 
 use crate::obstacles::{Obstacle, polygon_problem};
@@ -204,6 +204,19 @@ impl SensorModel {
         if self.noise_sd > 0.0 { self.noise_sd * normal(seed, purpose::SENSOR_NOISE, r, k, 0) } else { 0.0 }
     }
 
+    /// `out[l]` = [`SensorModel::noise`] of robot `robot(l)` in step `k`, drawn
+    /// [`LANES`] robots at a time.
+    pub fn noises(&self, robot: impl Fn(usize) -> usize, k: usize, seed: u64, out: &mut [f64]) {
+        if self.noise_sd > 0.0 {
+            normals_into(seed, purpose::SENSOR_NOISE, k, 0, robot, out);
+            for n in out {
+                *n *= self.noise_sd;
+            }
+        } else {
+            out.fill(0.0);
+        }
+    }
+
     /// The lag's `1 - exp(-dt / tau)` (1: no lag).
     #[must_use]
     pub fn lag_gain(&self, dt: f64) -> f64 {
@@ -234,6 +247,26 @@ impl ActuationModel {
     }
 }
 
+impl ActuationModel {
+    /// `out[l]` = [`ActuationModel::draws`] of robot `robot(l)` in step `k`, drawn
+    /// [`LANES`] robots at a time.
+    pub fn draws_into(&self, robot: impl Fn(usize) -> usize, k: usize, seed: u64, out: &mut [(f64, f64)]) {
+        for (b, out) in out.chunks_mut(LANES).enumerate() {
+            // A short last batch fills its other lanes with its first robot (unused).
+            let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+            let turns =
+                (self.bearing_sd_rad > 0.0).then(|| normal_lanes(seed, purpose::ACTUATION, k, robots, [0; LANES]));
+            let factors = (self.speed_sd > 0.0).then(|| normal_lanes(seed, purpose::ACTUATION, k, robots, [1; LANES]));
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = (
+                    turns.map_or(0.0, |n| self.bearing_sd_rad * n[l]),
+                    factors.map_or(1.0, |n| 1.0 + self.speed_sd * n[l]),
+                );
+            }
+        }
+    }
+}
+
 impl CommModel {
     /// Whether the message from `from` to `to` in step `k` is lost.
     #[must_use]
@@ -260,6 +293,33 @@ impl CommModel {
             }
         }
         kept
+    }
+
+    /// `out[l]` = [`CommModel::broadcast_position`] of `positions[l]` by robot
+    /// `robot(l)` in step `k`, drawn [`LANES`] robots at a time.
+    pub fn broadcast_positions(
+        &self,
+        positions: &[[f64; 2]],
+        robot: impl Fn(usize) -> usize,
+        k: usize,
+        seed: u64,
+        out: &mut [[f64; 2]],
+    ) {
+        let sd = self.position_sd_m;
+        if sd <= 0.0 {
+            out.copy_from_slice(&positions[..out.len()]);
+            return;
+        }
+        for (b, out) in out.chunks_mut(LANES).enumerate() {
+            // A short last batch fills its other lanes with its first robot (unused).
+            let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+            let x = normal_lanes(seed, purpose::POSITION_NOISE, k, robots, [0; LANES]);
+            let y = normal_lanes(seed, purpose::POSITION_NOISE, k, robots, [1; LANES]);
+            for (l, o) in out.iter_mut().enumerate() {
+                let p = positions[b * LANES + l];
+                *o = [p[0] + sd * x[l], p[1] + sd * y[l]];
+            }
+        }
     }
 
     /// The position robot `r` broadcasts in step `k`: its own plus the localisation error.
@@ -479,6 +539,8 @@ pub(crate) struct State {
     /// takes them: the sensor's noise, the broadcast positions.
     pub noise: Vec<f64>,
     pub broadcast: Vec<[f64; 2]>,
+    /// Per slot, this step's actuation draws `(turn, factor)`.
+    pub actuation: Vec<(f64, f64)>,
     /// The search of what each robot heard (its binned candidates).
     pub heard_search: PairSearch,
     /// Moves stopped by an obstacle in the step before the current sample.
@@ -523,11 +585,22 @@ impl State {
 
     /// The mode robot `r` fails in at the start of step `k`, if it fails then.
     pub fn fails(&self, world: &RealWorld, r: usize, k: usize, seed: u64) -> Option<FailureMode> {
+        let chance = || uniforms(seed, purpose::FAILURE, r, k, 0)[0];
+        self.fails_with(world, r, k, chance)
+    }
+
+    /// [`State::fails`] with robot `r`'s draw for the step given by `chance` (called
+    /// only when random failures are on and no failure is planned now).
+    pub fn fails_with(
+        &self,
+        world: &RealWorld,
+        r: usize,
+        k: usize,
+        chance: impl FnOnce() -> f64,
+    ) -> Option<FailureMode> {
         match self.plan[r] {
             Some((at, mode)) if at == k => Some(mode),
-            _ if self.failure_chance > 0.0 && uniforms(seed, purpose::FAILURE, r, k, 0)[0] < self.failure_chance => {
-                world.failures.as_ref().map(|f| f.mode)
-            }
+            _ if self.failure_chance > 0.0 && chance() < self.failure_chance => world.failures.as_ref().map(|f| f.mode),
             _ => None,
         }
     }

@@ -3,6 +3,7 @@
 
 use std::sync::atomic::{AtomicI32, Ordering};
 
+use sans_behavior::random::{LANES, purpose, uniform_lanes};
 use sans_behavior::{Avoid, Configured, Decide, Needs, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
@@ -21,6 +22,10 @@ use crate::state::{BlockScratch, Pairs, SwarmState, Workspace, robot_in};
 /// over the whole block ([`sans_behavior::Decide::add_weighted`]). A robot's result never depends on
 /// its block.
 pub const BLOCK_ROBOTS: usize = 64;
+
+/// Robots per chunk of a per-robot draw across threads (each draw keyed by its robot,
+/// so no result depends on the chunks).
+const DRAW_ROBOTS: usize = 1024;
 
 /// A built-in stage: its name, kind and function.
 struct Builtin {
@@ -178,11 +183,28 @@ fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
         return Ok(());
     }
     let (world, k, seed, robots) = (&scenario.world, state.clock.k, scenario.seed, &state.robots);
-    // The draws across threads, each keyed by its robot's number.
+    // The draws across threads, each keyed by its robot's number, [`LANES`] at a time.
     let drawn = &*world_state;
-    exec.for_each(zip(&mut state.alive[..], &mut state.broadcasting[..]), |i, (alive, heard)| {
-        if *alive && let Some(mode) = drawn.fails(world, robot_in(robots, i), k, seed) {
-            (*alive, *heard) = (false, mode.broadcasts());
+    let lanes = zip(chunks(&mut state.alive[..], DRAW_ROBOTS), chunks(&mut state.broadcasting[..], DRAW_ROBOTS));
+    exec.for_each(lanes, |c, (alive, heard): (&mut [bool], &mut [bool])| {
+        let start = c * DRAW_ROBOTS;
+        let n = alive.len().min(heard.len());
+        for b in (0..n).step_by(LANES) {
+            let m = LANES.min(n - b);
+            let chances = if drawn.failure_chance > 0.0 {
+                let lanes = std::array::from_fn(|l| robot_in(robots, start + b + l.min(m - 1)) as u32);
+                uniform_lanes(seed, purpose::FAILURE, k, lanes, [0; LANES])[0]
+            } else {
+                [0.0; LANES]
+            };
+            for l in 0..m {
+                let (i, r) = (b + l, robot_in(robots, start + b + l));
+                if alive[i]
+                    && let Some(mode) = drawn.fails_with(world, r, k, || chances[l])
+                {
+                    (alive[i], heard[i]) = (false, mode.broadcasts());
+                }
+            }
         }
     });
     // How the robots that failed now failed, by robot number (the same draw again).
@@ -226,8 +248,10 @@ fn read(step: &mut Step<'_>) -> Result<(), EngineError> {
     // The sensor's noise across threads, keyed by robot number; then each robot's
     // delay, lag and quantisation, robot by robot.
     if let Some(sensor) = &scenario.world.sensor {
-        let noise = |i: usize, _: &f64| sensor.noise(robot_in(robots, i), k, seed);
-        step.work.exec.map_collect(&state.values[..], noise, &mut world.noise);
+        world.noise.resize(state.values.len(), 0.0);
+        step.work.exec.for_each(chunks(&mut world.noise[..], DRAW_ROBOTS), |c, out| {
+            sensor.noises(|l| robot_in(robots, c * DRAW_ROBOTS + l), k, seed, out);
+        });
     }
     for i in (0..state.readings.len()).filter(|&i| state.alive[i] || k == 0) {
         let r = robot_in(robots, i);
@@ -286,8 +310,12 @@ fn hear_messages(scenario: &Scenario, state: &mut SwarmState, exec: crate::exec:
     let readings = if state.readings.is_empty() { &state.values } else { &state.readings };
     let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
     // The localisation error's draws across threads, keyed by robot number.
-    let broadcast = |i: usize, p: &[f64; 2]| comm.broadcast_position(*p, robot(i), k, seed);
-    exec.map_collect(&state.positions[..], broadcast, &mut world.broadcast);
+    world.broadcast.resize(n, [0.0; 2]);
+    let positions = &state.positions;
+    exec.for_each(chunks(&mut world.broadcast[..], DRAW_ROBOTS), |c, out| {
+        let start = c * DRAW_ROBOTS;
+        comm.broadcast_positions(&positions[start..], |l| robot(start + l), k, seed, out);
+    });
     let slot = k % world.sent.len();
     let sent = &mut world.sent[slot];
     for i in 0..n {
@@ -583,6 +611,14 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
     if state.clock.k >= state.clock.last {
         return Ok(());
     }
+    // The actuation draws across threads, keyed by robot number, [`LANES`] at a time.
+    if let (Some(a), Some(w)) = (&scenario.world.actuation, state.world.as_deref_mut()) {
+        let (robots, k, seed) = (&state.robots[..], state.clock.k, scenario.seed);
+        w.actuation.resize(state.positions.len(), (0.0, 1.0));
+        work.exec.for_each(chunks(&mut w.actuation[..], DRAW_ROBOTS), |c, out| {
+            a.draws_into(|l| robot_in(robots, c * DRAW_ROBOTS + l), k, seed, out);
+        });
+    }
     let dt = state.clock.dt_s;
     let speed = scenario.swarm.speed_mps;
     let space = scenario.space;
@@ -592,7 +628,8 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (alive, directions) = (&state.alive, &state.directions);
     let world = &scenario.world;
     let failed = state.world.as_deref().map(|w| &w.failed[..]);
-    let (robots, k, seed) = (&state.robots[..], state.clock.k, scenario.seed);
+    let drawn = state.world.as_deref().map_or(&[][..], |w| &w.actuation[..]);
+    let robots = &state.robots[..];
     let throttles = &state.throttles[..];
     // The robot's bearing and speed this step, when it moves.
     let command = |i: usize| -> Option<([f64; 2], f64)> {
@@ -605,8 +642,8 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
         let d = directions[i];
         match &world.actuation {
             None => Some((d, speed)),
-            Some(a) => {
-                let (turn, factor) = a.draws(r, k, seed);
+            Some(_) => {
+                let (turn, factor) = drawn[i];
                 let (sin, cos) = libm::sincos(turn);
                 Some(([d[0] * cos - d[1] * sin, d[0] * sin + d[1] * cos], speed * factor))
             }
