@@ -218,27 +218,42 @@ impl Obstacle {
                 (t1 < 1.0 && t2 > 0.0).then_some(t1.max(0.0))
             }
             Obstacle::Polygon { points } => {
-                let k = points.len();
-                let mut ts = vec![0.0, 1.0];
-                for i in 0..k {
-                    let (a, b) = (points[i], points[(i + 1) % k]);
-                    let e = sub(b, a);
-                    let den = cross(s, e);
-                    if den != 0.0 {
-                        let w = sub(a, from);
-                        let (t, u) = (cross(w, e) / den, cross(w, s) / den);
-                        if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
-                            ts.push(t);
-                        }
-                    }
+                // A path whose box misses the polygon's box meets no edge and has no
+                // point inside (the full test below finds the same: none).
+                let [lo, hi] = bounds(points);
+                if from[0].max(to[0]) < lo[0]
+                    || from[0].min(to[0]) > hi[0]
+                    || from[1].max(to[1]) < lo[1]
+                    || from[1].min(to[1]) > hi[1]
+                {
+                    return None;
                 }
-                ts.sort_by(f64::total_cmp);
-                ts.windows(2).find_map(|w| {
-                    let m = 0.5 * (w[0] + w[1]);
-                    (w[1] > w[0] && self.contains([from[0] + m * s[0], from[1] + m * s[1]])).then_some(w[0])
-                })
+                self.polygon_entry(points, from, s)
             }
         }
+    }
+
+    /// [`Obstacle::entry`] of a polygon, every edge tested.
+    fn polygon_entry(&self, points: &[[f64; 2]], from: [f64; 2], s: [f64; 2]) -> Option<f64> {
+        let k = points.len();
+        let mut ts = vec![0.0, 1.0];
+        for i in 0..k {
+            let (a, b) = (points[i], points[(i + 1) % k]);
+            let e = sub(b, a);
+            let den = cross(s, e);
+            if den != 0.0 {
+                let w = sub(a, from);
+                let (t, u) = (cross(w, e) / den, cross(w, s) / den);
+                if (0.0..=1.0).contains(&t) && (0.0..=1.0).contains(&u) {
+                    ts.push(t);
+                }
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        ts.windows(2).find_map(|w| {
+            let m = 0.5 * (w[0] + w[1]);
+            (w[1] > w[0] && self.contains([from[0] + m * s[0], from[1] + m * s[1]])).then_some(w[0])
+        })
     }
 
     /// The obstacle's term of `V_avoid` at `p` (model.md): `(R_a / d)^4 n` when the
@@ -246,6 +261,30 @@ impl Obstacle {
     /// and `n` the unit vector from `q` to `p` (the outward normal within `1e-9 R_a`).
     #[must_use]
     pub fn avoidance(&self, p: [f64; 2], avoid_range_m: f64) -> Option<[f64; 2]> {
+        if self.far_from(p, avoid_range_m) {
+            return None;
+        }
+        self.avoidance_near(p, avoid_range_m)
+    }
+
+    /// Whether `p` is farther than `range` from the boundary by its box alone (a
+    /// polygon's; a circle is never ruled out this way).
+    fn far_from(&self, p: [f64; 2], range: f64) -> bool {
+        if let Obstacle::Polygon { points } = self {
+            // The boundary lies in the polygon's box: a robot farther from the box than
+            // `R_a`, with a margin far above the rounding of the distance below, has no
+            // term (the full test below finds the same).
+            let [lo, hi] = bounds(points);
+            let (dx, dy) = ((lo[0] - p[0]).max(p[0] - hi[0]).max(0.0), (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0));
+            let margin = 1e-6 * (range + p[0].abs() + p[1].abs());
+            let far = range + margin;
+            return dx * dx + dy * dy > far * far;
+        }
+        false
+    }
+
+    /// [`Obstacle::avoidance`] from the nearest boundary point.
+    fn avoidance_near(&self, p: [f64; 2], avoid_range_m: f64) -> Option<[f64; 2]> {
         let (q, normal) = self.nearest(p);
         let away = sub(p, q);
         let dist = norm(away);
@@ -259,6 +298,15 @@ impl Obstacle {
         let w = r2 * r2;
         Some([w * n[0], w * n[1]])
     }
+}
+
+/// The least and greatest corners of the box around `points`.
+fn bounds(points: &[[f64; 2]]) -> [[f64; 2]; 2] {
+    let mut b = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
+    for p in points {
+        b = [[b[0][0].min(p[0]), b[0][1].min(p[1])], [b[1][0].max(p[0]), b[1][1].max(p[1])]];
+    }
+    b
 }
 
 /// `a + b`, for the bisector of two normals.
@@ -334,6 +382,38 @@ mod tests {
         let on = c.avoidance([0.0, 1.0], 2.0).unwrap();
         assert_eq!(on[0], 0.0);
         assert!((on[1] - 1e36).abs() < 1e22, "{on:?}");
+    }
+
+    #[test]
+    fn the_box_rules_out_only_what_the_full_tests_rule_out() {
+        let shapes = [square(), Obstacle::polygon(vec![[250.0, 250.0], [251.0, 250.0], [251.0, 251.0]])];
+        let mut x = 0.31_f64;
+        let mut next = || {
+            x = (x * 9301.0 + 0.49297).fract();
+            x
+        };
+        let (mut near, mut entered) = (0, 0);
+        for o in &shapes {
+            let Obstacle::Polygon { points } = o else { unreachable!() };
+            let [lo, hi] = bounds(points);
+            for _ in 0..20_000 {
+                // Points around the box, out to twice the range past it.
+                let (range, r) = (0.5 + 2.0 * next(), 3.0);
+                let p =
+                    [lo[0] - r + (hi[0] - lo[0] + 2.0 * r) * next(), lo[1] - r + (hi[1] - lo[1] + 2.0 * r) * next()];
+                let full = o.avoidance_near(p, range);
+                assert_eq!(o.avoidance(p, range), full, "{p:?} {range}");
+                near += usize::from(full.is_some());
+                if o.contains(p) {
+                    continue;
+                }
+                let to = [p[0] + 4.0 * (next() - 0.5), p[1] + 4.0 * (next() - 0.5)];
+                let whole = o.polygon_entry(points, p, sub(to, p));
+                assert_eq!(o.entry(p, to), whole, "{p:?} -> {to:?}");
+                entered += usize::from(whole.is_some());
+            }
+        }
+        assert!(near > 1000 && entered > 100, "both tests were met near the boundary: {near} {entered}");
     }
 
     #[test]

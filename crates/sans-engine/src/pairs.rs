@@ -16,6 +16,9 @@ use crate::exec::Exec;
 /// Below this many candidates, every pair; above, the grid.
 const GRID_MIN: usize = 64;
 
+/// Cells per part of [`PairSearch::fold_pairs`] across threads.
+const CELL_CHUNK: usize = 256;
+
 /// At most this many cells per candidate (a sparse swarm's cells grow instead).
 const CELLS_PER_CANDIDATE: usize = 4;
 
@@ -136,7 +139,7 @@ impl PairSearch {
                     continue;
                 }
                 let first = chunk.items.len();
-                this.candidates_of(i, query[i], candidates, offers, below, space, &mut chunk.items);
+                this.candidates_of((i, query[i]), candidates, offers, below, space, 0, &mut chunk.items);
                 let kept = keep(i, &mut chunk.items[first..]);
                 chunk.items.truncate(first + kept);
                 if !this.shape.all {
@@ -148,10 +151,11 @@ impl PairSearch {
     }
 
     /// `f(acc, i, j, d^2)` for every pair `i < j` of offered `points` (against
-    /// themselves) closer than `range` (as [`PairSearch::fill`] tests), each chunk of
-    /// queries folded from `identity()` across `exec`'s threads and the chunks combined
-    /// by `combine`, which must be associative and commutative (a least value, a
-    /// count). Nothing is listed.
+    /// themselves) closer than `range` (as [`PairSearch::fill`] tests), once each, in
+    /// no set order: parts folded from `identity()` across `exec`'s threads and
+    /// combined by `combine`, which must be associative and commutative (a least value,
+    /// a count). Each cell meets its own pairs and the four cells after it (right,
+    /// and the row above), so a pair is found once. Nothing is listed.
     #[allow(clippy::too_many_arguments, reason = "the search's inputs and the fold's three parts")]
     pub(crate) fn fold_pairs<R: Send>(
         &mut self,
@@ -166,39 +170,70 @@ impl PairSearch {
     ) -> R {
         self.bin(points, offers, range, space);
         let below = sqrt_below(range);
+        let d2 = |p: [f64; 2], q: [f64; 2]| {
+            let o = space.offset(p, q);
+            o[0] * o[0] + o[1] * o[1]
+        };
+        if self.shape.all {
+            let chunks = points.len().div_ceil(CHUNK_ROBOTS);
+            let chunk = |(): &mut (), c: usize, (): &mut ()| {
+                let mut acc = identity();
+                for i in (c * CHUNK_ROBOTS..points.len().min((c + 1) * CHUNK_ROBOTS)).filter(|&i| offers[i]) {
+                    for j in (i + 1..points.len()).filter(|&j| offers[j]) {
+                        let now = d2(points[i], points[j]);
+                        if now < below {
+                            f(&mut acc, i, j, now);
+                        }
+                    }
+                }
+                acc
+            };
+            return exec.map_reduce(&mut vec![(); chunks][..], &mut (), || (), chunk, &identity, combine);
+        }
         let this = &*self;
-        let chunks = points.len().div_ceil(CHUNK_ROBOTS);
-        let chunk = |found: &mut Vec<u32>, c: usize, (): &mut ()| {
+        let [nx, ny] = self.shape.n;
+        let cells = (nx * ny) as usize;
+        let chunk = |(): &mut (), c: usize, (): &mut ()| {
             let mut acc = identity();
-            for i in (c * CHUNK_ROBOTS..points.len().min((c + 1) * CHUNK_ROBOTS)).filter(|&i| offers[i]) {
-                found.clear();
-                this.candidates_of(i, points[i], points, offers, below, space, found);
-                for &j in found.iter().filter(|&&j| j as usize > i) {
-                    let o = space.offset(points[i], points[j as usize]);
-                    f(&mut acc, i, j as usize, o[0] * o[0] + o[1] * o[1]);
+            for cell in c * CELL_CHUNK..cells.min((c + 1) * CELL_CHUNK) {
+                let (cx, cy) = ((cell as i64) % nx, (cell as i64) / nx);
+                let run = |c: usize| this.starts[c] as usize..this.starts[c + 1] as usize;
+                let after = [(1, 0), (-1, 1), (0, 1), (1, 1)].map(|(dx, dy)| this.shape.index([cx + dx, cy + dy]));
+                for a in run(cell) {
+                    let (i, p) = (this.sorted[a] as usize, [this.xs[a], this.ys[a]]);
+                    let later = (a + 1..run(cell).end).chain(after.into_iter().flatten().flat_map(run));
+                    for b in later {
+                        let now = d2(p, [this.xs[b], this.ys[b]]);
+                        if now < below {
+                            let j = this.sorted[b] as usize;
+                            f(&mut acc, i.min(j), i.max(j), now);
+                        }
+                    }
                 }
             }
             acc
         };
-        exec.map_reduce(&mut vec![(); chunks][..], &mut Vec::new(), Vec::new, chunk, &identity, combine)
+        exec.map_reduce(&mut vec![(); cells.div_ceil(CELL_CHUNK)][..], &mut (), || (), chunk, &identity, combine)
     }
 
-    /// Appends to `out` the offered candidates `j != i` within `below` of `q` (query
-    /// `i`): in ascending `j` when every pair is tested, else cell by cell.
+    /// Appends to `out` the offered candidates `j != i`, `j >= lowest`, within `below`
+    /// of `q` (query `i`): in ascending `j` when every pair is tested, else cell by
+    /// cell.
     #[allow(clippy::too_many_arguments, reason = "one query against the binned candidates")]
     fn candidates_of(
         &self,
-        i: usize,
-        q: [f64; 2],
+        (i, q): (usize, [f64; 2]),
         candidates: &[[f64; 2]],
         offers: &[bool],
         below: f64,
         space: Space,
+        lowest: usize,
         out: &mut Vec<u32>,
     ) {
+        let (me, lowest) = (i as u32, lowest as u32);
         if self.shape.all {
             out.extend(
-                (0..candidates.len())
+                (lowest as usize..candidates.len())
                     .filter(|&j| j != i && offers[j])
                     .filter(|&j| {
                         let o = space.offset(q, candidates[j]);
@@ -222,19 +257,20 @@ impl PairSearch {
                 }
             }
         }
+        // Room for every candidate of the cells at once; each is written and the
+        // length advanced by the test: no branch on the unpredictable range test (the
+        // binned candidates are all offered).
+        let at = out.len();
+        let room: usize = cells[..k].iter().map(|&c| (self.starts[c + 1] - self.starts[c]) as usize).sum();
+        out.resize(at + room, 0);
+        let within = &mut out[at..];
+        let mut n = 0;
         for &c in &cells[..k] {
             let run = self.starts[c] as usize..self.starts[c + 1] as usize;
             let (slots, xs, ys) = (&self.sorted[run.clone()], &self.xs[run.clone()], &self.ys[run]);
-            // Every candidate is written and the length advanced by the test: no branch
-            // on the unpredictable range test (the binned candidates are all offered).
-            let at = out.len();
-            out.resize(at + slots.len(), 0);
-            let within = &mut out[at..];
-            let me = i as u32;
-            let mut n = 0;
             let mut test = |k: usize, d2: f64| {
                 within[n] = slots[k];
-                n += usize::from((d2 < below) & (slots[k] != me));
+                n += usize::from((d2 < below) & (slots[k] >= lowest) & (slots[k] != me));
             };
             match space {
                 Space::Plane => {
@@ -250,8 +286,8 @@ impl PairSearch {
                     }
                 }
             }
-            out.truncate(at + n);
         }
+        out.truncate(at + n);
     }
 
     /// Bins the offered candidates by cell (counting sort, ascending within a cell),
@@ -340,6 +376,57 @@ mod tests {
                 }
                 let entries: usize = grid.chunks.iter().map(|c| c.items.len()).sum();
                 assert!(n < 300 || entries > 1000, "the lists are not trivially empty");
+            }
+        }
+    }
+
+    #[test]
+    fn the_fold_meets_every_close_pair_once() {
+        let mut x = 0.41_f64;
+        let mut next = || {
+            x = (x * 9301.0 + 0.49297).fract();
+            x
+        };
+        let mut search = PairSearch::default();
+        // A torus three cells wide too (its forward cells wrap onto the first column).
+        let spaces = [
+            (Space::Plane, 4.0),
+            (Space::Torus { x0: 0.0, y0: 0.0, width: 50.0, height: 40.0 }, 4.0),
+            (Space::Torus { x0: -6.0, y0: 0.0, width: 12.0, height: 13.0 }, 4.0),
+        ];
+        for (space, range) in spaces {
+            for n in [30, 300, 2000] {
+                let points: Vec<[f64; 2]> = (0..n).map(|_| space.wrap([50.0 * next(), 40.0 * next()])).collect();
+                let offers: Vec<bool> = (0..n).map(|j| j % 7 != 3).collect();
+                let below = sqrt_below(range);
+                let mut expected = Vec::new();
+                for i in (0..n).filter(|&i| offers[i]) {
+                    for j in (i + 1..n).filter(|&j| offers[j]) {
+                        let o = space.offset(points[i], points[j]);
+                        let d2 = o[0] * o[0] + o[1] * o[1];
+                        if d2 < below {
+                            expected.push((i, j, d2.to_bits()));
+                        }
+                    }
+                }
+                for exec in [Exec::Serial, Exec::Parallel] {
+                    let mut found = search.fold_pairs(
+                        &points,
+                        &offers,
+                        range,
+                        space,
+                        exec,
+                        Vec::new,
+                        |acc, i, j, d2| acc.push((i, j, d2.to_bits())),
+                        |mut a, b| {
+                            a.extend(b);
+                            a
+                        },
+                    );
+                    found.sort_unstable();
+                    assert_eq!(found, expected, "{space:?} {n}");
+                }
+                assert!(n < 300 || expected.len() > 100, "the pairs are not trivially few");
             }
         }
     }
