@@ -150,70 +150,78 @@ impl PairSearch {
         });
     }
 
-    /// `f(acc, i, j, d^2)` for every pair `i < j` of offered `points` (against
-    /// themselves) closer than `range` (as [`PairSearch::fill`] tests), once each, in
-    /// no set order: parts folded from `identity()` across `exec`'s threads and
-    /// combined by `combine`, which must be associative and commutative (a least value,
-    /// a count). Each cell meets its own pairs and the four cells after it (right,
-    /// and the row above), so a pair is found once. Nothing is listed.
-    #[allow(clippy::too_many_arguments, reason = "the search's inputs and the fold's three parts")]
-    pub(crate) fn fold_pairs<R: Send>(
+    /// The least `d^2` of the pairs of offered `points` (against themselves) closer
+    /// than `range` (as [`PairSearch::fill`] tests; infinite when there are none), and
+    /// how many of them are closer than `close_below` and pass `onset(i, j)` (`i < j`),
+    /// each pair met once. Across `exec`'s threads (the least and the count do not
+    /// depend on how they are split). Each cell meets its own pairs and the four cells
+    /// after it (right, and the row above), so a pair is found once. Nothing is listed.
+    #[allow(clippy::too_many_arguments, reason = "the search's inputs and the two measures")]
+    pub(crate) fn closest_pairs(
         &mut self,
         points: &[[f64; 2]],
         offers: &[bool],
         range: f64,
         space: Space,
+        close_below: f64,
+        onset: impl Fn(usize, usize) -> bool + Sync + Send,
         exec: Exec,
-        identity: impl Fn() -> R + Sync + Send,
-        f: impl Fn(&mut R, usize, usize, f64) + Sync + Send,
-        combine: impl Fn(R, R) -> R + Sync + Send,
-    ) -> R {
+    ) -> (f64, u64) {
         self.bin(points, offers, range, space);
         let below = sqrt_below(range);
         let d2 = |p: [f64; 2], q: [f64; 2]| {
             let o = space.offset(p, q);
             o[0] * o[0] + o[1] * o[1]
         };
+        let both = |a: (f64, u64), b: (f64, u64)| (a.0.min(b.0), a.1 + b.1);
+        let none = || (f64::INFINITY, 0);
+        // One pair: the least only moves for a pair in range (no branch), and the rare
+        // close pair is tested for its onset.
+        let meet = |found: &mut (f64, u64), i: usize, j: usize, now: f64| {
+            found.0 = found.0.min(if now < below { now } else { f64::INFINITY });
+            if now < close_below && now < below && onset(i.min(j), i.max(j)) {
+                found.1 += 1;
+            }
+        };
         if self.shape.all {
             let chunks = points.len().div_ceil(CHUNK_ROBOTS);
             let chunk = |(): &mut (), c: usize, (): &mut ()| {
-                let mut acc = identity();
+                let mut found = none();
                 for i in (c * CHUNK_ROBOTS..points.len().min((c + 1) * CHUNK_ROBOTS)).filter(|&i| offers[i]) {
                     for j in (i + 1..points.len()).filter(|&j| offers[j]) {
-                        let now = d2(points[i], points[j]);
-                        if now < below {
-                            f(&mut acc, i, j, now);
-                        }
+                        meet(&mut found, i, j, d2(points[i], points[j]));
                     }
                 }
-                acc
+                found
             };
-            return exec.map_reduce(&mut vec![(); chunks][..], &mut (), || (), chunk, &identity, combine);
+            return exec.map_reduce(&mut vec![(); chunks][..], &mut (), || (), chunk, none, both);
         }
         let this = &*self;
         let [nx, ny] = self.shape.n;
         let cells = (nx * ny) as usize;
+        let run = |c: usize| this.starts[c] as usize..this.starts[c + 1] as usize;
         let chunk = |(): &mut (), c: usize, (): &mut ()| {
-            let mut acc = identity();
+            let mut found = none();
             for cell in c * CELL_CHUNK..cells.min((c + 1) * CELL_CHUNK) {
                 let (cx, cy) = ((cell as i64) % nx, (cell as i64) / nx);
-                let run = |c: usize| this.starts[c] as usize..this.starts[c + 1] as usize;
                 let after = [(1, 0), (-1, 1), (0, 1), (1, 1)].map(|(dx, dy)| this.shape.index([cx + dx, cy + dy]));
-                for a in run(cell) {
+                let own = run(cell);
+                for a in own.clone() {
                     let (i, p) = (this.sorted[a] as usize, [this.xs[a], this.ys[a]]);
-                    let later = (a + 1..run(cell).end).chain(after.into_iter().flatten().flat_map(run));
-                    for b in later {
-                        let now = d2(p, [this.xs[b], this.ys[b]]);
-                        if now < below {
-                            let j = this.sorted[b] as usize;
-                            f(&mut acc, i.min(j), i.max(j), now);
+                    let mut pass = |r: std::ops::Range<usize>| {
+                        for b in r {
+                            meet(&mut found, i, this.sorted[b] as usize, d2(p, [this.xs[b], this.ys[b]]));
                         }
+                    };
+                    pass(a + 1..own.end);
+                    for c in after.into_iter().flatten() {
+                        pass(run(c));
                     }
                 }
             }
-            acc
+            found
         };
-        exec.map_reduce(&mut vec![(); cells.div_ceil(CELL_CHUNK)][..], &mut (), || (), chunk, &identity, combine)
+        exec.map_reduce(&mut vec![(); cells.div_ceil(CELL_CHUNK)][..], &mut (), || (), chunk, none, both)
     }
 
     /// Appends to `out` the offered candidates `j != i`, `j >= lowest`, within `below`
@@ -381,7 +389,7 @@ mod tests {
     }
 
     #[test]
-    fn the_fold_meets_every_close_pair_once() {
+    fn the_closest_pairs_are_every_pair_met_once() {
         let mut x = 0.41_f64;
         let mut next = || {
             x = (x * 9301.0 + 0.49297).fract();
@@ -390,43 +398,37 @@ mod tests {
         let mut search = PairSearch::default();
         // A torus three cells wide too (its forward cells wrap onto the first column).
         let spaces = [
-            (Space::Plane, 4.0),
-            (Space::Torus { x0: 0.0, y0: 0.0, width: 50.0, height: 40.0 }, 4.0),
-            (Space::Torus { x0: -6.0, y0: 0.0, width: 12.0, height: 13.0 }, 4.0),
+            Space::Plane,
+            Space::Torus { x0: 0.0, y0: 0.0, width: 50.0, height: 40.0 },
+            Space::Torus { x0: -6.0, y0: 0.0, width: 12.0, height: 13.0 },
         ];
-        for (space, range) in spaces {
+        let range = 4.0;
+        for space in spaces {
             for n in [30, 300, 2000] {
                 let points: Vec<[f64; 2]> = (0..n).map(|_| space.wrap([50.0 * next(), 40.0 * next()])).collect();
                 let offers: Vec<bool> = (0..n).map(|j| j % 7 != 3).collect();
-                let below = sqrt_below(range);
-                let mut expected = Vec::new();
+                let (below, close) = (sqrt_below(range), 1.0);
+                // Onsets: every close pair but those of a multiple of 3.
+                let onset = |i: usize, j: usize| {
+                    assert!(i < j);
+                    (i + j) % 3 != 0
+                };
+                let (mut least, mut onsets) = (f64::INFINITY, 0);
                 for i in (0..n).filter(|&i| offers[i]) {
                     for j in (i + 1..n).filter(|&j| offers[j]) {
                         let o = space.offset(points[i], points[j]);
                         let d2 = o[0] * o[0] + o[1] * o[1];
                         if d2 < below {
-                            expected.push((i, j, d2.to_bits()));
+                            least = least.min(d2);
+                            onsets += u64::from(d2 < close && onset(i, j));
                         }
                     }
                 }
                 for exec in [Exec::Serial, Exec::Parallel] {
-                    let mut found = search.fold_pairs(
-                        &points,
-                        &offers,
-                        range,
-                        space,
-                        exec,
-                        Vec::new,
-                        |acc, i, j, d2| acc.push((i, j, d2.to_bits())),
-                        |mut a, b| {
-                            a.extend(b);
-                            a
-                        },
-                    );
-                    found.sort_unstable();
-                    assert_eq!(found, expected, "{space:?} {n}");
+                    let found = search.closest_pairs(&points, &offers, range, space, close, onset, exec);
+                    assert_eq!((found.0.to_bits(), found.1), (least.to_bits(), onsets), "{space:?} {n}");
                 }
-                assert!(n < 300 || expected.len() > 100, "the pairs are not trivially few");
+                assert!(n < 300 || onsets > 10, "the onsets are not trivially none: {onsets}");
             }
         }
     }

@@ -538,28 +538,15 @@ fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (k, close_below, previous) = (state.clock.k, work.close_below, &state.previous);
     // The least squared distance (its root taken once: the root is monotone) and the
     // onsets, each pair once.
-    let pair = |found: &mut (f64, u64), i: usize, j: usize, now: f64| {
-        found.0 = found.0.min(now);
-        if now < close_below
-            && (k == 0 || {
-                let o = space.offset(previous[i], previous[j]);
-                o[0] * o[0] + o[1] * o[1] >= close_below
-            })
-        {
-            found.1 += 1;
+    let onset = |i: usize, j: usize| {
+        k == 0 || {
+            let o = space.offset(previous[i], previous[j]);
+            o[0] * o[0] + o[1] * o[1] >= close_below
         }
     };
-    let both = |a: (f64, u64), b: (f64, u64)| (a.0.min(b.0), a.1 + b.1);
-    let (least, onsets) = world.physical_search.fold_pairs(
-        &state.positions,
-        &world.everyone,
-        range,
-        space,
-        work.exec,
-        || (f64::INFINITY, 0),
-        pair,
-        both,
-    );
+    let positions = &state.positions;
+    let (least, onsets) =
+        world.physical_search.closest_pairs(positions, &world.everyone, range, space, close_below, onset, work.exec);
     let min_d = 1e-9 * scenario.swarm.avoid_range_m;
     let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { f64::INFINITY };
     state.pairs = Pairs { least_m, onsets };
