@@ -171,7 +171,11 @@ pub fn uniform_lanes(
 #[must_use]
 pub fn normal_lanes(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], others: [u32; LANES]) -> [f64; LANES] {
     let [u1, u2] = uniform_lanes(seed, purpose, step, robots, others);
-    std::array::from_fn(|l| box_muller(u1[l], u2[l]))
+    // `box_muller` lane by lane, its `log` and `cos` in batches (crate::msun: `libm`'s,
+    // bit for bit).
+    let ln = crate::msun::log_lanes(std::array::from_fn(|l| 1.0 - u1[l]));
+    let cos = crate::msun::cos_lanes(std::array::from_fn(|l| std::f64::consts::TAU * u2[l]));
+    std::array::from_fn(|l| libm::sqrt(-2.0 * ln[l]) * cos[l])
 }
 
 /// `out[l] = normal(seed, purpose, robot(l), step, other)` for every `l`, a batch of
