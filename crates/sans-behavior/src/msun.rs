@@ -96,49 +96,45 @@ fn cos_elsewhere(ix: u32) -> bool {
 /// `libm::cos` of each lane.
 #[must_use]
 pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
-    let mut out = [0.0; LANES];
-    let mut others = false;
+    // Each step is one loop over the lanes without a branch, which vectorises.
+    let ix: [u32; LANES] = std::array::from_fn(|l| (x[l].to_bits() >> 32) as u32 & 0x7fff_ffff);
+    // rem_pio2's quadrant for |x| <= 9 pi / 4 (0 within pi / 4, where cos takes x
+    // itself: the reduction below then leaves y0 = x, y1 = 0 exactly), signed as x.
+    let mut m = [0_i32; LANES];
+    let mut c1 = [0.0; LANES];
+    let mut c1t = [0.0; LANES];
     for l in 0..LANES {
-        let x = x[l];
-        let bits = x.to_bits();
-        let ix = (bits >> 32) as u32 & 0x7fff_ffff;
-        others |= cos_elsewhere(ix);
-        // rem_pio2's quadrant for |x| <= 9 pi / 4 (0 within pi / 4, where cos takes x
-        // itself: the reduction below then leaves y0 = x, y1 = 0 exactly).
-        let m: i32 = if ix <= 0x3fe9_21fb {
-            0
-        } else if ix <= 0x4002_d97c {
-            1
-        } else if ix <= 0x400f_6a7a {
-            2
-        } else if ix <= 0x4015_fdbc {
-            3
-        } else {
-            4
-        };
-        let (c1, c1t) = (f64::from(m) * PIO2_1, f64::from(m) * PIO2_1T);
-        let (y0, y1, n) = if bits >> 63 == 0 {
-            let z = x - c1;
-            let y0 = z - c1t;
-            (y0, (z - y0) - c1t, m)
-        } else {
-            let z = x + c1;
-            let y0 = z + c1t;
-            (y0, (z - y0) + c1t, -m)
-        };
-        let cos = k_cos(y0, y1);
-        let sin = k_sin(y0, y1);
-        let v = match n & 3 {
-            0 => cos,
-            1 => -sin,
-            2 => -cos,
-            _ => sin,
-        };
-        // Below 2^-27 sqrt(2), cos is 1.
-        out[l] = if ix < 0x3e46_a09e { 1.0 } else { v };
+        let k = i32::from(ix[l] > 0x3fe9_21fb)
+            + i32::from(ix[l] > 0x4002_d97c)
+            + i32::from(ix[l] > 0x400f_6a7a)
+            + i32::from(ix[l] > 0x4015_fdbc);
+        // x + c is x - (-c), bit for bit: a negative x's reduction is a positive one's.
+        let negative = x[l].to_bits() >> 63 != 0;
+        let sign = if negative { -1.0 } else { 1.0 };
+        m[l] = if negative { -k } else { k };
+        c1[l] = sign * (f64::from(k) * PIO2_1);
+        c1t[l] = sign * (f64::from(k) * PIO2_1T);
     }
-    if others {
-        for l in (0..LANES).filter(|&l| cos_elsewhere((x[l].to_bits() >> 32) as u32 & 0x7fff_ffff)) {
+    let mut y0 = [0.0; LANES];
+    let mut y1 = [0.0; LANES];
+    for l in 0..LANES {
+        let z = x[l] - c1[l];
+        y0[l] = z - c1t[l];
+        y1[l] = (z - y0[l]) - c1t[l];
+    }
+    let cos: [f64; LANES] = std::array::from_fn(|l| k_cos(y0[l], y1[l]));
+    let sin: [f64; LANES] = std::array::from_fn(|l| k_sin(y0[l], y1[l]));
+    let mut out = [0.0; LANES];
+    for l in 0..LANES {
+        // Quadrants 0 to 3: cos, -sin, -cos, sin.
+        let q = m[l] & 3;
+        let v = if q & 1 == 0 { cos[l] } else { sin[l] };
+        let v = if q == 1 || q == 2 { -v } else { v };
+        // Below 2^-27 sqrt(2), cos is 1.
+        out[l] = if ix[l] < 0x3e46_a09e { 1.0 } else { v };
+    }
+    if ix.iter().any(|&w| cos_elsewhere(w)) {
+        for l in (0..LANES).filter(|&l| cos_elsewhere(ix[l])) {
             out[l] = libm::cos(x[l]);
         }
     }
