@@ -166,6 +166,31 @@ pub fn uniform_lanes(
     u
 }
 
+/// The first uniform of [`LANES`] keys as the integers it is made of: lane `l` is
+/// `uniforms(seed, purpose, robots[l], step, others[l])[0]` times `2^53`, exactly (a
+/// test against a probability needs no conversion: see [`below_probability`]).
+#[must_use]
+pub fn first_unit_bits_lanes(
+    seed: u64,
+    purpose: u32,
+    step: usize,
+    robots: [u32; LANES],
+    others: [u32; LANES],
+) -> [u64; LANES] {
+    let mut c = [robots, [step as u32; LANES], [purpose; LANES], others];
+    philox_lanes(&mut c, [seed as u32, (seed >> 32) as u32]);
+    std::array::from_fn(|l| (u64::from(c[1][l]) << 32 | u64::from(c[0][l])) >> 11)
+}
+
+/// The least integer `b` for which a uniform of bits `b` ([`first_unit_bits_lanes`])
+/// is not below `p` in `[0, 1]`: `u < p` exactly when `bits < below_probability(p)`
+/// (`u = bits 2^-53` and `p 2^53` are exact, so `u < p` is `bits < p 2^53`, that is
+/// `bits < ceil(p 2^53)`).
+#[must_use]
+pub fn below_probability(p: f64) -> u64 {
+    (p.clamp(0.0, 1.0) * (1u64 << 53) as f64).ceil() as u64
+}
+
 /// [`normal`] of [`LANES`] keys at once: lane `l` is `normal(seed, purpose, robots[l],
 /// step, others[l])`, bit for bit.
 #[must_use]
@@ -242,6 +267,18 @@ mod tests {
                     assert_eq!([u[0][l].to_bits(), u[1][l].to_bits()], [one[0].to_bits(), one[1].to_bits()]);
                     let one = normal(seed, purpose, robots[l] as usize, step, others[l]);
                     assert_eq!(n[l].to_bits(), one.to_bits());
+                }
+            }
+        }
+        // The first uniform's bits and a probability's threshold decide as the uniform does.
+        let bits = first_unit_bits_lanes(7, purpose::MESSAGE_DROP, 3, std::array::from_fn(|l| l as u32), [9; LANES]);
+        for p in [0.0, 1e-300, 0.1, 0.5, 0.7, 1.0 - f64::EPSILON, 1.0] {
+            for (l, &b) in bits.iter().enumerate() {
+                let u = uniforms(7, purpose::MESSAGE_DROP, l, 3, 9)[0];
+                assert_eq!(b < below_probability(p), u < p, "{p} {u}");
+                // The uniform at its own value, and one bit either side.
+                for b in [b.saturating_sub(1), b, b + 1] {
+                    assert_eq!(b < below_probability(p), (b as f64) * (1.0 / (1u64 << 53) as f64) < p);
                 }
             }
         }

@@ -8,7 +8,9 @@
 //! listed in [`sans_behavior::random::purpose`]), so no draw depends on the thread count,
 //! on the order robots are stored in, on another robot or on another model.
 
-use sans_behavior::random::{LANES, normal, normal_lanes, normals_into, purpose, uniform_lanes, uniforms};
+use sans_behavior::random::{
+    LANES, below_probability, first_unit_bits_lanes, normal, normal_lanes, normals_into, purpose, uniforms,
+};
 use sans_config::{ConfigError, TableReader};
 
 use crate::obstacles::{Obstacle, polygon_problem};
@@ -282,14 +284,16 @@ impl CommModel {
         if self.drop_probability <= 0.0 {
             return from.len();
         }
+        // `u < p` as the uniform's integer bits against `p`'s threshold: exactly the same.
+        let lost_below = below_probability(self.drop_probability);
         let mut kept = 0;
         for b in (0..from.len()).step_by(LANES) {
             let m = LANES.min(from.len() - b);
             let others = std::array::from_fn(|l| robot(from[b + l.min(m - 1)]));
-            let [u, _] = uniform_lanes(seed, purpose::MESSAGE_DROP, k, [to as u32; LANES], others);
-            for (l, u) in u.iter().enumerate().take(m) {
+            let bits = first_unit_bits_lanes(seed, purpose::MESSAGE_DROP, k, [to as u32; LANES], others);
+            for (l, bits) in bits.iter().enumerate().take(m) {
                 from[kept] = from[b + l];
-                kept += usize::from(*u >= self.drop_probability);
+                kept += usize::from(*bits >= lost_below);
             }
         }
         kept
