@@ -549,6 +549,11 @@ pub(crate) struct State {
     pub heard_search: PairSearch,
     /// Moves stopped by an obstacle in the step before the current sample.
     pub stops: u64,
+    /// The longest any robot moved in the step before the current sample, metres.
+    pub moved_m: f64,
+    /// The least squared distance between two robots within `R_s` at the last
+    /// contacts (infinite before the first, or when none was).
+    pub closest_d2: f64,
     /// The sensor lag's `1 - exp(-dt / tau)` (1: no lag), fixed for the run.
     pub lag_gain: f64,
     /// A working robot's chance to fail at random in one step, `1 - exp(-rate dt)`.
@@ -567,6 +572,7 @@ impl State {
             lag_gain: world.sensor.as_ref().map_or(1.0, |s| s.lag_gain(dt)),
             failure_chance: world.failures.as_ref().map_or(0.0, |f| -libm::expm1(-f.rate_per_s * dt)),
             everyone: vec![true; count],
+            closest_d2: f64::INFINITY,
             ..State::default()
         };
         if let Some(sensor) = &world.sensor {

@@ -138,6 +138,9 @@ fn measure(step: &mut Step<'_>) -> Result<(), EngineError> {
     if state.clock.k > 0 {
         step.work.searcher.moved(longest);
     }
+    if let Some(w) = state.world.as_deref_mut() {
+        w.moved_m = longest;
+    }
     Ok(())
 }
 
@@ -545,8 +548,25 @@ fn contacts(step: &mut Step<'_>) -> Result<(), EngineError> {
         }
     };
     let positions = &state.positions;
+    // The closest pair of the last contacts is now at most its distance plus twice the
+    // longest move (the triangle inequality, on a torus too), so no pair closer than
+    // that bound is farther than it: the search needs only that far, with a margin
+    // far above the distances' rounding (and as far as the close pairs, for their
+    // onsets). The least and the onsets are those of the search to `R_s`, bit for bit.
+    let bound = world.closest_d2.sqrt() + 2.0 * world.moved_m;
+    let scale = work.exec.map_reduce(
+        &positions[..],
+        &mut (),
+        || (),
+        |(), _, p: &[f64; 2]| p[0].abs().max(p[1].abs()),
+        || 0.0,
+        f64::max,
+    );
+    let close_m = if close_below > 0.0 { close_below.sqrt() * (1.0 + 1e-6) } else { 0.0 };
+    let reach = (bound * (1.0 + 1e-6) + 1e-9 * (1.0 + scale)).max(close_m).min(range);
     let (least, onsets) =
-        world.physical_search.closest_pairs(positions, &world.everyone, range, space, close_below, onset, work.exec);
+        world.physical_search.closest_pairs(positions, &world.everyone, reach, space, close_below, onset, work.exec);
+    world.closest_d2 = least;
     let min_d = 1e-9 * scenario.swarm.avoid_range_m;
     let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { f64::INFINITY };
     state.pairs = Pairs { least_m, onsets };
@@ -672,7 +692,7 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
         work.exec.map_reduce(zip(moves, &mut state.wheels[..]), &mut (), || (), one, || Moves::NONE, Moves::and)
     };
     if let Some(w) = state.world.as_deref_mut() {
-        w.stops = done.stops;
+        (w.stops, w.moved_m) = (done.stops, done.longest2.sqrt());
     }
     std::mem::swap(&mut state.positions, &mut state.previous);
     work.searcher.moved(done.longest2.sqrt());
