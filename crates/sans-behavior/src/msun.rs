@@ -8,45 +8,45 @@
 //! handed to `libm` itself. Unit tests compare both with `libm` on millions of values
 //! and on each range's edges.
 //!
-//! The method and constants are Sun's, under this notice:
-//!
-//! ====================================================
-//! Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
-//!
-//! Developed at SunSoft, a Sun Microsystems, Inc. business.
-//! Permission to use, copy, modify, and distribute this
-//! software is freely granted, provided that this notice
-//! is preserved.
-//! ====================================================
+//! The method and constants are Sun's, under the notice below.
+
+// ====================================================
+// Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+//
+// Developed at SunSoft, a Sun Microsystems, Inc. business.
+// Permission to use, copy, modify, and distribute this
+// software is freely granted, provided that this notice
+// is preserved.
+// ====================================================
 
 use crate::random::LANES;
 
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01; // 3fe62e42 fee00000
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10; // 3dea39ef 35793c76
-const LG1: f64 = 6.666_666_666_666_735_130e-01; // 3FE55555 55555593
-const LG2: f64 = 3.999_999_999_940_941_908e-01; // 3FD99999 9997FA04
-const LG3: f64 = 2.857_142_874_366_239_149e-01; // 3FD24924 94229359
-const LG4: f64 = 2.222_219_843_214_978_396e-01; // 3FCC71C5 1D8E78AF
-const LG5: f64 = 1.818_357_216_161_805_012e-01; // 3FC74664 96CB03DE
-const LG6: f64 = 1.531_383_769_920_937_332e-01; // 3FC39A09 D078C69F
-const LG7: f64 = 1.479_819_860_511_658_591e-01; // 3FC2F112 DF3E5244
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // 6.93147180369123816490e-01
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // 1.90821492927058770002e-10
+const LG1: f64 = f64::from_bits(0x3fe5_5555_5555_5593); // 6.666666666666735130e-01
+const LG2: f64 = f64::from_bits(0x3fd9_9999_9997_fa04); // 3.999999999940941908e-01
+const LG3: f64 = f64::from_bits(0x3fd2_4924_9422_9359); // 2.857142874366239149e-01
+const LG4: f64 = f64::from_bits(0x3fcc_71c5_1d8e_78af); // 2.222219843214978396e-01
+const LG5: f64 = f64::from_bits(0x3fc7_4664_96cb_03de); // 1.818357216161805012e-01
+const LG6: f64 = f64::from_bits(0x3fc3_9a09_d078_c69f); // 1.531383769920937332e-01
+const LG7: f64 = f64::from_bits(0x3fc2_f112_df3e_5244); // 1.479819860511658591e-01
 
-const C1: f64 = 4.166_666_666_666_660_190_37e-02; // 0x3FA55555, 0x5555554C
-const C2: f64 = -1.388_888_888_887_410_957_49e-03; // 0xBF56C16C, 0x16C15177
-const C3: f64 = 2.480_158_728_947_672_941_78e-05; // 0x3EFA01A0, 0x19CB1590
-const C4: f64 = -2.755_731_435_139_066_330_35e-07; // 0xBE927E4F, 0x809C52AD
-const C5: f64 = 2.087_572_321_298_174_827_90e-09; // 0x3E21EE9E, 0xBDB4B1C4
-const C6: f64 = -1.135_964_755_778_819_482_65e-11; // 0xBDA8FAE9, 0xBE8838D4
+const C1: f64 = f64::from_bits(0x3fa5_5555_5555_554c); // 4.16666666666666019037e-02
+const C2: f64 = f64::from_bits(0xbf56_c16c_16c1_5177); // -1.38888888888741095749e-03
+const C3: f64 = f64::from_bits(0x3efa_01a0_19cb_1590); // 2.48015872894767294178e-05
+const C4: f64 = f64::from_bits(0xbe92_7e4f_809c_52ad); // -2.75573143513906633035e-07
+const C5: f64 = f64::from_bits(0x3e21_ee9e_bdb4_b1c4); // 2.08757232129817482790e-09
+const C6: f64 = f64::from_bits(0xbda8_fae9_be88_38d4); // -1.13596475577881948265e-11
 
-const S1: f64 = -1.666_666_666_666_663_243_48e-01; // 0xBFC55555, 0x55555549
-const S2: f64 = 8.333_333_333_322_489_461_24e-03; // 0x3F811111, 0x1110F8A6
-const S3: f64 = -1.984_126_982_985_794_931_34e-04; // 0xBF2A01A0, 0x19C161D5
-const S4: f64 = 2.755_731_370_707_006_767_89e-06; // 0x3EC71DE3, 0x57B1FE7D
-const S5: f64 = -2.505_076_025_340_686_341_95e-08; // 0xBE5AE5E6, 0x8A2B9CEB
-const S6: f64 = 1.589_690_995_211_550_102_21e-10; // 0x3DE5D93A, 0x5ACFD57C
+const S1: f64 = f64::from_bits(0xbfc5_5555_5555_5549); // -1.66666666666666324348e-01
+const S2: f64 = f64::from_bits(0x3f81_1111_1110_f8a6); // 8.33333333332248946124e-03
+const S3: f64 = f64::from_bits(0xbf2a_01a0_19c1_61d5); // -1.98412698298579493134e-04
+const S4: f64 = f64::from_bits(0x3ec7_1de3_57b1_fe7d); // 2.75573137070700676789e-06
+const S5: f64 = f64::from_bits(0xbe5a_e5e6_8a2b_9ceb); // -2.50507602534068634195e-08
+const S6: f64 = f64::from_bits(0x3de5_d93a_5acf_d57c); // 1.58969099521155010221e-10
 
-const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00; // 0x3FF921FB, 0x54400000
-const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11; // 0x3DD0B461, 0x1A626331
+const PIO2_1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000); // 1.57079632673412561417e+00
+const PIO2_1T: f64 = f64::from_bits(0x3dd0_b461_1a62_6331); // 6.07710050650619224932e-11
 
 /// `libm::log` of each lane.
 #[must_use]
@@ -202,34 +202,35 @@ mod tests {
     }
 
     #[test]
-    fn the_constants_are_suns_bits() {
-        let bits = [
-            (LN2_HI, 0x3fe6_2e42_fee0_0000_u64),
-            (LN2_LO, 0x3dea_39ef_3579_3c76),
-            (LG1, 0x3FE5_5555_5555_5593),
-            (LG2, 0x3FD9_9999_9997_FA04),
-            (LG3, 0x3FD2_4924_9422_9359),
-            (LG4, 0x3FCC_71C5_1D8E_78AF),
-            (LG5, 0x3FC7_4664_96CB_03DE),
-            (LG6, 0x3FC3_9A09_D078_C69F),
-            (LG7, 0x3FC2_F112_DF3E_5244),
-            (C1, 0x3FA5_5555_5555_554C),
-            (C2, 0xBF56_C16C_16C1_5177),
-            (C3, 0x3EFA_01A0_19CB_1590),
-            (C4, 0xBE92_7E4F_809C_52AD),
-            (C5, 0x3E21_EE9E_BDB4_B1C4),
-            (C6, 0xBDA8_FAE9_BE88_38D4),
-            (S1, 0xBFC5_5555_5555_5549),
-            (S2, 0x3F81_1111_1110_F8A6),
-            (S3, 0xBF2A_01A0_19C1_61D5),
-            (S4, 0x3EC7_1DE3_57B1_FE7D),
-            (S5, 0xBE5A_E5E6_8A2B_9CEB),
-            (S6, 0x3DE5_D93A_5ACF_D57C),
-            (PIO2_1, 0x3FF9_21FB_5440_0000),
-            (PIO2_1T, 0x3DD0_B461_1A62_6331),
+    #[allow(clippy::excessive_precision, clippy::unreadable_literal, reason = "Sun's decimals, as printed")]
+    fn the_constants_are_suns_decimals() {
+        let decimals: [(f64, f64); 23] = [
+            (LN2_HI, 6.93147180369123816490e-01),
+            (LN2_LO, 1.90821492927058770002e-10),
+            (LG1, 6.666666666666735130e-01),
+            (LG2, 3.999999999940941908e-01),
+            (LG3, 2.857142874366239149e-01),
+            (LG4, 2.222219843214978396e-01),
+            (LG5, 1.818357216161805012e-01),
+            (LG6, 1.531383769920937332e-01),
+            (LG7, 1.479819860511658591e-01),
+            (C1, 4.16666666666666019037e-02),
+            (C2, -1.38888888888741095749e-03),
+            (C3, 2.48015872894767294178e-05),
+            (C4, -2.75573143513906633035e-07),
+            (C5, 2.08757232129817482790e-09),
+            (C6, -1.13596475577881948265e-11),
+            (S1, -1.66666666666666324348e-01),
+            (S2, 8.33333333332248946124e-03),
+            (S3, -1.98412698298579493134e-04),
+            (S4, 2.75573137070700676789e-06),
+            (S5, -2.50507602534068634195e-08),
+            (S6, 1.58969099521155010221e-10),
+            (PIO2_1, 1.57079632673412561417e+00),
+            (PIO2_1T, 6.07710050650619224932e-11),
         ];
-        for (value, expected) in bits {
-            assert_eq!(value.to_bits(), expected, "{value:e}");
+        for (bits, decimal) in decimals {
+            assert_eq!(bits.to_bits(), decimal.to_bits(), "{decimal:e}");
         }
     }
 
@@ -249,8 +250,9 @@ mod tests {
 
     #[test]
     fn cos_is_libms_on_box_mullers_range_and_elsewhere() {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
         // Box-Muller's argument 2 pi u.
-        let box_muller: Vec<f64> = uniforms(1 << 21).iter().map(|u| std::f64::consts::TAU * u).collect();
+        let box_muller: Vec<f64> = uniforms(1 << 21).iter().map(|u| TAU * u).collect();
         agree(&box_muller, cos_lanes, libm::cos);
         // Each branch's edge, in the high word and in the value, and its cancellation cases.
         let high = |w: u64| f64::from_bits(w << 32);
@@ -273,7 +275,6 @@ mod tests {
         ];
         let mut edges: Vec<f64> = words.iter().map(|&w| high(w)).collect();
         edges.extend(words.iter().map(|&w| f64::from_bits((w << 32) | 0xffff_ffff)));
-        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
         edges.extend([FRAC_PI_4, FRAC_PI_2, 3.0 * FRAC_PI_4, PI, 1.25 * PI, 1.5 * PI, 1.75 * PI, TAU, 2.25 * PI]);
         let mut values = around(&edges, 40);
         values.extend(values.clone().iter().map(|v| -v));

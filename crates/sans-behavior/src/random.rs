@@ -80,6 +80,7 @@ fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
 
 /// [`philox_lanes`] as a loop over the lanes (any CPU).
 #[inline]
+#[allow(clippy::needless_range_loop, reason = "lane `l` of each of the four words")]
 fn philox_lanes_portable(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
     let [mut k0, mut k1] = key;
     for round in 0..10 {
@@ -110,6 +111,7 @@ mod avx2 {
     use super::{LANES, M0, M1, W0, W1};
 
     #[target_feature(enable = "avx2")]
+    #[allow(clippy::needless_range_loop, reason = "half `h` of each of the four words")]
     pub(super) fn philox_lanes(c: &mut [[u32; LANES]; 4], key: [u32; 2]) {
         // SAFETY: each load reads 4 of a word's 8 lanes, `w[4 * h..]` holding at least 4.
         let load =

@@ -228,6 +228,7 @@ impl PairSearch {
     /// of `q` (query `i`): in ascending `j` when every pair is tested, else cell by
     /// cell.
     #[allow(clippy::too_many_arguments, reason = "one query against the binned candidates")]
+    #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
     fn candidates_of(
         &self,
         (i, q): (usize, [f64; 2]),
@@ -411,7 +412,7 @@ mod tests {
                 // Onsets: every close pair but those of a multiple of 3.
                 let onset = |i: usize, j: usize| {
                     assert!(i < j);
-                    (i + j) % 3 != 0
+                    !(i + j).is_multiple_of(3)
                 };
                 let (mut least, mut onsets) = (f64::INFINITY, 0);
                 for i in (0..n).filter(|&i| offers[i]) {

@@ -200,10 +200,10 @@ fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
             } else {
                 [0.0; LANES]
             };
-            for l in 0..m {
+            for (l, &chance) in chances.iter().enumerate().take(m) {
                 let (i, r) = (b + l, robot_in(robots, start + b + l));
                 if alive[i]
-                    && let Some(mode) = drawn.fails_with(world, r, k, || chances[l])
+                    && let Some(mode) = drawn.fails_with(world, r, k, || chance)
                 {
                     (alive[i], heard[i]) = (false, mode.broadcasts());
                 }
@@ -647,14 +647,12 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
             return None;
         }
         let d = directions[i];
-        match &world.actuation {
-            None => Some((d, speed)),
-            Some(_) => {
-                let (turn, factor) = drawn[i];
-                let (sin, cos) = libm::sincos(turn);
-                Some(([d[0] * cos - d[1] * sin, d[0] * sin + d[1] * cos], speed * factor))
-            }
+        if world.actuation.is_none() {
+            return Some((d, speed));
         }
+        let (turn, factor) = drawn[i];
+        let (sin, cos) = libm::sincos(turn);
+        Some(([d[0] * cos - d[1] * sin, d[0] * sin + d[1] * cos], speed * factor))
     };
     let obstacles = &world.obstacles[..];
     // A point robot has no wheel state (`wheels` is empty): `v = v*`, `omega = 0`.
