@@ -5,9 +5,15 @@ use sans::field::{CriticalKind, FieldKind};
 
 use super::Failure;
 
-/// `sans field info`: the domain, the extrema and where they are.
-pub fn info(path: &Path) -> Result<(), Failure> {
-    let field = Field::load(path).map_err(|e| Failure::Input(e.to_string()))?;
+/// `sans field info`: the domain, the extrema and where they are, at time `at` (a field
+/// that changes in time is reported as it is then).
+pub fn info(path: &Path, at: f64) -> Result<(), Failure> {
+    if !at.is_finite() {
+        return Err(Failure::Input(format!("--at: expected a finite time in seconds, found {at}")));
+    }
+    let loaded = Field::load(path).map_err(|e| Failure::Input(e.to_string()))?;
+    let changes = loaded.changes_in_time();
+    let field = loaded.at(at);
     let d = field.domain();
     let kind = match field.kind() {
         FieldKind::Terms(t) => format!("{} analytic terms", t.len()),
@@ -16,6 +22,9 @@ pub fn info(path: &Path) -> Result<(), Failure> {
     println!("field           {} ({})", field.name(), path.display());
     println!("made of         {kind}");
     println!("domain          x in [{}, {}] m, y in [{}, {}] m", d.xmin, d.xmax, d.ymin, d.ymax);
+    if changes {
+        println!("changes in time yes: as it is at t = {at} s (docs/fields-in-time.md)");
+    }
     let max = field.global_max();
     let min = field.global_min();
     println!("global maximum  F = {:.6} at ({:.6}, {:.6})", max.value, max.at[0], max.at[1]);

@@ -75,6 +75,9 @@ enum FieldCommand {
     Info {
         /// The field file.
         field: PathBuf,
+        /// The time, seconds: a field that changes in time is reported as it is then.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        at: f64,
     },
 }
 
@@ -111,7 +114,7 @@ pub fn main() -> ExitCode {
         Command::Merge { dirs, out, force } => sweep::merge(&dirs, &out, force),
         Command::Plot { run_dir, out } => plot::plot(&run_dir, out.as_deref()),
         Command::Validate { scenario } => validate::validate(&scenario),
-        Command::Field { command: FieldCommand::Info { field } } => field::info(&field),
+        Command::Field { command: FieldCommand::Info { field, at } } => field::info(&field, at),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

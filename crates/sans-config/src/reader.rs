@@ -209,16 +209,22 @@ impl<'a> TableReader<'a> {
 
     /// A list of `[x, y]` pairs.
     pub fn points(&mut self, key: &str) -> Result<Option<Vec<[f64; 2]>>, ConfigError> {
+        self.rows(key, "[x, y]")
+    }
+
+    /// A list of rows of exactly `N` finite numbers each, a row written as `row`
+    /// (`"[t, x, y]"`) in the errors.
+    pub fn rows<const N: usize>(&mut self, key: &str, row: &str) -> Result<Option<Vec<[f64; N]>>, ConfigError> {
         let Some(value) = self.raw(key) else { return Ok(None) };
-        let Value::Array(items) = value else { return Err(self.expect(key, "a list of [x, y] pairs", value)) };
+        let Value::Array(items) = value else { return Err(self.expect(key, &format!("a list of {row} rows"), value)) };
         let mut out = Vec::with_capacity(items.len());
         for (i, item) in items.iter().enumerate() {
             let key_i = format!("{key}[{i}]");
-            let pair = self.numbers(&key_i, item)?;
-            let n = pair.len();
-            let pair: [f64; 2] =
-                pair.try_into().map_err(|_| self.error(&key_i, format!("expected [x, y], found {n} numbers")))?;
-            out.push(pair);
+            let numbers = self.numbers(&key_i, item)?;
+            let n = numbers.len();
+            let numbers: [f64; N] =
+                numbers.try_into().map_err(|_| self.error(&key_i, format!("expected {row}, found {n} numbers")))?;
+            out.push(numbers);
         }
         Ok(Some(out))
     }

@@ -220,11 +220,18 @@ fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
     Ok(())
 }
 
-/// `sense`: `s_i = F(p_i)`, the true value (with the gradient, in one pass over the
+/// `sense`: `s_i = F(p_i, t_k)`, the true value (with the gradient, in one pass over the
 /// field's terms, when an observer wants it).
 fn sense(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (state, exec) = (&mut *step.state, step.work.exec);
-    let field = &*step.scenario.field;
+    // A field that changes in time is read as it is at the step's time `t_k`.
+    let now;
+    let field = if step.scenario.field.changes_in_time() {
+        now = step.scenario.field.at(state.clock.time_s);
+        &now
+    } else {
+        &*step.scenario.field
+    };
     let values = zip(&mut state.values[..], &state.positions[..]);
     if state.gradients.is_empty() {
         exec.for_each(values, |_, (v, p)| *v = field.value(*p));

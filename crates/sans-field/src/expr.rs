@@ -14,17 +14,34 @@ pub const EXPR_GRADIENT_STEP_M: f64 = 1e-6;
 pub const EXPR_FUNCTIONS: [&str; 11] =
     ["sqrt", "abs", "exp", "ln", "log10", "sin", "cos", "tan", "atan2", "min", "max"];
 
-/// A parsed formula in `x` and `y`.
+/// A parsed formula in `x`, `y` and the time `t`.
 #[derive(Debug, Clone)]
 pub struct Expr {
     text: String,
     tree: Node<DefaultNumericTypes>,
+    /// The time `t` is bound to (0 at rest), the origin the formula's `x` and `y` are
+    /// taken from (a moving term's), and the factor its value is multiplied by (a
+    /// strength that changes): see [`Expr::at`].
+    time: Time,
+}
+
+/// What [`Expr::at`] binds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Time {
+    t: f64,
+    origin: [f64; 2],
+    factor: f64,
+}
+
+impl Time {
+    const REST: Time = Time { t: 0.0, origin: [0.0, 0.0], factor: 1.0 };
 }
 
 /// The variables and functions a formula sees.
 struct Vars {
     x: Value<DefaultNumericTypes>,
     y: Value<DefaultNumericTypes>,
+    t: Value<DefaultNumericTypes>,
     pi: Value<DefaultNumericTypes>,
     e: Value<DefaultNumericTypes>,
 }
@@ -51,6 +68,7 @@ impl Context for Vars {
         match identifier {
             "x" => Some(&self.x),
             "y" => Some(&self.y),
+            "t" => Some(&self.t),
             "pi" => Some(&self.pi),
             "e" => Some(&self.e),
             _ => None,
@@ -108,8 +126,8 @@ impl Expr {
             build_operator_tree::<DefaultNumericTypes>(text).map_err(|e| format!("cannot parse formula: {e}"))?;
         floats_only(&mut tree);
         for name in tree.iter_variable_identifiers() {
-            if !matches!(name, "x" | "y" | "pi" | "e") {
-                return Err(format!("unknown variable `{name}` in formula (known: x, y, pi, e)"));
+            if !matches!(name, "x" | "y" | "t" | "pi" | "e") {
+                return Err(format!("unknown variable `{name}` in formula (known: x, y, t, pi, e)"));
             }
         }
         for name in tree.iter_function_identifiers() {
@@ -120,7 +138,7 @@ impl Expr {
                 return Err(format!("unknown function `{name}` (known: {}){hint}", EXPR_FUNCTIONS.join(", ")));
             }
         }
-        let expr = Self { text: text.to_string(), tree };
+        let expr = Self { text: text.to_string(), tree, time: Time::REST };
         expr.try_value([0.0, 0.0]).map_err(|e| format!("formula does not evaluate to a number: {e}"))?;
         Ok(expr)
     }
@@ -131,20 +149,38 @@ impl Expr {
         &self.text
     }
 
+    /// Whether the formula uses the time `t`.
+    #[must_use]
+    pub fn uses_time(&self) -> bool {
+        self.tree.iter_variable_identifiers().any(|v| v == "t")
+    }
+
+    /// The formula at time `t`: `t` bound to it, `x` and `y` taken from `origin` (where
+    /// a moving term's origin is then), the value times `factor`.
+    #[must_use]
+    pub fn at(&self, t: f64, origin: [f64; 2], factor: f64) -> Expr {
+        Expr { time: Time { t, origin, factor }, ..self.clone() }
+    }
+
     /// The value at `p`, or why it could not be computed.
     pub fn try_value(&self, p: [f64; 2]) -> Result<f64, String> {
+        let time = self.time;
+        let rest = time == Time::REST;
+        let (x, y) = if rest { (p[0], p[1]) } else { (p[0] - time.origin[0], p[1] - time.origin[1]) };
         let vars = Vars {
-            x: Value::Float(p[0]),
-            y: Value::Float(p[1]),
+            x: Value::Float(x),
+            y: Value::Float(y),
+            t: Value::Float(time.t),
             pi: Value::Float(std::f64::consts::PI),
             e: Value::Float(std::f64::consts::E),
         };
-        match self.tree.eval_with_context(&vars) {
-            Ok(Value::Float(v)) => Ok(v),
-            Ok(Value::Int(i)) => Ok(i as f64),
-            Ok(other) => Err(format!("expected a number, got {other}")),
-            Err(e) => Err(e.to_string()),
-        }
+        let v = match self.tree.eval_with_context(&vars) {
+            Ok(Value::Float(v)) => v,
+            Ok(Value::Int(i)) => i as f64,
+            Ok(other) => return Err(format!("expected a number, got {other}")),
+            Err(e) => return Err(e.to_string()),
+        };
+        Ok(if rest { v } else { time.factor * v })
     }
 
     /// The value at `p`; NaN where the formula cannot be evaluated (the engine reports

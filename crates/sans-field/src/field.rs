@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use crate::contour::{self, Contours, Polyline};
 use crate::extrema::{self, Extremum};
 use crate::grid::Grid;
-use crate::terms::Term;
+use crate::terms::{Change, Term};
 
 /// The rectangle a field is defined on: it bounds the extrema search, random placement
 /// and plots (analytic fields are defined everywhere).
@@ -73,6 +73,9 @@ pub struct Field {
     saddles: OnceLock<Arc<Vec<[f64; 2]>>>,
     /// Every critical point inside the domain: computed once, on first use.
     critical: OnceLock<Vec<extrema::Critical>>,
+    /// How each term changes in time, one per term; empty when the field is the same
+    /// at every time.
+    changes: Vec<Change>,
 }
 
 impl Field {
@@ -93,6 +96,58 @@ impl Field {
             fronts: OnceLock::new(),
             saddles: OnceLock::new(),
             critical: OnceLock::new(),
+            changes: Vec::new(),
+        }
+    }
+
+    /// The field with each term changing in time as `changes` says (one per term, in
+    /// order): kept only when some term moves or changes strength, or an `expr` term
+    /// uses `t`.
+    #[must_use]
+    pub fn with_changes(mut self, changes: Vec<Change>) -> Self {
+        let FieldKind::Terms(terms) = &self.kind else { return self };
+        let uses_time = terms.iter().any(|t| matches!(t, Term::Expr(e) if e.uses_time()));
+        if changes.len() == terms.len() && (uses_time || changes.iter().any(|c| !c.is_steady())) {
+            self.changes = changes;
+        }
+        self
+    }
+
+    /// Whether the field changes in time (docs/fields-in-time.md).
+    #[must_use]
+    pub fn changes_in_time(&self) -> bool {
+        !self.changes.is_empty()
+    }
+
+    /// How each term changes in time (empty when the field does not).
+    #[must_use]
+    pub fn changes(&self) -> &[Change] {
+        &self.changes
+    }
+
+    /// The field as it is at time `t`, a field that does not change: its terms moved and
+    /// scaled ([`Term::at`]). Its value at `p` is `F(p, t)`; its extrema, contours and
+    /// features are those of that moment. A field that does not change is itself (its
+    /// known extrema kept).
+    #[must_use]
+    pub fn at(&self, t: f64) -> Field {
+        let kind = match &self.kind {
+            FieldKind::Terms(terms) if self.changes_in_time() => {
+                FieldKind::Terms(terms.iter().zip(&self.changes).map(|(term, c)| term.at(c, t)).collect())
+            }
+            other => other.clone(),
+        };
+        let field = Field::new(self.name.clone(), self.domain, self.offset, kind);
+        if self.changes_in_time() {
+            return field;
+        }
+        let field = match self.global_max.get() {
+            Some(m) => field.with_global_max(*m),
+            None => field,
+        };
+        match self.global_min.get() {
+            Some(m) => field.with_global_min(*m),
+            None => field,
         }
     }
 

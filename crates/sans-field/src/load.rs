@@ -9,7 +9,7 @@ use crate::expr::Expr;
 use crate::extrema::Extremum;
 use crate::field::{Domain, Field, FieldKind};
 use crate::grid::Grid;
-use crate::terms::{Crest, Envelope, Ridge, Term};
+use crate::terms::{Change, Crest, Envelope, Motion, Ridge, Strength, Term};
 
 /// The term kinds a field file may use.
 pub const TERM_KINDS: [&str; 6] = ["gaussian", "mound", "paraboloid", "plane", "ridge", "expr"];
@@ -44,6 +44,7 @@ impl Field {
         }
         let terms = r.tables("term")?;
         let grid = r.table("grid")?;
+        let mut changes = Vec::new();
         let kind = match (terms.is_empty(), grid) {
             (false, Some(_)) => {
                 return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into());
@@ -51,7 +52,10 @@ impl Field {
             (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
             (true, Some(g)) => FieldKind::Grid(read_grid(g)?),
             (false, None) => {
-                FieldKind::Terms(terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?)
+                let read: Vec<(Term, Change)> =
+                    terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?;
+                changes = read.iter().map(|(_, c)| c.clone()).collect();
+                FieldKind::Terms(read.into_iter().map(|(t, _)| t).collect())
             }
         };
         // The whole field too: terms that are each finite can still overflow together.
@@ -66,7 +70,14 @@ impl Field {
         let global_max = r.table("global_max")?.map(read_extremum).transpose()?;
         let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
         r.finish()?;
-        let mut field = Field::new(name, domain, offset, kind);
+        let mut field = Field::new(name, domain, offset, kind).with_changes(changes);
+        if field.changes_in_time() && (global_max.is_some() || global_min.is_some()) {
+            let key = if global_max.is_some() { "global_max" } else { "global_min" };
+            return Err(source
+                .reader(&table)
+                .error(key, "a field that changes in time has no fixed extremum: leave it out (SANS finds the extrema at each time)")
+                .into());
+        }
         if let Some(m) = global_max {
             field = field.with_global_max(m);
         }
@@ -148,7 +159,58 @@ fn first_bad_node(domain: &Domain, at: impl Fn([f64; 2]) -> (f64, [f64; 2])) -> 
     None
 }
 
-fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<Term, FieldError> {
+/// The most points a term's `path` may have.
+pub const MAX_PATH_POINTS: usize = 100_000;
+
+/// A term's keys of change in time (docs/fields-in-time.md).
+fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError> {
+    let velocity = r.array::<2>("velocity_mps")?;
+    let path = r.rows::<3>("path", "[t, x, y]")?;
+    let motion = match (velocity, path) {
+        (Some(_), Some(_)) => {
+            return Err(r.error("path", "a term moves by `velocity_mps` or along `path`, not both").into());
+        }
+        (Some(v), None) => {
+            if !v.iter().all(|c| within(*c, MAX_COORDINATE_M)) {
+                return Err(r.error("velocity_mps", format!("expected speeds within +-{MAX_COORDINATE_M:e} m/s")).into());
+            }
+            Motion::Velocity(v)
+        }
+        (None, Some(path)) => {
+            if path.is_empty() || path.len() > MAX_PATH_POINTS {
+                return Err(r.error("path", format!("expected 1 to {MAX_PATH_POINTS} points [t, x, y], found {}", path.len())).into());
+            }
+            if let Some(i) = (1..path.len()).find(|&i| path[i][0] <= path[i - 1][0]) {
+                return Err(r
+                    .error("path", format!("expected times strictly increasing, found {} after {} at point {i}", path[i][0], path[i - 1][0]))
+                    .into());
+            }
+            if let Some(q) = path.iter().find(|q| !q.iter().all(|c| within(*c, MAX_COORDINATE_M))) {
+                return Err(r.error("path", format!("expected times and coordinates within +-{MAX_COORDINATE_M:e}, found {q:?}")).into());
+            }
+            Motion::Path(path)
+        }
+        (None, None) => Motion::Still,
+    };
+    if kind == "plane" && motion != Motion::Still {
+        let key = if velocity.is_some() { "velocity_mps" } else { "path" };
+        return Err(r.error(key, "a plane has no point to move (it is the same plane plus a constant): use the field's `offset`, or an `expr` term in `t`").into());
+    }
+    let growth = r.f64("growth_per_s")?;
+    let half_life = r.f64("half_life_s")?;
+    let strength = match (growth, half_life) {
+        (Some(_), Some(_)) => {
+            return Err(r.error("half_life_s", "a term's strength changes by `growth_per_s` or `half_life_s`, not both").into());
+        }
+        (Some(g), None) => Strength::Growth(g),
+        (None, Some(h)) if h > 0.0 => Strength::HalfLife(h),
+        (None, Some(h)) => return Err(r.error("half_life_s", format!("expected a half-life greater than 0 s, found {h}")).into()),
+        (None, None) => Strength::Steady,
+    };
+    Ok(Change { motion, strength })
+}
+
+fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change), FieldError> {
     let kind = r.choice("kind", &TERM_KINDS, "")?;
     let term = match kind {
         "gaussian" => {
@@ -179,8 +241,9 @@ fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<Term, FieldError
     if let Some(bad) = first_bad_node(domain, |p| term.value_and_gradient(p)) {
         return Err(r.error("kind", format!("this `{kind}` term {bad}")).into());
     }
+    let change = read_change(&mut r, kind)?;
     r.finish()?;
-    Ok(term)
+    Ok((term, change))
 }
 
 fn read_ridge(r: &mut TableReader<'_>) -> Result<Ridge, FieldError> {

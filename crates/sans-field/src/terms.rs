@@ -100,6 +100,84 @@ pub enum Envelope {
     },
 }
 
+/// How a term changes in time (docs/fields-in-time.md): where its reference point is at
+/// time `t` (a gaussian's, mound's or paraboloid's centre, a ridge's crest point or
+/// circle centre, an `expr`'s origin), and what its strength is multiplied by. The whole
+/// term is carried with its reference point (a ridge's envelope too).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Change {
+    /// Where the reference point goes.
+    pub motion: Motion,
+    /// How the strength changes.
+    pub strength: Strength,
+}
+
+/// A term's reference point in time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Motion {
+    /// It stays where the file puts it.
+    #[default]
+    Still,
+    /// `velocity_mps = [vx, vy]`: at `c + t v`.
+    Velocity([f64; 2]),
+    /// `path = [[t, x, y], ...]`: at the path's point for `t`, linear between its points
+    /// (times strictly increasing), held before the first and after the last.
+    Path(Vec<[f64; 3]>),
+}
+
+/// A term's strength (its amplitude; a paraboloid's `a`, a plane's gradient, an `expr`'s
+/// value) in time.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum Strength {
+    /// Unchanged.
+    #[default]
+    Steady,
+    /// `growth_per_s = r`: times `exp(r t)` (a negative rate fades).
+    Growth(f64),
+    /// `half_life_s = h`: times `2^(-t / h)`.
+    HalfLife(f64),
+}
+
+impl Change {
+    /// Whether the term is the same at every time.
+    #[must_use]
+    pub fn is_steady(&self) -> bool {
+        self.motion == Motion::Still && self.strength == Strength::Steady
+    }
+
+    /// Where a reference point at `c` (as the file puts it) is at time `t`.
+    #[must_use]
+    pub fn point_at(&self, c: [f64; 2], t: f64) -> [f64; 2] {
+        match &self.motion {
+            Motion::Still => c,
+            Motion::Velocity(v) => [c[0] + t * v[0], c[1] + t * v[1]],
+            Motion::Path(path) => {
+                let (first, last) = (path[0], path[path.len() - 1]);
+                if t <= first[0] {
+                    return [first[1], first[2]];
+                }
+                if t >= last[0] {
+                    return [last[1], last[2]];
+                }
+                let k = path.partition_point(|q| q[0] <= t);
+                let (a, b) = (path[k - 1], path[k]);
+                let s = (t - a[0]) / (b[0] - a[0]);
+                [a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])]
+            }
+        }
+    }
+
+    /// What the strength is multiplied by at time `t`.
+    #[must_use]
+    pub fn factor_at(&self, t: f64) -> f64 {
+        match self.strength {
+            Strength::Steady => 1.0,
+            Strength::Growth(r) => libm::exp(r * t),
+            Strength::HalfLife(h) => libm::exp2(-t / h),
+        }
+    }
+}
+
 /// Distance and its gradient; the gradient at the singular point (a circle's centre)
 /// is taken as zero.
 fn radial(p: [f64; 2], c: [f64; 2]) -> (f64, [f64; 2]) {
@@ -158,6 +236,45 @@ impl Ridge {
 }
 
 impl Term {
+    /// The term as it is at time `t` under `change`: its reference point moved (and with
+    /// it the whole term) and its strength scaled; `self` itself at rest.
+    #[must_use]
+    pub fn at(&self, change: &Change, t: f64) -> Term {
+        let k = change.factor_at(t);
+        let moved = |c: [f64; 2]| change.point_at(c, t);
+        match self {
+            Term::Gaussian { amplitude, center, sigma_m } => {
+                Term::Gaussian { amplitude: k * amplitude, center: moved(*center), sigma_m: *sigma_m }
+            }
+            Term::Mound { amplitude, rolloff, center } => {
+                Term::Mound { amplitude: k * amplitude, rolloff: *rolloff, center: moved(*center) }
+            }
+            Term::Paraboloid { a, center } => Term::Paraboloid { a: k * a, center: moved(*center) },
+            // A plane has no point to move (the loader refuses a motion for one).
+            Term::Plane { gradient } => Term::Plane { gradient: [k * gradient[0], k * gradient[1]] },
+            Term::Ridge(r) => {
+                let (point, crest) = match r.crest {
+                    Crest::Line { point, normal } => {
+                        let p = moved(point);
+                        (point, Crest::Line { point: p, normal })
+                    }
+                    Crest::Circle { center, radius_m } => (center, Crest::Circle { center: moved(center), radius_m }),
+                };
+                let to = moved(point);
+                let d = [to[0] - point[0], to[1] - point[1]];
+                let envelope = match r.envelope {
+                    Envelope::X { center, rolloff } => Envelope::X { center: center + d[0], rolloff },
+                    Envelope::Y { center, rolloff } => Envelope::Y { center: center + d[1], rolloff },
+                    Envelope::Radial { center, rolloff } => {
+                        Envelope::Radial { center: [center[0] + d[0], center[1] + d[1]], rolloff }
+                    }
+                };
+                Term::Ridge(Ridge { amplitude: k * r.amplitude, crest, width_rolloff: r.width_rolloff, envelope })
+            }
+            Term::Expr(e) => Term::Expr(Box::new(e.at(t, moved([0.0, 0.0]), k))),
+        }
+    }
+
     /// The term's value at `p`.
     #[must_use]
     pub fn value(&self, p: [f64; 2]) -> f64 {

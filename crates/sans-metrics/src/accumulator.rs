@@ -390,7 +390,9 @@ impl Accumulator {
                 self.tail_count += 1;
             }
         }
-        let (sign, field) = (e.sign, &self.field);
+        // A field that changes in time: its gradient as it is at the sample's time.
+        let now = self.field.changes_in_time().then(|| self.field.at(s.time_s));
+        let (sign, field) = (e.sign, now.as_ref().unwrap_or(&self.field));
         // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
         // when it has one: `atan2(|b x g|, b . g)` (model.md's rounding freedom: one
         // `atan2` instead of a sine, a cosine and an arc cosine).

@@ -1,0 +1,184 @@
+//! Fields that change in time (docs/fields-in-time.md): a moving term is its still self
+//! at the shifted point, a path is followed exactly at its points and linearly between,
+//! strengths fade and grow as written, the engine reads the field at each step's time,
+//! a field that does not change is the same field, and bad keys are refused by name.
+
+mod common;
+
+use std::path::Path;
+
+use sans::Field;
+use sans::field::FieldKind;
+use sans_config::Source;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn field(text: &str) -> Result<Field, String> {
+    let source = Source::from_text(Path::new("fields/test.toml"), text.to_string());
+    Field::from_source(&source).map_err(|e| e.to_string())
+}
+
+const HEAD: &str = "name = \"t\"\ndomain = [-100.0, 100.0, -100.0, 100.0]\n";
+
+/// Points over the domain and a little past it.
+fn points() -> Vec<[f64; 2]> {
+    (0..60).map(|i| f64::from(i)).map(|i| [-110.0 + 3.7 * i, 95.0 - 3.1 * i]).collect()
+}
+
+#[test]
+fn a_moving_term_is_its_still_self_at_the_shifted_point() {
+    let v = [3.0, -1.5];
+    for term in [
+        "kind = \"mound\"\namplitude = 5.0\nrolloff = 1e-3\ncenter = [10.0, -20.0]",
+        "kind = \"gaussian\"\namplitude = 5.0\ncenter = [10.0, -20.0]\nsigma_m = [15.0, 30.0]",
+        "kind = \"paraboloid\"\na = 0.01\ncenter = [10.0, -20.0]",
+        "kind = \"ridge\"\namplitude = 4.0\ncrest = { line = { point = [0.0, 0.0], normal = [-3.0, 1.0] } }\nwidth_rolloff = 0.05\nenvelope = { axis = \"y\", center = 5.0, rolloff = 0.01 }",
+        "kind = \"ridge\"\namplitude = 4.0\ncrest = { circle = { center = [5.0, 5.0], radius_m = 30.0 } }\nwidth_rolloff = 0.1\nenvelope = { axis = \"radial\", center = [0.0, 10.0], rolloff = 0.01 }",
+        "kind = \"expr\"\nexpr = \"sin(x / 20) * cos(y / 30)\"",
+    ] {
+        let still = field(&format!("{HEAD}[[term]]\n{term}\n")).unwrap();
+        let moving = field(&format!("{HEAD}[[term]]\n{term}\nvelocity_mps = [{}, {}]\n", v[0], v[1])).unwrap();
+        assert!(!still.changes_in_time() && moving.changes_in_time(), "{term}");
+        for t in [0.0, 1.5, 10.0, 37.25] {
+            let now = moving.at(t);
+            for p in points() {
+                let want = still.value([p[0] - t * v[0], p[1] - t * v[1]]);
+                let got = now.value(p);
+                assert!((got - want).abs() <= 1e-9 * (1.0 + want.abs()), "{term} at {p:?}, t {t}: {got} vs {want}");
+            }
+        }
+        // At t = 0 the moving field is the still one, bit for bit.
+        for p in points() {
+            assert_eq!(moving.at(0.0).value(p).to_bits(), still.value(p).to_bits(), "{term}");
+        }
+    }
+}
+
+#[test]
+fn a_path_is_followed_exactly_at_its_points_and_linearly_between() {
+    let text = format!(
+        "{HEAD}[[term]]\nkind = \"mound\"\namplitude = 10.0\nrolloff = 1e-2\ncenter = [0.0, 0.0]\npath = [[2.0, 10.0, 0.0], [4.0, 10.0, 20.0], [8.0, -30.0, 20.0]]\n"
+    );
+    let f = field(&text).unwrap();
+    let top = |t: f64| match f.at(t).kind() {
+        FieldKind::Terms(terms) => match &terms[0] {
+            sans::field::Term::Mound { center, .. } => *center,
+            other => panic!("{other:?}"),
+        },
+        FieldKind::Grid(_) => unreachable!(),
+    };
+    // Held before the first point and after the last; exact at each point.
+    for (t, at) in [(0.0, [10.0, 0.0]), (2.0, [10.0, 0.0]), (4.0, [10.0, 20.0]), (8.0, [-30.0, 20.0]), (99.0, [-30.0, 20.0])]
+    {
+        assert_eq!(top(t), at, "t = {t}");
+        assert_eq!(f.at(t).value(at), 10.0, "the peak at t = {t}");
+    }
+    // Linear between: a quarter of the way from (10, 20) to (-30, 20) at t = 5.
+    assert_eq!(top(5.0), [0.0, 20.0]);
+    assert_eq!(top(3.0), [10.0, 10.0]);
+    // The extrema search finds the moved peak.
+    let max = f.at(5.0).global_max();
+    assert!((max.at[0] - 0.0).abs() < 1e-3 && (max.at[1] - 20.0).abs() < 1e-3, "{max:?}");
+}
+
+#[test]
+fn strengths_fade_and_grow_as_written() {
+    let mound = "kind = \"mound\"\namplitude = 8.0\nrolloff = 1e-3\ncenter = [0.0, 0.0]";
+    let halving = field(&format!("{HEAD}[[term]]\n{mound}\nhalf_life_s = 10.0\n")).unwrap();
+    for (t, peak) in [(0.0, 8.0), (10.0, 4.0), (20.0, 2.0), (30.0, 1.0)] {
+        assert_eq!(halving.at(t).value([0.0, 0.0]), peak, "half-life at t = {t}");
+    }
+    let growing = field(&format!("{HEAD}[[term]]\n{mound}\ngrowth_per_s = 0.1\n")).unwrap();
+    let e = growing.at(10.0).value([0.0, 0.0]);
+    assert!((e - 8.0 * std::f64::consts::E).abs() < 1e-12, "{e}");
+    // An expr in t, and an expr carried by a velocity.
+    let wave = field(&format!("{HEAD}[[term]]\nkind = \"expr\"\nexpr = \"x + 2 * t\"\n")).unwrap();
+    assert!(wave.changes_in_time());
+    assert_eq!(wave.at(3.0).value([1.0, 0.0]), 7.0);
+    let carried = field(&format!("{HEAD}[[term]]\nkind = \"expr\"\nexpr = \"x * t\"\nvelocity_mps = [1.0, 0.0]\n")).unwrap();
+    assert_eq!(carried.at(2.0).value([5.0, 0.0]), 6.0, "(5 - 2 * 1) * 2");
+}
+
+#[test]
+fn a_field_that_does_not_change_is_the_same_field() {
+    for name in ["complex", "single_source", "ridge", "saddle", "plume", "hill_grid"] {
+        let f = Field::load(&Path::new(ROOT).join("fields").join(format!("{name}.toml"))).unwrap();
+        assert!(!f.changes_in_time(), "{name}");
+        let at = f.at(123.0);
+        for p in points() {
+            assert_eq!(at.value(p).to_bits(), f.value(p).to_bits(), "{name} at {p:?}");
+        }
+    }
+}
+
+/// Checks each sample's values against the field as it is at the sample's time.
+struct AtItsTime<'a> {
+    field: &'a Field,
+    samples: usize,
+}
+
+impl sans::engine::Observer for AtItsTime<'_> {
+    fn observe(&mut self, s: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
+        assert_eq!(s.time_s.to_bits(), (s.k as f64 * 0.01).to_bits(), "t_k = k dt");
+        let now = self.field.at(s.time_s);
+        for (p, v) in s.positions.iter().zip(s.values) {
+            assert_eq!(v.to_bits(), now.value(*p).to_bits(), "sample {}", s.k);
+            // Not the field as it was at the start (it has moved by then).
+            if s.k > 50 {
+                assert_ne!(v.to_bits(), self.field.value(*p).to_bits(), "sample {}", s.k);
+            }
+        }
+        // The gradient the metrics use is the field's at that time too.
+        if let Some(g) = s.gradients {
+            for (p, g) in s.positions.iter().zip(g) {
+                assert_eq!(g.map(f64::to_bits), now.gradient(*p).map(f64::to_bits));
+            }
+        }
+        self.samples += 1;
+        Ok(())
+    }
+
+    fn wants_gradients(&self) -> bool {
+        true
+    }
+}
+
+#[test]
+fn the_engine_reads_the_field_at_each_steps_time() {
+    let scenario = common::shipped("drifting_source", &[("duration_s", toml::Value::Float(2.0))]);
+    let mut check = AtItsTime { field: &scenario.field, samples: 0 };
+    sans::Simulation::new(&scenario).run(&mut check).unwrap();
+    assert_eq!(check.samples, 201);
+    // The shipped study's field: its top where the velocity has carried it.
+    let f = Field::load(&Path::new(ROOT).join("fields/drifting_source.toml")).unwrap();
+    let max = f.at(60.0).global_max();
+    assert!((max.at[0] - (215.0 - 96.0)).abs() < 1e-3 && (max.at[1] - (150.0 - 72.0)).abs() < 1e-3, "{max:?}");
+}
+
+#[test]
+fn bad_keys_of_change_are_refused_by_name() {
+    let mound = "[[term]]\nkind = \"mound\"\namplitude = 1.0\ncenter = [0.0, 0.0]\n";
+    for (extra, key, says) in [
+        ("velocity_mps = [1.0, 0.0]\npath = [[0.0, 0.0, 0.0]]\n", "path", "not both"),
+        ("path = [[1.0, 0.0, 0.0], [1.0, 2.0, 0.0]]\n", "path", "strictly increasing"),
+        ("path = []\n", "path", "expected 1 to"),
+        ("path = [[1.0, 0.0]]\n", "path[0]", "expected [t, x, y]"),
+        ("velocity_mps = [1.0]\n", "velocity_mps", "2 numbers"),
+        ("half_life_s = 0.0\n", "half_life_s", "greater than 0"),
+        ("half_life_s = 3.0\ngrowth_per_s = 0.1\n", "half_life_s", "not both"),
+        ("global_max = { value = 1.0, at = [0.0, 0.0] }\nvelocity_mps = [1.0, 0.0]\n", "", ""),
+    ] {
+        let text = if extra.starts_with("global_max") {
+            format!("{HEAD}global_max = {{ value = 1.0, at = [0.0, 0.0] }}\n{mound}velocity_mps = [1.0, 0.0]\n")
+        } else {
+            format!("{HEAD}{mound}{extra}")
+        };
+        let e = field(&text).expect_err(extra);
+        let (key, says) = if key.is_empty() { ("global_max", "no fixed extremum") } else { (key, says) };
+        assert!(e.contains(key) && e.contains(says), "{extra}: {e}");
+        assert!(e.contains("fields/test.toml"), "names the file: {e}");
+    }
+    let plane = format!("{HEAD}[[term]]\nkind = \"plane\"\ngradient = [1.0, 0.0]\nvelocity_mps = [1.0, 0.0]\n");
+    let e = field(&plane).unwrap_err();
+    assert!(e.contains("velocity_mps") && e.contains("no point to move"), "{e}");
+}
