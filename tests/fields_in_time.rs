@@ -22,7 +22,7 @@ const HEAD: &str = "name = \"t\"\ndomain = [-100.0, 100.0, -100.0, 100.0]\n";
 
 /// Points over the domain and a little past it.
 fn points() -> Vec<[f64; 2]> {
-    (0..60).map(|i| f64::from(i)).map(|i| [-110.0 + 3.7 * i, 95.0 - 3.1 * i]).collect()
+    (0..60).map(f64::from).map(|i| [-110.0 + 3.7 * i, 95.0 - 3.1 * i]).collect()
 }
 
 #[test]
@@ -68,7 +68,8 @@ fn a_path_is_followed_exactly_at_its_points_and_linearly_between() {
         FieldKind::Grid(_) => unreachable!(),
     };
     // Held before the first point and after the last; exact at each point.
-    for (t, at) in [(0.0, [10.0, 0.0]), (2.0, [10.0, 0.0]), (4.0, [10.0, 20.0]), (8.0, [-30.0, 20.0]), (99.0, [-30.0, 20.0])]
+    for (t, at) in
+        [(0.0, [10.0, 0.0]), (2.0, [10.0, 0.0]), (4.0, [10.0, 20.0]), (8.0, [-30.0, 20.0]), (99.0, [-30.0, 20.0])]
     {
         assert_eq!(top(t), at, "t = {t}");
         assert_eq!(f.at(t).value(at), 10.0, "the peak at t = {t}");
@@ -95,7 +96,8 @@ fn strengths_fade_and_grow_as_written() {
     let wave = field(&format!("{HEAD}[[term]]\nkind = \"expr\"\nexpr = \"x + 2 * t\"\n")).unwrap();
     assert!(wave.changes_in_time());
     assert_eq!(wave.at(3.0).value([1.0, 0.0]), 7.0);
-    let carried = field(&format!("{HEAD}[[term]]\nkind = \"expr\"\nexpr = \"x * t\"\nvelocity_mps = [1.0, 0.0]\n")).unwrap();
+    let carried =
+        field(&format!("{HEAD}[[term]]\nkind = \"expr\"\nexpr = \"x * t\"\nvelocity_mps = [1.0, 0.0]\n")).unwrap();
     assert_eq!(carried.at(2.0).value([5.0, 0.0]), 6.0, "(5 - 2 * 1) * 2");
 }
 
@@ -151,6 +153,9 @@ fn the_engine_reads_the_field_at_each_steps_time() {
     assert_eq!(check.samples, 201);
     // The shipped study's field: its top where the velocity has carried it.
     let f = Field::load(&Path::new(ROOT).join("fields/drifting_source.toml")).unwrap();
+    // docs/fields-in-time.md: at (167, 114) 30 s in.
+    let max = f.at(30.0).global_max();
+    assert!((max.at[0] - 167.0).abs() < 1e-3 && (max.at[1] - 114.0).abs() < 1e-3, "{max:?}");
     let max = f.at(60.0).global_max();
     assert!((max.at[0] - (215.0 - 96.0)).abs() < 1e-3 && (max.at[1] - (150.0 - 72.0)).abs() < 1e-3, "{max:?}");
 }

@@ -33,6 +33,16 @@ pub struct PyField {
     pub path: PathBuf,
 }
 
+impl PyField {
+    /// The field as it is at time `t`, when it changes in time (else `None`: itself).
+    fn at_time(&self, t: f64) -> PyResult<Option<Field>> {
+        if !t.is_finite() {
+            return Err(PyValueError::new_err(format!("t: expected a finite time in seconds, found {t}")));
+        }
+        Ok(self.field.changes_in_time().then(|| self.field.at(t)))
+    }
+}
+
 /// Sample points, flattened, with the shape to give the results.
 struct Points {
     shape: Vec<usize>,
@@ -118,7 +128,9 @@ impl PyField {
         (d.xmin, d.xmax, d.ymin, d.ymax)
     }
 
-    /// `F(x, y)` on arrays of any (broadcastable) shape; a float for scalars.
+    /// `F(x, y, t)` on arrays of any (broadcastable) shape; a float for scalars. `t` is
+    /// the time in seconds (default 0), for a field that changes in time
+    /// (docs/fields-in-time.md); a field that does not is the same at every `t`.
     ///
     /// Examples
     /// --------
@@ -126,14 +138,32 @@ impl PyField {
     /// >>> x, y, v = f.global_max
     /// >>> abs(f.value(x, y) - v) < 1e-9
     /// True
-    fn value<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    /// >>> d = sans.Field.load("fields/drifting_source.toml")
+    /// >>> d.value(215.0 - 1.6 * 30, 150.0 - 1.2 * 30, t=30.0)
+    /// 50.0
+    #[pyo3(signature = (x, y, t = 0.0))]
+    fn value<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        y: &Bound<'py, PyAny>,
+        t: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let Points { shape, xs, ys, scalar } = broadcast(py, x, y)?;
-        let field = &self.field;
+        let now = self.at_time(t)?;
+        let field = now.as_ref().unwrap_or(&self.field);
         let v = py.detach(|| sample(&xs, &ys, |p| field.value(p)));
         shaped(py, &shape, v, scalar)
     }
 
-    /// `(dF/dx, dF/dy)` on arrays of any (broadcastable) shape.
+    /// Whether the field changes in time (docs/fields-in-time.md).
+    #[getter]
+    fn changes_in_time(&self) -> bool {
+        self.field.changes_in_time()
+    }
+
+    /// `(dF/dx, dF/dy)` at time `t` (seconds, default 0) on arrays of any
+    /// (broadcastable) shape.
     ///
     /// Examples
     /// --------
@@ -141,14 +171,17 @@ impl PyField {
     /// >>> gx, gy = f.gradient([10.0, 20.0], [5.0, 5.0])
     /// >>> gx.shape
     /// (2,)
+    #[pyo3(signature = (x, y, t = 0.0))]
     fn gradient<'py>(
         &self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         y: &Bound<'py, PyAny>,
+        t: f64,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let Points { shape, xs, ys, scalar } = broadcast(py, x, y)?;
-        let field = &self.field;
+        let now = self.at_time(t)?;
+        let field = now.as_ref().unwrap_or(&self.field);
         let g = py.detach(|| sample(&xs, &ys, |p| field.gradient(p)));
         let (gx, gy) = g.into_iter().map(|v| (v[0], v[1])).unzip();
         Ok((shaped(py, &shape, gx, scalar)?, shaped(py, &shape, gy, scalar)?))

@@ -81,3 +81,20 @@ def test_missing_and_corrupt_fields_raise_field_errors(tmp_path):
         sans.Field.load(tmp_path / "grid.toml")
     assert "bad.csv" in str(e.value)
     assert isinstance(e.value, sans.ConfigError) and isinstance(e.value, sans.SansError)
+
+
+def test_a_field_that_changes_in_time_is_read_at_the_time_given(complex_field):
+    drifting = sans.Field.load("fields/drifting_source.toml")
+    assert drifting.changes_in_time and not complex_field.changes_in_time
+    # The top where the velocity has carried it (docs/fields-in-time.md).
+    for t in [0.0, 12.5, 30.0]:
+        x, y = 215.0 + t * -1.6, 150.0 + t * -1.2
+        assert drifting.value(x, y, t=t) == 50.0
+        gx, gy = drifting.gradient(x, y, t=t)
+        assert abs(gx) < 1e-12 and abs(gy) < 1e-12
+    assert drifting.value(215.0, 150.0, t=30.0) < 50.0
+    # A field that does not change is the same at every time.
+    xs = np.linspace(-300.0, 300.0, 7)
+    assert np.array_equal(complex_field.value(xs, xs, t=99.0), complex_field.value(xs, xs))
+    with pytest.raises(ValueError, match="finite time"):
+        drifting.value(0.0, 0.0, t=float("nan"))

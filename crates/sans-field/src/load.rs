@@ -172,21 +172,34 @@ fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError
         }
         (Some(v), None) => {
             if !v.iter().all(|c| within(*c, MAX_COORDINATE_M)) {
-                return Err(r.error("velocity_mps", format!("expected speeds within +-{MAX_COORDINATE_M:e} m/s")).into());
+                return Err(r
+                    .error("velocity_mps", format!("expected speeds within +-{MAX_COORDINATE_M:e} m/s"))
+                    .into());
             }
             Motion::Velocity(v)
         }
         (None, Some(path)) => {
             if path.is_empty() || path.len() > MAX_PATH_POINTS {
-                return Err(r.error("path", format!("expected 1 to {MAX_PATH_POINTS} points [t, x, y], found {}", path.len())).into());
+                return Err(r
+                    .error("path", format!("expected 1 to {MAX_PATH_POINTS} points [t, x, y], found {}", path.len()))
+                    .into());
             }
             if let Some(i) = (1..path.len()).find(|&i| path[i][0] <= path[i - 1][0]) {
                 return Err(r
-                    .error("path", format!("expected times strictly increasing, found {} after {} at point {i}", path[i][0], path[i - 1][0]))
+                    .error(
+                        "path",
+                        format!(
+                            "expected times strictly increasing, found {} after {} at point {i}",
+                            path[i][0],
+                            path[i - 1][0]
+                        ),
+                    )
                     .into());
             }
             if let Some(q) = path.iter().find(|q| !q.iter().all(|c| within(*c, MAX_COORDINATE_M))) {
-                return Err(r.error("path", format!("expected times and coordinates within +-{MAX_COORDINATE_M:e}, found {q:?}")).into());
+                return Err(r
+                    .error("path", format!("expected times and coordinates within +-{MAX_COORDINATE_M:e}, found {q:?}"))
+                    .into());
             }
             Motion::Path(path)
         }
@@ -200,11 +213,15 @@ fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError
     let half_life = r.f64("half_life_s")?;
     let strength = match (growth, half_life) {
         (Some(_), Some(_)) => {
-            return Err(r.error("half_life_s", "a term's strength changes by `growth_per_s` or `half_life_s`, not both").into());
+            return Err(r
+                .error("half_life_s", "a term's strength changes by `growth_per_s` or `half_life_s`, not both")
+                .into());
         }
         (Some(g), None) => Strength::Growth(g),
         (None, Some(h)) if h > 0.0 => Strength::HalfLife(h),
-        (None, Some(h)) => return Err(r.error("half_life_s", format!("expected a half-life greater than 0 s, found {h}")).into()),
+        (None, Some(h)) => {
+            return Err(r.error("half_life_s", format!("expected a half-life greater than 0 s, found {h}")).into());
+        }
         (None, None) => Strength::Steady,
     };
     Ok(Change { motion, strength })
