@@ -187,3 +187,48 @@ fn bad_keys_of_change_are_refused_by_name() {
     let e = field(&plane).unwrap_err();
     assert!(e.contains("velocity_mps") && e.contains("no point to move"), "{e}");
 }
+
+/// The metrics of `scenarios/drifting_source.toml` with its field's velocity set to
+/// `v` and the seeded random start `seed` (a box around the circle's centre).
+fn chase(v: [f64; 2], seed: Option<u64>) -> sans::Metrics {
+    let dir = std::env::temp_dir().join(format!("sans-chase-{}-{}-{seed:?}", v[0], v[1]));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(Path::new(ROOT).join("fields/drifting_source.toml")).unwrap();
+    let text = text.replace("velocity_mps = [-1.6, -1.2]", &format!("velocity_mps = [{:?}, {:?}]", v[0], v[1]));
+    std::fs::write(dir.join("field.toml"), text).unwrap();
+    let scenario = std::fs::read_to_string(Path::new(ROOT).join("scenarios/drifting_source.toml")).unwrap();
+    let mut scenario =
+        scenario.replace("../fields/drifting_source.toml", &dir.join("field.toml").display().to_string());
+    if let Some(seed) = seed {
+        scenario = scenario.replace("dt_s = 0.01", &format!("dt_s = 0.01\nseed = {seed}")).replace(
+            "[initial]\nkind = \"circle\"\nradius_m = 5.0\ncenter = [5.0, 5.0]",
+            "[initial]\nkind = \"random\"\nbox = [-20.0, 20.0, -20.0, 20.0]",
+        );
+        assert!(scenario.contains("random"), "the start replaced");
+    }
+    let scenario = common::scenario(&scenario);
+    sans::run::metrics_only(&scenario).unwrap()
+}
+
+#[test]
+fn find_max_keeps_up_with_a_slower_source_and_loses_a_faster_one() {
+    // docs/fields-in-time.md: the shipped run.
+    let m = chase([-1.6, -1.2], None);
+    assert_eq!(m.success, Some(true), "{m:?}");
+    assert_eq!(format!("{:.2}", m.time_to_target_s.unwrap()), "10.47");
+    assert_eq!(format!("{:.2}", m.tracking_error_m.unwrap()), "3.95");
+    // From seeded random starts a source at 2 m/s is caught and held within 5 m (the
+    // swarm moves at 45 m/s)...
+    for seed in 1..=3 {
+        let m = chase([-1.6, -1.2], Some(seed));
+        assert!(m.time_to_target_s.is_some_and(|t| t < 20.0), "seed {seed}: {m:?}");
+        assert!(m.tracking_error_m.is_some_and(|e| e < 5.0), "seed {seed}: {m:?}");
+        assert_eq!(m.success, Some(true), "seed {seed}: {m:?}");
+    }
+    // ...and one at 60 m/s, faster than the swarm, runs over it and away.
+    for seed in 1..=3 {
+        let m = chase([-48.0, -36.0], Some(seed));
+        assert_eq!(m.success, Some(false), "seed {seed}: {m:?}");
+        assert!(m.tracking_error_m.is_none_or(|e| e > 300.0), "seed {seed}: {m:?}");
+    }
+}

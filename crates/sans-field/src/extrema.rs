@@ -96,6 +96,16 @@ pub fn search(field: &Field, sign: f64) -> Extremum {
     })
 }
 
+/// The extremum nearest `from` uphill (`sign = 1`) or downhill (`-1`): the same local
+/// refinement as the global search's, started at `from` (where the extremum was a moment
+/// before, for a field that changes in time: docs/fields-in-time.md).
+#[must_use]
+pub fn track_extremum(field: &Field, sign: f64, from: [f64; 2]) -> Extremum {
+    let d = field.domain();
+    let step = d.width().max(d.height()) / (COARSE - 1) as f64;
+    refine(field, sign, d.clamp(from), step)
+}
+
 /// Compass search (eight directions, step halving) kept inside the domain.
 fn refine(field: &Field, sign: f64, start: [f64; 2], step: f64) -> Extremum {
     let d = field.domain();

@@ -26,7 +26,7 @@ mod terms;
 pub use contour::{Contours, Polyline};
 pub use error::FieldError;
 pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
-pub use extrema::{Critical, CriticalKind, Extremum};
+pub use extrema::{Critical, CriticalKind, Extremum, track_extremum};
 pub use field::{Domain, Field, FieldKind};
 pub use grid::Grid;
 pub use load::{MAX_ABS_VALUE, MAX_COORDINATE_M, MAX_PATH_POINTS, within};

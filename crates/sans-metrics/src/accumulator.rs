@@ -12,12 +12,15 @@ use crate::Metrics;
 /// fall back to an all-pairs search for the minimum distance.
 const ALL_PAIRS_MAX_ROBOTS: usize = 2048;
 
-/// The extremum a run seeks.
+/// The extremum a run seeks: in a field that changes in time, as it is at the last
+/// sample seen (tracked from sample to sample).
 struct ExtremumGoal {
     /// `+1` for a maximum, `-1` for a minimum.
     sign: f64,
     value: f64,
     at: [f64; 2],
+    /// Whether it moves (the field changes in time).
+    moving: bool,
 }
 
 /// What the contour and the feature metrics keep of each robot (by robot number) about
@@ -252,6 +255,13 @@ pub struct Accumulator {
     /// Robots working at the last sample seen, by slot then (at the end) robot.
     working_at_end: Vec<bool>,
     obstacle_contacts: u64,
+    time_to_target_s: Option<f64>,
+    /// The centroid's distances to the extremum since the first arrival, and how many.
+    target_sum: f64,
+    target_count: u64,
+    /// In a field that changes in time, the sum over the tail of the extremum's value
+    /// then less the mean reading then.
+    tail_gap_sum: f64,
 }
 
 impl Accumulator {
@@ -267,9 +277,13 @@ impl Accumulator {
         for goal in scenario.goals() {
             match goal {
                 Goal::Maximum | Goal::Minimum if extremum.is_none() => {
-                    let (sign, e) =
-                        if goal == Goal::Maximum { (1.0, field.global_max()) } else { (-1.0, field.global_min()) };
-                    extremum = Some(ExtremumGoal { sign, value: e.value, at: e.at });
+                    // A field that changes in time: its extremum as it is at t = 0, then
+                    // tracked sample by sample.
+                    let moving = field.changes_in_time();
+                    let start = moving.then(|| field.at(0.0));
+                    let f = start.as_ref().unwrap_or(&field);
+                    let (sign, e) = if goal == Goal::Maximum { (1.0, f.global_max()) } else { (-1.0, f.global_min()) };
+                    extremum = Some(ExtremumGoal { sign, value: e.value, at: e.at, moving });
                 }
                 Goal::Contour { value, buffer } if contour.is_none() => {
                     contour = Some(ContourGoal {
@@ -313,6 +327,10 @@ impl Accumulator {
             failed: 0,
             working_at_end: Vec::new(),
             obstacle_contacts: 0,
+            time_to_target_s: None,
+            target_sum: 0.0,
+            target_count: 0,
+            tail_gap_sum: 0.0,
         }
     }
 
@@ -335,7 +353,16 @@ impl Accumulator {
         let near = |p: [f64; 2]| dist(self.final_centroid, p) <= self.success_radius_m;
         if let Some(e) = &self.extremum {
             if self.tail_count > 0 && !self.tail_undefined {
-                m.steady_state_error = Some((e.value - self.tail_sum / self.tail_count as f64).abs());
+                m.steady_state_error = Some(if e.moving {
+                    // Against the extremum as it was at each tail sample.
+                    (self.tail_gap_sum / self.tail_count as f64).abs()
+                } else {
+                    (e.value - self.tail_sum / self.tail_count as f64).abs()
+                });
+            }
+            if !torus {
+                m.time_to_target_s = self.time_to_target_s;
+                m.tracking_error_m = (self.target_count > 0).then(|| self.target_sum / self.target_count as f64);
             }
             if self.alignment_count > 0 {
                 m.gradient_alignment_error_rad = Some(self.alignment_sum / self.alignment_count as f64);
@@ -370,7 +397,23 @@ impl Accumulator {
     }
 
     fn observe_extremum(&mut self, s: &Sample<'_>, m: f64) {
-        let Some(e) = &self.extremum else { return };
+        let Some(e) = self.extremum.as_mut() else { return };
+        if e.moving && s.k > 0 {
+            let now = sans_field::track_extremum(&self.field.at(s.time_s), e.sign, e.at);
+            (e.value, e.at) = (now.value, now.at);
+        }
+        // The centroid's arrival at the extremum, and its distance to it since.
+        if !self.space.is_torus() && s.alive.iter().any(|a| *a) {
+            let d = dist(centroid(s), e.at);
+            if self.time_to_target_s.is_none() && d <= self.success_radius_m {
+                self.time_to_target_s = Some(s.time_s);
+            }
+            if self.time_to_target_s.is_some() {
+                self.target_sum += d;
+                self.target_count += 1;
+            }
+        }
+        let e = &*e;
         if s.k == 0 {
             self.m0 = m;
         }
@@ -387,6 +430,7 @@ impl Accumulator {
                 self.tail_undefined = true;
             } else {
                 self.tail_sum += m;
+                self.tail_gap_sum += e.value - m;
                 self.tail_count += 1;
             }
         }

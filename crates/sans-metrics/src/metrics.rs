@@ -43,6 +43,12 @@ pub struct Metrics {
     pub percent_time_on_feature: Option<f64>,
     /// Mean net progress along the feature line each robot reached, metres (lines only).
     pub distance_along_feature: Option<f64>,
+    /// First `t_k` with the working robots' centroid within `success_radius_m` of the
+    /// sought extremum as it is then (it moves in a field that changes in time).
+    pub time_to_target_s: Option<f64>,
+    /// The centroid's mean distance to the sought extremum as it is at each sample, from
+    /// the first arrival (`time_to_target_s`) on.
+    pub tracking_error_m: Option<f64>,
 }
 
 impl Metrics {
@@ -58,7 +64,7 @@ impl Metrics {
     }
 
     /// The metric names, in the order they are written.
-    pub const NAMES: [&'static str; 17] = [
+    pub const NAMES: [&'static str; 19] = [
         "rise_time_s",
         "steady_state_error",
         "time_to_contour_s",
@@ -76,12 +82,14 @@ impl Metrics {
         "mean_distance_to_feature_m",
         "percent_time_on_feature",
         "distance_along_feature",
+        "time_to_target_s",
+        "tracking_error_m",
     ];
 
     /// Each metric by name, typed as `metrics.json` writes it, in [`Metrics::NAMES`]'s
     /// order: the one list every writer (runs.csv, the CLI's table, Python's dict) reads.
     #[must_use]
-    pub fn entries(&self) -> [(&'static str, Value); 17] {
+    pub fn entries(&self) -> [(&'static str, Value); 19] {
         let typed = [
             Value::Number(self.rise_time_s),
             Value::Number(self.steady_state_error),
@@ -100,6 +108,8 @@ impl Metrics {
             Value::Number(self.mean_distance_to_feature_m),
             Value::Number(self.percent_time_on_feature),
             Value::Number(self.distance_along_feature),
+            Value::Number(self.time_to_target_s),
+            Value::Number(self.tracking_error_m),
         ];
         let mut k = 0;
         typed.map(|v| {
@@ -111,7 +121,7 @@ impl Metrics {
     /// Each metric as a number (booleans as 0 or 1), `None` where undefined: the form
     /// sweeps average.
     #[must_use]
-    pub fn values(&self) -> [Option<f64>; 17] {
+    pub fn values(&self) -> [Option<f64>; 19] {
         self.entries().map(|(_, v)| v.number())
     }
 }
