@@ -148,6 +148,14 @@ mod avx2 {
     }
 }
 
+/// Philox's four words for each lane's key `(seed, purpose, robots[l], step, others[l])`.
+#[inline]
+fn words_lanes(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], others: [u32; LANES]) -> [[u32; LANES]; 4] {
+    let mut c = [robots, [step as u32; LANES], [purpose; LANES], others];
+    philox_lanes(&mut c, [seed as u32, (seed >> 32) as u32]);
+    c
+}
+
 /// [`uniforms`] of [`LANES`] keys at once: lane `l` is `uniforms(seed, purpose,
 /// robots[l], step, others[l])`, its first uniform in `[0][l]` and its second in `[1][l]`.
 #[must_use]
@@ -158,8 +166,7 @@ pub fn uniform_lanes(
     robots: [u32; LANES],
     others: [u32; LANES],
 ) -> [[f64; LANES]; 2] {
-    let mut c = [robots, [step as u32; LANES], [purpose; LANES], others];
-    philox_lanes(&mut c, [seed as u32, (seed >> 32) as u32]);
+    let c = words_lanes(seed, purpose, step, robots, others);
     let mut u = [[0.0; LANES]; 2];
     for l in 0..LANES {
         u[0][l] = unit(c[1][l], c[0][l]);
@@ -179,8 +186,7 @@ pub fn first_unit_bits_lanes(
     robots: [u32; LANES],
     others: [u32; LANES],
 ) -> [u64; LANES] {
-    let mut c = [robots, [step as u32; LANES], [purpose; LANES], others];
-    philox_lanes(&mut c, [seed as u32, (seed >> 32) as u32]);
+    let c = words_lanes(seed, purpose, step, robots, others);
     std::array::from_fn(|l| (u64::from(c[1][l]) << 32 | u64::from(c[0][l])) >> 11)
 }
 
