@@ -232,3 +232,64 @@ fn find_max_keeps_up_with_a_slower_source_and_loses_a_faster_one() {
         assert!(m.tracking_error_m.is_none_or(|e| e > 300.0), "seed {seed}: {m:?}");
     }
 }
+
+/// A folder with three CSV frames of a 3 by 2 grid and a field file of them.
+fn frames_dir(name: &str, field: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sans-frames-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("f0.csv"), "0,1,2\n3,4,5\n").unwrap();
+    std::fs::write(dir.join("f1.csv"), "10,11,12\n13,14,15\n").unwrap();
+    std::fs::write(dir.join("f2.csv"), "-5,-5,-5\n0.1,0.2,0.3\n").unwrap();
+    std::fs::write(dir.join("small.csv"), "1,2\n3,4\n").unwrap();
+    std::fs::write(dir.join("field.toml"), field).unwrap();
+    dir
+}
+
+#[test]
+fn grid_frames_are_exact_at_their_times_and_linear_between() {
+    let head = "name = \"frames\"\ndomain = [0.0, 20.0, 0.0, 10.0]\n";
+    let dir =
+        frames_dir("ok", &format!("{head}[grid]\nframes = [\"f0.csv\", \"f1.csv\", \"f2.csv\"]\nframe_dt_s = 0.3\n"));
+    let f = Field::load(&dir.join("field.toml")).unwrap();
+    assert!(f.changes_in_time());
+    let alone = |frame: &str| {
+        std::fs::write(dir.join(format!("{frame}.toml")), format!("{head}[grid]\npath = \"{frame}.csv\"\n")).unwrap();
+        Field::load(&dir.join(format!("{frame}.toml"))).unwrap()
+    };
+    let frames = [alone("f0"), alone("f1"), alone("f2")];
+    let points: Vec<[f64; 2]> = (0..40).map(|i| [0.5 * f64::from(i), 0.25 * f64::from(i % 37)]).collect();
+    // Exactly each frame at its time k * dt (0.3 * 2 / 0.3 is not 2 in floating point),
+    // the first before 0 and the last after its time.
+    for (t, k) in [(-1.0, 0), (0.0, 0), (0.3, 1), (2.0 * 0.3, 2), (5.0, 2)] {
+        for p in &points {
+            assert_eq!(f.at(t).value(*p).to_bits(), frames[k].value(*p).to_bits(), "t = {t}, {p:?}");
+        }
+    }
+    // Linear between: a third of the way from frame 1 to frame 2.
+    let t = 0.3 + 0.1;
+    for p in &points {
+        let (a, b) = (frames[1].value(*p), frames[2].value(*p));
+        let s = (t - 0.3) / 0.3;
+        assert!((f.at(t).value(*p) - ((1.0 - s) * a + s * b)).abs() < 1e-12, "{p:?}");
+    }
+    // A corner node moves from 3 (frame 0's bottom-left) towards 13.
+    assert_eq!(f.at(0.15).value([0.0, 0.0]), 8.0);
+}
+
+#[test]
+fn bad_grid_frames_are_refused_by_name() {
+    let head = "name = \"frames\"\ndomain = [0.0, 20.0, 0.0, 10.0]\n[grid]\n";
+    for (grid, says) in [
+        ("frames = [\"f0.csv\", \"small.csv\"]\nframe_dt_s = 1.0\n", "frames[1]"),
+        ("frames = [\"f0.csv\", \"f1.csv\"]\n", "frame_dt_s"),
+        ("frames = [\"f0.csv\"]\nframe_dt_s = -1.0\n", "frame_dt_s"),
+        ("frames = []\nframe_dt_s = 1.0\n", "expected 1 to"),
+        ("frames = [\"f0.csv\", 3]\nframe_dt_s = 1.0\n", "frames[1]"),
+        ("frames = [\"f0.csv\", \"gone.csv\"]\nframe_dt_s = 1.0\n", "does not exist"),
+        ("path = \"f0.csv\"\nframes = [\"f0.csv\"]\nframe_dt_s = 1.0\n", "not both"),
+    ] {
+        let dir = frames_dir("bad", &format!("{head}{grid}"));
+        let e = Field::load(&dir.join("field.toml")).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains(says) && e.contains("field.toml"), "{grid}: {e}");
+    }
+}

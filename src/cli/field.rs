@@ -13,11 +13,15 @@ pub fn info(path: &Path, at: f64) -> Result<(), Failure> {
     }
     let loaded = Field::load(path).map_err(|e| Failure::Input(e.to_string()))?;
     let changes = loaded.changes_in_time();
+    let (frames, frame_dt_s) = loaded.frames();
+    let frames = (frames.len() > 1).then(|| format!(", {} frames {frame_dt_s} s apart", frames.len()));
     let field = loaded.at(at);
     let d = field.domain();
     let kind = match field.kind() {
         FieldKind::Terms(t) => format!("{} analytic terms", t.len()),
-        FieldKind::Grid(g) => format!("grid of {} by {} nodes, bilinear", g.nx(), g.ny()),
+        FieldKind::Grid(g) => {
+            format!("grid of {} by {} nodes, bilinear{}", g.nx(), g.ny(), frames.as_deref().unwrap_or_default())
+        }
     };
     println!("field           {} ({})", field.name(), path.display());
     println!("made of         {kind}");

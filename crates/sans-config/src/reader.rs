@@ -229,6 +229,20 @@ impl<'a> TableReader<'a> {
         Ok(Some(out))
     }
 
+    /// A list of strings (file names, say), each written as `what` in the errors.
+    pub fn strings(&mut self, key: &str, what: &str) -> Result<Option<Vec<&'a str>>, ConfigError> {
+        let Some(value) = self.raw(key) else { return Ok(None) };
+        let Value::Array(items) = value else { return Err(self.expect(key, &format!("a list of {what}s"), value)) };
+        let mut out = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            match item {
+                Value::String(s) => out.push(s.as_str()),
+                other => return Err(self.expect(&format!("{key}[{i}]"), &format!("{what} (a string)"), other)),
+            }
+        }
+        Ok(Some(out))
+    }
+
     /// A list of finite numbers of any length.
     pub fn list(&mut self, key: &str) -> Result<Option<Vec<f64>>, ConfigError> {
         let Some(value) = self.raw(key) else { return Ok(None) };

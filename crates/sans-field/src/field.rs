@@ -76,6 +76,10 @@ pub struct Field {
     /// How each term changes in time, one per term; empty when the field is the same
     /// at every time.
     changes: Vec<Change>,
+    /// A grid given in frames: every frame (the first is the kind's grid) and the time
+    /// between two, seconds; empty when the grid does not change.
+    frames: Vec<Grid>,
+    frame_dt_s: f64,
 }
 
 impl Field {
@@ -97,7 +101,51 @@ impl Field {
             saddles: OnceLock::new(),
             critical: OnceLock::new(),
             changes: Vec::new(),
+            frames: Vec::new(),
+            frame_dt_s: 0.0,
         }
+    }
+
+    /// A gridded field given in frames in time, `frame_dt_s` apart (the first at
+    /// `t = 0`; docs/fields-in-time.md): bilinear in space, linear in time between two
+    /// frames, the first before `t = 0` and the last after the last frame's time. The
+    /// frames have the same nodes; a single frame is a grid that does not change.
+    #[must_use]
+    pub fn with_frames(mut self, frames: Vec<Grid>, frame_dt_s: f64) -> Self {
+        if frames.len() > 1 {
+            self.kind = FieldKind::Grid(frames[0].clone());
+            (self.frames, self.frame_dt_s) = (frames, frame_dt_s);
+        }
+        self
+    }
+
+    /// A grid's frames in time and the time between two (none when it does not change).
+    #[must_use]
+    pub fn frames(&self) -> (&[Grid], f64) {
+        (&self.frames, self.frame_dt_s)
+    }
+
+    /// The grid at time `t`: the frame then, exactly at a frame's time `k * dt`, and
+    /// linear between the two around it.
+    fn frame_at(&self, t: f64) -> Grid {
+        let (frames, dt) = (&self.frames, self.frame_dt_s);
+        let last = frames.len() - 1;
+        if t <= 0.0 {
+            return frames[0].clone();
+        }
+        // The frame at or before t, by the times the file states (`k * dt`).
+        let mut k = ((t / dt).floor() as usize).min(last);
+        while k > 0 && k as f64 * dt > t {
+            k -= 1;
+        }
+        while k < last && (k + 1) as f64 * dt <= t {
+            k += 1;
+        }
+        if k == last {
+            return frames[last].clone();
+        }
+        let s = (t - k as f64 * dt) / dt;
+        if s == 0.0 { frames[k].clone() } else { Grid::between(&frames[k], &frames[k + 1], s) }
     }
 
     /// The field with each term changing in time as `changes` says (one per term, in
@@ -116,7 +164,7 @@ impl Field {
     /// Whether the field changes in time (docs/fields-in-time.md).
     #[must_use]
     pub fn changes_in_time(&self) -> bool {
-        !self.changes.is_empty()
+        !self.changes.is_empty() || !self.frames.is_empty()
     }
 
     /// How each term changes in time (empty when the field does not).
@@ -132,9 +180,10 @@ impl Field {
     #[must_use]
     pub fn at(&self, t: f64) -> Field {
         let kind = match &self.kind {
-            FieldKind::Terms(terms) if self.changes_in_time() => {
+            FieldKind::Terms(terms) if !self.changes.is_empty() => {
                 FieldKind::Terms(terms.iter().zip(&self.changes).map(|(term, c)| term.at(c, t)).collect())
             }
+            FieldKind::Grid(_) if !self.frames.is_empty() => FieldKind::Grid(self.frame_at(t)),
             other => other.clone(),
         };
         let field = Field::new(self.name.clone(), self.domain, self.offset, kind);

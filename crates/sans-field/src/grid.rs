@@ -122,6 +122,15 @@ impl Grid {
         Self::from_rows_top_first(&rows).map_err(err)
     }
 
+    /// `(1 - s) a + s b` node by node (`a` itself at `s = 0`, `b` at `s = 1`): a frame
+    /// between two of a grid's frames in time. The grids have the same nodes.
+    #[must_use]
+    pub fn between(a: &Grid, b: &Grid, s: f64) -> Grid {
+        debug_assert_eq!((a.nx, a.ny), (b.nx, b.ny));
+        let values = a.values.iter().zip(&b.values).map(|(a, b)| (1.0 - s) * a + s * b).collect();
+        Grid { nx: a.nx, ny: a.ny, values }
+    }
+
     /// Nodes along x.
     #[must_use]
     pub fn nx(&self) -> usize {

@@ -29,5 +29,5 @@ pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
 pub use extrema::{Critical, CriticalKind, Extremum, track_extremum};
 pub use field::{Domain, Field, FieldKind};
 pub use grid::Grid;
-pub use load::{MAX_ABS_VALUE, MAX_COORDINATE_M, MAX_PATH_POINTS, within};
+pub use load::{MAX_ABS_VALUE, MAX_COORDINATE_M, MAX_FRAMES, MAX_PATH_POINTS, within};
 pub use terms::{Change, Crest, Envelope, Motion, Ridge, Strength, Term};

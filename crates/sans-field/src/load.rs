@@ -45,12 +45,18 @@ impl Field {
         let terms = r.tables("term")?;
         let grid = r.table("grid")?;
         let mut changes = Vec::new();
+        let (mut frames, mut frame_dt_s) = (Vec::new(), 0.0);
         let kind = match (terms.is_empty(), grid) {
             (false, Some(_)) => {
                 return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into());
             }
             (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
-            (true, Some(g)) => FieldKind::Grid(read_grid(g)?),
+            (true, Some(g)) => {
+                let (grids, dt) = read_grid(g)?;
+                frame_dt_s = dt;
+                frames = grids;
+                FieldKind::Grid(frames[0].clone())
+            }
             (false, None) => {
                 let read: Vec<(Term, Change)> =
                     terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?;
@@ -70,7 +76,7 @@ impl Field {
         let global_max = r.table("global_max")?.map(read_extremum).transpose()?;
         let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
         r.finish()?;
-        let mut field = Field::new(name, domain, offset, kind).with_changes(changes);
+        let mut field = Field::new(name, domain, offset, kind).with_changes(changes).with_frames(frames, frame_dt_s);
         if field.changes_in_time() && (global_max.is_some() || global_min.is_some()) {
             let key = if global_max.is_some() { "global_max" } else { "global_min" };
             return Err(source
@@ -95,11 +101,34 @@ fn read_extremum(mut r: TableReader<'_>) -> Result<Extremum, FieldError> {
     Ok(Extremum { value, at })
 }
 
-fn read_grid(mut r: TableReader<'_>) -> Result<Grid, FieldError> {
-    let written = r.req_string("path")?;
-    let path = r.source().resolve(Path::new(written));
-    let is_png = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    let grid = if is_png {
+/// The most frames a grid in time may have.
+pub const MAX_FRAMES: usize = 10_000;
+
+/// A `[grid]` table: one grid (`path`), or frames in time (`frames`, `frame_dt_s`), with
+/// the time between frames (0 for one grid).
+fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
+    let frames = r.strings("frames", "a grid file")?;
+    let written = match (&frames, r.string("path")?) {
+        (Some(_), Some(_)) => {
+            return Err(r.error("frames", "a grid is one file (`path`) or frames in time (`frames`), not both").into());
+        }
+        (None, None) => {
+            return Err(r.table_error(format!("missing key `{}`: expected a grid file", r.path_of("path"))).into());
+        }
+        (None, Some(p)) => vec![p],
+        (Some(paths), None) => {
+            if paths.is_empty() || paths.len() > MAX_FRAMES {
+                return Err(r
+                    .error("frames", format!("expected 1 to {MAX_FRAMES} frames, found {}", paths.len()))
+                    .into());
+            }
+            paths.clone()
+        }
+    };
+    let frame_dt_s = if frames.is_some() { r.positive("frame_dt_s", None)? } else { 0.0 };
+    let is_png = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let paths: Vec<std::path::PathBuf> = written.iter().map(|w| r.source().resolve(Path::new(w))).collect();
+    let bounds = if paths.iter().any(|p| is_png(p)) {
         let min = r.req_f64("min")?;
         let max = r.req_f64("max")?;
         for (key, v) in [("min", min), ("max", max)] {
@@ -107,18 +136,41 @@ fn read_grid(mut r: TableReader<'_>) -> Result<Grid, FieldError> {
                 return Err(r.error(key, format!("expected a value within +-{MAX_ABS_VALUE:e}, found {v:?}")).into());
             }
         }
-        if !path.exists() {
-            return Err(r.error("path", format!("grid file {} does not exist", path.display())).into());
-        }
-        Grid::read_png(&path, min, max)?
+        Some((min, max))
     } else {
-        if !path.exists() {
-            return Err(r.error("path", format!("grid file {} does not exist", path.display())).into());
-        }
-        Grid::read_csv(&path)?
+        None
     };
+    let key = if frames.is_some() { "frames" } else { "path" };
+    let mut grids: Vec<Grid> = Vec::with_capacity(paths.len());
+    for (i, path) in paths.iter().enumerate() {
+        if !path.exists() {
+            return Err(r.error(key, format!("grid file {} does not exist", path.display())).into());
+        }
+        let grid = match bounds {
+            Some((min, max)) if is_png(path) => Grid::read_png(path, min, max)?,
+            _ => Grid::read_csv(path)?,
+        };
+        if let Some(first) = grids.first()
+            && (grid.nx(), grid.ny()) != (first.nx(), first.ny())
+        {
+            return Err(r
+                .error(
+                    &format!("frames[{i}]"),
+                    format!(
+                        "frame {i} ({}) is {} by {} nodes, the first {} by {}: expected every frame on the same nodes",
+                        path.display(),
+                        grid.nx(),
+                        grid.ny(),
+                        first.nx(),
+                        first.ny()
+                    ),
+                )
+                .into());
+        }
+        grids.push(grid);
+    }
     r.finish()?;
-    Ok(grid)
+    Ok((grids, frame_dt_s))
 }
 
 /// The largest magnitude a field may take in its domain: a mean over up to 10^8 robots
