@@ -293,3 +293,74 @@ fn bad_grid_frames_are_refused_by_name() {
         assert!(e.contains(says) && e.contains("field.toml"), "{grid}: {e}");
     }
 }
+
+/// A `NetCDF` classic file of `sst(time, y, x)`: 3 frames of 2 by 3, stored as `f32`
+/// packed with `scale_factor` 0.5 and `add_offset` 10, and a fill value.
+fn netcdf(path: &Path, fill_at: Option<usize>) {
+    use netcdf3::{DataSet, FileWriter, Version};
+    let mut d = DataSet::new();
+    d.add_fixed_dim("time", 3).unwrap();
+    d.add_fixed_dim("y", 2).unwrap();
+    d.add_fixed_dim("x", 3).unwrap();
+    d.add_var_f32("sst", &["time", "y", "x"]).unwrap();
+    d.add_var_attr_f64("sst", "scale_factor", vec![0.5]).unwrap();
+    d.add_var_attr_f64("sst", "add_offset", vec![10.0]).unwrap();
+    d.add_var_attr_f32("sst", "_FillValue", vec![-999.0]).unwrap();
+    // Frame k, row j (from y = ymin up), column i: 100 k + 10 j + i.
+    let mut data: Vec<f32> =
+        (0..3).flat_map(|k| (0..2).flat_map(move |j| (0..3).map(move |i| (100 * k + 10 * j + i) as f32))).collect();
+    if let Some(at) = fill_at {
+        data[at] = -999.0;
+    }
+    let _ = std::fs::remove_file(path);
+    let mut w = FileWriter::create_new(path).unwrap();
+    w.set_def(&d, Version::Classic, 0).unwrap();
+    w.write_var_f32("sst", &data).unwrap();
+    w.close().unwrap();
+}
+
+#[test]
+fn grid_frames_read_from_netcdf_are_unpacked_bottom_row_first() {
+    let dir = std::env::temp_dir().join("sans-netcdf");
+    std::fs::create_dir_all(&dir).unwrap();
+    netcdf(&dir.join("sst.nc"), None);
+    let head = "name = \"sst\"\ndomain = [0.0, 20.0, 0.0, 10.0]\n[grid]\n";
+    std::fs::write(
+        dir.join("field.toml"),
+        format!("{head}netcdf = \"sst.nc\"\nvariable = \"sst\"\nframe_dt_s = 60.0\n"),
+    )
+    .unwrap();
+    let f = Field::load(&dir.join("field.toml")).unwrap();
+    assert!(f.changes_in_time());
+    assert_eq!(f.frames().0.len(), 3);
+    // Node (i, j) of frame k is 0.5 (100 k + 10 j + i) + 10; (0, 0) is the bottom-left.
+    for (t, k) in [(0.0, 0.0), (60.0, 1.0), (120.0, 2.0)] {
+        for (p, j, i) in
+            [([0.0, 0.0], 0.0, 0.0), ([20.0, 0.0], 0.0, 2.0), ([0.0, 10.0], 1.0, 0.0), ([20.0, 10.0], 1.0, 2.0)]
+        {
+            let want = 0.5 * (100.0 * k + 10.0 * j + i) + 10.0;
+            assert_eq!(f.at(t).value(p), want, "t {t} at {p:?}");
+        }
+    }
+    // Halfway between frames 0 and 1 at the bottom-left: 10 and 60.
+    assert_eq!(f.at(30.0).value([0.0, 0.0]), 35.0);
+    // A missing value, an unknown variable and a missing key are refused by name.
+    netcdf(&dir.join("holes.nc"), Some(7));
+    std::fs::write(
+        dir.join("holes.toml"),
+        format!("{head}netcdf = \"holes.nc\"\nvariable = \"sst\"\nframe_dt_s = 60.0\n"),
+    )
+    .unwrap();
+    let e = Field::load(&dir.join("holes.toml")).unwrap_err().to_string();
+    assert!(e.contains("holes.nc") && e.contains("frame 1") && e.contains("not finite"), "{e}");
+    std::fs::write(
+        dir.join("other.toml"),
+        format!("{head}netcdf = \"sst.nc\"\nvariable = \"sea\"\nframe_dt_s = 1.0\n"),
+    )
+    .unwrap();
+    let e = Field::load(&dir.join("other.toml")).unwrap_err().to_string();
+    assert!(e.contains("no variable `sea`") && e.contains("sst"), "{e}");
+    std::fs::write(dir.join("nodt.toml"), format!("{head}netcdf = \"sst.nc\"\nvariable = \"sst\"\n")).unwrap();
+    let e = Field::load(&dir.join("nodt.toml")).unwrap_err().to_string();
+    assert!(e.contains("frame_dt_s") && e.contains("nodt.toml"), "{e}");
+}

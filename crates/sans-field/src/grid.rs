@@ -131,6 +131,65 @@ impl Grid {
         Grid { nx: a.nx, ny: a.ny, values }
     }
 
+    /// The frames of `variable` in a `NetCDF` classic file (docs/fields-in-time.md): its
+    /// dimensions `(time, y, x)`, or `(y, x)` for one frame, rows from `y = ymin` up (as
+    /// CF files list latitudes, south first); `scale_factor` and `add_offset` applied as
+    /// the CF conventions say, and a `_FillValue` refused as a missing value.
+    pub fn read_netcdf(path: &Path, variable: &str) -> Result<Vec<Self>, FieldError> {
+        let err = |message: String| FieldError::Grid { path: path.to_path_buf(), message };
+        drop(open_bounded(path)?);
+        let mut reader = netcdf3::FileReader::open(path).map_err(|e| err(format!("cannot read NetCDF: {e:?}")))?;
+        let var = reader.data_set().get_var(variable).ok_or_else(|| {
+            let names = reader.data_set().get_var_names().join(", ");
+            err(format!("no variable `{variable}` (the file has: {names})"))
+        })?;
+        let dims: Vec<usize> = var.get_dims().iter().map(|d| d.size()).collect();
+        let (frames, ny, nx) = match dims[..] {
+            [t, y, x] => (t, y, x),
+            [y, x] => (1, y, x),
+            _ => {
+                return Err(err(format!(
+                    "variable `{variable}` has {} dimensions ({}): expected (time, y, x) or (y, x)",
+                    dims.len(),
+                    var.dim_names().join(", ")
+                )));
+            }
+        };
+        let attr = |name: &str| {
+            var.get_attr_f64(name)
+                .map(|a| a.first().copied())
+                .or_else(|| var.get_attr_f32(name).map(|a| a.first().map(|v| f64::from(*v))))
+                .flatten()
+        };
+        let (scale, offset, fill) =
+            (attr("scale_factor").unwrap_or(1.0), attr("add_offset").unwrap_or(0.0), attr("_FillValue"));
+        let values: Vec<f64> =
+            match reader.read_var(variable).map_err(|e| err(format!("cannot read `{variable}`: {e:?}")))? {
+                netcdf3::DataVector::I8(v) => v.into_iter().map(f64::from).collect(),
+                netcdf3::DataVector::U8(v) => v.into_iter().map(f64::from).collect(),
+                netcdf3::DataVector::I16(v) => v.into_iter().map(f64::from).collect(),
+                netcdf3::DataVector::I32(v) => v.into_iter().map(f64::from).collect(),
+                netcdf3::DataVector::F32(v) => v.into_iter().map(f64::from).collect(),
+                netcdf3::DataVector::F64(v) => v,
+            };
+        if frames == 0 || values.len() != frames * nx * ny {
+            return Err(err(format!(
+                "variable `{variable}` holds {} values for {frames} frames of {ny} by {nx}: expected at least one whole frame",
+                values.len()
+            )));
+        }
+        let unpack = |raw: f64| if fill == Some(raw) { f64::NAN } else { raw * scale + offset };
+        (0..frames)
+            .map(|k| {
+                // The file's rows run from y = ymin up; a grid is built top row first.
+                let frame = &values[k * nx * ny..(k + 1) * nx * ny];
+                let rows: Vec<Vec<f64>> =
+                    (0..ny).rev().map(|j| frame[j * nx..(j + 1) * nx].iter().map(|v| unpack(*v)).collect()).collect();
+                Self::from_rows_top_first(&rows).map_err(|m| err(format!("`{variable}`, frame {k}: {m}")))
+            })
+            .collect()
+    }
+
     /// Nodes along x.
     #[must_use]
     pub fn nx(&self) -> usize {

@@ -108,6 +108,26 @@ pub const MAX_FRAMES: usize = 10_000;
 /// the time between frames (0 for one grid).
 fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
     let frames = r.strings("frames", "a grid file")?;
+    if let Some(written) = r.string("netcdf")? {
+        if frames.is_some() || r.raw_value("path").is_some() {
+            let key = if frames.is_some() { "frames" } else { "path" };
+            return Err(r.error(key, "a grid is one of `path`, `frames` or `netcdf`").into());
+        }
+        let variable = r.req_string("variable")?;
+        let path = r.source().resolve(Path::new(written));
+        if !path.exists() {
+            return Err(r.error("netcdf", format!("NetCDF file {} does not exist", path.display())).into());
+        }
+        let grids = Grid::read_netcdf(&path, variable)?;
+        let frame_dt_s = if grids.len() > 1 { r.positive("frame_dt_s", None)? } else { 0.0 };
+        if grids.len() > MAX_FRAMES {
+            return Err(r
+                .error("netcdf", format!("expected at most {MAX_FRAMES} frames, found {}", grids.len()))
+                .into());
+        }
+        r.finish()?;
+        return Ok((grids, frame_dt_s));
+    }
     let written = match (&frames, r.string("path")?) {
         (Some(_), Some(_)) => {
             return Err(r.error("frames", "a grid is one file (`path`) or frames in time (`frames`), not both").into());
