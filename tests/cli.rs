@@ -237,3 +237,23 @@ fn every_command_has_help() {
         assert!(text(&o).0.contains("Usage"), "{args:?}");
     }
 }
+
+#[cfg(unix)]
+#[test]
+fn a_reader_that_leaves_early_ends_the_command_quietly() {
+    use std::process::{Command, Stdio};
+    // `sans field info fields/complex.toml | true`: the reader is gone before the first
+    // line (the command loads the field first), so every write meets a closed pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
+        .args(["field", "info", "fields/complex.toml"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "no panic on the closed pipe: {stderr}");
+    assert!(!out.status.success(), "ended by the closed pipe, not as if it had printed");
+}
