@@ -15,7 +15,8 @@ pub fn info(path: &Path, at: f64) -> Result<(), Failure> {
     let changes = loaded.changes_in_time();
     let (frames, frame_dt_s) = loaded.frames();
     let frames = (frames.len() > 1).then(|| format!(", {} frames {frame_dt_s} s apart", frames.len()));
-    let field = loaded.at(at);
+    // A field that does not change is itself at every time (no copy of it is made).
+    let field = if changes { loaded.at(at) } else { loaded };
     let d = field.domain();
     let kind = match field.kind() {
         FieldKind::Terms(t) => format!("{} analytic terms", t.len()),

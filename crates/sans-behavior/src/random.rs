@@ -211,12 +211,18 @@ pub fn normal_lanes(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], 
     std::array::from_fn(|l| libm::sqrt(-2.0 * ln[l]) * cos[l])
 }
 
+/// The keys of a batch of `len` items (`1..=LANES`): lane `l` is `key(l)`, and a short
+/// batch fills its other lanes with its last item's key (drawn, and unused).
+#[must_use]
+pub fn lane_keys(len: usize, key: impl Fn(usize) -> u32) -> [u32; LANES] {
+    std::array::from_fn(|l| key(l.min(len - 1)))
+}
+
 /// `out[l] = normal(seed, purpose, robot(l), step, other)` for every `l`, a batch of
 /// [`LANES`] at a time.
 pub fn normals_into(seed: u64, purpose: u32, step: usize, other: u32, robot: impl Fn(usize) -> usize, out: &mut [f64]) {
     for (b, out) in out.chunks_mut(LANES).enumerate() {
-        // A short last batch fills its other lanes with its first key (drawn, unused).
-        let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+        let robots = lane_keys(out.len(), |l| robot(b * LANES + l) as u32);
         out.copy_from_slice(&normal_lanes(seed, purpose, step, robots, [other; LANES])[..out.len()]);
     }
 }

@@ -9,7 +9,7 @@
 //! on the order robots are stored in, on another robot or on another model.
 
 use sans_behavior::random::{
-    LANES, below_probability, first_unit_bits_lanes, normal, normal_lanes, normals_into, purpose, uniforms,
+    LANES, below_probability, first_unit_bits_lanes, lane_keys, normal, normal_lanes, normals_into, purpose, uniforms,
 };
 use sans_config::{ConfigError, TableReader};
 
@@ -254,8 +254,7 @@ impl ActuationModel {
     /// [`LANES`] robots at a time.
     pub fn draws_into(&self, robot: impl Fn(usize) -> usize, k: usize, seed: u64, out: &mut [(f64, f64)]) {
         for (b, out) in out.chunks_mut(LANES).enumerate() {
-            // A short last batch fills its other lanes with its first robot (unused).
-            let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+            let robots = lane_keys(out.len(), |l| robot(b * LANES + l) as u32);
             let turns =
                 (self.bearing_sd_rad > 0.0).then(|| normal_lanes(seed, purpose::ACTUATION, k, robots, [0; LANES]));
             let factors = (self.speed_sd > 0.0).then(|| normal_lanes(seed, purpose::ACTUATION, k, robots, [1; LANES]));
@@ -289,7 +288,7 @@ impl CommModel {
         let mut kept = 0;
         for b in (0..from.len()).step_by(LANES) {
             let m = LANES.min(from.len() - b);
-            let others = std::array::from_fn(|l| robot(from[b + l.min(m - 1)]));
+            let others = lane_keys(m, |l| robot(from[b + l]));
             let bits = first_unit_bits_lanes(seed, purpose::MESSAGE_DROP, k, [to as u32; LANES], others);
             for (l, bits) in bits.iter().enumerate().take(m) {
                 from[kept] = from[b + l];
@@ -315,8 +314,7 @@ impl CommModel {
             return;
         }
         for (b, out) in out.chunks_mut(LANES).enumerate() {
-            // A short last batch fills its other lanes with its first robot (unused).
-            let robots = std::array::from_fn(|l| robot(b * LANES + l.min(out.len() - 1)) as u32);
+            let robots = lane_keys(out.len(), |l| robot(b * LANES + l) as u32);
             let x = normal_lanes(seed, purpose::POSITION_NOISE, k, robots, [0; LANES]);
             let y = normal_lanes(seed, purpose::POSITION_NOISE, k, robots, [1; LANES]);
             for (l, o) in out.iter_mut().enumerate() {

@@ -3,7 +3,7 @@
 
 use std::sync::atomic::{AtomicI32, Ordering};
 
-use sans_behavior::random::{LANES, purpose, uniform_lanes};
+use sans_behavior::random::{LANES, lane_keys, purpose, uniform_lanes};
 use sans_behavior::{Avoid, Configured, Decide, Needs, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
@@ -195,7 +195,7 @@ fn fail(step: &mut Step<'_>) -> Result<(), EngineError> {
         for b in (0..n).step_by(LANES) {
             let m = LANES.min(n - b);
             let chances = if drawn.failure_chance > 0.0 {
-                let lanes = std::array::from_fn(|l| robot_in(robots, start + b + l.min(m - 1)) as u32);
+                let lanes = lane_keys(m, |l| robot_in(robots, start + b + l) as u32);
                 uniform_lanes(seed, purpose::FAILURE, k, lanes, [0; LANES])[0]
             } else {
                 [0.0; LANES]

@@ -253,14 +253,17 @@ impl Term {
             // A plane has no point to move (the loader refuses a motion for one).
             Term::Plane { gradient } => Term::Plane { gradient: [k * gradient[0], k * gradient[1]] },
             Term::Ridge(r) => {
-                let (point, crest) = match r.crest {
+                let (point, to, crest) = match r.crest {
                     Crest::Line { point, normal } => {
-                        let p = moved(point);
-                        (point, Crest::Line { point: p, normal })
+                        let to = moved(point);
+                        (point, to, Crest::Line { point: to, normal })
                     }
-                    Crest::Circle { center, radius_m } => (center, Crest::Circle { center: moved(center), radius_m }),
+                    Crest::Circle { center, radius_m } => {
+                        let to = moved(center);
+                        (center, to, Crest::Circle { center: to, radius_m })
+                    }
                 };
-                let to = moved(point);
+                // The envelope is carried as far as the crest.
                 let d = [to[0] - point[0], to[1] - point[1]];
                 let envelope = match r.envelope {
                     Envelope::X { center, rolloff } => Envelope::X { center: center + d[0], rolloff },

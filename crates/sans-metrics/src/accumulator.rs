@@ -398,9 +398,12 @@ impl Accumulator {
 
     fn observe_extremum(&mut self, s: &Sample<'_>, m: f64) {
         let Some(e) = self.extremum.as_mut() else { return };
-        if e.moving && s.k > 0 {
-            let now = sans_field::track_extremum(&self.field.at(s.time_s), e.sign, e.at);
-            (e.value, e.at) = (now.value, now.at);
+        // A field that changes in time, as it is at the sample's time: where its
+        // extremum has gone, and (below) its gradient.
+        let now = e.moving.then(|| self.field.at(s.time_s));
+        if let Some(now) = now.as_ref().filter(|_| s.k > 0) {
+            let found = sans_field::track_extremum(now, e.sign, e.at);
+            (e.value, e.at) = (found.value, found.at);
         }
         // The centroid's arrival at the extremum, and its distance to it since.
         if !self.space.is_torus() && s.alive.iter().any(|a| *a) {
@@ -434,8 +437,6 @@ impl Accumulator {
                 self.tail_count += 1;
             }
         }
-        // A field that changes in time: its gradient as it is at the sample's time.
-        let now = self.field.changes_in_time().then(|| self.field.at(s.time_s));
         let (sign, field) = (e.sign, now.as_ref().unwrap_or(&self.field));
         // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
         // when it has one: `atan2(|b x g|, b . g)` (model.md's rounding freedom: one
