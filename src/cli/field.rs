@@ -14,7 +14,15 @@ pub fn info(path: &Path, at: f64) -> Result<(), Failure> {
     let loaded = Field::load(path).map_err(|e| Failure::Input(e.to_string()))?;
     let changes = loaded.changes_in_time();
     let (frames, frame_dt_s) = loaded.frames();
-    let frames = (frames.len() > 1).then(|| format!(", {} frames {frame_dt_s} s apart", frames.len()));
+    let mut frames = (frames.len() > 1).then(|| format!(", {} frames {frame_dt_s} s apart", frames.len()));
+    if let Some(p) = loaded.plume() {
+        let s = p.spec();
+        let (per_frame, _) = p.substeps();
+        frames = Some(format!(
+            ": a plume from ({}, {}), {} a second, {} m^2/s, decaying {} a second, released {} s before t = 0, solved in {per_frame} substeps a frame of {} s",
+            s.source[0], s.source[1], s.rate, s.diffusivity_m2ps, s.decay_per_s, s.start_s, s.frame_dt_s
+        ));
+    }
     // A field that does not change is itself at every time (no copy of it is made).
     let field = if changes { loaded.at(at) } else { loaded };
     let d = field.domain();

@@ -37,6 +37,9 @@ pub const FRONT_MIN_GRADIENT: f64 = 0.2;
 const FRONT_MIN_LENGTH: f64 = 0.05;
 /// Nodes per side of the grid fronts are traced on.
 const FRONT_NODES: usize = 513;
+/// On a grid, a zero line of `g^T H g` whose steepest gradient is less than this share
+/// of the field's steepest is not a front (it is where the field is flat).
+const GRID_FRONT_MIN_SLOPE: f64 = 1e-2;
 
 /// `F`'s Hessian at `p`: central differences of its gradient, step `h`.
 #[must_use]
@@ -237,35 +240,40 @@ pub fn crest_lines(field: &Field, sign: f64) -> Vec<Polyline> {
     lines
 }
 
-/// The fronts of `field`: where `|grad F|` is greatest across the line.
+/// The fronts of `field`: where `|grad F|` is greatest across the line. On a grid,
+/// whose bilinear cells have no second derivative, `g^T H g` comes from central
+/// differences between the grid's nodes.
 #[must_use]
 pub fn front_lines(field: &Field) -> Vec<Polyline> {
-    if matches!(field.kind(), FieldKind::Grid(_)) {
+    let d = *field.domain();
+    let (n, curvature, strongest) = match field.kind() {
+        FieldKind::Grid(g) => grid_curvature(field, g.nx().max(g.ny()).max(3)),
+        FieldKind::Terms(_) => term_curvature(field),
+    };
+    let slope = |p: [f64; 2]| {
+        let g = field.gradient(p);
+        g[0].hypot(g[1])
+    };
+    let on_grid = matches!(field.kind(), FieldKind::Grid(_));
+    if strongest <= 0.0 && on_grid {
         return Vec::new();
     }
-    let d = *field.domain();
-    let n = FRONT_NODES;
-    let (hx, hy) = (d.width() / (n - 1) as f64, d.height() / (n - 1) as f64);
-    let step = 0.25 * hx.min(hy);
-    let mut curvature = Vec::with_capacity(n * n);
-    let mut strongest: f64 = 0.0;
-    for j in 0..n {
-        for i in 0..n {
-            let p = [d.xmin + hx * i as f64, d.ymin + hy * j as f64];
-            let g = field.gradient(p);
-            let h = hessian(field, p, step);
-            let hg = [h[0][0] * g[0] + h[0][1] * g[1], h[1][0] * g[0] + h[1][1] * g[1]];
-            curvature.push(dot(g, hg));
-            strongest = strongest.max(g[0].hypot(g[1]));
-        }
-    }
-    let steep = |p: [f64; 2]| {
-        let g = field.gradient(p);
-        g[0].hypot(g[1]) >= FRONT_MIN_GRADIENT * strongest
-    };
     let traced = contour::trace_values(&d, &curvature, n, 0.0);
     let mut lines = Vec::new();
     for line in traced.components {
+        // Steep against the field's steepest gradient; on a grid (a plume, whose
+        // source is far steeper than its edges) against the line's own steepest, lines
+        // of no slope (a thousandth of the field's steepest) left out.
+        let bar = if on_grid {
+            let own = line.points.iter().map(|p| slope(*p)).fold(0.0, f64::max);
+            if own < GRID_FRONT_MIN_SLOPE * strongest {
+                continue;
+            }
+            own
+        } else {
+            strongest
+        };
+        let steep = |p: [f64; 2]| slope(p) >= FRONT_MIN_GRADIENT * bar;
         // Keep the runs of steep vertices; a closed line kept whole stays closed.
         if line.points.iter().all(|p| steep(*p)) {
             lines.push(line);
@@ -288,6 +296,62 @@ pub fn front_lines(field: &Field) -> Vec<Polyline> {
     // Short closed loops are where `g^T H g` hovers about zero on a slope, not fronts.
     lines.retain(|l| l.length >= FRONT_MIN_LENGTH * d.width().max(d.height()));
     lines
+}
+
+/// `g^T H g` on a lattice of [`FRONT_NODES`] a side from the field's terms, and the
+/// steepest gradient there.
+fn term_curvature(field: &Field) -> (usize, Vec<f64>, f64) {
+    let d = *field.domain();
+    let n = FRONT_NODES;
+    let (hx, hy) = (d.width() / (n - 1) as f64, d.height() / (n - 1) as f64);
+    let step = 0.25 * hx.min(hy);
+    let mut curvature = Vec::with_capacity(n * n);
+    let mut strongest: f64 = 0.0;
+    for j in 0..n {
+        for i in 0..n {
+            let p = [d.xmin + hx * i as f64, d.ymin + hy * j as f64];
+            let g = field.gradient(p);
+            let h = hessian(field, p, step);
+            let hg = [h[0][0] * g[0] + h[0][1] * g[1], h[1][0] * g[0] + h[1][1] * g[1]];
+            curvature.push(dot(g, hg));
+            strongest = strongest.max(g[0].hypot(g[1]));
+        }
+    }
+    (n, curvature, strongest)
+}
+
+/// `g^T H g` on a lattice of `n` a side over a gridded field, by central differences of
+/// its values between lattice nodes (one-sided on the edges), and the steepest gradient.
+fn grid_curvature(field: &Field, n: usize) -> (usize, Vec<f64>, f64) {
+    let d = *field.domain();
+    let (hx, hy) = (d.width() / (n - 1) as f64, d.height() / (n - 1) as f64);
+    let mut v = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            v.push(field.value([d.xmin + hx * i as f64, d.ymin + hy * j as f64]));
+        }
+    }
+    let at = |i: usize, j: usize| v[j * n + i];
+    let mut curvature = Vec::with_capacity(n * n);
+    let mut strongest: f64 = 0.0;
+    for j in 0..n {
+        // The nearest interior node's differences on the edges.
+        let jc = j.clamp(1, n - 2);
+        for i in 0..n {
+            let ic = i.clamp(1, n - 2);
+            let gx = (at(ic + 1, jc) - at(ic - 1, jc)) / (2.0 * hx);
+            let gy = (at(ic, jc + 1) - at(ic, jc - 1)) / (2.0 * hy);
+            let hxx = (at(ic + 1, jc) - 2.0 * at(ic, jc) + at(ic - 1, jc)) / (hx * hx);
+            let hyy = (at(ic, jc + 1) - 2.0 * at(ic, jc) + at(ic, jc - 1)) / (hy * hy);
+            let hxy =
+                (at(ic + 1, jc + 1) - at(ic + 1, jc - 1) - at(ic - 1, jc + 1) + at(ic - 1, jc - 1)) / (4.0 * hx * hy);
+            let g = [gx, gy];
+            let hg = [hxx * gx + hxy * gy, hxy * gx + hyy * gy];
+            curvature.push(dot(g, hg));
+            strongest = strongest.max(gx.hypot(gy));
+        }
+    }
+    (n, curvature, strongest)
 }
 
 #[cfg(test)]

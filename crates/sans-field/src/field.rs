@@ -5,6 +5,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use crate::contour::{self, Contours, Polyline};
 use crate::extrema::{self, Extremum};
 use crate::grid::Grid;
+use crate::plume::Plume;
 use crate::terms::{Change, Term};
 
 /// The rectangle a field is defined on: it bounds the extrema search, random placement
@@ -80,6 +81,8 @@ pub struct Field {
     /// between two, seconds; empty when the grid does not change.
     frames: Vec<Grid>,
     frame_dt_s: f64,
+    /// A plume solved as the runs go (its kind's grid is its first frame).
+    plume: Option<Arc<Plume>>,
 }
 
 impl Field {
@@ -103,7 +106,23 @@ impl Field {
             changes: Vec::new(),
             frames: Vec::new(),
             frame_dt_s: 0.0,
+            plume: None,
         }
+    }
+
+    /// A plume over the field's domain (docs/fields-in-time.md): the field is the
+    /// offset plus the plume's concentration, as the plume is at each time.
+    #[must_use]
+    pub fn with_plume(mut self, plume: Plume) -> Self {
+        self.kind = FieldKind::Grid((*plume.frame(0)).clone());
+        self.plume = Some(Arc::new(plume));
+        self
+    }
+
+    /// The plume the field is made of, if it is one.
+    #[must_use]
+    pub fn plume(&self) -> Option<&Plume> {
+        self.plume.as_deref()
     }
 
     /// A gridded field given in frames in time, `frame_dt_s` apart (the first at
@@ -164,7 +183,7 @@ impl Field {
     /// Whether the field changes in time (docs/fields-in-time.md).
     #[must_use]
     pub fn changes_in_time(&self) -> bool {
-        !self.changes.is_empty() || !self.frames.is_empty()
+        !self.changes.is_empty() || !self.frames.is_empty() || self.plume.is_some()
     }
 
     /// How each term changes in time (empty when the field does not).
@@ -184,7 +203,10 @@ impl Field {
                 FieldKind::Terms(terms.iter().zip(&self.changes).map(|(term, c)| term.at(c, t)).collect())
             }
             FieldKind::Grid(_) if !self.frames.is_empty() => FieldKind::Grid(self.frame_at(t)),
-            other => other.clone(),
+            other => match &self.plume {
+                Some(plume) => FieldKind::Grid(plume.grid_at(t)),
+                None => other.clone(),
+            },
         };
         let field = Field::new(self.name.clone(), self.domain, self.offset, kind);
         if self.changes_in_time() {

@@ -122,6 +122,12 @@ impl Grid {
         Self::from_rows_top_first(&rows).map_err(err)
     }
 
+    /// A grid of `nx` by `ny` nodes from its values, row-major from `y = ymin` up.
+    pub(crate) fn from_nodes(nx: usize, ny: usize, values: Vec<f64>) -> Self {
+        debug_assert_eq!(values.len(), nx * ny);
+        Grid { nx, ny, values }
+    }
+
     /// `(1 - s) a + s b` node by node (`a` itself at `s = 0`, `b` at `s = 1`): a frame
     /// between two of a grid's frames in time. The grids have the same nodes.
     #[must_use]

@@ -21,6 +21,7 @@ pub mod features;
 mod field;
 mod grid;
 mod load;
+pub mod plume;
 mod terms;
 
 pub use contour::{Contours, Polyline};
@@ -30,4 +31,5 @@ pub use extrema::{Critical, CriticalKind, Extremum, track_extremum};
 pub use field::{Domain, Field, FieldKind};
 pub use grid::Grid;
 pub use load::{MAX_ABS_VALUE, MAX_COORDINATE_M, MAX_FRAMES, MAX_PATH_POINTS, within};
+pub use plume::{Current, Plume, PlumeSpec};
 pub use terms::{Change, Crest, Envelope, Motion, Ridge, Strength, Term};

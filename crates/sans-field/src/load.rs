@@ -9,6 +9,7 @@ use crate::expr::Expr;
 use crate::extrema::Extremum;
 use crate::field::{Domain, Field, FieldKind};
 use crate::grid::Grid;
+use crate::plume::{Current, MAX_PLUME_NODES, MAX_PLUME_SUBSTEPS, Plume, PlumeSpec};
 use crate::terms::{Change, Crest, Envelope, Motion, Ridge, Strength, Term};
 
 /// The term kinds a field file may use.
@@ -44,20 +45,37 @@ impl Field {
         }
         let terms = r.tables("term")?;
         let grid = r.table("grid")?;
+        let plume_table = r.table("plume")?;
         let mut changes = Vec::new();
         let (mut frames, mut frame_dt_s) = (Vec::new(), 0.0);
-        let kind = match (terms.is_empty(), grid) {
-            (false, Some(_)) => {
+        let mut plume = None;
+        let kind = match (terms.is_empty(), grid, plume_table) {
+            (false, Some(_), _) => {
                 return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into());
             }
-            (true, None) => return Err(r.table_error("expected at least one [[term]] table or a [grid] table").into()),
-            (true, Some(g)) => {
+            (_, Some(_), Some(_)) | (false, None, Some(_)) => {
+                return Err(r
+                    .error("plume", "a field is one of [[term]] tables, a [grid] table or a [plume] table")
+                    .into());
+            }
+            (true, None, None) => {
+                return Err(r
+                    .table_error("expected at least one [[term]] table, a [grid] table or a [plume] table")
+                    .into());
+            }
+            (true, None, Some(p)) => {
+                let solved = Plume::new(read_plume(p, &domain)?, domain);
+                let first = solved.frame(0);
+                plume = Some(solved);
+                FieldKind::Grid((*first).clone())
+            }
+            (true, Some(g), None) => {
                 let (grids, dt) = read_grid(g)?;
                 frame_dt_s = dt;
                 frames = grids;
                 FieldKind::Grid(frames[0].clone())
             }
-            (false, None) => {
+            (false, None, None) => {
                 let read: Vec<(Term, Change)> =
                     terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?;
                 changes = read.iter().map(|(_, c)| c.clone()).collect();
@@ -77,6 +95,9 @@ impl Field {
         let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
         r.finish()?;
         let mut field = Field::new(name, domain, offset, kind).with_changes(changes).with_frames(frames, frame_dt_s);
+        if let Some(plume) = plume {
+            field = field.with_plume(plume);
+        }
         if field.changes_in_time() && (global_max.is_some() || global_min.is_some()) {
             let key = if global_max.is_some() { "global_max" } else { "global_min" };
             return Err(source
@@ -191,6 +212,108 @@ fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
     }
     r.finish()?;
     Ok((grids, frame_dt_s))
+}
+
+/// The longest a plume may have been released at `t = 0`, s (a day).
+pub const MAX_PLUME_START_S: f64 = 86_400.0;
+
+/// A `[plume]` table (docs/fields-in-time.md).
+fn read_plume(mut r: TableReader<'_>, domain: &Domain) -> Result<PlumeSpec, FieldError> {
+    let source = r.req_array::<2>("source")?;
+    if !domain.contains(source) {
+        return Err(r
+            .error("source", format!("expected a point inside the domain, found [{}, {}]", source[0], source[1]))
+            .into());
+    }
+    let rate = r.positive("rate", None)?;
+    if !within(rate, MAX_ABS_VALUE) {
+        return Err(r.error("rate", format!("expected a rate within {MAX_ABS_VALUE:e}, found {rate:?}")).into());
+    }
+    let uniform = r.array::<2>("current_mps")?;
+    let gridded = (r.string("current_u")?, r.string("current_v")?);
+    let current = match (uniform, gridded) {
+        (Some(_), (Some(_), _) | (_, Some(_))) => {
+            return Err(r
+                .error("current_mps", "a current is `current_mps` or the grids `current_u` and `current_v`, not both")
+                .into());
+        }
+        (Some(u), (None, None)) => Current::Uniform(u),
+        (None, (None, None)) => Current::Uniform([0.0, 0.0]),
+        (None, (Some(u), Some(v))) => {
+            let read = |key: &str, written: &str| -> Result<Grid, FieldError> {
+                let path = r.source().resolve(Path::new(written));
+                if !path.exists() {
+                    return Err(r.error(key, format!("grid file {} does not exist", path.display())).into());
+                }
+                Grid::read_csv(&path)
+            };
+            Current::Gridded { u: read("current_u", u)?, v: read("current_v", v)? }
+        }
+        (None, (Some(_), None)) => {
+            return Err(r
+                .table_error(format!(
+                    "missing key `{}`: a gridded current needs both `current_u` and `current_v`",
+                    r.path_of("current_v")
+                ))
+                .into());
+        }
+        (None, (None, Some(_))) => {
+            return Err(r
+                .table_error(format!(
+                    "missing key `{}`: a gridded current needs both `current_u` and `current_v`",
+                    r.path_of("current_u")
+                ))
+                .into());
+        }
+    };
+    let speed_bound = 1e6;
+    let fastest = match &current {
+        Current::Uniform(u) => u[0].abs().max(u[1].abs()),
+        Current::Gridded { u, v } => (0..u.ny())
+            .flat_map(|j| (0..u.nx()).map(move |i| (i, j)))
+            .map(|(i, j)| u.node(i, j).abs())
+            .chain((0..v.ny()).flat_map(|j| (0..v.nx()).map(move |i| (i, j))).map(|(i, j)| v.node(i, j).abs()))
+            .fold(0.0, f64::max),
+    };
+    if fastest > speed_bound {
+        let key = if matches!(current, Current::Uniform(_)) { "current_mps" } else { "current_u" };
+        return Err(r
+            .error(key, format!("expected a current of at most {speed_bound:e} m/s, found {fastest:e}"))
+            .into());
+    }
+    let diffusivity_m2ps = r.non_negative("diffusivity_m2ps", 0.0)?;
+    let decay_per_s = r.non_negative("decay_per_s", 0.0)?;
+    let nodes = r.req_array::<2>("nodes")?;
+    if nodes.iter().any(|n| n.fract() != 0.0 || *n < 3.0) || nodes[0] * nodes[1] > MAX_PLUME_NODES as f64 {
+        return Err(r
+            .error("nodes", format!("expected two whole numbers of nodes, each at least 3, at most {MAX_PLUME_NODES} in all, found [{}, {}]", nodes[0], nodes[1]))
+            .into());
+    }
+    let frame_dt_s = r.positive("frame_dt_s", Some(1.0))?;
+    let start_s = r.non_negative("start_s", 0.0)?;
+    if start_s > MAX_PLUME_START_S {
+        return Err(r.error("start_s", format!("expected at most {MAX_PLUME_START_S} s, found {start_s}")).into());
+    }
+    let spec = PlumeSpec {
+        source,
+        rate,
+        current,
+        diffusivity_m2ps,
+        decay_per_s,
+        nodes: [nodes[0] as usize, nodes[1] as usize],
+        frame_dt_s,
+        start_s,
+    };
+    let (per_frame, start) = crate::plume::substeps_for(&spec, domain);
+    for (key, n) in [("frame_dt_s", per_frame), ("start_s", start)] {
+        if n > MAX_PLUME_SUBSTEPS {
+            return Err(r
+                .error(key, format!("the plume would take {n} substeps of at most {:.3e} s here, more than {MAX_PLUME_SUBSTEPS}: use fewer nodes, a shorter time or a slower current", crate::plume::substep_for(&spec, domain)))
+                .into());
+        }
+    }
+    r.finish()?;
+    Ok(spec)
 }
 
 /// The largest magnitude a field may take in its domain: a mean over up to 10^8 robots

@@ -33,6 +33,9 @@ struct Entries {
     inside: Vec<u64>,
     left_out: Vec<bool>,
     last_arc: Vec<Option<f64>>,
+    /// Where each robot was at its last sample on the line (a line that moves measures
+    /// both positions on itself as it is now).
+    last_at: Vec<Option<[f64; 2]>>,
     progress: Vec<f64>,
 }
 
@@ -44,6 +47,7 @@ impl Entries {
             inside: vec![0; n],
             left_out: vec![false; n],
             last_arc: vec![None; n],
+            last_at: vec![None; n],
             progress: vec![0.0; n],
         }
     }
@@ -70,6 +74,16 @@ impl Entries {
             self.progress[r] += unwrapped(arc - prev, line);
         }
         self.last_arc[r] = Some(arc);
+    }
+
+    /// Robot `r` at `p` by a line that moves, as it is at this sample: its progress
+    /// since the last sample is the arc between the two positions' projections on the
+    /// line as it is now (on a line that does not move, what [`Entries::advance`] gives).
+    fn advance_on_moving(&mut self, r: usize, p: [f64; 2], arc: f64, line: &Polyline) {
+        if let Some(prev) = self.last_at[r] {
+            self.progress[r] += unwrapped(arc - line.project(prev).1, line);
+        }
+        self.last_at[r] = Some(p);
     }
 
     /// The robots that entered.
@@ -105,6 +119,9 @@ struct ContourGoal {
     lines: Arc<Contours>,
     component: Option<usize>,
     entries: Entries,
+    /// Whether the contour moves (the field changes in time): then it is traced again
+    /// at each sample, and its component is the one nearest the centroid then.
+    moving: bool,
 }
 
 /// What a feature is, for the metrics: lines (ridge, trench, front) or points (saddles).
@@ -123,20 +140,38 @@ struct FeatureGoal {
     entries: Entries,
     /// Each robot's summed distance to the feature since it arrived.
     distance_sum: Vec<f64>,
-    /// The line each robot reached first.
+    /// The line each robot reached first (in a field that changes in time, the line
+    /// nearest it at the last sample: lines are found again at each).
     line: Vec<Option<usize>>,
+    feature: Feature,
+    /// Whether the feature moves (the field changes in time).
+    moving: bool,
 }
 
 impl FeatureGoal {
     fn new(field: &sans_field::Field, feature: Feature, buffer: f64, robots: usize) -> Self {
-        let geometry = match feature {
+        let moving = field.changes_in_time();
+        let geometry = if moving { Self::geometry(&field.at(0.0), feature) } else { Self::geometry(field, feature) };
+        let n = if matches!(geometry, Geometry::Points(_)) { 1 } else { robots };
+        FeatureGoal {
+            buffer,
+            geometry,
+            entries: Entries::new(n),
+            distance_sum: vec![0.0; n],
+            line: vec![None; n],
+            feature,
+            moving,
+        }
+    }
+
+    /// The feature's lines or points in `field`.
+    fn geometry(field: &sans_field::Field, feature: Feature) -> Geometry {
+        match feature {
             Feature::Ridge => Geometry::Lines(field.crests(1.0)),
             Feature::Trench => Geometry::Lines(field.crests(-1.0)),
             Feature::Front => Geometry::Lines(field.fronts()),
             Feature::Saddle => Geometry::Points(field.saddles()),
-        };
-        let n = if matches!(geometry, Geometry::Points(_)) { 1 } else { robots };
-        FeatureGoal { buffer, geometry, entries: Entries::new(n), distance_sum: vec![0.0; n], line: vec![None; n] }
+        }
     }
 
     /// The distance from `p` to the feature, and the nearest line with `p`'s arc length
@@ -156,7 +191,11 @@ impl FeatureGoal {
         }
     }
 
-    fn observe(&mut self, s: &Sample<'_>) {
+    fn observe(&mut self, s: &Sample<'_>, now: Option<&sans_field::Field>) {
+        // A feature that moves: as it is at this sample.
+        if let Some(now) = now.filter(|_| self.moving) {
+            self.geometry = Self::geometry(now, self.feature);
+        }
         if matches!(self.geometry, Geometry::Points(_)) {
             if s.alive.iter().any(|a| *a) {
                 self.observe_one(0, s.time_s, centroid(s));
@@ -181,10 +220,16 @@ impl FeatureGoal {
         if self.entries.first_s[r].is_none() {
             return;
         }
-        if !had_arrived {
+        if !had_arrived || self.moving {
             self.line[r] = nearest.map(|(k, _)| k);
         }
         self.distance_sum[r] += d;
+        if self.moving {
+            if let (Some((k, arc)), Geometry::Lines(lines)) = (nearest, &self.geometry) {
+                self.entries.advance_on_moving(r, p, arc, &lines[k]);
+            }
+            return;
+        }
         if let (Some(k), Geometry::Lines(lines)) = (self.line[r], &self.geometry) {
             // The nearest line's projection is already at hand when it is the robot's.
             let arc = match nearest {
@@ -286,12 +331,14 @@ impl Accumulator {
                     extremum = Some(ExtremumGoal { sign, value: e.value, at: e.at, moving });
                 }
                 Goal::Contour { value, buffer } if contour.is_none() => {
+                    let moving = field.changes_in_time();
                     contour = Some(ContourGoal {
                         value,
                         buffer,
-                        lines: field.contours(value),
+                        lines: if moving { field.at(0.0).contours(value) } else { field.contours(value) },
                         component: None,
                         entries: Entries::new(scenario.swarm.count),
+                        moving,
                     });
                 }
                 Goal::Point(p) if goto.is_none() => goto = Some(p),
@@ -396,12 +443,12 @@ impl Accumulator {
         m
     }
 
-    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64) {
+    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64, now: Option<&sans_field::Field>) {
         let Some(e) = self.extremum.as_mut() else { return };
         // A field that changes in time, as it is at the sample's time: where its
         // extremum has gone, and (below) its gradient.
-        let now = e.moving.then(|| self.field.at(s.time_s));
-        if let Some(now) = now.as_ref().filter(|_| s.k > 0) {
+        let now = now.filter(|_| e.moving);
+        if let Some(now) = now.filter(|_| s.k > 0) {
             let found = sans_field::track_extremum(now, e.sign, e.at);
             (e.value, e.at) = (found.value, found.at);
         }
@@ -437,7 +484,7 @@ impl Accumulator {
                 self.tail_count += 1;
             }
         }
-        let (sign, field) = (e.sign, now.as_ref().unwrap_or(&self.field));
+        let (sign, field) = (e.sign, now.unwrap_or(&self.field));
         // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
         // when it has one: `atan2(|b x g|, b . g)` (model.md's rounding freedom: one
         // `atan2` instead of a sine, a cosine and an arc cosine).
@@ -465,16 +512,19 @@ impl Accumulator {
         }
     }
 
-    fn observe_contour(&mut self, s: &Sample<'_>) {
+    fn observe_contour(&mut self, s: &Sample<'_>, now: Option<&sans_field::Field>) {
         let Some(c) = &mut self.contour else { return };
         let n = s.positions.len();
+        if let Some(now) = now.filter(|_| c.moving) {
+            c.lines = now.contours(c.value);
+        }
         let mut any_in = false;
         for i in 0..n {
             let inside = s.alive[i] && (s.values[i] - c.value).abs() <= c.buffer;
             c.entries.observe(s.robot(i), s.time_s, s.alive[i], inside);
             any_in |= inside;
         }
-        if c.component.is_none() && any_in {
+        if (c.component.is_none() || c.moving) && (any_in || c.component.is_some()) {
             c.component = c.lines.nearest(centroid(s));
         }
         let Some(comp) = c.component else { return };
@@ -482,7 +532,13 @@ impl Accumulator {
         for i in 0..n {
             let r = s.robot(i);
             if c.entries.first_s[r].is_some() {
-                c.entries.advance(r, line.project(s.positions[i]).1, line);
+                let p = s.positions[i];
+                let arc = line.project(p).1;
+                if c.moving {
+                    c.entries.advance_on_moving(r, p, arc, line);
+                } else {
+                    c.entries.advance(r, arc, line);
+                }
             }
         }
     }
@@ -571,10 +627,13 @@ impl Observer for Accumulator {
 
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
         let m = sans_engine::measures::mean_over(s.alive, |i| s.values[i]).unwrap_or(f64::NAN);
-        self.observe_extremum(s, m);
-        self.observe_contour(s);
+        // A field that changes in time, as it is at this sample (once for every goal).
+        let wanted = self.extremum.is_some() || self.contour.is_some() || self.feature.is_some();
+        let now = (wanted && self.field.changes_in_time()).then(|| self.field.at(s.time_s));
+        self.observe_extremum(s, m, now.as_ref());
+        self.observe_contour(s, now.as_ref());
         if let Some(f) = self.feature.as_mut().filter(|_| !self.space.is_torus()) {
-            f.observe(s);
+            f.observe(s, now.as_ref());
         }
         self.observe_pairs(s);
         self.observe_motion(s);
