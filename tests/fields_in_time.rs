@@ -364,3 +364,96 @@ fn grid_frames_read_from_netcdf_are_unpacked_bottom_row_first() {
     let e = Field::load(&dir.join("nodt.toml")).unwrap_err().to_string();
     assert!(e.contains("frame_dt_s") && e.contains("nodt.toml"), "{e}");
 }
+
+const PLUME: &str =
+    "[plume]\nsource = [0.0, 0.0]\nrate = 100.0\ncurrent_mps = [1.0, 0.0]\ndiffusivity_m2ps = 2.0\nnodes = [21, 21]\n";
+
+#[test]
+fn bad_plume_keys_are_refused_by_name() {
+    let mound = "[[term]]\nkind = \"mound\"\namplitude = 1.0\ncenter = [0.0, 0.0]\n";
+    for (text, key, says) in [
+        (format!("{HEAD}{mound}{PLUME}"), "plume", "one of"),
+        (format!("{HEAD}{}", PLUME.replace("[0.0, 0.0]", "[0.0, 300.0]")), "plume.source", "inside the domain"),
+        (format!("{HEAD}{}", PLUME.replace("[21, 21]", "[2, 21]")), "plume.nodes", "at least 3"),
+        (format!("{HEAD}{}", PLUME.replace("[21, 21]", "[20.5, 21]")), "plume.nodes", "whole numbers"),
+        (format!("{HEAD}{}", PLUME.replace("rate = 100.0", "rate = -1.0")), "plume.rate", "greater than 0"),
+        (
+            format!("{HEAD}{}current_u = \"u.csv\"\n", PLUME.replace("current_mps = [1.0, 0.0]\n", "")),
+            "plume.current_v",
+            "both",
+        ),
+        (format!("{HEAD}{PLUME}current_u = \"u.csv\"\ncurrent_v = \"v.csv\"\n"), "current_mps", "not both"),
+        (
+            format!(
+                "{HEAD}{}current_u = \"no_u.csv\"\ncurrent_v = \"no_v.csv\"\n",
+                PLUME.replace("current_mps = [1.0, 0.0]\n", "")
+            ),
+            "plume.current_u",
+            "does not exist",
+        ),
+        (
+            format!("{HEAD}{}", PLUME.replace("diffusivity_m2ps = 2.0", "diffusivity_m2ps = 1e9")),
+            "plume.frame_dt_s",
+            "substeps",
+        ),
+        (format!("{HEAD}{PLUME}colour = 3\n"), "plume.colour", "unknown"),
+    ] {
+        let e = field(&text).expect_err(key);
+        assert!(e.contains(key) && e.contains(says), "{key}: {e}");
+        assert!(e.contains("fields/test.toml"), "names the file: {e}");
+    }
+}
+
+#[test]
+fn a_plume_field_is_the_plume_as_it_grows() {
+    let f = field(&format!("{HEAD}offset = 3.0\n{PLUME}frame_dt_s = 2.0\n")).unwrap();
+    assert!(f.changes_in_time());
+    let plume = f.plume().expect("a plume");
+    // At t = 0 nothing is released yet: the offset everywhere.
+    assert_eq!(f.at(0.0).value([10.0, 0.0]), 3.0);
+    // Later, the offset plus the plume's frame, downstream more than upstream.
+    let now = f.at(10.0);
+    let frame = plume.frame(5);
+    assert_eq!(now.value([10.0, 0.0]), 3.0 + frame.value(f.domain(), [10.0, 0.0]));
+    assert!(now.value([20.0, 0.0]) > now.value([-20.0, 0.0]) + 0.1, "carried downstream");
+    assert!(f.at(40.0).value([50.0, 0.0]) > now.value([50.0, 0.0]), "its head advances");
+    // A gridded current: a uniform one written as grids is the same plume.
+    let dir = std::env::temp_dir().join(format!("sans-plume-current-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("u.csv"), "1.0, 1.0\n1.0, 1.0\n").unwrap();
+    std::fs::write(dir.join("v.csv"), "0.0, 0.0\n0.0, 0.0\n").unwrap();
+    let gridded = PLUME.replace("current_mps = [1.0, 0.0]\n", "current_u = \"u.csv\"\ncurrent_v = \"v.csv\"\n");
+    let source = Source::from_text(dir.join("f.toml"), format!("{HEAD}offset = 3.0\n{gridded}frame_dt_s = 2.0\n"));
+    let g = Field::from_source(&source).unwrap();
+    for p in points() {
+        assert_eq!(g.at(10.0).value(p).to_bits(), now.value(p).to_bits(), "{p:?}");
+    }
+}
+
+/// The shipped plume scenarios' metrics, as docs/fields-in-time.md states them.
+#[test]
+fn the_shipped_plume_is_followed_along_its_contour_and_its_edge() {
+    let contour = sans::run::metrics_only(&common::shipped("plume_contour", &[])).unwrap();
+    common::assert_printed(contour.time_to_contour_s.unwrap(), "3.30", "time to the 20 contour");
+    common::assert_printed(contour.percent_time_in_buffer.unwrap(), "63.4", "percent of time in its band");
+    assert_eq!(contour.success, Some(true));
+    let front = sans::run::metrics_only(&common::shipped("plume_front", &[])).unwrap();
+    common::assert_printed(front.time_to_feature_s.unwrap(), "15.70", "time to the plume's edge");
+    common::assert_printed(front.mean_distance_to_feature_m.unwrap(), "22.4", "mean distance to its edge");
+    common::assert_printed(front.percent_time_on_feature.unwrap(), "25.8", "percent of time on it");
+    // The contour the metrics measure against moves: the plume's head advances.
+    let f = Field::load(&Path::new(ROOT).join("fields/current_plume.toml")).unwrap();
+    let length = |t: f64| f.at(t).contours(20.0).components.iter().map(|l| l.length).sum::<f64>();
+    assert!(length(120.0) > length(0.0) + 20.0, "{} then {}", length(0.0), length(120.0));
+}
+
+#[test]
+fn a_plume_run_is_the_same_on_one_and_many_threads() {
+    let on = |n: usize| {
+        // A fresh scenario each time: its own plume, solved on this pool.
+        let s = common::shipped("plume_front", &[("duration_s", toml::Value::Float(20.0))]);
+        let m = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| sans::run::metrics_only(&s));
+        format!("{:?}", m.unwrap())
+    };
+    assert_eq!(on(1), on(4));
+}
