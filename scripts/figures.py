@@ -183,6 +183,26 @@ def front_sigma(folder: Path) -> str:
     )
 
 
+def chase_speed(folder: Path) -> str:
+    """Each swarm size against each speed: the tracking error's mean with its 95%
+    interval (summary.csv's), and the runs that held the source at the end."""
+    summary = rows(folder / "summary.csv")
+    speeds = list(dict.fromkeys(r["swarm.speed_mps"] for r in summary))
+    body = []
+    for count in dict.fromkeys(r["swarm.count"] for r in summary):
+        cells = []
+        for s in speeds:
+            r = next(x for x in summary if x["swarm.count"] == count and x["swarm.speed_mps"] == s)
+            n, runs = int(r["tracking_error_m_n"]), int(r["runs"])
+            mean, lo, hi = (number(r[f"tracking_error_m_{k}"]) for k in ("mean", "ci95_low", "ci95_high"))
+            held = round(float(r["success_mean"]) * int(r["success_n"]))
+            error = "-" if mean is None else f"{mean:.1f} [{max(lo, 0.0):.1f}, {hi:.1f}]"
+            cells.append(error + ("" if n == runs else f" ({n} of {runs})") + f", {held}/{runs}")
+        body.append([count, *cells])
+    head = ["robots", *[f"{float(s):g} m/s ({2.0 / float(s):.2g})" for s in speeds]]
+    return table(head, body)
+
+
 def adaptive_avoid(folder: Path) -> str:
     runs = rows(folder / "runs.csv")
     body = []
@@ -293,6 +313,8 @@ FIGURES = [
     Figure("primitives-points", "docs/primitives.md", sweeps_of("primitives_points"),
            lambda d: primitives_points(d / "primitives_points")),
     Figure("front-sigma", "docs/primitives.md", sweeps_of("front_sigma"), lambda d: front_sigma(d / "front_sigma")),
+    Figure("chase-speed", "docs/fields-in-time.md", sweeps_of("chase_speed"),
+           lambda d: chase_speed(d / "chase_speed"), cheap=True),
     Figure("adaptive-avoid", "docs/primitives.md", sweeps_of("adaptive_avoid"),
            lambda d: adaptive_avoid(d / "adaptive_avoid")),
     Figure("adaptive-buffer", "docs/primitives.md", sweeps_of("adaptive_buffer"),

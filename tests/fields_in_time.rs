@@ -457,3 +457,31 @@ fn a_plume_run_is_the_same_on_one_and_many_threads() {
     };
     assert_eq!(on(1), on(4));
 }
+
+/// docs/fields-in-time.md's chase study, over the sweep's own starts: how many of ten
+/// runs hold the source at the end, by size and speed.
+#[test]
+fn the_chase_study_holds_what_the_doc_says() {
+    let held = |count: i64, speed: f64| {
+        let ms = common::sweep_metrics("chase_speed.toml", "drifting_source", |run| {
+            run.grid.get("swarm.count").and_then(toml::Value::as_integer) == Some(count)
+                && run.grid.get("swarm.speed_mps").and_then(toml::Value::as_float) == Some(speed)
+        });
+        assert_eq!(ms.len(), 10);
+        (common::successes(&ms), ms)
+    };
+    // Slower than the source: lost whatever the size.
+    for count in [3, 5, 10] {
+        assert_eq!(held(count, 1.0).0, 0, "{count} robots at 1 m/s");
+    }
+    // Ten robots: 7 of 10 at a ratio of 0.4, about 5 m behind; every run from 0.1.
+    let (n, ms) = held(10, 5.0);
+    assert_eq!(n, 7);
+    common::assert_printed(common::mean_of(&ms, |m| m.tracking_error_m).0, "5.2", "10 robots at 5 m/s");
+    assert_eq!(held(10, 20.0).0, 10);
+    assert_eq!(held(10, 45.0).0, 10);
+    assert_eq!(held(10, 3.0).0, 2);
+    // Five need 45 m/s (9 of 10); three seldom hold it at any speed.
+    assert_eq!(held(5, 45.0).0, 9);
+    assert!(held(3, 45.0).0 <= 2);
+}

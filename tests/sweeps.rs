@@ -253,7 +253,7 @@ fn every_shipped_sweep_runs_cut_down() {
         .filter(|p| std::fs::read_to_string(p).unwrap().contains("[sweep]"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 20, "{files:?}");
+    assert_eq!(files.len(), 21, "{files:?}");
     for f in files {
         let stem = f.file_stem().unwrap().to_string_lossy().to_string();
         let out = temp(&format!("shipped-{stem}"));

@@ -41,6 +41,7 @@ fn worst_error(lambda: f64, cell_m: f64) -> f64 {
             worst = worst.max(err);
         }
     }
+    eprintln!("decay {lambda} /s, {cell_m} m cells: worst relative error {:.2}%", 100.0 * worst);
     worst
 }
 
