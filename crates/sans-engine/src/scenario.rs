@@ -65,6 +65,9 @@ pub struct Scenario {
     pub field_path: PathBuf,
     /// The field.
     pub field: Arc<Field>,
+    /// `[field] record_every_s`: how often run.mcap records a field that changes in
+    /// time, seconds (default 1).
+    pub field_record_every_s: f64,
     /// `[swarm]`.
     pub swarm: SwarmParams,
     /// `[robot]`.
@@ -314,6 +317,7 @@ fn parse(
             )
             .into());
     }
+    let field_record_every_s = field_t.positive("record_every_s", Some(1.0))?;
     field_t.finish()?;
     let field = fields.get(&field_path)?;
 
@@ -365,6 +369,7 @@ fn parse(
         seed,
         field_path,
         field,
+        field_record_every_s,
         swarm,
         robot,
         initial,

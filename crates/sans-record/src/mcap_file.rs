@@ -31,12 +31,15 @@ pub struct McapRecorder<'s> {
     buf: Vec<u8>,
     last_time_ns: u64,
     error: Option<RecordError>,
+    field_channel: u16,
+    /// When `/field` is next written (a field that changes in time), seconds.
+    next_field_s: Option<f64>,
 }
 
 /// The channels a recording opens: `/swarm`, the per-robot ones (`/robots` and
 /// `/robot/<i>`) where the swarm is small, `/metrics`, a mission's `/mission` and
-/// `/marks`; and the last sequence number.
-type Opened = (u16, Option<(u16, Vec<u16>)>, u16, Option<(u16, u16)>, u32);
+/// `/marks`; the last sequence number; and `/field`.
+type Opened = (u16, Option<(u16, Vec<u16>)>, u16, Option<(u16, u16)>, u32, u16);
 
 fn schema_of<T: Encode>(w: &mut mcap::Writer<BufWriter<File>>) -> Result<u16, mcap::McapError> {
     let s = T::get_schema().unwrap_or_else(|| foxglove::Schema::new("unknown", "protobuf", Vec::new()));
@@ -128,9 +131,9 @@ impl<'s> McapRecorder<'s> {
                 encode(&scene::obstacle_scene(obstacles, scenario.field.domain().width()), &mut buf)?;
                 put(&mut w, ch, &buf)?;
             }
-            Ok((swarm, per_robot, metrics_channel, mission, seq))
+            Ok((swarm, per_robot, metrics_channel, mission, seq, field_ch))
         };
-        let (swarm, per_robot, metrics_channel, mission, sequence) = open().map_err(|e| err(&e))?;
+        let (swarm, per_robot, metrics_channel, mission, sequence, field_channel) = open().map_err(|e| err(&e))?;
         Ok(Self {
             path: path.to_path_buf(),
             every: every.max(1),
@@ -145,6 +148,8 @@ impl<'s> McapRecorder<'s> {
             buf: Vec::new(),
             last_time_ns: 0,
             error: None,
+            field_channel,
+            next_field_s: if scenario.field.changes_in_time() { Some(scenario.field_record_every_s) } else { None },
         })
     }
 
@@ -192,6 +197,21 @@ impl McapRecorder<'_> {
         }
     }
 
+    /// A field that changes in time: on `/field` as it is then, every `[field]
+    /// record_every_s` (the first at `t = 0`, written with the scenario).
+    fn observe_field(&mut self, s: &Sample<'_>) {
+        let Some(next) = self.next_field_s else { return };
+        // Within a hundredth of a step of the mark counts as at it (times are k * dt).
+        if s.time_s + 1e-2 * self.scenario.dt_s < next {
+            return;
+        }
+        let every = self.scenario.field_record_every_s;
+        // The next mark `m * every` after this sample.
+        self.next_field_s = Some(((s.time_s / every + 1e-9).floor() + 1.0) * every);
+        let now = self.scenario.field.at(s.time_s);
+        self.send(self.field_channel, scene::nanos(s.time_s), &scene::field_grid_at(&now, s.time_s));
+    }
+
     /// Encodes `message` and writes it to `channel_id` at `log_time`; false (the error
     /// kept) when it could not be encoded.
     fn send<T: Encode>(&mut self, channel_id: u16, log_time: u64, message: &T) -> bool {
@@ -210,6 +230,7 @@ impl McapRecorder<'_> {
             return;
         }
         self.observe_mission(s);
+        self.observe_field(s);
         if !s.k.is_multiple_of(self.every) {
             return;
         }
@@ -299,6 +320,41 @@ mod tests {
             .collect();
         let _ = std::fs::remove_dir_all(&dir);
         (t, robot0)
+    }
+
+    #[test]
+    fn a_field_that_changes_is_recorded_as_it_changes() {
+        let drifting = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fields/drifting_source.toml");
+        let text = format!(
+            "name = \"unit\"\nduration_s = 2.0\ndt_s = 0.1\n[field]\npath = \"{drifting}\"\nrecord_every_s = 0.5\n\
+             [swarm]\ncount = 3\nspeed_mps = 1.0\ncomm_range_m = 5.0\navoid_range_m = 2.0\n[[behavior]]\nkind = \"disperse\"\n"
+        );
+        let scenario =
+            sans_engine::Scenario::from_text("unit.toml".as_ref(), &text, &sans_behavior::Registry::builtin()).unwrap();
+        let dir = folder("mcap-field-in-time");
+        let path = dir.join("run.mcap");
+        let mut mcap = McapRecorder::create(&path, &scenario, 1).unwrap();
+        let mut metrics = Accumulator::new(&scenario);
+        Simulation::new(&scenario).run(&mut (&mut metrics, &mut mcap)).unwrap();
+        mcap.finish(&metrics.finish()).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let fields: Vec<(u64, Vec<u8>)> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .filter(|m| m.channel.topic == "/field")
+            .map(|m| (m.log_time, m.data.to_vec()))
+            .collect();
+        // At t = 0 with the scenario, then every 0.5 s: 0.5, 1, 1.5 and 2.
+        let times: Vec<u64> = fields.iter().map(|(t, _)| *t).collect();
+        assert_eq!(times, [0, 500_000_000, 1_000_000_000, 1_500_000_000, 2_000_000_000]);
+        // Each is the field as it is then: the source has moved, so the grids differ.
+        assert_ne!(fields[0].1, fields[4].1);
+        let mut want = Vec::new();
+        encode(&scene::field_grid_at(&scenario.field.at(1.0), 1.0), &mut want).unwrap();
+        assert_eq!(fields[2].1, want);
+        let _ = std::fs::remove_dir_all(&dir);
+        // A field that does not change is written once.
+        assert_eq!(record(3, 1, "mcap-field-once")["/field"].0, 1);
     }
 
     #[test]

@@ -89,13 +89,13 @@ fn heat_color(v: f64, lo: f64, hi: f64) -> RGBColor {
 }
 
 /// Field values on a `cells` by `cells` grid over the view, and their range.
-fn sample_field(scenario: &Scenario, xr: (f64, f64), yr: (f64, f64), cells: usize) -> (Vec<f64>, f64, f64) {
+fn sample_field(field: &sans_field::Field, xr: (f64, f64), yr: (f64, f64), cells: usize) -> (Vec<f64>, f64, f64) {
     let mut values = Vec::with_capacity(cells * cells);
     for j in 0..cells {
         for i in 0..cells {
             let x = xr.0 + (i as f64 + 0.5) * (xr.1 - xr.0) / cells as f64;
             let y = yr.0 + (j as f64 + 0.5) * (yr.1 - yr.0) / cells as f64;
-            values.push(scenario.field.value([x, y]));
+            values.push(field.value([x, y]));
         }
     }
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
@@ -137,17 +137,28 @@ fn polyline(c: &sans_field::Polyline) -> Vec<(f64, f64)> {
 }
 
 impl FieldLayer {
-    fn new(scenario: &Scenario, xr: (f64, f64), yr: (f64, f64), cells: usize) -> Self {
-        let (values, lo, hi) = sample_field(scenario, xr, yr, cells);
+    /// `field` (the scenario's, or as it is at a time) over the view; its colours and
+    /// contour levels spread over `range` where given (an animation's frames share one),
+    /// else over its own values.
+    fn new(
+        scenario: &Scenario,
+        field: &sans_field::Field,
+        view: ((f64, f64), (f64, f64)),
+        cells: usize,
+        range: Option<(f64, f64)>,
+    ) -> Self {
+        let (xr, yr) = view;
+        let (values, lo, hi) = sample_field(field, xr, yr, cells);
+        let (lo, hi) = range.unwrap_or((lo, hi));
         let lines = (1..=CONTOUR_LEVELS)
             .flat_map(|l| {
                 let level = lo + (hi - lo) * l as f64 / (CONTOUR_LEVELS + 1) as f64;
-                scenario.field.contours_on_grid(level, 121).components.iter().map(polyline).collect::<Vec<_>>()
+                field.contours_on_grid(level, 121).components.iter().map(polyline).collect::<Vec<_>>()
             })
             .collect();
         let desired = scenario
             .contour_goal()
-            .map(|(value, _)| (value, scenario.field.contours(value).components.iter().map(polyline).collect()));
+            .map(|(value, _)| (value, field.contours(value).components.iter().map(polyline).collect()));
         Self { xr, yr, cells, values, lo, hi, lines, desired }
     }
 
@@ -265,11 +276,20 @@ pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Res
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (main, side) = root.split_horizontally(PICTURE_SIZE.0 - 110);
     let (xr, yr) = view(scenario, trace);
-    let caption = format!("{}: trajectories on {}", scenario.name, scenario.field.name());
+    // A field that changes in time is drawn as it is at the last sample.
+    let end_s = trace.times.last().copied().unwrap_or(0.0);
+    let changing = scenario.field.changes_in_time();
+    let at_end = changing.then(|| scenario.field.at(end_s));
+    let field = at_end.as_ref().unwrap_or(&scenario.field);
+    let caption = if changing {
+        format!("{}: trajectories on {} as it is at t = {end_s:.1} s", scenario.name, scenario.field.name())
+    } else {
+        format!("{}: trajectories on {}", scenario.name, scenario.field.name())
+    };
     let mut chart =
         map_chart(&main, &caption, (xr, yr), Sizes { caption: 24, labels: 16, margin: 15, x_area: 45, y_area: 60 })
             .map_err(|e| err(&e))?;
-    let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS);
+    let layer = FieldLayer::new(scenario, field, (xr, yr), HEATMAP_CELLS, None);
     layer.draw_background(&mut chart).map_err(|e| err(&e))?;
     let n = trace.robots();
     for i in 0..n {
@@ -527,9 +547,22 @@ pub fn animate(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<usize,
     let mut rgb = vec![0u8; (w * h * 3) as usize];
     let (xr, yr) = view(scenario, trace);
     let n = trace.robots();
-    let layer = FieldLayer::new(scenario, xr, yr, HEATMAP_CELLS / 2);
+    // A field that changes in time is drawn as it is at each frame's time, its colours
+    // over the range of every frame (so that the picture does not flicker).
+    let cells = HEATMAP_CELLS / 2;
+    let layers: Vec<FieldLayer> = if scenario.field.changes_in_time() {
+        let fields: Vec<sans_field::Field> = (0..frames).map(|f| scenario.field.at(trace.times[pick(f)])).collect();
+        let range = fields.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), field| {
+            let (_, a, b) = sample_field(field, xr, yr, cells);
+            (lo.min(a), hi.max(b))
+        });
+        fields.iter().map(|field| FieldLayer::new(scenario, field, (xr, yr), cells, Some(range))).collect()
+    } else {
+        vec![FieldLayer::new(scenario, &scenario.field, (xr, yr), cells, None)]
+    };
     for f in 0..frames {
         let k = pick(f);
+        let layer = &layers[f.min(layers.len() - 1)];
         let root = BitMapBackend::with_buffer(&mut rgb, ANIMATION_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let caption = format!("{}   t = {:.2} s", scenario.name, trace.times[k]);

@@ -168,6 +168,13 @@ pub fn scenario_log(scenario: &Scenario) -> Log {
 /// The field's values on a grid: the file's own nodes for a gridded field, else
 /// [`FIELD_GRID_CELLS`] cells a side sampled at their centres; `FLOAT32` field `value`.
 pub fn field_grid(field: &Field) -> Grid {
+    field_grid_at(field, 0.0)
+}
+
+/// The field as a `foxglove.Grid` stamped `time_s` (a field that changes in time, as it
+/// is then: the caller passes `field.at(time_s)`).
+#[must_use]
+pub fn field_grid_at(field: &Field, time_s: f64) -> Grid {
     let d = *field.domain();
     let (nx, ny, origin, cell) = match field.kind() {
         FieldKind::Grid(g) => {
@@ -187,7 +194,7 @@ pub fn field_grid(field: &Field) -> Grid {
         }
     }
     Grid {
-        timestamp: Some(timestamp(0.0)),
+        timestamp: Some(timestamp(time_s)),
         frame_id: FRAME.to_string(),
         pose: Some(Pose {
             position: Some(Vector3 { x: origin[0], y: origin[1], z: -0.01 }),
