@@ -147,24 +147,11 @@ impl Field {
     /// The grid at time `t`: the frame then, exactly at a frame's time `k * dt`, and
     /// linear between the two around it.
     fn frame_at(&self, t: f64) -> Grid {
-        let (frames, dt) = (&self.frames, self.frame_dt_s);
-        let last = frames.len() - 1;
-        if t <= 0.0 {
-            return frames[0].clone();
+        let frames = &self.frames;
+        match crate::grid::frame_time(t, self.frame_dt_s, Some(frames.len() - 1)) {
+            (k, 0.0) => frames[k].clone(),
+            (k, s) => Grid::between(&frames[k], &frames[k + 1], s),
         }
-        // The frame at or before t, by the times the file states (`k * dt`).
-        let mut k = ((t / dt).floor() as usize).min(last);
-        while k > 0 && k as f64 * dt > t {
-            k -= 1;
-        }
-        while k < last && (k + 1) as f64 * dt <= t {
-            k += 1;
-        }
-        if k == last {
-            return frames[last].clone();
-        }
-        let s = (t - k as f64 * dt) / dt;
-        if s == 0.0 { frames[k].clone() } else { Grid::between(&frames[k], &frames[k + 1], s) }
     }
 
     /// The field with each term changing in time as `changes` says (one per term, in

@@ -17,6 +17,25 @@ pub struct Grid {
     values: Vec<f64>,
 }
 
+/// Where time `t` falls among frames `dt` apart (frame `k` at `k * dt`, the first at
+/// `t = 0`, the last `last` when there is one): the frame at or before `t`, by the
+/// times `k * dt` themselves, and the fraction `s` of the way to the next (0 exactly at
+/// a frame's time, before the first and after the last).
+pub(crate) fn frame_time(t: f64, dt: f64, last: Option<usize>) -> (usize, f64) {
+    if t <= 0.0 || t.is_nan() {
+        return (0, 0.0);
+    }
+    let end = last.unwrap_or(usize::MAX);
+    let mut k = ((t / dt).floor() as usize).min(end);
+    while k > 0 && k as f64 * dt > t {
+        k -= 1;
+    }
+    while k < end && (k + 1) as f64 * dt <= t {
+        k += 1;
+    }
+    if k == end { (k, 0.0) } else { (k, (t - k as f64 * dt) / dt) }
+}
+
 /// The largest grid file SANS reads: 256 MiB (a CSV of some 10^7 nodes).
 pub const MAX_GRID_FILE_BYTES: u64 = 256 << 20;
 

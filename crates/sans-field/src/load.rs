@@ -304,11 +304,11 @@ fn read_plume(mut r: TableReader<'_>, domain: &Domain) -> Result<PlumeSpec, Fiel
         frame_dt_s,
         start_s,
     };
-    let (per_frame, start) = crate::plume::substeps_for(&spec, domain);
+    let (per_frame, start, longest) = crate::plume::substeps_for(&spec, domain);
     for (key, n) in [("frame_dt_s", per_frame), ("start_s", start)] {
         if n > MAX_PLUME_SUBSTEPS {
             return Err(r
-                .error(key, format!("the plume would take {n} substeps of at most {:.3e} s here, more than {MAX_PLUME_SUBSTEPS}: use fewer nodes, a shorter time or a slower current", crate::plume::substep_for(&spec, domain)))
+                .error(key, format!("the plume would take {n} substeps of at most {longest:.3e} s here, more than {MAX_PLUME_SUBSTEPS}: use fewer nodes, a shorter time or a slower current"))
                 .into());
         }
     }

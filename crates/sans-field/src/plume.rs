@@ -71,7 +71,6 @@ pub const MAX_PLUME_SUBSTEPS: usize = 10_000_000;
 #[derive(Debug)]
 pub struct Plume {
     spec: PlumeSpec,
-    domain: Domain,
     solver: Solver,
     solved: Mutex<Solved>,
 }
@@ -290,17 +289,12 @@ impl Solver {
     }
 }
 
-/// How many substeps a frame of `spec` takes over `domain`, and how many its start.
+/// How `spec` would be solved over `domain`, before solving it: the substeps a frame
+/// takes, those its start takes, and the longest stable substep, s.
 #[must_use]
-pub fn substeps_for(spec: &PlumeSpec, domain: &Domain) -> (usize, usize) {
+pub fn substeps_for(spec: &PlumeSpec, domain: &Domain) -> (usize, usize, f64) {
     let solver = Solver::new(spec, domain);
-    (solver.substeps(spec.frame_dt_s), solver.substeps(spec.start_s))
-}
-
-/// The longest stable substep of `spec` over `domain`, s.
-#[must_use]
-pub fn substep_for(spec: &PlumeSpec, domain: &Domain) -> f64 {
-    Solver::new(spec, domain).dt_max
+    (solver.substeps(spec.frame_dt_s), solver.substeps(spec.start_s), solver.dt_max)
 }
 
 impl Plume {
@@ -311,19 +305,13 @@ impl Plume {
         let mut state = State { c: vec![0.0; spec.nodes[0] * spec.nodes[1]], outflow: 0.0, age_s: 0.0 };
         solver.advance(&mut state, spec.start_s);
         let first = Arc::new(solver.grid(&state));
-        Plume { spec, domain, solver, solved: Mutex::new(Solved { frames: vec![first], state }) }
+        Plume { spec, solver, solved: Mutex::new(Solved { frames: vec![first], state }) }
     }
 
     /// What the plume is.
     #[must_use]
     pub fn spec(&self) -> &PlumeSpec {
         &self.spec
-    }
-
-    /// The longest step the solver takes, s.
-    #[must_use]
-    pub fn max_substep_s(&self) -> f64 {
-        self.solver.dt_max
     }
 
     /// How many substeps a frame takes, and how many the start took.
@@ -372,26 +360,10 @@ impl Plume {
     /// time between two, the first before `t = 0`.
     #[must_use]
     pub fn grid_at(&self, t: f64) -> Grid {
-        let dt = self.spec.frame_dt_s;
-        if t <= 0.0 || t.is_nan() {
-            return (*self.frame(0)).clone();
+        match crate::grid::frame_time(t, self.spec.frame_dt_s, None) {
+            (k, 0.0) => (*self.frame(k)).clone(),
+            (k, s) => Grid::between(&self.frame(k), &self.frame(k + 1), s),
         }
-        let mut k = (t / dt).floor() as usize;
-        while k > 0 && k as f64 * dt > t {
-            k -= 1;
-        }
-        while (k + 1) as f64 * dt <= t {
-            k += 1;
-        }
-        let s = (t - k as f64 * dt) / dt;
-        let a = self.frame(k);
-        if s == 0.0 { (*a).clone() } else { Grid::between(&a, &self.frame(k + 1), s) }
-    }
-
-    /// The plume's domain.
-    #[must_use]
-    pub fn domain(&self) -> &Domain {
-        &self.domain
     }
 }
 
