@@ -221,6 +221,12 @@ impl Grid {
         self.nx
     }
 
+    /// The largest magnitude on any node.
+    #[must_use]
+    pub fn max_abs(&self) -> f64 {
+        self.values.iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
     /// Nodes along y.
     #[must_use]
     pub fn ny(&self) -> usize {

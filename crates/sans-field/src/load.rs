@@ -269,11 +269,7 @@ fn read_plume(mut r: TableReader<'_>, domain: &Domain) -> Result<PlumeSpec, Fiel
     let speed_bound = 1e6;
     let fastest = match &current {
         Current::Uniform(u) => u[0].abs().max(u[1].abs()),
-        Current::Gridded { u, v } => (0..u.ny())
-            .flat_map(|j| (0..u.nx()).map(move |i| (i, j)))
-            .map(|(i, j)| u.node(i, j).abs())
-            .chain((0..v.ny()).flat_map(|j| (0..v.nx()).map(move |i| (i, j))).map(|(i, j)| v.node(i, j).abs()))
-            .fold(0.0, f64::max),
+        Current::Gridded { u, v } => u.max_abs().max(v.max_abs()),
     };
     if fastest > speed_bound {
         let key = if matches!(current, Current::Uniform(_)) { "current_mps" } else { "current_u" };
