@@ -22,6 +22,7 @@ import contextlib
 import csv
 import difflib
 import io
+import math
 import json
 import re
 import statistics
@@ -184,22 +185,25 @@ def front_sigma(folder: Path) -> str:
 
 
 def chase_speed(folder: Path) -> str:
-    """Each swarm size against each speed: the tracking error's mean with its 95%
-    interval (summary.csv's), and the runs that held the source at the end."""
+    """Each swarm size and source speed against each swarm speed: the runs that held
+    the source at the end, then the tracking error's mean with its 95% interval
+    (summary.csv's)."""
     summary = rows(folder / "summary.csv")
+    velocity = "field.set.term[0].velocity_mps"
     speeds = list(dict.fromkeys(r["swarm.speed_mps"] for r in summary))
     body = []
-    for count in dict.fromkeys(r["swarm.count"] for r in summary):
+    for count, v in dict.fromkeys((r["swarm.count"], r[velocity]) for r in summary):
+        source = math.hypot(*(float(x) for x in v.strip("[]").split(",")))
         cells = []
         for s in speeds:
-            r = next(x for x in summary if x["swarm.count"] == count and x["swarm.speed_mps"] == s)
+            r = next(x for x in summary if (x["swarm.count"], x[velocity], x["swarm.speed_mps"]) == (count, v, s))
             n, runs = int(r["tracking_error_m_n"]), int(r["runs"])
             mean, lo, hi = (number(r[f"tracking_error_m_{k}"]) for k in ("mean", "ci95_low", "ci95_high"))
             held = round(float(r["success_mean"]) * int(r["success_n"]))
             error = "-" if mean is None else f"{mean:.1f} [{max(lo, 0.0):.1f}, {hi:.1f}]"
-            cells.append(error + ("" if n == runs else f" ({n} of {runs})") + f", {held}/{runs}")
-        body.append([count, *cells])
-    head = ["robots", *[f"{float(s):g} m/s ({2.0 / float(s):.2g})" for s in speeds]]
+            cells.append(f"{held}/{runs}, " + error + ("" if n == runs else f" ({n} of {runs})"))
+        body.append([count, f"{source:g}", *cells])
+    head = ["robots", "source (m/s)", *[f"swarm {float(s):g} m/s" for s in speeds]]
     return table(head, body)
 
 

@@ -459,29 +459,81 @@ fn a_plume_run_is_the_same_on_one_and_many_threads() {
 }
 
 /// docs/fields-in-time.md's chase study, over the sweep's own starts: how many of ten
-/// runs hold the source at the end, by size and speed.
+/// runs hold the source at the end, by size, source speed and swarm speed.
 #[test]
 fn the_chase_study_holds_what_the_doc_says() {
-    let held = |count: i64, speed: f64| {
+    let runs = common::sweep_runs("chase_speed.toml");
+    assert_eq!(runs.len(), 630);
+    let speed = |run: &common::SweepRun, key: &str| -> f64 {
+        match &run.grid[key] {
+            toml::Value::Array(v) => v.iter().map(|x| x.as_float().unwrap().powi(2)).sum::<f64>().sqrt(),
+            v => v.as_float().unwrap(),
+        }
+    };
+    let held = |count: i64, source: f64, swarm: f64| {
         let ms = common::sweep_metrics("chase_speed.toml", "drifting_source", |run| {
-            run.grid.get("swarm.count").and_then(toml::Value::as_integer) == Some(count)
-                && run.grid.get("swarm.speed_mps").and_then(toml::Value::as_float) == Some(speed)
+            run.grid["swarm.count"].as_integer() == Some(count)
+                && (speed(run, "field.set.term[0].velocity_mps") - source).abs() < 1e-9
+                && speed(run, "swarm.speed_mps") == swarm
         });
         assert_eq!(ms.len(), 10);
-        (common::successes(&ms), ms)
+        common::successes(&ms)
     };
-    // Slower than the source: lost whatever the size.
+    // Ten robots: a source at 1 m/s held from a ratio of 0.5, lost at 1...
+    assert_eq!((held(10, 1.0, 2.0), held(10, 1.0, 1.0)), (10, 7));
+    // ...at 2 m/s 7 of 10 at 0.4, 9 of 10 at 0.2, 4 of 10 at 0.67...
+    assert_eq!((held(10, 2.0, 5.0), held(10, 2.0, 10.0), held(10, 2.0, 3.0)), (7, 9, 4));
+    // ...and at 5 m/s only at 0.11 (9 of 10; 4 of 10 at 0.25).
+    assert_eq!((held(10, 5.0, 45.0), held(10, 5.0, 20.0)), (9, 4));
+    // Five hold the 1 and 2 m/s sources at 45 m/s.
+    assert_eq!((held(5, 1.0, 45.0), held(5, 2.0, 45.0)), (10, 9));
     for count in [3, 5, 10] {
-        assert_eq!(held(count, 1.0).0, 0, "{count} robots at 1 m/s");
+        // Slower than the source: never held.
+        for (source, swarm) in [(2.0, 1.0), (5.0, 1.0), (5.0, 2.0), (5.0, 3.0)] {
+            assert_eq!(held(count, source, swarm), 0, "{count} robots, source {source}, swarm {swarm}");
+        }
     }
-    // Ten robots: 7 of 10 at a ratio of 0.4, about 5 m behind; every run from 0.1.
-    let (n, ms) = held(10, 5.0);
-    assert_eq!(n, 7);
-    common::assert_printed(common::mean_of(&ms, |m| m.tracking_error_m).0, "5.2", "10 robots at 5 m/s");
-    assert_eq!(held(10, 20.0).0, 10);
-    assert_eq!(held(10, 45.0).0, 10);
-    assert_eq!(held(10, 3.0).0, 2);
-    // Five need 45 m/s (9 of 10); three seldom hold it at any speed.
-    assert_eq!(held(5, 45.0).0, 9);
-    assert!(held(3, 45.0).0 <= 2);
+    // Three hold any source at most half the time.
+    for source in [1.0, 2.0, 5.0] {
+        for swarm in [1.0, 2.0, 3.0, 5.0, 10.0, 20.0, 45.0] {
+            assert!(held(3, source, swarm) <= 5, "3 robots, source {source}, swarm {swarm}");
+        }
+    }
+}
+
+#[test]
+fn a_scenario_sets_keys_of_its_field_file() {
+    let faster = common::shipped("drifting_source", &[]);
+    let text = std::fs::read_to_string(Path::new(ROOT).join("scenarios/drifting_source.toml")).unwrap();
+    let field = Path::new(ROOT).join("fields/drifting_source.toml").display().to_string();
+    let with = |set: &str| {
+        let t = text
+            .replace("path = \"../fields/drifting_source.toml\"", &format!("path = \"{field}\"\nset = {{ {set} }}"));
+        assert!(t.contains("set = "), "the field table replaced");
+        sans::Scenario::from_text("scenarios/set.toml".as_ref(), &t, &sans::behavior::Registry::builtin())
+            .map_err(|e| e.to_string())
+    };
+    // The source twice as fast: at 30 s its top is twice as far along.
+    let s = with("\"term[0].velocity_mps\" = [-3.2, -2.4]").unwrap();
+    let top = s.field.at(30.0).global_max().at;
+    assert!((top[0] - (215.0 - 96.0)).abs() < 1e-3 && (top[1] - (150.0 - 72.0)).abs() < 1e-3, "{top:?}");
+    let top = faster.field.at(30.0).global_max().at;
+    assert!((top[0] - 167.0).abs() < 1e-3, "the shipped field is untouched: {top:?}");
+    // Bad keys are refused, naming the field file's key and where it was set.
+    for (set, says) in [
+        ("\"term[0].velocity_mpz\" = [1.0, 0.0]", "did you mean `velocity_mps`?"),
+        ("\"term[2].velocity_mps\" = [1.0, 0.0]", "`term[2]` does not exist"),
+        ("\"term[0].half_life_s\" = -1.0", "half_life_s"),
+    ] {
+        let e = with(set).unwrap_err();
+        assert!(e.contains(says) && e.contains("set by") && e.contains("scenarios/set.toml"), "{set}: {e}");
+    }
+    // A cache holds one field per set of keys.
+    let cache = sans::engine::FieldCache::default();
+    let path = Path::new(&field);
+    let a = cache.get(path).unwrap();
+    let set = [("term[0].velocity_mps".to_string(), toml::Value::Array(vec![1.0.into(), 0.0.into()]))];
+    let b = cache.get_with(path, &set, "a test").unwrap();
+    assert!(!std::sync::Arc::ptr_eq(&a, &b));
+    assert!(std::sync::Arc::ptr_eq(&b, &cache.get_with(path, &set, "a test").unwrap()));
 }

@@ -7,11 +7,13 @@
 mod error;
 mod locate;
 mod reader;
+mod set;
 mod suggest;
 
 pub use error::{ConfigError, UnknownKey, one_line, shown};
 pub use locate::{KeyError, Segment, segments};
 pub use reader::TableReader;
+pub use set::{SetError, set_key};
 pub use suggest::suggest;
 
 use std::path::{Path, PathBuf};

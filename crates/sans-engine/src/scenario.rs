@@ -233,19 +233,39 @@ impl From<Arc<Scenario>> for Held<'static> {
     }
 }
 
-/// Fields loaded once and shared, keyed by their path.
+/// Fields loaded once and shared, keyed by their path and the keys a scenario set.
 #[derive(Debug, Default)]
-pub struct FieldCache(std::sync::Mutex<Vec<(PathBuf, Arc<Field>)>>);
+pub struct FieldCache(std::sync::Mutex<Vec<(FieldKey, Arc<Field>)>>);
+
+/// A cached field's key: its file (canonical) and the keys a scenario set, written out.
+type FieldKey = (PathBuf, String);
 
 impl FieldCache {
     /// The field at `path`, loaded on first use.
     pub fn get(&self, path: &Path) -> Result<Arc<Field>, sans_field::FieldError> {
-        let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        self.get_with(path, &[], "")
+    }
+
+    /// The field at `path` with the keys `set` set otherwise ([`Field::load_with`]),
+    /// loaded on first use: one field per path and set of keys.
+    pub fn get_with(
+        &self,
+        path: &Path,
+        set: &[(String, toml::Value)],
+        set_by: &str,
+    ) -> Result<Arc<Field>, sans_field::FieldError> {
+        let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        let keys = set.iter().fold(String::new(), |mut out, (k, v)| {
+            use std::fmt::Write as _;
+            let _ = writeln!(out, "{k}={v}");
+            out
+        });
+        let key = (file, keys);
         let mut cache = self.0.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some((_, f)) = cache.iter().find(|(p, _)| *p == key) {
+        if let Some((_, f)) = cache.iter().find(|(k, _)| *k == key) {
             return Ok(Arc::clone(f));
         }
-        let field = Arc::new(Field::load(path)?);
+        let field = Arc::new(Field::load_with(path, set, set_by)?);
         cache.push((key, Arc::clone(&field)));
         Ok(field)
     }
@@ -318,8 +338,19 @@ fn parse(
             .into());
     }
     let field_record_every_s = field_t.positive("record_every_s", Some(1.0))?;
+    // `set`: keys of the field file set otherwise (docs/files.md), as a sweep varies them.
+    let set: Vec<(String, toml::Value)> = match field_t.raw("set") {
+        None => Vec::new(),
+        Some(toml::Value::Table(t)) => t.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+        Some(other) => {
+            return Err(field_t
+                .error("set", format!("expected a table of the field file's keys and values (`set = {{ \"term[0].velocity_mps\" = [1.0, 0.0] }}`), found {}", other.type_str()))
+                .into());
+        }
+    };
     field_t.finish()?;
-    let field = fields.get(&field_path)?;
+    let set_by = format!("{} [field] set", source.path().display());
+    let field = fields.get_with(&field_path, &set, &set_by)?;
 
     let mut swarm_t = r
         .table("swarm")?

@@ -22,10 +22,38 @@ impl Field {
         Self::from_source(&source)
     }
 
+    /// Loads a field file with some of its keys set otherwise (a scenario's `[field]
+    /// set`: dotted keys of the field file, such as `term[0].velocity_mps`, and their
+    /// values), as though the file said so; `set_by` names where they were set.
+    pub fn load_with(path: &Path, set: &[(String, toml::Value)], set_by: &str) -> Result<Self, FieldError> {
+        let source = Source::read(path)?;
+        Self::from_source_with(&source, set, set_by)
+    }
+
     /// Reads a field from a source already in memory.
     pub fn from_source(source: &Source) -> Result<Self, FieldError> {
-        let table = source.table()?;
-        let mut r = source.reader(&table);
+        Self::from_source_with(source, &[], "")
+    }
+
+    /// [`Field::from_source`] with keys set otherwise ([`Field::load_with`]).
+    pub fn from_source_with(source: &Source, set: &[(String, toml::Value)], set_by: &str) -> Result<Self, FieldError> {
+        let mut table = source.table()?;
+        for (key, value) in set {
+            sans_config::set_key(&mut table, key, value.clone())
+                .map_err(|e| source.error(key, format!("{e} (set by {set_by})")))?;
+        }
+        Self::from_table(source, &table).map_err(|e| match e {
+            // A key the scenario set is named as set there.
+            FieldError::Config(mut c) if c.key.as_ref().is_some_and(|k| set.iter().any(|(s, _)| s == k)) => {
+                c.message = format!("{} (set by {set_by})", c.message);
+                FieldError::Config(c)
+            }
+            e => e,
+        })
+    }
+
+    fn from_table(source: &Source, table: &toml::Table) -> Result<Self, FieldError> {
+        let mut r = source.reader(table);
         let name = r.string("name")?.unwrap_or("field").to_string();
         let [xmin, xmax, ymin, ymax] = r.req_array::<4>("domain")?;
         if xmax <= xmin || ymax <= ymin {
@@ -101,7 +129,7 @@ impl Field {
         if field.changes_in_time() && (global_max.is_some() || global_min.is_some()) {
             let key = if global_max.is_some() { "global_max" } else { "global_min" };
             return Err(source
-                .reader(&table)
+                .reader(table)
                 .error(key, "a field that changes in time has no fixed extremum: leave it out (SANS finds the extrema at each time)")
                 .into());
         }

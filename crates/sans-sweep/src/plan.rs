@@ -1,7 +1,7 @@
 //! Every run of a sweep: its id, its derived seed, its overrides.
 
 use sans_behavior::Registry;
-use sans_config::{KeyError, Segment, Source};
+use sans_config::{SetError, Source};
 use sans_engine::{FieldCache, STREAM_SWEEP_DRAWS, Scenario, UnitStream};
 use toml::Value;
 
@@ -113,46 +113,9 @@ fn draw(d: &Draw, seed: u64, key: usize) -> Value {
 /// An override that does not fit the base scenario it is applied to.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum OverrideError {
-    /// The key does not parse.
+    /// The key does not fit the scenario's table.
     #[error(transparent)]
-    Key(#[from] KeyError),
-    /// The key is empty.
-    #[error("empty key `{0}`")]
-    Empty(String),
-    /// The key ends in an index (`behavior[1]`): overrides set values, not whole tables.
-    #[error("`{0}` must end in a key, not an index")]
-    EndsInIndex(String),
-    /// An index follows nothing (`[1].gain`).
-    #[error("`{0}`: an index must follow a key")]
-    LoneIndex(String),
-    /// An index into something that is not a list.
-    #[error("`{name}` is not a list (in `{key}`)")]
-    NotAList {
-        /// The value indexed.
-        name: String,
-        /// The whole key.
-        key: String,
-    },
-    /// An index past the list's end.
-    #[error("`{name}[{index}]` does not exist: the base has {len} (in `{key}`)")]
-    NoItem {
-        /// The list.
-        name: String,
-        /// The index asked for.
-        index: usize,
-        /// The list's length.
-        len: usize,
-        /// The whole key.
-        key: String,
-    },
-    /// A key under something that is not a table.
-    #[error("`{name}` is not a table (in `{key}`)")]
-    NotATable {
-        /// The value.
-        name: String,
-        /// The whole key.
-        key: String,
-    },
+    Set(#[from] SetError),
     /// The key is not one a scenario has (an override may add an optional key or
     /// table the base leaves out, such as `sensor.noise_sd`, but not an unknown one).
     #[error("the base scenario has no key `{key}`{hint}")]
@@ -167,63 +130,29 @@ pub enum OverrideError {
     Seed,
 }
 
+/// Where a scenario's keys for its field file begin: `field.set.term[0].velocity_mps`
+/// is the field file's `term[0].velocity_mps`, kept whole in `[field] set`.
+pub const FIELD_SET: &str = "field.set.";
+
 /// Sets a dotted key (`swarm.count`, `behavior[1].buffer`, `sensor.noise_sd`), adding
 /// the key, and the tables on its way, where the table leaves them out; returns whether
-/// it added any. Whether an added key is one a scenario knows is for the scenario to
+/// it added any. A key under [`FIELD_SET`] goes whole into `[field] set` (the field
+/// file's own key). Whether an added key is one a scenario knows is for the scenario to
 /// say ([`unknown_override`] turns its error into the override's).
 pub fn set_key(table: &mut toml::Table, key: &str, value: Value) -> Result<bool, OverrideError> {
-    let segments = sans_config::segments(key)?;
-    let Some((Segment::Key(last), head)) = segments.split_last() else {
-        return Err(if segments.is_empty() {
-            OverrideError::Empty(key.to_string())
-        } else {
-            OverrideError::EndsInIndex(key.to_string())
-        });
-    };
-    let mut t = table;
-    let mut at = 0;
-    let mut added = false;
-    let named = |name: &str| (name.to_string(), key.to_string());
-    while at < head.len() {
-        let Segment::Key(name) = head[at] else { return Err(OverrideError::LoneIndex(key.to_string())) };
-        if !t.contains_key(name) && !matches!(head.get(at + 1), Some(Segment::Index(_))) {
-            t.insert(name.to_string(), Value::Table(toml::Table::new()));
-            added = true;
-        }
-        let mut v = t.get_mut(name).ok_or_else(|| {
-            let (name, key) = named(name);
-            let index = match head.get(at + 1) {
-                Some(Segment::Index(i)) => *i,
-                _ => 0,
-            };
-            OverrideError::NoItem { name, index, len: 0, key }
-        })?;
-        at += 1;
-        while let Some(&Segment::Index(index)) = head.get(at) {
-            let Value::Array(items) = v else {
-                let (name, key) = named(name);
-                return Err(OverrideError::NotAList { name, key });
-            };
-            let len = items.len();
-            v = items.get_mut(index).ok_or_else(|| {
-                let (name, key) = named(name);
-                OverrideError::NoItem { name, index, len, key }
-            })?;
-            at += 1;
-        }
-        let Value::Table(inner) = v else {
-            let (name, key) = named(name);
-            return Err(OverrideError::NotATable { name, key });
+    if let Some(field_key) = key.strip_prefix(FIELD_SET) {
+        sans_config::segments(field_key).map_err(SetError::from)?;
+        let field = table.entry("field").or_insert_with(|| Value::Table(toml::Table::new()));
+        let Value::Table(field) = field else {
+            return Err(SetError::NotATable { name: "field".to_string(), key: key.to_string() }.into());
         };
-        t = inner;
+        let set = field.entry("set").or_insert_with(|| Value::Table(toml::Table::new()));
+        let Value::Table(set) = set else {
+            return Err(SetError::NotATable { name: "set".to_string(), key: key.to_string() }.into());
+        };
+        return Ok(set.insert(field_key.to_string(), value).is_none());
     }
-    // A float key given a whole number stays a float.
-    let value = match (t.get(*last), value) {
-        (Some(Value::Float(_)), Value::Integer(i)) => Value::Float(i as f64),
-        (_, v) => v,
-    };
-    added |= t.insert((*last).to_string(), value).is_none();
-    Ok(added)
+    Ok(sans_config::set_key(table, key, value)?)
 }
 
 /// The override error for a scenario error about a key an override added: the
