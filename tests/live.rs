@@ -23,11 +23,22 @@ fn live(
     protocol: &str,
     name: &str,
 ) -> (std::process::Child, Socket, tungstenite::handshake::client::Response, std::path::PathBuf) {
+    live_run("scenarios/goto.toml", "15", record, protocol, name)
+}
+
+/// `sans run SCENARIO --live` at `speed` times real time, and a client connected to it.
+fn live_run(
+    scenario: &str,
+    speed: &str,
+    record: &str,
+    protocol: &str,
+    name: &str,
+) -> (std::process::Child, Socket, tungstenite::handshake::client::Response, std::path::PathBuf) {
     let port = free_port();
     let out = std::env::temp_dir().join(format!("sans-live-{name}-{}", std::process::id()));
     let mut child = Command::new(env!("CARGO_BIN_EXE_sans"))
-        .args(["run", "scenarios/goto.toml", "--out", out.to_str().unwrap(), "--force", "--record", record])
-        .args(["--live", "--live-port", &port.to_string(), "--live-speed", "15"])
+        .args(["run", scenario, "--out", out.to_str().unwrap(), "--force", "--record", record])
+        .args(["--live", "--live-port", &port.to_string(), "--live-speed", speed])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(Stdio::piped())
         .spawn()
@@ -154,4 +165,55 @@ fn a_client_asking_for_foxglove_websocket_v1_connects_and_sees_the_swarm() {
             (0..3).map(|r| u32::from_le_bytes(cloud.data[r * 32 + 24..r * 32 + 28].try_into().unwrap())).collect();
         assert_eq!(robots, [0, 1, 2]);
     }
+}
+
+/// A field that changes in time is served as it changes: `/field` again every
+/// `[field] record_every_s` (1 s by default), each grid the field as it is then.
+#[test]
+fn a_client_sees_a_drifting_field_move() {
+    let (mut child, mut socket, _, _) =
+        live_run("scenarios/drifting_source.toml", "20", "none", "foxglove.sdk.v1", "field");
+    let mut grids: Vec<(u64, foxglove::messages::Grid)> = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        let Ok(message) = socket.read() else { break };
+        match message {
+            Message::Text(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                if v["op"] == "advertise" {
+                    // The run starts once a client subscribes to the swarm.
+                    for ch in v["channels"].as_array().unwrap() {
+                        let sub = match ch["topic"].as_str() {
+                            Some("/field") => 3,
+                            Some("/swarm") => 4,
+                            _ => continue,
+                        };
+                        let id = ch["id"].as_u64().unwrap();
+                        let sub =
+                            serde_json::json!({"op": "subscribe", "subscriptions": [{"id": sub, "channelId": id}]});
+                        socket.send(Message::Text(sub.to_string().into())).unwrap();
+                    }
+                }
+            }
+            Message::Binary(bytes) if bytes.first() == Some(&1) && bytes[1..5] == 3u32.to_le_bytes() => {
+                let log_time = u64::from_le_bytes(bytes[5..13].try_into().unwrap());
+                grids.push((log_time, foxglove::messages::Grid::decode(&bytes[13..]).unwrap()));
+            }
+            Message::Close(_) => break,
+            _ => {}
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    // A 60 s run: the field about every second, not once every 5 s.
+    assert!(grids.len() >= 30, "only {} field grids arrived", grids.len());
+    let gaps: Vec<u64> = grids.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    assert!(gaps.iter().all(|g| (990_000_000..=1_010_000_000).contains(g)), "{gaps:?}");
+    // Each is stamped with its time, and the source has moved between the first and last.
+    let (t, last) = grids.last().unwrap();
+    let stamp = last.timestamp.unwrap();
+    assert_eq!(stamp.total_nanos(), *t);
+    assert_ne!(grids[0].1.data, last.data);
 }

@@ -137,13 +137,17 @@ impl<'s> LiveServer<'s> {
     }
 
     /// The scenario, the field and the contour: sent at the start and every few
-    /// simulated seconds, so a client that joins late still sees them.
-    fn publish_static(&self, time_ns: u64) {
+    /// simulated seconds, so a client that joins late still sees them (a field that
+    /// changes in time, as it is then, every `[field] record_every_s`).
+    fn publish_static(&self, time_s: f64) {
+        let time_ns = scene::nanos(time_s);
+        let now = self.scenario.field.changes_in_time().then(|| self.scenario.field.at(time_s));
+        let field = now.as_ref().unwrap_or(&self.scenario.field);
         self.log.log_with_time(&scene::scenario_log(self.scenario), time_ns);
-        self.field.log_with_time(&scene::field_grid(&self.scenario.field), time_ns);
+        self.field.log_with_time(&scene::field_grid_at(field, time_s), time_ns);
         if let Some((level, _)) = self.scenario.contour_goal() {
-            let lines = self.scenario.field.contours(level);
-            self.contour.log_with_time(&scene::contour_scene(&lines, self.scenario.field.domain().width()), time_ns);
+            let lines = field.contours(level);
+            self.contour.log_with_time(&scene::contour_scene(&lines, field.domain().width()), time_ns);
         }
         if !self.scenario.world.obstacles.is_empty() {
             let width = self.scenario.field.domain().width();
@@ -160,6 +164,9 @@ impl<'s> LiveServer<'s> {
     }
 }
 
+/// How often the scenario, the field and the contour are sent again, simulated seconds.
+const STATIC_EVERY_S: f64 = 5.0;
+
 impl LiveServer<'_> {
     fn record(&mut self, s: &Sample<'_>) {
         if !s.k.is_multiple_of(self.options.every.max(1)) {
@@ -173,8 +180,13 @@ impl LiveServer<'_> {
         }
         let t = scene::nanos(s.time_s);
         if s.time_s >= self.next_static_s {
-            self.publish_static(t);
-            self.next_static_s = s.time_s + 5.0;
+            self.publish_static(s.time_s);
+            let every = if self.scenario.field.changes_in_time() {
+                self.scenario.field_record_every_s.min(STATIC_EVERY_S)
+            } else {
+                STATIC_EVERY_S
+            };
+            self.next_static_s = s.time_s + every;
         }
         self.swarm.log_with_time(self.cloud.at(s), t);
         if let Some((robots, states, builder)) = self.per_robot.as_mut() {
