@@ -537,3 +537,23 @@ fn a_scenario_sets_keys_of_its_field_file() {
     assert!(!std::sync::Arc::ptr_eq(&a, &b));
     assert!(std::sync::Arc::ptr_eq(&b, &cache.get_with(path, &set, "a test").unwrap()));
 }
+
+#[test]
+fn a_moment_is_found_once_for_every_run() {
+    let f = Field::load(&Path::new(ROOT).join("fields/drifting_source.toml")).unwrap();
+    let (a, b) = (f.moment(2.5), f.moment(2.5));
+    assert!(std::sync::Arc::ptr_eq(&a, &b), "the same time is the same moment");
+    assert!(!std::sync::Arc::ptr_eq(&a, &f.moment(2.55)));
+    // Its lines are those of the field as it is then, found on first use.
+    let now = f.at(2.5);
+    let lines = a.contours(&now, 25.0);
+    assert!(std::sync::Arc::ptr_eq(&lines, &b.contours(&f.at(2.5), 25.0)), "found once");
+    let want = now.contours(25.0);
+    assert_eq!(lines.components.len(), want.components.len());
+    assert_eq!(lines.components[0].points, want.components[0].points);
+    // At most MAX_MOMENTS are kept: the oldest goes first.
+    for k in 0..sans::field::MAX_MOMENTS {
+        drop(f.moment(100.0 + k as f64));
+    }
+    assert!(!std::sync::Arc::ptr_eq(&a, &f.moment(2.5)), "2.5 s was the oldest");
+}

@@ -83,6 +83,60 @@ pub struct Field {
     frame_dt_s: f64,
     /// A plume solved as the runs go (its kind's grid is its first frame).
     plume: Option<Arc<Plume>>,
+    /// The feature lines of a field that changes in time at the times asked for, shared
+    /// by every run of the field.
+    moments: Mutex<Moments>,
+}
+
+/// The most moments a field keeps (the oldest asked for goes first).
+pub const MAX_MOMENTS: usize = 4096;
+
+/// A field's moments by time (its bits), and the order they came in.
+#[derive(Debug, Default)]
+struct Moments {
+    by_time: std::collections::HashMap<u64, Arc<Moment>>,
+    order: std::collections::VecDeque<u64>,
+}
+
+/// The feature lines of a field as it is at one time, each found on first use: the
+/// metrics of every run of a sweep measure against the same moment, found once.
+#[derive(Debug, Default)]
+pub struct Moment {
+    ridges: OnceLock<Arc<Vec<Polyline>>>,
+    trenches: OnceLock<Arc<Vec<Polyline>>>,
+    fronts: OnceLock<Arc<Vec<Polyline>>>,
+    saddles: OnceLock<Arc<Vec<[f64; 2]>>>,
+    contours: Mutex<Vec<(u64, Arc<Contours>)>>,
+}
+
+impl Moment {
+    /// [`Field::crests`] of `now`, the field as it is at this moment.
+    pub fn crests(&self, now: &Field, sign: f64) -> Arc<Vec<Polyline>> {
+        let cell = if sign > 0.0 { &self.ridges } else { &self.trenches };
+        Arc::clone(cell.get_or_init(|| now.crests(sign)))
+    }
+
+    /// [`Field::fronts`] of `now`.
+    pub fn fronts(&self, now: &Field) -> Arc<Vec<Polyline>> {
+        Arc::clone(self.fronts.get_or_init(|| now.fronts()))
+    }
+
+    /// [`Field::saddles`] of `now`.
+    pub fn saddles(&self, now: &Field) -> Arc<Vec<[f64; 2]>> {
+        Arc::clone(self.saddles.get_or_init(|| now.saddles()))
+    }
+
+    /// [`Field::contours`] of `now` at `level`.
+    pub fn contours(&self, now: &Field, level: f64) -> Arc<Contours> {
+        let key = level.to_bits();
+        let mut cache = self.contours.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, c)) = cache.iter().find(|(k, _)| *k == key) {
+            return Arc::clone(c);
+        }
+        let c = now.contours(level);
+        cache.push((key, Arc::clone(&c)));
+        c
+    }
 }
 
 impl Field {
@@ -107,7 +161,27 @@ impl Field {
             frames: Vec::new(),
             frame_dt_s: 0.0,
             plume: None,
+            moments: Mutex::new(Moments::default()),
         }
+    }
+
+    /// The moment `t` of a field that changes in time: its feature lines as the field is
+    /// then, shared by every run that asks (at most [`MAX_MOMENTS`] kept).
+    pub fn moment(&self, t: f64) -> Arc<Moment> {
+        let key = t.to_bits();
+        let mut m = self.moments.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some(found) = m.by_time.get(&key) {
+            return Arc::clone(found);
+        }
+        if m.order.len() >= MAX_MOMENTS
+            && let Some(oldest) = m.order.pop_front()
+        {
+            m.by_time.remove(&oldest);
+        }
+        let moment = Arc::new(Moment::default());
+        m.by_time.insert(key, Arc::clone(&moment));
+        m.order.push_back(key);
+        moment
     }
 
     /// A plume over the field's domain (docs/fields-in-time.md): the field is the

@@ -28,7 +28,7 @@ pub use contour::{Contours, Polyline};
 pub use error::FieldError;
 pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
 pub use extrema::{Critical, CriticalKind, Extremum, track_extremum};
-pub use field::{Domain, Field, FieldKind};
+pub use field::{Domain, Field, FieldKind, MAX_MOMENTS, Moment};
 pub use grid::Grid;
 pub use load::{MAX_ABS_VALUE, MAX_COORDINATE_M, MAX_FRAMES, MAX_PATH_POINTS, within};
 pub use plume::{Current, Plume, PlumeSpec};

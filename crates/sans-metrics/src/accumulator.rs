@@ -191,10 +191,15 @@ impl FeatureGoal {
         }
     }
 
-    fn observe(&mut self, s: &Sample<'_>, now: Option<&sans_field::Field>) {
+    fn observe(&mut self, s: &Sample<'_>, now: Option<&Now>) {
         // A feature that moves: as it is at this sample.
         if let Some(now) = now.filter(|_| self.moving) {
-            self.geometry = Self::geometry(now, self.feature);
+            self.geometry = match self.feature {
+                Feature::Ridge => Geometry::Lines(now.moment.crests(&now.field, 1.0)),
+                Feature::Trench => Geometry::Lines(now.moment.crests(&now.field, -1.0)),
+                Feature::Front => Geometry::Lines(now.moment.fronts(&now.field)),
+                Feature::Saddle => Geometry::Points(now.moment.saddles(&now.field)),
+            };
         }
         if matches!(self.geometry, Geometry::Points(_)) {
             if s.alive.iter().any(|a| *a) {
@@ -443,11 +448,11 @@ impl Accumulator {
         m
     }
 
-    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64, now: Option<&sans_field::Field>) {
+    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64, now: Option<&Now>) {
         let Some(e) = self.extremum.as_mut() else { return };
         // A field that changes in time, as it is at the sample's time: where its
         // extremum has gone, and (below) its gradient.
-        let now = now.filter(|_| e.moving);
+        let now = now.filter(|_| e.moving).map(|n| &n.field);
         if let Some(now) = now.filter(|_| s.k > 0) {
             let found = sans_field::track_extremum(now, e.sign, e.at);
             (e.value, e.at) = (found.value, found.at);
@@ -512,11 +517,11 @@ impl Accumulator {
         }
     }
 
-    fn observe_contour(&mut self, s: &Sample<'_>, now: Option<&sans_field::Field>) {
+    fn observe_contour(&mut self, s: &Sample<'_>, now: Option<&Now>) {
         let Some(c) = &mut self.contour else { return };
         let n = s.positions.len();
         if let Some(now) = now.filter(|_| c.moving) {
-            c.lines = now.contours(c.value);
+            c.lines = now.moment.contours(&now.field, c.value);
         }
         let mut any_in = false;
         for i in 0..n {
@@ -629,7 +634,8 @@ impl Observer for Accumulator {
         let m = sans_engine::measures::mean_over(s.alive, |i| s.values[i]).unwrap_or(f64::NAN);
         // A field that changes in time, as it is at this sample (once for every goal).
         let wanted = self.extremum.is_some() || self.contour.is_some() || self.feature.is_some();
-        let now = (wanted && self.field.changes_in_time()).then(|| self.field.at(s.time_s));
+        let now = (wanted && self.field.changes_in_time())
+            .then(|| Now { field: self.field.at(s.time_s), moment: self.field.moment(s.time_s) });
         self.observe_extremum(s, m, now.as_ref());
         self.observe_contour(s, now.as_ref());
         if let Some(f) = self.feature.as_mut().filter(|_| !self.space.is_torus()) {
@@ -639,6 +645,13 @@ impl Observer for Accumulator {
         self.observe_motion(s);
         Ok(())
     }
+}
+
+/// A field that changes in time as it is at a sample, and that moment's shared
+/// feature lines.
+struct Now {
+    field: sans_field::Field,
+    moment: Arc<sans_field::Moment>,
 }
 
 /// Robots per chunk of the metrics' parallel passes (fixed, so sums do not depend on
