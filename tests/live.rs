@@ -54,35 +54,38 @@ fn live_run(
     (child, socket, response, out)
 }
 
-#[test]
-fn a_websocket_client_sees_the_robots_move() {
-    let (mut child, mut socket, _, out) = live("every=10", "foxglove.sdk.v1", "sdk");
-    let mut robots_channel = None;
-    let mut received: Vec<(u64, SceneUpdate)> = Vec::new();
+/// The messages a client receives until the run ends, `enough` is true or 60 s pass:
+/// it subscribes to each of `topics` (topic, schema name) as it is advertised, the
+/// schema checked, subscription `k + 1` for `topics[k]`; each message comes as
+/// (subscription, log time, payload).
+fn receive(
+    child: &mut std::process::Child,
+    socket: &mut Socket,
+    topics: &[(&str, &str)],
+    enough: impl Fn(&[(u32, u64, Vec<u8>)]) -> bool,
+) -> Vec<(u32, u64, Vec<u8>)> {
+    let mut received = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(60);
-    while Instant::now() < deadline {
+    while Instant::now() < deadline && !enough(&received) {
         let Ok(message) = socket.read() else { break };
         match message {
             Message::Text(text) => {
                 let v: serde_json::Value = serde_json::from_str(&text).unwrap();
                 if v["op"] == "advertise" {
                     for ch in v["channels"].as_array().unwrap() {
-                        if ch["topic"] == "/robots" {
-                            assert_eq!(ch["schemaName"], "foxglove.SceneUpdate");
-                            let id = ch["id"].as_u64().unwrap();
-                            robots_channel = Some(id);
-                            let sub =
-                                serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]});
-                            socket.send(Message::Text(sub.to_string().into())).unwrap();
-                        }
+                        let Some(k) = topics.iter().position(|(t, _)| ch["topic"] == *t) else { continue };
+                        assert_eq!(ch["schemaName"], topics[k].1, "{}", topics[k].0);
+                        let id = ch["id"].as_u64().unwrap();
+                        let sub =
+                            serde_json::json!({"op": "subscribe", "subscriptions": [{"id": k + 1, "channelId": id}]});
+                        socket.send(Message::Text(sub.to_string().into())).unwrap();
                     }
                 }
             }
             Message::Binary(bytes) if bytes.first() == Some(&1) => {
                 let subscription = u32::from_le_bytes(bytes[1..5].try_into().unwrap());
-                assert_eq!(subscription, 7);
                 let log_time = u64::from_le_bytes(bytes[5..13].try_into().unwrap());
-                received.push((log_time, SceneUpdate::decode(&bytes[13..]).unwrap()));
+                received.push((subscription, log_time, bytes[13..].to_vec()));
             }
             Message::Close(_) => break,
             _ => {}
@@ -91,9 +94,22 @@ fn a_websocket_client_sees_the_robots_move() {
             break;
         }
     }
+    received
+}
+
+#[test]
+fn a_websocket_client_sees_the_robots_move() {
+    let (mut child, mut socket, _, out) = live("every=10", "foxglove.sdk.v1", "sdk");
+    let received: Vec<(u64, SceneUpdate)> =
+        receive(&mut child, &mut socket, &[("/robots", "foxglove.SceneUpdate")], |_| false)
+            .into_iter()
+            .map(|(sub, t, data)| {
+                assert_eq!(sub, 1);
+                (t, SceneUpdate::decode(&data[..]).unwrap())
+            })
+            .collect();
     let status = child.wait().unwrap();
     assert!(status.success());
-    assert!(robots_channel.is_some(), "no /robots channel was advertised");
     assert!(received.len() >= 10, "only {} scene updates arrived", received.len());
 
     // Every update received is a sample the run computed and wrote to samples.csv.
@@ -128,31 +144,14 @@ fn a_client_asking_for_foxglove_websocket_v1_connects_and_sees_the_swarm() {
     use foxglove::messages::PointCloud;
     let (mut child, mut socket, response, _) = live("none", "foxglove.websocket.v1", "legacy");
     assert_eq!(response.headers()["sec-websocket-protocol"], "foxglove.websocket.v1");
-    let mut clouds: Vec<PointCloud> = Vec::new();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while Instant::now() < deadline && clouds.len() < 5 {
-        let Ok(message) = socket.read() else { break };
-        match message {
-            Message::Text(text) => {
-                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-                if v["op"] == "advertise" {
-                    for ch in v["channels"].as_array().unwrap() {
-                        if ch["topic"] == "/swarm" {
-                            assert_eq!(ch["schemaName"], "foxglove.PointCloud");
-                            let sub = serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 3, "channelId": ch["id"]}]});
-                            socket.send(Message::Text(sub.to_string().into())).unwrap();
-                        }
-                    }
-                }
-            }
-            Message::Binary(bytes) if bytes.first() == Some(&1) => {
-                assert_eq!(u32::from_le_bytes(bytes[1..5].try_into().unwrap()), 3);
-                clouds.push(PointCloud::decode(&bytes[13..]).unwrap());
-            }
-            Message::Close(_) => break,
-            _ => {}
-        }
-    }
+    let clouds: Vec<PointCloud> =
+        receive(&mut child, &mut socket, &[("/swarm", "foxglove.PointCloud")], |r| r.len() >= 5)
+            .into_iter()
+            .map(|(sub, _, data)| {
+                assert_eq!(sub, 1);
+                PointCloud::decode(&data[..]).unwrap()
+            })
+            .collect();
     drop(socket);
     assert!(child.wait().unwrap().success());
     assert!(clouds.len() >= 5, "only {} point clouds arrived", clouds.len());
@@ -173,39 +172,13 @@ fn a_client_asking_for_foxglove_websocket_v1_connects_and_sees_the_swarm() {
 fn a_client_sees_a_drifting_field_move() {
     let (mut child, mut socket, _, _) =
         live_run("scenarios/drifting_source.toml", "20", "none", "foxglove.sdk.v1", "field");
-    let mut grids: Vec<(u64, foxglove::messages::Grid)> = Vec::new();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while Instant::now() < deadline {
-        let Ok(message) = socket.read() else { break };
-        match message {
-            Message::Text(text) => {
-                let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-                if v["op"] == "advertise" {
-                    // The run starts once a client subscribes to the swarm.
-                    for ch in v["channels"].as_array().unwrap() {
-                        let sub = match ch["topic"].as_str() {
-                            Some("/field") => 3,
-                            Some("/swarm") => 4,
-                            _ => continue,
-                        };
-                        let id = ch["id"].as_u64().unwrap();
-                        let sub =
-                            serde_json::json!({"op": "subscribe", "subscriptions": [{"id": sub, "channelId": id}]});
-                        socket.send(Message::Text(sub.to_string().into())).unwrap();
-                    }
-                }
-            }
-            Message::Binary(bytes) if bytes.first() == Some(&1) && bytes[1..5] == 3u32.to_le_bytes() => {
-                let log_time = u64::from_le_bytes(bytes[5..13].try_into().unwrap());
-                grids.push((log_time, foxglove::messages::Grid::decode(&bytes[13..]).unwrap()));
-            }
-            Message::Close(_) => break,
-            _ => {}
-        }
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-    }
+    // The run starts once a client subscribes to the swarm.
+    let topics = [("/field", "foxglove.Grid"), ("/swarm", "foxglove.PointCloud")];
+    let grids: Vec<(u64, foxglove::messages::Grid)> = receive(&mut child, &mut socket, &topics, |_| false)
+        .into_iter()
+        .filter(|(sub, _, _)| *sub == 1)
+        .map(|(_, t, data)| (t, foxglove::messages::Grid::decode(&data[..]).unwrap()))
+        .collect();
     assert!(child.wait().unwrap().success());
     // A 60 s run: the field about every second, not once every 5 s.
     assert!(grids.len() >= 30, "only {} field grids arrived", grids.len());
