@@ -203,9 +203,24 @@ impl PairSearch {
         let chunk = |(): &mut (), c: usize, (): &mut ()| {
             let mut found = none();
             for cell in c * CELL_CHUNK..cells.min((c + 1) * CELL_CHUNK) {
-                let (cx, cy) = ((cell as i64) % nx, (cell as i64) / nx);
-                let after = [(1, 0), (-1, 1), (0, 1), (1, 1)].map(|(dx, dy)| this.shape.index([cx + dx, cy + dy]));
                 let own = run(cell);
+                if own.is_empty() {
+                    continue;
+                }
+                let (cx, cy) = ((cell as i64) % nx, (cell as i64) / nx);
+                // Away from the edges of a plane, the cell on the right follows this one
+                // in the binned order, and the three above are one run: two runs, the
+                // same pairs (the least and the count do not depend on their order).
+                let inside = !this.shape.wrap && cx + 1 < nx && cx >= 1;
+                let runs: [Option<std::ops::Range<usize>>; 4] = if inside {
+                    let above = (cy + 1 < ny).then(|| {
+                        let left = cell + nx as usize - 1;
+                        this.starts[left] as usize..this.starts[left + 3] as usize
+                    });
+                    [Some(own.end..this.starts[cell + 2] as usize), above, None, None]
+                } else {
+                    [(1, 0), (-1, 1), (0, 1), (1, 1)].map(|(dx, dy)| this.shape.index([cx + dx, cy + dy]).map(run))
+                };
                 for a in own.clone() {
                     let (i, p) = (this.sorted[a] as usize, [this.xs[a], this.ys[a]]);
                     let mut pass = |r: std::ops::Range<usize>| {
@@ -214,8 +229,8 @@ impl PairSearch {
                         }
                     };
                     pass(a + 1..own.end);
-                    for c in after.into_iter().flatten() {
-                        pass(run(c));
+                    for r in runs.iter().flatten() {
+                        pass(r.clone());
                     }
                 }
             }
