@@ -268,15 +268,31 @@ impl PairSearch {
             return;
         }
         let [cx, cy] = self.shape.cell(q);
-        let mut cells = [usize::MAX; 9];
+        // The runs of the binned order to test: on a plane a row of the 3 by 3 cells
+        // around `q` is one run (its cells follow each other); on a torus cell by cell.
+        let mut runs: [std::ops::Range<usize>; 9] = std::array::from_fn(|_| 0..0);
         let mut k = 0;
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                // A torus two or three cells wide meets a cell twice: once only.
-                if let Some(c) = self.shape.index([cx + dx, cy + dy])
-                    && !cells[..k].contains(&c)
-                {
-                    cells[k] = c;
+        let [nx, ny] = self.shape.n;
+        if self.shape.wrap {
+            let mut cells = [usize::MAX; 9];
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    // A torus two or three cells wide meets a cell twice: once only.
+                    if let Some(c) = self.shape.index([cx + dx, cy + dy])
+                        && !cells[..k].contains(&c)
+                    {
+                        cells[k] = c;
+                        runs[k] = self.starts[c] as usize..self.starts[c + 1] as usize;
+                        k += 1;
+                    }
+                }
+            }
+        } else {
+            let (x0, x1) = ((cx - 1).max(0), (cx + 1).min(nx - 1));
+            for y in (cy - 1).max(0)..=(cy + 1).min(ny - 1) {
+                if x0 <= x1 {
+                    let (first, last) = ((y * nx + x0) as usize, (y * nx + x1) as usize);
+                    runs[k] = self.starts[first] as usize..self.starts[last + 1] as usize;
                     k += 1;
                 }
             }
@@ -285,12 +301,11 @@ impl PairSearch {
         // length advanced by the test: no branch on the unpredictable range test (the
         // binned candidates are all offered).
         let at = out.len();
-        let room: usize = cells[..k].iter().map(|&c| (self.starts[c + 1] - self.starts[c]) as usize).sum();
+        let room: usize = runs[..k].iter().map(ExactSizeIterator::len).sum();
         out.resize(at + room, 0);
         let within = &mut out[at..];
         let mut n = 0;
-        for &c in &cells[..k] {
-            let run = self.starts[c] as usize..self.starts[c + 1] as usize;
+        for run in runs[..k].iter().cloned() {
             let (slots, xs, ys) = (&self.sorted[run.clone()], &self.xs[run.clone()], &self.ys[run]);
             let mut test = |k: usize, d2: f64| {
                 within[n] = slots[k];
