@@ -254,5 +254,44 @@ fn real_world(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, w1, w2_scaling, w2_one_step, w3_flocking, neighbour_loop, real_world);
+/// The run against its steps (issue 22): a whole `sans run FILE --record none --threads 1`
+/// (the process: the scenario and field read, the set-up, every step, `metrics.json`)
+/// beside the same scenario's steps alone (its set-up outside the timing), for W2 at 10^4
+/// robots (20 steps) and 10^6 (2 steps), the shipped `benches/scenarios/w2_*.toml`.
+fn run_vs_steps(c: &mut Criterion) {
+    let mut g = c.benchmark_group("run_vs_steps");
+    g.sample_size(10);
+    let out = std::env::temp_dir().join(format!("sans-bench-run-{}", std::process::id()));
+    let p = pool(1);
+    for n in [10_000_usize, 1_000_000] {
+        let file = format!("{}/benches/scenarios/w2_{n}.toml", env!("CARGO_MANIFEST_DIR"));
+        let s = Scenario::load(file.as_ref()).expect("the shipped bench scenario");
+        g.throughput(Throughput::Elements((n * s.steps()) as u64));
+        g.bench_with_input(BenchmarkId::new("steps_alone", n), &n, |b, _| {
+            b.iter_batched(
+                || (Simulation::new(&s), Accumulator::new(&s)),
+                |(mut sim, mut acc)| {
+                    p.install(|| sim.run(&mut acc).expect("runs"));
+                    (sim, acc)
+                },
+                BatchSize::PerIteration,
+            );
+        });
+        g.bench_with_input(BenchmarkId::new("sans_run", n), &n, |b, _| {
+            b.iter(|| {
+                let status = std::process::Command::new(env!("CARGO_BIN_EXE_sans"))
+                    .args(["run", &file, "--record", "none", "--threads", "1", "--force", "--out"])
+                    .arg(&out)
+                    .stdout(std::process::Stdio::null())
+                    .status()
+                    .expect("sans runs");
+                assert!(status.success());
+            });
+        });
+    }
+    g.finish();
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+criterion_group!(benches, w1, w2_scaling, w2_one_step, w3_flocking, neighbour_loop, real_world, run_vs_steps);
 criterion_main!(benches);

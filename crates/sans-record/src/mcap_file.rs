@@ -1,4 +1,4 @@
-//! `run.mcap`: an indexed, zstd-chunked MCAP recording Foxglove opens with no setup.
+//! `run.mcap`: an indexed, LZ4-chunked MCAP recording Foxglove opens with no setup.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -61,9 +61,8 @@ impl<'s> McapRecorder<'s> {
         let err = |e: &dyn std::fmt::Display| RecordError::new(path, e);
         let file = File::create(path).map_err(|e| err(&e))?;
         let options = mcap::WriteOptions::new()
+            // LZ4 compresses on the writing thread: the bytes do not depend on the cores.
             .compression(Some(mcap::Compression::Lz4))
-            // One thread: the compressed bytes must not depend on the machine's cores.
-            .compression_threads(0)
             // Level 1: recordings compress well at the fastest level.
             .compression_level(1)
             .profile("")

@@ -60,6 +60,24 @@ impl PixelMap {
     }
 }
 
+/// A white-to-be RGB buffer of `size` pixels for [`BitMapBackend::with_buffer`].
+#[must_use]
+pub fn canvas(size: (u32, u32)) -> Vec<u8> {
+    vec![0; size.0 as usize * size.1 as usize * 3]
+}
+
+/// Writes an RGB buffer of `size` pixels ([`canvas`]) to `path` as an 8-bit PNG.
+pub fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), RecordError> {
+    let err = draw_err(path);
+    let file = std::fs::File::create(path).map_err(|e| err(&e))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| err(&e))?;
+    writer.write_image_data(rgb).map_err(|e| err(&e))?;
+    writer.finish().map_err(|e| err(&e))
+}
+
 fn draw_err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> RecordError + '_ {
     move |e| RecordError::new(path, e)
 }
@@ -270,9 +288,25 @@ fn unwrapped_pieces(scenario: &Scenario, pts: &[(f64, f64)]) -> Vec<Vec<(f64, f6
 /// (a) The trajectories over the field's heatmap with contour lines, start (x) and
 /// end (o) markers and the desired contour highlighted.
 pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<PixelMap, RecordError> {
+    let mut rgb = canvas(PICTURE_SIZE);
+    let map = draw_trajectories(
+        scenario,
+        trace,
+        path,
+        &BitMapBackend::with_buffer(&mut rgb, PICTURE_SIZE).into_drawing_area(),
+    )?;
+    write_png(path, PICTURE_SIZE, &rgb)?;
+    Ok(map)
+}
+
+fn draw_trajectories(
+    scenario: &Scenario,
+    trace: &Trace,
+    path: &Path,
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+) -> Result<PixelMap, RecordError> {
     register_font();
     let err = draw_err(path);
-    let root = BitMapBackend::new(path, PICTURE_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (main, side) = root.split_horizontally(PICTURE_SIZE.0 - 110);
     let (xr, yr) = view(scenario, trace);
@@ -436,9 +470,19 @@ fn draw_obstacles(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> Result<(), 
 /// (b) Each robot's sensor value over time, with the global extremum line or the
 /// desired contour and its buffer band.
 pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<(), RecordError> {
+    let mut rgb = canvas(PICTURE_SIZE);
+    draw_values(scenario, trace, path, &BitMapBackend::with_buffer(&mut rgb, PICTURE_SIZE).into_drawing_area())?;
+    write_png(path, PICTURE_SIZE, &rgb)
+}
+
+fn draw_values(
+    scenario: &Scenario,
+    trace: &Trace,
+    path: &Path,
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+) -> Result<(), RecordError> {
     register_font();
     let err = draw_err(path);
-    let root = BitMapBackend::new(path, PICTURE_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let mut lo = trace.values.iter().flatten().copied().fold(f64::INFINITY, f64::min);
     let mut hi = trace.values.iter().flatten().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -454,7 +498,7 @@ pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<()
     }
     let pad = 0.05 * (hi - lo).max(1e-9);
     let t_end = trace.times.last().copied().unwrap_or(1.0).max(1e-9);
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(format!("{}: sensor values", scenario.name), ("sans-serif", 24))
         .margin(15)
         .x_label_area_size(45)

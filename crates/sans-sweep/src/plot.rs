@@ -53,7 +53,10 @@ pub fn plot_metrics(out: &Path, columns: &Columns, points: &[PointSummary]) -> R
             let safe_key: String =
                 key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
             let path = dir.join(format!("{name}_vs_{safe_key}.png"));
-            draw(&path, key, name, &mut series).map_err(|e| SweepError::output(&path, e))?;
+            let mut rgb = sans_record::plot::canvas(SIZE);
+            draw(&BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(), key, name, &mut series)
+                .map_err(|e| SweepError::output(&path, e))?;
+            sans_record::plot::write_png(&path, SIZE, &rgb).map_err(|e| SweepError::output(&path, e))?;
             files.push(path);
         }
     }
@@ -71,7 +74,15 @@ fn spans_are_finite(series: &[Series]) -> bool {
     span(|p| p.0) && span(|p| p.2) && span(|p| p.3) && span(|p| p.3 - p.2)
 }
 
-fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(), DrawError> {
+/// Size of a metric's picture, pixels.
+const SIZE: (u32, u32) = (900, 600);
+
+fn draw(
+    root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    key: &str,
+    metric: &str,
+    series: &mut [Series],
+) -> Result<(), DrawError> {
     let all = series.iter().flat_map(|(_, v)| v.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for (x, _, lo, hi) in all {
@@ -81,9 +92,8 @@ fn draw(path: &Path, key: &str, metric: &str, series: &mut [Series]) -> Result<(
         y1 = y1.max(*hi);
     }
     let (dx, dy) = ((x1 - x0).max(1e-9) * 0.08, (y1 - y0).max(1e-9) * 0.1);
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(format!("{metric} against {key} (mean, 95% interval)"), ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)

@@ -1,6 +1,6 @@
 //! Results do not depend on the thread count or on the neighbour search.
 
-mod common;
+use crate::common;
 
 use sans::engine::NeighborSearch;
 

@@ -1,7 +1,7 @@
 //! A behaviour added from outside the behaviour crate, through the registry path the
 //! README describes.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,6 +1,6 @@
 //! The real world (model.md): each model checked over many samples, as the spec words it.
 
-mod common;
+use crate::common;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -3,7 +3,7 @@
 //! strengths fade and grow as written, the engine reads the field at each step's time,
 //! a field that does not change is the same field, and bad keys are refused by name.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -3,7 +3,7 @@
 //! shape, and stops when a member falls silent; `swarm.command = "velocity"` moves a
 //! robot at the commanded speed, at most `M_v`.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! surface, found (issue 20, part 5): each finding checked as it was found, so that it
 //! stays mended.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,7 +1,7 @@
 //! Testbed mode's controller: fed a simulation's own states, it gives the simulation's
 //! commands, bit for bit; robots without fresh data are left out and get no command.
 
-mod common;
+use crate::common;
 
 use sans::Controller;
 use sans::engine::{Observer, Sample};

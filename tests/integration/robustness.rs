@@ -1,7 +1,7 @@
 //! docs/robustness.md's conclusions, each from the points of its sweep that back it: the
 //! sweeps' own runs (their seeds, every replica), cut down to those points.
 
-mod common;
+use crate::common;
 
 use common::{SweepRun, successes};
 use sans::Metrics;

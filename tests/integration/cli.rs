@@ -224,7 +224,7 @@ fn a_sweep_file_given_to_run_says_what_it_is() {
     assert_eq!(o.status.code(), Some(2));
     let (_, stderr) = text(&o);
     assert!(stderr.contains("this is a sweep file") && stderr.contains("sans sweep"), "{stderr}");
-    // `validate` checks it as the sweep it is (tests/bad_input.rs).
+    // `validate` checks it as the sweep it is (tests/integration/bad_input.rs).
     let o = sans(&["validate", "scenarios/avoid.toml"]);
     assert_eq!(o.status.code(), Some(0));
 }

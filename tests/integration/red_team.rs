@@ -192,7 +192,7 @@ fn the_issues_list_of_bad_values_is_refused_naming_each_key() {
         ("testbed_min", "\"r3\"", "\"3r\"", "testbed.robots", "starts with a digit"),
         ("testbed_min", "\"r3\"", "\"r-3\"", "testbed.robots", "a character other than"),
         // A delay that cannot be allocated is refused at run time with the figures
-        // (`tests/findings.rs`); one past the limit is refused here.
+        // (`tests/integration/findings.rs`); one past the limit is refused here.
         ("max_complex", "", "\n[comm]\ndelay_steps = 100001\n", "comm.delay_steps", "at most 100000 steps"),
         // A degenerate cluster shape.
         ("cluster_max", "shape = [20.0, 20.0, 60.0]", "shape = [20.0, 20.0, 180.0]", "behavior[0].shape", "a triangle"),

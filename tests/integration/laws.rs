@@ -1,6 +1,6 @@
 //! The laws of spec/model.md pinned by hand-computed cases.
 
-mod common;
+use crate::common;
 
 use sans::behavior::{Avoid, Contour, Decide, FindMax, FindMin, Neighbors, SwarmView, Turn, Weighting};
 

@@ -1,7 +1,7 @@
 //! Invariants over random swarms (proptest): the state stays finite, each robot moves
 //! exactly at its speed, and the grid search finds what all pairs finds.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 

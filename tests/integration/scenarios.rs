@@ -1,6 +1,6 @@
 //! Every shipped scenario and field loads and runs; the thesis's primitives work.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

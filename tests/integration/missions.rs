@@ -2,7 +2,7 @@
 //! complex.toml from most starts, "contour while going to a goal" follows the contour to
 //! its goal, and a mission's phases are in its samples, mission.csv, MCAP and pictures.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 

@@ -1,7 +1,7 @@
 //! model.md's "More behaviours" (align, cohere, wander, momentum) and "A wrapped world",
 //! pinned by hand-computed cases and by runs.
 
-mod common;
+use crate::common;
 
 use sans::behavior::{Align, Cohere, Decide, Momentum, Neighbors, Space, SwarmView, Wander};
 use sans::engine::NeighborSearch;

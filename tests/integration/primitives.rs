@@ -2,7 +2,7 @@
 //! feature from many seeded random starts, a success rate and not one lucky run; the
 //! features themselves are where the fields put them.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 //! panic or abort, every refusal is one `error:` line naming the file, and no run that
 //! says ok reports a non-finite metric.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
