@@ -87,7 +87,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         None
     };
     let mut job = || {
-        let options = RunOptions::new().out(&dir).record(args.record).profile(args.profile);
+        // The swarm was checked to fit above, before the folder was made.
+        let options = RunOptions::new().out(&dir).record(args.record).profile(args.profile).resources_checked(true);
         match live.as_mut() {
             Some(server) => sans::run::run(&scenario, options.observer(server)),
             None => sans::run::run(&scenario, options),

@@ -1,5 +1,6 @@
 //! Initial conditions (thesis 2.4): circle, manual, random.
 
+use rayon::prelude::*;
 use sans_field::Domain;
 
 use crate::rng::{STREAM_INITIAL, UnitStream};
@@ -93,7 +94,11 @@ impl Initial {
             }
             Initial::Random { area } => {
                 let [xmin, xmax, ymin, ymax] = area.unwrap_or([domain.xmin, domain.xmax, domain.ymin, domain.ymax]);
+                // Each robot's draws come from its own stream, so the robots are placed
+                // side by side on the threads there are, in order, to the same bits.
                 let positions = (0..count)
+                    .into_par_iter()
+                    .with_min_len(4096)
                     .map(|i| {
                         let mut s = UnitStream::new(seed, STREAM_INITIAL, i);
                         let ux = s.next_unit();

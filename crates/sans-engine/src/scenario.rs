@@ -764,6 +764,9 @@ fn check_starts(
     seed: u64,
     domain: &sans_field::Domain,
 ) -> Result<(), ConfigError> {
+    if world.obstacles.is_empty() {
+        return Ok(()); // nothing to land in (and a large swarm is not placed twice)
+    }
     let placed = initial.place_outside(count, seed, domain, &world.obstacles);
     let inside = |p: [f64; 2]| world.obstacles.iter().position(|o| o.contains(p));
     let (key, what) = match initial {

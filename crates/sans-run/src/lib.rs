@@ -118,6 +118,7 @@ pub struct RunOptions<'a> {
     stop: Option<&'a AtomicBool>,
     profile: bool,
     schedule: Option<Schedule>,
+    resources_checked: bool,
 }
 
 impl<'a> RunOptions<'a> {
@@ -165,6 +166,15 @@ impl<'a> RunOptions<'a> {
         self
     }
 
+    /// Says that [`sans_engine::resources::check`] has passed for this very scenario
+    /// (the CLI checks before it makes the output folder), so [`run`] does not place
+    /// the swarm a second time to check it again.
+    #[must_use]
+    pub fn resources_checked(mut self, checked: bool) -> Self {
+        self.resources_checked = checked;
+        self
+    }
+
     /// Steps through `schedule` instead of the standard one (a stage of one's own).
     #[must_use]
     pub fn schedule(mut self, schedule: Schedule) -> Self {
@@ -183,8 +193,10 @@ impl<'a> RunOptions<'a> {
 /// assert_eq!(out.metrics.success, Some(true));
 /// ```
 pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunOutput, RunError> {
-    sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
-    let RunOptions { out, record, mut observers, stop, profile, schedule } = options;
+    let RunOptions { out, record, mut observers, stop, profile, schedule, resources_checked } = options;
+    if !resources_checked {
+        sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
+    }
     let mut sim = Simulation::with_schedule(scenario, schedule.unwrap_or_default(), Source::Simulated);
     if let Some(flag) = stop {
         sim = sim.with_stop_flag(flag);
