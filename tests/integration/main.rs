@@ -1,8 +1,9 @@
 //! SANS's integration tests, one binary (one link, one monomorphised copy of the
 //! engine, and libtest running the files' tests side by side): each module is a file
-//! of tests as a person or a program uses SANS from outside, `common` their shared
-//! helpers.
+//! of tests as a person or a program uses SANS from outside. Their shared helpers stay
+//! in `tests/common/`, where any other test binary finds them too.
 
+#[path = "../common/mod.rs"]
 mod common;
 
 mod bad_input;
