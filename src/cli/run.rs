@@ -65,7 +65,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     if let Some(n) = args.threads {
         sans::engine::check_thread_count(n).map_err(|e| Failure::Input(format!("--threads: {e}")))?;
     }
-    sans::engine::resources::check(&scenario)
+    let checked = sans::engine::resources::check_keeping_start(&scenario)
         .map_err(|e| Failure::Input(format!("{}: {e}", args.scenario.display())))?;
     let dir = output::prepare(args.out.as_deref(), &scenario.name, args.force)?;
     let mut live = if args.live {
@@ -86,9 +86,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     } else {
         None
     };
-    let mut job = || {
+    let job = || {
         // The swarm was checked to fit above, before the folder was made.
-        let options = RunOptions::new().out(&dir).record(args.record).profile(args.profile).resources_checked(true);
+        let options = RunOptions::new().out(&dir).record(args.record).profile(args.profile).checked(checked);
         match live.as_mut() {
             Some(server) => sans::run::run(&scenario, options.observer(server)),
             None => sans::run::run(&scenario, options),

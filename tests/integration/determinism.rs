@@ -146,3 +146,21 @@ fn a_large_mission_with_velocity_commands_is_the_same_on_one_and_many_threads() 
         assert_eq!((&one.1, &one.2, &one.3), (&other.1, &other.2, &other.3), "{n} threads");
     }
 }
+
+#[test]
+fn the_start_a_resource_check_drew_is_the_one_the_simulation_would_draw() {
+    use sans::engine::{Schedule, Simulation, Source, resources};
+    // boids.toml: a random start on a torus (the drawn start is wrapped as a drawn one is).
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/boids.toml");
+    let s = sans::Scenario::load(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap().replace("seed = 1", "seed = 2");
+    let other = sans::Scenario::from_text(&path, &text, &sans::behavior::Registry::builtin()).unwrap();
+    let checked = resources::check_keeping_start(&s).unwrap();
+    let drawn = Simulation::new(&s).positions();
+    let from_check = Simulation::checked(&s, Schedule::standard(), Source::Simulated, checked.clone()).positions();
+    assert_eq!(from_check, drawn);
+    // Another scenario's check is not taken for its start.
+    let mixed = Simulation::checked(&other, Schedule::standard(), Source::Simulated, checked).positions();
+    assert_eq!(mixed, Simulation::new(&other).positions());
+    assert_ne!(mixed, drawn);
+}

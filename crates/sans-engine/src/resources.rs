@@ -31,6 +31,12 @@ pub struct Needs {
 /// sqrt(2)` (two robots in one are always in range), four bytes each.
 #[must_use]
 pub fn needs(scenario: &Scenario) -> Needs {
+    needs_drawing(scenario).0
+}
+
+/// [`needs`], and the start it drew (`None` where it drew none: a swarm that does not
+/// fit is not placed).
+fn needs_drawing(scenario: &Scenario) -> (Needs, Option<Start>) {
     let n = scenario.swarm.count as u64;
     // The real world's history: the sensor's last `d + 1` true values, and the last
     // `D + 1` steps' messages (41 bytes a robot each, and each step's four arrays:
@@ -43,9 +49,9 @@ pub fn needs(scenario: &Scenario) -> Needs {
     // Placing a swarm that does not fit would itself exhaust the memory: the pairs are
     // counted only for swarms that fit.
     if available_memory().is_some_and(|have| bytes > have) {
-        return Needs { bytes, entries: 0 };
+        return (Needs { bytes, entries: 0 }, None);
     }
-    let (positions, _) = scenario.initial.place(scenario.swarm.count, scenario.seed, scenario.field.domain());
+    let (positions, headings) = scenario.initial.place(scenario.swarm.count, scenario.seed, scenario.field.domain());
     let side = scenario.swarm.comm_range_m / std::f64::consts::SQRT_2 * (1.0 - 1e-9);
     let mut cells: Vec<(i64, i64)> =
         positions.iter().map(|p| ((p[0] / side).floor() as i64, (p[1] / side).floor() as i64)).collect();
@@ -55,7 +61,56 @@ pub fn needs(scenario: &Scenario) -> Needs {
         let k = run.len() as u64;
         entries = entries.saturating_add(k * (k - 1));
     }
-    Needs { bytes: bytes.saturating_add(entries.saturating_mul(4)), entries }
+    let needs = Needs { bytes: bytes.saturating_add(entries.saturating_mul(4)), entries };
+    (
+        needs,
+        Some(Start {
+            positions,
+            headings,
+            seed: scenario.seed,
+            initial: scenario.initial.clone(),
+            domain: *scenario.field.domain(),
+        }),
+    )
+}
+
+/// A start drawn as [`crate::Initial::place`] draws it, before any wrapping.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Start {
+    pub(crate) positions: Vec<[f64; 2]>,
+    pub(crate) headings: Vec<f64>,
+    seed: u64,
+    initial: crate::Initial,
+    domain: sans_field::Domain,
+}
+
+impl Start {
+    /// Whether this is the start `scenario` draws (its seed, count, initial table and
+    /// domain).
+    pub(crate) fn is_of(&self, scenario: &Scenario) -> bool {
+        self.seed == scenario.seed
+            && self.positions.len() == scenario.swarm.count
+            && self.initial == scenario.initial
+            && self.domain == *scenario.field.domain()
+            && scenario.world.obstacles.is_empty()
+    }
+}
+
+/// Proof that [`check_keeping_start`] passed for a scenario, holding the start it drew
+/// where the simulation will start from the same one (no obstacles to redraw around),
+/// so that [`crate::Simulation::checked`] does not draw a large swarm a second time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checked {
+    pub(crate) start: Option<Start>,
+}
+
+/// [`check`], keeping the start the check drew for the simulation
+/// ([`crate::Simulation::checked`]).
+pub fn check_keeping_start(scenario: &Scenario) -> Result<Checked, String> {
+    let (needs, start) = needs_drawing(scenario);
+    refuse(scenario, needs)?;
+    let reusable = scenario.world.obstacles.is_empty();
+    Ok(Checked { start: start.filter(|_| reusable) })
 }
 
 /// The memory this process may still use, bytes, where the system says: the least of
@@ -100,7 +155,10 @@ pub fn available_memory() -> Option<u64> {
 /// An error with the figures when `scenario` will not fit: its neighbour lists would
 /// pass [`MAX_NEIGHBOR_ENTRIES`] from the first step, or it needs more memory than there is.
 pub fn check(scenario: &Scenario) -> Result<(), String> {
-    let needs = needs(scenario);
+    refuse(scenario, needs(scenario))
+}
+
+fn refuse(scenario: &Scenario, needs: Needs) -> Result<(), String> {
     if needs.entries > MAX_NEIGHBOR_ENTRIES as u64 {
         return Err(format!(
             "{} robots this close together (comm_range_m = {}) would list at least {} neighbours at the start, more than the {MAX_NEIGHBOR_ENTRIES} SANS allows: fewer robots, a shorter range or a wider start",

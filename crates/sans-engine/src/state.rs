@@ -154,12 +154,20 @@ fn close_below(scenario: &Scenario) -> f64 {
 
 impl SwarmState {
     /// The swarm of `scenario` at its initial conditions, and the workspace its steps use.
-    pub(crate) fn new(scenario: &Scenario, search: NeighborSearch) -> (SwarmState, Workspace) {
+    /// `start`: the start already drawn for this scenario by the resource check, if any.
+    pub(crate) fn new(
+        scenario: &Scenario,
+        search: NeighborSearch,
+        start: Option<crate::resources::Start>,
+    ) -> (SwarmState, Workspace) {
         let n = scenario.swarm.count;
-        let (mut positions, headings) = scenario
-            .initial
-            .place_outside(n, scenario.seed, scenario.field.domain(), &scenario.world.obstacles)
-            .unwrap_or_else(|_| scenario.initial.place(n, scenario.seed, scenario.field.domain()));
+        let (mut positions, headings) = match start {
+            Some(s) => (s.positions, s.headings),
+            None => scenario
+                .initial
+                .place_outside(n, scenario.seed, scenario.field.domain(), &scenario.world.obstacles)
+                .unwrap_or_else(|_| scenario.initial.place(n, scenario.seed, scenario.field.domain())),
+        };
         for p in &mut positions {
             *p = scenario.space.wrap(*p);
         }

@@ -74,8 +74,35 @@ impl<'s> Simulation<'s> {
         Self::build(scenario.into(), NeighborSearch::Auto, schedule, source)
     }
 
+    /// [`Simulation::with_schedule`] for a scenario that
+    /// [`crate::resources::check_keeping_start`] passed, starting from the start the
+    /// check drew instead of drawing it again (a large swarm's start is a tenth of a
+    /// short run). A `checked` of another scenario is ignored where its start cannot be
+    /// this one's.
+    #[must_use]
+    pub fn checked(
+        scenario: impl Into<Held<'s>>,
+        schedule: Schedule,
+        source: Source,
+        checked: crate::resources::Checked,
+    ) -> Self {
+        let held = scenario.into();
+        let start = checked.start.filter(|s| s.is_of(&held));
+        Self::build_from(held, NeighborSearch::Auto, schedule, source, start)
+    }
+
     fn build(held: Held<'s>, search: NeighborSearch, schedule: Schedule, source: Source) -> Self {
-        let (state, work) = SwarmState::new(&held, search);
+        Self::build_from(held, search, schedule, source, None)
+    }
+
+    fn build_from(
+        held: Held<'s>,
+        search: NeighborSearch,
+        schedule: Schedule,
+        source: Source,
+        start: Option<crate::resources::Start>,
+    ) -> Self {
+        let (state, work) = SwarmState::new(&held, search, start);
         Self { scenario: held, state, work, schedule, source, stop: None }
     }
 

@@ -118,7 +118,7 @@ pub struct RunOptions<'a> {
     stop: Option<&'a AtomicBool>,
     profile: bool,
     schedule: Option<Schedule>,
-    resources_checked: bool,
+    checked: Option<sans_engine::resources::Checked>,
 }
 
 impl<'a> RunOptions<'a> {
@@ -166,12 +166,12 @@ impl<'a> RunOptions<'a> {
         self
     }
 
-    /// Says that [`sans_engine::resources::check`] has passed for this very scenario
-    /// (the CLI checks before it makes the output folder), so [`run`] does not place
-    /// the swarm a second time to check it again.
+    /// Hands [`run`] the resource check that passed for this very scenario (the CLI
+    /// checks before it makes the output folder), so that it neither checks again nor
+    /// draws the start a second time.
     #[must_use]
-    pub fn resources_checked(mut self, checked: bool) -> Self {
-        self.resources_checked = checked;
+    pub fn checked(mut self, checked: sans_engine::resources::Checked) -> Self {
+        self.checked = Some(checked);
         self
     }
 
@@ -193,11 +193,12 @@ impl<'a> RunOptions<'a> {
 /// assert_eq!(out.metrics.success, Some(true));
 /// ```
 pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunOutput, RunError> {
-    let RunOptions { out, record, mut observers, stop, profile, schedule, resources_checked } = options;
-    if !resources_checked {
-        sans_engine::resources::check(scenario).map_err(EngineError::TooLarge)?;
-    }
-    let mut sim = Simulation::with_schedule(scenario, schedule.unwrap_or_default(), Source::Simulated);
+    let RunOptions { out, record, mut observers, stop, profile, schedule, checked } = options;
+    let checked = match checked {
+        Some(c) => c,
+        None => sans_engine::resources::check_keeping_start(scenario).map_err(EngineError::TooLarge)?,
+    };
+    let mut sim = Simulation::checked(scenario, schedule.unwrap_or_default(), Source::Simulated, checked);
     if let Some(flag) = stop {
         sim = sim.with_stop_flag(flag);
     }
