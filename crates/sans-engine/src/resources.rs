@@ -96,9 +96,9 @@ impl Start {
     }
 }
 
-/// Proof that [`check_keeping_start`] passed for a scenario, holding the start it drew
-/// where the simulation will start from the same one (no obstacles to redraw around),
-/// so that [`crate::Simulation::checked`] does not draw a large swarm a second time.
+/// Proof that [`check_keeping_start`] passed for a scenario, holding the start it drew,
+/// so that [`crate::Simulation::checked`] does not draw a large swarm a second time (it
+/// draws its own where obstacles make the simulation's start another one).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checked {
     pub(crate) start: Option<Start>,
@@ -109,8 +109,7 @@ pub struct Checked {
 pub fn check_keeping_start(scenario: &Scenario) -> Result<Checked, String> {
     let (needs, start) = needs_drawing(scenario);
     refuse(scenario, needs)?;
-    let reusable = scenario.world.obstacles.is_empty();
-    Ok(Checked { start: start.filter(|_| reusable) })
+    Ok(Checked { start })
 }
 
 /// The memory this process may still use, bytes, where the system says: the least of

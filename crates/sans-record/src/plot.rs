@@ -60,22 +60,24 @@ impl PixelMap {
     }
 }
 
-/// A white-to-be RGB buffer of `size` pixels for [`BitMapBackend::with_buffer`].
-#[must_use]
-pub fn canvas(size: (u32, u32)) -> Vec<u8> {
-    vec![0; size.0 as usize * size.1 as usize * 3]
-}
-
-/// Writes an RGB buffer of `size` pixels ([`canvas`]) to `path` as an 8-bit PNG.
-pub fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), RecordError> {
+/// Draws a picture of `size` pixels in memory with `draw`, then writes it to `path` as an
+/// 8-bit RGB PNG: how the still pictures and a sweep's plots reach the disk.
+pub fn save_png<T>(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<T, DrawError>,
+) -> Result<T, RecordError> {
     let err = draw_err(path);
+    let mut rgb = vec![0; size.0 as usize * size.1 as usize * 3];
+    let value = draw(&BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(|e| err(&e))?;
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
     let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header().map_err(|e| err(&e))?;
-    writer.write_image_data(rgb).map_err(|e| err(&e))?;
-    writer.finish().map_err(|e| err(&e))
+    writer.write_image_data(&rgb).map_err(|e| err(&e))?;
+    writer.finish().map_err(|e| err(&e))?;
+    Ok(value)
 }
 
 fn draw_err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> RecordError + '_ {
@@ -288,26 +290,16 @@ fn unwrapped_pieces(scenario: &Scenario, pts: &[(f64, f64)]) -> Vec<Vec<(f64, f6
 /// (a) The trajectories over the field's heatmap with contour lines, start (x) and
 /// end (o) markers and the desired contour highlighted.
 pub fn plot_trajectories(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<PixelMap, RecordError> {
-    let mut rgb = canvas(PICTURE_SIZE);
-    let map = draw_trajectories(
-        scenario,
-        trace,
-        path,
-        &BitMapBackend::with_buffer(&mut rgb, PICTURE_SIZE).into_drawing_area(),
-    )?;
-    write_png(path, PICTURE_SIZE, &rgb)?;
-    Ok(map)
+    save_png(path, PICTURE_SIZE, |root| draw_trajectories(scenario, trace, root))
 }
 
 fn draw_trajectories(
     scenario: &Scenario,
     trace: &Trace,
-    path: &Path,
     root: &DrawingArea<BitMapBackend<'_>, Shift>,
-) -> Result<PixelMap, RecordError> {
+) -> Result<PixelMap, DrawError> {
     register_font();
-    let err = draw_err(path);
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE)?;
     let (main, side) = root.split_horizontally(PICTURE_SIZE.0 - 110);
     let (xr, yr) = view(scenario, trace);
     // A field that changes in time is drawn as it is at the last sample.
@@ -321,18 +313,15 @@ fn draw_trajectories(
         format!("{}: trajectories on {}", scenario.name, scenario.field.name())
     };
     let mut chart =
-        map_chart(&main, &caption, (xr, yr), Sizes { caption: 24, labels: 16, margin: 15, x_area: 45, y_area: 60 })
-            .map_err(|e| err(&e))?;
+        map_chart(&main, &caption, (xr, yr), Sizes { caption: 24, labels: 16, margin: 15, x_area: 45, y_area: 60 })?;
     let layer = FieldLayer::new(scenario, field, (xr, yr), HEATMAP_CELLS, None);
-    layer.draw_background(&mut chart).map_err(|e| err(&e))?;
+    layer.draw_background(&mut chart)?;
     let n = trace.robots();
     for i in 0..n {
         let rgb = robot_rgb(i);
         let pts: Vec<(f64, f64)> = trace.positions.iter().map(|ps| (ps[i][0], ps[i][1])).collect();
         let mut pieces = unwrapped_pieces(scenario, &pts).into_iter();
-        let first = chart
-            .draw_series(LineSeries::new(pieces.next().unwrap_or_default(), rgb.stroke_width(2)))
-            .map_err(|e| err(&e))?;
+        let first = chart.draw_series(LineSeries::new(pieces.next().unwrap_or_default(), rgb.stroke_width(2)))?;
         // The legend names the first robots only: it has room for about twenty lines.
         if i < LEGEND_ROBOTS {
             let label = if i + 1 == LEGEND_ROBOTS && n > LEGEND_ROBOTS {
@@ -343,15 +332,15 @@ fn draw_trajectories(
             first.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
         }
         for piece in pieces {
-            chart.draw_series(LineSeries::new(piece, rgb.stroke_width(2))).map_err(|e| err(&e))?;
+            chart.draw_series(LineSeries::new(piece, rgb.stroke_width(2)))?;
         }
         let (start, end) = (pts[0], pts[pts.len() - 1]);
-        chart.draw_series(std::iter::once(Cross::new(start, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
-        chart.draw_series(std::iter::once(Circle::new(end, 7, BLACK.stroke_width(3)))).map_err(|e| err(&e))?;
+        chart.draw_series(std::iter::once(Cross::new(start, 7, BLACK.stroke_width(3))))?;
+        chart.draw_series(std::iter::once(Circle::new(end, 7, BLACK.stroke_width(3))))?;
     }
-    layer.draw_desired(&mut chart, true).map_err(|e| err(&e))?;
-    draw_obstacles(&mut chart, scenario).map_err(|e| err(&e))?;
-    draw_mission(&mut chart, scenario, trace).map_err(|e| err(&e))?;
+    layer.draw_desired(&mut chart, true)?;
+    draw_obstacles(&mut chart, scenario)?;
+    draw_mission(&mut chart, scenario, trace)?;
     // Where each robot failed: its position at its first sample not working.
     let failures: Vec<(f64, f64)> = (0..n)
         .filter_map(|i| {
@@ -360,20 +349,17 @@ fn draw_trajectories(
         .collect();
     if !failures.is_empty() {
         chart
-            .draw_series(failures.iter().map(|p| TriangleMarker::new(*p, 9, RED.filled())))
-            .map_err(|e| err(&e))?
+            .draw_series(failures.iter().map(|p| TriangleMarker::new(*p, 9, RED.filled())))?
             .label("failed here")
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, RED.filled()));
     }
     // Legend entries for the markers: series with nothing to draw.
     chart
-        .draw_series(std::iter::empty::<Cross<(f64, f64), i32>>())
-        .map_err(|e| err(&e))?
+        .draw_series(std::iter::empty::<Cross<(f64, f64), i32>>())?
         .label("start (x)")
         .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
     chart
-        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-        .map_err(|e| err(&e))?
+        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
         .label("end (o)")
         .legend(|(x, y)| Circle::new((x + 10, y), 6, BLACK.stroke_width(2)));
     chart
@@ -382,12 +368,11 @@ fn draw_trajectories(
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|e| err(&e))?;
+        .draw()?;
     let (u, v) = chart.plotting_area().get_pixel_range();
     let map = PixelMap { x: xr, y: yr, u: (u.start, u.end - 1), v: (v.start, v.end - 1) };
-    colour_bar(&side, layer.lo, layer.hi).map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
+    colour_bar(&side, layer.lo, layer.hi)?;
+    root.present()?;
     Ok(map)
 }
 
@@ -470,20 +455,16 @@ fn draw_obstacles(chart: &mut Chart<'_, '_>, scenario: &Scenario) -> Result<(), 
 /// (b) Each robot's sensor value over time, with the global extremum line or the
 /// desired contour and its buffer band.
 pub fn plot_values(scenario: &Scenario, trace: &Trace, path: &Path) -> Result<(), RecordError> {
-    let mut rgb = canvas(PICTURE_SIZE);
-    draw_values(scenario, trace, path, &BitMapBackend::with_buffer(&mut rgb, PICTURE_SIZE).into_drawing_area())?;
-    write_png(path, PICTURE_SIZE, &rgb)
+    save_png(path, PICTURE_SIZE, |root| draw_values(scenario, trace, root))
 }
 
 fn draw_values(
     scenario: &Scenario,
     trace: &Trace,
-    path: &Path,
     root: &DrawingArea<BitMapBackend<'_>, Shift>,
-) -> Result<(), RecordError> {
+) -> Result<(), DrawError> {
     register_font();
-    let err = draw_err(path);
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE)?;
     let mut lo = trace.values.iter().flatten().copied().fold(f64::INFINITY, f64::min);
     let mut hi = trace.values.iter().flatten().copied().fold(f64::NEG_INFINITY, f64::max);
     let extremum = scenario.goals().find_map(|g| match g {
@@ -503,24 +484,15 @@ fn draw_values(
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
-        .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("sensor value F")
-        .label_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| err(&e))?;
+        .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
+    chart.configure_mesh().x_desc("t (s)").y_desc("sensor value F").label_style(("sans-serif", 16)).draw()?;
     if let Some((c, b)) = contour {
         chart
-            .draw_series(std::iter::once(Rectangle::new([(0.0, c - b), (t_end, c + b)], MAGENTA.mix(0.15).filled())))
-            .map_err(|e| err(&e))?
+            .draw_series(std::iter::once(Rectangle::new([(0.0, c - b), (t_end, c + b)], MAGENTA.mix(0.15).filled())))?
             .label(format!("buffer {c} +- {b}"))
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], MAGENTA.mix(0.3).filled()));
         chart
-            .draw_series(LineSeries::new([(0.0, c), (t_end, c)], MAGENTA.stroke_width(2)))
-            .map_err(|e| err(&e))?
+            .draw_series(LineSeries::new([(0.0, c), (t_end, c)], MAGENTA.stroke_width(2)))?
             .label(format!("desired contour {c}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MAGENTA.stroke_width(2)));
     }
@@ -529,34 +501,28 @@ fn draw_values(
             .flat_map(|k| [(t_end * f64::from(k) / 200.0, v), (t_end * (f64::from(k) + 0.5) / 200.0, v)])
             .collect();
         chart
-            .draw_series(dashes.chunks(2).map(|seg| PathElement::new(seg.to_vec(), BLACK.stroke_width(2))))
-            .map_err(|e| err(&e))?
+            .draw_series(dashes.chunks(2).map(|seg| PathElement::new(seg.to_vec(), BLACK.stroke_width(2))))?
             .label(format!("{name} F = {v:.4}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     }
     // A mission's changes of phase: a grey line at each, its new phase named at the top.
     for c in &trace.changes {
         let name = scenario.mission.phases.get(c.to).map_or("?", |p| p.name.as_str());
-        chart
-            .draw_series(LineSeries::new(
-                [(c.time_s, lo - pad), (c.time_s, hi + pad)],
-                RGBColor(110, 110, 110).stroke_width(1),
-            ))
-            .map_err(|e| err(&e))?;
-        chart
-            .draw_series(std::iter::once(Text::new(
-                name.to_string(),
-                (c.time_s, hi + 0.6 * pad),
-                ("sans-serif", 13).into_font().color(&RGBColor(60, 60, 60)),
-            )))
-            .map_err(|e| err(&e))?;
+        chart.draw_series(LineSeries::new(
+            [(c.time_s, lo - pad), (c.time_s, hi + pad)],
+            RGBColor(110, 110, 110).stroke_width(1),
+        ))?;
+        chart.draw_series(std::iter::once(Text::new(
+            name.to_string(),
+            (c.time_s, hi + 0.6 * pad),
+            ("sans-serif", 13).into_font().color(&RGBColor(60, 60, 60)),
+        )))?;
     }
     for i in 0..trace.robots() {
         let rgb = robot_rgb(i);
         let pts = trace.times.iter().zip(&trace.values).map(|(t, v)| (*t, v[i]));
         chart
-            .draw_series(LineSeries::new(pts, rgb.stroke_width(2)))
-            .map_err(|e| err(&e))?
+            .draw_series(LineSeries::new(pts, rgb.stroke_width(2)))?
             .label(format!("robot {i}"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], rgb.stroke_width(3)));
     }
@@ -566,9 +532,8 @@ fn draw_values(
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
+        .draw()?;
+    root.present()?;
     Ok(())
 }
 

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use sans_engine::exec::refill;
-use sans_engine::{EngineError, Observer, OutputError, Sample, Scenario, Simulation};
+use sans_engine::{EngineError, Observer, OutputError, Sample, Scenario, Schedule, Simulation, Source};
 use sans_metrics::{Accumulator, Metrics};
 
 use crate::RunError;
@@ -64,8 +64,8 @@ pub struct Player {
 impl Player {
     /// A run of `scenario` at its initial conditions, once what it needs is checked.
     pub fn new(scenario: Arc<Scenario>) -> Result<Player, RunError> {
-        sans_engine::resources::check(&scenario).map_err(EngineError::TooLarge)?;
-        let sim = Simulation::shared(Arc::clone(&scenario));
+        let checked = sans_engine::resources::check_keeping_start(&scenario).map_err(EngineError::TooLarge)?;
+        let sim = Simulation::checked(Arc::clone(&scenario), Schedule::standard(), Source::Simulated, checked);
         let metrics = Accumulator::new(&scenario);
         Ok(Player { scenario, sim, metrics, last: Snapshot::default(), failed: None })
     }

@@ -53,10 +53,8 @@ pub fn plot_metrics(out: &Path, columns: &Columns, points: &[PointSummary]) -> R
             let safe_key: String =
                 key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
             let path = dir.join(format!("{name}_vs_{safe_key}.png"));
-            let mut rgb = sans_record::plot::canvas(SIZE);
-            draw(&BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(), key, name, &mut series)
-                .map_err(|e| SweepError::output(&path, e))?;
-            sans_record::plot::write_png(&path, SIZE, &rgb).map_err(|e| SweepError::output(&path, e))?;
+            sans_record::plot::save_png(&path, SIZE, |root| draw(root, key, name, &mut series))
+                .map_err(|e| SweepError::output(&e.path, &e.message))?;
             files.push(path);
         }
     }
