@@ -21,6 +21,7 @@ pub use sans_field as field;
 pub use sans_metrics as metrics;
 pub use sans_record as record;
 pub use sans_robot as robot;
+pub use sans_studio as studio;
 pub use sans_sweep as sweep;
 
 pub use sans_engine::{Controller, Scenario, Simulation};

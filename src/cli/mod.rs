@@ -7,6 +7,7 @@ mod field;
 mod output;
 mod plot;
 mod run;
+mod studio;
 mod sweep;
 mod validate;
 
@@ -62,6 +63,8 @@ enum Command {
         /// The scenario or sweep file.
         scenario: PathBuf,
     },
+    /// Serve the studio, a page on 127.0.0.1 to set up, watch, replay and sweep runs.
+    Studio(studio::StudioArgs),
     /// Inspect field files.
     Field {
         #[command(subcommand)]
@@ -114,6 +117,7 @@ pub fn main() -> ExitCode {
         Command::Merge { dirs, out, force } => sweep::merge(&dirs, &out, force),
         Command::Plot { run_dir, out } => plot::plot(&run_dir, out.as_deref()),
         Command::Validate { scenario } => validate::validate(&scenario),
+        Command::Studio(args) => studio::studio(&args),
         Command::Field { command: FieldCommand::Info { field, at } } => field::info(&field, at),
     };
     match result {

@@ -1,6 +1,7 @@
 //! A run's samples kept in memory, robot by robot: recorded from a running simulation
 //! ([`TraceRecorder`], what Python's `sans.run` returns) or read back from
-//! `samples.csv` ([`Trace::read_csv`], what `sans plot` draws). One type for both.
+//! `samples.csv` ([`Trace::read_csv`], what `sans plot` draws) or `run.mcap`
+//! ([`Trace::read_mcap`], what the studio replays). One type for all three.
 
 use std::path::Path;
 
@@ -149,6 +150,58 @@ impl Trace {
         }
         if trace.times.is_empty() {
             return Err(err(&"no samples (was the run recorded with --record none?)"));
+        }
+        Ok(trace)
+    }
+}
+
+impl Trace {
+    /// Reads a recording's `/swarm` point clouds (robot order, 32-bit floats): every
+    /// recorded sample's positions, headings, values, bearings and working flags. The
+    /// readings are not recorded there, so they are the values; phases are left out.
+    pub fn read_mcap(path: &Path) -> Result<Self, RecordError> {
+        use prost::Message as _;
+        let err = |e: &dyn std::fmt::Display| RecordError::reading(path, e);
+        let bytes = std::fs::read(path).map_err(|e| err(&e))?;
+        let mut trace = Trace::default();
+        for message in mcap::MessageStream::new(&bytes).map_err(|e| err(&e))? {
+            let message = message.map_err(|e| err(&e))?;
+            if message.channel.topic != "/swarm" {
+                continue;
+            }
+            let cloud = foxglove::messages::PointCloud::decode(&message.data[..]).map_err(|e| err(&e))?;
+            let offset = |name: &str| {
+                cloud
+                    .fields
+                    .iter()
+                    .find(|f| f.name == name)
+                    .map(|f| f.offset as usize)
+                    .ok_or_else(|| err(&format!("/swarm has no field `{name}`")))
+            };
+            let [x, y, value, heading, bearing, working] =
+                ["x", "y", "value", "heading_rad", "bearing_rad", "working"].map(offset);
+            let (x, y, value, heading, bearing, working) = (x?, y?, value?, heading?, bearing?, working?);
+            let stride = cloud.point_stride as usize;
+            if stride == 0
+                || cloud.data.len() % stride != 0
+                || working >= stride
+                || [x, y, value, heading, bearing].iter().any(|&o| o + 4 > stride)
+            {
+                return Err(err(&format!("/swarm point stride {stride} does not hold its fields")));
+            }
+            let points: Vec<&[u8]> = cloud.data.chunks_exact(stride).collect();
+            let f32_at = |p: &[u8], o: usize| f64::from(f32::from_le_bytes([p[o], p[o + 1], p[o + 2], p[o + 3]]));
+            trace.times.push(message.log_time as f64 * 1e-9);
+            trace.positions.push(points.iter().map(|p| [f32_at(p, x), f32_at(p, y)]).collect());
+            trace.headings.push(points.iter().map(|p| f32_at(p, heading)).collect());
+            let values: Vec<f64> = points.iter().map(|p| f32_at(p, value)).collect();
+            trace.readings.push(values.clone());
+            trace.values.push(values);
+            trace.bearings.push(points.iter().map(|p| f32_at(p, bearing)).collect());
+            trace.working.push(points.iter().map(|p| p[working] != 0).collect());
+        }
+        if trace.times.is_empty() {
+            return Err(err(&"no /swarm samples in the recording"));
         }
         Ok(trace)
     }

@@ -1,0 +1,336 @@
+//! The scenario being set up: its text (edited key by key with `toml_edit`, so comments
+//! and layout survive a save), the controls made from its keys, and the check `sans
+//! validate` makes, whose message the page shows beside a bad value.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use sans_behavior::Registry;
+use sans_config::Segment;
+use sans_engine::{FieldCache, Scenario};
+use toml_edit::{DocumentMut, Item, Value};
+
+/// Whether `path` reads as TOML with a `[sweep]` table.
+#[must_use]
+pub fn is_sweep_file(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| is_sweep_text(&t))
+}
+
+/// Whether `text` reads as TOML with a `[sweep]` table.
+#[must_use]
+pub fn is_sweep_text(text: &str) -> bool {
+    text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("sweep"))
+}
+
+/// What `sans validate` checks of a scenario: the file (keys, values, the field it
+/// names) and what a run needs (memory, neighbour lists); its message names the file,
+/// the line and the key.
+/// Fields come from `fields`, so an edit that keeps the field keeps its loaded grid and
+/// cached extrema.
+pub fn validate(path: &Path, text: &str, registry: &Registry, fields: &FieldCache) -> Result<Scenario, String> {
+    let source = sans_config::Source::from_text(path, text);
+    let table = source.table().map_err(|e| e.to_string())?;
+    let s = Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| e.to_string())?;
+    sans_engine::resources::check(&s).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(s)
+}
+
+/// A scenario file open in the studio.
+#[derive(Clone)]
+pub struct Doc {
+    /// Where it is (and is saved by default); its relative paths are read from there.
+    pub path: PathBuf,
+    /// Its text, edits applied.
+    pub text: String,
+    /// The scenario, when the text is valid.
+    pub scenario: Option<Arc<Scenario>>,
+    /// Why it is not, when it is not.
+    pub error: Option<String>,
+}
+
+/// One control of the page: a key of the scenario with what it may hold.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Control {
+    /// The dotted key, as sweeps write it (`swarm.count`, `behavior[0].gain`).
+    pub key: String,
+    /// The table it is in (`swarm`, `behavior[0]`; empty at the top).
+    pub group: String,
+    /// `number`, `integer`, `bool`, `choice`, `text` or `list` (a TOML array).
+    pub kind: &'static str,
+    /// Its value as the input shows it (a list as TOML).
+    pub value: String,
+    /// Its unit, from the key's name (spec: units are in the key names).
+    pub unit: Option<&'static str>,
+    /// The least value it may take.
+    pub min: Option<f64>,
+    /// The greatest.
+    pub max: Option<f64>,
+    /// A choice's options.
+    pub choices: Vec<String>,
+}
+
+impl Doc {
+    /// Reads and checks a scenario file.
+    pub fn open(path: &Path, registry: &Registry, fields: &FieldCache) -> Result<Doc, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Doc::with_text(path, text, registry, fields))
+    }
+
+    /// A scenario from its text, checked.
+    #[must_use]
+    pub fn with_text(path: &Path, text: String, registry: &Registry, fields: &FieldCache) -> Doc {
+        if is_sweep_text(&text) {
+            // A sweep file is checked as `sans sweep` reads it, from the file.
+            let error = sans_sweep::SweepSpec::load(path).err().map(|e| e.to_string());
+            return Doc { path: path.to_path_buf(), text, scenario: None, error };
+        }
+        let (scenario, error) = match validate(path, &text, registry, fields) {
+            Ok(s) => (Some(Arc::new(s)), None),
+            Err(e) => (None, Some(e)),
+        };
+        Doc { path: path.to_path_buf(), text, scenario, error }
+    }
+
+    /// The text with `key` set to `value` (as the input holds it), or why not.
+    pub fn set(&self, key: &str, value: &str, kind: &str) -> Result<String, String> {
+        let mut doc: DocumentMut = self.text.parse().map_err(|e| format!("{}: {e}", self.path.display()))?;
+        let new = parse_value(key, value, kind)?;
+        set_in(&mut doc, key, new)?;
+        Ok(doc.to_string())
+    }
+
+    /// The controls of every key the text has, in file order.
+    #[must_use]
+    pub fn controls(&self, registry: &Registry) -> Vec<Control> {
+        let Ok(doc) = self.text.parse::<DocumentMut>() else { return Vec::new() };
+        let mut out = Vec::new();
+        let kinds: Vec<String> = registry.kinds().map(str::to_string).collect();
+        walk_table(doc.as_table(), "", &kinds, &mut out);
+        out
+    }
+}
+
+/// A value from the page: text for a text or a choice, TOML for anything else.
+fn parse_value(key: &str, value: &str, kind: &str) -> Result<Value, String> {
+    if kind == "text" || kind == "choice" {
+        return Ok(Value::from(value));
+    }
+    let v: Value = value.trim().parse().map_err(|_| {
+        let expected = match kind {
+            "integer" => "a whole number",
+            "number" => "a number",
+            "bool" => "true or false",
+            _ => "a TOML value, such as [1.0, 2.0]",
+        };
+        format!("`{key}`: `{value}` is not {expected}")
+    })?;
+    Ok(v)
+}
+
+/// Sets `key` in `doc`, keeping the old value's comments; a missing last key is added
+/// to its table.
+fn set_in(doc: &mut DocumentMut, key: &str, mut new: Value) -> Result<(), String> {
+    let segments = sans_config::segments(key).map_err(|e| e.to_string())?;
+    let Some((Segment::Key(last), head)) = segments.split_last() else {
+        return Err(format!("`{key}` must end in a key"));
+    };
+    let mut item: &mut Item = doc.as_item_mut();
+    for (n, seg) in head.iter().enumerate() {
+        let shown = || key_prefix(&segments[..=n]);
+        item = match seg {
+            Segment::Key(k) => item.get_mut(*k).ok_or_else(|| format!("`{}` is not in the scenario", shown()))?,
+            Segment::Index(i) => item.get_mut(*i).ok_or_else(|| format!("`{}` is not in the scenario", shown()))?,
+        };
+    }
+    if let Some(Item::Value(old)) = item.get_mut(*last) {
+        *new.decor_mut() = old.decor().clone();
+        *old = new;
+        return Ok(());
+    }
+    let table = item.as_table_like_mut().ok_or_else(|| format!("`{key}`: its parent is not a table"))?;
+    table.insert(last, Item::Value(new));
+    Ok(())
+}
+
+fn key_prefix(segments: &[Segment<'_>]) -> String {
+    let mut out = String::new();
+    for s in segments {
+        match s {
+            Segment::Key(k) if out.is_empty() => out.push_str(k),
+            Segment::Key(k) => {
+                out.push('.');
+                out.push_str(k);
+            }
+            Segment::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    out
+}
+
+fn join(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() { key.to_string() } else { format!("{prefix}.{key}") }
+}
+
+fn walk_table(table: &dyn toml_edit::TableLike, prefix: &str, kinds: &[String], out: &mut Vec<Control>) {
+    for (k, item) in table.iter() {
+        let key = join(prefix, k);
+        match item {
+            Item::Table(t) => walk_table(t, &key, kinds, out),
+            Item::ArrayOfTables(a) => {
+                for (i, t) in a.iter().enumerate() {
+                    walk_table(t, &format!("{key}[{i}]"), kinds, out);
+                }
+            }
+            Item::Value(v) => walk_value(v, &key, prefix, kinds, out),
+            Item::None => {}
+        }
+    }
+}
+
+fn walk_value(v: &Value, key: &str, group: &str, kinds: &[String], out: &mut Vec<Control>) {
+    match v {
+        Value::InlineTable(t) => walk_table(t, key, kinds, out),
+        Value::Array(a) if !a.is_empty() && a.iter().all(Value::is_inline_table) => {
+            for (i, t) in a.iter().enumerate() {
+                if let Value::InlineTable(t) = t {
+                    walk_table(t, &format!("{key}[{i}]"), kinds, out);
+                }
+            }
+        }
+        _ => out.push(control(v, key, group, kinds)),
+    }
+}
+
+/// The last part of a key (`gain` of `behavior[0].gain`).
+fn leaf(key: &str) -> &str {
+    key.rsplit('.').next().unwrap_or(key)
+}
+
+fn control(v: &Value, key: &str, group: &str, kinds: &[String]) -> Control {
+    let name = leaf(key);
+    let choices = choices(key, name, kinds);
+    let (kind, value) = match v {
+        Value::Integer(i) => ("integer", i.value().to_string()),
+        Value::Float(f) => ("number", shown_float(*f.value())),
+        Value::Boolean(b) => ("bool", b.value().to_string()),
+        Value::String(s) if !choices.is_empty() => ("choice", s.value().clone()),
+        Value::String(s) => ("text", s.value().clone()),
+        other => {
+            let mut bare = other.clone();
+            bare.decor_mut().clear();
+            ("list", bare.to_string().trim().to_string())
+        }
+    };
+    let (min, max) = limits(key, name, kind);
+    Control { key: key.to_string(), group: group.to_string(), kind, value, unit: unit(name), min, max, choices }
+}
+
+/// A float as TOML writes it (always with a point or an exponent).
+fn shown_float(f: f64) -> String {
+    let s = format!("{f}");
+    if s.contains(['.', 'e', 'E', 'n', 'i']) { s } else { format!("{s}.0") }
+}
+
+/// The unit a key's name carries.
+fn unit(name: &str) -> Option<&'static str> {
+    [("_radps", "rad/s"), ("_mps", "m/s"), ("_per_s", "1/s"), ("_rad", "rad"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s")]
+        .iter()
+        .find(|(suffix, _)| name.ends_with(suffix))
+        .map(|&(_, u)| u)
+}
+
+/// The options of a key that names one of a few things.
+fn choices(key: &str, name: &str, kinds: &[String]) -> Vec<String> {
+    let list = |xs: &[&str]| xs.iter().map(|x| (*x).to_string()).collect();
+    let in_behavior = key.contains("behavior[");
+    match name {
+        "kind" if in_behavior => kinds.to_vec(),
+        "kind" if key.starts_with("initial.") => list(&["circle", "manual", "random"]),
+        "kind" if key.starts_with("obstacle[") => list(&["circle", "polygon"]),
+        "model" if key.starts_with("robot.") => list(&["omnibot", "point"]),
+        "mode" if key.starts_with("failures.") => list(&["silent", "static", "stuck"]),
+        "turn" => list(&["left", "right"]),
+        "record" if key.starts_with("sweep.") => list(&["none", "failures", "first-replica", "all"]),
+        _ => Vec::new(),
+    }
+}
+
+/// The range a key's value must lie in, where the spec fixes one.
+fn limits(key: &str, name: &str, kind: &str) -> (Option<f64>, Option<f64>) {
+    if kind != "number" && kind != "integer" {
+        return (None, None);
+    }
+    if key == "swarm.count" || name == "replicas" {
+        return (Some(1.0), None);
+    }
+    if name.ends_with("probability") || name == "steady_state_fraction" {
+        return (Some(0.0), Some(1.0));
+    }
+    let non_negative =
+        ["_m", "_s", "_mps", "_sd", "_radps", "_hz", "_steps", "_per_s"].iter().any(|s| name.ends_with(s))
+            || ["count", "quantum", "speed_sd", "noise_sd"].contains(&name);
+    if non_negative { (Some(0.0), None) } else { (None, None) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "name = \"t\" # the name\nduration_s = 2.0\n\n[field]\npath = \"../../fields/complex.toml\"\n\n\
+                        [swarm]\ncount = 5 # N\nspeed_mps = 45.0\n\n[[behavior]]\nkind = \"find_max\"\ngain = 1.0\n";
+
+    fn doc() -> Doc {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("t.toml");
+        Doc::with_text(&path, TEXT.to_string(), &Registry::builtin(), &FieldCache::default())
+    }
+
+    #[test]
+    fn controls_follow_the_file_with_units_limits_and_choices() {
+        let d = doc();
+        assert!(d.error.is_none(), "{:?}", d.error);
+        let controls = d.controls(&Registry::builtin());
+        let keys: Vec<&str> = controls.iter().map(|c| c.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "name",
+                "duration_s",
+                "field.path",
+                "swarm.count",
+                "swarm.speed_mps",
+                "behavior[0].kind",
+                "behavior[0].gain"
+            ]
+        );
+        let count = &controls[3];
+        assert_eq!(
+            (count.kind, count.value.as_str(), count.min, count.group.as_str()),
+            ("integer", "5", Some(1.0), "swarm")
+        );
+        assert_eq!(controls[4].unit, Some("m/s"));
+        assert_eq!(controls[5].kind, "choice");
+        assert!(controls[5].choices.iter().any(|c| c == "contour"));
+    }
+
+    #[test]
+    fn a_set_keeps_comments_and_a_bad_value_gets_validates_message() {
+        let d = doc();
+        let text = d.set("swarm.count", "12", "integer").unwrap();
+        assert!(text.contains("count = 12 # N"), "{text}");
+        assert!(text.contains("# the name"));
+        let twelve = Doc::with_text(&d.path, text, &Registry::builtin(), &FieldCache::default());
+        assert_eq!(twelve.scenario.unwrap().swarm.count, 12);
+        let bad = Doc::with_text(
+            &d.path,
+            d.set("swarm.count", "-3", "integer").unwrap(),
+            &Registry::builtin(),
+            &FieldCache::default(),
+        );
+        let message = bad.error.unwrap();
+        assert!(message.contains("t.toml") && message.contains("count"), "{message}");
+        assert!(d.set("swarm.count", "abc", "integer").unwrap_err().contains("whole number"));
+        assert!(d.set("behavior[3].gain", "1.0", "number").is_err(), "no such behaviour");
+        let added = d.set("swarm.avoid_range_m", "4.0", "number").unwrap();
+        assert!(added.contains("avoid_range_m = 4.0"));
+    }
+}
