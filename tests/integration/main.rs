@@ -27,4 +27,5 @@ mod recording;
 mod red_team;
 mod robustness;
 mod scenarios;
+mod studio;
 mod sweeps;

@@ -19,7 +19,7 @@ let replay = null;         // { samples, t_end_s, path }
 const trails = { every: 1, max: 100, robots: 0, xs: [], ys: [] };
 const history = { t: [], mean: [], goal: [], spread: [], dist: [] };
 const paths3d = { robots: 0, xs: [], ys: [] };
-const TRAIL_ROBOTS = 500, PATH_ROBOTS = 100, PATH_POINTS = 4000;
+const TRAIL_ROBOTS = 200, PATH_ROBOTS = 100, PATH_POINTS = 4000;
 let fps = { count: 0, since: performance.now(), value: 0 };
 window.sansStudio = { fps: 0, framesDrawn: 0, lastK: null, connected: false };
 
@@ -416,6 +416,12 @@ function drawStatic() {
 const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#ffffff"];
 
 function drawFrame() {
+  const started = performance.now();
+  drawSwarm();
+  window.sansStudio.drawMs = performance.now() - started;
+}
+
+function drawSwarm() {
   resize();
   if (!view) fitView();
   if (dirty) { drawStatic(); dirty = false; }
@@ -424,14 +430,16 @@ function drawFrame() {
   const dpr = window.devicePixelRatio || 1;
   if (!frame) return;
   const { n, x, y, heading, working } = frame;
-  // Trails.
-  if (trails.xs.length > 1 && trails.robots <= TRAIL_ROBOTS) {
+  // Trails: one path a colour.
+  if (trails.xs.length > 1 && trails.robots > 0) {
     ctx.lineWidth = 1 * dpr;
-    for (let r = 0; r < trails.robots; r++) {
-      ctx.strokeStyle = PALETTE[r % PALETTE.length] + "99";
+    for (let c = 0; c < PALETTE.length; c++) {
+      ctx.strokeStyle = PALETTE[c] + "99";
       ctx.beginPath();
-      ctx.moveTo(px(trails.xs[0][r]), py(trails.ys[0][r]));
-      for (let s = 1; s < trails.xs.length; s++) ctx.lineTo(px(trails.xs[s][r]), py(trails.ys[s][r]));
+      for (let r = c; r < trails.robots; r += PALETTE.length) {
+        ctx.moveTo(px(trails.xs[0][r]), py(trails.ys[0][r]));
+        for (let s = 1; s < trails.xs.length; s++) ctx.lineTo(px(trails.xs[s][r]), py(trails.ys[s][r]));
+      }
       ctx.stroke();
     }
   }
@@ -447,9 +455,6 @@ function drawFrame() {
       ctx.closePath();
       ctx.fillStyle = working[r] ? PALETTE[r % PALETTE.length] : "#888";
       ctx.fill();
-      ctx.strokeStyle = working[r] ? "#000" : "#444";
-      ctx.lineWidth = 1;
-      ctx.stroke();
     }
   } else {
     // Many robots: a dot each, one fill per colour.

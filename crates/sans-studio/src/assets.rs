@@ -20,7 +20,7 @@ macro_rules! asset {
 }
 
 /// Every asset, by path.
-pub const ASSETS: &[Asset] = &[
+pub static ASSETS: &[Asset] = &[
     asset!("/", "text/html; charset=utf-8", "index.html"),
     asset!("/favicon.svg", "image/svg+xml", "favicon.svg"),
     asset!("/studio.js", "text/javascript; charset=utf-8", "studio.js"),

@@ -2,6 +2,7 @@
 //! and layout survive a save), the controls made from its keys, and the check `sans
 //! validate` makes, whose message the page shows beside a bad value.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -161,7 +162,9 @@ fn key_prefix(segments: &[Segment<'_>]) -> String {
                 out.push('.');
                 out.push_str(k);
             }
-            Segment::Index(i) => out.push_str(&format!("[{i}]")),
+            Segment::Index(i) => {
+                let _ = write!(out, "[{i}]");
+            }
         }
     }
     out

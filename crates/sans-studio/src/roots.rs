@@ -67,7 +67,7 @@ impl Roots {
         let path = Path::new(written);
         let name =
             path.file_name().and_then(|n| n.to_str()).ok_or_else(|| format!("{written}: expected a file name"))?;
-        if !name.ends_with(".toml") {
+        if !Path::new(name).extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
             return Err(format!("{written}: expected a .toml file name"));
         }
         let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
@@ -127,10 +127,12 @@ impl Roots {
                     out.push(Entry { path: self.shown(&path), kind: "run" });
                 }
                 self.walk(&path, depth + 1, out);
-            } else if kind.is_file() && name.ends_with(".toml") && !name.ends_with("Cargo.toml") {
-                if let Some(kind) = toml_kind(&path) {
-                    out.push(Entry { path: self.shown(&path), kind });
-                }
+            } else if kind.is_file()
+                && path.extension().is_some_and(|e| e == "toml")
+                && name != "Cargo.toml"
+                && let Some(kind) = toml_kind(&path)
+            {
+                out.push(Entry { path: self.shown(&path), kind });
             }
             if out.len() >= LIST_MAX {
                 return;

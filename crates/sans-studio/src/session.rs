@@ -29,7 +29,7 @@ use crate::{Opening, Shared};
 /// Frames sent and not yet drawn, at most.
 pub const IN_FLIGHT: usize = 2;
 /// How long one frame's stepping may take when the run plays as fast as it can.
-const SLICE: Duration = Duration::from_millis(15);
+const SLICE: Duration = Duration::from_millis(10);
 /// How often a sweep's progress is sent.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
 
@@ -148,7 +148,7 @@ impl Session<'_> {
                     }
                 }
                 Ok(Message::Binary(_)) => {
-                    self.send(&json!({"type": "error", "message": "the studio reads JSON text messages only"}))?
+                    self.send(&json!({"type": "error", "message": "the studio reads JSON text messages only"}))?;
                 }
                 Ok(Message::Close(_)) => {
                     let _ = self.ws.flush();
