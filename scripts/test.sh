@@ -66,6 +66,17 @@ target/test-venv/bin/pip install --quiet target/wheels/sans-*.whl
 target/test-venv/bin/pip install --quiet -r py/tests/requirements.txt
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q -n 3 py/tests
 
+stage "The studio in a real browser: Debian's chromium (installed where missing), Playwright for Python, tests/studio"
+# Playwright drives the system's chromium (executable_path): it downloads no browser.
+if ! command -v chromium >/dev/null; then
+  SUDO=""
+  [[ $(id -u) -eq 0 ]] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+fi
+target/test-venv/bin/pip install --quiet -r tests/studio/requirements.txt
+SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q tests/studio
+
 stage "Every table and sample output in README.md and docs/ from its command (scripts/figures.py --check)"
 target/test-venv/bin/python scripts/figures.py --check --sans "$PWD/target/release/sans"
 

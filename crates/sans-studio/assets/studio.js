@@ -444,18 +444,26 @@ function drawSwarm() {
     }
   }
   if (n <= 2000) {
+    // A triangle each, along its heading; one path a colour (failed robots grey).
     const size = 6 * dpr;
-    for (let r = 0; r < n; r++) {
+    const triangle = (r) => {
       const X = px(x[r]), Y = py(y[r]), h = heading[r];
       const ch = Math.cos(h), sh = -Math.sin(h); // y is down on the canvas
-      ctx.beginPath();
       ctx.moveTo(X + ch * size * 1.4, Y + sh * size * 1.4);
       ctx.lineTo(X - ch * size * 0.8 - sh * size * 0.7, Y - sh * size * 0.8 + ch * size * 0.7);
       ctx.lineTo(X - ch * size * 0.8 + sh * size * 0.7, Y - sh * size * 0.8 - ch * size * 0.7);
       ctx.closePath();
-      ctx.fillStyle = working[r] ? PALETTE[r % PALETTE.length] : "#888";
+    };
+    for (let c = 0; c < PALETTE.length; c++) {
+      ctx.beginPath();
+      for (let r = c; r < n; r += PALETTE.length) if (working[r]) triangle(r);
+      ctx.fillStyle = PALETTE[c];
       ctx.fill();
     }
+    ctx.beginPath();
+    for (let r = 0; r < n; r++) if (!working[r]) triangle(r);
+    ctx.fillStyle = "#888";
+    ctx.fill();
   } else {
     // Many robots: a dot each, one fill per colour.
     const s = Math.max(1.5, 2 * dpr);
@@ -521,7 +529,7 @@ function makePlots() {
     wrap.appendChild(h);
     box.appendChild(wrap);
     return new uPlot({
-      width, height: 150, legend: { show: true },
+      width, height: 150, legend: { show: true, live: false },
       scales: { x: { time: false } },
       axes: [{ label: "t (s)" }, {}],
       series: [{ label: "t" }, ...series],
@@ -632,7 +640,7 @@ function onSweepDone(m) {
     wrap.append(title);
     box.appendChild(wrap);
     const chart = new uPlot({
-      width: 380, height: 210, scales: { x: { time: false } },
+      width: 380, height: 210, scales: { x: { time: false } }, legend: { show: true, live: false },
       axes: [{ label: key || "", values: (u, vals) => vals.map(xLabel) }, {}],
       series,
     }, data, wrap);

@@ -107,6 +107,11 @@ pub struct Shared {
     pub out_dir: Box<OutDir>,
     /// The port, for the origin check.
     pub port: u16,
+    /// The threads the sessions' runs step on: every core but one, which the browser
+    /// (on this machine: the studio serves loopback only) draws on. Idle workers of a
+    /// pool on every core spin, and took the page's frames from 36 to 30 a second at
+    /// 10^4 robots on two cores (BENCHMARKS.md, The studio).
+    pub pool: rayon::ThreadPool,
 }
 
 /// A studio listening on loopback.
@@ -130,7 +135,13 @@ impl Studio {
             });
         }
         let roots = Roots::new(project, &given).map_err(StudioError::Input)?;
-        Ok(Studio { listener, shared: Arc::new(Shared { roots, opening, out_dir, port }) })
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cores.saturating_sub(1).max(1))
+            .thread_name(|i| format!("sans-studio-step-{i}"))
+            .build()
+            .map_err(|e| StudioError::Input(format!("cannot start the studio's threads: {e}")))?;
+        Ok(Studio { listener, shared: Arc::new(Shared { roots, opening, out_dir, port, pool }) })
     }
 
     /// Where the page is.

@@ -333,11 +333,12 @@ impl Session<'_> {
     /// A live run of `scenario` at its first sample, paused.
     fn new_live(&mut self, scenario: Arc<Scenario>) -> Handled {
         self.playing = false;
-        let mut player = match Player::new(Arc::clone(&scenario)) {
+        let pool = &self.shared.pool;
+        let mut player = match pool.install(|| Player::new(Arc::clone(&scenario))) {
             Ok(p) => p,
             Err(e) => return Ok(Err(e.to_string())),
         };
-        if let Err(e) = player.step() {
+        if let Err(e) = pool.install(|| player.step()) {
             return Ok(Err(e.to_string()));
         }
         let next_field_s = scenario.field.changes_in_time().then_some(scenario.field_record_every_s);
@@ -452,7 +453,7 @@ impl Session<'_> {
         self.playing = false;
         let r = match &mut self.play {
             Play::Idle => return Ok(Err("nothing to step: open a scenario or a run folder".to_string())),
-            Play::Live(l) => l.player.step().map(|_| ()).map_err(|e| e.to_string()),
+            Play::Live(l) => self.shared.pool.install(|| l.player.step()).map(|_| ()).map_err(|e| e.to_string()),
             Play::Replay(r) => {
                 r.index = (r.index + 1).min(r.trace.times.len().saturating_sub(1));
                 Ok(())
@@ -487,34 +488,38 @@ impl Session<'_> {
         let allowed = t0 + started.elapsed().as_secs_f64() * self.speed;
         let every = self.draw_every;
         let fast = self.speed == 0.0;
+        let shared = self.shared;
         let result: Result<bool, String> = match &mut self.play {
             Play::Idle => Ok(false),
             Play::Live(l) => {
                 let dt = l.scenario.dt_s;
-                let slice = Instant::now();
-                let mut moved = false;
                 // The last sample to draw: the next one a multiple of `every` as fast as
                 // it goes, else the last such one the clock has reached (the samples
                 // between frames are taken, not drawn).
                 let reached = ((allowed / dt + 1e-9).floor().max(0.0) as usize / every) * every;
-                loop {
-                    if l.player.is_done() {
-                        break Ok(moved);
+                let player = &mut l.player;
+                shared.pool.install(|| {
+                    let slice = Instant::now();
+                    let mut moved = false;
+                    loop {
+                        if player.is_done() {
+                            break Ok(moved);
+                        }
+                        let k = player.last().k.unwrap_or(0);
+                        let next_drawn = (k / every + 1) * every;
+                        let next = if fast { next_drawn } else { reached.min(next_drawn + 63 * every) };
+                        if next <= k {
+                            break Ok(moved);
+                        }
+                        if let Err(e) = player.run_until(next) {
+                            break Err(e.to_string());
+                        }
+                        moved = true;
+                        if slice.elapsed() >= SLICE || (!fast && next >= reached) {
+                            break Ok(true);
+                        }
                     }
-                    let k = l.player.last().k.unwrap_or(0);
-                    let next_drawn = (k / every + 1) * every;
-                    let next = if fast { next_drawn } else { reached.min(next_drawn + 63 * every) };
-                    if next <= k {
-                        break Ok(moved);
-                    }
-                    if let Err(e) = l.player.run_until(next) {
-                        break Err(e.to_string());
-                    }
-                    moved = true;
-                    if slice.elapsed() >= SLICE || (!fast && next >= reached) {
-                        break Ok(true);
-                    }
-                }
+                })
             }
             Play::Replay(r) => {
                 let last = r.trace.times.len().saturating_sub(1);
@@ -754,7 +759,8 @@ impl Session<'_> {
         // runs.csv: `run_id,base,<each varied key>,replica,...` (spec/files.md).
         let column = |name: &str| runs.0.iter().position(|c| c == name);
         let keys: Vec<&String> = match (column("base"), column("replica")) {
-            (Some(b), Some(r)) if b < r => runs.0[b + 1..r].iter().collect(),
+            // The grid's keys: a drawn key (uniform, normal) varies per run, not per point.
+            (Some(b), Some(r)) if b < r => runs.0[b + 1..r].iter().filter(|k| summary.0.contains(k)).collect(),
             _ => Vec::new(),
         };
         let run_id = runs.0.iter().position(|c| c == "run_id");
