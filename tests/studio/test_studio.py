@@ -3,6 +3,7 @@
 import csv
 import http.client
 import json
+import re
 import subprocess
 
 from conftest import SANS, small_scenario, small_sweep
@@ -37,10 +38,12 @@ def test_set_up_play_pause_step_reset_and_a_bad_value(studio, page):
     page.get_by_test_id("play").click()
     page.wait_for_function("Number(document.querySelector('[data-testid=step-count]').textContent) > 20")
     page.get_by_test_id("pause").click()
-    wait_paused(page)
+    # What the page showed when paused is where the run stands: frames on their way
+    # are dropped and the run taken back to it.
     held = number(page, "step-count")
     page.wait_for_timeout(600)
     assert number(page, "step-count") == held, "paused, the run holds"
+    expect(page.get_by_test_id("pause")).to_be_disabled()
     page.get_by_test_id("step").click()
     expect(page.get_by_test_id("step-count")).to_have_text(str(int(held) + 1))
     assert abs(number(page, "time") - (held + 1) * 0.01) < 0.006, "t_k = k dt"
@@ -59,6 +62,36 @@ def test_set_up_play_pause_step_reset_and_a_bad_value(studio, page):
     count.press("Enter")
     expect(error).to_be_empty()
     expect(page.get_by_test_id("robot-count")).to_have_text("6")
+
+
+def test_pausing_at_once_holds_and_a_step_takes_one_more(studio, page, tmp_path):
+    s = studio(small_scenario(tmp_path, duration_s=600.0), cwd=tmp_path)
+    page.goto(s.url)
+    expect(page.get_by_test_id("robot-count")).to_have_text("5")
+    for speed in ["1", "10", "100"]:
+        page.select_option("#speed", speed)
+        page.get_by_test_id("play").click()
+        page.wait_for_timeout(400)
+        page.get_by_test_id("pause").click()
+        held = number(page, "step-count")
+        page.wait_for_timeout(400)
+        assert number(page, "step-count") == held, f"speed {speed}: paused at {held}"
+        page.get_by_test_id("step").click()
+        expect(page.get_by_test_id("step-count")).to_have_text(str(int(held) + 1))
+
+
+def test_keys_the_file_leaves_out_are_controls_at_their_defaults(studio, page, tmp_path):
+    s = studio(small_scenario(tmp_path), cwd=tmp_path)
+    page.goto(s.url)
+    seed = page.locator('[data-key="seed"]')
+    expect(seed).to_have_value("0")
+    gain = page.locator('[data-key="behavior[1].gain"]')
+    expect(gain).to_have_value("1.0")
+    expect(page.locator('[data-key="swarm.count"]')).to_have_attribute("min", "1")
+    gain.fill("2.5")
+    gain.press("Enter")
+    expect(page.get_by_test_id("error")).to_be_empty()
+    expect(page.locator("#toml")).to_have_value(re.compile(r"gain = 2\.5"))
 
 
 def test_a_run_plays_to_its_end_and_shows_its_metrics(studio, page, tmp_path):
@@ -158,6 +191,11 @@ def test_a_small_sweep_finishes_and_a_point_opens_its_recorded_run(studio, page,
     page.mouse.click(box["x"] + 2, box["y"] + box["height"] / 2)
     expect(page.get_by_test_id("scrubber")).to_be_visible()
     expect(page.get_by_test_id("robot-count")).to_have_text("3")
+    # A reload watches the same sweep: it does not run it again.
+    page.reload()
+    expect(progress).to_have_attribute("data-state", "finished")
+    expect(progress).to_contain_text("4/4 runs")
+    assert len([p for p in (tmp_path / "out").iterdir() if p.name.startswith("studio-sweep")]) == 1
 
 
 def request(port, path, headers):

@@ -162,8 +162,8 @@ function controlRow(c) {
     input.type = c.kind === "integer" || c.kind === "number" ? "text" : "text";
     input.inputMode = c.kind === "integer" ? "numeric" : c.kind === "number" ? "decimal" : "text";
     input.value = c.value;
-    if (c.min !== null) input.dataset.min = c.min;
-    if (c.max !== null) input.dataset.max = c.max;
+    if (c.min !== null) input.setAttribute("min", c.min);
+    if (c.max !== null) input.setAttribute("max", c.max);
   }
   input.dataset.key = c.key;
   input.dataset.kind = c.kind;
@@ -180,9 +180,9 @@ function controlRow(c) {
   input.addEventListener("keydown", (e) => { if (e.key === "Enter") { e.preventDefault(); apply(); } });
   const unit = document.createElement("span");
   unit.className = "unit";
-  const range = c.min !== null || c.max !== null ? ` [${c.min ?? "−∞"}, ${c.max ?? "∞"}]` : "";
-  unit.textContent = (c.unit || "") + (range && !c.unit ? "" : "");
-  unit.title = range ? `range${range}` : "";
+  const range = c.min !== null && c.max !== null ? `${c.min}–${c.max}` : c.min !== null ? `≥ ${c.min}` : c.max !== null ? `≤ ${c.max}` : "";
+  unit.textContent = [c.unit || "", range].filter(Boolean).join(" ");
+  if (c.is_default) { row.classList.add("default"); label.title = `${c.key} (not in the file: the default)`; }
   row.append(label, input, unit);
   return row;
 }
@@ -198,6 +198,7 @@ function showError(message, key) {
 
 // ---- transport ------------------------------------------------------------------
 function onState(m) {
+  if (!m.playing) holding = false;
   mode = m.mode;
   $("mode").textContent = m.mode === "replay" ? "replay" : m.mode === "live" ? (m.playing ? "playing" : "paused") : "";
   $("play").disabled = m.playing;
@@ -226,6 +227,7 @@ function clearRun() {
 
 // ---- frames ---------------------------------------------------------------------
 function onFrame(buf) {
+  if (holding) return;
   const dv = new DataView(buf);
   const n = dv.getUint32(4, true);
   const f = {
@@ -648,8 +650,14 @@ function onSweepDone(m) {
     chart.over.addEventListener("click", () => {
       const xi = chart.cursor.idx;
       if (xi === null || xi === undefined) return;
-      const sIdx = chart.cursor.nearest ?? 1;
-      const gi = Math.max(0, Math.floor((Math.max(1, sIdx) - 1) / (s.lo ? 3 : 1)));
+      // The base (and value of the other keys) whose mean is nearest the pointer.
+      const yAt = chart.posToVal(chart.cursor.top, "y");
+      const per = s.lo ? 3 : 1;
+      let gi = 0, best = Infinity;
+      groups.forEach((_, g) => {
+        const v = chart.data[1 + g * per][xi];
+        if (v !== null && Math.abs(v - yAt) < best) { best = Math.abs(v - yAt); gi = g; }
+      });
       openPointRun(m, groups[gi], key, numeric ? String(xs[xi]) : xsRaw[xi], numeric, others, baseCol >= 0, RC, RR);
     });
     sweepCharts.push(chart);
@@ -677,8 +685,18 @@ const view3d = new View3d($("view3d"), $("view3d-panel"), () => ({ field, paths:
 $("open").onclick = () => { if ($("files").value) send({ op: "open", path: $("files").value }); };
 $("refresh").onclick = () => send({ op: "list" });
 $("play").onclick = () => send({ op: "play" });
-$("pause").onclick = () => send({ op: "pause" });
-$("step").onclick = () => send({ op: "step" });
+// Pausing, the page keeps what it shows: frames already on their way are dropped, and
+// the server takes the run back to the sample shown (docs/studio.md).
+let holding = false;
+let drawn = null; // the frame last drawn: what the researcher sees
+const shownK = () => (drawn ? drawn.k : -1);
+$("pause").onclick = () => {
+  holding = true;
+  pendingDrawn = 0;
+  if (drawn) frame = drawn;
+  send({ op: "pause", k: shownK() });
+};
+$("step").onclick = () => send({ op: "step", k: shownK() });
 $("reset").onclick = () => send({ op: "reset" });
 $("speed").onchange = () => send({ op: "speed", value: Number($("speed").value) });
 $("draw-every").onchange = () => {
@@ -698,6 +716,7 @@ function loop(now) {
   if (pendingDrawn > 0 || needDraw || dirty) {
     drawFrame();
     updateHud();
+    drawn = frame;
     if (pendingDrawn > 0) {
       send({ op: "drawn", n: pendingDrawn });
       pendingDrawn = 0;

@@ -89,7 +89,10 @@ export class View3d {
       t.scene.add(t.surface);
       this.fieldDirty = false; this.viewDirty = true;
     }
-    if (this.pathsDirty && paths.xs.length > 1) {
+    // Trajectories are rebuilt at most twice a second (a long run's are 800k vertices).
+    const now = performance.now();
+    if (this.pathsDirty && paths.xs.length > 1 && !(now - (this.pathsBuilt || 0) < 500)) {
+      this.pathsBuilt = now;
       if (t.lines) { t.scene.remove(t.lines); t.lines.geometry.dispose(); }
       const pts = [];
       const colors = [];

@@ -68,6 +68,8 @@ pub struct Control {
     pub max: Option<f64>,
     /// A choice's options.
     pub choices: Vec<String>,
+    /// Whether the file leaves the key out (the value shown is the spec's default).
+    pub is_default: bool,
 }
 
 impl Doc {
@@ -95,7 +97,7 @@ impl Doc {
     /// The text with `key` set to `value` (as the input holds it), or why not.
     pub fn set(&self, key: &str, value: &str, kind: &str) -> Result<String, String> {
         let mut doc: DocumentMut = self.text.parse().map_err(|e| format!("{}: {e}", self.path.display()))?;
-        let new = parse_value(key, value, kind)?;
+        let new = parse_value(value, kind);
         set_in(&mut doc, key, new)?;
         Ok(doc.to_string())
     }
@@ -107,25 +109,18 @@ impl Doc {
         let mut out = Vec::new();
         let kinds: Vec<String> = registry.kinds().map(str::to_string).collect();
         walk_table(doc.as_table(), "", &kinds, &mut out);
+        add_defaults(&doc, &kinds, &mut out);
         out
     }
 }
 
-/// A value from the page: text for a text or a choice, TOML for anything else.
-fn parse_value(key: &str, value: &str, kind: &str) -> Result<Value, String> {
+/// A value from the page: text for a text or a choice, TOML for anything else; what is
+/// not TOML is set as text, so the check's own message says what was expected.
+fn parse_value(value: &str, kind: &str) -> Value {
     if kind == "text" || kind == "choice" {
-        return Ok(Value::from(value));
+        return Value::from(value);
     }
-    let v: Value = value.trim().parse().map_err(|_| {
-        let expected = match kind {
-            "integer" => "a whole number",
-            "number" => "a number",
-            "bool" => "true or false",
-            _ => "a TOML value, such as [1.0, 2.0]",
-        };
-        format!("`{key}`: `{value}` is not {expected}")
-    })?;
-    Ok(v)
+    value.trim().parse().unwrap_or_else(|_| Value::from(value))
 }
 
 /// Sets `key` in `doc`, keeping the old value's comments; a missing last key is added
@@ -168,6 +163,49 @@ fn key_prefix(segments: &[Segment<'_>]) -> String {
         }
     }
     out
+}
+
+/// Keys the spec gives a default, as controls where the file leaves them out: the top's,
+/// `[swarm]`'s, and every behaviour's `gain` and `normalize`.
+const DEFAULTS: [(&str, &str); 8] = [
+    ("dt_s", "0.01"),
+    ("seed", "0"),
+    ("swarm.comm_range_m", "150.0"),
+    ("swarm.avoid_range_m", "10.0"),
+    ("swarm.avoid_gain", "1.0"),
+    ("swarm.robot_radius_m", "0.5"),
+    ("gain", "1.0"),
+    ("normalize", "false"),
+];
+
+fn add_defaults(doc: &DocumentMut, kinds: &[String], out: &mut Vec<Control>) {
+    if doc.get("sweep").is_some() {
+        return;
+    }
+    let has = |out: &[Control], key: &str| out.iter().any(|c| c.key == key);
+    let insert_after = |out: &mut Vec<Control>, group: &str, c: Control| {
+        let at = out.iter().rposition(|o| o.group == group).map_or(out.len(), |i| i + 1);
+        out.insert(at, c);
+    };
+    for (key, value) in &DEFAULTS[..6] {
+        let (group, _) = key.rsplit_once('.').unwrap_or(("", key));
+        if group == "swarm" && doc.get("swarm").is_none() || has(out, key) {
+            continue;
+        }
+        let v: Value = value.parse().unwrap_or_else(|_| Value::from(*value));
+        insert_after(out, group, Control { is_default: true, ..control(&v, key, group, kinds) });
+    }
+    let behaviors: Vec<String> =
+        out.iter().filter(|c| leaf(&c.key) == "kind" && c.key.contains("behavior[")).map(|c| c.group.clone()).collect();
+    for group in behaviors {
+        for (name, value) in &DEFAULTS[6..] {
+            let key = format!("{group}.{name}");
+            if !has(out, &key) {
+                let v: Value = value.parse().unwrap_or_else(|_| Value::from(*value));
+                insert_after(out, &group, Control { is_default: true, ..control(&v, &key, &group, kinds) });
+            }
+        }
+    }
 }
 
 fn join(prefix: &str, key: &str) -> String {
@@ -225,7 +263,17 @@ fn control(v: &Value, key: &str, group: &str, kinds: &[String]) -> Control {
         }
     };
     let (min, max) = limits(key, name, kind);
-    Control { key: key.to_string(), group: group.to_string(), kind, value, unit: unit(name), min, max, choices }
+    Control {
+        key: key.to_string(),
+        group: group.to_string(),
+        kind,
+        value,
+        unit: unit(name),
+        min,
+        max,
+        choices,
+        is_default: false,
+    }
 }
 
 /// A float as TOML writes it (always with a point or an exponent).
@@ -293,26 +341,33 @@ mod tests {
         assert!(d.error.is_none(), "{:?}", d.error);
         let controls = d.controls(&Registry::builtin());
         let keys: Vec<&str> = controls.iter().map(|c| c.key.as_str()).collect();
-        assert_eq!(
-            keys,
-            [
-                "name",
-                "duration_s",
-                "field.path",
-                "swarm.count",
-                "swarm.speed_mps",
-                "behavior[0].kind",
-                "behavior[0].gain"
-            ]
-        );
-        let count = &controls[3];
+        let expected = [
+            "name",
+            "duration_s",
+            "dt_s",
+            "seed",
+            "field.path",
+            "swarm.count",
+            "swarm.speed_mps",
+            "swarm.comm_range_m",
+            "swarm.avoid_range_m",
+            "swarm.avoid_gain",
+            "swarm.robot_radius_m",
+            "behavior[0].kind",
+            "behavior[0].gain",
+            "behavior[0].normalize",
+        ];
+        assert_eq!(keys, expected, "the file's keys in its order, the spec's defaults of the others beside them");
+        assert!(controls[2].is_default && !controls[1].is_default);
+        assert_eq!((controls[2].value.as_str(), controls[13].value.as_str()), ("0.01", "false"));
+        let count = &controls[5];
         assert_eq!(
             (count.kind, count.value.as_str(), count.min, count.group.as_str()),
             ("integer", "5", Some(1.0), "swarm")
         );
-        assert_eq!(controls[4].unit, Some("m/s"));
-        assert_eq!(controls[5].kind, "choice");
-        assert!(controls[5].choices.iter().any(|c| c == "contour"));
+        assert_eq!(controls[6].unit, Some("m/s"));
+        assert_eq!(controls[11].kind, "choice");
+        assert!(controls[11].choices.iter().any(|c| c == "contour"));
     }
 
     #[test]
@@ -331,9 +386,22 @@ mod tests {
         );
         let message = bad.error.unwrap();
         assert!(message.contains("t.toml") && message.contains("count"), "{message}");
-        assert!(d.set("swarm.count", "abc", "integer").unwrap_err().contains("whole number"));
+        let abc = Doc::with_text(
+            &d.path,
+            d.set("swarm.count", "abc", "integer").unwrap(),
+            &Registry::builtin(),
+            &FieldCache::default(),
+        );
+        assert!(abc.error.unwrap().contains("swarm.count"), "validate's message for a value that is not a number");
         assert!(d.set("behavior[3].gain", "1.0", "number").is_err(), "no such behaviour");
         let added = d.set("swarm.avoid_range_m", "4.0", "number").unwrap();
         assert!(added.contains("avoid_range_m = 4.0"));
+        let dt = Doc::with_text(
+            &d.path,
+            d.set("dt_s", "0.02", "number").unwrap(),
+            &Registry::builtin(),
+            &FieldCache::default(),
+        );
+        assert_eq!(dt.scenario.unwrap().dt_s, 0.02, "a default key set is added to the file");
     }
 }

@@ -112,6 +112,8 @@ pub struct Shared {
     /// pool on every core spin, and took the page's frames from 36 to 30 a second at
     /// 10^4 robots on two cores (BENCHMARKS.md, The studio).
     pub pool: rayon::ThreadPool,
+    /// The sweep file given on the command line, once a tab started it.
+    pub cli_sweep: std::sync::Mutex<Option<Arc<session::SweepRun>>>,
 }
 
 /// A studio listening on loopback.
@@ -122,18 +124,11 @@ pub struct Studio {
 
 impl Studio {
     /// Listens on `127.0.0.1:port` (0: any free port). `project` is the folder the
-    /// studio serves from; `opening`'s folder is allowed too.
+    /// studio serves from; `opening`'s path (a folder, or a file alone) is allowed too.
     pub fn bind(project: &Path, opening: Opening, port: u16, out_dir: Box<OutDir>) -> Result<Studio, StudioError> {
         let listener = TcpListener::bind(("127.0.0.1", port)).map_err(|source| StudioError::Bind { port, source })?;
         let port = listener.local_addr().map_err(|source| StudioError::Bind { port, source })?.port();
-        let mut given = Vec::new();
-        if let Some(p) = opening.path() {
-            given.push(if p.is_dir() {
-                p.to_path_buf()
-            } else {
-                p.parent().filter(|d| !d.as_os_str().is_empty()).map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-            });
-        }
+        let given: Vec<PathBuf> = opening.path().map(Path::to_path_buf).into_iter().collect();
         let roots = Roots::new(project, &given).map_err(StudioError::Input)?;
         let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -141,7 +136,10 @@ impl Studio {
             .thread_name(|i| format!("sans-studio-step-{i}"))
             .build()
             .map_err(|e| StudioError::Input(format!("cannot start the studio's threads: {e}")))?;
-        Ok(Studio { listener, shared: Arc::new(Shared { roots, opening, out_dir, port, pool }) })
+        Ok(Studio {
+            listener,
+            shared: Arc::new(Shared { roots, opening, out_dir, port, pool, cli_sweep: std::sync::Mutex::new(None) }),
+        })
     }
 
     /// Where the page is.

@@ -26,7 +26,8 @@ pub struct Entry {
 }
 
 impl Roots {
-    /// The project folder and the folders given; each must exist.
+    /// The project folder and the folders (or files) given; each must exist. A file
+    /// given allows that file alone, not its folder.
     pub fn new(project: &Path, given: &[PathBuf]) -> Result<Roots, String> {
         let canon = |p: &Path| std::fs::canonicalize(p).map_err(|e| format!("{}: {e}", p.display()));
         let project = canon(project)?;
@@ -61,14 +62,32 @@ impl Roots {
         }
     }
 
+    /// The file `name` in the allowed folder `dir`, its links followed and checked (a
+    /// link in a run folder to a file elsewhere is refused).
+    pub fn file_in(&self, dir: &Path, name: &str) -> Result<PathBuf, String> {
+        let path = dir.join(name);
+        let real = std::fs::canonicalize(&path).map_err(|e| format!("{}: {e}", self.shown(&path)))?;
+        if self.inside(&real) {
+            Ok(real)
+        } else {
+            Err(format!("{}: outside the project and the folders the studio was given", self.shown(&path)))
+        }
+    }
+
     /// A file to write: its folder must exist inside the roots, its name a plain
-    /// `.toml` name.
+    /// `.toml` name, and no part of it hidden (`.cargo/config.toml`).
     pub fn writable(&self, written: &str) -> Result<PathBuf, String> {
         let path = Path::new(written);
         let name =
             path.file_name().and_then(|n| n.to_str()).ok_or_else(|| format!("{written}: expected a file name"))?;
         if !Path::new(name).extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
             return Err(format!("{written}: expected a .toml file name"));
+        }
+        if path
+            .components()
+            .any(|c| c.as_os_str().to_string_lossy().starts_with('.') && c.as_os_str() != ".." && c.as_os_str() != ".")
+        {
+            return Err(format!("{written}: the studio writes no hidden file or folder"));
         }
         let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         let dir =
@@ -96,7 +115,13 @@ impl Roots {
     pub fn list(&self) -> Vec<Entry> {
         let mut out = Vec::new();
         for root in std::iter::once(&self.project).chain(&self.others) {
-            self.walk(root, 0, &mut out);
+            if root.is_file() {
+                if let Some(kind) = toml_kind(root) {
+                    out.push(Entry { path: self.shown(root), kind });
+                }
+            } else {
+                self.walk(root, 0, &mut out);
+            }
         }
         out.sort_by(|a, b| a.path.cmp(&b.path));
         out.dedup();
@@ -109,7 +134,8 @@ impl Roots {
         }
         let Ok(read) = std::fs::read_dir(dir) else { return };
         let mut entries: Vec<_> = read.filter_map(Result::ok).collect();
-        entries.sort_by_key(std::fs::DirEntry::file_name);
+        // Outputs last: a project with thousands of runs still lists its scenarios.
+        entries.sort_by_key(|e| (e.file_name() == "out", e.file_name()));
         for e in entries {
             let name = e.file_name();
             let name = name.to_string_lossy();

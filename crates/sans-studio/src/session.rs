@@ -10,8 +10,8 @@ use std::io::ErrorKind;
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::time::{Duration, Instant};
 
 use sans_behavior::Registry;
@@ -30,6 +30,9 @@ use crate::{Opening, Shared};
 pub const IN_FLIGHT: usize = 2;
 /// How long one frame's stepping may take when the run plays as fast as it can.
 const SLICE: Duration = Duration::from_millis(10);
+/// The most work (robots x samples) a pause spends playing a run again to the sample
+/// the page shows: about a second here.
+pub const REWIND_ROBOT_STEPS: usize = 2_000_000;
 /// How often a sweep's progress is sent.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
 
@@ -59,30 +62,85 @@ struct Replay {
     scenario: Arc<Scenario>,
     trace: Trace,
     index: usize,
+    /// The time of the field the page has (one that changes in time is sent again
+    /// once the replay is `record_every_s` from it, either way).
+    field_t: f64,
 }
 
-enum SweepEvent {
-    Progress(usize, usize),
-    Done(Result<usize, String>),
-}
-
-struct SweepJob {
-    events: Receiver<SweepEvent>,
-    stop: Arc<AtomicBool>,
-    out: PathBuf,
-    started: Instant,
-    last_sent: Option<Instant>,
-}
-
-/// A sweep's progress, sent to its session.
-struct Sent(std::sync::Mutex<Sender<SweepEvent>>);
-
-impl Progress for Sent {
-    fn update(&self, done: usize, total: usize) {
-        if let Ok(tx) = self.0.lock() {
-            let _ = tx.send(SweepEvent::Progress(done, total));
+impl Replay {
+    /// The field at the replay's time, when the page's is out of date.
+    fn field_due(&mut self) -> Option<Vec<u8>> {
+        let t = self.trace.times.get(self.index).copied()?;
+        let every = self.scenario.field_record_every_s.max(self.scenario.dt_s);
+        if !self.scenario.field.changes_in_time() || (t - self.field_t).abs() < every {
+            return None;
         }
+        self.field_t = t;
+        Some(view::field_grid(&self.scenario.field, t))
     }
+}
+
+/// Runs done, runs in all, and once the sweep ended, the runs that failed or its error.
+type SweepState = (usize, usize, Option<Result<usize, String>>);
+
+/// A sweep running on a thread of its own: it outlives the tab that started it (Stop
+/// stops it), and every tab watching it sees its progress.
+pub struct SweepRun {
+    /// Its output folder.
+    pub out: PathBuf,
+    /// Its file.
+    pub path: PathBuf,
+    started: Instant,
+    stop: Arc<AtomicBool>,
+    /// Runs done, runs in all, and once it ended, the runs that failed or its error.
+    state: Mutex<SweepState>,
+}
+
+impl Progress for SweepRun {
+    fn update(&self, done: usize, total: usize) {
+        let mut s = self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        (s.0, s.1) = (done, total);
+    }
+}
+
+impl SweepRun {
+    /// Starts the sweep of `path` into `out` (which it makes).
+    pub fn start(path: &Path, out: PathBuf) -> Result<Arc<SweepRun>, String> {
+        let spec = SweepSpec::load(path).map_err(|e| e.to_string())?;
+        std::fs::create_dir_all(&out).map_err(|e| format!("cannot create output folder {}: {e}", out.display()))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let run = Arc::new(SweepRun {
+            out: out.clone(),
+            path: path.to_path_buf(),
+            started: Instant::now(),
+            stop: Arc::clone(&stop),
+            state: Mutex::new((0, 0, None)),
+        });
+        let options = SweepOptions { out, jobs: None, resume: false, shard: None, stop: Some(stop) };
+        let job = Arc::clone(&run);
+        std::thread::spawn(move || {
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_sweep(&spec, &Registry::builtin(), &options, job.as_ref())
+            }));
+            let ended = match result {
+                Ok(Ok(outcome)) => Ok(outcome.failed),
+                Ok(Err(e)) => Err(e.to_string()),
+                Err(_) => Err("the sweep stopped on an internal error".to_string()),
+            };
+            job.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner).2 = Some(ended);
+        });
+        Ok(run)
+    }
+
+    fn snapshot(&self) -> SweepState {
+        self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone()
+    }
+}
+
+/// A tab's view of a sweep.
+struct Watch {
+    run: Arc<SweepRun>,
+    sent: Option<(Instant, usize, usize)>,
 }
 
 struct Session<'a> {
@@ -100,7 +158,7 @@ struct Session<'a> {
     /// When play started, and the run's time then.
     clock: (Instant, f64),
     in_flight: usize,
-    sweep: Option<SweepJob>,
+    sweep: Option<Watch>,
 }
 
 /// Serves one page until its socket closes.
@@ -120,10 +178,6 @@ pub fn run(ws: WebSocket<TcpStream>, shared: &Shared) {
         sweep: None,
     };
     let _ = s.serve();
-    if let Some(job) = &s.sweep {
-        // A closed tab stops its sweep; the folder's journal keeps the finished runs.
-        job.stop.store(true, Ordering::Relaxed);
-    }
 }
 
 fn str_of<'v>(msg: &'v Value, key: &str) -> Result<&'v str, String> {
@@ -186,11 +240,8 @@ impl Session<'_> {
             "text" => self.set_text(str_of(m, "text")?),
             "save" => self.save(m.get("path").and_then(Value::as_str)),
             "play" => self.start_playing(),
-            "pause" => {
-                self.playing = false;
-                self.state()
-            }
-            "step" => self.step(),
+            "pause" => self.pause(m.get("k").and_then(Value::as_f64)),
+            "step" => self.step(m.get("k").and_then(Value::as_f64)),
             "reset" => self.reset(),
             "seek" => self.seek(num_of(m, "index")?),
             "speed" => {
@@ -217,8 +268,8 @@ impl Session<'_> {
             }
             "sweep" => self.start_sweep(str_of(m, "path")?),
             "stop_sweep" => {
-                if let Some(job) = &self.sweep {
-                    job.stop.store(true, Ordering::Relaxed);
+                if let Some(w) = &self.sweep {
+                    w.run.stop.store(true, Ordering::Relaxed);
                 }
                 Ok(Ok(()))
             }
@@ -255,7 +306,21 @@ impl Session<'_> {
             Opening::Scenario(p) => self.open_scenario(&p)?,
             Opening::SweepFile(p) => {
                 self.open_scenario(&p)?.ok();
-                self.start_sweep_at(&p)?
+                // The sweep named on the command line runs once, whatever the tabs do;
+                // a tab opened later (or a reload) watches it.
+                let started = {
+                    let mut cli = self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    if let Some(run) = cli.as_ref() {
+                        Ok(Arc::clone(run))
+                    } else {
+                        let r = SweepRun::start(&p, self.sweep_out(&p));
+                        if let Ok(run) = &r {
+                            *cli = Some(Arc::clone(run));
+                        }
+                        r
+                    }
+                };
+                self.watch(started)?
             }
             Opening::Run(p) => self.replay_at(&p)?,
             Opening::SweepDir(p) => self.sweep_results(&p, None)?,
@@ -319,8 +384,11 @@ impl Session<'_> {
             .is_some_and(|old| Arc::ptr_eq(&old.field, &scenario.field))
             && matches!(self.play, Play::Live(_));
         self.doc = Some(doc);
+        // The overlay goes again after every edit (an obstacle moved, a contour's level
+        // changed); the grid only with another field.
+        self.send(&view::overlay(&scenario))?;
         if !same_field {
-            self.send_field(&scenario, 0.0)?;
+            self.send_bytes(view::field_grid(&scenario.field, 0.0))?;
         }
         self.new_live(scenario)
     }
@@ -364,8 +432,9 @@ impl Session<'_> {
     }
 
     fn set_text(&mut self, text: &str) -> Handled {
-        if self.doc.is_none() {
-            return Ok(Err("no scenario is open".to_string()));
+        let Some(doc) = &self.doc else { return Ok(Err("no scenario is open".to_string())) };
+        if crate::doc::is_sweep_text(&doc.text) || crate::doc::is_sweep_text(text) {
+            return Ok(Err("a sweep file is run as it is saved: edit it in its file, then Run sweep".to_string()));
         }
         self.edit(text.to_string(), None)
     }
@@ -449,8 +518,72 @@ impl Session<'_> {
         }
     }
 
-    fn step(&mut self) -> Handled {
-        self.playing = false;
+    /// Pauses at the sample the page shows (`shown`): frames sent after it and not yet
+    /// drawn are taken back, so what the page shows is where the run stands. A live
+    /// run is played again from its start to that sample (the same bits; at most
+    /// [`REWIND_ROBOT_STEPS`] of work, else the page is sent where the run is).
+    fn pause(&mut self, shown: Option<f64>) -> Handled {
+        let was_playing = std::mem::replace(&mut self.playing, false);
+        let held = if was_playing { self.hold_at(shown) } else { Ok(true) };
+        // In flight frames are dropped by a pausing page: none is owed.
+        self.in_flight = 0;
+        let r = self.state()?;
+        match held {
+            Ok(true) => {}
+            Ok(false) => self.send_frame()?,
+            Err(e) => return Ok(Err(e)),
+        }
+        Ok(r)
+    }
+
+    /// Takes the run back to sample `shown`; `false` when it stays ahead (too costly to
+    /// play again, or nothing shown).
+    fn hold_at(&mut self, shown: Option<f64>) -> Result<bool, String> {
+        let Some(shown) = shown.filter(|k| k.is_finite() && *k >= 0.0).map(|k| k as usize) else { return Ok(false) };
+        match &mut self.play {
+            Play::Idle => Ok(true),
+            Play::Replay(r) => {
+                if r.index > shown {
+                    r.index = shown.min(r.trace.times.len().saturating_sub(1));
+                }
+                Ok(true)
+            }
+            Play::Live(l) => {
+                let k = l.player.last().k.unwrap_or(0);
+                if k <= shown {
+                    return Ok(k == shown);
+                }
+                if shown.saturating_mul(l.scenario.swarm.count) > REWIND_ROBOT_STEPS {
+                    return Ok(false);
+                }
+                let scenario = Arc::clone(&l.scenario);
+                let player = self.shared.pool.install(|| -> Result<Player, String> {
+                    let mut p = Player::new(scenario).map_err(|e| e.to_string())?;
+                    p.run_until(shown).map_err(|e| e.to_string())?;
+                    Ok(p)
+                })?;
+                l.player = player;
+                let every = l.scenario.field_record_every_s.max(l.scenario.dt_s);
+                let t = l.player.last().time_s;
+                l.next_field_s = l.scenario.field.changes_in_time().then(|| ((t / every).floor() + 1.0) * every);
+                Ok(true)
+            }
+        }
+    }
+
+    fn step(&mut self, shown: Option<f64>) -> Handled {
+        if std::mem::replace(&mut self.playing, false) {
+            // Stepping while playing: from the sample shown, as a pause would.
+            let _ = self.hold_at(shown);
+        }
+        let done = match &self.play {
+            Play::Live(l) => l.player.is_done(),
+            Play::Replay(r) => r.index + 1 >= r.trace.times.len(),
+            Play::Idle => false,
+        };
+        if done {
+            return Ok(Err("the run is over: reset to play it again".to_string()));
+        }
         let r = match &mut self.play {
             Play::Idle => return Ok(Err("nothing to step: open a scenario or a run folder".to_string())),
             Play::Live(l) => self.shared.pool.install(|| l.player.step()).map(|_| ()).map_err(|e| e.to_string()),
@@ -474,7 +607,11 @@ impl Session<'_> {
             return Ok(Err(format!("seek: expected a sample index, 0 or more, found {index}")));
         }
         r.index = (index as usize).min(r.trace.times.len().saturating_sub(1));
+        let grid = r.field_due();
         self.restart_clock();
+        if let Some(grid) = grid {
+            self.send_bytes(grid)?;
+        }
         self.send_frame()?;
         Ok(Ok(()))
     }
@@ -555,6 +692,7 @@ impl Session<'_> {
     fn after_steps(&mut self) -> Step {
         self.send_frame()?;
         let mut field_now = None;
+        let mut field_bytes = None;
         let mut finished = None;
         match &mut self.play {
             Play::Live(l) => {
@@ -571,8 +709,14 @@ impl Session<'_> {
                 if r.index + 1 >= r.trace.times.len() {
                     self.playing = false;
                 }
+                if let Some(grid) = r.field_due() {
+                    field_bytes = Some(grid);
+                }
             }
             Play::Idle => {}
+        }
+        if let Some(grid) = field_bytes {
+            self.send_bytes(grid)?;
         }
         if let Some((s, t)) = field_now {
             self.send_bytes(view::field_grid(&s.field, t))?;
@@ -653,7 +797,7 @@ impl Session<'_> {
             "type": "replay", "path": shown, "samples": trace.times.len(), "t_end_s": t_end,
             "name": scenario.name, "count": trace.robots(),
         }))?;
-        self.play = Play::Replay(Box::new(Replay { scenario: Arc::new(scenario), trace, index: 0 }));
+        self.play = Play::Replay(Box::new(Replay { scenario: Arc::new(scenario), trace, index: 0, field_t: 0.0 }));
         self.in_flight = 0;
         self.send_frame()?;
         self.state()
@@ -666,70 +810,54 @@ impl Session<'_> {
         }
     }
 
+    /// Where a sweep of `path` writes: the CLI's `out/<name>-<stamp>/`.
+    fn sweep_out(&self, path: &Path) -> PathBuf {
+        let name = SweepSpec::load(path).map_or_else(|_| "sweep".to_string(), |s| s.name);
+        let out = (self.shared.out_dir)(&name);
+        if out.is_absolute() { out } else { self.shared.roots.project().join(out) }
+    }
+
     /// Starts a sweep file on a thread of its own, into a new output folder.
     fn start_sweep_at(&mut self, path: &Path) -> Handled {
-        if self.sweep.is_some() {
+        if self.sweep.as_ref().is_some_and(|w| w.run.snapshot().2.is_none()) {
             return Ok(Err("a sweep is running: stop it first".to_string()));
         }
-        let spec = match SweepSpec::load(path) {
-            Ok(s) => s,
+        let started = SweepRun::start(path, self.sweep_out(path));
+        self.watch(started)
+    }
+
+    fn watch(&mut self, started: Result<Arc<SweepRun>, String>) -> Handled {
+        let run = match started {
+            Ok(r) => r,
             Err(e) => {
-                self.send(&json!({"type": "sweep_failed", "message": e.to_string()}))?;
+                self.send(&json!({"type": "sweep_failed", "message": e}))?;
                 return Ok(Ok(()));
             }
         };
-        let out = (self.shared.out_dir)(&spec.name);
-        let out = if out.is_absolute() { out } else { self.shared.roots.project().join(out) };
-        if let Err(e) = std::fs::create_dir_all(&out) {
-            return Ok(Err(format!("cannot create output folder {}: {e}", out.display())));
-        }
-        let (tx, rx) = mpsc::channel();
-        let stop = Arc::new(AtomicBool::new(false));
-        let options =
-            SweepOptions { out: out.clone(), jobs: None, resume: false, shard: None, stop: Some(Arc::clone(&stop)) };
-        std::thread::spawn(move || {
-            let progress = Sent(std::sync::Mutex::new(tx.clone()));
-            let result = run_sweep(&spec, &Registry::builtin(), &options, &progress);
-            let _ = tx.send(SweepEvent::Done(result.map(|o| o.failed).map_err(|e| e.to_string())));
-        });
-        let shown = self.shared.roots.shown(&out);
-        let sweep_file = self.shared.roots.shown(path);
-        self.sweep = Some(SweepJob { events: rx, stop, out, started: Instant::now(), last_sent: None });
+        let shown = self.shared.roots.shown(&run.out);
+        let sweep_file = self.shared.roots.shown(&run.path);
         self.send(&json!({"type": "sweep_started", "out": shown, "path": sweep_file}))?;
+        self.sweep = Some(Watch { run, sent: None });
         Ok(Ok(()))
     }
 
     fn poll_sweep(&mut self) -> Step {
-        let Some(job) = &mut self.sweep else { return Ok(()) };
-        let mut latest = None;
-        let mut done = None;
-        loop {
-            match job.events.try_recv() {
-                Ok(SweepEvent::Progress(d, t)) => latest = Some((d, t)),
-                Ok(SweepEvent::Done(r)) => {
-                    done = Some(r);
-                    break;
-                }
-                Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => {
-                    done = Some(Err("the sweep's thread ended without a result".to_string()));
-                    break;
-                }
-            }
-        }
-        let due = job.last_sent.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) || done.is_some();
-        if let (Some((d, t)), true) = (latest, due) {
-            job.last_sent = Some(Instant::now());
-            let elapsed = job.started.elapsed().as_secs_f64();
+        let Some(w) = &mut self.sweep else { return Ok(()) };
+        let (d, t, ended) = w.run.snapshot();
+        let changed = w.sent.is_none_or(|(_, sd, st)| (sd, st) != (d, t));
+        let due = w.sent.is_none_or(|(at, _, _)| at.elapsed() >= PROGRESS_EVERY) || ended.is_some();
+        if changed && due && t > 0 {
+            w.sent = Some((Instant::now(), d, t));
+            let elapsed = w.run.started.elapsed().as_secs_f64();
             let eta = if d > 0 { elapsed / d as f64 * (t - d) as f64 } else { f64::NAN };
             let eta = if eta.is_finite() { json!(eta) } else { json!(null) };
             let v = json!({"type": "sweep_progress", "done": d, "total": t, "elapsed_s": elapsed, "eta_s": eta});
             self.send(&v)?;
         }
-        let Some(result) = done else { return Ok(()) };
-        let Some(job) = self.sweep.take() else { return Ok(()) };
+        let Some(result) = ended else { return Ok(()) };
+        let Some(w) = self.sweep.take() else { return Ok(()) };
         match result {
-            Ok(failed) => match self.sweep_results(&job.out, Some(failed))? {
+            Ok(failed) => match self.sweep_results(&w.run.out, Some(failed))? {
                 Ok(()) => Ok(()),
                 Err(e) => self.send(&json!({"type": "sweep_failed", "message": e})),
             },
@@ -740,8 +868,9 @@ impl Session<'_> {
     /// A finished sweep's folder: `summary.csv` and `runs.csv` as tables, the keys
     /// varied, and the runs recorded (a point's replay).
     fn sweep_results(&mut self, dir: &Path, failed: Option<usize>) -> Handled {
+        let roots = &self.shared.roots;
         let table = |name: &str| -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-            let path = dir.join(name);
+            let path = roots.file_in(dir, name)?;
             let mut r = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
             let header =
                 r.headers().map_err(|e| format!("{}: {e}", path.display()))?.iter().map(str::to_string).collect();
