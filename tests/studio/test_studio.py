@@ -288,3 +288,14 @@ def test_two_tabs_a_closed_tab_and_a_reload(studio, browser):
     b.get_by_test_id("step").click()
     expect(b.get_by_test_id("step-count")).to_have_text("1")
     context.close()
+
+
+def test_a_missions_phase_and_marks_are_shown(studio, page):
+    s = studio("scenarios/map_maxima.toml")
+    page.goto(s.url)
+    expect(page.locator("#phase")).to_contain_text("phase climb")
+    page.select_option("#speed", "0")
+    page.get_by_test_id("play").click()
+    page.wait_for_function("window.sansStudio.marks >= 2", timeout=30_000)
+    expect(page.locator("#metrics")).to_contain_text("path_length_m", timeout=30_000)
+    assert number(page, "step-count") == 30000

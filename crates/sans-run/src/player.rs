@@ -30,6 +30,8 @@ pub struct Snapshot {
     pub working: Vec<bool>,
     /// A mission's phase.
     pub phase: Option<usize>,
+    /// A mission's marks made so far, in the order they were made.
+    pub marks: Vec<[f64; 2]>,
 }
 
 impl Observer for Snapshot {
@@ -45,6 +47,10 @@ impl Observer for Snapshot {
         refill(&mut self.bearings, slots().map(|i| s.bearing(i)));
         refill(&mut self.working, slots().map(|i| s.alive[i]));
         self.phase = s.phase;
+        if self.marks.len() != s.view.marks.len() {
+            self.marks.clear();
+            self.marks.extend_from_slice(s.view.marks);
+        }
         Ok(())
     }
 }

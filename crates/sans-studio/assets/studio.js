@@ -16,6 +16,7 @@ let pendingDrawn = 0;      // frames received and not yet acknowledged
 let dirty = true;          // the static layer needs redrawing
 let mode = "idle";
 let replay = null;         // { samples, t_end_s, path }
+let marks = [];            // a mission's marks made so far
 const trails = { every: 1, max: 100, robots: 0, xs: [], ys: [] };
 const history = { t: [], mean: [], goal: [], spread: [], dist: [] };
 const paths3d = { robots: 0, xs: [], ys: [] };
@@ -66,6 +67,7 @@ function onJson(m) {
       break;
     case "state": onState(m); break;
     case "metrics": showMetrics(m.metrics); break;
+    case "marks": marks = m.points; window.sansStudio.marks = marks.length; needDraw = true; break;
     case "replay": onReplay(m); break;
     case "saved": $("saved").textContent = `saved ${m.path}`; break;
     case "sweep_started": onSweepStarted(m); break;
@@ -430,6 +432,18 @@ function drawSwarm() {
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.drawImage(staticLayer, 0, 0);
   const dpr = window.devicePixelRatio || 1;
+  // A mission's marks: a white diamond each.
+  if (marks.length) {
+    const m = 6 * dpr;
+    ctx.fillStyle = "#fff";
+    ctx.strokeStyle = "#000";
+    ctx.beginPath();
+    for (const [mx, my] of marks) {
+      const X = px(mx), Y = py(my);
+      ctx.moveTo(X, Y - m); ctx.lineTo(X + m, Y); ctx.lineTo(X, Y + m); ctx.lineTo(X - m, Y); ctx.closePath();
+    }
+    ctx.fill(); ctx.stroke();
+  }
   if (!frame) return;
   const { n, x, y, heading, working } = frame;
   // Trails: one path a colour.

@@ -33,6 +33,8 @@ const SLICE: Duration = Duration::from_millis(10);
 /// The most work (robots x samples) a pause spends playing a run again to the sample
 /// the page shows: about a second here.
 pub const REWIND_ROBOT_STEPS: usize = 2_000_000;
+/// The fewest frames a run played as fast as it goes is drawn in.
+const FRAMES_A_RUN: usize = 300;
 /// How often a sweep's progress is sent.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
 
@@ -159,6 +161,8 @@ struct Session<'a> {
     clock: (Instant, f64),
     in_flight: usize,
     sweep: Option<Watch>,
+    /// How many of the mission's marks the page has.
+    marks_sent: usize,
 }
 
 /// Serves one page until its socket closes.
@@ -176,6 +180,7 @@ pub fn run(ws: WebSocket<TcpStream>, shared: &Shared) {
         clock: (Instant::now(), 0.0),
         in_flight: 0,
         sweep: None,
+        marks_sent: 0,
     };
     let _ = s.serve();
 }
@@ -412,6 +417,7 @@ impl Session<'_> {
         let next_field_s = scenario.field.changes_in_time().then_some(scenario.field_record_every_s);
         self.play = Play::Live(Box::new(Live { scenario, player, next_field_s }));
         self.in_flight = 0;
+        self.marks_sent = usize::MAX;
         self.send_frame()?;
         self.state()
     }
@@ -635,8 +641,12 @@ impl Session<'_> {
                 // between frames are taken, not drawn).
                 let reached = ((allowed / dt + 1e-9).floor().max(0.0) as usize / every) * every;
                 let player = &mut l.player;
+                // As fast as it goes, a frame at least every 1/300 of the run: a short
+                // run still plays over some frames, and its plots get their points.
+                let cap = every.max(l.scenario.steps().div_ceil(FRAMES_A_RUN));
                 shared.pool.install(|| {
                     let slice = Instant::now();
+                    let from = player.last().k.unwrap_or(0);
                     let mut moved = false;
                     loop {
                         if player.is_done() {
@@ -652,7 +662,7 @@ impl Session<'_> {
                             break Err(e.to_string());
                         }
                         moved = true;
-                        if slice.elapsed() >= SLICE || (!fast && next >= reached) {
+                        if slice.elapsed() >= SLICE || (!fast && next >= reached) || (fast && next >= from + cap) {
                             break Ok(true);
                         }
                     }
@@ -763,7 +773,27 @@ impl Session<'_> {
             }
         };
         self.in_flight += 1;
-        self.send_bytes(bytes)
+        self.send_bytes(bytes)?;
+        self.send_marks()
+    }
+
+    /// A mission's marks, when they changed: a live run's made so far, a replay's made
+    /// by its time (from `mission.csv`).
+    fn send_marks(&mut self) -> Step {
+        let marks: Vec<[f64; 2]> = match &self.play {
+            Play::Idle => return Ok(()),
+            Play::Live(l) => l.player.last().marks.clone(),
+            Play::Replay(r) => {
+                let t = r.trace.times.get(r.index).copied().unwrap_or(0.0);
+                r.trace.changes.iter().filter(|c| c.time_s <= t + 1e-9).filter_map(|c| c.mark).collect()
+            }
+        };
+        if marks.len() == self.marks_sent {
+            return Ok(());
+        }
+        self.marks_sent = marks.len();
+        let points: Vec<Value> = marks.iter().map(|p| json!([p[0], p[1]])).collect();
+        self.send(&json!({"type": "marks", "points": points}))
     }
 
     fn open_replay(&mut self, written: &str) -> Handled {
@@ -799,6 +829,7 @@ impl Session<'_> {
         }))?;
         self.play = Play::Replay(Box::new(Replay { scenario: Arc::new(scenario), trace, index: 0, field_t: 0.0 }));
         self.in_flight = 0;
+        self.marks_sent = usize::MAX;
         self.send_frame()?;
         self.state()
     }
