@@ -17,6 +17,7 @@ let dirty = true;          // the static layer needs redrawing
 let mode = "idle";
 let replay = null;         // { samples, t_end_s, path }
 let marks = [];            // a mission's marks made so far
+let fixedHistory = false;  // the plots hold a replay's whole run
 const trails = { every: 1, max: 100, robots: 0, xs: [], ys: [] };
 const history = { t: [], mean: [], goal: [], spread: [], dist: [] };
 const paths3d = { robots: 0, xs: [], ys: [] };
@@ -69,6 +70,12 @@ function onJson(m) {
     case "metrics": showMetrics(m.metrics); break;
     case "marks": marks = m.points; window.sansStudio.marks = marks.length; needDraw = true; break;
     case "replay": onReplay(m); break;
+    case "series":
+      // A replay's whole run, plotted at once.
+      for (const key of Object.keys(history)) history[key] = m[key];
+      fixedHistory = true;
+      lastPlotUpdate = 0;
+      break;
     case "saved": $("saved").textContent = `saved ${m.path}`; break;
     case "sweep_started": onSweepStarted(m); break;
     case "sweep_progress": onSweepProgress(m); break;
@@ -206,7 +213,10 @@ function onState(m) {
   $("play").disabled = m.playing;
   $("pause").disabled = !m.playing;
   $("replay-bar").hidden = m.mode !== "replay";
-  if (m.mode === "live") replay = null;
+  if (m.mode === "live") {
+    replay = null;
+    if (fixedHistory) clearRun();
+  }
 }
 
 function onReplay(m) {
@@ -221,6 +231,7 @@ function onReplay(m) {
 
 function clearRun() {
   for (const k of Object.keys(history)) history[k] = [];
+  fixedHistory = false;
   trails.xs = []; trails.ys = []; trails.robots = 0;
   paths3d.xs = []; paths3d.ys = []; paths3d.robots = 0;
   lastPlotUpdate = 0;
@@ -242,10 +253,14 @@ function onFrame(buf) {
     heading: new Float32Array(buf, 64 + 8 * n, n), working: new Uint8Array(buf, 64 + 12 * n, n),
   };
   const back = frame && f.k <= frame.k && !(f.k === frame.k && f.t === frame.t);
+  // A replay's jump (the slider): trails start again where it landed.
+  if (frame && (f.flags & 2) && Math.abs(f.k - frame.k) > Number($("draw-every").value || 1) * 2) {
+    trails.xs = []; trails.ys = []; trails.robots = 0;
+  }
   if (!frame || back || f.n !== frame.n) {
     if (back || (frame && f.n !== frame.n)) {
       const keepT = f.t;
-      for (const key of Object.keys(history)) history[key] = history[key].slice(0, lowerBound(history.t, keepT));
+      if (!fixedHistory) for (const key of Object.keys(history)) history[key] = history[key].slice(0, lowerBound(history.t, keepT));
       trails.xs = []; trails.ys = []; trails.robots = 0;
       paths3d.xs = []; paths3d.ys = []; paths3d.robots = 0;
       if (f.k <= 0) $("metrics").innerHTML = '<tbody><tr><td class="muted">when the run ends</td></tr></tbody>';
@@ -266,6 +281,7 @@ function lowerBound(arr, t) {
 
 const nanToNull = (v) => (Number.isFinite(v) ? v : null);
 function pushHistory(f) {
+  if (fixedHistory) return;
   const last = history.t.length ? history.t[history.t.length - 1] : -Infinity;
   if (f.t <= last) return;
   history.t.push(f.t);

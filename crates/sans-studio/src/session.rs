@@ -827,6 +827,26 @@ impl Session<'_> {
             "type": "replay", "path": shown, "samples": trace.times.len(), "t_end_s": t_end,
             "name": scenario.name, "count": trace.robots(),
         }))?;
+        // The whole run's measures, for the plots (a replay's are known at once).
+        let mut series = [(); 5].map(|()| Vec::with_capacity(trace.times.len()));
+        let finite = |v: f64| if v.is_finite() { json!(v) } else { json!(null) };
+        for i in 0..trace.times.len() {
+            let swarm = Swarm {
+                k: Some(i),
+                time_s: trace.times[i],
+                positions: &trace.positions[i],
+                headings: &trace.headings[i],
+                readings: &trace.readings[i],
+                working: &trace.working[i],
+                phase: None,
+            };
+            let m = Measures::of(&scenario, &swarm);
+            for (column, v) in series.iter_mut().zip([trace.times[i], m.mean_reading, m.goal_value, m.spread, m.distance]) {
+                column.push(finite(v));
+            }
+        }
+        let [t, mean, goal, spread, dist] = series;
+        self.send(&json!({"type": "series", "t": t, "mean": mean, "goal": goal, "spread": spread, "dist": dist}))?;
         self.play = Play::Replay(Box::new(Replay { scenario: Arc::new(scenario), trace, index: 0, field_t: 0.0 }));
         self.in_flight = 0;
         self.marks_sent = usize::MAX;
