@@ -841,7 +841,9 @@ impl Session<'_> {
                 phase: None,
             };
             let m = Measures::of(&scenario, &swarm);
-            for (column, v) in series.iter_mut().zip([trace.times[i], m.mean_reading, m.goal_value, m.spread, m.distance]) {
+            for (column, v) in
+                series.iter_mut().zip([trace.times[i], m.mean_reading, m.goal_value, m.spread, m.distance])
+            {
                 column.push(finite(v));
             }
         }
