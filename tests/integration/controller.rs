@@ -253,3 +253,45 @@ fn the_control_rate_becomes_the_step_in_one_place() {
     let err = s.at_control_rate(Some(5000.0), None, &registry).unwrap_err().to_string();
     assert!(err.contains("rate_hz") && err.contains("1000"), "{err}");
 }
+
+/// A stage that says it does nothing in a scenario.
+struct Idle(std::sync::Arc<std::sync::atomic::AtomicUsize>);
+
+impl sans::engine::Stage for Idle {
+    fn name(&self) -> &'static str {
+        "idle"
+    }
+
+    fn run(&mut self, _: &mut sans::engine::Step<'_>) -> Result<(), sans::engine::EngineError> {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+
+    fn is_active(&self, scenario: &Scenario) -> bool {
+        scenario.world.failures.is_some()
+    }
+}
+
+#[test]
+fn a_stage_inactive_in_a_scenario_is_left_out_of_its_steps_and_the_profile() {
+    use sans::engine::{Schedule, Source};
+    let count = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let plain = Scenario::load("scenarios/goto.toml".as_ref()).unwrap();
+    let failing = common::scenario(
+        &(std::fs::read_to_string("scenarios/goto.toml").unwrap() + "\n[failures]\nrate_per_s = 0.01\n"),
+    );
+    for (s, runs) in [(&plain, false), (&failing, true)] {
+        count.store(0, std::sync::atomic::Ordering::Relaxed);
+        let mut schedule = Schedule::standard();
+        schedule.insert_after("decide", Box::new(Idle(std::sync::Arc::clone(&count)))).unwrap();
+        let mut sim = Simulation::with_schedule(s, schedule, Source::Simulated).with_profile();
+        let mut states = States::default();
+        sim.run(&mut states).unwrap();
+        let profiled: Vec<&str> = sim.profile().unwrap().stages.iter().map(|st| st.0).collect();
+        assert_eq!(count.load(std::sync::atomic::Ordering::Relaxed) > 0, runs, "{}", s.name);
+        assert_eq!(profiled.contains(&"idle"), runs);
+        // The built-in stages whose tables are absent are left out too.
+        assert_eq!(profiled.contains(&"fail"), runs, "{profiled:?}");
+        assert!(profiled.contains(&"decide"));
+    }
+}

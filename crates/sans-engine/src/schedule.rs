@@ -91,6 +91,14 @@ pub trait Stage: Send {
 
     /// Runs the stage on the step's state.
     fn run(&mut self, step: &mut Step<'_>) -> Result<(), EngineError>;
+
+    /// Whether the stage does anything in a run of `scenario` (default: yes). A stage
+    /// that says no is left out of that run's steps: it must then change nothing in
+    /// any of them (the built-in ones whose table is absent).
+    fn is_active(&self, scenario: &crate::Scenario) -> bool {
+        let _ = scenario;
+        true
+    }
 }
 
 /// What a stage sees and changes: the scenario, the swarm's state, the step's scratch,
@@ -167,6 +175,9 @@ impl std::fmt::Display for Profile {
 pub struct Schedule {
     stages: Vec<Box<dyn Stage>>,
     timers: Option<Vec<(Duration, usize)>>,
+    /// The stages a step runs, by index, for the source they were chosen for: those of
+    /// the source's kinds that are active in the scenario, chosen at the first step.
+    plan: Option<(Source, Vec<usize>)>,
 }
 
 impl std::fmt::Debug for Schedule {
@@ -185,7 +196,7 @@ impl Schedule {
     /// Every built-in stage, in order (see the module's table).
     #[must_use]
     pub fn standard() -> Schedule {
-        Schedule { stages: crate::stages::standard(), timers: None }
+        Schedule { stages: crate::stages::standard(), timers: None, plan: None }
     }
 
     /// The stages' names, in order.
@@ -223,6 +234,7 @@ impl Schedule {
 
     fn insert(&mut self, at: usize, stage: Box<dyn Stage>) {
         self.stages.insert(at, stage);
+        self.plan = None;
         if let Some(timers) = &mut self.timers {
             timers.insert(at, (Duration::ZERO, 0));
         }
@@ -241,20 +253,28 @@ impl Schedule {
         Some(Profile { stages: stages.collect() })
     }
 
-    /// Runs, in order, the stages that run from `source`.
+    /// Runs, in order, the stages that run from `source` and are active in the step's
+    /// scenario.
     pub(crate) fn run(&mut self, source: Source, step: &mut Step<'_>) -> Result<(), EngineError> {
+        if self.plan.as_ref().is_none_or(|(s, _)| *s != source) {
+            let plan = (0..self.stages.len())
+                .filter(|&i| source.runs(self.stages[i].kind()) && self.stages[i].is_active(step.scenario))
+                .collect();
+            self.plan = Some((source, plan));
+        }
+        let Some((_, plan)) = &self.plan else { return Ok(()) };
         match &mut self.timers {
             None => {
-                for stage in self.stages.iter_mut().filter(|s| source.runs(s.kind())) {
-                    stage.run(step)?;
+                for &i in plan {
+                    self.stages[i].run(step)?;
                 }
             }
             Some(timers) => {
-                for (stage, timer) in self.stages.iter_mut().zip(timers).filter(|(s, _)| source.runs(s.kind())) {
+                for &i in plan {
                     let started = Instant::now();
-                    let done = stage.run(step);
-                    timer.0 += started.elapsed();
-                    timer.1 += 1;
+                    let done = self.stages[i].run(step);
+                    timers[i].0 += started.elapsed();
+                    timers[i].1 += 1;
                     done?;
                 }
             }

@@ -32,6 +32,8 @@ struct Builtin {
     name: &'static str,
     kind: StageKind,
     run: fn(&mut Step<'_>) -> Result<(), EngineError>,
+    /// Whether it does anything in a run of the scenario (its table is there).
+    active: fn(&Scenario) -> bool,
 }
 
 impl Stage for Builtin {
@@ -46,24 +48,33 @@ impl Stage for Builtin {
     fn run(&mut self, step: &mut Step<'_>) -> Result<(), EngineError> {
         (self.run)(step)
     }
+
+    fn is_active(&self, scenario: &Scenario) -> bool {
+        (self.active)(scenario)
+    }
 }
 
 /// The built-in stages, in order.
 pub(crate) fn standard() -> Vec<Box<dyn Stage>> {
     use StageKind::{Control, Measurement, Plant};
-    let stage = |name, kind, run| Box::new(Builtin { name, kind, run }) as Box<dyn Stage>;
+    let stage = |name, kind, run, active| Box::new(Builtin { name, kind, run, active }) as Box<dyn Stage>;
+    let always = |_: &Scenario| true;
+    // A stage whose table is absent does nothing (its function's first lines say so):
+    // at five robots the call and the check were a tenth of the step.
     vec![
-        stage("measure", Measurement, measure),
-        stage("reorder", Control, reorder),
-        stage("fail", Plant, fail),
-        stage("sense", Plant, sense),
-        stage("read", Control, read),
-        stage("supervise", Control, supervise),
-        stage("hear", Control, hear),
-        stage("decide", Control, decide),
-        stage("contacts", Control, contacts),
-        stage("observe", Control, observe),
-        stage("actuate", Plant, actuate),
+        stage("measure", Measurement, measure, always),
+        stage("reorder", Control, reorder, always),
+        stage("fail", Plant, fail, |s| !s.world.is_off() && s.world.failures.is_some()),
+        stage("sense", Plant, sense, always),
+        stage("read", Control, read, |s| !s.world.is_off() && s.world.has_readings()),
+        stage("supervise", Control, supervise, |s| !s.mission.is_empty()),
+        stage("hear", Control, hear, always),
+        stage("decide", Control, decide, always),
+        stage("contacts", Control, contacts, |s| {
+            !s.world.is_off() && (s.world.failures.is_some() || s.world.comm.is_some())
+        }),
+        stage("observe", Control, observe, always),
+        stage("actuate", Plant, actuate, always),
     ]
 }
 

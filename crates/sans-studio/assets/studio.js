@@ -606,7 +606,11 @@ let sweepCharts = [];
 function setSweepState(state, text, done, total) {
   const el = $("sweep-progress");
   el.dataset.state = state;
-  if (total !== undefined) { el.dataset.done = done; el.dataset.total = total; $("sweep-bar").max = Math.max(1, total); $("sweep-bar").value = done; }
+  if (total !== undefined) {
+    el.dataset.done = done; el.dataset.total = total;
+    el.setAttribute("aria-valuenow", String(done)); el.setAttribute("aria-valuemax", String(total));
+    $("sweep-bar").max = Math.max(1, total); $("sweep-bar").value = done;
+  }
   $("sweep-text").textContent = text;
 }
 function onSweepStarted(m) {
