@@ -299,3 +299,45 @@ def test_a_missions_phase_and_marks_are_shown(studio, page):
     page.wait_for_function("window.sansStudio.marks >= 2", timeout=30_000)
     expect(page.locator("#metrics")).to_contain_text("path_length_m", timeout=30_000)
     assert number(page, "step-count") == 30000
+
+
+def test_a_replay_played_to_its_end_can_play_again_and_a_step_while_playing_is_one_more(studio, page, tmp_path):
+    scenario = small_scenario(tmp_path, duration_s=1.0)
+    subprocess.run([SANS, "run", str(scenario), "--out", str(tmp_path / "run")], check=True, capture_output=True)
+    s = studio("run", cwd=tmp_path)
+    page.goto(s.url)
+    expect(page.get_by_test_id("scrubber")).to_be_visible()
+    page.select_option("#speed", "10")
+    page.get_by_test_id("play").click()
+    expect(page.get_by_test_id("step-count")).to_have_text("100")
+    expect(page.get_by_test_id("play")).to_be_enabled()
+    page.get_by_test_id("scrubber").fill("5")
+    expect(page.get_by_test_id("step-count")).to_have_text("5")
+    page.select_option("#speed", "1")
+    page.get_by_test_id("play").click()
+    page.wait_for_function("Number(document.querySelector('[data-testid=step-count]').textContent) > 20")
+    # A step while playing pauses where the page is, then takes one sample more.
+    page.get_by_test_id("step").click()
+    expect(page.get_by_test_id("pause")).to_be_disabled()
+    held = number(page, "step-count")
+    page.wait_for_timeout(300)
+    assert number(page, "step-count") == held
+    page.get_by_test_id("step").click()
+    expect(page.get_by_test_id("step-count")).to_have_text(str(int(held) + 1))
+
+
+def test_a_link_in_a_run_folder_to_a_file_elsewhere_is_refused(studio, page, tmp_path):
+    project, elsewhere = tmp_path / "project", tmp_path / "elsewhere"
+    project.mkdir()
+    elsewhere.mkdir()
+    scenario = small_scenario(elsewhere, duration_s=0.2)
+    subprocess.run([SANS, "run", str(scenario), "--out", str(elsewhere / "run")], check=True, capture_output=True)
+    (project / "run").mkdir()
+    for name in ["scenario.toml", "samples.csv"]:
+        (project / "run" / name).symlink_to(elsewhere / "run" / name)
+    s = studio(cwd=project)
+    page.goto(s.url)
+    got = page.evaluate(SOCKET, [{"op": "replay", "path": "run"}])
+    errors = [m["message"] for m in got if m["type"] == "error"]
+    assert errors and "outside the project" in errors[0], got
+    assert not any(m["type"] == "replay" for m in got)

@@ -30,6 +30,7 @@ function connect() {
   ws = new WebSocket(`ws://${location.host}/ws`);
   ws.binaryType = "arraybuffer";
   ws.onopen = () => {
+    holding = false;
     $("connection").textContent = "connected";
     window.sansStudio.connected = true;
     send({ op: "hello" });
@@ -59,7 +60,7 @@ function onJson(m) {
   switch (m.type) {
     case "hello": $("connection").textContent = `connected · SANS ${m.version}`; break;
     case "files": files = m.files; showFiles(); break;
-    case "doc": onDoc(m); break;
+    case "doc": holding = false; onDoc(m); break;
     case "invalid": showError(m.message, m.key); break;
     case "error": showError(m.message, null); break;
     case "overlay":
@@ -69,7 +70,7 @@ function onJson(m) {
     case "state": onState(m); break;
     case "metrics": showMetrics(m.metrics); break;
     case "marks": marks = m.points; window.sansStudio.marks = marks.length; needDraw = true; break;
-    case "replay": onReplay(m); break;
+    case "replay": holding = false; onReplay(m); break;
     case "series":
       // A replay's whole run, plotted at once.
       for (const key of Object.keys(history)) history[key] = m[key];
@@ -254,7 +255,8 @@ function onFrame(buf) {
   };
   const back = frame && f.k <= frame.k && !(f.k === frame.k && f.t === frame.t);
   // A replay's jump (the slider): trails start again where it landed.
-  if (frame && (f.flags & 2) && Math.abs(f.k - frame.k) > Number($("draw-every").value || 1) * 2) {
+  if (frame && (f.flags & 2) && seeking) {
+    seeking = false;
     trails.xs = []; trails.ys = []; trails.robots = 0;
   }
   if (!frame || back || f.n !== frame.n) {
@@ -730,7 +732,13 @@ $("pause").onclick = () => {
   if (drawn) frame = drawn;
   send({ op: "pause", k: shownK() });
 };
-$("step").onclick = () => send({ op: "step", k: shownK() });
+$("step").onclick = () => {
+  if (mode === "live" || mode === "replay") {
+    // Stepping while playing holds as a pause does, until the server's state.
+    if ($("play").disabled) { holding = true; pendingDrawn = 0; if (drawn) frame = drawn; }
+  }
+  send({ op: "step", k: shownK() });
+};
 $("reset").onclick = () => send({ op: "reset" });
 $("speed").onchange = () => send({ op: "speed", value: Number($("speed").value) });
 $("draw-every").onchange = () => {
@@ -738,7 +746,8 @@ $("draw-every").onchange = () => {
   if (Number.isInteger(v) && v >= 1) send({ op: "draw_every", value: v });
   else showError(`draw every: expected a whole number of steps, 1 or more, found ${$("draw-every").value}`, null);
 };
-$("scrubber").oninput = () => send({ op: "seek", index: Number($("scrubber").value) });
+let seeking = false;
+$("scrubber").oninput = () => { seeking = true; send({ op: "seek", index: Number($("scrubber").value) }); };
 $("apply-text").onclick = () => send({ op: "text", text: $("toml").value });
 $("save").onclick = () => send({ op: "save" });
 $("save-as-button").onclick = () => { if ($("save-as").value) send({ op: "save", path: $("save-as").value }); };

@@ -112,7 +112,8 @@ pub struct Shared {
     /// pool on every core spin, and took the page's frames from 36 to 30 a second at
     /// 10^4 robots on two cores (BENCHMARKS.md, The studio).
     pub pool: rayon::ThreadPool,
-    /// The sweep file given on the command line, once a tab started it.
+    /// The latest sweep started (the command line's, or a tab's): a tab opened later,
+    /// or reloaded, watches it.
     pub cli_sweep: std::sync::Mutex<Option<Arc<session::SweepRun>>>,
 }
 

@@ -96,6 +96,11 @@ impl Roots {
         if !self.inside(&dir) {
             return Err(format!("{written}: outside the project and the folders the studio was given"));
         }
+        // The folder as its links lead: a link to a hidden folder is one.
+        let below = std::iter::once(&self.project).chain(&self.others).find_map(|r| dir.strip_prefix(r).ok());
+        if below.is_some_and(|b| b.components().any(|c| c.as_os_str().to_string_lossy().starts_with('.'))) {
+            return Err(format!("{written}: the studio writes no hidden file or folder"));
+        }
         if let Ok(meta) = std::fs::symlink_metadata(&target)
             && meta.file_type().is_symlink()
         {

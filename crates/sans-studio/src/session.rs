@@ -33,6 +33,8 @@ const SLICE: Duration = Duration::from_millis(10);
 /// The most work (robots x samples) a pause spends playing a run again to the sample
 /// the page shows: about a second here.
 pub const REWIND_ROBOT_STEPS: usize = 2_000_000;
+/// The most samples taken between two looks at the page's messages.
+const STEPS_A_CHUNK: usize = 64;
 /// The fewest frames a run played as fast as it goes is drawn in.
 const FRAMES_A_RUN: usize = 300;
 /// How often a sweep's progress is sent.
@@ -330,6 +332,11 @@ impl Session<'_> {
             Opening::Run(p) => self.replay_at(&p)?,
             Opening::SweepDir(p) => self.sweep_results(&p, None)?,
         };
+        // A sweep a tab started (this one before a reload, or another) is watched.
+        let latest = self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+        if let (Some(run), None) = (latest, &self.sweep) {
+            self.watch(Ok(run))?.ok();
+        }
         Ok(r)
     }
 
@@ -530,7 +537,9 @@ impl Session<'_> {
     /// [`REWIND_ROBOT_STEPS`] of work, else the page is sent where the run is).
     fn pause(&mut self, shown: Option<f64>) -> Handled {
         let was_playing = std::mem::replace(&mut self.playing, false);
-        let held = if was_playing { self.hold_at(shown) } else { Ok(true) };
+        // Not playing (the run ended as the pause went): the page may not show where
+        // the run stands, and is sent it.
+        let held = if was_playing { self.hold_at(shown) } else { Ok(shown.is_some_and(|k| k == self.current_k())) };
         // In flight frames are dropped by a pausing page: none is owed.
         self.in_flight = 0;
         let r = self.state()?;
@@ -577,10 +586,22 @@ impl Session<'_> {
         }
     }
 
+    /// The sample the run stands at (-1 before the first).
+    fn current_k(&self) -> f64 {
+        match &self.play {
+            Play::Idle => -1.0,
+            Play::Live(l) => l.player.last().k.map_or(-1.0, |k| k as f64),
+            Play::Replay(r) => r.index as f64,
+        }
+    }
+
     fn step(&mut self, shown: Option<f64>) -> Handled {
         if std::mem::replace(&mut self.playing, false) {
-            // Stepping while playing: from the sample shown, as a pause would.
+            // Stepping while playing: from the sample shown, as a pause would; the
+            // page, holding, drops what was on its way until this state.
             let _ = self.hold_at(shown);
+            self.in_flight = 0;
+            let _ = self.state()?;
         }
         let done = match &self.play {
             Play::Live(l) => l.player.is_done(),
@@ -654,15 +675,23 @@ impl Session<'_> {
                         }
                         let k = player.last().k.unwrap_or(0);
                         let next_drawn = (k / every + 1) * every;
-                        let next = if fast { next_drawn } else { reached.min(next_drawn + 63 * every) };
-                        if next <= k {
-                            break Ok(moved);
+                        let goal = if fast { next_drawn } else { reached.min(next_drawn + 63 * every) };
+                        if goal <= k {
+                            break Ok(false);
                         }
+                        // A chunk at a time, so that a large draw-every still reads the
+                        // page's messages (a pause) every slice; a frame only at a sample
+                        // drawn.
+                        let next = goal.min(k + STEPS_A_CHUNK);
                         if let Err(e) = player.run_until(next) {
                             break Err(e.to_string());
                         }
                         moved = true;
-                        if slice.elapsed() >= SLICE || (!fast && next >= reached) || (fast && next >= from + cap) {
+                        let at_drawn = next % every == 0 || player.is_done();
+                        if slice.elapsed() >= SLICE {
+                            break Ok(at_drawn);
+                        }
+                        if at_drawn && ((!fast && next >= reached) || (fast && next >= from + cap)) {
                             break Ok(true);
                         }
                     }
@@ -704,6 +733,7 @@ impl Session<'_> {
         let mut field_now = None;
         let mut field_bytes = None;
         let mut finished = None;
+        let mut replay_ended = false;
         match &mut self.play {
             Play::Live(l) => {
                 let t = l.player.last().time_s;
@@ -716,8 +746,9 @@ impl Session<'_> {
                 }
             }
             Play::Replay(r) => {
-                if r.index + 1 >= r.trace.times.len() {
+                if r.index + 1 >= r.trace.times.len() && self.playing {
                     self.playing = false;
+                    replay_ended = true;
                 }
                 if let Some(grid) = r.field_due() {
                     field_bytes = Some(grid);
@@ -727,6 +758,9 @@ impl Session<'_> {
         }
         if let Some(grid) = field_bytes {
             self.send_bytes(grid)?;
+        }
+        if replay_ended {
+            self.state().map(|_| ())?;
         }
         if let Some((s, t)) = field_now {
             self.send_bytes(view::field_grid(&s.field, t))?;
@@ -806,13 +840,19 @@ impl Session<'_> {
     /// Replays a run folder: `samples.csv` (every bit) or else `run.mcap`, over the
     /// field of the `scenario.toml` beside it.
     fn replay_at(&mut self, dir: &Path) -> Handled {
+        let roots = &self.shared.roots;
         let loaded = (|| -> Result<(Scenario, Trace), String> {
-            let scenario_path = dir.join("scenario.toml");
+            let scenario_path = roots.file_in(dir, "scenario.toml")?;
             let scenario = Scenario::load_with(&scenario_path, &self.registry).map_err(|e| e.to_string())?;
-            let samples = dir.join("samples.csv");
-            let trace =
-                if samples.is_file() { Trace::read_csv(&samples) } else { Trace::read_mcap(&dir.join("run.mcap")) }
-                    .map_err(|e| e.to_string())?;
+            let mut trace = if dir.join("samples.csv").is_file() {
+                Trace::read_csv(&roots.file_in(dir, "samples.csv")?)
+            } else {
+                Trace::read_mcap(&roots.file_in(dir, "run.mcap")?)
+            }
+            .map_err(|e| e.to_string())?;
+            if dir.join("mission.csv").is_file() {
+                trace.read_mission_csv(&roots.file_in(dir, "mission.csv")?, &scenario).map_err(|e| e.to_string())?;
+            }
             Ok((scenario, trace))
         })();
         let (scenario, trace) = match loaded {
@@ -876,6 +916,9 @@ impl Session<'_> {
             return Ok(Err("a sweep is running: stop it first".to_string()));
         }
         let started = SweepRun::start(path, self.sweep_out(path));
+        if let Ok(run) = &started {
+            *self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Arc::clone(run));
+        }
         self.watch(started)
     }
 
