@@ -319,6 +319,7 @@ def test_a_replay_played_to_its_end_can_play_again_and_a_step_while_playing_is_o
     # A step while playing pauses where the page is, then takes one sample more.
     page.get_by_test_id("step").click()
     expect(page.get_by_test_id("pause")).to_be_disabled()
+    page.wait_for_timeout(300)  # the state, then the step's own frame
     held = number(page, "step-count")
     page.wait_for_timeout(300)
     assert number(page, "step-count") == held
