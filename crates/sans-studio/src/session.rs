@@ -791,17 +791,8 @@ impl Session<'_> {
                 view::frame(&swarm, &Measures::of(&l.scenario, &swarm), flags, 0)
             }
             Play::Replay(r) => {
-                let i = r.index;
-                let t = &r.trace;
-                let swarm = Swarm {
-                    k: Some(i),
-                    time_s: t.times[i],
-                    positions: &t.positions[i],
-                    headings: &t.headings[i],
-                    readings: &t.readings[i],
-                    working: &t.working[i],
-                    phase: t.phases.get(i).copied(),
-                };
+                let (i, t) = (r.index, &r.trace);
+                let swarm = Swarm::of_trace(t, i);
                 let flags = view::REPLAY | if i + 1 >= t.times.len() { view::DONE } else { 0 };
                 view::frame(&swarm, &Measures::of(&r.scenario, &swarm), flags, t.times.len())
             }
@@ -871,15 +862,7 @@ impl Session<'_> {
         let mut series = [(); 5].map(|()| Vec::with_capacity(trace.times.len()));
         let finite = |v: f64| if v.is_finite() { json!(v) } else { json!(null) };
         for i in 0..trace.times.len() {
-            let swarm = Swarm {
-                k: Some(i),
-                time_s: trace.times[i],
-                positions: &trace.positions[i],
-                headings: &trace.headings[i],
-                readings: &trace.readings[i],
-                working: &trace.working[i],
-                phase: None,
-            };
+            let swarm = Swarm::of_trace(&trace, i);
             let m = Measures::of(&scenario, &swarm);
             for (column, v) in
                 series.iter_mut().zip([trace.times[i], m.mean_reading, m.goal_value, m.spread, m.distance])

@@ -52,6 +52,22 @@ pub struct Swarm<'a> {
     pub phase: Option<usize>,
 }
 
+impl<'a> Swarm<'a> {
+    /// Sample `i` of a recorded run.
+    #[must_use]
+    pub fn of_trace(t: &'a sans_record::Trace, i: usize) -> Swarm<'a> {
+        Swarm {
+            k: Some(i),
+            time_s: t.times[i],
+            positions: &t.positions[i],
+            headings: &t.headings[i],
+            readings: &t.readings[i],
+            working: &t.working[i],
+            phase: t.phases.get(i).copied(),
+        }
+    }
+}
+
 /// The measures plotted beside the arena.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measures {
