@@ -11,7 +11,7 @@ use super::Failure;
 /// `sans validate`: loads and checks everything a run (or, for a sweep file, a sweep)
 /// would, runs nothing.
 pub fn validate(path: &Path) -> Result<(), Failure> {
-    if is_sweep_file(path) {
+    if sans::sweep::is_sweep_file(path) {
         return validate_sweep(path);
     }
     let s = Scenario::load(path).map_err(|e| Failure::Input(e.to_string()))?;
@@ -32,15 +32,6 @@ pub fn validate(path: &Path) -> Result<(), Failure> {
         kinds.join(", "),
     );
     Ok(())
-}
-
-/// Whether `path` reads as TOML with a `[sweep]` table (anything else is left to the
-/// scenario loader, whose errors name the file, line and key).
-fn is_sweep_file(path: &Path) -> bool {
-    sans::config::Source::read(path)
-        .ok()
-        .and_then(|source| source.text().parse::<toml::Table>().ok())
-        .is_some_and(|table| table.contains_key("sweep"))
 }
 
 /// A sweep file: its table and bases, as `sans sweep` reads them.

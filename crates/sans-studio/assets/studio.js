@@ -18,7 +18,7 @@ let mode = "idle";
 let replay = null;         // { samples, t_end_s, path }
 let marks = [];            // a mission's marks made so far
 let fixedHistory = false;  // the plots hold a replay's whole run
-const trails = { every: 1, max: 100, robots: 0, xs: [], ys: [] };
+const trails = { max: 100, robots: 0, xs: [], ys: [] };
 const history = { t: [], mean: [], goal: [], spread: [], dist: [] };
 const paths3d = { robots: 0, xs: [], ys: [] };
 const TRAIL_ROBOTS = 200, PATH_ROBOTS = 100, PATH_POINTS = 4000;
@@ -169,7 +169,8 @@ function controlRow(c) {
     input.checked = c.value === "true";
   } else {
     input = document.createElement("input");
-    input.type = c.kind === "integer" || c.kind === "number" ? "text" : "text";
+    // Text, numbers too: a value the check refuses ("abc") can be typed and is told why.
+    input.type = "text";
     input.inputMode = c.kind === "integer" ? "numeric" : c.kind === "number" ? "decimal" : "text";
     input.value = c.value;
     if (c.min !== null) input.setAttribute("min", c.min);
@@ -556,7 +557,6 @@ function makePlots() {
   const width = Math.max(240, box.clientWidth - 10);
   const mk = (title, series) => {
     const wrap = document.createElement("div");
-    wrap.dataset.testid = "plot";
     wrap.setAttribute("data-testid", "plot");
     const h = document.createElement("div");
     h.className = "plot-title"; h.textContent = title;
@@ -697,7 +697,6 @@ function onSweepDone(m) {
       openPointRun(m, groups[gi], key, numeric ? String(xs[xi]) : xsRaw[xi], numeric, others, baseCol >= 0, RC, RR);
     });
     sweepCharts.push(chart);
-    window.sansStudio.sweepCharts = sweepCharts;
   }
 }
 

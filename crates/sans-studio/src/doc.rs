@@ -11,18 +11,6 @@ use sans_config::Segment;
 use sans_engine::{FieldCache, Scenario};
 use toml_edit::{DocumentMut, Item, Value};
 
-/// Whether `path` reads as TOML with a `[sweep]` table.
-#[must_use]
-pub fn is_sweep_file(path: &Path) -> bool {
-    std::fs::read_to_string(path).is_ok_and(|t| is_sweep_text(&t))
-}
-
-/// Whether `text` reads as TOML with a `[sweep]` table.
-#[must_use]
-pub fn is_sweep_text(text: &str) -> bool {
-    text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("sweep"))
-}
-
 /// What `sans validate` checks of a scenario: the file (keys, values, the field it
 /// names) and what a run needs (memory, neighbour lists); its message names the file,
 /// the line and the key.
@@ -82,7 +70,7 @@ impl Doc {
     /// A scenario from its text, checked.
     #[must_use]
     pub fn with_text(path: &Path, text: String, registry: &Registry, fields: &FieldCache) -> Doc {
-        if is_sweep_text(&text) {
+        if sans_sweep::is_sweep_text(&text) {
             // A sweep file is checked as `sans sweep` reads it, from the file.
             let error = sans_sweep::SweepSpec::load(path).err().map(|e| e.to_string());
             return Doc { path: path.to_path_buf(), text, scenario: None, error };

@@ -77,11 +77,23 @@ impl Opening {
         if !path.is_file() {
             return Err(StudioError::Input(format!("{}: no such file or folder", path.display())));
         }
-        Ok(if doc::is_sweep_file(path) {
+        Ok(if sans_sweep::is_sweep_file(path) {
             Opening::SweepFile(path.to_path_buf())
         } else {
             Opening::Scenario(path.to_path_buf())
         })
+    }
+
+    /// What the page calls it: `scenario`, `sweep`, `run` or `sweep_dir` (`None`: nothing).
+    #[must_use]
+    pub fn kind(&self) -> Option<&'static str> {
+        match self {
+            Opening::Nothing => None,
+            Opening::Scenario(_) => Some("scenario"),
+            Opening::SweepFile(_) => Some("sweep"),
+            Opening::Run(_) => Some("run"),
+            Opening::SweepDir(_) => Some("sweep_dir"),
+        }
     }
 
     /// The path, if any.
@@ -114,7 +126,7 @@ pub struct Shared {
     pub pool: rayon::ThreadPool,
     /// The latest sweep started (the command line's, or a tab's): a tab opened later,
     /// or reloaded, watches it.
-    pub cli_sweep: std::sync::Mutex<Option<Arc<session::SweepRun>>>,
+    pub latest_sweep: std::sync::Mutex<Option<Arc<session::SweepRun>>>,
 }
 
 /// A studio listening on loopback.
@@ -139,7 +151,7 @@ impl Studio {
             .map_err(|e| StudioError::Input(format!("cannot start the studio's threads: {e}")))?;
         Ok(Studio {
             listener,
-            shared: Arc::new(Shared { roots, opening, out_dir, port, pool, cli_sweep: std::sync::Mutex::new(None) }),
+            shared: Arc::new(Shared { roots, opening, out_dir, port, pool, latest_sweep: std::sync::Mutex::new(None) }),
         })
     }
 

@@ -37,6 +37,8 @@ pub const REWIND_ROBOT_STEPS: usize = 2_000_000;
 const STEPS_A_CHUNK: usize = 64;
 /// The fewest frames a run played as fast as it goes is drawn in.
 const FRAMES_A_RUN: usize = 300;
+/// Why the page does not edit a sweep file.
+const SWEEP_AS_SAVED: &str = "a sweep file is run as it is saved: edit it in its file, then Run sweep";
 /// How often a sweep's progress is sent.
 const PROGRESS_EVERY: Duration = Duration::from_millis(100);
 
@@ -187,6 +189,13 @@ pub fn run(ws: WebSocket<TcpStream>, shared: &Shared) {
     let _ = s.serve();
 }
 
+/// When a field that changes in time is next sent after time `t`: the next multiple of
+/// `[field] record_every_s` (at least a step); `None` for a field that does not change.
+fn next_field_after(scenario: &Scenario, t: f64) -> Option<f64> {
+    let every = scenario.field_record_every_s.max(scenario.dt_s);
+    scenario.field.changes_in_time().then(|| ((t / every).floor() + 1.0) * every)
+}
+
 fn str_of<'v>(msg: &'v Value, key: &str) -> Result<&'v str, String> {
     msg.get(key).and_then(Value::as_str).ok_or_else(|| format!("expected `{key}`, a string"))
 }
@@ -293,19 +302,13 @@ type Handled = Result<Result<(), String>, Closed>;
 
 impl Session<'_> {
     fn hello(&mut self) -> Handled {
-        let opening = match &self.shared.opening {
-            Opening::Nothing => json!(null),
-            o => {
-                let kind = match o {
-                    Opening::Scenario(_) => "scenario",
-                    Opening::SweepFile(_) => "sweep",
-                    Opening::Run(_) => "run",
-                    Opening::SweepDir(_) => "sweep_dir",
-                    Opening::Nothing => "",
-                };
-                json!({"kind": kind, "path": o.path().map(|p| self.shared.roots.shown(&std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())))})
-            }
-        };
+        let o = &self.shared.opening;
+        let opening = o.kind().map(|kind| {
+            let path = o
+                .path()
+                .map(|p| self.shared.roots.shown(&std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())));
+            json!({"kind": kind, "path": path})
+        });
         self.send(&json!({"type": "hello", "version": env!("CARGO_PKG_VERSION"), "opening": opening, "project": self.shared.roots.project().display().to_string()}))?;
         self.list()?.ok();
         let r = match self.shared.opening.clone() {
@@ -315,25 +318,14 @@ impl Session<'_> {
                 self.open_scenario(&p)?.ok();
                 // The sweep named on the command line runs once, whatever the tabs do;
                 // a tab opened later (or a reload) watches it.
-                let started = {
-                    let mut cli = self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                    if let Some(run) = cli.as_ref() {
-                        Ok(Arc::clone(run))
-                    } else {
-                        let r = SweepRun::start(&p, self.sweep_out(&p));
-                        if let Ok(run) = &r {
-                            *cli = Some(Arc::clone(run));
-                        }
-                        r
-                    }
-                };
+                let started = self.start_sweep_shared(&p, false);
                 self.watch(started)?
             }
             Opening::Run(p) => self.replay_at(&p)?,
             Opening::SweepDir(p) => self.sweep_results(&p, None)?,
         };
         // A sweep a tab started (this one before a reload, or another) is watched.
-        let latest = self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+        let latest = self.shared.latest_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
         if let (Some(run), None) = (latest, &self.sweep) {
             self.watch(Ok(run))?.ok();
         }
@@ -373,7 +365,7 @@ impl Session<'_> {
     fn adopt(&mut self, doc: Doc, key: Option<&str>) -> Handled {
         let controls = doc.controls(&self.registry);
         let shown = self.shared.roots.shown(&doc.path);
-        let sweep = crate::doc::is_sweep_text(&doc.text);
+        let sweep = sans_sweep::is_sweep_text(&doc.text);
         let summary = doc.scenario.as_ref().map(|s| {
             json!({
                 "name": s.name, "count": s.swarm.count, "steps": s.steps(), "dt_s": s.dt_s,
@@ -421,7 +413,7 @@ impl Session<'_> {
         if let Err(e) = pool.install(|| player.step()) {
             return Ok(Err(e.to_string()));
         }
-        let next_field_s = scenario.field.changes_in_time().then_some(scenario.field_record_every_s);
+        let next_field_s = next_field_after(&scenario, 0.0);
         self.play = Play::Live(Box::new(Live { scenario, player, next_field_s }));
         self.in_flight = 0;
         self.marks_sent = usize::MAX;
@@ -431,8 +423,8 @@ impl Session<'_> {
 
     fn set(&mut self, key: &str, value: &str, kind: &str) -> Handled {
         let Some(doc) = &self.doc else { return Ok(Err("no scenario is open".to_string())) };
-        if crate::doc::is_sweep_text(&doc.text) {
-            return Ok(Err("a sweep file is run as it is saved: edit it in its file, then Run sweep".to_string()));
+        if sans_sweep::is_sweep_text(&doc.text) {
+            return Ok(Err(SWEEP_AS_SAVED.to_string()));
         }
         let text = match doc.set(key, value, kind) {
             Ok(t) => t,
@@ -446,8 +438,8 @@ impl Session<'_> {
 
     fn set_text(&mut self, text: &str) -> Handled {
         let Some(doc) = &self.doc else { return Ok(Err("no scenario is open".to_string())) };
-        if crate::doc::is_sweep_text(&doc.text) || crate::doc::is_sweep_text(text) {
-            return Ok(Err("a sweep file is run as it is saved: edit it in its file, then Run sweep".to_string()));
+        if sans_sweep::is_sweep_text(&doc.text) || sans_sweep::is_sweep_text(text) {
+            return Ok(Err(SWEEP_AS_SAVED.to_string()));
         }
         self.edit(text.to_string(), None)
     }
@@ -578,9 +570,7 @@ impl Session<'_> {
                     Ok(p)
                 })?;
                 l.player = player;
-                let every = l.scenario.field_record_every_s.max(l.scenario.dt_s);
-                let t = l.player.last().time_s;
-                l.next_field_s = l.scenario.field.changes_in_time().then(|| ((t / every).floor() + 1.0) * every);
+                l.next_field_s = next_field_after(&l.scenario, l.player.last().time_s);
                 Ok(true)
             }
         }
@@ -737,9 +727,9 @@ impl Session<'_> {
         match &mut self.play {
             Play::Live(l) => {
                 let t = l.player.last().time_s;
-                if let Some(next) = l.next_field_s.filter(|&n| t + 1e-9 >= n) {
+                if l.next_field_s.is_some_and(|n| t + 1e-9 >= n) {
                     field_now = Some((Arc::clone(&l.scenario), t));
-                    l.next_field_s = Some(next + l.scenario.field_record_every_s.max(l.scenario.dt_s));
+                    l.next_field_s = next_field_after(&l.scenario, t);
                 }
                 if l.player.is_done() {
                     finished = Some(l.player.metrics());
@@ -898,11 +888,20 @@ impl Session<'_> {
         if self.sweep.as_ref().is_some_and(|w| w.run.snapshot().2.is_none()) {
             return Ok(Err("a sweep is running: stop it first".to_string()));
         }
-        let started = SweepRun::start(path, self.sweep_out(path));
-        if let Ok(run) = &started {
-            *self.shared.cli_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Arc::clone(run));
-        }
+        let started = self.start_sweep_shared(path, true);
         self.watch(started)
+    }
+
+    /// Starts a sweep of `path` and makes it the one later tabs watch; unless `again`,
+    /// a sweep started before is returned instead (the command line's runs once).
+    fn start_sweep_shared(&self, path: &Path, again: bool) -> Result<Arc<SweepRun>, String> {
+        let mut latest = self.shared.latest_sweep.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let (Some(run), false) = (latest.as_ref(), again) {
+            return Ok(Arc::clone(run));
+        }
+        let run = SweepRun::start(path, self.sweep_out(path))?;
+        *latest = Some(Arc::clone(&run));
+        Ok(run)
     }
 
     fn watch(&mut self, started: Result<Arc<SweepRun>, String>) -> Handled {

@@ -98,13 +98,12 @@ impl Measures {
             if lines.is_empty() {
                 return f64::NAN;
             }
-            let picked: Vec<usize> =
-                (0..swarm.positions.len()).filter(|&i| swarm.working[i]).take(DISTANCE_ROBOTS).collect();
-            measures::mean_over(&vec![true; picked.len()], |j| {
-                let p = swarm.positions[picked[j]];
-                lines.iter().map(|l| l.project(p).0).fold(f64::INFINITY, f64::min)
-            })
-            .unwrap_or(f64::NAN)
+            let (sum, n) = (0..swarm.positions.len())
+                .filter(|&i| swarm.working[i])
+                .take(DISTANCE_ROBOTS)
+                .map(|i| lines.iter().map(|l| l.project(swarm.positions[i]).0).fold(f64::INFINITY, f64::min))
+                .fold((0.0, 0_usize), |(s, n), d| (s + d, n + 1));
+            if n == 0 { f64::NAN } else { sum / n as f64 }
         };
         let (goal_value, distance) = match goal {
             Goal::Maximum => (field.global_max().value, to_point(field.global_max().at)),

@@ -22,4 +22,4 @@ mod stats;
 pub use error::SweepError;
 pub use execute::{Progress, SweepOptions, SweepOutcome, run_sweep};
 pub use plan::{RunPlan, plan};
-pub use spec::{Draw, RecordPolicy, SweepSpec};
+pub use spec::{Draw, RecordPolicy, SweepSpec, is_sweep_file, is_sweep_text};

@@ -282,6 +282,22 @@ fn read_bases(s: &mut TableReader<'_>) -> Result<Vec<Base>, SweepError> {
     Ok(bases)
 }
 
+/// Whether `text` reads as TOML with a `[sweep]` table: a sweep file, not a scenario
+/// (`sans validate`, the studio). Text that is not TOML is not one: the scenario loader's
+/// errors name its file, line and key.
+#[must_use]
+pub fn is_sweep_text(text: &str) -> bool {
+    text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("sweep"))
+}
+
+/// Whether the file at `path` is a sweep file ([`is_sweep_text`]); one that is not a
+/// readable file (a folder, a device, `/dev/zero`) is not, and is left to the scenario
+/// loader's error.
+#[must_use]
+pub fn is_sweep_file(path: &Path) -> bool {
+    Source::read(path).is_ok_and(|source| is_sweep_text(source.text()))
+}
+
 /// Why a sweep refuses to vary, draw or set `seed`.
 pub const SEED_IS_DERIVED: &str = "a sweep derives each run's seed from `[sweep] seed`, its grid point and its replica: set `seed` in [sweep], or more `replicas` for more seeds";
 
