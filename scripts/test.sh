@@ -36,6 +36,10 @@ if ! target/tools/bin/cargo-machete --version 2>/dev/null | grep -q "$MACHETE_VE
 fi
 target/tools/bin/cargo-machete
 
+stage "The wheel's crates resolve the workspace's features (scripts/check_features.py)"
+# Else the wheel's build below builds some sixty crates a second time (py/Cargo.toml).
+python3 scripts/check_features.py
+
 stage "cargo clippy (pedantic, warnings are errors)"
 cargo clippy --workspace --all-targets --release --locked -- -D warnings
 
@@ -59,7 +63,8 @@ target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q tests/python
 
 stage "Python wheel: built once from ./py, installed into the fresh venv, then py/tests against it"
-# One target folder for cargo and maturin: the wheel reuses the crates built above.
+# One target folder for cargo and maturin: the wheel reuses the crates built above (the
+# features agree, as checked at the start), building only PyO3's and its own.
 rm -rf target/wheels
 CARGO_TARGET_DIR="$PWD/target" target/test-venv/bin/pip wheel --quiet --no-deps -w target/wheels ./py
 target/test-venv/bin/pip install --quiet target/wheels/sans-*.whl
