@@ -215,16 +215,7 @@ impl Inputs<'_> {
         let at = *len;
         let out = &mut out[at..at + count];
         let (slots, xs, ys, me) = (&c.slots[..count], &c.xs[..count], &c.ys[..count], i as u32);
-        let n = match self.space {
-            Space::Plane => compact(slots, me, below, out, |k| {
-                let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
-                dx * dx + dy * dy
-            }),
-            Space::Torus { width, height, .. } => compact(slots, me, below, out, |k| {
-                let (dx, dy) = (minimum_image(xs[k] - pi[0], width), minimum_image(ys[k] - pi[1], height));
-                dx * dx + dy * dy
-            }),
-        };
+        let n = compact_in(self.space, Candidate { slots, xs, ys }, pi, me, below, out);
         *len = at + n;
         if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(n)).is_err() {
             self.over.store(true, Ordering::Relaxed);
@@ -232,7 +223,136 @@ impl Inputs<'_> {
     }
 }
 
-/// The loop of [`Inputs::scan`]: candidate `k` is slot `slots[k]` at squared distance
+/// A robot's candidates, as columns of one length.
+#[derive(Clone, Copy)]
+struct Candidate<'a> {
+    slots: &'a [u32],
+    xs: &'a [f64],
+    ys: &'a [f64],
+}
+
+/// The candidates of `c` within `below` of `pi` (squared distance, the minimum image on
+/// a torus), but `me`, written to `out` from 0 in candidate order; returns how many.
+///
+/// Where the CPU has AVX2 (found at run time) four candidates are tested at once: the
+/// same subtractions, products and sum in the same order (no fused multiply-add), so
+/// each squared distance, and so each list, is the portable loop's bit for bit (a unit
+/// test compares both paths on planes and tori).
+#[inline]
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn compact_in(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { avx2::compact(space, c, pi, me, below, out) };
+    }
+    compact_portable(space, c, pi, me, below, out)
+}
+
+/// [`compact_in`] one candidate at a time (any CPU).
+#[inline]
+fn compact_portable(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+    let Candidate { slots, xs, ys } = c;
+    match space {
+        Space::Plane => compact(slots, me, below, out, |k| {
+            let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
+            dx * dx + dy * dy
+        }),
+        Space::Torus { width, height, .. } => compact(slots, me, below, out, |k| {
+            let (dx, dy) = (minimum_image(xs[k] - pi[0], width), minimum_image(ys[k] - pi[1], height));
+            dx * dx + dy * dy
+        }),
+    }
+}
+
+/// [`compact_in`] four candidates an instruction: the four tests' mask picks, from a
+/// table, the shuffle that packs the slots inside to the front of one 16-byte store.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "unaligned loads and stores within the columns and `out`")]
+mod avx2 {
+    use std::arch::x86_64::{
+        __m256d, _CMP_GE_OQ, _CMP_LT_OQ, _mm_castsi128_ps, _mm_cmpeq_epi32, _mm_loadu_si128, _mm_movemask_ps,
+        _mm_set1_epi32, _mm_shuffle_epi8, _mm_storeu_si128, _mm256_add_pd, _mm256_blendv_pd, _mm256_cmp_pd,
+        _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd,
+    };
+
+    use super::{Candidate, Space, compact_portable};
+
+    /// For each mask of four lanes, the byte shuffle that moves the lanes set (4 bytes
+    /// each, in order) to the front.
+    const PACK: [[u8; 16]; 16] = {
+        let mut table = [[0x80u8; 16]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let (mut lane, mut to) = (0, 0);
+            while lane < 4 {
+                if mask & (1 << lane) != 0 {
+                    let mut b = 0;
+                    while b < 4 {
+                        table[mask][4 * to + b] = (4 * lane + b) as u8;
+                        b += 1;
+                    }
+                    to += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+
+    /// [`super::minimum_image`] of four differences: `d - w` where `d >= w / 2`, `d + w`
+    /// where `d < -w / 2`, else `d`, each the scalar function's operation.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn minimum_image(d: __m256d, w: __m256d, half: __m256d, minus_half: __m256d) -> __m256d {
+        let below = _mm256_blendv_pd(d, _mm256_add_pd(d, w), _mm256_cmp_pd::<_CMP_LT_OQ>(d, minus_half));
+        _mm256_blendv_pd(below, _mm256_sub_pd(d, w), _mm256_cmp_pd::<_CMP_GE_OQ>(d, half))
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) fn compact(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+        let count = c.slots.len();
+        assert!(c.xs.len() == count && c.ys.len() == count && out.len() >= count);
+        let (px, py, limit) = (_mm256_set1_pd(pi[0]), _mm256_set1_pd(pi[1]), _mm256_set1_pd(below));
+        let torus = match space {
+            Space::Plane => None,
+            Space::Torus { width, height, .. } => Some((width, height)),
+        };
+        let (w, h) = torus.unwrap_or((0.0, 0.0));
+        let (ww, wh) = (_mm256_set1_pd(w), _mm256_set1_pd(h));
+        let (hw, hh) = (_mm256_set1_pd(0.5 * w), _mm256_set1_pd(0.5 * h));
+        let (mhw, mhh) = (_mm256_set1_pd(-(0.5 * w)), _mm256_set1_pd(-(0.5 * h)));
+        let mine = _mm_set1_epi32(me.cast_signed());
+        let mut n = 0;
+        let mut k = 0;
+        while k + 4 <= count {
+            // SAFETY: lanes `k..k + 4` are within the columns (`k + 4 <= count`), and the
+            // store's `n..n + 4` within `out`, since `n <= k` and `out.len() >= count`.
+            unsafe {
+                let mut dx = _mm256_sub_pd(_mm256_loadu_pd(c.xs.as_ptr().add(k)), px);
+                let mut dy = _mm256_sub_pd(_mm256_loadu_pd(c.ys.as_ptr().add(k)), py);
+                if torus.is_some() {
+                    dx = minimum_image(dx, ww, hw, mhw);
+                    dy = minimum_image(dy, wh, hh, mhh);
+                }
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let inside = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit));
+                let slots = _mm_loadu_si128(c.slots.as_ptr().add(k).cast());
+                let me_lane = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(slots, mine)));
+                let keep = (inside & !me_lane) as usize;
+                let pack = _mm_loadu_si128(PACK[keep].as_ptr().cast());
+                _mm_storeu_si128(out.as_mut_ptr().add(n).cast(), _mm_shuffle_epi8(slots, pack));
+                n += keep.count_ones() as usize;
+            }
+            k += 4;
+        }
+        let rest = Candidate { slots: &c.slots[k..], xs: &c.xs[k..], ys: &c.ys[k..] };
+        n + compact_portable(space, rest, pi, me, below, &mut out[n..])
+    }
+}
+
+/// The loop of [`compact_in`]: candidate `k` is slot `slots[k]` at squared distance
 /// `d2(k)`; those within `below` (but `me`) are written to `out` from 0. Returns how many.
 #[inline]
 #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
@@ -590,6 +710,56 @@ mod tests {
             by_robot[r as usize] = neighbors.of(slot).iter().map(|&j| robots[j as usize]).collect();
         }
         by_robot
+    }
+
+    #[test]
+    fn the_vector_scan_lists_what_the_portable_scan_lists() {
+        // Candidates on and either side of the range and of each half-width (where the
+        // minimum image switches), the robot itself, and every length from 0 to 4 x 4 + 3
+        // (whole groups of four and each remainder).
+        let pi = [3.0, -2.0];
+        let r2 = 2.0f64;
+        let below = r2 * r2;
+        let (width, height) = (10.0, 8.0);
+        let mut xs = vec![];
+        let mut ys = vec![];
+        for (dx, dy) in [(2.0, 0.0), (0.0, -2.0), (1.999_999_999, 0.0), (2.000_000_001, 0.0), (1.2, 1.6)] {
+            for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0)] {
+                xs.push(pi[0] + sx * dx);
+                ys.push(pi[1] + sy * dy);
+            }
+        }
+        for d in [5.0, -5.0, 5.0 - 1e-12, -5.0 - 1e-12, 8.5, -8.5, 9.0, -9.9] {
+            xs.push(pi[0] + d);
+            ys.push(pi[1] + 0.5 * d);
+        }
+        xs.extend([pi[0], f64::NAN, pi[0] + 0.5]);
+        ys.extend([pi[1], 0.0, f64::INFINITY]);
+        let slots: Vec<u32> = (0..xs.len() as u32).map(|k| (k * 7) % 31).collect();
+        let me = slots[xs.len() - 3];
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("the scan's AVX2 path: {}", std::arch::is_x86_feature_detected!("avx2"));
+        for space in [Space::Plane, Space::Torus { x0: -5.0, y0: -4.0, width, height }] {
+            for start in 0..4 {
+                for len in 0..=xs.len() - start {
+                    let c = Candidate {
+                        slots: &slots[start..start + len],
+                        xs: &xs[start..start + len],
+                        ys: &ys[start..start + len],
+                    };
+                    let (mut a, mut b) = (vec![u32::MAX; len], vec![u32::MAX; len]);
+                    let na = compact_portable(space, c, pi, me, below, &mut a);
+                    let nb = compact_in(space, c, pi, me, below, &mut b);
+                    assert_eq!(a[..na], b[..nb], "{space:?} from {start}, {len} candidates");
+                }
+            }
+            // Some candidates are in and some out, on either path.
+            let c = Candidate { slots: &slots, xs: &xs, ys: &ys };
+            let mut out = vec![0; xs.len()];
+            let n = compact_in(space, c, pi, me, below, &mut out);
+            assert!(n >= 3 && n < xs.len() - 4, "{n} of {}", xs.len());
+            assert!(!out[..n].contains(&me));
+        }
     }
 
     #[test]
