@@ -903,4 +903,36 @@ mod tests {
         let n21 = with.neighbors_of(2).find(|n| n.index == 1).unwrap();
         assert_eq!(n21.unit, [1.0, 0.0]);
     }
+
+    #[test]
+    fn close_pairs_are_counted_once_from_their_lower_slot() {
+        // Seven robots (a group of four and one of three) with lists of unequal lengths,
+        // so that rows hold padding; every pair closer than each threshold, by hand.
+        let positions = [[0.0, 0.0], [0.5, 0.0], [0.0, 0.9], [3.0, 0.0], [3.2, 0.1], [9.0, 9.0], [0.3, 0.3]];
+        let lists: Vec<Vec<u32>> = vec![vec![1, 2, 6, 3], vec![0, 6], vec![0], vec![4, 0], vec![3], vec![], vec![0, 1]];
+        let n = Neighbors::from_lists(&lists);
+        let view = SwarmView::new(&positions, &[0.0; 7], &n);
+        let mut records = Records::default();
+        records.fill(&view, 0..positions.len(), false);
+        let d2 = |i: usize, j: usize| {
+            let (dx, dy) = (positions[j][0] - positions[i][0], positions[j][1] - positions[i][1]);
+            dx * dx + dy * dy
+        };
+        // At the largest thresholds the padding's offsets pass too.
+        for below in [0.0, 0.2, 0.5, 1.0, 10.0, 1e301, f64::INFINITY] {
+            let mut asked = vec![];
+            let count = records.count_pairs_within(below, |i, j| {
+                asked.push((i, j));
+                i != 0
+            });
+            let mut close: Vec<(usize, usize)> = (0..positions.len())
+                .flat_map(|i| lists[i].iter().map(move |&j| (i, j as usize)))
+                .filter(|&(i, j)| i < j && d2(i, j) < below)
+                .collect();
+            asked.sort_unstable();
+            close.sort_unstable();
+            assert_eq!(asked, close, "below {below}");
+            assert_eq!(count, close.iter().filter(|(i, _)| *i != 0).count() as u64, "below {below}");
+        }
+    }
 }

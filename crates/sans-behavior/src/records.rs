@@ -117,51 +117,29 @@ impl Records {
             self.rows.push(last + group.iter().copied().max().unwrap_or(0));
         }
         let total = self.rows[self.rows.len() - 1] as usize;
-        for column in [&mut self.dx, &mut self.dy] {
+        let columns = [
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.d2,
+            &mut self.distance,
+            &mut self.inverse,
+            &mut self.ux,
+            &mut self.uy,
+        ];
+        for column in columns.into_iter().take(if units { 7 } else { 3 }) {
             column.clear();
-            column.resize(total, f64x4::splat(PAD));
+            column.resize(total, f64x4::ZERO);
         }
         self.index.clear();
         self.index.resize(total, [0; LANES]);
-        let (positions, heard, space) = (view.positions, view.heard_positions(), view.space);
-        for (k, i) in robots.enumerate() {
-            let (pi, lane) = (positions[i], k % LANES);
-            let (first, end) = (self.rows[k / LANES] as usize, self.rows[k / LANES + 1] as usize);
-            let list = view.neighbors.of(i);
-            let (index, dx, dy) = (&mut self.index[first..end], &mut self.dx[first..end], &mut self.dy[first..end]);
-            for row in &mut index[list.len()..] {
-                row[lane] = i as u32;
-            }
-            let rows = index.iter_mut().zip(dx.iter_mut()).zip(dy.iter_mut()).zip(list);
-            if let Space::Plane = space {
-                for (((index, dx), dy), &j) in rows {
-                    let pj = heard[j as usize];
-                    index[lane] = j;
-                    dx.as_mut_array()[lane] = pj[0] - pi[0];
-                    dy.as_mut_array()[lane] = pj[1] - pi[1];
-                }
-            } else {
-                for (((index, dx), dy), &j) in rows {
-                    let o = space.offset(pi, heard[j as usize]);
-                    index[lane] = j;
-                    dx.as_mut_array()[lane] = o[0];
-                    dy.as_mut_array()[lane] = o[1];
-                }
-            }
+        let space = view.space;
+        if let Space::Plane = space {
+            self.fill_rows(view, robots, units, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
+        } else {
+            self.fill_rows(view, robots, units, |pi, pj| space.offset(pi, pj));
         }
-        self.d2.clear();
-        self.d2.extend(self.dx.iter().zip(&self.dy).map(|(&x, &y)| x * x + y * y));
         if !units {
             return;
-        }
-        for column in [&mut self.distance, &mut self.inverse, &mut self.ux, &mut self.uy] {
-            column.resize(total, f64x4::ZERO);
-        }
-        for row in 0..total {
-            let (x, y) = (self.dx[row], self.dy[row]);
-            let d = self.d2[row].sqrt();
-            let inv = f64x4::ONE / d;
-            (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) = (d, inv, x * inv, y * inv);
         }
         // Coincident robots (rare): the floor distance and the direction by robot number.
         let min_d = view.min_distance_m();
@@ -177,6 +155,49 @@ impl Records {
                         Self::set(&mut self.ux, m, u[0]);
                         Self::set(&mut self.uy, m, u[1]);
                     }
+                }
+            }
+        }
+    }
+
+    /// The rows of [`Records::fill`], a group of four robots at a time: row `r` of a
+    /// group is each lane's `r`-th neighbour (past a lane's list: its own slot and
+    /// offsets of `PAD`; past the block's robots: slot 0 and `PAD`), written whole,
+    /// with its squared distances and, with `units`, its distances, inverses and unit
+    /// vectors (`offset(p_i, p_j)` is `p_j - p_i`, the minimum image on a torus).
+    fn fill_rows(
+        &mut self,
+        view: &SwarmView<'_>,
+        robots: Range<usize>,
+        units: bool,
+        offset: impl Fn([f64; 2], [f64; 2]) -> [f64; 2],
+    ) {
+        let (positions, heard) = (view.positions, view.heard_positions());
+        let count = robots.len();
+        for g in 0..count.div_ceil(LANES) {
+            let (first, end) = (self.rows[g] as usize, self.rows[g + 1] as usize);
+            let lanes = (count - g * LANES).min(LANES);
+            let own: [usize; LANES] = std::array::from_fn(|l| robots.start + g * LANES + l.min(lanes - 1));
+            let lists: [&[u32]; LANES] =
+                std::array::from_fn(|l| if l < lanes { view.neighbors.of(own[l]) } else { &[] });
+            let pi: [[f64; 2]; LANES] = own.map(|i| positions[i]);
+            for (r, row) in (first..end).enumerate() {
+                let (mut index, mut x, mut y) = ([0; LANES], [PAD; LANES], [PAD; LANES]);
+                for l in 0..LANES {
+                    if let Some(&j) = lists[l].get(r) {
+                        let o = offset(pi[l], heard[j as usize]);
+                        (index[l], x[l], y[l]) = (j, o[0], o[1]);
+                    } else if l < lanes {
+                        index[l] = own[l] as u32;
+                    }
+                }
+                let (x, y) = (f64x4::new(x), f64x4::new(y));
+                let d2 = x * x + y * y;
+                (self.index[row], self.dx[row], self.dy[row], self.d2[row]) = (index, x, y, d2);
+                if units {
+                    let d = d2.sqrt();
+                    let inv = f64x4::ONE / d;
+                    (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) = (d, inv, x * inv, y * inv);
                 }
             }
         }
@@ -215,29 +236,27 @@ impl Records {
     }
 
     /// Counts the pairs `(i, j)` with `i < j` (slots) among the records with `dx^2 +
-    /// dy^2 < below` for which `new(i, j)` holds (each pair once: from its lower slot), row by
-    /// row; `new` is also asked of other pairs in such rows (its answer is then unused).
+    /// dy^2 < below` for which `new(i, j)` holds (each pair once: from its lower slot);
+    /// `new` is asked of those pairs only.
     pub fn count_pairs_within(&self, below: f64, mut new: impl FnMut(usize, usize) -> bool) -> u64 {
         let b = f64x4::splat(below);
+        // Padding is never a pair: a row past a robot's list holds its own slot, a lane
+        // past the block's robots slot 0, neither above the lane's robot.
         let mut count = 0;
-        for (g, counts) in self.counts.chunks(LANES).enumerate() {
-            let mut c = [0.0; LANES];
-            let mut own = [0u32; LANES];
-            for (l, &n) in counts.iter().enumerate() {
-                c[l] = f64::from(n);
-                own[l] = (self.start + g * LANES + l) as u32;
-            }
-            let counts4 = f64x4::new(c);
-            let first = self.rows[g] as usize;
-            for row in first..self.rows[g + 1] as usize {
-                let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
-                let mask = (self.d2[row].simd_lt(b) & live).to_bitmask();
-                if mask != 0 {
-                    // Every lane asked, without a branch on the (unpredictable) tests.
-                    for (lane, (&i, &j)) in own.iter().zip(&self.index[row]).enumerate() {
-                        let pair = u8::from((mask >> lane) & 1 == 1) & u8::from(j > i);
-                        count += u64::from(pair & u8::from(new(i as usize, j as usize)));
-                    }
+        for g in 0..self.counts.len().div_ceil(LANES) {
+            let (first, end) = (self.rows[g] as usize, self.rows[g + 1] as usize);
+            let base = self.start + g * LANES;
+            for row in first..end {
+                // Most rows hold no close pair: one test of four lanes passes them by.
+                let mut mask = self.d2[row].simd_lt(b).to_bitmask();
+                if mask == 0 {
+                    continue;
+                }
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let (i, j) = (base + lane, self.index[row][lane] as usize);
+                    count += u64::from(j > i && new(i, j));
                 }
             }
         }
