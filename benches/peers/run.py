@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """SANS beside krABMaga on krABMaga's own Flockers model, timed alternately in one run.
 
-    python3 benches/peers/run.py [--repeats 5] [--sizes 1000:200,128000:20]
+    python3 benches/peers/run.py [--repeats 5] [--sizes 1000:200,128000:20] [--before SANS]
 
 Builds both sides in release (`sans` at the repository root, `krabmaga_flockers` in
 benches/peers, both with their lock files), then for each size runs, in turn and
@@ -10,7 +10,9 @@ benches/peers, both with their lock files), then for each size runs, in turn and
 metre on a torus of side sqrt(AGENTS / 0.1)) for STEPS steps and for 1 step, on one
 thread each. Each side's rate is AGENTS * (STEPS - 1) over the median whole-process time
 of the long run minus that of the 1-step run, so start-up, placement and set-up cancel.
-Prints each rate in agent-steps per second and SANS's rate over krABMaga's.
+Prints each rate in agent-steps per second and SANS's rate over krABMaga's. With
+`--before`, an earlier build of `sans` is timed alternately with the two as well (a
+change's effect measured in the same run).
 """
 
 import argparse
@@ -68,23 +70,27 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sizes", default="1000:200,128000:20", help="AGENTS:STEPS,... (STEPS at least 2)")
+    ap.add_argument("--before", help="an earlier `sans` binary, timed alternately beside the two")
     args = ap.parse_args()
     sizes = [tuple(int(x) for x in s.split(":")) for s in args.sizes.split(",")]
     sans, krabmaga = build()
     print(f"machine: {os.cpu_count()} cores; both sides on one thread; median of {args.repeats} runs each")
-    print(f"{'agents':>8} {'steps':>6} {'krABMaga agent-steps/s':>24} {'SANS agent-steps/s':>20} {'SANS / krABMaga':>16}")
+    sides = {"sans": sans} | ({"before": args.before} if args.before else {})
+    head = f"{'agents':>8} {'steps':>6} {'krABMaga agent-steps/s':>24} {'SANS agent-steps/s':>20} {'SANS / krABMaga':>16}"
+    print(head + (f" {'before agent-steps/s':>22} {'before / krABMaga':>18}" if args.before else ""))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         for agents, steps in sizes:
             long_run, one_step = scale_boids(tmp, agents, steps), scale_boids(tmp, agents, 1)
             out = tmp / "out"
-            sans_cmd = lambda s: [sans, "run", s, "--out", out, "--force", "--record", "none", "--threads", "1"]
+            sans_cmd = lambda b, s: [b, "run", s, "--out", out, "--force", "--record", "none", "--threads", "1"]
             commands = {
                 ("krabmaga", steps): [krabmaga, str(agents), str(steps)],
                 ("krabmaga", 1): [krabmaga, str(agents), "1"],
-                ("sans", steps): sans_cmd(long_run),
-                ("sans", 1): sans_cmd(one_step),
             }
+            for side, binary in sides.items():
+                commands[(side, steps)] = sans_cmd(binary, long_run)
+                commands[(side, 1)] = sans_cmd(binary, one_step)
             times = {key: [] for key in commands}
             for rep in range(args.repeats):
                 # Alternate which side goes first, so neither always runs on a warmer machine.
@@ -92,10 +98,13 @@ def main():
                 for key in order:
                     times[key].append(seconds(commands[key]))
             rate = {}
-            for side in ("krabmaga", "sans"):
+            for side in ("krabmaga", *sides):
                 work = statistics.median(times[(side, steps)]) - statistics.median(times[(side, 1)])
                 rate[side] = agents * (steps - 1) / work
-            print(f"{agents:>8} {steps:>6} {rate['krabmaga']:>24.3e} {rate['sans']:>20.3e} {rate['sans'] / rate['krabmaga']:>15.2f}x")
+            line = f"{agents:>8} {steps:>6} {rate['krabmaga']:>24.3e} {rate['sans']:>20.3e} {rate['sans'] / rate['krabmaga']:>15.2f}x"
+            if args.before:
+                line += f" {rate['before']:>22.3e} {rate['before'] / rate['krabmaga']:>17.2f}x"
+            print(line, flush=True)
 
 
 if __name__ == "__main__":
