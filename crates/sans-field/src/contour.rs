@@ -9,6 +9,10 @@ const START_NODES: usize = 129;
 const MAX_NODES: usize = 4097;
 /// Refinement stops when the total length changes by less than this fraction.
 const LENGTH_TOLERANCE: f64 = 1e-3;
+/// Consecutive segments a bounding box of [`Polyline::project`]'s index covers.
+const RUN_SEGMENTS: usize = 8;
+/// Consecutive runs a box of the index's upper level covers.
+const GROUP_RUNS: usize = 8;
 
 /// One connected piece of a contour.
 #[derive(Debug, Clone)]
@@ -21,6 +25,13 @@ pub struct Polyline {
     cumulative: Vec<f64>,
     /// Total length (closing segment included for a closed line).
     pub length: f64,
+    /// Each run of [`RUN_SEGMENTS`] segments' bounding box `[xmin, xmax, ymin, ymax]`,
+    /// widened by far more than a projection's rounding (see [`Polyline::project`]).
+    boxes: Vec<[f64; 4]>,
+    /// The union of each [`GROUP_RUNS`] consecutive `boxes`.
+    groups: Vec<[f64; 4]>,
+    /// The union of `boxes`.
+    extent: [f64; 4],
 }
 
 /// The contour lines of a field at one level.
@@ -55,23 +66,66 @@ impl Polyline {
         if closed && points.len() > 1 {
             acc += dist(points[points.len() - 1], points[0]);
         }
-        Self { points, closed, cumulative, length: acc }
+        let mut line =
+            Self { points, closed, cumulative, length: acc, boxes: vec![], groups: vec![], extent: [0.0; 4] };
+        line.boxes = line.run_boxes();
+        line.groups = line.boxes.chunks(GROUP_RUNS).map(union).collect();
+        line.extent = union(&line.boxes);
+        line
     }
 
-    fn segments(&self) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
+    /// The bounding box of each run of segments, widened by `1e-9 (1 + |x|)`: a projected
+    /// point is rounded by a few units in the last place of its coordinates, so it lies
+    /// inside its segment's widened box.
+    fn run_boxes(&self) -> Vec<[f64; 4]> {
+        let segments: Vec<_> = self.segments().collect();
+        segments
+            .chunks(RUN_SEGMENTS)
+            .map(|run| {
+                let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+                for &(_, p, q) in run {
+                    b = [
+                        b[0].min(p[0]).min(q[0]),
+                        b[1].max(p[0]).max(q[0]),
+                        b[2].min(p[1]).min(q[1]),
+                        b[3].max(p[1]).max(q[1]),
+                    ];
+                }
+                let widen = |x: f64| 1e-9 * (1.0 + x.abs());
+                [b[0] - widen(b[0]), b[1] + widen(b[1]), b[2] - widen(b[2]), b[3] + widen(b[3])]
+            })
+            .collect()
+    }
+
+    /// Whether the line may come within `limit` of `p`: false only where every segment's
+    /// projection, as [`Polyline::project`] computes it, is farther.
+    #[must_use]
+    pub fn may_be_within(&self, p: [f64; 2], limit: f64) -> bool {
+        if self.points.len() == 1 {
+            return not_above(dist(self.points[0], p), limit);
+        }
+        not_above(box_bound(self.extent, p), limit) && self.runs_within(p, limit).next().is_some()
+    }
+
+    /// The runs, in order, whose box's bound is not above `limit` (groups of runs
+    /// passed over by their own box).
+    fn runs_within(&self, p: [f64; 2], limit: f64) -> impl Iterator<Item = usize> + '_ {
+        // A NaN limit passes every run, as the plain loop tests them.
+        let near = move |b: &[f64; 4]| not_above(box_bound(*b, p), limit);
+        let groups = self.groups.iter().enumerate().filter(move |(_, g)| near(g));
+        groups.flat_map(move |(g, _)| {
+            let runs = g * GROUP_RUNS..((g + 1) * GROUP_RUNS).min(self.boxes.len());
+            runs.filter(move |&r| near(&self.boxes[r]))
+        })
+    }
+
+    /// The nearest point on run `r`'s segments to `p`, as `(distance, arc length)`, the
+    /// first of them on a tie, or `best` where none is strictly nearer.
+    fn project_run(&self, r: usize, p: [f64; 2], mut best: (f64, f64)) -> (f64, f64) {
         let n = self.points.len();
         let count = if self.closed { n } else { n.saturating_sub(1) };
-        (0..count).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
-    }
-
-    /// The nearest point on the line to `p`: its distance and its arc length.
-    #[must_use]
-    pub fn project(&self, p: [f64; 2]) -> (f64, f64) {
-        if self.points.len() == 1 {
-            return (dist(self.points[0], p), 0.0);
-        }
-        let mut best = (f64::INFINITY, 0.0);
-        for (k, a, b) in self.segments() {
+        for k in r * RUN_SEGMENTS..((r + 1) * RUN_SEGMENTS).min(count) {
+            let (a, b) = (self.points[k], self.points[(k + 1) % n]);
             let ab = [b[0] - a[0], b[1] - a[1]];
             let len2 = ab[0] * ab[0] + ab[1] * ab[1];
             let t =
@@ -84,6 +138,104 @@ impl Polyline {
         }
         best
     }
+
+    fn segments(&self) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
+        let n = self.points.len();
+        let count = if self.closed { n } else { n.saturating_sub(1) };
+        (0..count).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
+    }
+
+    /// The nearest point on the line to `p`: its distance and its arc length (of the
+    /// first segment in the line's order, on a tie).
+    ///
+    /// The result is that of testing every segment in order; the runs of segments whose
+    /// box is farther than a distance already found are passed over. The run with the
+    /// nearest box gives that distance first, then the runs are tested in order, each
+    /// unless its box's bound exceeds it (none of its segments can then be the nearest).
+    #[must_use]
+    pub fn project(&self, p: [f64; 2]) -> (f64, f64) {
+        self.project_within(p, self.first_found(p))
+    }
+
+    /// A distance from `p` to the line, at least its least: that of the nearest segment
+    /// of the run with the nearest box.
+    fn first_found(&self, p: [f64; 2]) -> f64 {
+        if self.points.len() == 1 {
+            return dist(self.points[0], p);
+        }
+        let least = |boxes: &[[f64; 4]]| {
+            boxes.iter().enumerate().map(|(k, b)| (k, box_bound(*b, p))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|m| m.0)
+        };
+        // The nearest run of the nearest group.
+        let Some(g) = least(&self.groups) else { return f64::INFINITY };
+        let runs = g * GROUP_RUNS..((g + 1) * GROUP_RUNS).min(self.boxes.len());
+        let r = runs.start + least(&self.boxes[runs]).unwrap_or(0);
+        self.project_run(r, p, (f64::INFINITY, 0.0)).0
+    }
+
+    /// [`Polyline::project`] where the nearest distance is at most `limit` (the runs
+    /// whose box is farther are passed over); else a distance above `limit`, or infinity.
+    fn project_within(&self, p: [f64; 2], limit: f64) -> (f64, f64) {
+        if self.points.len() == 1 {
+            return (dist(self.points[0], p), 0.0);
+        }
+        let mut best = (f64::INFINITY, 0.0);
+        if box_bound(self.extent, p) > limit {
+            return best;
+        }
+        for r in self.runs_within(p, limit) {
+            best = self.project_run(r, p, best);
+        }
+        best
+    }
+
+    /// [`Polyline::project`] by testing every segment in order (what it must equal).
+    #[cfg(test)]
+    fn project_every_segment(&self, p: [f64; 2]) -> (f64, f64) {
+        if self.points.len() == 1 {
+            return (dist(self.points[0], p), 0.0);
+        }
+        (0..self.boxes.len()).fold((f64::INFINITY, 0.0), |best, r| self.project_run(r, p, best))
+    }
+}
+
+/// Whether `x` is not above `limit`: true where either is NaN.
+fn not_above(x: f64, limit: f64) -> bool {
+    x.partial_cmp(&limit) != Some(std::cmp::Ordering::Greater)
+}
+
+/// The smallest box holding every box of `boxes` (an empty one, of infinite bounds the
+/// wrong way round, for none).
+fn union(boxes: &[[f64; 4]]) -> [f64; 4] {
+    let none = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    boxes.iter().fold(none, |e, b| [e[0].min(b[0]), e[1].max(b[1]), e[2].min(b[2]), e[3].max(b[3])])
+}
+
+/// A lower bound on the distance from `p` to the projections on segments inside box `b`
+/// (`[xmin, xmax, ymin, ymax]`, widened as [`Polyline`]'s boxes are): 0 inside the box
+/// and for a NaN `p` (whose projections are then all tested, as the plain loop does).
+fn box_bound(b: [f64; 4], p: [f64; 2]) -> f64 {
+    let ex = (b[0] - p[0]).max(p[0] - b[1]).max(0.0);
+    let ey = (b[2] - p[1]).max(p[1] - b[3]).max(0.0);
+    // The two roundings of this distance and of a segment's, with room to spare.
+    (ex * ex + ey * ey).sqrt() * (1.0 - 1e-12)
+}
+
+/// The line of `lines` nearest to `p`, with [`Polyline::project`]'s distance and arc
+/// length on it: the first such line on a tie, `None` when there are no lines. The same
+/// as projecting on every line in turn, with every line's runs of segments farther than
+/// the distance first found on any of them passed over.
+#[must_use]
+pub fn nearest_projection(lines: &[Polyline], p: [f64; 2]) -> Option<(usize, (f64, f64))> {
+    let limit = lines.iter().map(|l| l.first_found(p)).fold(f64::INFINITY, f64::min);
+    let mut best: Option<(usize, (f64, f64))> = None;
+    for (k, line) in lines.iter().enumerate() {
+        let found = line.project_within(p, limit);
+        if best.is_none_or(|(_, b)| found.0 < b.0) {
+            best = Some((k, found));
+        }
+    }
+    best
 }
 
 impl Contours {
@@ -96,12 +248,7 @@ impl Contours {
     /// The piece nearest to `p`, if there is any piece.
     #[must_use]
     pub fn nearest(&self, p: [f64; 2]) -> Option<usize> {
-        self.components
-            .iter()
-            .enumerate()
-            .map(|(i, c)| (i, c.project(p).0))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i)
+        nearest_projection(&self.components, p).map(|(i, _)| i)
     }
 }
 
@@ -213,6 +360,66 @@ mod tests {
         let l = &c.components[0];
         assert!(!l.closed && (l.length - 10.0).abs() < 1e-9, "{l:?}");
         assert!(l.points.iter().all(|p| (p[0] - 4.3).abs() < 1e-9), "{l:?}");
+    }
+
+    #[test]
+    fn projection_by_runs_is_projection_on_every_segment() {
+        // A spiral of 2,000 vertices (63 runs, open and closed) and a line that doubles
+        // back on itself (ties between runs), against points on, near, between and far
+        // from them, on vertices, and not finite.
+        let spiral: Vec<[f64; 2]> = (0..2000)
+            .map(|k| {
+                let a = f64::from(k) * 0.05;
+                [(1.0 + 0.3 * a) * a.cos() + 100.0, (1.0 + 0.3 * a) * a.sin() - 50.0]
+            })
+            .collect();
+        let back: Vec<[f64; 2]> = (0..200).map(|k| [f64::from(k % 100) * 0.5, 0.0]).collect();
+        let mut points = vec![[f64::NAN, 0.0], [f64::INFINITY, 1.0], [0.0, f64::NEG_INFINITY]];
+        points.extend(spiral.iter().step_by(97).copied());
+        points.extend(back.iter().step_by(13).copied());
+        for k in 0..400 {
+            let a = f64::from(k) * 0.731;
+            let r = f64::from(k % 40) * 0.9;
+            points.push([100.0 + r * a.cos(), -50.0 + r * a.sin()]);
+            points.push([f64::from(k) * 0.13 - 2.0, f64::from(k % 7) * 0.01 - 0.03]);
+        }
+        points.push([1e6, -1e6]);
+        let lines = [
+            Polyline::new(spiral.clone(), false),
+            Polyline::new(spiral, true),
+            Polyline::new(back.clone(), false),
+            Polyline::new(vec![[3.0, 0.0]], false),
+            Polyline::new(back, false),
+        ];
+        for &p in &points {
+            let every = lines
+                .iter()
+                .enumerate()
+                .map(|(k, l)| (k, l.project_every_segment(p)))
+                .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
+                .map(|(k, (d, s))| (k, d.to_bits(), s.to_bits()));
+            let by_runs = nearest_projection(&lines, p).map(|(k, (d, s))| (k, d.to_bits(), s.to_bits()));
+            assert_eq!(by_runs, every, "{p:?}");
+        }
+        assert_eq!(nearest_projection(&[], [0.0, 0.0]), None);
+        for line in &lines {
+            for &p in &points {
+                let d = line.project_every_segment(p).0;
+                for limit in [0.0, 0.01, 0.5, 3.0, 40.0, f64::INFINITY] {
+                    // Never false where the line is within the limit.
+                    assert!(line.may_be_within(p, limit) || d > limit || d.is_nan(), "{p:?} {limit} {d}");
+                }
+            }
+        }
+        let far = [1e6, -1e6];
+        assert!(!lines[0].may_be_within(far, 100.0) && lines[0].may_be_within(far, 2e6));
+        for line in &lines[..3] {
+            assert!(line.boxes.len() > 20 && line.groups.len() > 3);
+            for &p in &points {
+                let (a, b) = (line.project(p), line.project_every_segment(p));
+                assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "{p:?}");
+            }
+        }
     }
 
     #[test]

@@ -24,7 +24,7 @@ mod load;
 pub mod plume;
 mod terms;
 
-pub use contour::{Contours, Polyline};
+pub use contour::{Contours, Polyline, nearest_projection};
 pub use error::FieldError;
 pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
 pub use extrema::{Critical, CriticalKind, Extremum, track_extremum};

@@ -4,7 +4,7 @@ use sans_behavior::Space;
 use sans_behavior::{Feature, Goal};
 use sans_engine::exec::{Exec, zip};
 use sans_engine::{Observer, OutputError, Sample, Scenario, permute_in_place};
-use sans_field::{Contours, Polyline};
+use sans_field::{Contours, Polyline, nearest_projection};
 
 use crate::Metrics;
 
@@ -178,15 +178,9 @@ impl FeatureGoal {
     /// along it.
     fn distance(&self, p: [f64; 2]) -> (f64, Option<(usize, f64)>) {
         match &self.geometry {
-            Geometry::Lines(lines) => lines
-                .iter()
-                .enumerate()
-                .map(|(k, l)| {
-                    let (d, arc) = l.project(p);
-                    (d, Some((k, arc)))
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .unwrap_or((f64::INFINITY, None)),
+            Geometry::Lines(lines) => {
+                nearest_projection(lines, p).map_or((f64::INFINITY, None), |(k, (d, arc))| (d, Some((k, arc))))
+            }
             Geometry::Points(points) => (points.iter().map(|q| dist(p, *q)).fold(f64::INFINITY, f64::min), None),
         }
     }
@@ -219,6 +213,15 @@ impl FeatureGoal {
 
     /// Working robot `r` (or the centroid) at `p`.
     fn observe_one(&mut self, r: usize, time_s: f64, p: [f64; 2]) {
+        // Before it enters, a robot's distance only tells whether it is inside: one that no
+        // line's segments can be within the band of is not (the lines' boxes tell).
+        if let Geometry::Lines(lines) = &self.geometry
+            && self.entries.first_s[r].is_none()
+            && !lines.iter().any(|l| l.may_be_within(p, self.buffer))
+        {
+            self.entries.observe(r, time_s, true, false);
+            return;
+        }
         let (d, nearest) = self.distance(p);
         let had_arrived = self.entries.first_s[r].is_some();
         self.entries.observe(r, time_s, true, d <= self.buffer);

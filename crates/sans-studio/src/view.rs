@@ -23,7 +23,7 @@ use sans_behavior::{Feature, Goal};
 use sans_engine::Scenario;
 use sans_engine::measures;
 use sans_engine::obstacles::Obstacle;
-use sans_field::Field;
+use sans_field::{Field, nearest_projection};
 use serde_json::{Value, json};
 
 /// Grid nodes along the field's longer side.
@@ -101,7 +101,7 @@ impl Measures {
             let (sum, n) = (0..swarm.positions.len())
                 .filter(|&i| swarm.working[i])
                 .take(DISTANCE_ROBOTS)
-                .map(|i| lines.iter().map(|l| l.project(swarm.positions[i]).0).fold(f64::INFINITY, f64::min))
+                .map(|i| nearest_projection(lines, swarm.positions[i]).map_or(f64::INFINITY, |(_, (d, _))| d))
                 .fold((0.0, 0_usize), |(s, n), d| (s + d, n + 1));
             if n == 0 { f64::NAN } else { sum / n as f64 }
         };
