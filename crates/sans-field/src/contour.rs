@@ -104,14 +104,14 @@ impl Polyline {
         if self.points.len() == 1 {
             return not_above(dist(self.points[0], p), limit);
         }
-        not_above(box_bound(self.extent, p), limit) && self.runs_within(p, limit).next().is_some()
+        box_within(self.extent, p, limit) && self.runs_within(p, limit).next().is_some()
     }
 
     /// The runs, in order, whose box's bound is not above `limit` (groups of runs
     /// passed over by their own box).
     fn runs_within(&self, p: [f64; 2], limit: f64) -> impl Iterator<Item = usize> + '_ {
         // A NaN limit passes every run, as the plain loop tests them.
-        let near = move |b: &[f64; 4]| not_above(box_bound(*b, p), limit);
+        let near = move |b: &[f64; 4]| box_within(*b, p, limit);
         let groups = self.groups.iter().enumerate().filter(move |(_, g)| near(g));
         groups.flat_map(move |(g, _)| {
             let runs = g * GROUP_RUNS..((g + 1) * GROUP_RUNS).min(self.boxes.len());
@@ -164,7 +164,12 @@ impl Polyline {
             return dist(self.points[0], p);
         }
         let least = |boxes: &[[f64; 4]]| {
-            boxes.iter().enumerate().map(|(k, b)| (k, box_bound(*b, p))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|m| m.0)
+            boxes
+                .iter()
+                .enumerate()
+                .map(|(k, b)| (k, box_bound_squared(*b, p)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|m| m.0)
         };
         // The nearest run of the nearest group.
         let Some(g) = least(&self.groups) else { return f64::INFINITY };
@@ -180,7 +185,7 @@ impl Polyline {
             return (dist(self.points[0], p), 0.0);
         }
         let mut best = (f64::INFINITY, 0.0);
-        if box_bound(self.extent, p) > limit {
+        if !box_within(self.extent, p, limit) {
             return best;
         }
         for r in self.runs_within(p, limit) {
@@ -211,14 +216,21 @@ fn union(boxes: &[[f64; 4]]) -> [f64; 4] {
     boxes.iter().fold(none, |e, b| [e[0].min(b[0]), e[1].max(b[1]), e[2].min(b[2]), e[3].max(b[3])])
 }
 
-/// A lower bound on the distance from `p` to the projections on segments inside box `b`
-/// (`[xmin, xmax, ymin, ymax]`, widened as [`Polyline`]'s boxes are): 0 inside the box
-/// and for a NaN `p` (whose projections are then all tested, as the plain loop does).
-fn box_bound(b: [f64; 4], p: [f64; 2]) -> f64 {
+/// A squared lower bound on the distance from `p` to the projections on segments inside
+/// box `b` (`[xmin, xmax, ymin, ymax]`, widened as [`Polyline`]'s boxes are): 0 inside the
+/// box and for a NaN `p` (whose projections are then all tested, as the plain loop does).
+fn box_bound_squared(b: [f64; 4], p: [f64; 2]) -> f64 {
     let ex = (b[0] - p[0]).max(p[0] - b[1]).max(0.0);
     let ey = (b[2] - p[1]).max(p[1] - b[3]).max(0.0);
-    // The two roundings of this distance and of a segment's, with room to spare.
-    (ex * ex + ey * ey).sqrt() * (1.0 - 1e-12)
+    // The roundings of this distance, of a segment's and of the square of the limit it
+    // is compared with are each a few parts in 10^16: 10^-12 leaves room to spare.
+    (ex * ex + ey * ey) * (1.0 - 1e-12)
+}
+
+/// Whether a segment inside box `b` may project within `limit` of `p` (see
+/// [`box_bound_squared`]): false only where every such projection is farther.
+fn box_within(b: [f64; 4], p: [f64; 2], limit: f64) -> bool {
+    not_above(box_bound_squared(b, p), limit * limit)
 }
 
 /// The line of `lines` nearest to `p`, with [`Polyline::project`]'s distance and arc
