@@ -93,16 +93,6 @@ impl Moves {
     }
 }
 
-/// Buffers a reorder moves the state through (one per element type).
-#[derive(Debug, Default)]
-struct Scratch {
-    pairs: Vec<[f64; 2]>,
-    singles: Vec<f64>,
-    wheels: Vec<[f64; 3]>,
-    numbers: Vec<u32>,
-    flags: Vec<bool>,
-}
-
 /// An error naming robot number (not slot) of slot `i`.
 fn non_finite(state: &SwarmState, i: usize, what: &'static str) -> EngineError {
     let robot = robot_in(&state.robots, i);
@@ -164,20 +154,24 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
         state.reordered = false;
         return Ok(());
     };
-    // The buffers live for the reorder only: at a million robots they are tens of
-    // megabytes, and the state is at its largest while they do.
-    let s = &mut Scratch::default();
-    permute(&mut state.positions, order, &mut s.pairs);
-    permute(&mut state.previous, order, &mut s.pairs);
-    permute(&mut state.directions, order, &mut s.pairs);
-    permute(&mut state.headings, order, &mut s.singles);
-    permute(&mut state.bearings, order, &mut s.singles);
-    permute(&mut state.throttles, order, &mut s.singles);
-    permute(&mut state.wheels, order, &mut s.wheels);
-    permute(&mut state.alive, order, &mut s.flags);
-    permute(&mut state.broadcasting, order, &mut s.flags);
-    permute(&mut state.readings, order, &mut s.singles);
-    permute(&mut state.robots, order, &mut s.numbers);
+    // One buffer at a time, for its type's arrays only: at a million robots each is up
+    // to 16 MB, and the state (with the last step's lists) is at its largest now.
+    let mut pairs = Vec::new();
+    for data in [&mut state.positions, &mut state.previous, &mut state.directions] {
+        permute(data, order, &mut pairs);
+    }
+    drop(pairs);
+    let mut singles = Vec::new();
+    for data in [&mut state.headings, &mut state.bearings, &mut state.throttles, &mut state.readings] {
+        permute(data, order, &mut singles);
+    }
+    drop(singles);
+    permute(&mut state.wheels, order, &mut Vec::new());
+    let mut flags = Vec::new();
+    permute(&mut state.alive, order, &mut flags);
+    permute(&mut state.broadcasting, order, &mut flags);
+    drop(flags);
+    permute(&mut state.robots, order, &mut Vec::new());
     if state.wants_samples {
         state.slots.resize(state.robots.len(), 0);
         for (slot, &r) in state.robots.iter().enumerate() {
