@@ -32,29 +32,35 @@ cargo fmt --all -- --check
 # The stages that use them wait for them (`environments`); the wheel SANS builds goes in
 # at its own stage. Every test still runs in the foreground (a background job ignores
 # SIGINT, and the interrupt tests send it).
+install_chromium() {
+  local sudo=()
+  [[ $(id -u) -eq 0 ]] || sudo=(sudo "$@")
+  "${sudo[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq chromium >/dev/null
+}
 make_environments() {
   set -euo pipefail
   local deps
-  deps=$(python3 -c 'import tomllib; print("\n".join(tomllib.load(open("py/pyproject.toml", "rb"))["project"]["dependencies"]))')
+  # The wheel's own dependencies (py/pyproject.toml), one requirement a line.
+  mapfile -t deps < <(python3 -c 'import tomllib; print("\n".join(tomllib.load(open("py/pyproject.toml", "rb"))["project"]["dependencies"]))')
   rm -rf target/test-venv target/ros-venv
   python3 -m venv target/test-venv
   target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt -r py/tests/requirements.txt \
-    -r tests/studio/requirements.txt $deps
+    -r tests/studio/requirements.txt "${deps[@]}"
   python3 -m venv target/ros-venv
-  target/ros-venv/bin/pip install --quiet -r tests/ros2/requirements.txt $deps
+  target/ros-venv/bin/pip install --quiet -r tests/ros2/requirements.txt "${deps[@]}"
   # Playwright drives the system's chromium (executable_path): it downloads no browser.
-  if ! command -v chromium >/dev/null; then
-    local sudo=""
-    [[ $(id -u) -eq 0 ]] || sudo=sudo
-    $sudo apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium >/dev/null
+  # Here only where no password is asked (else the studio's stage asks for it).
+  if ! command -v chromium >/dev/null && { [[ $(id -u) -eq 0 ]] || sudo -n true 2>/dev/null; }; then
+    install_chromium -n
   fi
 }
 mkdir -p target
 make_environments >target/environments.log 2>&1 &
 ENVIRONMENTS=$!
-# A run that stops early stops the background's installs too.
-trap '[[ -z ${ENVIRONMENTS:-} ]] || pkill -P "$ENVIRONMENTS" 2>/dev/null || true; report' EXIT
+# A run that stops early lets the background's installs end first (an apt-get stopped
+# midway would leave dpkg to be repaired).
+trap '[[ -z ${ENVIRONMENTS:-} ]] || wait "$ENVIRONMENTS" 2>/dev/null || true; report' EXIT
 environments() {
   if [[ -n ${ENVIRONMENTS:-} ]]; then
     if ! wait "$ENVIRONMENTS"; then
@@ -109,6 +115,7 @@ target/test-venv/bin/pip install --quiet target/wheels/sans-*.whl
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q -n 3 py/tests
 
 stage "The studio in a real browser: Debian's chromium (installed where missing), Playwright for Python, tests/studio"
+command -v chromium >/dev/null || install_chromium
 SANS_BIN="$PWD/target/release/sans" target/test-venv/bin/python -m pytest -q tests/studio
 
 stage "Every table and sample output in README.md and docs/ from its command (scripts/figures.py --check)"

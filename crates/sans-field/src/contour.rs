@@ -26,7 +26,7 @@ pub struct Polyline {
     /// Total length (closing segment included for a closed line).
     pub length: f64,
     /// Each run of [`RUN_SEGMENTS`] segments' bounding box `[xmin, xmax, ymin, ymax]`,
-    /// widened by far more than a projection's rounding (see [`Polyline::project`]).
+    /// widened by far more than a projection's rounding (`Polyline::run_boxes`).
     boxes: Vec<[f64; 4]>,
     /// The union of each [`GROUP_RUNS`] consecutive `boxes`.
     groups: Vec<[f64; 4]>,
@@ -74,9 +74,9 @@ impl Polyline {
         line
     }
 
-    /// The bounding box of each run of segments, widened by `1e-9 (1 + |x|)`: a projected
-    /// point is rounded by a few units in the last place of its coordinates, so it lies
-    /// inside its segment's widened box.
+    /// The bounding box of each run of segments, each axis widened by `1e-9 (1 + m)`, `m`
+    /// the run's largest coordinate on it: a projected point is rounded by a few units in
+    /// the last place of that, so it lies inside its segment's widened box.
     fn run_boxes(&self) -> Vec<[f64; 4]> {
         let segments: Vec<_> = self.segments().collect();
         segments
@@ -91,8 +91,11 @@ impl Polyline {
                         b[3].max(p[1]).max(q[1]),
                     ];
                 }
-                let widen = |x: f64| 1e-9 * (1.0 + x.abs());
-                [b[0] - widen(b[0]), b[1] + widen(b[1]), b[2] - widen(b[2]), b[3] + widen(b[3])]
+                // A projection `a + t (b - a)` is rounded by a few units in the last place
+                // of the run's largest coordinate on that axis, wherever it lands.
+                let wx = 1e-9 * (1.0 + b[0].abs().max(b[1].abs()));
+                let wy = 1e-9 * (1.0 + b[2].abs().max(b[3].abs()));
+                [b[0] - wx, b[1] + wx, b[2] - wy, b[3] + wy]
             })
             .collect()
     }
@@ -372,6 +375,27 @@ mod tests {
         let l = &c.components[0];
         assert!(!l.closed && (l.length - 10.0).abs() < 1e-9, "{l:?}");
         assert!(l.points.iter().all(|p| (p[0] - 4.3).abs() < 1e-9), "{l:?}");
+    }
+
+    #[test]
+    fn a_long_segment_s_rounding_stays_inside_its_box() {
+        // A segment from -10^10 to near 0, whose projections are rounded by about 10^-6 m,
+        // far more than its near end's own coordinate; the run after it passes as close.
+        for e in 1..200 {
+            let end = f64::from(e) * 1.37e-5;
+            let mut points = vec![[-1e10, 0.0], [end, 0.0]];
+            points.extend((0..7).map(|k| [end, 50.0 * f64::from(k + 1)]));
+            points.extend([[end, 400.0], [end - 1e-3, 6.01e-7], [end + 1e-3, 6.01e-7]]);
+            let line = Polyline::new(points, false);
+            // Where the long segment's far end is projected: `end` rounded to 2^-19 m.
+            let rounded = ((end + 1e10) - 1e10) - end;
+            for i in -20..=20 {
+                let p = [end + rounded + f64::from(i) * 1e-8, 3e-7];
+                let (a, b) = (line.project(p), line.project_every_segment(p));
+                assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "{p:?}");
+                assert!(line.may_be_within(p, b.0), "{p:?}");
+            }
+        }
     }
 
     #[test]
