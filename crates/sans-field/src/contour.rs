@@ -78,7 +78,7 @@ impl Polyline {
     /// the run's largest coordinate on it: a projected point is rounded by a few units in
     /// the last place of that, so it lies inside its segment's widened box.
     fn run_boxes(&self) -> Vec<[f64; 4]> {
-        let segments: Vec<_> = self.segments().collect();
+        let segments: Vec<_> = self.segments(0..usize::MAX).collect();
         segments
             .chunks(RUN_SEGMENTS)
             .map(|run| {
@@ -125,10 +125,7 @@ impl Polyline {
     /// The nearest point on run `r`'s segments to `p`, as `(distance, arc length)`, the
     /// first of them on a tie, or `best` where none is strictly nearer.
     fn project_run(&self, r: usize, p: [f64; 2], mut best: (f64, f64)) -> (f64, f64) {
-        let n = self.points.len();
-        let count = if self.closed { n } else { n.saturating_sub(1) };
-        for k in r * RUN_SEGMENTS..((r + 1) * RUN_SEGMENTS).min(count) {
-            let (a, b) = (self.points[k], self.points[(k + 1) % n]);
+        for (k, a, b) in self.segments(r * RUN_SEGMENTS..(r + 1) * RUN_SEGMENTS) {
             let ab = [b[0] - a[0], b[1] - a[1]];
             let len2 = ab[0] * ab[0] + ab[1] * ab[1];
             let t =
@@ -142,10 +139,11 @@ impl Polyline {
         best
     }
 
-    fn segments(&self) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
+    /// The segments numbered `range` (those the line has), in order, as `(k, from, to)`.
+    fn segments(&self, range: std::ops::Range<usize>) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
         let n = self.points.len();
         let count = if self.closed { n } else { n.saturating_sub(1) };
-        (0..count).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
+        (range.start..range.end.min(count)).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
     }
 
     /// The nearest point on the line to `p`: its distance and its arc length (of the
