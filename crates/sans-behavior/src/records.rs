@@ -1,10 +1,10 @@
 //! The neighbour records of a block of robots, laid out for four-wide arithmetic.
 //!
 //! The engine decides a block of consecutive slots at a time. Their records (each
-//! neighbour's slot, offset, distance, `1 / d` and unit vector) are computed together,
-//! column by column, in one loop over contiguous memory, and stored *interleaved in
-//! groups of [`LANES`] robots*: row `r` of a group holds the `r`-th neighbour of each
-//! of its four robots side by side. A behaviour then sums one row at a time with one
+//! neighbour's slot, offset, distance, `1 / d` and unit vector) are computed together
+//! and stored *interleaved in groups of [`LANES`] robots*: row `r` of a group holds the
+//! `r`-th neighbour of each of its four robots side by side, and is written once, its
+//! squared distances, square roots and divisions four at a time. A behaviour then sums one row at a time with one
 //! four-wide addition ([`block_sums`]): each lane adds its own robot's terms in its
 //! list's order, so every sum has the bits of a plain loop over that robot's list, and
 //! the four chains of additions run side by side instead of one after the other.
@@ -249,9 +249,6 @@ impl Records {
             for row in first..end {
                 // Most rows hold no close pair: one test of four lanes passes them by.
                 let mut mask = self.d2[row].simd_lt(b).to_bitmask();
-                if mask == 0 {
-                    continue;
-                }
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;

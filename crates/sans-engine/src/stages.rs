@@ -154,24 +154,11 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
         state.reordered = false;
         return Ok(());
     };
-    // One buffer at a time, for its type's arrays only: at a million robots each is up
-    // to 16 MB, and the state (with the last step's lists) is at its largest now.
-    let mut pairs = Vec::new();
-    for data in [&mut state.positions, &mut state.previous, &mut state.directions] {
-        permute(data, order, &mut pairs);
-    }
-    drop(pairs);
-    let mut singles = Vec::new();
-    for data in [&mut state.headings, &mut state.bearings, &mut state.throttles, &mut state.readings] {
-        permute(data, order, &mut singles);
-    }
-    drop(singles);
-    permute(&mut state.wheels, order, &mut Vec::new());
-    let mut flags = Vec::new();
-    permute(&mut state.alive, order, &mut flags);
-    permute(&mut state.broadcasting, order, &mut flags);
-    drop(flags);
-    permute(&mut state.robots, order, &mut Vec::new());
+    permute_each([&mut state.positions, &mut state.previous, &mut state.directions], order);
+    permute_each([&mut state.headings, &mut state.bearings, &mut state.throttles, &mut state.readings], order);
+    permute_each([&mut state.wheels], order);
+    permute_each([&mut state.alive, &mut state.broadcasting], order);
+    permute_each([&mut state.robots], order);
     if state.wants_samples {
         state.slots.resize(state.robots.len(), 0);
         for (slot, &r) in state.robots.iter().enumerate() {
@@ -180,6 +167,16 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
     }
     state.reordered = true;
     Ok(())
+}
+
+/// [`permute`] of each of `arrays` through one buffer of their own, freed on return: at a
+/// million robots a buffer is up to 16 MB, and a reorder comes when the state (with the
+/// last step's lists) is at its largest, so one type's buffer is held at a time.
+fn permute_each<T: Copy + Send + Sync, const N: usize>(arrays: [&mut Vec<T>; N], order: &[u32]) {
+    let mut buffer = Vec::new();
+    for data in arrays {
+        permute(data, order, &mut buffer);
+    }
 }
 
 /// `fail`: at the start of the step the robots that fail now stop working (and,

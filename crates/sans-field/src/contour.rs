@@ -78,19 +78,10 @@ impl Polyline {
     /// the run's largest coordinate on it: a projected point is rounded by a few units in
     /// the last place of that, so it lies inside its segment's widened box.
     fn run_boxes(&self) -> Vec<[f64; 4]> {
-        let segments: Vec<_> = self.segments(0..usize::MAX).collect();
-        segments
-            .chunks(RUN_SEGMENTS)
-            .map(|run| {
-                let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
-                for &(_, p, q) in run {
-                    b = [
-                        b[0].min(p[0]).min(q[0]),
-                        b[1].max(p[0]).max(q[0]),
-                        b[2].min(p[1]).min(q[1]),
-                        b[3].max(p[1]).max(q[1]),
-                    ];
-                }
+        (0..self.segment_count().div_ceil(RUN_SEGMENTS))
+            .map(|r| {
+                let ends = self.segments(r * RUN_SEGMENTS..(r + 1) * RUN_SEGMENTS).flat_map(|(_, p, q)| [p, q]);
+                let b = ends.fold(union(&[]), |b, p| [b[0].min(p[0]), b[1].max(p[0]), b[2].min(p[1]), b[3].max(p[1])]);
                 // A projection `a + t (b - a)` is rounded by a few units in the last place
                 // of the run's largest coordinate on that axis, wherever it lands.
                 let wx = 1e-9 * (1.0 + b[0].abs().max(b[1].abs()));
@@ -104,18 +95,16 @@ impl Polyline {
     /// projection, as [`Polyline::project`] computes it, is farther.
     #[must_use]
     pub fn may_be_within(&self, p: [f64; 2], limit: f64) -> bool {
-        if self.points.len() == 1 {
-            return not_above(dist(self.points[0], p), limit);
-        }
-        box_within(self.extent, p, limit) && self.runs_within(p, limit).next().is_some()
+        self.runs_within(p, limit).next().is_some()
     }
 
-    /// The runs, in order, whose box's bound is not above `limit` (groups of runs
-    /// passed over by their own box).
+    /// The runs, in order, whose box's bound is not above `limit` (groups of runs, and
+    /// the whole line, passed over by their own box).
     fn runs_within(&self, p: [f64; 2], limit: f64) -> impl Iterator<Item = usize> + '_ {
         // A NaN limit passes every run, as the plain loop tests them.
         let near = move |b: &[f64; 4]| box_within(*b, p, limit);
-        let groups = self.groups.iter().enumerate().filter(move |(_, g)| near(g));
+        let whole = near(&self.extent);
+        let groups = self.groups.iter().enumerate().filter(move |(_, g)| whole && near(g));
         groups.flat_map(move |(g, _)| {
             let runs = g * GROUP_RUNS..((g + 1) * GROUP_RUNS).min(self.boxes.len());
             runs.filter(move |&r| near(&self.boxes[r]))
@@ -139,11 +128,17 @@ impl Polyline {
         best
     }
 
+    /// How many segments the line has: one a vertex closed, one fewer open, and a lone
+    /// point is one of no length (projected on, it is the point).
+    fn segment_count(&self) -> usize {
+        let n = self.points.len();
+        if self.closed || n == 1 { n } else { n.saturating_sub(1) }
+    }
+
     /// The segments numbered `range` (those the line has), in order, as `(k, from, to)`.
     fn segments(&self, range: std::ops::Range<usize>) -> impl Iterator<Item = (usize, [f64; 2], [f64; 2])> + '_ {
         let n = self.points.len();
-        let count = if self.closed { n } else { n.saturating_sub(1) };
-        (range.start..range.end.min(count)).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
+        (range.start..range.end.min(self.segment_count())).map(move |k| (k, self.points[k], self.points[(k + 1) % n]))
     }
 
     /// The nearest point on the line to `p`: its distance and its arc length (of the
@@ -161,9 +156,6 @@ impl Polyline {
     /// A distance from `p` to the line, at least its least: that of the nearest segment
     /// of the run with the nearest box.
     fn first_found(&self, p: [f64; 2]) -> f64 {
-        if self.points.len() == 1 {
-            return dist(self.points[0], p);
-        }
         let least = |boxes: &[[f64; 4]]| {
             boxes
                 .iter()
@@ -182,17 +174,11 @@ impl Polyline {
     /// [`Polyline::project`] where the nearest distance is at most `limit` (the runs
     /// whose box is farther are passed over); else a distance above `limit`, or infinity.
     fn project_within(&self, p: [f64; 2], limit: f64) -> (f64, f64) {
+        // A lone point keeps its distance even when it is NaN (the loop would pass over it).
         if self.points.len() == 1 {
             return (dist(self.points[0], p), 0.0);
         }
-        let mut best = (f64::INFINITY, 0.0);
-        if !box_within(self.extent, p, limit) {
-            return best;
-        }
-        for r in self.runs_within(p, limit) {
-            best = self.project_run(r, p, best);
-        }
-        best
+        self.runs_within(p, limit).fold((f64::INFINITY, 0.0), |best, r| self.project_run(r, p, best))
     }
 
     /// [`Polyline::project`] by testing every segment in order (what it must equal).
