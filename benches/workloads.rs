@@ -251,6 +251,46 @@ fn real_world(c: &mut Criterion) {
     {
         g.bench_function(name, |b| b.iter(|| pool(1).install(|| black_box(metrics_only(s).expect("runs")))));
     }
+    // The random draws alone that the every-model run makes (model.md's keyed draws, by
+    // the engine's own batched functions), without the steps around them: the floor of
+    // what the models cost. Each of the 20 steps: a failure chance, a sensor noise, two
+    // localisation errors and the actuation's two draws a robot, and one loss draw a
+    // message within range (15.4 a robot at the start: 138,734 kept of those drawn at
+    // p = 0.1, so 15 or 16 a robot here).
+    let world = &w2_on.world;
+    let (sensor, comm, actuation) =
+        (world.sensor.as_ref().expect("on"), world.comm.as_ref().expect("on"), world.actuation.as_ref().expect("on"));
+    let (seed, lanes) = (w2_on.seed, sans::behavior::random::LANES);
+    let positions = vec![[1.0, 2.0]; n];
+    g.bench_function("w2_10000_draws_alone", |b| {
+        let (mut noises, mut broadcast, mut draws) = (vec![0.0; n], vec![[0.0; 2]; n], vec![(0.0, 1.0); n]);
+        let mut heard: Vec<u32> = Vec::with_capacity(16);
+        b.iter(|| {
+            let mut kept = 0;
+            for k in 0..20 {
+                for start in (0..n).step_by(lanes) {
+                    let keys = sans::behavior::random::lane_keys(lanes.min(n - start), |l| (start + l) as u32);
+                    let chances = sans::behavior::random::uniform_lanes(
+                        seed,
+                        sans::behavior::random::purpose::FAILURE,
+                        k,
+                        keys,
+                        [0; sans::behavior::random::LANES],
+                    );
+                    kept += usize::from(chances[0][0] < 0.5);
+                }
+                sensor.noises(|r| r, k, seed, &mut noises);
+                comm.broadcast_positions(&positions, |r| r, k, seed, &mut broadcast);
+                for to in 0..n {
+                    heard.clear();
+                    heard.extend((0..if to % 5 < 2 { 16 } else { 15 }).map(|j| ((to + j) % n) as u32));
+                    kept += comm.keep_heard(to, &mut heard, |j| j, k, seed);
+                }
+                actuation.draws_into(|r| r, k, seed, &mut draws);
+            }
+            black_box((kept, noises[0], broadcast[0], draws[0]))
+        });
+    });
     g.finish();
 }
 
