@@ -251,9 +251,9 @@ fn real_world(c: &mut Criterion) {
     {
         g.bench_function(name, |b| b.iter(|| pool(1).install(|| black_box(metrics_only(s).expect("runs")))));
     }
-    // The random draws alone that the every-model run makes (model.md's keyed draws, by
-    // the engine's own batched functions), without the steps around them: the floor of
-    // what the models cost. Each of the 20 steps: a failure chance, a sensor noise, two
+    // The random draws alone that the every-model run makes in its steps (model.md's keyed
+    // draws, by the engine's own batched functions; not the set-up's calibration), without
+    // the steps around them: the floor of what the models cost. Each of the 20 steps: a failure chance, a sensor noise, two
     // localisation errors and the actuation's two draws a robot, and one loss draw a
     // message within range (15.4 a robot at the start: 138,734 kept of those drawn at
     // p = 0.1, so 15 or 16 a robot here).
@@ -283,12 +283,13 @@ fn real_world(c: &mut Criterion) {
                 comm.broadcast_positions(&positions, |r| r, k, seed, &mut broadcast);
                 for to in 0..n {
                     heard.clear();
-                    heard.extend((0..if to % 5 < 2 { 16 } else { 15 }).map(|j| ((to + j) % n) as u32));
+                    heard.extend((1..=if to % 5 < 2 { 16 } else { 15 }).map(|j| ((to + j) % n) as u32));
                     kept += comm.keep_heard(to, &mut heard, |j| j, k, seed);
                 }
                 actuation.draws_into(|r| r, k, seed, &mut draws);
             }
-            black_box((kept, noises[0], broadcast[0], draws[0]))
+            black_box((&noises, &broadcast, &draws));
+            kept
         });
     });
     g.finish();

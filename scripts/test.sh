@@ -17,7 +17,7 @@ stage() {
 }
 report() {
   stage end
-  echo "== time by stage"
+  echo "== time by stage (the checks of a round run side by side: the round's row is its wall time)"
   printf '%s\n' "${TIMES[@]}"
   printf '%5d s  in all\n' $((SECONDS - STARTED))
 }
@@ -30,8 +30,7 @@ cargo fmt --all -- --check
 # unpacking, not compiling: they are made in the background while cargo builds, into
 # fresh venvs (target/test-venv, target/ros-venv), logged to target/environments.log.
 # The stages that use them wait for them (`environments`); the wheel SANS builds goes in
-# at its own stage. Every test still runs in the foreground (a background job ignores
-# SIGINT, and the interrupt tests send it).
+# at its own stage.
 install_chromium() {
   local sudo=()
   [[ $(id -u) -eq 0 ]] || sudo=(sudo "$@")
@@ -55,12 +54,26 @@ make_environments() {
     install_chromium -n
   fi
 }
+# The checks run side by side further down (`job`, `side_by_side`), and stopped with the
+# run if it stops early.
+JOBS=()
+declare -A JOB_PIDS JOB_NAMES JOB_STARTED
+stop_checks() {
+  local id
+  for id in "${JOBS[@]}"; do
+    kill -TERM -- "-${JOB_PIDS[$id]}" 2>/dev/null || true
+  done
+  if [[ ${#JOBS[@]} -gt 0 ]]; then
+    echo "stopped early: the checks' logs so far are in target/checks" >&2
+  fi
+  JOBS=()
+}
 mkdir -p target
 make_environments >target/environments.log 2>&1 &
 ENVIRONMENTS=$!
 # A run that stops early lets the background's installs end first (an apt-get stopped
 # midway would leave dpkg to be repaired).
-trap '[[ -z ${ENVIRONMENTS:-} ]] || wait "$ENVIRONMENTS" 2>/dev/null || true; report' EXIT
+trap 'stop_checks; [[ -z ${ENVIRONMENTS:-} ]] || wait "$ENVIRONMENTS" 2>/dev/null || true; report' EXIT
 environments() {
   if [[ -n ${ENVIRONMENTS:-} ]]; then
     if ! wait "$ENVIRONMENTS"; then
@@ -89,39 +102,40 @@ cargo test --workspace --release --locked
 # Each check below that needs only what cargo built runs side by side with the others
 # (`side_by_side`): most of them wait on real time (a testbed's timeouts, a subprocess's
 # signal, a browser), so one at a time left the two cores idle. The CPU-bound ones
-# (machete's build, figures.py's sweeps, identical.py) run at a lower priority, so the
-# timed tests keep the cores they ask for. Each check's output goes to its own log,
-# printed whole, in this order, once all have ended; each keeps its own time.
+# (machete's build, figures.py's sweeps, identical.py) run at a lower priority. Each
+# check's output goes to its own log, printed whole, in this order, once its round has
+# ended; each keeps its own time.
 #
-# A background job of a non-interactive shell ignores SIGINT, and what it starts
-# inherits that: `env --default-signal=INT` gives each check the default back (the
-# interrupt tests send it).
-JOBS=()
-declare -A JOB_PIDS JOB_NAMES JOB_STARTED JOB_ENDED
+# Each check runs in a session of its own (`setsid`), so a run that stops early (an
+# error, Ctrl-C, a CI timeout) ends every process of every check (`stop_checks`, from
+# the EXIT trap) instead of leaving them running. `env --default-signal=INT`: where
+# test.sh itself was started with SIGINT ignored (from a background job of a
+# non-interactive shell), the checks get its default back, since the interrupt tests
+# send it.
 job() {
   local id=$1 name=$2
   shift 2
   JOBS+=("$id")
   JOB_NAMES[$id]=$name
-  JOB_STARTED[$id]=$SECONDS
-  (
-    set +e
-    env --default-signal=INT "$@" >"target/checks/$id.log" 2>&1
+  JOB_STARTED[$id]=$EPOCHSECONDS
+  # Not a process group's leader (no job control here), setsid makes the session in
+  # place: the job's pid is its process group.
+  # shellcheck disable=SC2016
+  setsid --wait bash -c 'env --default-signal=INT "${@:2}" >"$1.log" 2>&1
     status=$?
-    echo "$SECONDS" >"target/checks/$id.ended"
-    exit "$status"
-  ) &
+    echo "$EPOCHSECONDS" >"$1.ended"
+    exit "$status"' job "target/checks/$id" "$@" &
   JOB_PIDS[$id]=$!
 }
 side_by_side() {
-  local failed=() id
+  local failed=() id took
   for id in "${JOBS[@]}"; do
     wait "${JOB_PIDS[$id]}" || failed+=("$id")
   done
   for id in "${JOBS[@]}"; do
     echo "== ${JOB_NAMES[$id]}"
     cat "target/checks/$id.log"
-    local took=$(($(cat "target/checks/$id.ended") - ${JOB_STARTED[$id]}))
+    took=$(($(<"target/checks/$id.ended") - ${JOB_STARTED[$id]}))
     TIMES+=("$(printf '%5d s  %s (side by side)' "$took" "${JOB_NAMES[$id]}")")
   done
   JOBS=()
@@ -154,8 +168,8 @@ target/ros-venv/bin/pip install --quiet --no-deps target/wheels/sans-*.whl
 # The studio's tests drive Debian's chromium; installing it may ask for a password.
 command -v chromium >/dev/null || install_chromium
 
-# Two rounds: a round's timed tests share the cores only with checks at a lower
-# priority (ROS 2's robots missed the sink in their 24 s when py/tests ran beside them).
+# Two rounds, the timed tests that use little CPU (ROS 2, the studio) apart from
+# py/tests's three workers: ROS 2's robots missed the sink in their 24 s beside them.
 rm -rf target/checks
 mkdir -p target/checks
 export SANS_BIN="$PWD/target/release/sans"
