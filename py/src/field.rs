@@ -64,7 +64,15 @@ fn broadcast<'py>(py: Python<'py>, x: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>)
     let scalar = xa.getattr("ndim")?.extract::<usize>()? == 0 && ya.getattr("ndim")?.extract::<usize>()? == 0;
     let both = np
         .call_method1("broadcast_arrays", (xa, ya))
-        .map_err(|e| PyValueError::new_err(format!("x and y do not broadcast to one shape: {e}")))?;
+        // Only numpy's refusal of the shapes is that; anything else (a Ctrl-C landing in
+        // the call, as a KeyboardInterrupt) goes on as it is.
+        .map_err(|e| {
+            if e.is_instance_of::<PyValueError>(py) {
+                PyValueError::new_err(format!("x and y do not broadcast to one shape: {e}"))
+            } else {
+                e
+            }
+        })?;
     let xs = both.get_item(0)?.cast_into::<PyArrayDyn<f64>>()?;
     let ys = both.get_item(1)?.cast_into::<PyArrayDyn<f64>>()?;
     let shape = xs.shape().to_vec();

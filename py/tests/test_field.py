@@ -23,6 +23,20 @@ def test_values_on_arrays_of_any_shape_match_point_by_point(complex_field):
     assert isinstance(complex_field.value(1.0, 2.0), float)
 
 
+def test_shapes_that_do_not_broadcast_are_refused_and_a_ctrl_c_is_not_swallowed(complex_field, monkeypatch):
+    with pytest.raises(ValueError, match="x and y do not broadcast to one shape"):
+        complex_field.value(np.zeros(3), np.zeros(2))
+
+    # A Ctrl-C that lands while numpy broadcasts stays a KeyboardInterrupt (the testbed
+    # emulator's loop ends on one; it was once turned into the ValueError above).
+    def interrupted(*arrays):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "broadcast_arrays", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        complex_field.value(np.zeros(3), np.zeros(3))
+
+
 def test_large_arrays_are_sampled_in_parallel_to_the_same_bits(complex_field):
     x = np.linspace(-300, 300, 100_003)
     y = np.cos(x)
