@@ -10,6 +10,7 @@ use std::path::Path;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use sans::behavior::Registry;
+use sans::behavior::random::{LANES, lane_keys, purpose, uniform_lanes};
 use sans::metrics::Accumulator;
 use sans::run::metrics_only;
 use sans::{Scenario, Simulation};
@@ -260,7 +261,7 @@ fn real_world(c: &mut Criterion) {
     let world = &w2_on.world;
     let (sensor, comm, actuation) =
         (world.sensor.as_ref().expect("on"), world.comm.as_ref().expect("on"), world.actuation.as_ref().expect("on"));
-    let (seed, lanes) = (w2_on.seed, sans::behavior::random::LANES);
+    let seed = w2_on.seed;
     let positions = vec![[1.0, 2.0]; n];
     g.bench_function("w2_10000_draws_alone", |b| {
         let (mut noises, mut broadcast, mut draws) = (vec![0.0; n], vec![[0.0; 2]; n], vec![(0.0, 1.0); n]);
@@ -268,15 +269,9 @@ fn real_world(c: &mut Criterion) {
         b.iter(|| {
             let mut kept = 0;
             for k in 0..20 {
-                for start in (0..n).step_by(lanes) {
-                    let keys = sans::behavior::random::lane_keys(lanes.min(n - start), |l| (start + l) as u32);
-                    let chances = sans::behavior::random::uniform_lanes(
-                        seed,
-                        sans::behavior::random::purpose::FAILURE,
-                        k,
-                        keys,
-                        [0; sans::behavior::random::LANES],
-                    );
+                for start in (0..n).step_by(LANES) {
+                    let keys = lane_keys(LANES.min(n - start), |l| (start + l) as u32);
+                    let chances = uniform_lanes(seed, purpose::FAILURE, k, keys, [0; LANES]);
                     kept += usize::from(chances[0][0] < 0.5);
                 }
                 sensor.noises(|r| r, k, seed, &mut noises);
