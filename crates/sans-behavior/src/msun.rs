@@ -50,6 +50,8 @@ const PIO2_1T: f64 = f64::from_bits(0x3dd0_b461_1a62_6331); // 6.077100506506192
 
 /// `libm::log` of each lane.
 #[must_use]
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `normal_lanes`, which compiles it for AVX2")]
 pub fn log_lanes(x: [f64; LANES]) -> [f64; LANES] {
     let mut out = [0.0; LANES];
     let mut others = false;
@@ -95,6 +97,8 @@ fn cos_elsewhere(ix: u32) -> bool {
 
 /// `libm::cos` of each lane.
 #[must_use]
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `normal_lanes`, which compiles it for AVX2")]
 pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
     // Each step is one loop over the lanes without a branch, which vectorises.
     let ix: [u32; LANES] = std::array::from_fn(|l| (x[l].to_bits() >> 32) as u32 & 0x7fff_ffff);

@@ -202,7 +202,35 @@ pub fn below_probability(p: f64) -> u64 {
 /// [`normal`] of [`LANES`] keys at once: lane `l` is `normal(seed, purpose, robots[l],
 /// step, others[l])`, bit for bit.
 #[must_use]
+#[allow(unsafe_code, reason = "the AVX2 build is called only where the CPU has AVX2")]
 pub fn normal_lanes(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], others: [u32; LANES]) -> [f64; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { normal_lanes_avx2(seed, purpose, step, robots, others) };
+    }
+    normal_lanes_portable(seed, purpose, step, robots, others)
+}
+
+/// [`normal_lanes`] compiled for AVX2: the same operations in the same order (the lane
+/// loops of `log` and `cos` four lanes to an instruction; Rust never fuses a multiply
+/// and an add), so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn normal_lanes_avx2(seed: u64, purpose: u32, step: usize, robots: [u32; LANES], others: [u32; LANES]) -> [f64; LANES] {
+    normal_lanes_portable(seed, purpose, step, robots, others)
+}
+
+/// [`normal_lanes`] for any CPU.
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `normal_lanes`, which compiles it for AVX2")]
+fn normal_lanes_portable(
+    seed: u64,
+    purpose: u32,
+    step: usize,
+    robots: [u32; LANES],
+    others: [u32; LANES],
+) -> [f64; LANES] {
     let [u1, u2] = uniform_lanes(seed, purpose, step, robots, others);
     // `box_muller` lane by lane, its `log` and `cos` in batches (crate::msun: `libm`'s,
     // bit for bit).
@@ -266,6 +294,32 @@ mod tests {
             philox4x32([0x243f_6a88, 0x85a3_08d3, 0x1319_8a2e, 0x0370_7344], [0xa409_3822, 0x299f_31d0]),
             [0xd16c_fe09, 0x94fd_cceb, 0x5001_e420, 0x2412_6ea1]
         );
+    }
+
+    #[test]
+    #[allow(unsafe_code, reason = "the AVX2 build, called only where the CPU has AVX2")]
+    fn the_normals_avx2_build_draws_the_portable_bits() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut ones = 0;
+            for b in 0..200_000_u32 {
+                let (seed, step) = (u64::from(b).wrapping_mul(0x9E37_79B9_7F4A_7C15), b as usize / 7);
+                let robots = std::array::from_fn(|l| b.wrapping_mul(8) + l as u32);
+                let others = [b % 3; LANES];
+                let portable = normal_lanes_portable(seed, purpose::SENSOR_NOISE, step, robots, others);
+                // SAFETY: the CPU has AVX2, checked above.
+                let avx2 = unsafe { normal_lanes_avx2(seed, purpose::SENSOR_NOISE, step, robots, others) };
+                assert_eq!(portable.map(f64::to_bits), avx2.map(f64::to_bits), "batch {b}");
+                if b % 1000 == 0 {
+                    for l in 0..LANES {
+                        let one = normal(seed, purpose::SENSOR_NOISE, robots[l] as usize, step, others[l]);
+                        assert_eq!(avx2[l].to_bits(), one.to_bits(), "batch {b} lane {l}");
+                        ones += 1;
+                    }
+                }
+            }
+            assert_eq!(ones, 200 * LANES);
+        }
     }
 
     #[test]
