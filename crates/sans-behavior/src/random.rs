@@ -60,7 +60,8 @@ fn unit(hi: u32, lo: u32) -> f64 {
 
 /// Keys a batch of draws evaluates together: each of Philox's rounds is one step for
 /// all of them, in vector instructions (AVX2's four 32 x 32-bit products at once where
-/// the CPU has it, found at run time; else a loop over the lanes). The words are
+/// the CPU has it, found at run time; else a loop over the lanes; an AVX-512 path was
+/// measured slower here, BENCHMARKS.md). The words are
 /// integers, so every lane's are [`philox4x32`]'s for its counter, bit for bit, on
 /// either path (a unit test compares both with the one-key function).
 pub const LANES: usize = 8;
@@ -297,6 +298,33 @@ mod tests {
     }
 
     #[test]
+    #[allow(unsafe_code, reason = "the AVX2 path, called only where the CPU has AVX2")]
+    fn philox_in_avx2_gives_the_portable_words_for_any_counter_and_key() {
+        let mut x = 0x2545_f491_u32;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            x
+        };
+        for _ in 0..20_000 {
+            let c: [[u32; LANES]; 4] = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+            let key = [next(), next()];
+            let mut portable = c;
+            philox_lanes_portable(&mut portable, key);
+            let l = (next() as usize) % LANES;
+            assert_eq!(portable.map(|w| w[l]), philox4x32(c.map(|w| w[l]), key));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut v = c;
+                // SAFETY: the CPU has AVX2, checked just above.
+                unsafe { avx2::philox_lanes(&mut v, key) };
+                assert_eq!(v, portable);
+            }
+        }
+    }
+
+    #[test]
     #[allow(unsafe_code, reason = "the AVX2 build, called only where the CPU has AVX2")]
     fn the_normals_avx2_build_draws_the_portable_bits() {
         #[cfg(target_arch = "x86_64")]
@@ -356,13 +384,11 @@ mod tests {
         let one: [[u32; 4]; LANES] = std::array::from_fn(|l| philox4x32(c.map(|w| w[l]), [9, u32::MAX]));
         let mut portable = c;
         philox_lanes_portable(&mut portable, [9, u32::MAX]);
-        philox_lanes(&mut c, [9, u32::MAX]);
         for l in 0..LANES {
             assert_eq!(portable.map(|w| w[l]), one[l]);
-            assert_eq!(c.map(|w| w[l]), one[l]);
         }
-        #[cfg(target_arch = "x86_64")]
-        eprintln!("the batch's AVX2 path: {}", std::arch::is_x86_feature_detected!("avx2"));
+        philox_lanes(&mut c, [9, u32::MAX]);
+        assert_eq!(c, portable);
         for len in [0, 1, LANES - 1, LANES, 3 * LANES + 5] {
             let mut out = vec![f64::NAN; len];
             normals_into(3, purpose::SENSOR_NOISE, 9, 1, |l| 1000 + 7 * l, &mut out);
