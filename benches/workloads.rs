@@ -254,21 +254,34 @@ fn real_world(c: &mut Criterion) {
     }
     // The random draws alone that the every-model run makes in its steps (model.md's keyed
     // draws, by the engine's own batched functions; not the set-up's calibration), without
-    // the steps around them: the floor of what the models cost. Each of the 20 steps: a failure chance, a sensor noise, two
-    // localisation errors and the actuation's two draws a robot, and one loss draw a
-    // message within range (15.4 a robot at the start: 138,734 kept of those drawn at
-    // p = 0.1, so 15 or 16 a robot here).
+    // the steps around them: the floor of what the models cost. Each of the 20 steps: a
+    // failure chance, a sensor noise, two localisation errors and the actuation's two draws
+    // a robot, and one loss draw a message within range: as many as each robot heard at
+    // that step of the same run with no message lost.
     let world = &w2_on.world;
     let (sensor, comm, actuation) =
         (world.sensor.as_ref().expect("on"), world.comm.as_ref().expect("on"), world.actuation.as_ref().expect("on"));
     let seed = w2_on.seed;
     let positions = vec![[1.0, 2.0]; n];
+    let lossless = scenario(&w2_on.source.text().replace("drop_probability = 0.1", "drop_probability = 0.0"));
+    let in_range: Vec<Vec<usize>> = {
+        let (mut sim, mut metrics) = (Simulation::new(&lossless), Accumulator::new(&lossless));
+        (0..20)
+            .map(|_| {
+                sim.step(&mut metrics).expect("steps");
+                let chunks = &sim.state().neighbors().chunks;
+                chunks.iter().flat_map(|c| c.offsets.windows(2).map(|w| (w[1] - w[0]) as usize)).collect()
+            })
+            .collect()
+    };
+    let messages: usize = in_range.iter().flatten().sum();
+    eprintln!("messages within range: {:.2} a robot-step", messages as f64 / (20 * n) as f64);
     g.bench_function("w2_10000_draws_alone", |b| {
         let (mut noises, mut broadcast, mut draws) = (vec![0.0; n], vec![[0.0; 2]; n], vec![(0.0, 1.0); n]);
         let mut heard: Vec<u32> = Vec::with_capacity(16);
         b.iter(|| {
             let mut kept = 0;
-            for k in 0..20 {
+            for (k, in_range) in in_range.iter().enumerate() {
                 for start in (0..n).step_by(LANES) {
                     let keys = lane_keys(LANES.min(n - start), |l| (start + l) as u32);
                     let chances = uniform_lanes(seed, purpose::FAILURE, k, keys, [0; LANES]);
@@ -276,9 +289,9 @@ fn real_world(c: &mut Criterion) {
                 }
                 sensor.noises(|r| r, k, seed, &mut noises);
                 comm.broadcast_positions(&positions, |r| r, k, seed, &mut broadcast);
-                for to in 0..n {
+                for (to, &count) in in_range.iter().enumerate() {
                     heard.clear();
-                    heard.extend((1..=if to % 5 < 2 { 16 } else { 15 }).map(|j| ((to + j) % n) as u32));
+                    heard.extend((1..=count).map(|j| ((to + j) % n) as u32));
                     kept += comm.keep_heard(to, &mut heard, |j| j, k, seed);
                 }
                 actuation.draws_into(|r| r, k, seed, &mut draws);

@@ -327,27 +327,27 @@ mod tests {
     #[test]
     #[allow(unsafe_code, reason = "the AVX2 build, called only where the CPU has AVX2")]
     fn the_normals_avx2_build_draws_the_portable_bits() {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            let mut ones = 0;
-            for b in 0..200_000_u32 {
-                let (seed, step) = (u64::from(b).wrapping_mul(0x9E37_79B9_7F4A_7C15), b as usize / 7);
-                let robots = std::array::from_fn(|l| b.wrapping_mul(8) + l as u32);
-                let others = [b % 3; LANES];
-                let portable = normal_lanes_portable(seed, purpose::SENSOR_NOISE, step, robots, others);
-                // SAFETY: the CPU has AVX2, checked above.
+        let mut ones = 0;
+        for b in 0..200_000_u32 {
+            let (seed, step) = (u64::from(b).wrapping_mul(0x9E37_79B9_7F4A_7C15), b as usize / 7);
+            let robots = std::array::from_fn(|l| b.wrapping_mul(8) + l as u32);
+            let others = [b % 3; LANES];
+            let portable = normal_lanes_portable(seed, purpose::SENSOR_NOISE, step, robots, others);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
                 let avx2 = unsafe { normal_lanes_avx2(seed, purpose::SENSOR_NOISE, step, robots, others) };
                 assert_eq!(portable.map(f64::to_bits), avx2.map(f64::to_bits), "batch {b}");
-                if b % 1000 == 0 {
-                    for l in 0..LANES {
-                        let one = normal(seed, purpose::SENSOR_NOISE, robots[l] as usize, step, others[l]);
-                        assert_eq!(avx2[l].to_bits(), one.to_bits(), "batch {b} lane {l}");
-                        ones += 1;
-                    }
+            }
+            if b % 1000 == 0 {
+                for l in 0..LANES {
+                    let one = normal(seed, purpose::SENSOR_NOISE, robots[l] as usize, step, others[l]);
+                    assert_eq!(portable[l].to_bits(), one.to_bits(), "batch {b} lane {l}");
+                    ones += 1;
                 }
             }
-            assert_eq!(ones, 200 * LANES);
         }
+        assert_eq!(ones, 200 * LANES);
     }
 
     #[test]
