@@ -4,10 +4,11 @@
 //! neighbour's slot, offset, distance, `1 / d` and unit vector) are computed together
 //! and stored *interleaved in groups of [`LANES`] robots*: row `r` of a group holds the
 //! `r`-th neighbour of each of its four robots side by side, and is written once, its
-//! squared distances, square roots and divisions four at a time. A behaviour then sums one row at a time with one
-//! four-wide addition ([`block_sums`]): each lane adds its own robot's terms in its
-//! list's order, so every sum has the bits of a plain loop over that robot's list, and
-//! the four chains of additions run side by side instead of one after the other.
+//! squared distances, square roots and divisions four at a time. A behaviour then sums
+//! one row at a time with one four-wide addition ([`block_sums`]): each lane adds its
+//! own robot's terms in its list's order, so every sum has the bits of a plain loop over
+//! that robot's list, and the four chains of additions run side by side instead of one
+//! after the other.
 //!
 //! `wide`'s `f64x4` is four lanes on every target (two SSE2 halves, or one AVX
 //! register when compiled for it); its additions, products, quotients and square
