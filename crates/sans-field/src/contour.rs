@@ -272,13 +272,9 @@ pub(crate) fn trace(field: &Field, level: f64, n: usize) -> Contours {
     let d = *field.domain();
     let hx = d.width() / (n - 1) as f64;
     let hy = d.height() / (n - 1) as f64;
-    let mut values = Vec::with_capacity(n * n);
-    for j in 0..n {
-        for i in 0..n {
-            values.push(field.value([d.xmin + hx * i as f64, d.ymin + hy * j as f64]));
-        }
-    }
-    trace_values(&d, &values, n, level)
+    let xs: Vec<f64> = (0..n).map(|i| d.xmin + hx * i as f64).collect();
+    let ys: Vec<f64> = (0..n).map(|j| d.ymin + hy * j as f64).collect();
+    trace_values(&d, &field.values_on(&xs, &ys), n, level)
 }
 
 /// The level-`level` lines of `values`, `n` x `n` nodes over `d` row by row from

@@ -335,6 +335,17 @@ impl Field {
         }
     }
 
+    /// `F(x, y)` at every `x` of `xs` and `y` of `ys`, row by row (`y` the outer loop):
+    /// bit for bit what [`Field::value`] gives at each point. A grid finds each column's
+    /// and each row's cell once.
+    #[must_use]
+    pub fn values_on(&self, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+        match &self.kind {
+            FieldKind::Grid(g) => g.values_on(&self.domain, self.offset, xs, ys),
+            FieldKind::Terms(_) => ys.iter().flat_map(|&y| xs.iter().map(move |&x| self.value([x, y]))).collect(),
+        }
+    }
+
     /// `(F(p), grad F(p))`, bit for bit what [`Field::value`] and [`Field::gradient`]
     /// give, in one pass over the terms.
     #[must_use]

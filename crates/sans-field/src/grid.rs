@@ -36,6 +36,15 @@ pub(crate) fn frame_time(t: f64, dt: f64, last: Option<usize>) -> (usize, f64) {
     if k == end { (k, 0.0) } else { (k, (t - k as f64 * dt) / dt) }
 }
 
+/// Where `x` falls along an axis of `nodes` nodes from `min` to `max` (clamped onto
+/// it): the cell, the fraction of the way across it, and the cells' size.
+fn locate_axis(x: f64, min: f64, max: f64, nodes: usize) -> (usize, f64, f64) {
+    let h = (max - min) / (nodes - 1) as f64;
+    let g = ((x.clamp(min, max) - min) / h).clamp(0.0, (nodes - 1) as f64);
+    let i = (g.floor() as usize).min(nodes - 2);
+    (i, g - i as f64, h)
+}
+
 /// The largest grid file SANS reads: 256 MiB (a CSV of some 10^7 nodes).
 pub const MAX_GRID_FILE_BYTES: u64 = 256 << 20;
 
@@ -250,23 +259,44 @@ impl Grid {
 
     /// Cell indices, fractional offsets and cell sizes for a point (clamped onto the domain).
     fn locate(&self, domain: &Domain, p: [f64; 2]) -> (usize, usize, f64, f64, f64, f64) {
-        let hx = (domain.xmax - domain.xmin) / (self.nx - 1) as f64;
-        let hy = (domain.ymax - domain.ymin) / (self.ny - 1) as f64;
-        let gx = ((p[0].clamp(domain.xmin, domain.xmax) - domain.xmin) / hx).clamp(0.0, (self.nx - 1) as f64);
-        let gy = ((p[1].clamp(domain.ymin, domain.ymax) - domain.ymin) / hy).clamp(0.0, (self.ny - 1) as f64);
-        let i = (gx.floor() as usize).min(self.nx - 2);
-        let j = (gy.floor() as usize).min(self.ny - 2);
-        (i, j, gx - i as f64, gy - j as f64, hx, hy)
+        let (i, fx, hx) = locate_axis(p[0], domain.xmin, domain.xmax, self.nx);
+        let (j, fy, hy) = locate_axis(p[1], domain.ymin, domain.ymax, self.ny);
+        (i, j, fx, fy, hx, hy)
+    }
+
+    /// The bilinear interpolant in cell `(i, j)`, `(fx, fy)` of the way across it.
+    fn bilinear(&self, i: usize, j: usize, fx: f64, fy: f64) -> f64 {
+        let (v00, v10, v01, v11) = (self.node(i, j), self.node(i + 1, j), self.node(i, j + 1), self.node(i + 1, j + 1));
+        let bottom = v00 + (v10 - v00) * fx;
+        let top = v01 + (v11 - v01) * fx;
+        bottom + (top - bottom) * fy
     }
 
     /// Bilinear value (nearest edge value outside the domain).
     #[must_use]
     pub fn value(&self, domain: &Domain, p: [f64; 2]) -> f64 {
         let (i, j, fx, fy, _, _) = self.locate(domain, p);
-        let (v00, v10, v01, v11) = (self.node(i, j), self.node(i + 1, j), self.node(i, j + 1), self.node(i + 1, j + 1));
-        let bottom = v00 + (v10 - v00) * fx;
-        let top = v01 + (v11 - v01) * fx;
-        bottom + (top - bottom) * fy
+        self.bilinear(i, j, fx, fy)
+    }
+
+    /// `offset + self.value(domain, [x, y])` at every `x` of `xs` and `y` of `ys`, row
+    /// by row (`y` the outer loop): bit for bit those values, with each column's and
+    /// each row's cell found once instead of at every point.
+    #[must_use]
+    pub fn values_on(&self, domain: &Domain, offset: f64, xs: &[f64], ys: &[f64]) -> Vec<f64> {
+        let columns: Vec<(usize, f64)> = xs
+            .iter()
+            .map(|&x| {
+                let (i, fx, _) = locate_axis(x, domain.xmin, domain.xmax, self.nx);
+                (i, fx)
+            })
+            .collect();
+        let mut values = Vec::with_capacity(xs.len() * ys.len());
+        for &y in ys {
+            let (j, fy, _) = locate_axis(y, domain.ymin, domain.ymax, self.ny);
+            values.extend(columns.iter().map(|&(i, fx)| offset + self.bilinear(i, j, fx, fy)));
+        }
+        values
     }
 
     /// The bilinear interpolant's gradient; zero across an edge the point lies beyond.
@@ -297,6 +327,33 @@ mod tests {
         assert_eq!(g.value(&d, [5.0, -3.0]), 1.0);
         assert_eq!(g.gradient(&d, [0.25, 0.5]), [1.0, 2.0]);
         assert_eq!(g.gradient(&d, [0.25, 9.0]), [1.0, 0.0]);
+    }
+
+    #[test]
+    fn values_on_a_lattice_are_the_values_point_by_point() {
+        // An uneven 7 x 5 grid over an odd domain, sampled on lattices finer and coarser
+        // than it, nodes and cell edges included, and beyond the domain on every side.
+        let (nx, ny) = (7, 5);
+        let nodes: Vec<f64> = (0..nx * ny).map(|k| ((k * 37 % 11) as f64 - 4.3) * 1.7e-3 + (k as f64).sqrt()).collect();
+        let g = Grid::from_nodes(nx, ny, nodes);
+        let d = Domain { xmin: -300.0, xmax: 300.0, ymin: -0.1, ymax: 1e3 / 3.0 };
+        for n in [2, 5, 7, 13, 129, 257] {
+            let lattice = |min: f64, max: f64| -> Vec<f64> {
+                let h = (max - min) / (n - 1) as f64;
+                let mut v: Vec<f64> = (0..n).map(|i| min + h * i as f64).collect();
+                v.extend([min - 1.0, max + 1e-9, f64::MAX, -f64::MAX, min, max]);
+                v
+            };
+            let (xs, ys) = (lattice(d.xmin, d.xmax), lattice(d.ymin, d.ymax));
+            let got = g.values_on(&d, 0.25, &xs, &ys);
+            assert_eq!(got.len(), xs.len() * ys.len());
+            for (j, &y) in ys.iter().enumerate() {
+                for (i, &x) in xs.iter().enumerate() {
+                    let want = 0.25 + g.value(&d, [x, y]);
+                    assert_eq!(got[j * xs.len() + i].to_bits(), want.to_bits(), "n = {n}, ({x}, {y})");
+                }
+            }
+        }
     }
 
     fn write_png(path: &Path, width: u32, height: u32, depth: png::BitDepth, data: &[u8]) {
