@@ -97,7 +97,11 @@ stage "cargo doc"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release --locked
 
 stage "cargo test (release: the scenarios run at full length)"
-cargo test --workspace --release --locked
+# Testbed mode's own crates and the dev-dependencies no test runs for long unoptimised
+# (scripts/test_profile.py): no check needs their speed, and they compile in a fraction
+# of the time. The same bits: opt-levels change no result.
+python3 scripts/test_profile.py >target/test-profile.toml
+cargo test --workspace --release --locked --config target/test-profile.toml
 
 # Each check below that needs only what cargo built runs side by side with the others
 # (`side_by_side`): most of them wait on real time (a testbed's timeouts, a subprocess's

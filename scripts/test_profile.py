@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Writes the test build's profile: the crates whose speed no check depends on, unoptimised.
+
+    python3 scripts/test_profile.py > target/test-profile.toml
+    cargo test --workspace --release --locked --config target/test-profile.toml
+
+`cargo test --release` builds everything at the release profile's opt-levels, as
+`cargo install` does. Two kinds of crate are built there for speed that no check needs:
+- the crates only testbed mode uses (Zenoh's stack and what only it needs, and
+  `sans-testbed` itself): the checks drive a few robots at 10 Hz, where their speed is
+  the installed command's concern (`cargo bench --bench testbed`), not the tests';
+- `TEST_ONLY` below: dev-dependencies the test build compiles but barely runs.
+At opt-level 0 they compile in a fraction of the time (BENCHMARKS.md, Set-up). Opt-levels
+change no result in Rust (no fast-math, no contraction), so the outputs are the same
+bits. The testbed-only crates are found from `cargo tree`: those under `sans-testbed`
+that neither the command without testbed mode (`--no-default-features`) nor the wheel
+needs, so the wheel's build still reuses the test build's crates.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Dev-dependencies built by `cargo test` but never run there (criterion: the benches),
+#: or run once for a few values (pxfm: the modified Bessel function in the plume's test).
+TEST_ONLY = ["criterion", "pxfm"]
+
+
+def packages(*selection: str) -> set[str]:
+    """The names of the packages in a `cargo tree` resolution."""
+    out = subprocess.run(
+        ["cargo", "tree", "--locked", *selection, "-e", "normal,build", "-f", "{p}", "--prefix", "none"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return {line.split()[0] for line in out.splitlines() if line.strip()}
+
+
+def main() -> int:
+    testbed = packages("-p", "sans-testbed")
+    others = packages("-p", "sans", "--no-default-features") | packages("-p", "sans-py")
+    unoptimised = sorted((testbed - others) | set(TEST_ONLY))
+    if "zenoh" not in unoptimised:
+        print("zenoh is not among testbed mode's own crates: has the workspace changed?", file=sys.stderr)
+        return 1
+    print("# The test build's profile (scripts/test_profile.py): not optimised, as no check needs their speed.")
+    for name in unoptimised:
+        print(f'[profile.release.package."{name}"]\nopt-level = 0')
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
