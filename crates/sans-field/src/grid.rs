@@ -337,7 +337,7 @@ mod tests {
         let nodes: Vec<f64> = (0..nx * ny).map(|k| ((k * 37 % 11) as f64 - 4.3) * 1.7e-3 + (k as f64).sqrt()).collect();
         let g = Grid::from_nodes(nx, ny, nodes);
         let d = Domain { xmin: -300.0, xmax: 300.0, ymin: -0.1, ymax: 1e3 / 3.0 };
-        for n in [2, 5, 7, 13, 129, 257] {
+        for n in [2_usize, 5, 7, 13, 129, 257] {
             let lattice = |min: f64, max: f64| -> Vec<f64> {
                 let h = (max - min) / (n - 1) as f64;
                 let mut v: Vec<f64> = (0..n).map(|i| min + h * i as f64).collect();
