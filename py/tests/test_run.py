@@ -67,6 +67,21 @@ def test_plot_draws_the_three_pictures(tmp_path):
     assert set(figures) == {"trajectories", "values", "animation"}
     for name in ("trajectories.png", "values.png", "run.gif"):
         assert (tmp_path / name).stat().st_size > 1000, name
+    # The GIF's frames: the field drawn once, the robots and the title's time drawn again
+    # on each (plotting.save_gif); both move between the first frame and the last.
+    from PIL import Image
+
+    from sans.plotting import MAX_FRAMES
+
+    with Image.open(tmp_path / "run.gif") as gif:
+        assert gif.n_frames == min(MAX_FRAMES, len(run.t))
+        first = np.asarray(gif.convert("RGB"))
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"))
+    # The title lies above the axes, in the top sixth of the picture (6 x 5.5 inches).
+    title, field = slice(0, first.shape[0] // 6), slice(first.shape[0] // 6, None)
+    assert (first[title] != last[title]).any(), "the title's time is drawn on every frame"
+    assert (first[field] != last[field]).any(), "the robots are drawn on every frame"
 
 
 def test_a_long_run_releases_the_gil():

@@ -119,9 +119,16 @@ def values(run: Run) -> Any:
 
 def animation(run: Run) -> Any:
     """The swarm moving over the field (thinned to at most ``MAX_FRAMES`` frames)."""
-    plt = _pyplot()
     from matplotlib.animation import FuncAnimation
 
+    fig, update, frames = _animation_parts(run)
+    return FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
+
+
+def _animation_parts(run: Run) -> tuple[Any, Any, Any]:
+    """The animation's figure, the function that moves it to sample ``k`` (returning
+    the artists it changed) and the samples it shows."""
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 5.5))
     draw_field(ax, run)
     frames = np.unique(np.linspace(0, len(run.t) - 1, min(MAX_FRAMES, len(run.t))).astype(int))
@@ -134,22 +141,62 @@ def animation(run: Run) -> Any:
         title.set_text(f"{run.scenario.name}: t = {run.t[k]:.2f} s")
         return dots, title
 
-    anim = FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
-    return anim
+    return fig, update, frames
+
+
+def save_gif(fig: Any, update: Any, frames: Any, path: Path, fps: int = 20) -> None:
+    """The animation's frames into a GIF, the field drawn once: each frame is that
+    picture with only the artists ``update`` changed drawn again (what matplotlib's
+    blitting does on screen). Its ``Animation.save`` draws the whole figure, filled
+    contours and colour bar included, at every frame, a dozen times slower. A canvas
+    that cannot copy its pixels (not Agg's) is saved that way."""
+    from PIL import Image
+
+    canvas = fig.canvas
+    if not (hasattr(canvas, "copy_from_bbox") and hasattr(canvas, "buffer_rgba")):
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        FuncAnimation(fig, update, frames=frames, blit=False).save(path, writer=PillowWriter(fps=fps))
+        return
+    from matplotlib.text import Text
+
+    # The background without what moves. A text is emptied, not hidden: a hidden
+    # title is placed off the axes when the figure is drawn.
+    hidden: list[Any] = []
+    for artist in update(frames[0]):
+        if isinstance(artist, Text):
+            artist.set_text("")
+        else:
+            artist.set_visible(False)
+            hidden.append(artist)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    for artist in hidden:
+        artist.set_visible(True)
+    images: list[Any] = []
+    for k in frames:
+        canvas.restore_region(background)
+        for artist in update(k):
+            fig.draw_artist(artist)
+        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba()).copy(), "RGBA"))
+    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
 def plot_run(run: Run, out: str | os.PathLike[str] | None = None, *, animate: bool = True) -> dict[str, Any]:
     """``Run.plot``: the figures, saved under ``out`` when given."""
     figures: dict[str, Any] = {"trajectories": trajectories(run), "values": values(run)}
+    parts = None
     if animate:
-        figures["animation"] = animation(run)
+        from matplotlib.animation import FuncAnimation
+
+        parts = _animation_parts(run)
+        fig, update, frames = parts
+        figures["animation"] = FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         figures["trajectories"].savefig(folder / "trajectories.png", dpi=100)
         figures["values"].savefig(folder / "values.png", dpi=100)
-        if animate:
-            from matplotlib.animation import PillowWriter
-
-            figures["animation"].save(folder / "run.gif", writer=PillowWriter(fps=20))
+        if parts is not None:
+            save_gif(*parts, folder / "run.gif", fps=20)
     return figures
