@@ -42,7 +42,9 @@ def packages(*selection: str) -> set[str]:
 
 def main() -> int:
     testbed = packages("-p", "sans-testbed")
-    others = packages("-p", "sans", "--no-default-features") | packages("-p", "sans-py")
+    # The wheel's resolution as maturin makes it (py/pyproject.toml's features).
+    wheel = packages("-p", "sans-py", "-F", "pyo3/extension-module")
+    others = packages("-p", "sans", "--no-default-features") | wheel
     unoptimised = sorted((testbed - others) | set(TEST_ONLY))
     if "zenoh" not in unoptimised:
         print("zenoh is not among testbed mode's own crates: has the workspace changed?", file=sys.stderr)

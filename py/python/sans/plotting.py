@@ -178,20 +178,17 @@ def save_gif(fig: Any, update: Any, frames: Any, path: Path, fps: int = 20) -> N
         canvas.restore_region(background)
         for artist in update(k):
             fig.draw_artist(artist)
-        images.append(Image.fromarray(np.asarray(canvas.buffer_rgba()).copy(), "RGBA"))
+        image = Image.fromarray(np.asarray(canvas.buffer_rgba()).copy(), "RGBA")
+        # An opaque frame as RGB, as matplotlib's PillowWriter keeps it: Pillow picks
+        # a GIF's palette better from RGB.
+        images.append(image if image.getextrema()[3][0] < 255 else image.convert("RGB"))
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
 def plot_run(run: Run, out: str | os.PathLike[str] | None = None, *, animate: bool = True) -> dict[str, Any]:
     """``Run.plot``: the figures, saved under ``out`` when given."""
     figures: dict[str, Any] = {"trajectories": trajectories(run), "values": values(run)}
-    parts = None
-    if animate:
-        from matplotlib.animation import FuncAnimation
-
-        parts = _animation_parts(run)
-        fig, update, frames = parts
-        figures["animation"] = FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
+    parts = _animation_parts(run) if animate else None
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
@@ -199,4 +196,15 @@ def plot_run(run: Run, out: str | os.PathLike[str] | None = None, *, animate: bo
         figures["values"].savefig(folder / "values.png", dpi=100)
         if parts is not None:
             save_gif(*parts, folder / "run.gif", fps=20)
+    if parts is not None:
+        # Made after the GIF: the GIF's drawing would start an animation made before it.
+        from matplotlib.animation import FuncAnimation
+
+        fig, update, frames = parts
+        anim = FuncAnimation(fig, update, frames=frames, interval=50, blit=False)
+        if out is not None:
+            # Saved, so not "deleted without rendering anything" if it is never shown
+            # (what matplotlib's own `Animation.save` marks).
+            setattr(anim, "_draw_was_started", True)
+        figures["animation"] = anim
     return figures
