@@ -17,11 +17,9 @@ that neither the command without testbed mode (`--no-default-features`) nor the 
 needs, so the wheel's build still reuses the test build's crates.
 """
 
-import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from check_features import features
 
 #: Dev-dependencies built by `cargo test` but never run there (criterion: the benches),
 #: or run once for a few values (pxfm: the modified Bessel function in the plume's test).
@@ -29,15 +27,8 @@ TEST_ONLY = ["criterion", "pxfm"]
 
 
 def packages(*selection: str) -> set[str]:
-    """The names of the packages in a `cargo tree` resolution."""
-    out = subprocess.run(
-        ["cargo", "tree", "--locked", *selection, "-e", "normal,build", "-f", "{p}", "--prefix", "none"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    return {line.split()[0] for line in out.splitlines() if line.strip()}
+    """The names of the packages in a `cargo tree` resolution (`check_features.features`)."""
+    return {package.split()[0] for package in features(*selection)}
 
 
 def main() -> int:
