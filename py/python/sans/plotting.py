@@ -178,10 +178,11 @@ def save_gif(fig: Any, update: Any, frames: Any, path: Path, fps: int = 20) -> N
         canvas.restore_region(background)
         for artist in update(k):
             fig.draw_artist(artist)
-        image = Image.fromarray(np.asarray(canvas.buffer_rgba()).copy(), "RGBA")
+        rgba = np.asarray(canvas.buffer_rgba())
         # An opaque frame as RGB, as matplotlib's PillowWriter keeps it: Pillow picks
         # a GIF's palette better from RGB.
-        images.append(image if image.getextrema()[3][0] < 255 else image.convert("RGB"))
+        opaque = bool(rgba[..., 3].min() == 255)
+        images.append(Image.fromarray(rgba[..., :3].copy(), "RGB") if opaque else Image.fromarray(rgba.copy(), "RGBA"))
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
