@@ -10,7 +10,8 @@
   `sans-testbed` itself): the checks drive a few robots at 10 Hz, where their speed is
   the installed command's concern (`cargo bench --bench testbed`), not the tests';
 - `TEST_ONLY` below: dev-dependencies the test build compiles but barely runs.
-At opt-level 0 they compile in a fraction of the time (BENCHMARKS.md, Set-up). Opt-levels
+At opt-level 0 they compile in a fraction of the time (BENCHMARKS.md, speed round 3:
+the test build's profile). Opt-levels
 change no result in Rust (no fast-math, no contraction), so the outputs are the same
 bits. The testbed-only crates are found from `cargo tree`: those under `sans-testbed`
 that neither the command without testbed mode (`--no-default-features`) nor the wheel

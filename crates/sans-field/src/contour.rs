@@ -269,12 +269,7 @@ pub fn extract(field: &Field, level: f64) -> Contours {
 }
 
 pub(crate) fn trace(field: &Field, level: f64, n: usize) -> Contours {
-    let d = *field.domain();
-    let hx = d.width() / (n - 1) as f64;
-    let hy = d.height() / (n - 1) as f64;
-    let xs: Vec<f64> = (0..n).map(|i| d.xmin + hx * i as f64).collect();
-    let ys: Vec<f64> = (0..n).map(|j| d.ymin + hy * j as f64).collect();
-    trace_values(&d, &field.values_on(&xs, &ys), n, level)
+    trace_values(field.domain(), &field.values_on_lattice(n), n, level)
 }
 
 /// The level-`level` lines of `values`, `n` x `n` nodes over `d` row by row from

@@ -325,9 +325,7 @@ fn term_curvature(field: &Field) -> (usize, Vec<f64>, f64) {
 fn grid_curvature(field: &Field, n: usize) -> (usize, Vec<f64>, f64) {
     let d = *field.domain();
     let (hx, hy) = (d.width() / (n - 1) as f64, d.height() / (n - 1) as f64);
-    let xs: Vec<f64> = (0..n).map(|i| d.xmin + hx * i as f64).collect();
-    let ys: Vec<f64> = (0..n).map(|j| d.ymin + hy * j as f64).collect();
-    let v = field.values_on(&xs, &ys);
+    let v = field.values_on_lattice(n);
     let at = |i: usize, j: usize| v[j * n + i];
     let mut curvature = Vec::with_capacity(n * n);
     let mut strongest: f64 = 0.0;

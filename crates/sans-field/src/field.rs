@@ -346,6 +346,17 @@ impl Field {
         }
     }
 
+    /// [`Field::values_on`] the lattice of `n` nodes a side over the domain, its edges on
+    /// the first and last nodes (`xmin + i * width / (n - 1)`, row by row from `ymin`).
+    #[must_use]
+    pub fn values_on_lattice(&self, n: usize) -> Vec<f64> {
+        let d = self.domain;
+        let (hx, hy) = (d.width() / (n - 1) as f64, d.height() / (n - 1) as f64);
+        let xs: Vec<f64> = (0..n).map(|i| d.xmin + hx * i as f64).collect();
+        let ys: Vec<f64> = (0..n).map(|j| d.ymin + hy * j as f64).collect();
+        self.values_on(&xs, &ys)
+    }
+
     /// `(F(p), grad F(p))`, bit for bit what [`Field::value`] and [`Field::gradient`]
     /// give, in one pass over the terms.
     #[must_use]
