@@ -1,15 +1,21 @@
 #!/usr/bin/env python3
-"""Checks that the wheel's build resolves every crate's features as the workspace's does.
+"""Checks that the wheel's build and `cargo doc` resolve every crate's features as the tests do.
 
     python3 scripts/check_features.py
 
-`cargo test --workspace` resolves features over every package of the workspace; maturin
-builds the wheel with `-p sans-py` alone. Where a crate the wheel needs gets fewer
-features in the wheel's resolution, cargo builds it a second time, and everything above
-it (the SANS crates included) with it. py/Cargo.toml names those features so the two
-resolutions agree, and the wheel's build reuses the test build's crates. This script
-lists, from `cargo tree`, every crate whose features differ between the two (for the
-target and for build scripts and procedural macros alike) and exits 1 if there is one.
+`cargo test --workspace` and `cargo clippy --all-targets` resolve features over every
+package of the workspace, dev-dependencies included. Two builds resolve fewer packages,
+and where a crate they need gets fewer features, cargo builds it a second time, and
+everything above it with it:
+- maturin builds the wheel with `-p sans-py` alone: py/Cargo.toml names the features
+  the tests turn on, so the wheel's build reuses the test build's crates (the SANS
+  crates among them);
+- `cargo doc --workspace` leaves the dev-dependencies out: `sans-testbed`'s feature
+  `doc-resolution` names the two crates whose features they widen, so the docs reuse
+  the dependencies clippy checked (Zenoh's stack among them).
+This script lists, from `cargo tree`, every crate whose features differ between the tests'
+resolution and either of the two (for the target and for build scripts and procedural
+macros alike) and exits 1 if there is one.
 """
 
 import subprocess
@@ -36,21 +42,36 @@ def features(*selection: str) -> dict[str, set[str]]:
     return sets
 
 
+def differing(narrow: dict[str, set[str]], wide: dict[str, set[str]], how: str) -> int:
+    """Prints each dependency `narrow` builds with features `wide` does not; their count."""
+    # The workspace's own packages (a path in their id) are built anew anyway.
+    differ = sorted(p for p, sets in narrow.items() if " (/" not in p and not sets <= wide.get(p, set()))
+    for package in differ:
+        print(f"{package}: {how} has {sorted(narrow[package])}, the tests' {sorted(wide.get(package, set()))}")
+    return len(differ)
+
+
 def main() -> int:
-    # The workspace's own selection, as `cargo test --workspace` makes it (dev-dependencies
-    # included), and the wheel's, as maturin makes it (py/pyproject.toml's features).
+    # The tests' selection, as `cargo test --workspace` makes it (dev-dependencies
+    # included); the wheel's, as maturin makes it (py/pyproject.toml's features); the
+    # docs', as scripts/test.sh's `cargo doc` makes it.
     workspace = features("--workspace", "-e", "dev")
     wheel = features("-p", "sans-py", "-F", "pyo3/extension-module")
-    differ = sorted(p for p, sets in wheel.items() if not sets <= workspace.get(p, set()))
-    for package in differ:
-        print(f"{package}: the wheel's build has {sorted(wheel[package])}, the workspace's {sorted(workspace.get(package, set()))}")
-    if differ:
+    docs = features("--workspace", "-F", "sans-testbed/doc-resolution")
+    bad = False
+    if n := differing(wheel, workspace, "the wheel's build"):
+        print(f"{n} crates would be built twice: name the tests' features for them in py/Cargo.toml", file=sys.stderr)
+        bad = True
+    if n := differing(docs, workspace, "cargo doc"):
         print(
-            f"{len(differ)} crates would be built twice: name the workspace's features for them in py/Cargo.toml",
+            f"{n} crates would be checked twice: name the tests' features for them in crates/sans-testbed/Cargo.toml "
+            "(feature `doc-resolution`)",
             file=sys.stderr,
         )
+        bad = True
+    if bad:
         return 1
-    print(f"the wheel's {len(wheel)} crates have the workspace's features")
+    print(f"the wheel's {len(wheel)} crates and the docs' {len(docs)} have the tests' features")
     return 0
 
 

@@ -85,16 +85,18 @@ environments() {
   fi
 }
 
-stage "The wheel's crates resolve the workspace's features (scripts/check_features.py)"
-# Else the wheel's build below builds some sixty crates a second time (py/Cargo.toml).
+stage "The wheel's and the docs' crates resolve the tests' features (scripts/check_features.py)"
+# Else the wheel's build below builds some sixty crates a second time (py/Cargo.toml),
+# and cargo doc checks Zenoh's stack a second time (crates/sans-testbed/Cargo.toml).
 python3 scripts/check_features.py
 
 stage "cargo clippy (pedantic, warnings are errors)"
 cargo clippy --workspace --all-targets --release --locked -- -D warnings
 
 stage "cargo doc"
-# In release, as clippy ran: the dependencies' metadata clippy built serves rustdoc too.
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release --locked
+# In release, as clippy ran, and with the dev-dependencies' features (`doc-resolution`,
+# crates/sans-testbed/Cargo.toml): the dependencies' metadata clippy built serves rustdoc too.
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --release --locked -F sans-testbed/doc-resolution
 
 stage "cargo test (release: the scenarios run at full length)"
 # Testbed mode's own crates and the dev-dependencies no test runs for long unoptimised
@@ -194,7 +196,7 @@ job machete "cargo machete (no unused dependencies)" nice -n 10 bash -c "set -eu
 side_by_side
 
 stage "Side by side: py/tests, figures.py"
-job py "py/tests: the wheel against the Python API" target/test-venv/bin/python -m pytest -q -n 3 py/tests
+job py "py/tests: the wheel against the Python API" target/test-venv/bin/python -m pytest -q -n 3 --dist worksteal py/tests
 job figures "Every table and sample output in README.md and docs/ from its command (scripts/figures.py --check)" \
   nice -n 10 target/test-venv/bin/python scripts/figures.py --check --sans "$SANS_BIN"
 side_by_side

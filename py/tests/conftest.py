@@ -42,3 +42,12 @@ def test_the_wheel_is_installed_not_the_source():
 
     where = pathlib.Path(sans.__file__).resolve()
     assert "site-packages" in where.parts, where
+
+
+# The tests that wait longest in real time (the emulated testbed's drives, 12-31 s each)
+# start first, so xdist's workers do not end on them one at a time while the others idle.
+FIRST = ("test_testbed.py", "test_types.py", "test_interrupt.py")
+
+
+def pytest_collection_modifyitems(items):
+    items.sort(key=lambda item: item.path.name not in FIRST)

@@ -124,6 +124,58 @@ fn assert_no_crash(o: &Output, what: &str) {
     assert!(code.is_some_and(|c| c != 101), "{what}: crashed ({:?}): {}", o.status, String::from_utf8_lossy(&o.stderr));
 }
 
+/// Validates one mutant (a field through `sans field info`, a scenario or sweep through
+/// `sans validate`) and runs it if it validates and is small; whether it was refused, and
+/// whether it ran.
+fn check_mutant(is_field: bool, name: &str, path: &Path, mutant: &str, dir: &Path, out: &Path) -> (bool, bool) {
+    let (mut refused, mut ran) = (false, false);
+    let o = if is_field {
+        sans(&["field", "info", path.to_str().unwrap()], dir)
+    } else {
+        sans(&["validate", path.to_str().unwrap()], dir)
+    };
+    let what = format!("{name}:\n{mutant}");
+    assert_no_crash(&o, &what);
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    match o.status.code() {
+        Some(0) => {
+            assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nsays ok with: {stdout}");
+        }
+        Some(2) => {
+            refused = true;
+            assert!(stderr.starts_with("error: ") && stderr.trim_end().lines().count() == 1, "{what}\n{stderr}");
+            assert!(stderr.contains(".toml"), "the message names the file: {stderr}");
+        }
+        other => panic!("{what}\nexit {other:?}: {stderr}"),
+    }
+    // Scenarios that validate and are small enough run (a mutant may ask for
+    // hours; those are validated only).
+    let small = stdout.contains("ok: scenario") && {
+        let words: Vec<&str> = stdout.split_whitespace().collect();
+        let robots = words.iter().position(|w| *w == "robots").and_then(|i| words[i - 1].parse::<f64>().ok());
+        let steps = words.iter().position(|w| *w == "steps").and_then(|i| words[i - 1].parse::<f64>().ok());
+        robots.zip(steps).is_some_and(|(n, k)| n * k <= 2e6)
+    };
+    if small {
+        // A run of at most 2e6 robot-steps takes well under a second here: one
+        // still running after 30 s hangs, and a hang is a failure.
+        let Some(o) = run_limited(path, out, Duration::from_secs(30)) else {
+            panic!("{what}\nstill running after 30 s: a hang")
+        };
+        ran = true;
+        assert_no_crash(&o, &what);
+        let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        match o.status.code() {
+            Some(0) => {
+                assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nran ok with: {stdout}");
+            }
+            Some(1 | 2) => assert!(stderr.contains("error: "), "{what}\n{stderr}"),
+            other => panic!("{what}\nrun exit {other:?}: {stderr}"),
+        }
+    }
+    (refused, ran)
+}
+
 #[test]
 fn mutants_of_the_shipped_files_never_crash_and_never_pass_non_finite_as_ok() {
     let dir = std::env::temp_dir().join(format!("sans-fuzz-{}", std::process::id()));
@@ -143,68 +195,39 @@ fn mutants_of_the_shipped_files_never_crash_and_never_pass_non_finite_as_ok() {
         .collect();
     files.sort();
     let mut rng = Rng(2019);
-    let (mut mutants, mut refused, mut ran) = (0, 0, 0);
+    // Every mutant first, in one order (the same on every machine), then checked by two
+    // workers: each check waits on a `sans` process, and one worker at a time made this
+    // the slowest test by far.
+    let mut all = Vec::new();
     for file in &files {
         let text = std::fs::read_to_string(file).unwrap();
-        let sub = file.parent().unwrap().file_name().unwrap();
+        let sub = file.parent().unwrap().file_name().unwrap().to_owned();
         for m in 0..PER_FILE {
             let mutant = mutate(&text, &mut rng);
             let name = format!("mutant-{m}-{}", file.file_name().unwrap().to_string_lossy());
-            let path = dir.join(sub).join(&name);
+            let path = dir.join(&sub).join(&name);
             std::fs::write(&path, &mutant).unwrap();
-            mutants += 1;
-            // A field mutant is checked through `sans field info`; a scenario or sweep
-            // through `sans validate`.
-            let is_field = sub == "fields";
-            let o = if is_field {
-                sans(&["field", "info", path.to_str().unwrap()], &dir)
-            } else {
-                sans(&["validate", path.to_str().unwrap()], &dir)
-            };
-            let what = format!("{name}:\n{mutant}");
-            assert_no_crash(&o, &what);
-            let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-            match o.status.code() {
-                Some(0) => {
-                    assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nsays ok with: {stdout}");
-                }
-                Some(2) => {
-                    refused += 1;
-                    assert!(
-                        stderr.starts_with("error: ") && stderr.trim_end().lines().count() == 1,
-                        "{what}\n{stderr}"
-                    );
-                    assert!(stderr.contains(".toml"), "the message names the file: {stderr}");
-                }
-                other => panic!("{what}\nexit {other:?}: {stderr}"),
-            }
-            // Scenarios that validate and are small enough run (a mutant may ask for
-            // hours; those are validated only).
-            let small = stdout.contains("ok: scenario") && {
-                let words: Vec<&str> = stdout.split_whitespace().collect();
-                let robots = words.iter().position(|w| *w == "robots").and_then(|i| words[i - 1].parse::<f64>().ok());
-                let steps = words.iter().position(|w| *w == "steps").and_then(|i| words[i - 1].parse::<f64>().ok());
-                robots.zip(steps).is_some_and(|(n, k)| n * k <= 2e6)
-            };
-            if small {
-                // A run of at most 2e6 robot-steps takes well under a second here: one
-                // still running after 30 s hangs, and a hang is a failure.
-                let Some(o) = run_limited(&path, &dir.join("out"), Duration::from_secs(30)) else {
-                    panic!("{what}\nstill running after 30 s: a hang")
-                };
-                ran += 1;
-                assert_no_crash(&o, &what);
-                let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
-                match o.status.code() {
-                    Some(0) => {
-                        assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{what}\nran ok with: {stdout}");
-                    }
-                    Some(1 | 2) => assert!(stderr.contains("error: "), "{what}\n{stderr}"),
-                    other => panic!("{what}\nrun exit {other:?}: {stderr}"),
-                }
-            }
+            all.push((sub == "fields", name, path, mutant));
         }
     }
+    let mutants = all.len();
+    const WORKERS: usize = 2;
+    let (refused, ran) = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..WORKERS)
+            .map(|w| {
+                let (all, dir) = (&all, &dir);
+                s.spawn(move || {
+                    let out = dir.join(format!("out-{w}"));
+                    all.iter()
+                        .skip(w)
+                        .step_by(WORKERS)
+                        .map(|(is_field, name, path, mutant)| check_mutant(*is_field, name, path, mutant, dir, &out))
+                        .fold((0, 0), |(r, n), (refused, ran)| (r + usize::from(refused), n + usize::from(ran)))
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().expect("a worker")).fold((0, 0), |(r, n), (a, b)| (r + a, n + b))
+    });
     eprintln!("{mutants} mutants: {refused} refused, {ran} ran");
     assert!(mutants >= 250, "{mutants} mutants");
     assert!(

@@ -285,27 +285,94 @@ pub(crate) fn trace_values(d: &Domain, values: &[f64], n: usize, level: f64) -> 
     // border nodes) and is kept: dropping it lost a segment per end, an error of the
     // order of a cell that kept `extract` refining to 2049 nodes for a line that meets
     // the border at a slant (complex.toml's 20 contour).
-    let builder = contour::ContourBuilder::new(n, n, true)
-        .x_origin(d.xmin - 0.5 * hx)
-        .y_origin(d.ymin - 0.5 * hy)
-        .x_step(hx)
-        .y_step(hy);
-    let lines = builder.lines(values, &[level]).unwrap_or_default();
+    let origin = [d.xmin - 0.5 * hx, d.ymin - 0.5 * hy];
+    let rings = rings_in_grid_units(values, n, level);
+    let lines = rings.into_iter().map(|mut ring| {
+        smooth_and_place(&mut ring, values, n, level, origin, [hx, hy]);
+        ring
+    });
     let tol_x = 1e-6 * hx;
     let tol_y = 1e-6 * hy;
     let outside =
         |p: [f64; 2]| p[0] < d.xmin - tol_x || p[0] > d.xmax + tol_x || p[1] < d.ymin - tol_y || p[1] > d.ymax + tol_y;
     let mut components = Vec::new();
-    for line in lines {
-        for ring in &line.geometry().0 {
-            let mut pts: Vec<[f64; 2]> = ring.0.iter().map(|c| [c.x, c.y]).collect();
-            if pts.len() > 1 && pts.first() == pts.last() {
-                pts.pop();
-            }
-            split_at_border(&pts, &outside, &mut components);
+    for mut pts in lines {
+        if pts.len() > 1 && pts.first() == pts.last() {
+            pts.pop();
         }
+        split_at_border(&pts, &outside, &mut components);
     }
     Contours { level, components, nodes: n }
+}
+
+/// The rings of `contour::ContourBuilder::lines(values, &[level])` on an `n` x `n` grid,
+/// before its smoothing and placing (in its units: node `(i, j)` at `(i + 0.5, j + 0.5)`),
+/// found by the crate's marching squares on the smallest window of the grid that holds
+/// every node at or above `level`.
+///
+/// Every node outside that window is below the level, as the crate's padding around the
+/// window is, so the cells outside add no segment: the crate meets the window's
+/// non-empty cells in the whole grid's order and stitches them alike (its key for a point,
+/// `2 x + 4 (w + 1) y` on a grid `w` wide, is one to one on either grid's points), giving
+/// the same rings moved by the window's corner, a whole number of cells, which is added
+/// back exactly. A contour usually crosses a small part of the grid, and the crate's pass
+/// over every cell was most of a contour's cost (a field that changes in time is traced
+/// at every sample). An error of the crate (`Err`) gives no rings, as `unwrap_or_default`
+/// on the whole grid's did. Unit test: `tracing_a_window_gives_the_whole_grids_lines_bit_for_bit`.
+fn rings_in_grid_units(values: &[f64], n: usize, level: f64) -> Vec<Vec<[f64; 2]>> {
+    if values.len() != n * n {
+        return Vec::new();
+    }
+    let (mut lo, mut hi) = ([usize::MAX; 2], [0; 2]);
+    for (j, row) in values.chunks_exact(n).enumerate() {
+        let mut above = row.iter().enumerate().filter(|(_, v)| **v >= level).map(|(i, _)| i);
+        if let Some(first) = above.next() {
+            let last = above.last().unwrap_or(first);
+            lo = [lo[0].min(first), lo[1].min(j)];
+            hi = [hi[0].max(last), hi[1].max(j)];
+        }
+    }
+    if lo[0] == usize::MAX {
+        return Vec::new();
+    }
+    let (w, h) = (hi[0] - lo[0] + 1, hi[1] - lo[1] + 1);
+    let window: Vec<f64> = (lo[1]..=hi[1]).flat_map(|j| &values[j * n + lo[0]..=j * n + hi[0]]).copied().collect();
+    let shift = [lo[0] as f64, lo[1] as f64];
+    contour::contour_rings(&window, level, w, h)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|ring| ring.into_iter().map(|c| [c.x + shift[0], c.y + shift[1]]).collect())
+        .collect()
+}
+
+/// What `contour::ContourBuilder` (smooth, with origin `origin` and steps `step`) does to
+/// each ring [`rings_in_grid_units`] gives, in the same operations: a point on a cell's
+/// edge moves to where the values interpolate linearly to `level`, then the ring goes from
+/// the crate's units to the domain's. (The builder does these itself only on the grid it
+/// was given, not on a window of it.)
+fn smooth_and_place(ring: &mut [[f64; 2]], values: &[f64], n: usize, level: f64, origin: [f64; 2], step: [f64; 2]) {
+    let edge = n as f64;
+    for p in ring.iter_mut() {
+        let [x, y] = *p;
+        let (xt, yt) = (x.trunc() as usize, y.trunc() as usize);
+        let ix = yt * n + xt;
+        if ix < values.len() {
+            let v1 = values[ix];
+            if x > 0.0 && x < edge && (xt as f64 - x).abs() < f64::EPSILON {
+                let v0 = values[yt * n + xt - 1];
+                p[0] = x + (level - v0) / (v1 - v0) - 0.5;
+            }
+            if y > 0.0 && y < edge && (yt as f64 - y).abs() < f64::EPSILON {
+                let v0 = values[(yt - 1) * n + xt];
+                p[1] = y + (level - v0) / (v1 - v0) - 0.5;
+            }
+        }
+    }
+    if origin != [0.0, 0.0] || step != [1.0, 1.0] {
+        for p in ring.iter_mut() {
+            *p = [p[0] * step[0] + origin[0], p[1] * step[1] + origin[1]];
+        }
+    }
 }
 
 /// Keeps the runs of a ring that lie inside the domain (its border included): the
@@ -338,6 +405,115 @@ fn split_at_border(ring: &[[f64; 2]], outside: &dyn Fn([f64; 2]) -> bool, out: &
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The crate's own lines on the whole grid, as `trace_values` took them before it
+    /// traced a window: each ring's points, in the domain's units.
+    fn whole_grid(values: &[f64], n: usize, level: f64, origin: [f64; 2], step: [f64; 2]) -> Vec<Vec<[f64; 2]>> {
+        let builder = contour::ContourBuilder::new(n, n, true)
+            .x_origin(origin[0])
+            .y_origin(origin[1])
+            .x_step(step[0])
+            .y_step(step[1]);
+        let lines = builder.lines(values, &[level]).unwrap_or_default();
+        lines.iter().flat_map(|l| l.geometry().0.iter().map(|r| r.0.iter().map(|c| [c.x, c.y]).collect())).collect()
+    }
+
+    fn bits(rings: &[Vec<[f64; 2]>]) -> Vec<Vec<[u64; 2]>> {
+        rings.iter().map(|r| r.iter().map(|p| [p[0].to_bits(), p[1].to_bits()]).collect()).collect()
+    }
+
+    #[test]
+    fn tracing_a_window_gives_the_whole_grids_lines_bit_for_bit() {
+        // SplitMix64: the same grids on every machine.
+        let mut state = 7_u64;
+        let mut next = move || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut checked = 0;
+        let mut with_lines = 0;
+        for case in 0..600 {
+            let n = [3, 4, 5, 8, 17, 33, 64][case % 7];
+            // A few bumps anywhere, corners and edges included, on a sloping floor;
+            // every eighth grid quantised (ties with the level), every ninth with NaNs.
+            let bumps: Vec<[f64; 4]> = (0..1 + case % 4)
+                .map(|_| [unit() * 1.2 - 0.1, unit() * 1.2 - 0.1, 0.02 + 0.2 * unit(), unit() * 2.0 - 0.5])
+                .collect();
+            let slope = [unit() - 0.5, unit() - 0.5];
+            let mut values: Vec<f64> = (0..n * n)
+                .map(|k| {
+                    let (x, y) = ((k % n) as f64 / (n - 1) as f64, (k / n) as f64 / (n - 1) as f64);
+                    let v = slope[0] * x
+                        + slope[1] * y
+                        + bumps
+                            .iter()
+                            .map(|b| b[3] * (-((x - b[0]).powi(2) + (y - b[1]).powi(2)) / b[2]).exp())
+                            .sum::<f64>();
+                    if case % 8 == 0 { (v * 4.0).round() / 4.0 } else { v }
+                })
+                .collect();
+            if case % 9 == 0 {
+                for _ in 0..n {
+                    let k = (unit() * (n * n) as f64) as usize;
+                    values[k] = f64::NAN;
+                }
+            }
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            let levels = [lo + (hi - lo) * unit(), lo + (hi - lo) * 0.9, hi, lo, values[n * n / 2], hi + 1.0];
+            let (origin, step) = if case % 5 == 0 {
+                ([0.0, 0.0], [1.0, 1.0])
+            } else {
+                ([-3.0 - unit(), 2.0 * unit()], [0.1 + unit(), 0.1 + unit()])
+            };
+            for level in levels {
+                let mut rings = rings_in_grid_units(&values, n, level);
+                for r in &mut rings {
+                    smooth_and_place(r, &values, n, level, origin, step);
+                }
+                let whole = whole_grid(&values, n, level, origin, step);
+                assert_eq!(bits(&rings), bits(&whole), "case {case}, n {n}, level {level}");
+                checked += 1;
+                with_lines += usize::from(!whole.is_empty());
+            }
+        }
+        // Not only empty lines: most levels cross their grid.
+        assert!(with_lines > checked / 2, "{with_lines} of {checked} with lines");
+        // Small shapes at every place, the grid's corners and edges included: one node,
+        // a pair, an L and a ring of nodes above the level, each on its own.
+        let shapes: [&[(usize, usize)]; 4] = [
+            &[(0, 0)],
+            &[(0, 0), (1, 0)],
+            &[(0, 0), (0, 1), (1, 1)],
+            &[(0, 0), (1, 0), (2, 0), (0, 1), (2, 1), (0, 2), (1, 2), (2, 2)],
+        ];
+        for n in [4, 6] {
+            for shape in shapes {
+                for at in 0..n * n {
+                    let (ox, oy) = (at % n, at / n);
+                    let mut values = vec![0.0; n * n];
+                    for &(i, j) in shape {
+                        if ox + i < n && oy + j < n {
+                            values[(oy + j) * n + ox + i] = 1.0 + 0.1 * (i + 2 * j) as f64;
+                        }
+                    }
+                    let mut rings = rings_in_grid_units(&values, n, 0.5);
+                    for r in &mut rings {
+                        smooth_and_place(r, &values, n, 0.5, [1.0, -2.0], [0.5, 0.25]);
+                    }
+                    assert_eq!(
+                        bits(&rings),
+                        bits(&whole_grid(&values, n, 0.5, [1.0, -2.0], [0.5, 0.25])),
+                        "{shape:?} at {at}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn a_line_cut_by_the_border_runs_to_it() {

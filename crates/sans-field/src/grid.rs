@@ -281,7 +281,8 @@ impl Grid {
 
     /// `offset + self.value(domain, [x, y])` at every `x` of `xs` and `y` of `ys`, row
     /// by row (`y` the outer loop): bit for bit those values, with each column's and
-    /// each row's cell found once instead of at every point.
+    /// each row's cell found once instead of at every point, and the interpolation along
+    /// `x` done once for all the `y` in one row of cells.
     #[must_use]
     pub fn values_on(&self, domain: &Domain, offset: f64, xs: &[f64], ys: &[f64]) -> Vec<f64> {
         let columns: Vec<(usize, f64)> = xs
@@ -292,9 +293,23 @@ impl Grid {
             })
             .collect();
         let mut values = Vec::with_capacity(xs.len() * ys.len());
+        // `bilinear`'s two values along x, at every column, for the row of cells `cells`:
+        // the same for every `y` in that row, found once for all of them.
+        let (mut bottom, mut top) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
+        let mut cells = usize::MAX;
         for &y in ys {
             let (j, fy, _) = locate_axis(y, domain.ymin, domain.ymax, self.ny);
-            values.extend(columns.iter().map(|&(i, fx)| offset + self.bilinear(i, j, fx, fy)));
+            if j != cells {
+                let (low, high) =
+                    (&self.values[j * self.nx..][..self.nx], &self.values[(j + 1) * self.nx..][..self.nx]);
+                for ((b, t), &(i, fx)) in bottom.iter_mut().zip(&mut top).zip(&columns) {
+                    let (v00, v10, v01, v11) = (low[i], low[i + 1], high[i], high[i + 1]);
+                    *b = v00 + (v10 - v00) * fx;
+                    *t = v01 + (v11 - v01) * fx;
+                }
+                cells = j;
+            }
+            values.extend(bottom.iter().zip(&top).map(|(&b, &t)| offset + (b + (t - b) * fy)));
         }
         values
     }
