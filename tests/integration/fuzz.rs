@@ -13,6 +13,8 @@ use std::time::Duration;
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 /// Mutants per shipped file.
 const PER_FILE: usize = 14;
+/// Mutants checked at once (each check waits on a `sans` process).
+const WORKERS: usize = 2;
 
 /// `SplitMix64`: the mutants are the same on every machine.
 struct Rng(u64);
@@ -211,7 +213,6 @@ fn mutants_of_the_shipped_files_never_crash_and_never_pass_non_finite_as_ok() {
         }
     }
     let mutants = all.len();
-    const WORKERS: usize = 2;
     let (refused, ran) = std::thread::scope(|s| {
         let workers: Vec<_> = (0..WORKERS)
             .map(|w| {

@@ -325,9 +325,8 @@ fn rings_in_grid_units(values: &[f64], n: usize, level: f64) -> Vec<Vec<[f64; 2]
     }
     let (mut lo, mut hi) = ([usize::MAX; 2], [0; 2]);
     for (j, row) in values.chunks_exact(n).enumerate() {
-        let mut above = row.iter().enumerate().filter(|(_, v)| **v >= level).map(|(i, _)| i);
-        if let Some(first) = above.next() {
-            let last = above.last().unwrap_or(first);
+        if let (Some(first), Some(last)) = (row.iter().position(|v| *v >= level), row.iter().rposition(|v| *v >= level))
+        {
             lo = [lo[0].min(first), lo[1].min(j)];
             hi = [hi[0].max(last), hi[1].max(j)];
         }
@@ -440,7 +439,7 @@ mod tests {
             let n = [3, 4, 5, 8, 17, 33, 64][case % 7];
             // A few bumps anywhere, corners and edges included, on a sloping floor;
             // every eighth grid quantised (ties with the level), every ninth with NaNs.
-            let bumps: Vec<[f64; 4]> = (0..1 + case % 4)
+            let bumps: Vec<[f64; 4]> = (0..=case % 4)
                 .map(|_| [unit() * 1.2 - 0.1, unit() * 1.2 - 0.1, 0.02 + 0.2 * unit(), unit() * 2.0 - 0.5])
                 .collect();
             let slope = [unit() - 0.5, unit() - 0.5];
