@@ -250,10 +250,6 @@ pub fn front_lines(field: &Field) -> Vec<Polyline> {
         FieldKind::Grid(g) => grid_curvature(field, g.nx().max(g.ny()).max(3)),
         FieldKind::Terms(_) => term_curvature(field),
     };
-    let slope = |p: [f64; 2]| {
-        let g = field.gradient(p);
-        g[0].hypot(g[1])
-    };
     let on_grid = matches!(field.kind(), FieldKind::Grid(_));
     if strongest <= 0.0 && on_grid {
         return Vec::new();
@@ -261,27 +257,33 @@ pub fn front_lines(field: &Field) -> Vec<Polyline> {
     let traced = contour::trace_values(&d, &curvature, n, 0.0);
     let mut lines = Vec::new();
     for line in traced.components {
+        // Each vertex's gradient, found once; its length (`hypot`) only where a
+        // comparison needs it (`slope_at_least`, `largest_slope`).
+        let gradients: Vec<[f64; 2]> = line.points.iter().map(|p| field.gradient(*p)).collect();
         // Steep against the field's steepest gradient; on a grid (a plume, whose
         // source is far steeper than its edges) against the line's own steepest, lines
         // of no slope (a thousandth of the field's steepest) left out.
         let bar = if on_grid {
-            let own = line.points.iter().map(|p| slope(*p)).fold(0.0, f64::max);
-            if own < GRID_FRONT_MIN_SLOPE * strongest {
+            // The line's steepest is below `floor` exactly where none of its vertices
+            // reaches it (`floor` is positive: the steepest is the largest of them, or 0).
+            let floor = GRID_FRONT_MIN_SLOPE * strongest;
+            if floor > 0.0 && !gradients.iter().any(|g| slope_at_least(*g, floor)) {
                 continue;
             }
-            own
+            largest_slope(&gradients)
         } else {
             strongest
         };
-        let steep = |p: [f64; 2]| slope(p) >= FRONT_MIN_GRADIENT * bar;
+        let limit = FRONT_MIN_GRADIENT * bar;
+        let steep: Vec<bool> = gradients.iter().map(|g| slope_at_least(*g, limit)).collect();
         // Keep the runs of steep vertices; a closed line kept whole stays closed.
-        if line.points.iter().all(|p| steep(*p)) {
+        if steep.iter().all(|s| *s) {
             lines.push(line);
             continue;
         }
         let mut run = Vec::new();
-        for p in line.points {
-            if steep(p) {
+        for (p, s) in line.points.into_iter().zip(steep) {
+            if s {
                 run.push(p);
             } else if run.len() >= 2 {
                 lines.push(Polyline::new(std::mem::take(&mut run), false));
@@ -328,7 +330,7 @@ fn grid_curvature(field: &Field, n: usize) -> (usize, Vec<f64>, f64) {
     let v = field.values_on_lattice(n);
     let at = |i: usize, j: usize| v[j * n + i];
     let mut curvature = Vec::with_capacity(n * n);
-    let mut strongest: f64 = 0.0;
+    let mut gradients = Vec::with_capacity(n * n);
     for j in 0..n {
         // The nearest interior node's differences on the edges.
         let jc = j.clamp(1, n - 2);
@@ -343,10 +345,59 @@ fn grid_curvature(field: &Field, n: usize) -> (usize, Vec<f64>, f64) {
             let g = [gx, gy];
             let hg = [hxx * gx + hxy * gy, hxy * gx + hyy * gy];
             curvature.push(dot(g, hg));
-            strongest = strongest.max(gx.hypot(gy));
+            gradients.push(g);
         }
     }
-    (n, curvature, strongest)
+    (n, curvature, largest_slope(&gradients))
+}
+
+/// Squared lengths at least this and below [`SQUARED_MAX`] are within a few roundings of
+/// the exact square of the length (neither square can underflow enough to matter, nor
+/// overflow); outside that range every comparison below takes `hypot` itself.
+const SQUARED_MIN: f64 = 1e-200;
+/// See [`SQUARED_MIN`].
+const SQUARED_MAX: f64 = 1e300;
+/// Squared lengths this far apart, relatively, order their `hypot`s alike: a squared
+/// length is a few parts in 10^16 from the exact square, `hypot` within one rounding of
+/// the exact length.
+const SQUARED_MARGIN: f64 = 1e-9;
+
+/// `g[0].hypot(g[1]) >= limit`, decided by the squared length where that is clearly on
+/// one side of `limit`'s square (`hypot` is a tenth of a front's cost otherwise).
+fn slope_at_least(g: [f64; 2], limit: f64) -> bool {
+    let (s, l) = (g[0] * g[0] + g[1] * g[1], limit * limit);
+    let usable = |v: f64| (SQUARED_MIN..SQUARED_MAX).contains(&v);
+    if limit > 0.0 && usable(s) && usable(l) {
+        if s > l * (1.0 + SQUARED_MARGIN) {
+            return true;
+        }
+        if s < l * (1.0 - SQUARED_MARGIN) {
+            return false;
+        }
+    }
+    g[0].hypot(g[1]) >= limit
+}
+
+/// `gradients.map(|g| g[0].hypot(g[1])).fold(0.0, f64::max)`, bit for bit, with `hypot`
+/// taken only of the gradients whose squared length is within [`SQUARED_MARGIN`] of the
+/// longest (the others' lengths are smaller than the longest's), and of any whose
+/// squared length is not finite (`hypot` of an infinite and a NaN part is infinite).
+fn largest_slope(gradients: &[[f64; 2]]) -> f64 {
+    let squared = |g: &[f64; 2]| g[0] * g[0] + g[1] * g[1];
+    let every = || gradients.iter().map(|g| g[0].hypot(g[1])).fold(0.0, f64::max);
+    let longest = gradients.iter().map(squared).fold(0.0, f64::max);
+    if !(SQUARED_MIN..SQUARED_MAX).contains(&longest) {
+        return every();
+    }
+    let cut = longest * (1.0 - SQUARED_MARGIN);
+    gradients
+        .iter()
+        .filter(|g| {
+            let s = squared(g);
+            s >= cut || !s.is_finite()
+        })
+        .map(|g| g[0].hypot(g[1]))
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -356,6 +407,75 @@ mod tests {
     fn field(terms: &str) -> Field {
         let text = format!("name = \"t\"\ndomain = [-300.0, 300.0, -300.0, 300.0]\n{terms}");
         Field::from_source(&sans_config::Source::from_text("t.toml", text)).unwrap()
+    }
+
+    #[test]
+    fn slopes_compared_by_their_squares_are_compared_as_by_hypot() {
+        let hypot = |g: [f64; 2]| g[0].hypot(g[1]);
+        let plain_largest = |gs: &[[f64; 2]]| gs.iter().map(|g| hypot(*g)).fold(0.0, f64::max);
+        // SplitMix64: the same cases on every machine.
+        let mut state = 11_u64;
+        let mut next = move || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        };
+        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let specials = [
+            0.0,
+            -0.0,
+            1e-320,
+            1e-170,
+            1e-150,
+            1e-100,
+            0.3,
+            -7.5,
+            1e100,
+            1e150,
+            1e160,
+            1e300,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let (mut compared, mut near) = (0, 0);
+        for case in 0..20_000 {
+            let scale = 10f64.powf(unit() * 360.0 - 180.0);
+            let mut g = [(unit() - 0.5) * scale, (unit() - 0.5) * scale];
+            if case % 7 == 0 {
+                g[case % 2] = specials[(unit() * specials.len() as f64) as usize];
+            }
+            let h = hypot(g);
+            let other = specials[case % specials.len()];
+            for limit in
+                [h, h.next_up(), h.next_down(), h * (1.0 + 1e-10), h * (1.0 - 1e-10), h * 1.1, h * 0.9, -h, other]
+            {
+                assert_eq!(slope_at_least(g, limit), hypot(g) >= limit, "{g:?} against {limit}");
+                compared += 1;
+                near += usize::from((hypot(g) / limit - 1.0).abs() < 1e-9);
+            }
+        }
+        // Sets of gradients of nearly one length (rotated, a few roundings to a
+        // millionth apart), some with a zero, an infinite or a NaN part.
+        for case in 0..4_000 {
+            let length = 10f64.powf(unit() * 340.0 - 170.0);
+            let spread = [1e-15, 1e-12, 1e-9, 1e-6][case % 4];
+            let mut gs: Vec<[f64; 2]> = (0..=case % 40)
+                .map(|_| {
+                    let (a, l) = (unit() * std::f64::consts::TAU, length * (1.0 + (unit() - 0.5) * spread));
+                    [l * a.cos(), l * a.sin()]
+                })
+                .collect();
+            if case % 11 == 0 {
+                let k = case % gs.len();
+                gs[k][case % 2] = specials[(case / 11) % specials.len()];
+            }
+            assert_eq!(largest_slope(&gs).to_bits(), plain_largest(&gs).to_bits(), "{gs:?}");
+        }
+        assert!(largest_slope(&[]) == 0.0 && near > compared / 10, "{near} of {compared} within 1e-9 of the limit");
     }
 
     #[test]
