@@ -48,7 +48,10 @@ pub fn local(field: &Field, sign: f64) -> Vec<Extremum> {
     }
     let n = COARSE;
     let pos = |i: usize, j: usize| coarse_node(&d, i, j);
-    let values: Vec<f64> = (0..n * n).map(|k| sign * field.value(pos(k % n, k / n))).collect();
+    let values: Vec<f64> = match field.coarse_values() {
+        Some(kept) => kept.iter().map(|v| sign * v).collect(),
+        None => (0..n * n).map(|k| sign * field.value(pos(k % n, k / n))).collect(),
+    };
     let mut candidates = Vec::new();
     for j in 0..n {
         for i in 0..n {
@@ -241,4 +244,40 @@ fn newton(field: &Field, start: [f64; 2], cell: f64) -> Option<Critical> {
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_values_kept_at_load_are_the_fields_and_give_the_same_extrema() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fields");
+        for name in ["complex.toml", "ridge.toml", "saddle.toml", "single_source.toml", "drifting_source.toml"] {
+            let field = Field::load(format!("{root}/{name}").as_ref()).expect("a shipped field");
+            let d = *field.domain();
+            let kept = field.coarse_values().expect("a field of terms keeps its coarse values");
+            assert_eq!(kept.len(), COARSE * COARSE);
+            for (k, v) in kept.iter().enumerate() {
+                let p = coarse_node(&d, k % COARSE, k / COARSE);
+                assert_eq!(v.to_bits(), field.value(p).to_bits(), "{name} at {p:?}");
+            }
+            // The same field without them (these files' offsets are 0) searches its own
+            // coarse grid.
+            let FieldKind::Terms(terms) = field.kind() else { unreachable!() };
+            let bare = Field::new("bare", d, 0.0, FieldKind::Terms(terms.clone()));
+            assert!(bare.coarse_values().is_none());
+            let mid = coarse_node(&d, COARSE / 3, COARSE / 2);
+            assert_eq!(bare.value(mid).to_bits(), field.value(mid).to_bits(), "{name}: the same field");
+            for sign in [1.0, -1.0] {
+                let (a, b) = (local(&field, sign), local(&bare, sign));
+                let bits =
+                    |e: &[Extremum]| e.iter().map(|e| (e.value.to_bits(), e.at.map(f64::to_bits))).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "{name}, sign {sign}");
+            }
+        }
+        // A grid keeps none: its extrema lie on its nodes.
+        let grid = Field::load(format!("{root}/hill_grid.toml").as_ref()).expect("a shipped grid");
+        assert!(grid.coarse_values().is_none());
+    }
 }

@@ -86,6 +86,10 @@ pub struct Field {
     /// The feature lines of a field that changes in time at the times asked for, shared
     /// by every run of the field.
     moments: Mutex<Moments>,
+    /// [`Field::value`] at every node of the extrema search's coarse grid, row by row,
+    /// where loading the field found them (its check of every term and of the whole);
+    /// the search then reads them instead of finding them again.
+    coarse: Option<Arc<Vec<f64>>>,
 }
 
 /// The most moments a field keeps (the oldest asked for goes first).
@@ -162,6 +166,7 @@ impl Field {
             frame_dt_s: 0.0,
             plume: None,
             moments: Mutex::new(Moments::default()),
+            coarse: None,
         }
     }
 
@@ -239,6 +244,18 @@ impl Field {
             self.changes = changes;
         }
         self
+    }
+
+    /// `values`, [`Field::value`] at each node of the extrema search's coarse grid row by
+    /// row, kept for that search (a field of terms only: a grid's extrema lie on its nodes).
+    pub(crate) fn with_coarse_values(mut self, values: Vec<f64>) -> Self {
+        self.coarse = matches!(self.kind, FieldKind::Terms(_)).then(|| Arc::new(values));
+        self
+    }
+
+    /// What [`Field::with_coarse_values`] kept, if anything.
+    pub(crate) fn coarse_values(&self) -> Option<&[f64]> {
+        self.coarse.as_deref().map(Vec::as_slice)
     }
 
     /// Whether the field changes in time (docs/fields-in-time.md).

@@ -77,6 +77,7 @@ impl Field {
         let mut changes = Vec::new();
         let (mut frames, mut frame_dt_s) = (Vec::new(), 0.0);
         let mut plume = None;
+        let mut whole_nodes = None;
         let kind = match (terms.is_empty(), grid, plume_table) {
             (false, Some(_), _) => {
                 return Err(r.error("grid", "a field has either [[term]] tables or a [grid] table, not both").into());
@@ -104,25 +105,38 @@ impl Field {
                 FieldKind::Grid(frames[0].clone())
             }
             (false, None, None) => {
-                let read: Vec<(Term, Change)> =
+                let read: Vec<(Term, Change, CoarseNodes)> =
                     terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?;
-                changes = read.iter().map(|(_, c)| c.clone()).collect();
-                FieldKind::Terms(read.into_iter().map(|(t, _)| t).collect())
+                // The whole field's value and gradient at each node, summed from its
+                // terms' as `Field::value_and_gradient` sums them (from the offset, term
+                // by term), so with its bits.
+                let mut sums = vec![(offset, [0.0, 0.0]); crate::extrema::COARSE * crate::extrema::COARSE];
+                for (_, _, nodes) in &read {
+                    for ((v, g), (tv, tg)) in sums.iter_mut().zip(nodes) {
+                        *v += tv;
+                        g[0] += tg[0];
+                        g[1] += tg[1];
+                    }
+                }
+                whole_nodes = Some(sums);
+                changes = read.iter().map(|(_, c, _)| c.clone()).collect();
+                FieldKind::Terms(read.into_iter().map(|(t, _, _)| t).collect())
             }
         };
         // The whole field too: terms that are each finite can still overflow together.
         let whole = Field::new("", domain, offset, kind);
-        if let Some(bad) = first_bad_node(&domain, |p| {
-            let (v, g) = whole.value_and_gradient(p);
-            (v, g)
-        }) {
+        let nodes = whole_nodes.unwrap_or_else(|| on_coarse_nodes(&domain, |p| whole.value_and_gradient(p)));
+        if let Some(bad) = first_bad_node(&domain, &nodes) {
             return Err(r.table_error(format!("the field {bad}")).into());
         }
         let kind = whole.into_kind();
         let global_max = r.table("global_max")?.map(read_extremum).transpose()?;
         let global_min = r.table("global_min")?.map(read_extremum).transpose()?;
         r.finish()?;
-        let mut field = Field::new(name, domain, offset, kind).with_changes(changes).with_frames(frames, frame_dt_s);
+        let mut field = Field::new(name, domain, offset, kind)
+            .with_changes(changes)
+            .with_frames(frames, frame_dt_s)
+            .with_coarse_values(nodes.into_iter().map(|(v, _)| v).collect());
         if let Some(plume) = plume {
             field = field.with_plume(plume);
         }
@@ -352,27 +366,36 @@ pub fn within(v: f64, bound: f64) -> bool {
     v.is_finite() && v.abs() <= bound
 }
 
-/// Where a field (or a term) is not usable, if anywhere: the first node of the extrema
-/// search's 241 by 241 grid over the domain (its edges and centre lines among them) where
-/// the value is not finite or beyond [`MAX_ABS_VALUE`], or the gradient is not finite.
-fn first_bad_node(domain: &Domain, at: impl Fn([f64; 2]) -> (f64, [f64; 2])) -> Option<String> {
+/// A field's (or a term's) value and gradient at each node of the extrema search's 241
+/// by 241 grid over the domain (its edges and centre lines among them), row by row.
+type CoarseNodes = Vec<(f64, [f64; 2])>;
+
+/// The [`CoarseNodes`] of `at`.
+fn on_coarse_nodes(domain: &Domain, at: impl Fn([f64; 2]) -> (f64, [f64; 2])) -> CoarseNodes {
     let n = crate::extrema::COARSE;
-    for j in 0..n {
-        for i in 0..n {
-            let p = crate::extrema::coarse_node(domain, i, j);
-            let (v, g) = at(p);
-            if !within(v, MAX_ABS_VALUE) {
-                return Some(format!(
-                    "is {v} at ({}, {}), inside the domain: expected finite values within +-{MAX_ABS_VALUE:e} everywhere in it",
-                    p[0], p[1]
-                ));
-            }
-            if !(g[0].is_finite() && g[1].is_finite()) {
-                return Some(format!(
-                    "has the gradient ({}, {}) at ({}, {}), inside the domain: expected a finite gradient everywhere in it",
-                    g[0], g[1], p[0], p[1]
-                ));
-            }
+    (0..n * n).map(|k| at(crate::extrema::coarse_node(domain, k % n, k / n))).collect()
+}
+
+/// Where a field (or a term) is not usable, if anywhere: the first of its
+/// [`CoarseNodes`] where the value is not finite or beyond [`MAX_ABS_VALUE`], or the
+/// gradient is not finite.
+fn first_bad_node(domain: &Domain, nodes: &[(f64, [f64; 2])]) -> Option<String> {
+    let n = crate::extrema::COARSE;
+    for (k, &(v, g)) in nodes.iter().enumerate() {
+        let at = || crate::extrema::coarse_node(domain, k % n, k / n);
+        if !within(v, MAX_ABS_VALUE) {
+            let p = at();
+            return Some(format!(
+                "is {v} at ({}, {}), inside the domain: expected finite values within +-{MAX_ABS_VALUE:e} everywhere in it",
+                p[0], p[1]
+            ));
+        }
+        if !(g[0].is_finite() && g[1].is_finite()) {
+            let p = at();
+            return Some(format!(
+                "has the gradient ({}, {}) at ({}, {}), inside the domain: expected a finite gradient everywhere in it",
+                g[0], g[1], p[0], p[1]
+            ));
         }
     }
     None
@@ -446,7 +469,9 @@ fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError
     Ok(Change { motion, strength })
 }
 
-fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change), FieldError> {
+/// A term, how it changes in time, and its value and gradient on the coarse nodes
+/// ([`on_coarse_nodes`], where it was checked).
+fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change, CoarseNodes), FieldError> {
     let kind = r.choice("kind", &TERM_KINDS, "")?;
     let term = match kind {
         "gaussian" => {
@@ -474,12 +499,13 @@ fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change), 
                 .into());
         }
     };
-    if let Some(bad) = first_bad_node(domain, |p| term.value_and_gradient(p)) {
+    let nodes = on_coarse_nodes(domain, |p| term.value_and_gradient(p));
+    if let Some(bad) = first_bad_node(domain, &nodes) {
         return Err(r.error("kind", format!("this `{kind}` term {bad}")).into());
     }
     let change = read_change(&mut r, kind)?;
     r.finish()?;
-    Ok((term, change))
+    Ok((term, change, nodes))
 }
 
 fn read_ridge(r: &mut TableReader<'_>) -> Result<Ridge, FieldError> {
