@@ -45,7 +45,7 @@ make_environments() {
   rm -rf target/test-venv target/ros-venv
   python3 -m venv target/test-venv
   target/test-venv/bin/pip install --quiet -r tests/python/requirements.txt -r py/tests/requirements.txt \
-    -r tests/studio/requirements.txt "${deps[@]}"
+    -r tests/studio/requirements.txt -r scripts/requirements.txt "${deps[@]}"
   python3 -m venv target/ros-venv
   target/ros-venv/bin/pip install --quiet -r tests/ros2/requirements.txt "${deps[@]}"
   # Playwright drives the system's chromium (executable_path): it downloads no browser.
@@ -108,7 +108,7 @@ cargo test --workspace --release --locked --config target/test-profile.toml
 # Each check below that needs only what cargo built runs side by side with the others
 # (`side_by_side`): most of them wait on real time (a testbed's timeouts, a subprocess's
 # signal, a browser), so one at a time left the two cores idle. The CPU-bound ones
-# (machete's build, figures.py's sweeps, identical.py) run at a lower priority. Each
+# (figures.py's sweeps, identical.py) run at a lower priority. Each
 # check's output goes to its own log, printed whole, in this order, once its round has
 # ended; each keeps its own time.
 #
@@ -150,17 +150,6 @@ side_by_side() {
     exit 1
   fi
 }
-machete() {
-  # A pinned cargo-machete, built once into target/tools, unoptimised: it reads a few
-  # dozen manifests and sources, and builds in a third of the time.
-  local version=0.9.2
-  if ! target/tools/bin/cargo-machete --version 2>/dev/null | grep -q "$version"; then
-    CARGO_PROFILE_RELEASE_OPT_LEVEL=0 cargo install --quiet --locked cargo-machete --version "$version" \
-      --root target/tools
-  fi
-  target/tools/bin/cargo-machete
-}
-
 stage "The Python wheel, built once from ./py into a fresh venv"
 environments
 # One target folder for cargo and maturin: the wheel reuses the crates built above (the
@@ -180,7 +169,7 @@ rm -rf target/checks
 mkdir -p target/checks
 export SANS_BIN="$PWD/target/release/sans"
 
-stage "Side by side: ROS 2, the studio, the outputs, identical.py, machete"
+stage "Side by side: ROS 2, the studio, the outputs, identical.py, cargo-shear"
 job ros2 "tests/ros2: testbed mode against ROS 2 Jazzy (rclpy, Fast DDS, its type descriptions)" \
   target/ros-venv/bin/python -m pytest -q tests/ros2
 job studio "tests/studio: the studio in a real browser (Debian's chromium, Playwright for Python)" \
@@ -192,7 +181,9 @@ job outputs "tests/python: Python checks of the outputs (mcap reader, Foxglove s
 # widen, for the same outputs).
 job identical "The engine's outputs bit-identical to tests/identical.sha256 (scripts/identical.py, cut down)" \
   nice -n 10 python3 scripts/identical.py --quick --sans "$SANS_BIN"
-job machete "cargo machete (no unused dependencies)" nice -n 10 bash -c "set -euo pipefail; $(declare -f machete); machete"
+# cargo-shear reads the manifests and sources (scripts/requirements.txt; its exceptions
+# are the manifests' `[*.metadata.cargo-shear]`).
+job shear "cargo shear (no unused or misplaced dependencies)" target/test-venv/bin/cargo-shear --locked
 side_by_side
 
 stage "Side by side: py/tests, figures.py"
