@@ -42,10 +42,11 @@ def features(*selection: str) -> dict[str, set[str]]:
     return sets
 
 
-def differing(narrow: dict[str, set[str]], wide: dict[str, set[str]], how: str) -> int:
-    """Prints each dependency `narrow` builds with features `wide` does not; their count."""
-    # The workspace's own packages (a path in their id) are built anew anyway.
-    differ = sorted(p for p, sets in narrow.items() if " (/" not in p and not sets <= wide.get(p, set()))
+def differing(narrow: dict[str, set[str]], wide: dict[str, set[str]], how: str, skip: str = "") -> int:
+    """Prints each package `narrow` builds with features `wide` does not, but `skip`; their count."""
+    differ = sorted(
+        p for p, sets in narrow.items() if not p.startswith(f"{skip} ") and not sets <= wide.get(p, set())
+    )
     for package in differ:
         print(f"{package}: {how} has {sorted(narrow[package])}, the tests' {sorted(wide.get(package, set()))}")
     return len(differ)
@@ -62,7 +63,9 @@ def main() -> int:
     if n := differing(wheel, workspace, "the wheel's build"):
         print(f"{n} crates would be built twice: name the tests' features for them in py/Cargo.toml", file=sys.stderr)
         bad = True
-    if n := differing(docs, workspace, "cargo doc"):
+    # `sans-testbed` itself has the feature `doc-resolution` in the docs' resolution: a
+    # crate the docs check anew anyway (a second or so).
+    if n := differing(docs, workspace, "cargo doc", skip="sans-testbed"):
         print(
             f"{n} crates would be checked twice: name the tests' features for them in crates/sans-testbed/Cargo.toml "
             "(feature `doc-resolution`)",

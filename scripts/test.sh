@@ -183,7 +183,7 @@ job identical "The engine's outputs bit-identical to tests/identical.sha256 (scr
   nice -n 10 python3 scripts/identical.py --quick --sans "$SANS_BIN"
 # cargo-shear reads the manifests and sources (scripts/requirements.txt; its exceptions
 # are the manifests' `[*.metadata.cargo-shear]`).
-job shear "cargo shear (no unused or misplaced dependencies)" target/test-venv/bin/cargo-shear --locked
+job shear "cargo shear (no unused or misplaced dependencies)" target/test-venv/bin/cargo-shear --locked --deny-warnings
 side_by_side
 
 stage "Side by side: py/tests, figures.py"

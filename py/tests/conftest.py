@@ -44,8 +44,11 @@ def test_the_wheel_is_installed_not_the_source():
     assert "site-packages" in where.parts, where
 
 
-# The tests that wait longest in real time (the emulated testbed's drives, 12-31 s each)
-# start first, so xdist's workers do not end on them one at a time while the others idle.
+# The tests that wait longest in real time (the emulated testbed's drives, 12-31 s each,
+# and the type checks and interrupts) come first in the collection. Under
+# `--dist worksteal` (scripts/test.sh) the first worker starts them at once, and the
+# others, done with their own share, take its remaining tests from the end of its queue:
+# 61.6 s here against 66.3 s in the plain order (BENCHMARKS.md, "2026-12-25, morning").
 FIRST = ("test_testbed.py", "test_types.py", "test_interrupt.py")
 
 

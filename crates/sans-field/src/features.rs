@@ -262,7 +262,7 @@ pub fn front_lines(field: &Field) -> Vec<Polyline> {
         let gradients: Vec<[f64; 2]> = line.points.iter().map(|p| field.gradient(*p)).collect();
         // Steep against the field's steepest gradient; on a grid (a plume, whose
         // source is far steeper than its edges) against the line's own steepest, lines
-        // of no slope (a thousandth of the field's steepest) left out.
+        // of no slope (a hundredth of the field's steepest) left out.
         let bar = if on_grid {
             // The line's steepest is below `floor` exactly where none of its vertices
             // reaches it (`floor` is positive: the steepest is the largest of them, or 0).

@@ -193,6 +193,7 @@ impl Field {
     /// offset plus the plume's concentration, as the plume is at each time.
     #[must_use]
     pub fn with_plume(mut self, plume: Plume) -> Self {
+        self.coarse = None;
         self.kind = FieldKind::Grid((*plume.frame(0)).clone());
         self.plume = Some(Arc::new(plume));
         self
@@ -210,6 +211,7 @@ impl Field {
     /// frames have the same nodes; a single frame is a grid that does not change.
     #[must_use]
     pub fn with_frames(mut self, frames: Vec<Grid>, frame_dt_s: f64) -> Self {
+        self.coarse = None;
         if frames.len() > 1 {
             self.kind = FieldKind::Grid(frames[0].clone());
             (self.frames, self.frame_dt_s) = (frames, frame_dt_s);

@@ -105,22 +105,23 @@ impl Field {
                 FieldKind::Grid(frames[0].clone())
             }
             (false, None, None) => {
-                let read: Vec<(Term, Change, CoarseNodes)> =
-                    terms.into_iter().map(|t| read_term(t, &domain)).collect::<Result<_, _>>()?;
                 // The whole field's value and gradient at each node, summed from its
                 // terms' as `Field::value_and_gradient` sums them (from the offset, term
-                // by term), so with its bits.
+                // by term), so with its bits; each term's nodes dropped once added.
                 let mut sums = vec![(offset, [0.0, 0.0]); crate::extrema::COARSE * crate::extrema::COARSE];
-                for (_, _, nodes) in &read {
-                    for ((v, g), (tv, tg)) in sums.iter_mut().zip(nodes) {
+                let mut read = Vec::with_capacity(terms.len());
+                for t in terms {
+                    let (term, change, nodes) = read_term(t, &domain)?;
+                    for ((v, g), (tv, tg)) in sums.iter_mut().zip(&nodes) {
                         *v += tv;
                         g[0] += tg[0];
                         g[1] += tg[1];
                     }
+                    read.push((term, change));
                 }
                 whole_nodes = Some(sums);
-                changes = read.iter().map(|(_, c, _)| c.clone()).collect();
-                FieldKind::Terms(read.into_iter().map(|(t, _, _)| t).collect())
+                changes = read.iter().map(|(_, c)| c.clone()).collect();
+                FieldKind::Terms(read.into_iter().map(|(t, _)| t).collect())
             }
         };
         // The whole field too: terms that are each finite can still overflow together.
