@@ -423,16 +423,7 @@ mod tests {
 
     #[test]
     fn tracing_a_window_gives_the_whole_grids_lines_bit_for_bit() {
-        // SplitMix64: the same grids on every machine.
-        let mut state = 7_u64;
-        let mut next = move || {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
-        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut unit = crate::test_uniforms(7);
         let mut checked = 0;
         let mut with_lines = 0;
         for case in 0..600 {

@@ -413,16 +413,7 @@ mod tests {
     fn slopes_compared_by_their_squares_are_compared_as_by_hypot() {
         let hypot = |g: [f64; 2]| g[0].hypot(g[1]);
         let plain_largest = |gs: &[[f64; 2]]| gs.iter().map(|g| hypot(*g)).fold(0.0, f64::max);
-        // SplitMix64: the same cases on every machine.
-        let mut state = 11_u64;
-        let mut next = move || {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        };
-        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut unit = crate::test_uniforms(11);
         let specials = [
             0.0,
             -0.0,

@@ -24,6 +24,21 @@ mod load;
 pub mod plume;
 mod terms;
 
+/// Uniform numbers in `[0, 1)` from `SplitMix64` of `seed`, for the unit tests' random
+/// cases: the same cases on every machine.
+#[cfg(test)]
+pub(crate) fn test_uniforms(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 pub use contour::{Contours, Polyline, nearest_projection};
 pub use error::FieldError;
 pub use expr::{EXPR_FUNCTIONS, EXPR_GRADIENT_STEP_M, Expr};
