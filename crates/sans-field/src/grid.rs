@@ -45,6 +45,12 @@ fn locate_axis(x: f64, min: f64, max: f64, nodes: usize) -> (usize, f64, f64) {
     (i, g - i as f64, h)
 }
 
+/// `a` to `b` by the fraction `t`, as every bilinear value here is made (one expression,
+/// so `Grid::values_on` and `Grid::value` agree bit for bit).
+fn lerp(a: f64, b: f64, t: f64) -> f64 {
+    a + (b - a) * t
+}
+
 /// The largest grid file SANS reads: 256 MiB (a CSV of some 10^7 nodes).
 pub const MAX_GRID_FILE_BYTES: u64 = 256 << 20;
 
@@ -267,9 +273,7 @@ impl Grid {
     /// The bilinear interpolant in cell `(i, j)`, `(fx, fy)` of the way across it.
     fn bilinear(&self, i: usize, j: usize, fx: f64, fy: f64) -> f64 {
         let (v00, v10, v01, v11) = (self.node(i, j), self.node(i + 1, j), self.node(i, j + 1), self.node(i + 1, j + 1));
-        let bottom = v00 + (v10 - v00) * fx;
-        let top = v01 + (v11 - v01) * fx;
-        bottom + (top - bottom) * fy
+        lerp(lerp(v00, v10, fx), lerp(v01, v11, fx), fy)
     }
 
     /// Bilinear value (nearest edge value outside the domain).
@@ -303,13 +307,11 @@ impl Grid {
                 let (low, high) =
                     (&self.values[j * self.nx..][..self.nx], &self.values[(j + 1) * self.nx..][..self.nx]);
                 for ((b, t), &(i, fx)) in bottom.iter_mut().zip(&mut top).zip(&columns) {
-                    let (v00, v10, v01, v11) = (low[i], low[i + 1], high[i], high[i + 1]);
-                    *b = v00 + (v10 - v00) * fx;
-                    *t = v01 + (v11 - v01) * fx;
+                    (*b, *t) = (lerp(low[i], low[i + 1], fx), lerp(high[i], high[i + 1], fx));
                 }
                 cells = j;
             }
-            values.extend(bottom.iter().zip(&top).map(|(&b, &t)| offset + (b + (t - b) * fy)));
+            values.extend(bottom.iter().zip(&top).map(|(&b, &t)| offset + lerp(b, t, fy)));
         }
         values
     }
