@@ -160,6 +160,49 @@ pub struct NeighborChunk {
     /// The lists' slots, one list after the other, each in the search's fixed order:
     /// 4 bytes a pair, the distances and unit vectors computed when read.
     pub items: Vec<u32>,
+    /// Where [`NeighborChunk::found_offsets`] gives them: `p_j - p_i` of each entry of
+    /// `items` (x, then y), at least as long as `items` (the rest is stale).
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    /// Whether `dx` and `dy` hold the entries' offsets.
+    found: bool,
+}
+
+impl NeighborChunk {
+    /// The offsets `p_j - p_i` (the minimum image on a torus) of `items`' entries, from
+    /// the positions the search found them from, where it kept them (x, then y; entry
+    /// `e` of `items` is entry `e` of each): the search's own subtractions, so each is
+    /// [`Space::offset`]'s bit for bit. `None` where lists were written otherwise.
+    #[inline]
+    #[must_use]
+    pub fn found_offsets(&self) -> Option<(&[f64], &[f64])> {
+        self.found.then(|| (&self.dx[..self.items.len()], &self.dy[..self.items.len()]))
+    }
+
+    /// Takes the offsets' columns out, for a search to write (they are then not found
+    /// until [`NeighborChunk::put_offsets`]): their lengths are the search's own.
+    pub fn take_offsets(&mut self) -> (Vec<f64>, Vec<f64>) {
+        self.found = false;
+        (std::mem::take(&mut self.dx), std::mem::take(&mut self.dy))
+    }
+
+    /// Puts the offsets' columns back; `found` says whether they hold the offset of
+    /// every entry of `items` (see [`NeighborChunk::found_offsets`]), from the positions
+    /// the search read.
+    ///
+    /// # Panics
+    ///
+    /// If `found` and a column is shorter than `items`.
+    pub fn put_offsets(&mut self, dx: Vec<f64>, dy: Vec<f64>, found: bool) {
+        assert!(!found || (dx.len() >= self.items.len() && dy.len() >= self.items.len()));
+        (self.dx, self.dy, self.found) = (dx, dy, found);
+    }
+
+    /// Says that the offsets' columns no longer hold `items`' offsets: for a writer of
+    /// `items` other than the search that kept them.
+    pub fn forget_offsets(&mut self) {
+        self.found = false;
+    }
 }
 
 /// Every robot's neighbour list, in chunks of [`CHUNK_ROBOTS`] slots.
@@ -177,7 +220,7 @@ impl Neighbors {
             .map(|c| {
                 let start = c * CHUNK_ROBOTS;
                 let n = CHUNK_ROBOTS.min(count - start);
-                NeighborChunk { start, offsets: vec![0; n + 1], items: Vec::new() }
+                NeighborChunk { start, offsets: vec![0; n + 1], ..NeighborChunk::default() }
             })
             .collect();
         Self { chunks }

@@ -18,7 +18,7 @@ use std::ops::Range;
 
 use wide::f64x4;
 
-use crate::behavior::{Neighbor, Space, SwarmView, Weighting, coincident_unit};
+use crate::behavior::{CHUNK_ROBOTS, Neighbor, NeighborChunk, Space, SwarmView, Weighting, coincident_unit};
 
 /// Robots per group: the lanes of the four-wide arithmetic.
 pub const LANES: usize = 4;
@@ -134,7 +134,9 @@ impl Records {
         self.index.clear();
         self.index.resize(total, [0; LANES]);
         let space = view.space;
-        if let Space::Plane = space {
+        if let Some(found) = Self::found_offsets(view, robots.clone()) {
+            self.copy_rows(robots, units, found);
+        } else if let Space::Plane = space {
             self.fill_rows(view, robots, units, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
         } else {
             self.fill_rows(view, robots, units, |pi, pj| space.offset(pi, pj));
@@ -158,6 +160,92 @@ impl Records {
                     }
                 }
             }
+        }
+    }
+
+    /// Where the search kept the offsets of the block's lists, and the robots decide
+    /// from the positions it searched (each robot hears the others' true positions):
+    /// the chunk that holds the block, and its offsets' columns.
+    fn found_offsets<'v>(
+        view: &SwarmView<'v>,
+        robots: Range<usize>,
+    ) -> Option<(&'v NeighborChunk, &'v [f64], &'v [f64])> {
+        if !view.heard_positions.is_empty() || robots.is_empty() {
+            return None;
+        }
+        let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS)?;
+        if robots.end > chunk.start + chunk.offsets.len() - 1 {
+            return None;
+        }
+        let (dx, dy) = chunk.found_offsets()?;
+        Some((chunk, dx, dy))
+    }
+
+    /// [`Records::fill_rows`] from the offsets the search kept (`found`): the same
+    /// rows, each entry's offset read where `fill_rows` computes it by the same
+    /// subtractions. A lane's list is a run of the chunk's columns, copied whole into
+    /// the lane (then its padding); the rows' squared distances (and units) are then
+    /// found four at a time.
+    fn copy_rows(&mut self, robots: Range<usize>, units: bool, (chunk, dx, dy): (&NeighborChunk, &[f64], &[f64])) {
+        let count = robots.len();
+        for g in 0..count.div_ceil(LANES) {
+            let (first, end) = (self.rows[g] as usize, self.rows[g + 1] as usize);
+            let lanes = (count - g * LANES).min(LANES);
+            for l in 0..LANES {
+                // Past the block's robots: slot 0 and `PAD`; past a list: its own slot.
+                let own = robots.start + g * LANES + l;
+                let (from, to, pad_slot) = if l < lanes {
+                    let local = own - chunk.start;
+                    (chunk.offsets[local] as usize, chunk.offsets[local + 1] as usize, own as u32)
+                } else {
+                    (0, 0, 0)
+                };
+                let listed = first + (to - from);
+                let lane = |column: &mut [f64x4], values: &[f64]| {
+                    for (row, &v) in column[first..listed].iter_mut().zip(values) {
+                        row.as_mut_array()[l] = v;
+                    }
+                    for row in &mut column[listed..end] {
+                        row.as_mut_array()[l] = PAD;
+                    }
+                };
+                lane(&mut self.dx, &dx[from..to]);
+                lane(&mut self.dy, &dy[from..to]);
+                for (row, &j) in self.index[first..listed].iter_mut().zip(&chunk.items[from..to]) {
+                    row[l] = j;
+                }
+                for row in &mut self.index[listed..end] {
+                    row[l] = pad_slot;
+                }
+            }
+            for row in first..end {
+                let (x, y) = (self.dx[row], self.dy[row]);
+                self.d2[row] = x * x + y * y;
+                if units {
+                    self.write_units(row);
+                }
+            }
+        }
+    }
+
+    /// Row `row`'s distances, inverses and unit vectors from its offsets and squared
+    /// distances.
+    #[inline]
+    fn write_units(&mut self, row: usize) {
+        let d = self.d2[row].sqrt();
+        let inv = f64x4::ONE / d;
+        (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) =
+            (d, inv, self.dx[row] * inv, self.dy[row] * inv);
+    }
+
+    /// Row `row` from its slots and offsets: its squared distances and, with `units`,
+    /// its distances, inverses and unit vectors.
+    #[inline]
+    fn write_row(&mut self, row: usize, index: [u32; LANES], x: [f64; LANES], y: [f64; LANES], units: bool) {
+        let (x, y) = (f64x4::new(x), f64x4::new(y));
+        (self.index[row], self.dx[row], self.dy[row], self.d2[row]) = (index, x, y, x * x + y * y);
+        if units {
+            self.write_units(row);
         }
     }
 
@@ -192,14 +280,7 @@ impl Records {
                         index[l] = own[l] as u32;
                     }
                 }
-                let (x, y) = (f64x4::new(x), f64x4::new(y));
-                let d2 = x * x + y * y;
-                (self.index[row], self.dx[row], self.dy[row], self.d2[row]) = (index, x, y, d2);
-                if units {
-                    let d = d2.sqrt();
-                    let inv = f64x4::ONE / d;
-                    (self.distance[row], self.inverse[row], self.ux[row], self.uy[row]) = (d, inv, x * inv, y * inv);
-                }
+                self.write_row(row, index, x, y, units);
             }
         }
     }

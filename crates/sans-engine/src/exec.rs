@@ -105,11 +105,13 @@ pub enum Exec {
 }
 
 impl Exec {
-    /// Parallel for `n` robots from [`crate::PARALLEL_MIN_ROBOTS`] on: below it the
-    /// threads' start costs more than they save.
+    /// Parallel for `n` robots from [`crate::PARALLEL_MIN_ROBOTS`] on, where the current
+    /// pool has more than one thread: below that size the threads' start costs more
+    /// than they save, and on one thread rayon's splitting and each task's scratch
+    /// are cost alone. Serial and parallel passes give the same results.
     #[must_use]
     pub fn for_robots(n: usize) -> Self {
-        if n >= crate::PARALLEL_MIN_ROBOTS { Exec::Parallel } else { Exec::Serial }
+        if n >= crate::PARALLEL_MIN_ROBOTS && rayon::current_num_threads() > 1 { Exec::Parallel } else { Exec::Serial }
     }
 
     /// `f(index, item)` for every item.
@@ -196,6 +198,9 @@ mod tests {
         assert_eq!(serial.3, n);
         assert_eq!(serial.4.len(), 11);
         assert!(serial == parallel, "the same numbers, bit for bit");
-        assert_eq!((Exec::for_robots(511), Exec::for_robots(512)), (Exec::Serial, Exec::Parallel));
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        assert_eq!(two.install(|| (Exec::for_robots(511), Exec::for_robots(512))), (Exec::Serial, Exec::Parallel));
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        assert_eq!(one.install(|| Exec::for_robots(1 << 20)), Exec::Serial, "one thread: serial");
     }
 }

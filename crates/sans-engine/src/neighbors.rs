@@ -119,6 +119,36 @@ pub(crate) struct Ranges {
 /// exhaust the memory.
 pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
 
+/// Up to this many robots a search keeps each entry's offset `p_j - p_i` beside its slot
+/// ([`NeighborChunk::found_offsets`]: 16 bytes an entry more, so the decision reads
+/// them instead of finding them again); a larger swarm keeps the slots alone (4 bytes
+/// an entry), for its memory.
+pub const OFFSETS_MAX_ROBOTS: usize = 1 << 17;
+
+/// A chunk stops keeping offsets once its lists pass this many entries a robot on
+/// average (a dense swarm's lists are its memory).
+const OFFSETS_PER_ROBOT: usize = 64;
+
+/// Where a fill writes a chunk's lists: the slots, and (while the chunk keeps them)
+/// their offsets, each column at least as long as the entries written.
+struct Lists {
+    slots: Vec<u32>,
+    offsets: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// Lengthens `column` to at least `need`: kept long enough rather than resized per
+/// robot (which would clear it each time); it grows by an eighth, not doubled: the
+/// lists are most of a large swarm's memory, and their total changes little from step
+/// to step.
+fn lengthen<T: Copy + Default>(column: &mut Vec<T>, need: usize) {
+    if column.len() < need {
+        if column.capacity() < need {
+            column.reserve_exact(need + need / 8 - column.len());
+        }
+        column.resize(need, T::default());
+    }
+}
+
 /// Everything a chunk fill reads.
 struct Inputs<'a> {
     positions: &'a [[f64; 2]],
@@ -189,33 +219,30 @@ impl Candidates {
 
 impl Inputs<'_> {
     /// Robot `i`'s candidates `c` tested against `below` (exactly `sqrt(d^2) < R` for
-    /// the range `R` they were gathered for): those inside appended to `out[..*len]`
-    /// (advancing `*len`; `out` grows as needed, and is longer than `*len`).
-    fn scan(&self, i: usize, c: &Candidates, below: f64, out: &mut Vec<u32>, len: &mut usize) {
+    /// the range `R` they were gathered for): those inside appended to the lists from
+    /// entry `*len` (advancing `*len`; the columns grow as needed, and are longer than
+    /// `*len`), with their offsets where the lists keep them.
+    fn scan(&self, i: usize, c: &Candidates, below: f64, out: &mut Lists, len: &mut usize) {
         let count = c.slots.len();
         // Past the budget nothing more is listed (the fill then fails the step).
         if self.over.load(Ordering::Relaxed) {
             return;
         }
-        // The buffer is kept long enough rather than resized per robot (which would
-        // clear it each time); it grows by an eighth, not doubled: the lists are most
-        // of a large swarm's memory, and their total changes little from step to step.
-        let need = *len + count;
-        if out.len() < need {
-            if out.capacity() < need {
-                out.reserve_exact(need + need / 8 - out.len());
-            }
-            out.resize(need, 0);
-        }
+        let (at, need) = (*len, *len + count);
+        lengthen(&mut out.slots, need);
         // One loop of a fixed length for all the robots of a cell (so its end is
         // predicted), with no branch on the unpredictable range test: every candidate
         // is written and the length advanced by the test. Every candidate is alive
         // (the buffers hold no other).
         let pi = self.positions[i];
-        let at = *len;
-        let out = &mut out[at..at + count];
+        let slots_out = &mut out.slots[at..need];
+        let offsets = out.offsets.as_mut().map(|(dx, dy)| {
+            lengthen(dx, need);
+            lengthen(dy, need);
+            (&mut dx[at..need], &mut dy[at..need])
+        });
         let (slots, xs, ys, me) = (&c.slots[..count], &c.xs[..count], &c.ys[..count], i as u32);
-        let n = compact_in(self.space, Candidate { slots, xs, ys }, pi, me, below, out);
+        let n = compact_in(self.space, Candidate { slots, xs, ys }, pi, me, below, slots_out, offsets);
         *len = at + n;
         if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(n)).is_err() {
             self.over.store(true, Ordering::Relaxed);
@@ -231,49 +258,72 @@ struct Candidate<'a> {
     ys: &'a [f64],
 }
 
+/// Where a scan writes the offsets of the candidates it keeps (x, then y), when it does.
+type OffsetsOut<'a> = Option<(&'a mut [f64], &'a mut [f64])>;
+
 /// The candidates of `c` within `below` of `pi` (squared distance, the minimum image on
-/// a torus), but `me`, written to `out` from 0 in candidate order; returns how many.
+/// a torus), but `me`, written to `out` from 0 in candidate order, and with `offsets`
+/// their offsets `p_j - p_i` to its columns; returns how many.
 ///
 /// Where the CPU has AVX2 (found at run time) four candidates are tested at once: the
 /// same subtractions, products and sum in the same order (no fused multiply-add), so
-/// each squared distance, and so each list, is the portable loop's bit for bit (a unit
-/// test compares both paths on planes and tori).
+/// each squared distance and offset, and so each list, is the portable loop's bit for
+/// bit (a unit test compares both paths on planes and tori).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
-fn compact_in(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+fn compact_in(
+    space: Space,
+    c: Candidate<'_>,
+    pi: [f64; 2],
+    me: u32,
+    below: f64,
+    out: &mut [u32],
+    offsets: OffsetsOut<'_>,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { avx2::compact(space, c, pi, me, below, out) };
+        return unsafe {
+            match offsets {
+                None => avx2::compact::<false>(space, c, pi, me, below, out, &mut [], &mut []),
+                Some((dx, dy)) => avx2::compact::<true>(space, c, pi, me, below, out, dx, dy),
+            }
+        };
     }
-    compact_portable(space, c, pi, me, below, out)
+    compact_portable(space, c, pi, me, below, out, offsets)
 }
 
 /// [`compact_in`] one candidate at a time (any CPU).
 #[inline]
-fn compact_portable(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+fn compact_portable(
+    space: Space,
+    c: Candidate<'_>,
+    pi: [f64; 2],
+    me: u32,
+    below: f64,
+    out: &mut [u32],
+    offsets: OffsetsOut<'_>,
+) -> usize {
     let Candidate { slots, xs, ys } = c;
     match space {
-        Space::Plane => compact(slots, me, below, out, |k| {
-            let (dx, dy) = (xs[k] - pi[0], ys[k] - pi[1]);
-            dx * dx + dy * dy
-        }),
-        Space::Torus { width, height, .. } => compact(slots, me, below, out, |k| {
-            let (dx, dy) = (minimum_image(xs[k] - pi[0], width), minimum_image(ys[k] - pi[1], height));
-            dx * dx + dy * dy
+        Space::Plane => compact(slots, me, below, out, offsets, |k| (xs[k] - pi[0], ys[k] - pi[1])),
+        Space::Torus { width, height, .. } => compact(slots, me, below, out, offsets, |k| {
+            (minimum_image(xs[k] - pi[0], width), minimum_image(ys[k] - pi[1], height))
         }),
     }
 }
 
 /// [`compact_in`] four candidates an instruction: the four tests' mask picks, from a
-/// table, the shuffle that packs the slots inside to the front of one 16-byte store.
+/// table, the shuffle that packs the slots inside to the front of one 16-byte store
+/// (and the permutation that packs their offsets to the front of a 32-byte store).
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code, reason = "unaligned loads and stores within the columns and `out`")]
 mod avx2 {
     use std::arch::x86_64::{
         __m256d, _CMP_GE_OQ, _CMP_LT_OQ, _mm_castsi128_ps, _mm_cmpeq_epi32, _mm_loadu_si128, _mm_movemask_ps,
-        _mm_set1_epi32, _mm_shuffle_epi8, _mm_storeu_si128, _mm256_add_pd, _mm256_blendv_pd, _mm256_cmp_pd,
-        _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd,
+        _mm_set1_epi32, _mm_shuffle_epi8, _mm_storeu_si128, _mm256_add_pd, _mm256_blendv_pd, _mm256_castpd_si256,
+        _mm256_castsi256_pd, _mm256_cmp_pd, _mm256_loadu_pd, _mm256_loadu_si256, _mm256_movemask_pd, _mm256_mul_pd,
+        _mm256_permutevar8x32_epi32, _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd,
     };
 
     use super::{Candidate, Space, compact_portable};
@@ -301,6 +351,26 @@ mod avx2 {
         table
     };
 
+    /// For each mask of four lanes, the permutation of eight 4-byte words that moves
+    /// the lanes set (8 bytes each, in order) to the front.
+    const PACK_WIDE: [[i32; 8]; 16] = {
+        let mut table = [[0i32; 8]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let (mut lane, mut to) = (0, 0);
+            while lane < 4 {
+                if mask & (1 << lane) != 0 {
+                    table[mask][2 * to] = 2 * lane;
+                    table[mask][2 * to + 1] = 2 * lane + 1;
+                    to += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+
     /// [`super::minimum_image`] of four differences: `d - w` where `d >= w / 2`, `d + w`
     /// where `d < -w / 2`, else `d`, each the scalar function's operation.
     #[inline]
@@ -310,10 +380,23 @@ mod avx2 {
         _mm256_blendv_pd(below, _mm256_sub_pd(d, w), _mm256_cmp_pd::<_CMP_GE_OQ>(d, half))
     }
 
+    /// With `OFFSETS`, the kept candidates' offsets go to `ox` and `oy` (as long as
+    /// `out`); without, those two are not read.
+    #[allow(clippy::too_many_arguments, reason = "the scan's inputs and its three outputs")]
     #[target_feature(enable = "avx2")]
-    pub(super) fn compact(space: Space, c: Candidate<'_>, pi: [f64; 2], me: u32, below: f64, out: &mut [u32]) -> usize {
+    pub(super) fn compact<const OFFSETS: bool>(
+        space: Space,
+        c: Candidate<'_>,
+        pi: [f64; 2],
+        me: u32,
+        below: f64,
+        out: &mut [u32],
+        ox: &mut [f64],
+        oy: &mut [f64],
+    ) -> usize {
         let count = c.slots.len();
         assert!(c.xs.len() == count && c.ys.len() == count && out.len() >= count);
+        assert!(!OFFSETS || (ox.len() >= count && oy.len() >= count));
         let (px, py, limit) = (_mm256_set1_pd(pi[0]), _mm256_set1_pd(pi[1]), _mm256_set1_pd(below));
         let torus = match space {
             Space::Plane => None,
@@ -328,7 +411,8 @@ mod avx2 {
         let mut k = 0;
         while k + 4 <= count {
             // SAFETY: lanes `k..k + 4` are within the columns (`k + 4 <= count`), and the
-            // store's `n..n + 4` within `out`, since `n <= k` and `out.len() >= count`.
+            // stores' `n..n + 4` within `out` (and `ox`, `oy`), since `n <= k` and
+            // each is at least `count` long.
             unsafe {
                 let mut dx = _mm256_sub_pd(_mm256_loadu_pd(c.xs.as_ptr().add(k)), px);
                 let mut dy = _mm256_sub_pd(_mm256_loadu_pd(c.ys.as_ptr().add(k)), py);
@@ -343,24 +427,51 @@ mod avx2 {
                 let keep = (inside & !me_lane) as usize;
                 let pack = _mm_loadu_si128(PACK[keep].as_ptr().cast());
                 _mm_storeu_si128(out.as_mut_ptr().add(n).cast(), _mm_shuffle_epi8(slots, pack));
+                if OFFSETS {
+                    let wide = _mm256_loadu_si256(PACK_WIDE[keep].as_ptr().cast());
+                    let packed = |v| _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), wide));
+                    _mm256_storeu_pd(ox.as_mut_ptr().add(n), packed(dx));
+                    _mm256_storeu_pd(oy.as_mut_ptr().add(n), packed(dy));
+                }
                 n += keep.count_ones() as usize;
             }
             k += 4;
         }
         let rest = Candidate { slots: &c.slots[k..], xs: &c.xs[k..], ys: &c.ys[k..] };
-        n + compact_portable(space, rest, pi, me, below, &mut out[n..])
+        let offsets = OFFSETS.then(|| (&mut ox[n..], &mut oy[n..]));
+        n + compact_portable(space, rest, pi, me, below, &mut out[n..], offsets)
     }
 }
 
-/// The loop of [`compact_in`]: candidate `k` is slot `slots[k]` at squared distance
-/// `d2(k)`; those within `below` (but `me`) are written to `out` from 0. Returns how many.
+/// The loop of [`compact_in`]: candidate `k` is slot `slots[k]` at offset `d(k)`; those
+/// within `below` (squared) but `me` are written to `out` from 0, with their offsets to
+/// `offsets`' columns. Returns how many.
 #[inline]
 #[allow(clippy::needless_bitwise_bool, reason = "`&` keeps the unpredictable range test free of branches")]
-fn compact(slots: &[u32], me: u32, below: f64, out: &mut [u32], d2: impl Fn(usize) -> f64) -> usize {
+fn compact(
+    slots: &[u32],
+    me: u32,
+    below: f64,
+    out: &mut [u32],
+    offsets: OffsetsOut<'_>,
+    d: impl Fn(usize) -> (f64, f64),
+) -> usize {
     let mut n = 0;
-    for (k, &j) in slots.iter().enumerate() {
-        out[n] = j;
-        n += usize::from((d2(k) < below) & (j != me));
+    match offsets {
+        None => {
+            for (k, &j) in slots.iter().enumerate() {
+                let (dx, dy) = d(k);
+                out[n] = j;
+                n += usize::from((dx * dx + dy * dy < below) & (j != me));
+            }
+        }
+        Some((ox, oy)) => {
+            for (k, &j) in slots.iter().enumerate() {
+                let (dx, dy) = d(k);
+                (out[n], ox[n], oy[n]) = (j, dx, dy);
+                n += usize::from((dx * dx + dy * dy < below) & (j != me));
+            }
+        }
     }
     n
 }
@@ -529,7 +640,7 @@ impl Searcher {
             }
             let build = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
                 c.key = Candidates::NONE;
-                fill_chunk(chunk, &inputs, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
+                fill_chunk(chunk, &inputs, false, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
             };
             exec.for_each(zip(&mut candidates.chunks[..], &mut buffers[..]), build);
             self.candidates = candidates;
@@ -537,6 +648,7 @@ impl Searcher {
         self.fresh = false;
         let this = &*self;
         let below = self.limits.in_range_below;
+        let offsets = positions.len() <= OFFSETS_MAX_ROBOTS;
         let fill = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
             c.key = Candidates::NONE;
             if !grid {
@@ -544,7 +656,7 @@ impl Searcher {
                 c.start(0);
                 c.push_alive(positions, alive);
             }
-            fill_chunk(chunk, &inputs, |i, out, len| {
+            fill_chunk(chunk, &inputs, offsets, |i, out, len| {
                 if !grid {
                     inputs.scan(i, c, below, out, len);
                 } else if this.skin_m > 0.0 {
@@ -569,7 +681,7 @@ impl Searcher {
         i: usize,
         inputs: &Inputs<'_>,
         below: f64,
-        out: &mut Vec<u32>,
+        out: &mut Lists,
         len: &mut usize,
         c: &mut Candidates,
     ) {
@@ -669,22 +781,35 @@ impl GridShape {
     }
 }
 
+/// A chunk's lists, robot by robot: `candidates(i, lists, len)` appends robot `i`'s.
+/// With `offsets`, each entry's offset too, while the chunk's lists stay within
+/// [`OFFSETS_PER_ROBOT`] entries a robot.
 fn fill_chunk(
     chunk: &mut NeighborChunk,
     inputs: &Inputs<'_>,
-    mut candidates: impl FnMut(usize, &mut Vec<u32>, &mut usize),
+    offsets: bool,
+    mut candidates: impl FnMut(usize, &mut Lists, &mut usize),
 ) {
     let n = chunk.offsets.len() - 1;
+    let (dx, dy) = chunk.take_offsets();
+    let mut lists = Lists { slots: std::mem::take(&mut chunk.items), offsets: offsets.then_some((dx, dy)) };
     let mut len = 0;
     for local in 0..n {
         chunk.offsets[local] = len as u32;
         let i = chunk.start + local;
         if inputs.alive[i] {
-            candidates(i, &mut chunk.items, &mut len);
+            candidates(i, &mut lists, &mut len);
+        }
+        if len > OFFSETS_PER_ROBOT * n && lists.offsets.is_some() {
+            lists.offsets = None;
         }
     }
     chunk.offsets[n] = len as u32;
-    chunk.items.truncate(len);
+    lists.slots.truncate(len);
+    chunk.items = lists.slots;
+    let found = lists.offsets.is_some();
+    let (dx, dy) = lists.offsets.unwrap_or_default();
+    chunk.put_offsets(dx, dy, found);
 }
 
 #[cfg(test)]
@@ -748,17 +873,87 @@ mod tests {
                         ys: &ys[start..start + len],
                     };
                     let (mut a, mut b) = (vec![u32::MAX; len], vec![u32::MAX; len]);
-                    let na = compact_portable(space, c, pi, me, below, &mut a);
-                    let nb = compact_in(space, c, pi, me, below, &mut b);
+                    let na = compact_portable(space, c, pi, me, below, &mut a, None);
+                    let nb = compact_in(space, c, pi, me, below, &mut b, None);
                     assert_eq!(a[..na], b[..nb], "{space:?} from {start}, {len} candidates");
+                    // With the offsets: the same lists, and each kept entry's offset
+                    // is `Space::offset`'s bit for bit on either path.
+                    let (mut ax, mut ay, mut bx, mut by) =
+                        (vec![0.0; len], vec![0.0; len], vec![0.0; len], vec![0.0; len]);
+                    let (mut a2, mut b2) = (vec![u32::MAX; len], vec![u32::MAX; len]);
+                    assert_eq!(compact_portable(space, c, pi, me, below, &mut a2, Some((&mut ax, &mut ay))), na);
+                    assert_eq!(compact_in(space, c, pi, me, below, &mut b2, Some((&mut bx, &mut by))), nb);
+                    assert_eq!((&a2[..na], &b2[..nb]), (&a[..na], &b[..nb]));
+                    for (e, &j) in b[..nb].iter().enumerate() {
+                        let k = (start..start + len).find(|&k| slots[k] == j).expect("a candidate");
+                        let o = space.offset(pi, [xs[k], ys[k]]);
+                        let bits = |v: [f64; 2]| v.map(f64::to_bits);
+                        assert_eq!(bits([ax[e], ay[e]]), bits(o), "{space:?}: portable offset of slot {j}");
+                        assert_eq!(bits([bx[e], by[e]]), bits(o), "{space:?}: vector offset of slot {j}");
+                    }
                 }
             }
             // Some candidates are in and some out, on either path.
             let c = Candidate { slots: &slots, xs: &xs, ys: &ys };
             let mut out = vec![0; xs.len()];
-            let n = compact_in(space, c, pi, me, below, &mut out);
+            let n = compact_in(space, c, pi, me, below, &mut out, None);
             assert!(n >= 3 && n < xs.len() - 4, "{n} of {}", xs.len());
             assert!(!out[..n].contains(&me));
+        }
+    }
+
+    #[test]
+    fn records_read_from_the_kept_offsets_are_the_records_found_again() {
+        use sans_behavior::{Records, SwarmView};
+        // 700 robots (three chunks) in clumps, some coincident, on a torus and a plane.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut positions: Vec<[f64; 2]> = (0..700)
+            .map(|k| {
+                let clump = [f64::from(k % 7) * 5.5, f64::from(k % 5) * 6.0];
+                [clump[0] + 4.0 * uniform(), clump[1] + 4.0 * uniform()]
+            })
+            .collect();
+        positions[11] = positions[10];
+        let alive = vec![true; positions.len()];
+        let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 40.0, height: 30.0 };
+        for (space, mode) in
+            [(torus, NeighborSearch::Grid), (Space::Plane, NeighborSearch::Grid), (torus, NeighborSearch::AllPairs)]
+        {
+            let mut searcher = Searcher::new(mode, Ranges { comm: 3.0 }, space, 0.0);
+            let mut slots = positions.clone();
+            if let Some(order) = searcher.rebuild(&slots, &alive, Exec::Serial) {
+                slots = order.iter().map(|&o| positions[o as usize]).collect();
+            }
+            let mut kept = Neighbors::new(slots.len());
+            searcher.fill(&slots, &alive, &mut kept, Exec::Serial).expect("within the bound");
+            assert!(kept.chunks.iter().all(|c| c.found_offsets().is_some()), "{space:?}: the offsets are kept");
+            let mut forgotten = kept.clone();
+            forgotten.chunks.iter_mut().for_each(NeighborChunk::forget_offsets);
+            let readings = vec![0.0; slots.len()];
+            let view = |n| SwarmView { space, avoid_range_m: 2.0, ..SwarmView::new(&slots, &readings, n) };
+            // Whole blocks, a block that starts mid-group and one across two chunks.
+            for block in [0..64, 64..128, 640..700, 13..77, 250..270] {
+                for units in [false, true] {
+                    let (mut a, mut b) = (Records::default(), Records::default());
+                    a.fill(&view(&kept), block.clone(), units);
+                    b.fill(&view(&forgotten), block.clone(), units);
+                    let bits = |c: &[_]| (0..4 * c.len()).map(|m| Records::at(c, m).to_bits()).collect::<Vec<u64>>();
+                    assert_eq!(a.index, b.index, "{space:?} {block:?}");
+                    let columns = |r: &Records| {
+                        let mut all = vec![bits(&r.dx), bits(&r.dy), bits(&r.d2)];
+                        if units {
+                            all.extend([bits(&r.distance), bits(&r.inverse), bits(&r.ux), bits(&r.uy)]);
+                        }
+                        all
+                    };
+                    assert_eq!(columns(&a), columns(&b), "{space:?} {block:?} units {units}");
+                    assert!(a.index.len() > 4 * block.len(), "several neighbours a robot");
+                }
+            }
         }
     }
 

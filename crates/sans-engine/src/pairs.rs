@@ -130,6 +130,8 @@ impl PairSearch {
         let below = sqrt_below(range);
         let this = &*self;
         exec.for_each(&mut out.chunks[..], |_, chunk: &mut NeighborChunk| {
+            // The lists of what was heard: their offsets are read from the heard positions.
+            chunk.forget_offsets();
             chunk.items.clear();
             let rows = chunk.offsets.len() - 1;
             for local in 0..rows {
