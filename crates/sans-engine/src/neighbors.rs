@@ -19,7 +19,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::exec::{Exec, zip};
-use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
+use sans_behavior::{CHUNK_ROBOTS, NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
 /// Which neighbour search a simulation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -76,6 +76,8 @@ pub(crate) struct Searcher {
     buffers: Vec<Candidates>,
     /// The most entries one fill may list ([`MAX_NEIGHBOR_ENTRIES`]; less in tests).
     max_entries: usize,
+    /// The entries the last fill listed (0 before the first).
+    last_entries: usize,
     grid: GridShape,
     /// The cell of each slot, while sorting.
     cell_of: Vec<u32>,
@@ -119,14 +121,18 @@ pub(crate) struct Ranges {
 /// exhaust the memory.
 pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
 
-/// Up to this many robots a search keeps each entry's offset `p_j - p_i` beside its slot
-/// ([`NeighborChunk::found_offsets`]: 16 bytes an entry more, so the decision reads
-/// them instead of finding them again); a larger swarm keeps the slots alone (4 bytes
-/// an entry), for its memory.
-pub const OFFSETS_MAX_ROBOTS: usize = 1 << 17;
+/// On a torus, while the last fill's lists held at most this many entries, a search
+/// keeps each entry's offset `p_j - p_i` (the minimum image) beside its slot ([`NeighborChunk::found_offsets`]: 16
+/// bytes an entry more, 8 MiB at this bound), so the decision reads them instead of
+/// finding them again. Larger lists keep the slots alone (4 bytes an entry): the
+/// offsets would no longer be in the caches when read, and reading them cost more than
+/// finding them again (boids at 32,000 birds, about 10^6 entries: 8% slower with them;
+/// at 8,000: 11% faster).
+pub const OFFSETS_MAX_ENTRIES: usize = 1 << 19;
 
-/// A chunk stops keeping offsets once its lists pass this many entries a robot on
-/// average (a dense swarm's lists are its memory).
+/// A chunk stops keeping offsets once its lists pass its share of
+/// [`OFFSETS_MAX_ENTRIES`] or this many entries a robot on average, the more of the
+/// two: the bound holds even for the first fill, or where the lists grow at once.
 const OFFSETS_PER_ROBOT: usize = 64;
 
 /// Where a fill writes a chunk's lists: the slots, and (while the chunk keeps them)
@@ -640,7 +646,7 @@ impl Searcher {
             }
             let build = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
                 c.key = Candidates::NONE;
-                fill_chunk(chunk, &inputs, false, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
+                fill_chunk(chunk, &inputs, None, |i, out, len| this.grid_scan(i, &inputs, below, out, len, c));
             };
             exec.for_each(zip(&mut candidates.chunks[..], &mut buffers[..]), build);
             self.candidates = candidates;
@@ -648,7 +654,10 @@ impl Searcher {
         self.fresh = false;
         let this = &*self;
         let below = self.limits.in_range_below;
-        let offsets = positions.len() <= OFFSETS_MAX_ROBOTS;
+        // On the plane an offset is two subtractions, which cost less to do again than
+        // the scan's stores of them (W2 at 10^4 robots: 4.6% more instructions with them).
+        let offsets = (self.space.is_torus() && self.last_entries <= OFFSETS_MAX_ENTRIES)
+            .then(|| (OFFSETS_MAX_ENTRIES / neighbors.chunks.len().max(1)).max(OFFSETS_PER_ROBOT * CHUNK_ROBOTS));
         let fill = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
             c.key = Candidates::NONE;
             if !grid {
@@ -670,6 +679,7 @@ impl Searcher {
         };
         exec.for_each(zip(&mut neighbors.chunks[..], &mut buffers[..]), fill);
         self.buffers = buffers;
+        self.last_entries = neighbors.total();
         if over.load(Ordering::Relaxed) { Err(self.max_entries) } else { Ok(()) }
     }
 
@@ -782,17 +792,18 @@ impl GridShape {
 }
 
 /// A chunk's lists, robot by robot: `candidates(i, lists, len)` appends robot `i`'s.
-/// With `offsets`, each entry's offset too, while the chunk's lists stay within
-/// [`OFFSETS_PER_ROBOT`] entries a robot.
+/// With `offsets`, each entry's offset too, while the chunk's lists hold at most that
+/// many entries.
 fn fill_chunk(
     chunk: &mut NeighborChunk,
     inputs: &Inputs<'_>,
-    offsets: bool,
+    offsets: Option<usize>,
     mut candidates: impl FnMut(usize, &mut Lists, &mut usize),
 ) {
     let n = chunk.offsets.len() - 1;
     let (dx, dy) = chunk.take_offsets();
-    let mut lists = Lists { slots: std::mem::take(&mut chunk.items), offsets: offsets.then_some((dx, dy)) };
+    let mut lists = Lists { slots: std::mem::take(&mut chunk.items), offsets: offsets.map(|_| (dx, dy)) };
+    let most = offsets.unwrap_or(0);
     let mut len = 0;
     for local in 0..n {
         chunk.offsets[local] = len as u32;
@@ -800,7 +811,7 @@ fn fill_chunk(
         if inputs.alive[i] {
             candidates(i, &mut lists, &mut len);
         }
-        if len > OFFSETS_PER_ROBOT * n && lists.offsets.is_some() {
+        if len > most && lists.offsets.is_some() {
             lists.offsets = None;
         }
     }
@@ -930,7 +941,9 @@ mod tests {
             }
             let mut kept = Neighbors::new(slots.len());
             searcher.fill(&slots, &alive, &mut kept, Exec::Serial).expect("within the bound");
-            assert!(kept.chunks.iter().all(|c| c.found_offsets().is_some()), "{space:?}: the offsets are kept");
+            // Kept on a torus only (on the plane the records subtract again).
+            let found = kept.chunks.iter().map(|c| c.found_offsets().is_some()).collect::<Vec<_>>();
+            assert_eq!(found, vec![space.is_torus(); 3], "{space:?}: where the offsets are kept");
             let mut forgotten = kept.clone();
             forgotten.chunks.iter_mut().for_each(NeighborChunk::forget_offsets);
             let readings = vec![0.0; slots.len()];
@@ -953,6 +966,42 @@ mod tests {
                     assert_eq!(columns(&a), columns(&b), "{space:?} {block:?} units {units}");
                     assert!(a.index.len() > 4 * block.len(), "several neighbours a robot");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_offsets_are_kept_within_their_bound_and_the_records_agree_either_way() {
+        use sans_behavior::{Records, SwarmView};
+        // 800 robots within range of one another: 639,200 entries, 204,544 in each
+        // full chunk, past a chunk's share of the bound (2^19 / 4 chunks).
+        let positions: Vec<[f64; 2]> =
+            (0..800).map(|k| [5.0 + f64::from(k % 29) * 0.01, 5.0 + f64::from(k / 29) * 0.01]).collect();
+        let alive = vec![true; positions.len()];
+        let space = Space::Torus { x0: 0.0, y0: 0.0, width: 40.0, height: 30.0 };
+        let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 3.0 }, space, 0.0);
+        let mut slots = positions.clone();
+        if let Some(order) = searcher.rebuild(&slots, &alive, Exec::Serial) {
+            slots = order.iter().map(|&o| positions[o as usize]).collect();
+        }
+        let readings = vec![0.0; slots.len()];
+        let mut neighbors = Neighbors::new(slots.len());
+        // The first fill: the last chunk (32 robots) within its share, the others not;
+        // the second: the first's lists passed the whole bound, so none is kept.
+        for expected in [vec![false, false, false, true], vec![false; 4]] {
+            searcher.fill(&slots, &alive, &mut neighbors, Exec::Serial).expect("within the bound");
+            assert_eq!(neighbors.total(), 800 * 799);
+            let found = neighbors.chunks.iter().map(|c| c.found_offsets().is_some()).collect::<Vec<_>>();
+            assert_eq!(found, expected);
+            let mut forgotten = neighbors.clone();
+            forgotten.chunks.iter_mut().for_each(NeighborChunk::forget_offsets);
+            let view = |n| SwarmView { space, avoid_range_m: 2.0, ..SwarmView::new(&slots, &readings, n) };
+            for block in [0..64, 768..800] {
+                let (mut a, mut b) = (Records::default(), Records::default());
+                a.fill(&view(&neighbors), block.clone(), true);
+                b.fill(&view(&forgotten), block, true);
+                let bits = |c: &[_]| (0..4 * c.len()).map(|m| Records::at(c, m).to_bits()).collect::<Vec<u64>>();
+                assert_eq!((&a.index, bits(&a.dx), bits(&a.ux)), (&b.index, bits(&b.dx), bits(&b.ux)));
             }
         }
     }
