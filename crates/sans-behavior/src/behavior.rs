@@ -158,7 +158,8 @@ pub struct NeighborChunk {
     /// Start of each robot's list in `items`, one more entry than robots.
     pub offsets: Vec<u32>,
     /// The lists' slots, one list after the other, each in the search's fixed order:
-    /// 4 bytes a pair, the distances and unit vectors computed when read.
+    /// 4 bytes a pair, the distances and unit vectors computed when read (a writer other
+    /// than the search calls [`NeighborChunk::forget_offsets`]).
     pub items: Vec<u32>,
     /// Where [`NeighborChunk::found_offsets`] gives them: `p_j - p_i` of each entry of
     /// `items` (x, then y), at least as long as `items` (the rest is stale).
@@ -430,6 +431,11 @@ pub struct SwarmView<'a> {
     pub robots: &'a [u32],
     /// Every robot's neighbour list.
     pub neighbors: &'a Neighbors,
+    /// Whether the offsets the lists kept ([`NeighborChunk::found_offsets`]) are those of
+    /// `positions` on `space`, so that [`Records::fill`] may read them instead of
+    /// finding them again: set by the engine for a step's decision (each robot then
+    /// hears the others' true positions); `false` in [`SwarmView::new`].
+    pub offsets_found: bool,
     /// The plane, or a torus.
     pub space: Space,
     /// `R_a`, the obstacle avoidance range, metres.
@@ -471,6 +477,7 @@ impl<'a> SwarmView<'a> {
             heard_bearings: &[],
             robots: &[],
             neighbors,
+            offsets_found: false,
             space: Space::Plane,
             avoid_range_m: f64::INFINITY,
             comm_range_m: f64::INFINITY,

@@ -163,21 +163,21 @@ impl Records {
         }
     }
 
-    /// Where the search kept the offsets of the block's lists, and the robots decide
-    /// from the positions it searched (each robot hears the others' true positions):
-    /// the chunk that holds the block, and its offsets' columns.
+    /// Where the search kept the offsets of the block's lists and the view says they
+    /// are its positions' ([`SwarmView::offsets_found`]; each robot hears the others'
+    /// true positions): the chunk that holds the block, and its offsets' columns.
     fn found_offsets<'v>(
         view: &SwarmView<'v>,
         robots: Range<usize>,
     ) -> Option<(&'v NeighborChunk, &'v [f64], &'v [f64])> {
-        if !view.heard_positions.is_empty() || robots.is_empty() {
+        if !view.offsets_found || !view.heard_positions.is_empty() || robots.is_empty() {
             return None;
         }
         let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS)?;
-        if robots.end > chunk.start + chunk.offsets.len() - 1 {
+        let (dx, dy) = chunk.found_offsets()?;
+        if robots.start < chunk.start || robots.end > chunk.start + chunk.offsets.len() - 1 {
             return None;
         }
-        let (dx, dy) = chunk.found_offsets()?;
         Some((chunk, dx, dy))
     }
 

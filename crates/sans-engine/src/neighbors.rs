@@ -19,7 +19,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::exec::{Exec, zip};
-use sans_behavior::{CHUNK_ROBOTS, NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
+use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
 /// Which neighbour search a simulation uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -122,18 +122,13 @@ pub(crate) struct Ranges {
 pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
 
 /// On a torus, while the last fill's lists held at most this many entries, a search
-/// keeps each entry's offset `p_j - p_i` (the minimum image) beside its slot ([`NeighborChunk::found_offsets`]: 16
-/// bytes an entry more, 8 MiB at this bound), so the decision reads them instead of
+/// keeps each entry's offset `p_j - p_i` (the minimum image) beside its slot
+/// ([`NeighborChunk::found_offsets`]: 16 bytes an entry more, about 8 MiB at this
+/// bound, each chunk within its share of it), so the decision reads them instead of
 /// finding them again. Larger lists keep the slots alone (4 bytes an entry): the
-/// offsets would no longer be in the caches when read, and reading them cost more than
-/// finding them again (boids at 32,000 birds, about 10^6 entries: 8% slower with them;
-/// at 8,000: 11% faster).
+/// offsets would no longer be in the caches when read (boids at 32,000 and 128,000
+/// birds ran 12% and 10% slower with them kept, BENCHMARKS.md).
 pub const OFFSETS_MAX_ENTRIES: usize = 1 << 19;
-
-/// A chunk stops keeping offsets once its lists pass its share of
-/// [`OFFSETS_MAX_ENTRIES`] or this many entries a robot on average, the more of the
-/// two: the bound holds even for the first fill, or where the lists grow at once.
-const OFFSETS_PER_ROBOT: usize = 64;
 
 /// Where a fill writes a chunk's lists: the slots, and (while the chunk keeps them)
 /// their offsets, each column at least as long as the entries written.
@@ -656,8 +651,10 @@ impl Searcher {
         let below = self.limits.in_range_below;
         // On the plane an offset is two subtractions, which cost less to do again than
         // the scan's stores of them (W2 at 10^4 robots: 4.6% more instructions with them).
+        // Each chunk within its share of the bound, which so holds for a first fill too,
+        // or where the lists grow at once.
         let offsets = (self.space.is_torus() && self.last_entries <= OFFSETS_MAX_ENTRIES)
-            .then(|| (OFFSETS_MAX_ENTRIES / neighbors.chunks.len().max(1)).max(OFFSETS_PER_ROBOT * CHUNK_ROBOTS));
+            .then(|| OFFSETS_MAX_ENTRIES / neighbors.chunks.len().max(1));
         let fill = |_, (chunk, c): (&mut NeighborChunk, &mut Candidates)| {
             c.key = Candidates::NONE;
             if !grid {
@@ -931,14 +928,21 @@ mod tests {
         positions[11] = positions[10];
         let alive = vec![true; positions.len()];
         let torus = Space::Torus { x0: 0.0, y0: 0.0, width: 40.0, height: 30.0 };
-        for (space, mode) in
-            [(torus, NeighborSearch::Grid), (Space::Plane, NeighborSearch::Grid), (torus, NeighborSearch::AllPairs)]
-        {
-            let mut searcher = Searcher::new(mode, Ranges { comm: 3.0 }, space, 0.0);
+        // A still swarm keeps candidates within a skin; one that moves 10 m a step
+        // rebuilds the grid at every step and scans the cells (boids' path).
+        let cases = [
+            (torus, NeighborSearch::Grid, 0.0),
+            (torus, NeighborSearch::Grid, 10.0),
+            (Space::Plane, NeighborSearch::Grid, 10.0),
+            (torus, NeighborSearch::AllPairs, 0.0),
+        ];
+        for (space, mode, step_m) in cases {
+            let mut searcher = Searcher::new(mode, Ranges { comm: 3.0 }, space, step_m);
             let mut slots = positions.clone();
             if let Some(order) = searcher.rebuild(&slots, &alive, Exec::Serial) {
                 slots = order.iter().map(|&o| positions[o as usize]).collect();
             }
+            assert_eq!(searcher.skin_m > 0.0, mode == NeighborSearch::Grid && step_m == 0.0);
             let mut kept = Neighbors::new(slots.len());
             searcher.fill(&slots, &alive, &mut kept, Exec::Serial).expect("within the bound");
             // Kept on a torus only (on the plane the records subtract again).
@@ -946,15 +950,36 @@ mod tests {
             assert_eq!(found, vec![space.is_torus(); 3], "{space:?}: where the offsets are kept");
             let mut forgotten = kept.clone();
             forgotten.chunks.iter_mut().for_each(NeighborChunk::forget_offsets);
+            // Offsets a metre off: records that read them differ.
+            let mut poisoned = kept.clone();
+            for chunk in &mut poisoned.chunks {
+                let (dx, dy) = chunk.take_offsets();
+                chunk.put_offsets(dx.iter().map(|x| x + 1.0).collect(), dy, space.is_torus());
+            }
             let readings = vec![0.0; slots.len()];
-            let view = |n| SwarmView { space, avoid_range_m: 2.0, ..SwarmView::new(&slots, &readings, n) };
-            // Whole blocks, a block that starts mid-group and one across two chunks.
-            for block in [0..64, 64..128, 640..700, 13..77, 250..270] {
+            let view = |n| SwarmView {
+                space,
+                avoid_range_m: 2.0,
+                offsets_found: true,
+                ..SwarmView::new(&slots, &readings, n)
+            };
+            let bits = |c: &[_]| (0..4 * c.len()).map(|m| Records::at(c, m).to_bits()).collect::<Vec<u64>>();
+            // Whole blocks, blocks that start or end mid-group and one across two chunks.
+            for block in [0..64, 64..128, 640..700, 13..77, 12..74, 128..131, 250..270] {
+                let mut read = Records::default();
+                read.fill(&view(&poisoned), block.clone(), false);
+                let mut found_again = Records::default();
+                found_again.fill(&view(&forgotten), block.clone(), false);
+                let across = block.start / sans_behavior::CHUNK_ROBOTS != (block.end - 1) / sans_behavior::CHUNK_ROBOTS;
+                assert_eq!(bits(&read.dx) != bits(&found_again.dx), space.is_torus() && !across, "{space:?} {block:?}");
+                // Nor does a view that does not say the offsets are its positions' read them.
+                let unsaid = SwarmView { offsets_found: false, ..view(&poisoned) };
+                read.fill(&unsaid, block.clone(), false);
+                assert_eq!(bits(&read.dx), bits(&found_again.dx));
                 for units in [false, true] {
                     let (mut a, mut b) = (Records::default(), Records::default());
                     a.fill(&view(&kept), block.clone(), units);
                     b.fill(&view(&forgotten), block.clone(), units);
-                    let bits = |c: &[_]| (0..4 * c.len()).map(|m| Records::at(c, m).to_bits()).collect::<Vec<u64>>();
                     assert_eq!(a.index, b.index, "{space:?} {block:?}");
                     let columns = |r: &Records| {
                         let mut all = vec![bits(&r.dx), bits(&r.dy), bits(&r.d2)];
@@ -964,7 +989,7 @@ mod tests {
                         all
                     };
                     assert_eq!(columns(&a), columns(&b), "{space:?} {block:?} units {units}");
-                    assert!(a.index.len() > 4 * block.len(), "several neighbours a robot");
+                    assert!(a.index.len() > 2 * block.len(), "several neighbours a robot");
                 }
             }
         }
@@ -995,7 +1020,12 @@ mod tests {
             assert_eq!(found, expected);
             let mut forgotten = neighbors.clone();
             forgotten.chunks.iter_mut().for_each(NeighborChunk::forget_offsets);
-            let view = |n| SwarmView { space, avoid_range_m: 2.0, ..SwarmView::new(&slots, &readings, n) };
+            let view = |n| SwarmView {
+                space,
+                avoid_range_m: 2.0,
+                offsets_found: true,
+                ..SwarmView::new(&slots, &readings, n)
+            };
             for block in [0..64, 768..800] {
                 let (mut a, mut b) = (Records::default(), Records::default());
                 a.fill(&view(&neighbors), block.clone(), true);

@@ -379,6 +379,9 @@ pub(crate) fn view<'a>(scenario: &'a Scenario, state: &'a SwarmState) -> SwarmVi
         heard_bearings: heard.2,
         robots: &state.robots,
         neighbors: &state.neighbors,
+        // The lists are this step's, found from these positions; under the message
+        // model the others are heard elsewhere.
+        offsets_found: heard.0.is_empty(),
         space: scenario.space,
         avoid_range_m: s.avoid_range_m,
         comm_range_m: s.comm_range_m,
