@@ -49,7 +49,10 @@ pub fn minimum_image(d: f64, w: f64) -> f64 {
 /// `x` wrapped into `[lo, lo + w)`.
 #[inline]
 fn wrap_into(x: f64, lo: f64, w: f64) -> f64 {
-    let mut r = (x - lo).rem_euclid(w);
+    let d = x - lo;
+    // Inside the domain (nearly every robot, every step) `d` is its own remainder:
+    // `rem_euclid`'s `fmod` is exact and returns it, so it is not called there.
+    let mut r = if (0.0..w).contains(&d) { d } else { d.rem_euclid(w) };
     // `rem_euclid` can round up to `w` itself for an `x` just below `lo`.
     if r >= w {
         r -= w;
@@ -916,6 +919,20 @@ mod tests {
         let p = t.wrap([-1e-300, 3.0]);
         assert!(p[0] >= 0.0 && p[0] < 10.0, "{p:?}");
         assert_eq!(Space::Plane.wrap([-1.0, 99.0]), [-1.0, 99.0]);
+        // Inside the domain `fmod` is not called: the same bits as with it, at the
+        // edges of the half-open interval and beyond.
+        let (lo, w) = (-5.0f64, 20.0f64);
+        let with_fmod = |x: f64| {
+            let mut r = (x - lo).rem_euclid(w);
+            if r >= w {
+                r -= w;
+            }
+            lo + r
+        };
+        let xs = [-5.0, -5.0 + 1e-15, -0.0, 0.0, 0.3, 15.0 - 1e-14, 15.0, 15.0 + 1e-14, -5.0 - 1e-300, 40.0, -30.0];
+        for x in xs.into_iter().chain([f64::NAN, f64::INFINITY, -f64::INFINITY]) {
+            assert_eq!(wrap_into(x, lo, w).to_bits(), with_fmod(x).to_bits(), "{x:e}");
+        }
     }
 
     #[test]

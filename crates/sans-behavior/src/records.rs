@@ -397,8 +397,16 @@ pub fn block_sums_with<G>(
         }
         let counts4 = f64x4::new(c);
         let (mut x, mut y) = (f64x4::ZERO, f64x4::ZERO);
-        let first = r.rows[g] as usize;
-        for row in first..r.rows[g + 1] as usize {
+        let (first, end) = (r.rows[g] as usize, r.rows[g + 1] as usize);
+        // The rows where every lane has a record add their terms whole; past the
+        // shortest list, each lane's terms past its own are masked to `+0`.
+        let every = if counts.len() == LANES { counts.iter().copied().min().unwrap_or(0) as usize } else { 0 };
+        for row in first..first + every {
+            let (tx, ty) = term(&value, row);
+            x += tx;
+            y += ty;
+        }
+        for row in first + every..end {
             let (tx, ty) = term(&value, row);
             let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
             x += live.select(tx, f64x4::ZERO);
@@ -457,4 +465,37 @@ pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, 
         },
         each,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Neighbors;
+
+    #[test]
+    fn block_sums_have_a_plain_loops_bits_in_whole_rows_and_past_the_shortest_list() {
+        // Lists of equal lengths (every row whole), of unequal ones, empty ones and a
+        // last group of fewer than four robots; offsets of every magnitude.
+        let lengths = [5usize, 5, 5, 5, 3, 9, 0, 4, 7, 7, 7, 2, 1, 6];
+        let n = lengths.len() + 20;
+        let positions: Vec<[f64; 2]> =
+            (0..n).map(|k| [(k as f64 * 0.731).sin() * 10f64.powi((k % 7) as i32 - 3), k as f64 * 0.1]).collect();
+        let lists: Vec<Vec<u32>> = (0..n)
+            .map(|i| (0..*lengths.get(i).unwrap_or(&0)).map(|r| ((i + 3 * r + 1) % n) as u32).collect())
+            .collect();
+        let neighbors = Neighbors::from_lists(&lists);
+        let view = SwarmView::new(&positions, &[], &neighbors);
+        let mut records = Records::default();
+        records.fill(&view, 0..lengths.len(), false);
+        let mut sums = vec![[f64::NAN; 2]; lengths.len()];
+        block_sums(&records, |_, row| (records.dx[row], records.dy[row]), |k, v| sums[k] = v);
+        for (k, list) in lists.iter().take(lengths.len()).enumerate() {
+            let mut plain = [0.0f64, 0.0];
+            for &j in list {
+                plain[0] += positions[j as usize][0] - positions[k][0];
+                plain[1] += positions[j as usize][1] - positions[k][1];
+            }
+            assert_eq!(sums[k].map(f64::to_bits), plain.map(f64::to_bits), "robot {k}");
+        }
+    }
 }
