@@ -110,7 +110,16 @@ impl Records {
         self.units = units;
         self.start = robots.start;
         self.counts.clear();
-        self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32));
+        let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS);
+        match chunk.filter(|c| robots.start >= c.start && robots.end < c.start + c.offsets.len()) {
+            // A block within one chunk (as the engine's are): its lists' lengths are the
+            // differences of the chunk's starts.
+            Some(c) => {
+                let starts = &c.offsets[robots.start - c.start..=robots.end - c.start];
+                self.counts.extend(starts.windows(2).map(|w| w[1] - w[0]));
+            }
+            None => self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32)),
+        }
         self.rows.clear();
         self.rows.push(0);
         for group in self.counts.chunks(LANES) {
