@@ -107,6 +107,16 @@ impl Records {
     /// slots, offsets and squared distances, and with `units` the distances, their
     /// inverses and the unit vectors.
     pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>, units: bool) {
+        #[cfg(target_arch = "x86_64")]
+        let vector = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let vector = false;
+        self.fill_as(view, robots, units, vector);
+    }
+
+    /// [`Records::fill`], with the AVX2 transposes of kept offsets or without (`vector`
+    /// only where the CPU has AVX2).
+    fn fill_as(&mut self, view: &SwarmView<'_>, robots: Range<usize>, units: bool, vector: bool) {
         self.units = units;
         self.start = robots.start;
         self.counts.clear();
@@ -144,7 +154,7 @@ impl Records {
         self.index.resize(total, [0; LANES]);
         let space = view.space;
         if let Some(found) = Self::found_offsets(view, robots.clone()) {
-            self.copy_rows(robots, units, found);
+            self.copy_rows(robots, units, found, vector);
         } else if let Space::Plane = space {
             self.fill_rows(view, robots, units, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
         } else {
@@ -195,20 +205,42 @@ impl Records {
     /// subtractions. A lane's list is a run of the chunk's columns, copied whole into
     /// the lane (then its padding); the rows' squared distances (and units) are then
     /// found four at a time.
-    fn copy_rows(&mut self, robots: Range<usize>, units: bool, (chunk, dx, dy): (&NeighborChunk, &[f64], &[f64])) {
+    #[allow(unsafe_code, reason = "the AVX2 transposes are called only where the CPU has AVX2")]
+    fn copy_rows(
+        &mut self,
+        robots: Range<usize>,
+        units: bool,
+        (chunk, dx, dy): (&NeighborChunk, &[f64], &[f64]),
+        avx2: bool,
+    ) {
         let count = robots.len();
         for g in 0..count.div_ceil(LANES) {
             let (first, end) = (self.rows[g] as usize, self.rows[g + 1] as usize);
             let lanes = (count - g * LANES).min(LANES);
-            for l in 0..LANES {
+            // Each lane's run of the chunk's columns (none past the block's robots).
+            let runs: [(usize, usize); LANES] = std::array::from_fn(|l| {
+                let local = robots.start + g * LANES + l - chunk.start;
+                if l < lanes { (chunk.offsets[local] as usize, chunk.offsets[local + 1] as usize) } else { (0, 0) }
+            });
+            // Where the CPU has AVX2, the rows up to the shortest list (in fours) are
+            // the transposes of the four lanes' runs, four entries of each at a time.
+            let every = runs.iter().map(|(from, to)| to - from).min().unwrap_or(0);
+            let whole = if avx2 { every - every % LANES } else { 0 };
+            #[cfg(target_arch = "x86_64")]
+            if whole > 0 {
+                let from = runs.map(|(from, _)| from);
+                let rows = first..first + whole;
+                // SAFETY: the CPU has AVX2 (`avx2`; `whole` is 0 without).
+                unsafe {
+                    avx2::transpose(&mut self.dx[rows.clone()], dx, from);
+                    avx2::transpose(&mut self.dy[rows.clone()], dy, from);
+                    avx2::transpose_slots(&mut self.index[rows], &chunk.items, from);
+                }
+            }
+            for (l, &(from, to)) in runs.iter().enumerate() {
                 // Past the block's robots: slot 0 and `PAD`; past a list: its own slot.
-                let own = robots.start + g * LANES + l;
-                let (from, to, pad_slot) = if l < lanes {
-                    let local = own - chunk.start;
-                    (chunk.offsets[local] as usize, chunk.offsets[local + 1] as usize, own as u32)
-                } else {
-                    (0, 0, 0)
-                };
+                let pad_slot = if l < lanes { (robots.start + g * LANES + l) as u32 } else { 0 };
+                let (first, from) = (first + whole.min(to - from), from + whole.min(to - from));
                 let listed = first + (to - from);
                 let lane = |column: &mut [f64x4], values: &[f64]| {
                     for (row, &v) in column[first..listed].iter_mut().zip(values) {
@@ -379,6 +411,75 @@ impl Records {
     }
 }
 
+/// The four-lane transposes of [`Records::fill`] where the CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "unaligned loads of the chunk's columns and stores of whole rows")]
+mod avx2 {
+    use std::arch::x86_64::{
+        _mm_loadu_si128, _mm_storeu_si128, _mm_unpackhi_epi32, _mm_unpackhi_epi64, _mm_unpacklo_epi32,
+        _mm_unpacklo_epi64, _mm256_loadu_pd, _mm256_permute2f128_pd, _mm256_storeu_pd, _mm256_unpackhi_pd,
+        _mm256_unpacklo_pd,
+    };
+
+    use super::LANES;
+    use wide::f64x4;
+
+    /// Row `r` of `rows` gets entry `from[l] + r` of `column` in lane `l`, four rows at
+    /// a time (`rows.len()` a multiple of four).
+    #[target_feature(enable = "avx2")]
+    pub(super) fn transpose(rows: &mut [f64x4], column: &[f64], from: [usize; LANES]) {
+        assert!(rows.len().is_multiple_of(LANES) && from.iter().all(|&f| f + rows.len() <= column.len()));
+        for (q, four) in rows.chunks_exact_mut(LANES).enumerate() {
+            let r = q * LANES;
+            // SAFETY: entries `from[l] + r..from[l] + r + 4` are within `column` (asserted).
+            let [a, b, c, d] = from.map(|f| unsafe { _mm256_loadu_pd(column.as_ptr().add(f + r)) });
+            let (ab0, ab1, cd0, cd1) = (
+                _mm256_unpacklo_pd(a, b),
+                _mm256_unpackhi_pd(a, b),
+                _mm256_unpacklo_pd(c, d),
+                _mm256_unpackhi_pd(c, d),
+            );
+            let transposed = [
+                _mm256_permute2f128_pd::<0x20>(ab0, cd0),
+                _mm256_permute2f128_pd::<0x20>(ab1, cd1),
+                _mm256_permute2f128_pd::<0x31>(ab0, cd0),
+                _mm256_permute2f128_pd::<0x31>(ab1, cd1),
+            ];
+            for (row, v) in four.iter_mut().zip(transposed) {
+                // SAFETY: a row is four contiguous f64 (`as_mut_array`).
+                unsafe { _mm256_storeu_pd(row.as_mut_array().as_mut_ptr(), v) };
+            }
+        }
+    }
+
+    /// [`transpose`] of the slots' column.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn transpose_slots(rows: &mut [[u32; LANES]], column: &[u32], from: [usize; LANES]) {
+        assert!(rows.len().is_multiple_of(LANES) && from.iter().all(|&f| f + rows.len() <= column.len()));
+        for (q, four) in rows.chunks_exact_mut(LANES).enumerate() {
+            let r = q * LANES;
+            // SAFETY: entries `from[l] + r..from[l] + r + 4` are within `column` (asserted).
+            let [a, b, c, d] = from.map(|f| unsafe { _mm_loadu_si128(column.as_ptr().add(f + r).cast()) });
+            let (ab0, cd0, ab1, cd1) = (
+                _mm_unpacklo_epi32(a, b),
+                _mm_unpacklo_epi32(c, d),
+                _mm_unpackhi_epi32(a, b),
+                _mm_unpackhi_epi32(c, d),
+            );
+            let transposed = [
+                _mm_unpacklo_epi64(ab0, cd0),
+                _mm_unpackhi_epi64(ab0, cd0),
+                _mm_unpacklo_epi64(ab1, cd1),
+                _mm_unpackhi_epi64(ab1, cd1),
+            ];
+            for (row, v) in four.iter_mut().zip(transposed) {
+                // SAFETY: a row is four contiguous u32.
+                unsafe { _mm_storeu_si128(row.as_mut_ptr().cast(), v) };
+            }
+        }
+    }
+}
+
 /// For each robot `k` of the block, the sum over its records of `term`, in its list's
 /// order, handed to `each(k, sum)`. `term(group, row)` gives the x and y parts of the
 /// four lanes of row `row`; lanes past their robot's last
@@ -480,6 +581,67 @@ pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, 
 mod tests {
     use super::*;
     use crate::Neighbors;
+
+    #[test]
+    fn records_copied_from_kept_offsets_are_the_records_found_again_on_either_path() {
+        // Lists of up to 40 on a torus (minimum images across both seams), kept
+        // offsets as `Space::offset` gives them; blocks whole, mid-group and short.
+        let space = Space::Torus { x0: 0.0, y0: 0.0, width: 20.0, height: 10.0 };
+        let n = 300;
+        let positions: Vec<[f64; 2]> =
+            (0..n).map(|k| [(f64::from(k) * 7.31).rem_euclid(20.0), (f64::from(k) * 3.17).rem_euclid(10.0)]).collect();
+        let lists: Vec<Vec<u32>> =
+            (0..n).map(|i| (0..(i * 13) % 41).map(|r| ((i + 5 * r + 1) % n) as u32).collect()).collect();
+        let mut kept = Neighbors::from_lists(&lists);
+        for chunk in &mut kept.chunks {
+            let (mut dx, mut dy) = (Vec::new(), Vec::new());
+            for local in 0..chunk.offsets.len() - 1 {
+                let i = chunk.start + local;
+                for &j in &lists[i] {
+                    let o = space.offset(positions[i], positions[j as usize]);
+                    dx.push(o[0]);
+                    dy.push(o[1]);
+                }
+            }
+            chunk.put_offsets(dx, dy, true);
+        }
+        let view = |n, found| SwarmView {
+            space,
+            avoid_range_m: 2.0,
+            offsets_found: found,
+            ..SwarmView::new(&positions, &[], n)
+        };
+        let bits = |c: &[f64x4]| c.iter().flat_map(|v| v.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        let columns = |r: &Records| [&r.dx, &r.dy, &r.d2, &r.distance, &r.inverse, &r.ux, &r.uy].map(|c| bits(c));
+        for block in [0..64, 64..128, 3..61, 250..256, 256..300, 17..18] {
+            let mut again = Records::default();
+            again.fill_as(&view(&kept, false), block.clone(), true, false);
+            for vector in [false, true] {
+                #[cfg(target_arch = "x86_64")]
+                if vector && !std::arch::is_x86_feature_detected!("avx2") {
+                    continue;
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                if vector {
+                    continue;
+                }
+                let mut copied = Records::default();
+                copied.fill_as(&view(&kept, true), block.clone(), true, vector);
+                assert_eq!(copied.index, again.index, "{block:?}, vector {vector}");
+                assert_eq!(columns(&copied), columns(&again), "{block:?}, vector {vector}");
+            }
+        }
+        // The copies did read the kept offsets: a metre off changes them.
+        let mut off = kept.clone();
+        for chunk in &mut off.chunks {
+            let (dx, dy) = chunk.take_offsets();
+            chunk.put_offsets(dx.iter().map(|x| x + 1.0).collect(), dy, true);
+        }
+        let (mut a, mut b) = (Records::default(), Records::default());
+        a.fill(&view(&off, true), 0..64, false);
+        b.fill(&view(&kept, true), 0..64, false);
+        assert_ne!(bits(&a.dx), bits(&b.dx));
+    }
 
     #[test]
     fn block_sums_have_a_plain_loops_bits_in_whole_rows_and_past_the_shortest_list() {
