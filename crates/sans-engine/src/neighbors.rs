@@ -161,6 +161,10 @@ struct Inputs<'a> {
     over: &'a AtomicBool,
 }
 
+/// Entries past a candidate buffer's last ([`Candidates::seal`]): the vector scan reads
+/// its last four whole and masks them.
+const PAD_CANDIDATES: usize = 3;
+
 /// Candidates gathered into contiguous columns (their slots and coordinates), so the
 /// distance test is one loop over contiguous memory that vectorises. The robots of one
 /// grid cell share their candidates: the buffer is kept while they are scanned.
@@ -189,6 +193,19 @@ impl Candidates {
         self.slots.clear();
         self.xs.clear();
         self.ys.clear();
+    }
+
+    /// Ends the buffer with [`PAD_CANDIDATES`] entries that are never in range (so a
+    /// four-wide load from any candidate stays within the columns).
+    fn seal(&mut self) {
+        self.slots.extend([u32::MAX; PAD_CANDIDATES]);
+        self.xs.extend([f64::NAN; PAD_CANDIDATES]);
+        self.ys.extend([f64::NAN; PAD_CANDIDATES]);
+    }
+
+    /// The candidates of a sealed buffer.
+    fn count(&self) -> usize {
+        self.slots.len() - PAD_CANDIDATES
     }
 
     /// Appends the consecutive slots `from..to`.
@@ -224,12 +241,13 @@ impl Inputs<'_> {
     /// entry `*len` (advancing `*len`; the columns grow as needed, and are longer than
     /// `*len`), with their offsets where the lists keep them.
     fn scan(&self, i: usize, c: &Candidates, below: f64, out: &mut Lists, len: &mut usize) {
-        let count = c.slots.len();
+        let count = c.count();
         // Past the budget nothing more is listed (the fill then fails the step).
         if self.over.load(Ordering::Relaxed) {
             return;
         }
-        let (at, need) = (*len, *len + count);
+        // Room for the last four-wide store of the candidates' last four.
+        let (at, need) = (*len, *len + count + PAD_CANDIDATES);
         lengthen(&mut out.slots, need);
         // One loop of a fixed length for all the robots of a cell (so its end is
         // predicted), with no branch on the unpredictable range test: every candidate
@@ -242,8 +260,8 @@ impl Inputs<'_> {
             lengthen(dy, need);
             (&mut dx[at..need], &mut dy[at..need])
         });
-        let (slots, xs, ys, me) = (&c.slots[..count], &c.xs[..count], &c.ys[..count], i as u32);
-        let n = compact_in(self.space, Candidate { slots, xs, ys }, pi, me, below, slots_out, offsets);
+        let (slots, xs, ys, me) = (&c.slots[..], &c.xs[..], &c.ys[..], i as u32);
+        let n = compact_in(self.space, Candidate { slots, xs, ys, count }, pi, me, below, slots_out, offsets);
         *len = at + n;
         if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(n)).is_err() {
             self.over.store(true, Ordering::Relaxed);
@@ -251,12 +269,22 @@ impl Inputs<'_> {
     }
 }
 
-/// A robot's candidates, as columns of one length.
+/// A robot's candidates: the first `count` entries of its columns (of one length, at
+/// least `count`; entries past it are never in range and are not listed).
 #[derive(Clone, Copy)]
 struct Candidate<'a> {
     slots: &'a [u32],
     xs: &'a [f64],
     ys: &'a [f64],
+    count: usize,
+}
+
+impl Candidate<'_> {
+    /// The candidates of exactly these columns.
+    #[cfg(test)]
+    fn of<'a>(slots: &'a [u32], xs: &'a [f64], ys: &'a [f64]) -> Candidate<'a> {
+        Candidate { slots, xs, ys, count: slots.len() }
+    }
 }
 
 /// Where a scan writes the offsets of the candidates it keeps (x, then y), when it does.
@@ -305,7 +333,8 @@ fn compact_portable(
     out: &mut [u32],
     offsets: OffsetsOut<'_>,
 ) -> usize {
-    let Candidate { slots, xs, ys } = c;
+    let Candidate { slots, xs, ys, count } = c;
+    let slots = &slots[..count];
     match space {
         Space::Plane => compact(slots, me, below, out, offsets, |k| (xs[k] - pi[0], ys[k] - pi[1])),
         Space::Torus { width, height, .. } => compact(slots, me, below, out, offsets, |k| {
@@ -395,9 +424,14 @@ mod avx2 {
         ox: &mut [f64],
         oy: &mut [f64],
     ) -> usize {
-        let count = c.slots.len();
-        assert!(c.xs.len() == count && c.ys.len() == count && out.len() >= count);
-        assert!(!OFFSETS || (ox.len() >= count && oy.len() >= count));
+        let count = c.count;
+        let columns = c.slots.len();
+        assert!(c.xs.len() == columns && c.ys.len() == columns && columns >= count);
+        // With three entries past the candidates, in the columns and in the outputs,
+        // the last four are read and stored whole, masked to the candidates.
+        let padded =
+            columns >= count + 3 && out.len() >= count + 3 && (!OFFSETS || ox.len().min(oy.len()) >= count + 3);
+        assert!(out.len() >= count && (!OFFSETS || (ox.len() >= count && oy.len() >= count)));
         let (px, py, limit) = (_mm256_set1_pd(pi[0]), _mm256_set1_pd(pi[1]), _mm256_set1_pd(below));
         let torus = match space {
             Space::Plane => None,
@@ -408,37 +442,48 @@ mod avx2 {
         let (hw, hh) = (_mm256_set1_pd(0.5 * w), _mm256_set1_pd(0.5 * h));
         let (mhw, mhh) = (_mm256_set1_pd(-(0.5 * w)), _mm256_set1_pd(-(0.5 * h)));
         let mine = _mm_set1_epi32(me.cast_signed());
+        // The four candidates from `k`, of which the lanes of `valid` count: those
+        // inside and not the robot itself stored from `n`, four lanes whole.
+        // SAFETY (of each call): lanes `k..k + 4` are within the columns (`k + 4 <=
+        // count`, or `k < count` with three entries past it), and the stores' `n..n + 4`
+        // within `out` (and `ox`, `oy`), since `n <= k` and each is at least `count`
+        // long (`count + 3` where the last four are stored whole).
+        let keep = |k: usize, valid: i32, n: usize, out: &mut [u32], ox: &mut [f64], oy: &mut [f64]| unsafe {
+            let mut dx = _mm256_sub_pd(_mm256_loadu_pd(c.xs.as_ptr().add(k)), px);
+            let mut dy = _mm256_sub_pd(_mm256_loadu_pd(c.ys.as_ptr().add(k)), py);
+            if torus.is_some() {
+                dx = minimum_image(dx, ww, hw, mhw);
+                dy = minimum_image(dy, wh, hh, mhh);
+            }
+            let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let inside = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit));
+            let slots = _mm_loadu_si128(c.slots.as_ptr().add(k).cast());
+            let me_lane = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(slots, mine)));
+            let keep = (inside & valid & !me_lane) as usize;
+            let pack = _mm_loadu_si128(PACK[keep].as_ptr().cast());
+            _mm_storeu_si128(out.as_mut_ptr().add(n).cast(), _mm_shuffle_epi8(slots, pack));
+            if OFFSETS {
+                let wide = _mm256_loadu_si256(PACK_WIDE[keep].as_ptr().cast());
+                let packed = |v| _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), wide));
+                _mm256_storeu_pd(ox.as_mut_ptr().add(n), packed(dx));
+                _mm256_storeu_pd(oy.as_mut_ptr().add(n), packed(dy));
+            }
+            keep.count_ones() as usize
+        };
         let mut n = 0;
         let mut k = 0;
         while k + 4 <= count {
-            // SAFETY: lanes `k..k + 4` are within the columns (`k + 4 <= count`), and the
-            // stores' `n..n + 4` within `out` (and `ox`, `oy`), since `n <= k` and
-            // each is at least `count` long.
-            unsafe {
-                let mut dx = _mm256_sub_pd(_mm256_loadu_pd(c.xs.as_ptr().add(k)), px);
-                let mut dy = _mm256_sub_pd(_mm256_loadu_pd(c.ys.as_ptr().add(k)), py);
-                if torus.is_some() {
-                    dx = minimum_image(dx, ww, hw, mhw);
-                    dy = minimum_image(dy, wh, hh, mhh);
-                }
-                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                let inside = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, limit));
-                let slots = _mm_loadu_si128(c.slots.as_ptr().add(k).cast());
-                let me_lane = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(slots, mine)));
-                let keep = (inside & !me_lane) as usize;
-                let pack = _mm_loadu_si128(PACK[keep].as_ptr().cast());
-                _mm_storeu_si128(out.as_mut_ptr().add(n).cast(), _mm_shuffle_epi8(slots, pack));
-                if OFFSETS {
-                    let wide = _mm256_loadu_si256(PACK_WIDE[keep].as_ptr().cast());
-                    let packed = |v| _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), wide));
-                    _mm256_storeu_pd(ox.as_mut_ptr().add(n), packed(dx));
-                    _mm256_storeu_pd(oy.as_mut_ptr().add(n), packed(dy));
-                }
-                n += keep.count_ones() as usize;
-            }
+            n += keep(k, 0b1111, n, out, ox, oy);
             k += 4;
         }
-        let rest = Candidate { slots: &c.slots[k..], xs: &c.xs[k..], ys: &c.ys[k..] };
+        if padded && k < count {
+            // The last one to three, masked.
+            return n + keep(k, (1 << (count - k)) - 1, n, out, ox, oy);
+        }
+        if k >= count {
+            return n;
+        }
+        let rest = Candidate { slots: &c.slots[k..], xs: &c.xs[k..], ys: &c.ys[k..], count: count - k };
         let offsets = OFFSETS.then(|| (&mut ox[n..], &mut oy[n..]));
         n + compact_portable(space, rest, pi, me, below, &mut out[n..], offsets)
     }
@@ -661,6 +706,7 @@ impl Searcher {
                 // All pairs: every robot alive is every robot's candidate.
                 c.start(0);
                 c.push_alive(positions, alive);
+                c.seal();
             }
             fill_chunk(chunk, &inputs, offsets, |i, out, len| {
                 if !grid {
@@ -668,6 +714,7 @@ impl Searcher {
                 } else if this.skin_m > 0.0 {
                     c.start(Candidates::NONE);
                     c.push_list(positions, this.candidates.of(i), alive);
+                    c.seal();
                     inputs.scan(i, c, below, out, len);
                 } else {
                     this.grid_scan(i, &inputs, below, out, len, c);
@@ -703,6 +750,7 @@ impl Searcher {
                     c.push_run(inputs.positions, from, to);
                 }
             }
+            c.seal();
         }
         inputs.scan(i, c, below, out, len);
     }
@@ -875,11 +923,7 @@ mod tests {
         for space in [Space::Plane, Space::Torus { x0: -5.0, y0: -4.0, width, height }] {
             for start in 0..4 {
                 for len in 0..=xs.len() - start {
-                    let c = Candidate {
-                        slots: &slots[start..start + len],
-                        xs: &xs[start..start + len],
-                        ys: &ys[start..start + len],
-                    };
+                    let c = Candidate::of(&slots[start..start + len], &xs[start..start + len], &ys[start..start + len]);
                     let (mut a, mut b) = (vec![u32::MAX; len], vec![u32::MAX; len]);
                     let na = compact_portable(space, c, pi, me, below, &mut a, None);
                     let nb = compact_in(space, c, pi, me, below, &mut b, None);
@@ -892,6 +936,22 @@ mod tests {
                     assert_eq!(compact_portable(space, c, pi, me, below, &mut a2, Some((&mut ax, &mut ay))), na);
                     assert_eq!(compact_in(space, c, pi, me, below, &mut b2, Some((&mut bx, &mut by))), nb);
                     assert_eq!((&a2[..na], &b2[..nb]), (&a[..na], &b[..nb]));
+                    // Columns and outputs three entries longer (a sealed buffer's): the
+                    // last four are tested whole and masked, with the same lists.
+                    let (mut ps, mut px, mut py) = (
+                        slots[start..start + len].to_vec(),
+                        xs[start..start + len].to_vec(),
+                        ys[start..start + len].to_vec(),
+                    );
+                    // In range and not the robot: listed only if the mask failed.
+                    ps.extend([1000; PAD_CANDIDATES]);
+                    px.extend([pi[0]; PAD_CANDIDATES]);
+                    py.extend([pi[1]; PAD_CANDIDATES]);
+                    let padded = Candidate { slots: &ps, xs: &px, ys: &py, count: len };
+                    let (mut c3, mut cx, mut cy) = (vec![u32::MAX; len + 3], vec![0.0; len + 3], vec![0.0; len + 3]);
+                    let nc = compact_in(space, padded, pi, me, below, &mut c3, Some((&mut cx, &mut cy)));
+                    assert_eq!(&c3[..nc], &a[..na], "{space:?} from {start}, {len} candidates, padded");
+                    assert_eq!((cx[..nc].to_vec(), cy[..nc].to_vec()), (ax[..na].to_vec(), ay[..na].to_vec()));
                     for (e, &j) in b[..nb].iter().enumerate() {
                         let k = (start..start + len).find(|&k| slots[k] == j).expect("a candidate");
                         let o = space.offset(pi, [xs[k], ys[k]]);
@@ -902,7 +962,7 @@ mod tests {
                 }
             }
             // Some candidates are in and some out, on either path.
-            let c = Candidate { slots: &slots, xs: &xs, ys: &ys };
+            let c = Candidate::of(&slots, &xs, &ys);
             let mut out = vec![0; xs.len()];
             let n = compact_in(space, c, pi, me, below, &mut out, None);
             assert!(n >= 3 && n < xs.len() - 4, "{n} of {}", xs.len());
