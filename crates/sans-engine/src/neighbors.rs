@@ -121,6 +121,10 @@ pub(crate) struct Ranges {
 /// exhaust the memory.
 pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
 
+/// A chunk's fill takes its entries from the step's budget this many at a time (and
+/// what is left at its end), not robot by robot: one atomic update per 4,096 entries.
+const TAKE_ENTRIES: usize = 1 << 12;
+
 /// On a torus, while the last fill's lists held at most this many entries, a search
 /// keeps each entry's offset `p_j - p_i` (the minimum image) beside its slot
 /// ([`NeighborChunk::found_offsets`]: 16 bytes an entry more, about 8 MiB at this
@@ -263,7 +267,12 @@ impl Inputs<'_> {
         let (slots, xs, ys, me) = (&c.slots[..], &c.xs[..], &c.ys[..], i as u32);
         let n = compact_in(self.space, Candidate { slots, xs, ys, count }, pi, me, below, slots_out, offsets);
         *len = at + n;
-        if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(n)).is_err() {
+    }
+
+    /// Takes `entries` from what the lists may still take this step: past it, marks the
+    /// fill over (nothing more is then listed).
+    fn take(&self, entries: usize) {
+        if self.left.fetch_update(Ordering::Relaxed, Ordering::Relaxed, |left| left.checked_sub(entries)).is_err() {
             self.over.store(true, Ordering::Relaxed);
         }
     }
@@ -659,7 +668,7 @@ impl Searcher {
     ///
     /// Fails with the number of entries allowed when the lists would hold more than
     /// [`MAX_NEIGHBOR_ENTRIES`] together (scanning stops there: the lists pass the bound
-    /// by at most one robot's candidates a chunk).
+    /// by at most [`TAKE_ENTRIES`] and one robot's candidates a chunk).
     pub(crate) fn fill(
         &mut self,
         positions: &[[f64; 2]],
@@ -849,7 +858,7 @@ fn fill_chunk(
     let (dx, dy) = chunk.take_offsets();
     let mut lists = Lists { slots: std::mem::take(&mut chunk.items), offsets: offsets.map(|_| (dx, dy)) };
     let most = offsets.unwrap_or(0);
-    let mut len = 0;
+    let (mut len, mut taken) = (0, 0);
     for local in 0..n {
         chunk.offsets[local] = len as u32;
         let i = chunk.start + local;
@@ -859,7 +868,12 @@ fn fill_chunk(
         if len > most && lists.offsets.is_some() {
             lists.offsets = None;
         }
+        if len - taken >= TAKE_ENTRIES {
+            inputs.take(len - taken);
+            taken = len;
+        }
     }
+    inputs.take(len - taken);
     chunk.offsets[n] = len as u32;
     lists.slots.truncate(len);
     chunk.items = lists.slots;
