@@ -929,7 +929,9 @@ mod tests {
             }
             lo + r
         };
-        let xs = [-5.0, -5.0 + 1e-15, -0.0, 0.0, 0.3, 15.0 - 1e-14, 15.0, 15.0 + 1e-14, -5.0 - 1e-300, 40.0, -30.0];
+        let below = [f64::next_down(-5.0), -5.0 - 1e-15, -6.0, -24.9];
+        let xs = [-5.0, -5.0 + 1e-15, -0.0, 0.0, 0.3, 15.0 - 1e-14, 15.0, 15.0 + 1e-14, 40.0, -30.0];
+        let xs: Vec<f64> = xs.into_iter().chain(below).collect();
         for x in xs.into_iter().chain([f64::NAN, f64::INFINITY, -f64::INFINITY]) {
             assert_eq!(wrap_into(x, lo, w).to_bits(), with_fmod(x).to_bits(), "{x:e}");
         }

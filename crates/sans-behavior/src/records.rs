@@ -202,9 +202,10 @@ impl Records {
 
     /// [`Records::fill_rows`] from the offsets the search kept (`found`): the same
     /// rows, each entry's offset read where `fill_rows` computes it by the same
-    /// subtractions. A lane's list is a run of the chunk's columns, copied whole into
-    /// the lane (then its padding); the rows' squared distances (and units) are then
-    /// found four at a time.
+    /// subtractions. A lane's list is a run of the chunk's columns: with `avx2`, the
+    /// rows up to the group's shortest list (in fours) are 4x4 transposes of the four
+    /// lanes' runs; the rest of each run is copied into its lane (then its padding).
+    /// The rows' squared distances (and units) are then found four at a time.
     #[allow(unsafe_code, reason = "the AVX2 transposes are called only where the CPU has AVX2")]
     fn copy_rows(
         &mut self,

@@ -121,7 +121,8 @@ pub(crate) struct Ranges {
 /// exhaust the memory.
 pub const MAX_NEIGHBOR_ENTRIES: usize = 1 << 29;
 
-/// A chunk's fill takes its entries from the step's budget this many at a time (and
+/// A chunk's fill takes its entries from the step's budget once it has listed at least
+/// this many since its last take (and
 /// what is left at its end), not robot by robot: one atomic update per 4,096 entries.
 const TAKE_ENTRIES: usize = 1 << 12;
 
@@ -161,7 +162,7 @@ struct Inputs<'a> {
     space: Space,
     /// Entries the lists may still take this step (of [`MAX_NEIGHBOR_ENTRIES`]).
     left: &'a AtomicUsize,
-    /// Set once a robot's list would pass what is left.
+    /// Set once a chunk's take of its entries would pass what is left.
     over: &'a AtomicBool,
 }
 
@@ -965,6 +966,9 @@ mod tests {
                     let (mut c3, mut cx, mut cy) = (vec![u32::MAX; len + 3], vec![0.0; len + 3], vec![0.0; len + 3]);
                     let nc = compact_in(space, padded, pi, me, below, &mut c3, Some((&mut cx, &mut cy)));
                     assert_eq!(&c3[..nc], &a[..na], "{space:?} from {start}, {len} candidates, padded");
+                    let mut c4 = vec![u32::MAX; len + 3];
+                    let nd = compact_in(space, padded, pi, me, below, &mut c4, None);
+                    assert_eq!(&c4[..nd], &a[..na], "{space:?} from {start}, {len} candidates, padded, no offsets");
                     assert_eq!((cx[..nc].to_vec(), cy[..nc].to_vec()), (ax[..na].to_vec(), ay[..na].to_vec()));
                     for (e, &j) in b[..nb].iter().enumerate() {
                         let k = (start..start + len).find(|&k| slots[k] == j).expect("a candidate");
@@ -1112,17 +1116,28 @@ mod tests {
 
     #[test]
     fn a_fill_past_the_entry_budget_fails_and_one_within_it_does_not() {
-        // 40 robots within range of each other: 40 * 39 = 1560 entries.
-        let positions: Vec<[f64; 2]> = (0..40).map(|i| [f64::from(i) * 0.1, 0.0]).collect();
+        // 40 robots within range of each other: 40 * 39 = 1560 entries; 100: 9,900, in
+        // takes from the budget of 4,096 and more.
+        for robots in [40u32, 100] {
+            let all = robots as usize * (robots as usize - 1);
+            let positions: Vec<[f64; 2]> = (0..robots).map(|i| [f64::from(i) * 0.05, 0.0]).collect();
+            let cases =
+                [(all, true, 0.0), (all, true, 0.5), (all - 1, false, 0.0), (1000, false, 0.0), (0, false, 0.5)];
+            fill_within(&positions, &cases, robots as usize - 1);
+        }
+    }
+
+    /// Fills the lists of `positions` (every robot within range of every other) with each
+    /// budget of `cases`, on either search and thread count: `fits`, each robot lists
+    /// `each`; else the fill fails with the budget.
+    fn fill_within(positions: &[[f64; 2]], cases: &[(usize, bool, f64)], each: usize) {
         let alive = vec![true; positions.len()];
         for mode in [NeighborSearch::AllPairs, NeighborSearch::Grid] {
             for exec in [Exec::Serial, Exec::Parallel] {
-                for (budget, fits, step_m) in
-                    [(1560, true, 0.0), (1560, true, 0.5), (1000, false, 0.0), (0, false, 0.5)]
-                {
+                for &(budget, fits, step_m) in cases {
                     let mut searcher = Searcher::new(mode, Ranges { comm: 10.0 }, Space::Plane, step_m);
                     searcher.max_entries = budget;
-                    let mut slots = positions.clone();
+                    let mut slots = positions.to_vec();
                     if let Some(order) = searcher.rebuild(&slots, &alive, exec) {
                         slots = order.iter().map(|&o| positions[o as usize]).collect();
                     }
@@ -1130,7 +1145,7 @@ mod tests {
                     let got = searcher.fill(&slots, &alive, &mut neighbors, exec);
                     assert_eq!(got.is_ok(), fits, "{mode:?} {exec:?} budget {budget} step {step_m}");
                     if fits {
-                        assert!((0..slots.len()).all(|i| neighbors.of(i).len() == 39));
+                        assert!((0..slots.len()).all(|i| neighbors.of(i).len() == each));
                     } else {
                         assert_eq!(got, Err(budget));
                     }
