@@ -107,11 +107,7 @@ impl Records {
     /// slots, offsets and squared distances, and with `units` the distances, their
     /// inverses and the unit vectors.
     pub fn fill(&mut self, view: &SwarmView<'_>, robots: Range<usize>, units: bool) {
-        #[cfg(target_arch = "x86_64")]
-        let vector = std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let vector = false;
-        self.fill_as(view, robots, units, vector);
+        self.fill_as(view, robots, units, has_avx2());
     }
 
     /// [`Records::fill`], with the AVX2 transposes of kept offsets or without (`vector`
@@ -120,8 +116,8 @@ impl Records {
         self.units = units;
         self.start = robots.start;
         self.counts.clear();
-        let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS);
-        match chunk.filter(|c| robots.start >= c.start && robots.end < c.start + c.offsets.len()) {
+        let chunk = chunk_holding(view, robots.clone());
+        match chunk {
             // A block within one chunk (as the engine's are): its lists' lengths are the
             // differences of the chunk's starts.
             Some(c) => {
@@ -153,7 +149,7 @@ impl Records {
         self.index.clear();
         self.index.resize(total, [0; LANES]);
         let space = view.space;
-        if let Some(found) = Self::found_offsets(view, robots.clone()) {
+        if let Some(found) = chunk.and_then(|c| Self::found_offsets(view, c)) {
             self.copy_rows(robots, units, found, vector);
         } else if let Space::Plane = space {
             self.fill_rows(view, robots, units, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
@@ -182,21 +178,17 @@ impl Records {
         }
     }
 
-    /// Where the search kept the offsets of the block's lists and the view says they
-    /// are its positions' ([`SwarmView::offsets_found`]; each robot hears the others'
-    /// true positions): the chunk that holds the block, and its offsets' columns.
+    /// Where the search kept the offsets of `chunk`'s lists (the chunk holding the
+    /// block) and the view says they are its positions' ([`SwarmView::offsets_found`];
+    /// each robot hears the others' true positions): the chunk and its offsets' columns.
     fn found_offsets<'v>(
         view: &SwarmView<'v>,
-        robots: Range<usize>,
+        chunk: &'v NeighborChunk,
     ) -> Option<(&'v NeighborChunk, &'v [f64], &'v [f64])> {
-        if !view.offsets_found || !view.heard_positions.is_empty() || robots.is_empty() {
+        if !view.offsets_found || !view.heard_positions.is_empty() {
             return None;
         }
-        let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS)?;
         let (dx, dy) = chunk.found_offsets()?;
-        if robots.start < chunk.start || robots.end > chunk.start + chunk.offsets.len() - 1 {
-            return None;
-        }
         Some((chunk, dx, dy))
     }
 
@@ -241,7 +233,8 @@ impl Records {
             for (l, &(from, to)) in runs.iter().enumerate() {
                 // Past the block's robots: slot 0 and `PAD`; past a list: its own slot.
                 let pad_slot = if l < lanes { (robots.start + g * LANES + l) as u32 } else { 0 };
-                let (first, from) = (first + whole.min(to - from), from + whole.min(to - from));
+                // `whole` is at most every lane's length (0 past the block's robots).
+                let (first, from) = (first + whole, from + whole);
                 let listed = first + (to - from);
                 let lane = |column: &mut [f64x4], values: &[f64]| {
                     for (row, &v) in column[first..listed].iter_mut().zip(values) {
@@ -410,6 +403,22 @@ impl Records {
         let at = |l: usize| data[(self.start + group * LANES + l).min(last)];
         f64x4::new([at(0), at(1), at(2), at(3)])
     }
+}
+
+/// Whether the CPU has AVX2 (found at run time; `false` off x86-64).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The chunk of the view's lists that holds every slot of `robots` (as the engine's
+/// blocks are held), if one does and `robots` is not empty.
+fn chunk_holding<'v>(view: &SwarmView<'v>, robots: Range<usize>) -> Option<&'v NeighborChunk> {
+    let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS)?;
+    (!robots.is_empty() && robots.start >= chunk.start && robots.end < chunk.start + chunk.offsets.len())
+        .then_some(chunk)
 }
 
 /// The four-lane transposes of [`Records::fill`] where the CPU has AVX2.
@@ -618,12 +627,7 @@ mod tests {
             let mut again = Records::default();
             again.fill_as(&view(&kept, false), block.clone(), true, false);
             for vector in [false, true] {
-                #[cfg(target_arch = "x86_64")]
-                if vector && !std::arch::is_x86_feature_detected!("avx2") {
-                    continue;
-                }
-                #[cfg(not(target_arch = "x86_64"))]
-                if vector {
+                if vector && !has_avx2() {
                     continue;
                 }
                 let mut copied = Records::default();

@@ -265,8 +265,8 @@ impl Inputs<'_> {
             lengthen(dy, need);
             (&mut dx[at..need], &mut dy[at..need])
         });
-        let (slots, xs, ys, me) = (&c.slots[..], &c.xs[..], &c.ys[..], i as u32);
-        let n = compact_in(self.space, Candidate { slots, xs, ys, count }, pi, me, below, slots_out, offsets);
+        let probe = Probe { space: self.space, pi, me: i as u32, below };
+        let n = compact_in(probe, Candidate { slots: &c.slots, xs: &c.xs, ys: &c.ys, count }, slots_out, offsets);
         *len = at + n;
     }
 
@@ -279,8 +279,9 @@ impl Inputs<'_> {
     }
 }
 
-/// A robot's candidates: the first `count` entries of its columns (of one length, at
-/// least `count`; entries past it are never in range and are not listed).
+/// A robot's candidates: the first `count` entries of its columns, which are of one
+/// length and, as a sealed buffer's, [`PAD_CANDIDATES`] longer (those entries are never
+/// listed).
 #[derive(Clone, Copy)]
 struct Candidate<'a> {
     slots: &'a [u32],
@@ -289,12 +290,14 @@ struct Candidate<'a> {
     count: usize,
 }
 
-impl Candidate<'_> {
-    /// The candidates of exactly these columns.
-    #[cfg(test)]
-    fn of<'a>(slots: &'a [u32], xs: &'a [f64], ys: &'a [f64]) -> Candidate<'a> {
-        Candidate { slots, xs, ys, count: slots.len() }
-    }
+/// The robot a scan is for: its position, its slot (never its own neighbour), the
+/// squared range its candidates are tested against, and the space they are in.
+#[derive(Clone, Copy)]
+struct Probe {
+    space: Space,
+    pi: [f64; 2],
+    me: u32,
+    below: f64,
 }
 
 /// Where a scan writes the offsets of the candidates it keeps (x, then y), when it does.
@@ -302,7 +305,8 @@ type OffsetsOut<'a> = Option<(&'a mut [f64], &'a mut [f64])>;
 
 /// The candidates of `c` within `below` of `pi` (squared distance, the minimum image on
 /// a torus), but `me`, written to `out` from 0 in candidate order, and with `offsets`
-/// their offsets `p_j - p_i` to its columns; returns how many.
+/// their offsets `p_j - p_i` to its columns; returns how many. `out` and the offsets'
+/// columns hold `c.count + PAD_CANDIDATES` entries.
 ///
 /// Where the CPU has AVX2 (found at run time) four candidates are tested at once: the
 /// same subtractions, products and sum in the same order (no fused multiply-add), so
@@ -310,40 +314,24 @@ type OffsetsOut<'a> = Option<(&'a mut [f64], &'a mut [f64])>;
 /// bit (a unit test compares both paths on planes and tori).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
-fn compact_in(
-    space: Space,
-    c: Candidate<'_>,
-    pi: [f64; 2],
-    me: u32,
-    below: f64,
-    out: &mut [u32],
-    offsets: OffsetsOut<'_>,
-) -> usize {
+fn compact_in(probe: Probe, c: Candidate<'_>, out: &mut [u32], offsets: OffsetsOut<'_>) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
         return unsafe {
             match offsets {
-                None => avx2::compact::<false>(space, c, pi, me, below, out, &mut [], &mut []),
-                Some((dx, dy)) => avx2::compact::<true>(space, c, pi, me, below, out, dx, dy),
+                None => avx2::compact::<false>(probe, c, out, &mut [], &mut []),
+                Some((dx, dy)) => avx2::compact::<true>(probe, c, out, dx, dy),
             }
         };
     }
-    compact_portable(space, c, pi, me, below, out, offsets)
+    compact_portable(probe, c, out, offsets)
 }
 
-/// [`compact_in`] one candidate at a time (any CPU).
+/// [`compact_in`] one candidate at a time (any CPU; the columns need no padding).
 #[inline]
-fn compact_portable(
-    space: Space,
-    c: Candidate<'_>,
-    pi: [f64; 2],
-    me: u32,
-    below: f64,
-    out: &mut [u32],
-    offsets: OffsetsOut<'_>,
-) -> usize {
-    let Candidate { slots, xs, ys, count } = c;
+fn compact_portable(probe: Probe, c: Candidate<'_>, out: &mut [u32], offsets: OffsetsOut<'_>) -> usize {
+    let (Probe { space, pi, me, below }, Candidate { slots, xs, ys, count }) = (probe, c);
     let slots = &slots[..count];
     match space {
         Space::Plane => compact(slots, me, below, out, offsets, |k| (xs[k] - pi[0], ys[k] - pi[1])),
@@ -366,7 +354,7 @@ mod avx2 {
         _mm256_permutevar8x32_epi32, _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd,
     };
 
-    use super::{Candidate, Space, compact_portable};
+    use super::{Candidate, PAD_CANDIDATES, Probe, Space};
 
     /// For each mask of four lanes, the byte shuffle that moves the lanes set (4 bytes
     /// each, in order) to the front.
@@ -421,27 +409,21 @@ mod avx2 {
     }
 
     /// With `OFFSETS`, the kept candidates' offsets go to `ox` and `oy` (as long as
-    /// `out`); without, those two are not read.
-    #[allow(clippy::too_many_arguments, reason = "the scan's inputs and its three outputs")]
+    /// `out`); without, those two are not read. The columns and the outputs hold
+    /// [`PAD_CANDIDATES`] entries past the candidates: the last one to three are read and
+    /// stored four-wide, masked.
     #[target_feature(enable = "avx2")]
     pub(super) fn compact<const OFFSETS: bool>(
-        space: Space,
+        probe: Probe,
         c: Candidate<'_>,
-        pi: [f64; 2],
-        me: u32,
-        below: f64,
         out: &mut [u32],
         ox: &mut [f64],
         oy: &mut [f64],
     ) -> usize {
-        let count = c.count;
-        let columns = c.slots.len();
-        assert!(c.xs.len() == columns && c.ys.len() == columns && columns >= count);
-        // With three entries past the candidates, in the columns and in the outputs,
-        // the last four are read and stored whole, masked to the candidates.
-        let padded =
-            columns >= count + 3 && out.len() >= count + 3 && (!OFFSETS || ox.len().min(oy.len()) >= count + 3);
-        assert!(out.len() >= count && (!OFFSETS || (ox.len() >= count && oy.len() >= count)));
+        let (Probe { space, pi, me, below }, count) = (probe, c.count);
+        let room = count + PAD_CANDIDATES;
+        assert!(c.slots.len() >= room && c.xs.len() >= room && c.ys.len() >= room && out.len() >= room);
+        assert!(!OFFSETS || (ox.len() >= room && oy.len() >= room));
         let (px, py, limit) = (_mm256_set1_pd(pi[0]), _mm256_set1_pd(pi[1]), _mm256_set1_pd(below));
         let torus = match space {
             Space::Plane => None,
@@ -454,10 +436,9 @@ mod avx2 {
         let mine = _mm_set1_epi32(me.cast_signed());
         // The four candidates from `k`, of which the lanes of `valid` count: those
         // inside and not the robot itself stored from `n`, four lanes whole.
-        // SAFETY (of each call): lanes `k..k + 4` are within the columns (`k + 4 <=
-        // count`, or `k < count` with three entries past it), and the stores' `n..n + 4`
-        // within `out` (and `ox`, `oy`), since `n <= k` and each is at least `count`
-        // long (`count + 3` where the last four are stored whole).
+        // SAFETY (of each call): lanes `k..k + 4` are within the columns and the stores'
+        // `n..n + 4` within `out` (and `ox`, `oy`), since `n <= k < count` and each is
+        // `count + 3` long (asserted).
         let keep = |k: usize, valid: i32, n: usize, out: &mut [u32], ox: &mut [f64], oy: &mut [f64]| unsafe {
             let mut dx = _mm256_sub_pd(_mm256_loadu_pd(c.xs.as_ptr().add(k)), px);
             let mut dy = _mm256_sub_pd(_mm256_loadu_pd(c.ys.as_ptr().add(k)), py);
@@ -486,16 +467,11 @@ mod avx2 {
             n += keep(k, 0b1111, n, out, ox, oy);
             k += 4;
         }
-        if padded && k < count {
+        if k < count {
             // The last one to three, masked.
-            return n + keep(k, (1 << (count - k)) - 1, n, out, ox, oy);
+            n += keep(k, (1 << (count - k)) - 1, n, out, ox, oy);
         }
-        if k >= count {
-            return n;
-        }
-        let rest = Candidate { slots: &c.slots[k..], xs: &c.xs[k..], ys: &c.ys[k..], count: count - k };
-        let offsets = OFFSETS.then(|| (&mut ox[n..], &mut oy[n..]));
-        n + compact_portable(space, rest, pi, me, below, &mut out[n..], offsets)
+        n
     }
 }
 
@@ -936,41 +912,22 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         eprintln!("the scan's AVX2 path: {}", std::arch::is_x86_feature_detected!("avx2"));
         for space in [Space::Plane, Space::Torus { x0: -5.0, y0: -4.0, width, height }] {
+            let probe = Probe { space, pi, me, below };
             for start in 0..4 {
                 for len in 0..=xs.len() - start {
-                    let c = Candidate::of(&slots[start..start + len], &xs[start..start + len], &ys[start..start + len]);
-                    let (mut a, mut b) = (vec![u32::MAX; len], vec![u32::MAX; len]);
-                    let na = compact_portable(space, c, pi, me, below, &mut a, None);
-                    let nb = compact_in(space, c, pi, me, below, &mut b, None);
-                    assert_eq!(a[..na], b[..nb], "{space:?} from {start}, {len} candidates");
+                    let r = start..start + len;
+                    let c = Candidate { slots: &slots[r.clone()], xs: &xs[r.clone()], ys: &ys[r], count: len };
+                    let mut a = vec![u32::MAX; len];
+                    let na = compact_portable(probe, c, &mut a, None);
+                    let (b, _, _) = sealed(probe, c, false);
+                    assert_eq!(a[..na], b[..], "{space:?} from {start}, {len} candidates");
                     // With the offsets: the same lists, and each kept entry's offset
                     // is `Space::offset`'s bit for bit on either path.
-                    let (mut ax, mut ay, mut bx, mut by) =
-                        (vec![0.0; len], vec![0.0; len], vec![0.0; len], vec![0.0; len]);
-                    let (mut a2, mut b2) = (vec![u32::MAX; len], vec![u32::MAX; len]);
-                    assert_eq!(compact_portable(space, c, pi, me, below, &mut a2, Some((&mut ax, &mut ay))), na);
-                    assert_eq!(compact_in(space, c, pi, me, below, &mut b2, Some((&mut bx, &mut by))), nb);
-                    assert_eq!((&a2[..na], &b2[..nb]), (&a[..na], &b[..nb]));
-                    // Columns and outputs three entries longer (a sealed buffer's): the
-                    // last four are tested whole and masked, with the same lists.
-                    let (mut ps, mut px, mut py) = (
-                        slots[start..start + len].to_vec(),
-                        xs[start..start + len].to_vec(),
-                        ys[start..start + len].to_vec(),
-                    );
-                    // In range and not the robot: listed only if the mask failed.
-                    ps.extend([1000; PAD_CANDIDATES]);
-                    px.extend([pi[0]; PAD_CANDIDATES]);
-                    py.extend([pi[1]; PAD_CANDIDATES]);
-                    let padded = Candidate { slots: &ps, xs: &px, ys: &py, count: len };
-                    let (mut c3, mut cx, mut cy) = (vec![u32::MAX; len + 3], vec![0.0; len + 3], vec![0.0; len + 3]);
-                    let nc = compact_in(space, padded, pi, me, below, &mut c3, Some((&mut cx, &mut cy)));
-                    assert_eq!(&c3[..nc], &a[..na], "{space:?} from {start}, {len} candidates, padded");
-                    let mut c4 = vec![u32::MAX; len + 3];
-                    let nd = compact_in(space, padded, pi, me, below, &mut c4, None);
-                    assert_eq!(&c4[..nd], &a[..na], "{space:?} from {start}, {len} candidates, padded, no offsets");
-                    assert_eq!((cx[..nc].to_vec(), cy[..nc].to_vec()), (ax[..na].to_vec(), ay[..na].to_vec()));
-                    for (e, &j) in b[..nb].iter().enumerate() {
+                    let (mut a2, mut ax, mut ay) = (vec![u32::MAX; len], vec![0.0; len], vec![0.0; len]);
+                    assert_eq!(compact_portable(probe, c, &mut a2, Some((&mut ax, &mut ay))), na);
+                    let (b2, bx, by) = sealed(probe, c, true);
+                    assert_eq!((&a2[..na], &b2), (&a[..na], &b));
+                    for (e, &j) in b.iter().enumerate() {
                         let k = (start..start + len).find(|&k| slots[k] == j).expect("a candidate");
                         let o = space.offset(pi, [xs[k], ys[k]]);
                         let bits = |v: [f64; 2]| v.map(f64::to_bits);
@@ -980,12 +937,29 @@ mod tests {
                 }
             }
             // Some candidates are in and some out, on either path.
-            let c = Candidate::of(&slots, &xs, &ys);
-            let mut out = vec![0; xs.len()];
-            let n = compact_in(space, c, pi, me, below, &mut out, None);
-            assert!(n >= 3 && n < xs.len() - 4, "{n} of {}", xs.len());
-            assert!(!out[..n].contains(&me));
+            let (out, _, _) = sealed(probe, Candidate { slots: &slots, xs: &xs, ys: &ys, count: xs.len() }, false);
+            assert!(out.len() >= 3 && out.len() < xs.len() - 4, "{} of {}", out.len(), xs.len());
+            assert!(!out.contains(&me));
         }
+    }
+
+    /// [`compact_in`] on `c`'s columns sealed as a buffer is (here with entries in range
+    /// and not the robot: listed only if the mask failed), with or without offsets: the
+    /// list, and the offsets kept.
+    fn sealed(probe: Probe, c: Candidate<'_>, offsets: bool) -> (Vec<u32>, Vec<f64>, Vec<f64>) {
+        let count = c.count;
+        let (mut slots, mut xs, mut ys) = (c.slots[..count].to_vec(), c.xs[..count].to_vec(), c.ys[..count].to_vec());
+        slots.extend([1000; PAD_CANDIDATES]);
+        xs.extend([probe.pi[0]; PAD_CANDIDATES]);
+        ys.extend([probe.pi[1]; PAD_CANDIDATES]);
+        let room = count + PAD_CANDIDATES;
+        let (mut out, mut ox, mut oy) = (vec![u32::MAX; room], vec![0.0; room], vec![0.0; room]);
+        let padded = Candidate { slots: &slots, xs: &xs, ys: &ys, count };
+        let n = compact_in(probe, padded, &mut out, offsets.then_some((&mut ox[..], &mut oy[..])));
+        out.truncate(n);
+        ox.truncate(if offsets { n } else { 0 });
+        oy.truncate(if offsets { n } else { 0 });
+        (out, ox, oy)
     }
 
     #[test]
