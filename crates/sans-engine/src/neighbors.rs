@@ -180,12 +180,16 @@ struct Candidates {
     slots: Vec<u32>,
     xs: Vec<f64>,
     ys: Vec<f64>,
+    /// Whether no difference between a candidate and a robot the buffer is for can
+    /// wrap around a torus ([`GridShape::unwrapped_around`]): each is then its own
+    /// minimum image, and the scan skips the reduction, which would leave it as it is.
+    unwrapped: bool,
 }
 
 impl Default for Candidates {
     /// An empty buffer that holds no cell.
     fn default() -> Self {
-        Self { key: Self::NONE, slots: Vec::new(), xs: Vec::new(), ys: Vec::new() }
+        Self { key: Self::NONE, slots: Vec::new(), xs: Vec::new(), ys: Vec::new(), unwrapped: false }
     }
 }
 
@@ -195,6 +199,7 @@ impl Candidates {
 
     fn start(&mut self, key: usize) {
         self.key = key;
+        self.unwrapped = false;
         self.slots.clear();
         self.xs.clear();
         self.ys.clear();
@@ -259,13 +264,15 @@ impl Inputs<'_> {
         // is written and the length advanced by the test. Every candidate is alive
         // (the buffers hold no other).
         let pi = self.positions[i];
+        // Away from a torus's seams the plane's test gives the torus's bits.
+        let space = if c.unwrapped { Space::Plane } else { self.space };
         let slots_out = &mut out.slots[at..need];
         let offsets = out.offsets.as_mut().map(|(dx, dy)| {
             lengthen(dx, need);
             lengthen(dy, need);
             (&mut dx[at..need], &mut dy[at..need])
         });
-        let probe = Probe { space: self.space, pi, me: i as u32, below };
+        let probe = Probe { space, pi, me: i as u32, below };
         let n = compact_in(probe, Candidate { slots: &c.slots, xs: &c.xs, ys: &c.ys, count }, slots_out, offsets);
         *len = at + n;
     }
@@ -736,6 +743,7 @@ impl Searcher {
                     c.push_run(inputs.positions, from, to);
                 }
             }
+            c.unwrapped = g.unwrapped_around(cx, cy);
             c.seal();
         }
         inputs.scan(i, c, below, out, len);
@@ -787,6 +795,18 @@ impl GridShape {
     fn cell_index(&self, p: [f64; 2]) -> usize {
         let (cx, cy) = self.cell_xy(p);
         cy * self.nx + cx
+    }
+
+    /// Whether the cells within `reach` of cell `(cx, cy)` on a torus hold no
+    /// candidate whose difference from one of the cell's robots wraps: the cells do not
+    /// cross a seam, and the domain is at least `2 reach + 3` cells across, so each
+    /// difference is within `(reach + 1)` cells, half a cell short of the half width,
+    /// where `minimum_image` returns its argument (the half cell is some 10^15 times
+    /// the rounding of a cell index). Not on the plane, where nothing wraps anyway.
+    fn unwrapped_around(&self, cx: usize, cy: usize) -> bool {
+        let r = self.reach;
+        let inside = |c: usize, n: usize| n >= 2 * r + 3 && c >= r && c + r < n;
+        self.wrap && inside(cx, self.nx) && inside(cy, self.ny)
     }
 
     /// The rows of cells to scan around row `cy`, each once.
@@ -1193,6 +1213,53 @@ mod tests {
         let l = &lists(NeighborSearch::Grid, &positions, 5.0, Space::Plane)[0];
         let (p1, p2) = (l.iter().position(|&j| j == 1), l.iter().position(|&j| j == 2));
         assert!(p2.unwrap() < p1.unwrap(), "{l:?}");
+    }
+
+    #[test]
+    fn away_from_the_seams_every_difference_is_its_own_minimum_image() {
+        // Tori from 3 to 40 cells across, reach 1 and 2; robots at every cell's edges
+        // (one ulp either side), corners and middle, and at the domain's ends. Where
+        // `unwrapped_around` says so, every candidate's difference from every robot of
+        // the cell is `minimum_image`'s own argument, and it says so for some cells.
+        let (mut unwrapped, mut wrapped) = (0, 0);
+        for (width, height, range, per_cell) in
+            [(35.0, 45.0, 10.0, 1.0), (50.0, 35.0, 5.0, 9.0), (120.0, 100.0, 10.0, 9.0), (41.3, 97.1, 7.7, 1.0)]
+        {
+            let (x0, y0) = (-0.37 * width, 5.5);
+            let space = Space::Torus { x0, y0, width, height };
+            let n_alive = (per_cell * width * height / (range * range)) as usize;
+            let g = GridShape::new([x0, x0 + width, y0, y0 + height], n_alive, range, space);
+            let edges = |lo: f64, w: f64, n: usize, c: f64| {
+                let mut v = vec![lo, lo + w - (lo + w) * f64::EPSILON];
+                for k in 0..=n {
+                    let e = lo + k as f64 * c;
+                    v.extend([e, e.next_up(), e.next_down(), e + 0.5 * c]);
+                }
+                v.retain(|&x| x >= lo && x < lo + w);
+                v
+            };
+            let (xs, ys) = (edges(x0, width, g.nx, g.cw), edges(y0, height, g.ny, g.ch));
+            let points: Vec<[f64; 2]> = xs.iter().flat_map(|&x| ys.iter().map(move |&y| [x, y])).collect();
+            for &p in &points {
+                let (cx, cy) = g.cell_xy(p);
+                if !g.unwrapped_around(cx, cy) {
+                    wrapped += 1;
+                    continue;
+                }
+                unwrapped += 1;
+                let rows: Vec<usize> = g.rows(cy).collect();
+                let columns: Vec<(usize, usize)> = g.columns(cx).collect();
+                for &q in &points {
+                    let (qx, qy) = g.cell_xy(q);
+                    if rows.contains(&qy) && columns.iter().any(|&(a, b)| (a..=b).contains(&qx)) {
+                        let d = [q[0] - p[0], q[1] - p[1]];
+                        let image = [minimum_image(d[0], width), minimum_image(d[1], height)];
+                        assert_eq!(image.map(f64::to_bits), d.map(f64::to_bits), "{p:?} to {q:?}, {:?}", (g.nx, g.ny));
+                    }
+                }
+            }
+        }
+        assert!(unwrapped > 100 && wrapped > 100, "{unwrapped} unwrapped, {wrapped} wrapped");
     }
 
     #[test]
