@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
-use crate::records::add_block_means;
+use crate::records::add_block_means_of;
 
 /// Alignment (Reynolds 1987; krABMaga's Flockers calls it "consistency"): the mean over
 /// `j in N_i` of `(cos phi_j, sin phi_j)`, the bearing each neighbour broadcast in the
@@ -29,13 +29,7 @@ impl Decide for Align {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        let r = block_records(view);
-        let b = view.heard_bearings();
-        add_block_means(r, sums, weighting, |_, row| {
-            let j = |l: usize| b[r.index[row][l] as usize];
-            let (x, y) = ([j(0)[0], j(1)[0], j(2)[0], j(3)[0]], [j(0)[1], j(1)[1], j(2)[1], j(3)[1]]);
-            (wide::f64x4::new(x), wide::f64x4::new(y))
-        });
+        add_block_means_of(block_records(view), view.heard_bearings(), sums, weighting);
     }
 }
 

@@ -1,7 +1,7 @@
 use wide::f64x4;
 
 use crate::behavior::{Decide, Describe, SwarmView, Weighting, block_records, sqrt_below};
-use crate::records::add_block_sums;
+use crate::records::{block_sums, block_sums_where};
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
 /// (R_a / d_ij)^4 * (-u_ij)`. Always on, with gain `swarm.avoid_gain`.
@@ -46,20 +46,16 @@ impl Decide for Avoid {
             let w = d.simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
             (-(w * ux), -(w * uy))
         };
+        let add = |k: usize, v: [f64; 2]| weighting.add_to(&mut sums[k], v);
         if r.has_units() {
-            add_block_sums(r, sums, weighting, |_, m| term([r.distance[m], r.inverse[m], r.ux[m], r.uy[m]]));
+            block_sums(r, |_, m| term([r.distance[m], r.inverse[m], r.ux[m], r.uy[m]]), add);
         } else {
             // No other behaviour needs the unit vectors: they are computed for the rows
             // with a neighbour within `R_a` only (`d^2 < sqrt_below(R_a)` exactly when `d <
-            // R_a`), as the records would have them; other rows add nothing.
+            // R_a`), as the records would have them; other rows add zeros, and are passed over.
             let within = f64x4::splat(sqrt_below(view.avoid_range_m));
-            add_block_sums(r, sums, weighting, |g, row| {
-                if r.d2[row].simd_lt(within).any() {
-                    term(r.units_of_row(view, g, row))
-                } else {
-                    (f64x4::ZERO, f64x4::ZERO)
-                }
-            });
+            let active = |row: usize| r.d2[row].simd_lt(within).any();
+            block_sums_where(r, |g| g, active, |&g, row| term(r.units_of_row(view, g, row)), add);
         }
     }
 }
@@ -69,8 +65,8 @@ impl Describe for Avoid {}
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Neighbors;
     use crate::behavior::testing::{assert_block_agrees, assert_close, view};
+    use crate::{Neighbors, Records};
 
     #[test]
     fn avoid_pushes_away_from_neighbours_inside_the_range_only() {
@@ -84,6 +80,32 @@ mod tests {
         assert_eq!(Avoid.vector(2, &v), [0.0, 0.0]);
         // The block path, with and without the unit vectors other behaviours need.
         assert_block_agrees(&Avoid, &v, Weighting { gain: 100.0, normalize: false });
+    }
+
+    #[test]
+    fn the_rows_found_without_unit_vectors_sum_to_the_same_bits() {
+        // Eleven robots (groups of four and a last of three), some pairs within R_a = 2
+        // and most not, two coincident: the records without unit vectors (each row's
+        // found only where a pair is within R_a) give the sums of the records with them.
+        let positions: Vec<[f64; 2]> = (0..11)
+            .map(|k| [f64::from(k % 4) * 1.7 + f64::from(k) * 0.05, f64::from(k / 4) * 2.6])
+            .chain([[0.0, 0.0]])
+            .collect();
+        let lists: Vec<Vec<u32>> = (0..positions.len())
+            .map(|i| (0..positions.len() as u32).filter(|&j| j as usize != i && (i + j as usize) % 5 != 0).collect())
+            .collect();
+        let n = Neighbors::from_lists(&lists);
+        let v = view(&positions, &[0.0; 12], &n, 2.0);
+        let sums = |units: bool| {
+            let mut records = Records::default();
+            records.fill(&v, 0..positions.len(), units);
+            let mut sums = vec![[0.5, -0.25]; positions.len()];
+            Avoid.add_weighted(&v.with_records(&records), Weighting { gain: 3.0, normalize: false }, &mut sums);
+            sums.iter().map(|s| s.map(f64::to_bits)).collect::<Vec<_>>()
+        };
+        let with = sums(true);
+        assert_eq!(sums(false), with);
+        assert!(with.iter().filter(|s| **s != [0.5f64.to_bits(), (-0.25f64).to_bits()]).count() >= 6, "pushes");
     }
 
     #[test]

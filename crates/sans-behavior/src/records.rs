@@ -431,8 +431,62 @@ mod avx2 {
         _mm256_unpacklo_pd,
     };
 
-    use super::LANES;
+    use std::arch::x86_64::{
+        __m256d, _mm_loadu_pd, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmpgt_epi64, _mm256_set_m128d,
+        _mm256_set1_epi64x, _mm256_setr_epi64x, _mm256_setzero_pd,
+    };
+
+    use super::{LANES, Records};
     use wide::f64x4;
+
+    /// The greatest slot of each lane of `index` (0 for none), eight lanes an
+    /// instruction.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn most(index: &[[u32; LANES]]) -> [u32; LANES] {
+        index.iter().fold([0; LANES], |m, j| std::array::from_fn(|l| m[l].max(j[l])))
+    }
+
+    /// [`super::block_sums`] of `data` at each record's slot, handed to `each(k, sum)`:
+    /// each lane adds its robot's values in its list's order, `+0` past its list.
+    ///
+    /// # Safety
+    /// Every slot of `r.index` is within `data`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn block_sums_of(r: &Records, data: &[[f64; 2]], mut each: impl FnMut(usize, [f64; 2])) {
+        let base = data.as_ptr().cast::<f64>();
+        for (g, counts) in r.counts.chunks(LANES).enumerate() {
+            let (first, end) = (r.rows[g] as usize, r.rows[g + 1] as usize);
+            let (mut x, mut y) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            // Lane `l` is live at row `first + k` while `k < counts[l]`.
+            let mut c = [0i64; LANES];
+            for (c, &n) in c.iter_mut().zip(counts) {
+                *c = i64::from(n);
+            }
+            let live_below = _mm256_setr_epi64x(c[0], c[1], c[2], c[3]);
+            let every = if counts.len() == LANES { counts.iter().copied().min().unwrap_or(0) as usize } else { 0 };
+            for row in first..end {
+                let j = r.index[row];
+                // SAFETY: every slot is within `data` (the caller's promise), and a
+                // slot's pair is two contiguous f64.
+                let [p0, p1, p2, p3] = j.map(|j| unsafe { _mm_loadu_pd(base.add(2 * j as usize)) });
+                // (x0, y0, x2, y2) and (x1, y1, x3, y3), then unpacked.
+                let (a, b) = (_mm256_set_m128d(p2, p0), _mm256_set_m128d(p3, p1));
+                let (mut xs, mut ys) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                if row >= first + every {
+                    let k = _mm256_set1_epi64x((row - first) as i64);
+                    let live = _mm256_castsi256_pd(_mm256_cmpgt_epi64(live_below, k));
+                    (xs, ys) = (_mm256_and_pd(xs, live), _mm256_and_pd(ys, live));
+                }
+                (x, y) = (_mm256_add_pd(x, xs), _mm256_add_pd(y, ys));
+            }
+            // SAFETY: a register of four f64 is the array of them.
+            let (x, y) =
+                unsafe { (std::mem::transmute::<__m256d, [f64; 4]>(x), std::mem::transmute::<__m256d, [f64; 4]>(y)) };
+            for l in 0..counts.len() {
+                each(g * LANES + l, [x[l], y[l]]);
+            }
+        }
+    }
 
     /// Row `r` of `rows` gets entry `from[l] + r` of `column` in lane `l`, four rows at
     /// a time (`rows.len()` a multiple of four).
@@ -507,6 +561,20 @@ pub fn block_sums_with<G>(
     r: &Records,
     group: impl Fn(usize) -> G,
     term: impl Fn(&G, usize) -> (f64x4, f64x4),
+    each: impl FnMut(usize, [f64; 2]),
+) {
+    block_sums_where(r, group, |_| true, term, each);
+}
+
+/// [`block_sums_with`], passing over each row where `active(row)` is false, whose terms
+/// must then be zeros (`+0` or `-0`) in every lane: a zero leaves a sum as it is (a sum
+/// that starts at `+0` is never `-0`), so the sums are [`block_sums_with`]'s bit for bit.
+#[inline]
+pub fn block_sums_where<G>(
+    r: &Records,
+    group: impl Fn(usize) -> G,
+    active: impl Fn(usize) -> bool,
+    term: impl Fn(&G, usize) -> (f64x4, f64x4),
     mut each: impl FnMut(usize, [f64; 2]),
 ) {
     for (g, counts) in r.counts.chunks(LANES).enumerate() {
@@ -521,12 +589,12 @@ pub fn block_sums_with<G>(
         // The rows where every lane has a record add their terms whole; past the
         // shortest list, each lane's terms past its own are masked to `+0`.
         let every = if counts.len() == LANES { counts.iter().copied().min().unwrap_or(0) as usize } else { 0 };
-        for row in first..first + every {
+        for row in (first..first + every).filter(|&row| active(row)) {
             let (tx, ty) = term(&value, row);
             x += tx;
             y += ty;
         }
-        for row in first + every..end {
+        for row in (first + every..end).filter(|&row| active(row)) {
             let (tx, ty) = term(&value, row);
             let live = f64x4::splat((row - first) as f64).simd_lt(counts4);
             x += live.select(tx, f64x4::ZERO);
@@ -563,6 +631,43 @@ pub fn add_block_means(
         let mean = if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] };
         weighting.add_to(&mut sums[k], mean);
     });
+}
+
+/// Adds `weighting` of each block robot's mean of `data[j]` over its records' slots `j`
+/// to `sums`: [`add_block_means`] of the gathered values, bit for bit (the same sums
+/// in the same order). Where the CPU has AVX2, a row's four values are two 16-byte
+/// loads into each half of two registers and two unpacks, with no bounds check per
+/// lane (every slot is checked against `data` once per block first).
+pub fn add_block_means_of(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], weighting: Weighting) {
+    add_block_means_of_as(r, data, sums, weighting, has_avx2());
+}
+
+/// [`add_block_means_of`], in AVX2 or not (`vector` only where the CPU has AVX2).
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], weighting: Weighting, vector: bool) {
+    let mean = |k: usize, v: [f64; 2]| {
+        let n = r.count(k);
+        if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
+    };
+    #[cfg(target_arch = "x86_64")]
+    if vector {
+        // SAFETY: the CPU has AVX2 (`vector`).
+        let most = unsafe { avx2::most(&r.index) };
+        if most.iter().all(|&j| (j as usize) < data.len()) {
+            // SAFETY: the CPU has AVX2 (`vector`), and every slot of the records is
+            // within `data`.
+            unsafe { avx2::block_sums_of(r, data, |k, v| weighting.add_to(&mut sums[k], mean(k, v))) };
+            return;
+        }
+    }
+    block_sums(r, |_, row| gathered(data, r.index[row]), |k, v| weighting.add_to(&mut sums[k], mean(k, v)));
+}
+
+/// The x and y parts of `data` at four slots, as four lanes each.
+#[inline]
+fn gathered(data: &[[f64; 2]], j: [u32; LANES]) -> (f64x4, f64x4) {
+    let p = j.map(|j| data[j as usize]);
+    (f64x4::new(p.map(|p| p[0])), f64x4::new(p.map(|p| p[1])))
 }
 
 /// The `u_ij` of a row.
@@ -646,6 +751,52 @@ mod tests {
         a.fill(&view(&off, true), 0..64, false);
         b.fill(&view(&kept, true), 0..64, false);
         assert_ne!(bits(&a.dx), bits(&b.dx));
+    }
+
+    #[test]
+    fn means_of_gathered_values_are_a_plain_loops_on_either_path() {
+        // Lists of equal and unequal lengths, empty ones, a last group of three, values
+        // of every magnitude; then slots past the data (the bounds are checked).
+        let lengths = [6usize, 6, 6, 6, 0, 11, 3, 4, 9, 9, 2, 9, 1, 5, 30];
+        let n = lengths.len() + 40;
+        let positions = vec![[0.0, 0.0]; n];
+        let data: Vec<[f64; 2]> = (0..n)
+            .map(|k| [(k as f64 * 0.37).cos() * 10f64.powi((k % 9) as i32 - 4), (k as f64).sqrt() - 3.0])
+            .collect();
+        let lists: Vec<Vec<u32>> = (0..n)
+            .map(|i| (0..*lengths.get(i).unwrap_or(&0)).map(|r| ((i * 5 + 7 * r + 1) % n) as u32).collect())
+            .collect();
+        let neighbors = Neighbors::from_lists(&lists);
+        let view = SwarmView::new(&positions, &[], &neighbors);
+        let weighting = Weighting { gain: 1.7, normalize: false };
+        for block in [0..lengths.len(), 1..12, 14..15] {
+            let mut records = Records::default();
+            records.fill(&view, block.clone(), false);
+            let mut plain = vec![[0.25, -1.0]; block.len()];
+            for (k, i) in block.clone().enumerate() {
+                let mut v = [0.0f64, 0.0];
+                for &j in &lists[i] {
+                    v = [v[0] + data[j as usize][0], v[1] + data[j as usize][1]];
+                }
+                let m = lists[i].len() as f64;
+                weighting.add_to(&mut plain[k], if lists[i].is_empty() { v } else { [v[0] / m, v[1] / m] });
+            }
+            let bits = |s: &[[f64; 2]]| s.iter().map(|v| v.map(f64::to_bits)).collect::<Vec<_>>();
+            for vector in [false, true] {
+                if vector && !has_avx2() {
+                    continue;
+                }
+                let mut sums = vec![[0.25, -1.0]; block.len()];
+                add_block_means_of_as(&records, &data, &mut sums, weighting, vector);
+                assert_eq!(bits(&sums), bits(&plain), "{block:?}, vector {vector}");
+            }
+        }
+        // A slot past the data is refused (a panic on the portable path), not read.
+        let mut records = Records::default();
+        records.fill(&view, 0..8, false);
+        let short = &data[..n / 2];
+        let out = std::panic::catch_unwind(|| add_block_means_of(&records, short, &mut [[0.0; 2]; 8], weighting));
+        assert!(out.is_err());
     }
 
     #[test]
