@@ -92,7 +92,11 @@ mod tests {
             .chain([[0.0, 0.0]])
             .collect();
         let lists: Vec<Vec<u32>> = (0..positions.len())
-            .map(|i| (0..positions.len() as u32).filter(|&j| j as usize != i && (i + j as usize) % 5 != 0).collect())
+            .map(|i| {
+                (0..positions.len() as u32)
+                    .filter(|&j| j as usize != i && !(i + j as usize).is_multiple_of(5))
+                    .collect()
+            })
             .collect();
         let n = Neighbors::from_lists(&lists);
         let v = view(&positions, &[0.0; 12], &n, 2.0);
