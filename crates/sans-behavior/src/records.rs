@@ -152,9 +152,9 @@ impl Records {
         if let Some(found) = chunk.and_then(|c| Self::found_offsets(view, c)) {
             self.copy_rows(robots, units, found, vector);
         } else if let Space::Plane = space {
-            self.fill_rows(view, robots, units, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
+            self.fill_rows(view, robots, units, vector, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
         } else {
-            self.fill_rows(view, robots, units, |pi, pj| space.offset(pi, pj));
+            self.fill_rows(view, robots, units, false, |pi, pj| space.offset(pi, pj));
         }
         if !units {
             return;
@@ -289,11 +289,18 @@ impl Records {
     /// offsets of `PAD`; past the block's robots: slot 0 and `PAD`), written whole,
     /// with its squared distances and, with `units`, its distances, inverses and unit
     /// vectors (`offset(p_i, p_j)` is `p_j - p_i`, the minimum image on a torus).
+    ///
+    /// With `plane_avx2` (the plane's plain differences, and a CPU with AVX2), the rows
+    /// of a group of four up to its shortest list read each lane's neighbour position by
+    /// one 16-byte load and find the four offsets by two unpacks and two subtractions,
+    /// the same subtractions as `offset`'s.
+    #[allow(unsafe_code, reason = "the AVX2 rows are called only where the CPU has AVX2")]
     fn fill_rows(
         &mut self,
         view: &SwarmView<'_>,
         robots: Range<usize>,
         units: bool,
+        plane_avx2: bool,
         offset: impl Fn([f64; 2], [f64; 2]) -> [f64; 2],
     ) {
         let (positions, heard) = (view.positions, view.heard_positions());
@@ -305,7 +312,9 @@ impl Records {
             let lists: [&[u32]; LANES] =
                 std::array::from_fn(|l| if l < lanes { view.neighbors.of(own[l]) } else { &[] });
             let pi: [[f64; 2]; LANES] = own.map(|i| positions[i]);
-            for (r, row) in (first..end).enumerate() {
+            let every = if plane_avx2 && lanes == LANES { lists.iter().map(|l| l.len()).min().unwrap_or(0) } else { 0 };
+            let done = self.plane_rows(first..first + every, lists, heard, pi, units);
+            for (r, row) in (first..end).enumerate().skip(done) {
                 let (mut index, mut x, mut y) = ([0; LANES], [PAD; LANES], [PAD; LANES]);
                 for l in 0..LANES {
                     if let Some(&j) = lists[l].get(r) {
@@ -318,6 +327,35 @@ impl Records {
                 self.write_row(row, index, x, y, units);
             }
         }
+    }
+
+    /// [`Records::fill_rows`]' rows `rows` of a group of four (each lane's list at least
+    /// as long) in AVX2, on the plane: returns how many it wrote, all of them, or none
+    /// where a slot is not within `heard` (the caller then writes them one lane at a time)
+    /// or off x86-64. Only where the CPU has AVX2.
+    #[allow(unsafe_code, reason = "called only where the CPU has AVX2")]
+    fn plane_rows(
+        &mut self,
+        rows: Range<usize>,
+        lists: [&[u32]; LANES],
+        heard: &[[f64; 2]],
+        pi: [[f64; 2]; LANES],
+        units: bool,
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if !rows.is_empty() {
+            let runs = lists.map(|l| &l[..rows.len()]);
+            // SAFETY: the CPU has AVX2 (the caller's promise).
+            if runs.iter().any(|run| (unsafe { avx2::most_of(run) } as usize) >= heard.len()) {
+                return 0;
+            }
+            // SAFETY: the CPU has AVX2, and every slot of the runs is within `heard`
+            // (checked just above).
+            unsafe { avx2::plane_rows(self, rows.start, runs, heard, pi, units) };
+            return rows.len();
+        }
+        let _ = (rows, lists, heard, pi, units);
+        0
     }
 
     /// Row `row`'s distances, inverses and unit vectors, computed from its offsets as
@@ -432,12 +470,70 @@ mod avx2 {
     };
 
     use std::arch::x86_64::{
-        __m256d, _mm_loadu_pd, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmpgt_epi64, _mm256_set_m128d,
-        _mm256_set1_epi64x, _mm256_setr_epi64x, _mm256_setzero_pd,
+        __m256d, _mm_loadu_pd, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmpgt_epi64, _mm256_div_pd,
+        _mm256_mul_pd, _mm256_set_m128d, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd,
+        _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_sub_pd,
     };
 
     use super::{LANES, Records};
     use wide::f64x4;
+
+    /// The greatest slot of `slots` (0 for none), eight an instruction.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn most_of(slots: &[u32]) -> u32 {
+        slots.iter().copied().fold(0, u32::max)
+    }
+
+    /// [`super::Records::plane_rows`]: row `first + r` of `records` gets lane `l`'s slot
+    /// `runs[l][r]`, its offset `heard[j] - pi[l]` (each position one 16-byte load),
+    /// its squared distance and, with `units`, its distance, inverse and unit vector,
+    /// by the operations of `write_row` in the same order.
+    ///
+    /// # Safety
+    /// Every slot of `runs` is within `heard`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn plane_rows(
+        records: &mut Records,
+        first: usize,
+        runs: [&[u32]; LANES],
+        heard: &[[f64; 2]],
+        pi: [[f64; 2]; LANES],
+        units: bool,
+    ) {
+        let rows = runs[0].len();
+        assert!(runs.iter().all(|run| run.len() == rows) && first + rows <= records.index.len());
+        assert!(!units || first + rows <= records.uy.len());
+        let base = heard.as_ptr().cast::<f64>();
+        let px = _mm256_setr_pd(pi[0][0], pi[1][0], pi[2][0], pi[3][0]);
+        let py = _mm256_setr_pd(pi[0][1], pi[1][1], pi[2][1], pi[3][1]);
+        let one = _mm256_set1_pd(1.0);
+        let store = |column: &mut [f64x4], row: usize, v: __m256d| {
+            // SAFETY: a row is four contiguous f64.
+            unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
+        };
+        for r in 0..rows {
+            let row = first + r;
+            let slots = runs.map(|run| run[r]);
+            records.index[row] = slots;
+            // SAFETY: every slot is within `heard` (the caller's promise), and a slot's
+            // position is two contiguous f64.
+            let [p0, p1, p2, p3] = slots.map(|j| unsafe { _mm_loadu_pd(base.add(2 * j as usize)) });
+            let (a, b) = (_mm256_set_m128d(p2, p0), _mm256_set_m128d(p3, p1));
+            let (x, y) = (_mm256_sub_pd(_mm256_unpacklo_pd(a, b), px), _mm256_sub_pd(_mm256_unpackhi_pd(a, b), py));
+            let d2 = _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y));
+            store(&mut records.dx, row, x);
+            store(&mut records.dy, row, y);
+            store(&mut records.d2, row, d2);
+            if units {
+                let d = _mm256_sqrt_pd(d2);
+                let inv = _mm256_div_pd(one, d);
+                store(&mut records.distance, row, d);
+                store(&mut records.inverse, row, inv);
+                store(&mut records.ux, row, _mm256_mul_pd(x, inv));
+                store(&mut records.uy, row, _mm256_mul_pd(y, inv));
+            }
+        }
+    }
 
     /// The greatest slot of each lane of `index` (0 for none), eight lanes an
     /// instruction.
@@ -751,6 +847,41 @@ mod tests {
         a.fill(&view(&off, true), 0..64, false);
         b.fill(&view(&kept, true), 0..64, false);
         assert_ne!(bits(&a.dx), bits(&b.dx));
+    }
+
+    #[test]
+    fn plane_rows_in_avx2_are_the_portable_rows() {
+        // Lists of equal lengths (whole groups' rows in AVX2) and unequal ones, a
+        // coincident pair, offsets of every magnitude; with and without unit vectors.
+        let n: usize = 200;
+        let mut positions: Vec<[f64; 2]> = (0..n)
+            .map(|k| [(k as f64 * 0.731).sin() * 10f64.powi((k % 7) as i32 - 2), (k as f64 * 1.3).cos() * 40.0])
+            .collect();
+        positions[7] = positions[3];
+        let lists: Vec<Vec<u32>> = (0..n)
+            .map(|i| {
+                let len = if i < 64 { 12 } else { (i * 7) % 23 };
+                (0..len).map(|r| ((i + 3 * r + 1) % n) as u32).collect()
+            })
+            .collect();
+        let neighbors = Neighbors::from_lists(&lists);
+        let view = SwarmView { avoid_range_m: 2.0, ..SwarmView::new(&positions, &[], &neighbors) };
+        let bits = |c: &[f64x4]| c.iter().flat_map(|v| v.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        let columns = |r: &Records| [&r.dx, &r.dy, &r.d2, &r.distance, &r.inverse, &r.ux, &r.uy].map(|c| bits(c));
+        for block in [0..64, 64..128, 3..61, 128..200, 17..18] {
+            for units in [false, true] {
+                let mut portable = Records::default();
+                portable.fill_as(&view, block.clone(), units, false);
+                if !has_avx2() {
+                    continue;
+                }
+                let mut vector = Records::default();
+                vector.fill_as(&view, block.clone(), units, true);
+                assert_eq!(vector.index, portable.index, "{block:?}, units {units}");
+                let take = if units { 7 } else { 3 };
+                assert_eq!(columns(&vector)[..take], columns(&portable)[..take], "{block:?}, units {units}");
+            }
+        }
     }
 
     #[test]
