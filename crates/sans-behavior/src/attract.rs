@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, SwarmView, Weighting, block_records, unit_sum};
-use crate::records::{add_block_sums, unit_term};
+use crate::records::add_block_sums_of_rows;
 
 /// Attract, thesis Eq. 5-8: `sum over j in N_i of u_ij` (each term of unit length).
 #[derive(Debug, Clone, Copy, Default)]
@@ -14,7 +14,7 @@ impl Decide for Attract {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_block_sums(r, sums, weighting, |_, m| unit_term(r, m));
+        add_block_sums_of_rows(r, &r.ux, &r.uy, sums, weighting);
     }
 }
 

@@ -1,7 +1,7 @@
 use wide::f64x4;
 
 use crate::behavior::{Decide, Describe, SwarmView, Weighting, block_records, sqrt_below};
-use crate::records::{block_sums, block_sums_where};
+use crate::records::{avoid_sums, block_sums_where};
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
 /// (R_a / d_ij)^4 * (-u_ij)`. Always on, with gain `swarm.avoid_gain`.
@@ -15,6 +15,18 @@ fn magnitude(ra: f64, inverse: f64) -> f64 {
     let q = ra * inverse;
     let q2 = q * q;
     q2 * q2
+}
+
+/// Four lanes' terms of thesis Eq. 3 from their distances, inverses and unit vectors,
+/// `ra4` being `R_a`: `-(w u)` with `w` the [`magnitude`] where `d < R_a`, else `0`. No
+/// branch on the (unpredictable) range test: a term beyond `R_a` is 0, and `v - 0 * u`
+/// is `v`, bit for bit; `v - w u` is `v + (-(w u))`.
+#[inline]
+pub(crate) fn push_term(ra4: f64x4, [d, inv, ux, uy]: [f64x4; 4]) -> (f64x4, f64x4) {
+    let q = ra4 * inv;
+    let q2 = q * q;
+    let w = d.simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
+    (-(w * ux), -(w * uy))
 }
 
 /// Thesis Eq. 3 for robot `i` with range `ra`, neighbour by neighbour.
@@ -38,24 +50,16 @@ impl Decide for Avoid {
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
         let ra4 = f64x4::splat(view.avoid_range_m);
-        // No branch on the (unpredictable) range test: a term beyond `R_a` is 0, and
-        // `v - 0 * u` is `v`, bit for bit; `v - w u` is `v + (-(w u))`.
-        let term = |[d, inv, ux, uy]: [f64x4; 4]| {
-            let q = ra4 * inv;
-            let q2 = q * q;
-            let w = d.simd_lt(ra4).select(q2 * q2, f64x4::ZERO);
-            (-(w * ux), -(w * uy))
-        };
         let add = |k: usize, v: [f64; 2]| weighting.add_to(&mut sums[k], v);
         if r.has_units() {
-            block_sums(r, |_, m| term([r.distance[m], r.inverse[m], r.ux[m], r.uy[m]]), add);
+            avoid_sums(r, view.avoid_range_m, add);
         } else {
             // No other behaviour needs the unit vectors: they are computed for the rows
             // with a neighbour within `R_a` only (`d^2 < sqrt_below(R_a)` exactly when `d <
             // R_a`), as the records would have them; other rows add zeros, and are passed over.
             let within = f64x4::splat(sqrt_below(view.avoid_range_m));
             let active = |row: usize| r.d2[row].simd_lt(within).any();
-            block_sums_where(r, |g| g, active, |&g, row| term(r.units_of_row(view, g, row)), add);
+            block_sums_where(r, |g| g, active, |&g, row| push_term(ra4, r.units_of_row(view, g, row)), add);
         }
     }
 }

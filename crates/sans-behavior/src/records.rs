@@ -464,15 +464,11 @@ fn chunk_holding<'v>(view: &SwarmView<'v>, robots: Range<usize>) -> Option<&'v N
 #[allow(unsafe_code, reason = "unaligned loads of the chunk's columns and stores of whole rows")]
 mod avx2 {
     use std::arch::x86_64::{
-        _mm_loadu_si128, _mm_storeu_si128, _mm_unpackhi_epi32, _mm_unpackhi_epi64, _mm_unpacklo_epi32,
-        _mm_unpacklo_epi64, _mm256_loadu_pd, _mm256_permute2f128_pd, _mm256_storeu_pd, _mm256_unpackhi_pd,
-        _mm256_unpacklo_pd,
-    };
-
-    use std::arch::x86_64::{
-        __m256d, _mm_loadu_pd, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmpgt_epi64, _mm256_div_pd,
-        _mm256_mul_pd, _mm256_set_m128d, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd,
-        _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_sub_pd,
+        __m256d, _CMP_LT_OQ, _mm_loadu_pd, _mm_loadu_si128, _mm_storeu_si128, _mm_unpackhi_epi32, _mm_unpackhi_epi64,
+        _mm_unpacklo_epi32, _mm_unpacklo_epi64, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmp_pd,
+        _mm256_cmpgt_epi64, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_set_m128d,
+        _mm256_set_pd, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd, _mm256_setzero_pd,
+        _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd, _mm256_xor_pd,
     };
 
     use super::{LANES, Records};
@@ -542,38 +538,128 @@ mod avx2 {
         index.iter().fold([0; LANES], |m, j| std::array::from_fn(|l| m[l].max(j[l])))
     }
 
-    /// [`super::block_sums`] of `data` at each record's slot, handed to `each(k, sum)`:
-    /// each lane adds its robot's values in its list's order, `+0` past its list.
+    /// [`super::block_sums`] of `data` at each record's slot, handed to `each(k, sum)`.
     ///
     /// # Safety
     /// Every slot of `r.index` is within `data`.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn block_sums_of(r: &Records, data: &[[f64; 2]], mut each: impl FnMut(usize, [f64; 2])) {
+    pub(super) unsafe fn block_sums_of(r: &Records, data: &[[f64; 2]], each: impl FnMut(usize, [f64; 2])) {
         let base = data.as_ptr().cast::<f64>();
+        let gather = |_: usize, row: usize| {
+            // SAFETY: every slot is within `data` (the caller's promise), and a slot's
+            // pair is two contiguous f64.
+            let [p0, p1, p2, p3] = r.index[row].map(|j| unsafe { _mm_loadu_pd(base.add(2 * j as usize)) });
+            // (x0, y0, x2, y2) and (x1, y1, x3, y3), then unpacked.
+            let (a, b) = (_mm256_set_m128d(p2, p0), _mm256_set_m128d(p3, p1));
+            (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+        };
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { sums(r, gather, each) };
+    }
+
+    /// [`super::block_sums`] of the rows of two of the records' columns.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn block_sums_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], each: impl FnMut(usize, [f64; 2])) {
+        let rows = r.rows.last().map_or(0, |&n| n as usize);
+        assert!(xs.len() >= rows && ys.len() >= rows);
+        let (x, y) = (xs.as_ptr().cast::<f64>(), ys.as_ptr().cast::<f64>());
+        // SAFETY: every row is below `rows` (asserted within both columns), and a row
+        // is four contiguous f64.
+        let load = |_: usize, row: usize| unsafe { (_mm256_loadu_pd(x.add(4 * row)), _mm256_loadu_pd(y.add(4 * row))) };
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { sums(r, load, each) };
+    }
+
+    /// [`super::gradient_sums`]: `(s_j - s_i) u_ij`, with `s_i` the group's own
+    /// `readings` and `s_j` the records' slots in `heard`.
+    ///
+    /// # Safety
+    /// Every slot of `r.index` is within `heard`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn gradient_sums(
+        r: &Records,
+        readings: &[f64],
+        heard: &[f64],
+        each: impl FnMut(usize, [f64; 2]),
+    ) {
+        let rows = r.rows.last().map_or(0, |&n| n as usize);
+        assert!(r.ux.len() >= rows && r.uy.len() >= rows);
+        let (ux, uy, s) = (r.ux.as_ptr().cast::<f64>(), r.uy.as_ptr().cast::<f64>(), heard.as_ptr());
+        let term = |g: usize, row: usize| {
+            let si = r.own(readings, g).to_array();
+            let j = r.index[row].map(|j| j as usize);
+            // SAFETY: every slot is within `heard` (the caller's promise) and every row
+            // below `rows` (asserted within both columns); a row is four contiguous f64.
+            unsafe {
+                let sj = _mm256_set_pd(*s.add(j[3]), *s.add(j[2]), *s.add(j[1]), *s.add(j[0]));
+                let ds = _mm256_sub_pd(sj, _mm256_setr_pd(si[0], si[1], si[2], si[3]));
+                (
+                    _mm256_mul_pd(ds, _mm256_loadu_pd(ux.add(4 * row))),
+                    _mm256_mul_pd(ds, _mm256_loadu_pd(uy.add(4 * row))),
+                )
+            }
+        };
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { sums(r, term, each) };
+    }
+
+    /// Avoidance's sums from the unit-vector columns: `-(w u_ij)` with `w = ((R_a (1 /
+    /// d))^2)^2` where `d < R_a`, else `+0` ([`crate::avoid::push_term`], operation for
+    /// operation), `ra` being `R_a`.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn avoid_sums(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2])) {
+        let rows = r.rows.last().map_or(0, |&n| n as usize);
+        assert!([&r.distance, &r.inverse, &r.ux, &r.uy].iter().all(|c| c.len() >= rows));
+        let column = |c: &[f64x4]| c.as_ptr().cast::<f64>();
+        let (d, inv, ux, uy) = (column(&r.distance), column(&r.inverse), column(&r.ux), column(&r.uy));
+        let (ra, minus_zero) = (_mm256_set1_pd(ra), _mm256_set1_pd(-0.0));
+        let term = |_: usize, row: usize| {
+            // SAFETY: every row is below `rows` (asserted within the four columns), and a
+            // row is four contiguous f64.
+            let [d, inv, ux, uy] = [d, inv, ux, uy].map(|c| unsafe { _mm256_loadu_pd(c.add(4 * row)) });
+            let q = _mm256_mul_pd(ra, inv);
+            let q2 = _mm256_mul_pd(q, q);
+            let w = _mm256_and_pd(_mm256_mul_pd(q2, q2), _mm256_cmp_pd::<_CMP_LT_OQ>(d, ra));
+            (_mm256_xor_pd(_mm256_mul_pd(w, ux), minus_zero), _mm256_xor_pd(_mm256_mul_pd(w, uy), minus_zero))
+        };
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { sums(r, term, each) };
+    }
+
+    /// Each block robot's sum of `term(group, row)`'s lanes over its records, handed to
+    /// `each(k, sum)`: each lane adds its robot's terms in its list's order, `+0` past
+    /// its list (as [`super::block_sums`] does, so with its bits).
+    ///
+    /// # Safety
+    /// The CPU has AVX2 (inlined into the functions above, which have it).
+    #[inline(always)]
+    #[allow(clippy::inline_always, reason = "its intrinsics are AVX2 only inlined into functions with the feature")]
+    unsafe fn sums(
+        r: &Records,
+        term: impl Fn(usize, usize) -> (__m256d, __m256d),
+        mut each: impl FnMut(usize, [f64; 2]),
+    ) {
         for (g, counts) in r.counts.chunks(LANES).enumerate() {
             let (first, end) = (r.rows[g] as usize, r.rows[g + 1] as usize);
-            let (mut x, mut y) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            // SAFETY (of the intrinsics): the CPU has AVX2 (the caller's promise).
+            let (mut x, mut y) = unsafe { (_mm256_setzero_pd(), _mm256_setzero_pd()) };
             // Lane `l` is live at row `first + k` while `k < counts[l]`.
             let mut c = [0i64; LANES];
             for (c, &n) in c.iter_mut().zip(counts) {
                 *c = i64::from(n);
             }
-            let live_below = _mm256_setr_epi64x(c[0], c[1], c[2], c[3]);
+            let live_below = unsafe { _mm256_setr_epi64x(c[0], c[1], c[2], c[3]) };
             let every = if counts.len() == LANES { counts.iter().copied().min().unwrap_or(0) as usize } else { 0 };
             for row in first..end {
-                let j = r.index[row];
-                // SAFETY: every slot is within `data` (the caller's promise), and a
-                // slot's pair is two contiguous f64.
-                let [p0, p1, p2, p3] = j.map(|j| unsafe { _mm_loadu_pd(base.add(2 * j as usize)) });
-                // (x0, y0, x2, y2) and (x1, y1, x3, y3), then unpacked.
-                let (a, b) = (_mm256_set_m128d(p2, p0), _mm256_set_m128d(p3, p1));
-                let (mut xs, mut ys) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-                if row >= first + every {
-                    let k = _mm256_set1_epi64x((row - first) as i64);
-                    let live = _mm256_castsi256_pd(_mm256_cmpgt_epi64(live_below, k));
-                    (xs, ys) = (_mm256_and_pd(xs, live), _mm256_and_pd(ys, live));
+                let (mut xs, mut ys) = term(g, row);
+                unsafe {
+                    if row >= first + every {
+                        let k = _mm256_set1_epi64x((row - first) as i64);
+                        let live = _mm256_castsi256_pd(_mm256_cmpgt_epi64(live_below, k));
+                        (xs, ys) = (_mm256_and_pd(xs, live), _mm256_and_pd(ys, live));
+                    }
+                    (x, y) = (_mm256_add_pd(x, xs), _mm256_add_pd(y, ys));
                 }
-                (x, y) = (_mm256_add_pd(x, xs), _mm256_add_pd(y, ys));
             }
             // SAFETY: a register of four f64 is the array of them.
             let (x, y) =
@@ -759,6 +845,52 @@ fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], 
     block_sums(r, |_, row| gathered(data, r.index[row]), |k, v| weighting.add_to(&mut sums[k], mean(k, v)));
 }
 
+/// Adds `weighting` of each block robot's [`block_sums`] of the rows of `xs` and `ys`
+/// (two of the records' columns, such as `ux` and `uy`) to `sums`, bit for bit, in AVX2
+/// where the CPU has it.
+pub fn add_block_sums_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], sums: &mut [[f64; 2]], weighting: Weighting) {
+    add_block_sums_of_rows_as(r, (xs, ys), sums, weighting, has_avx2());
+}
+
+/// [`add_block_sums_of_rows`], in AVX2 or not (`vector` only where the CPU has AVX2).
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn add_block_sums_of_rows_as(
+    r: &Records,
+    (xs, ys): (&[f64x4], &[f64x4]),
+    sums: &mut [[f64; 2]],
+    weighting: Weighting,
+    vector: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if vector {
+        // SAFETY: the CPU has AVX2 (`vector`).
+        unsafe { avx2::block_sums_of_rows(r, xs, ys, |k, v| weighting.add_to(&mut sums[k], v)) };
+        return;
+    }
+    block_sums(r, |_, row| (xs[row], ys[row]), |k, v| weighting.add_to(&mut sums[k], v));
+}
+
+/// For each block robot, avoidance's sum over its records (thesis Eq. 3, `crate::Avoid`'s
+/// block path with the unit vectors, [`crate::avoid::push_term`]), handed to `each(k,
+/// sum)`; `ra` is `R_a`. In AVX2 where the CPU has it, by the same operations in the
+/// same order.
+pub(crate) fn avoid_sums(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2])) {
+    avoid_sums_as(r, ra, each, has_avx2());
+}
+
+/// [`avoid_sums`], in AVX2 or not (`vector` only where the CPU has AVX2).
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn avoid_sums_as(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2]), vector: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if vector {
+        // SAFETY: the CPU has AVX2 (`vector`).
+        unsafe { avx2::avoid_sums(r, ra, each) };
+        return;
+    }
+    let ra4 = f64x4::splat(ra);
+    block_sums(r, |_, m| crate::avoid::push_term(ra4, [r.distance[m], r.inverse[m], r.ux[m], r.uy[m]]), each);
+}
+
 /// The x and y parts of `data` at four slots, as four lanes each.
 #[inline]
 fn gathered(data: &[[f64; 2]], j: [u32; LANES]) -> (f64x4, f64x4) {
@@ -776,7 +908,23 @@ pub fn unit_term(r: &Records, row: usize) -> (f64x4, f64x4) {
 /// handed to `each(k, sum)`.
 #[inline]
 pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2])) {
+    gradient_sums_as(r, view, each, has_avx2());
+}
+
+/// [`gradient_sums`], in AVX2 or not (`vector` only where the CPU has AVX2): there the
+/// rows are four-wide in one register, the readings gathered without a bounds check
+/// per lane (every slot is checked against them once per block first).
+#[inline]
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn gradient_sums_as(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2]), vector: bool) {
     let (readings, heard) = (view.readings, view.heard_readings());
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the CPU has AVX2 (`vector`).
+    if vector && unsafe { avx2::most(&r.index) }.iter().all(|&j| (j as usize) < heard.len()) {
+        // SAFETY: the CPU has AVX2, and every slot is within `heard` (checked).
+        unsafe { avx2::gradient_sums(r, readings, heard, each) };
+        return;
+    }
     block_sums_with(
         r,
         |g| r.own(readings, g),
@@ -882,6 +1030,50 @@ mod tests {
                 assert_eq!(columns(&vector)[..take], columns(&portable)[..take], "{block:?}, units {units}");
             }
         }
+    }
+
+    #[test]
+    fn the_avx2_sums_of_avoidance_gradients_and_rows_are_the_portable_sums() {
+        // Lists of equal lengths (whole rows) and unequal ones, empty ones, a last group
+        // of fewer than four, pairs within R_a and not, a coincident pair.
+        let n: usize = 150;
+        let mut positions: Vec<[f64; 2]> =
+            (0..n).map(|k| [(k as f64 * 0.517).sin() * 6.0, (k as f64 * 0.29).cos() * 6.0 + (k % 5) as f64]).collect();
+        positions[9] = positions[4];
+        let readings: Vec<f64> = (0..n).map(|k| (k as f64 * 0.13).sin() * 10f64.powi((k % 5) as i32 - 2)).collect();
+        let lists: Vec<Vec<u32>> = (0..n)
+            .map(|i| {
+                let len = if i < 40 { 9 } else { (i * 11) % 17 };
+                (0..len).map(|r| ((i + 5 * r + 1) % n) as u32).collect()
+            })
+            .collect();
+        let neighbors = Neighbors::from_lists(&lists);
+        let view = SwarmView { avoid_range_m: 2.5, ..SwarmView::new(&positions, &readings, &neighbors) };
+        if !has_avx2() {
+            return;
+        }
+        let bits = |s: &[[f64; 2]]| s.iter().map(|v| v.map(f64::to_bits)).collect::<Vec<_>>();
+        let weighting = Weighting { gain: 0.7, normalize: false };
+        let (mut pushes, mut gradients) = (0, 0);
+        for block in [0..64, 64..128, 5..47, 128..150, 40..41] {
+            let mut r = Records::default();
+            r.fill(&view, block.clone(), true);
+            let sums = |f: &dyn Fn(bool, &mut Vec<[f64; 2]>)| {
+                let (mut a, mut b) = (vec![[0.5, -0.5]; block.len()], vec![[0.5, -0.5]; block.len()]);
+                f(false, &mut a);
+                f(true, &mut b);
+                assert_eq!(bits(&b), bits(&a), "{block:?}");
+                a
+            };
+            let avoid = sums(&|vector, out| avoid_sums_as(&r, 2.5, |k, v| weighting.add_to(&mut out[k], v), vector));
+            pushes += avoid.iter().filter(|v| **v != [0.5, -0.5]).count();
+            let grad =
+                sums(&|vector, out| gradient_sums_as(&r, &view, |k, v| weighting.add_to(&mut out[k], v), vector));
+            gradients += grad.iter().filter(|v| **v != [0.5, -0.5]).count();
+            sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.ux, &r.uy), out, weighting, vector));
+            sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.dx, &r.dy), out, weighting, vector));
+        }
+        assert!(pushes > 20 && gradients > 100, "{pushes} pushes, {gradients} gradients");
     }
 
     #[test]
