@@ -142,11 +142,13 @@ impl Records {
             &mut self.ux,
             &mut self.uy,
         ];
+        // Every row of every lane is written below: the columns are only made as long
+        // (not cleared and zeroed first).
         for column in columns.into_iter().take(if units { 7 } else { 3 }) {
-            column.clear();
+            column.truncate(total);
             column.resize(total, f64x4::ZERO);
         }
-        self.index.clear();
+        self.index.truncate(total);
         self.index.resize(total, [0; LANES]);
         let space = view.space;
         if let Some(found) = chunk.and_then(|c| Self::found_offsets(view, c)) {
@@ -972,9 +974,14 @@ mod tests {
         };
         let bits = |c: &[f64x4]| c.iter().flat_map(|v| v.to_array().map(f64::to_bits)).collect::<Vec<_>>();
         let columns = |r: &Records| [&r.dx, &r.dy, &r.d2, &r.distance, &r.inverse, &r.ux, &r.uy].map(|c| bits(c));
+        // One kept from block to block (its columns hold the last block's values).
+        let mut reused = Records::default();
         for block in [0..64, 64..128, 3..61, 250..256, 256..300, 17..18] {
             let mut again = Records::default();
             again.fill_as(&view(&kept, false), block.clone(), true, false);
+            reused.fill(&view(&kept, true), block.clone(), true);
+            assert_eq!(reused.index, again.index, "{block:?}, reused");
+            assert_eq!(columns(&reused), columns(&again), "{block:?}, reused");
             for vector in [false, true] {
                 if vector && !has_avx2() {
                     continue;
@@ -1016,17 +1023,22 @@ mod tests {
         let view = SwarmView { avoid_range_m: 2.0, ..SwarmView::new(&positions, &[], &neighbors) };
         let bits = |c: &[f64x4]| c.iter().flat_map(|v| v.to_array().map(f64::to_bits)).collect::<Vec<_>>();
         let columns = |r: &Records| [&r.dx, &r.dy, &r.d2, &r.distance, &r.inverse, &r.ux, &r.uy].map(|c| bits(c));
+        // One more kept from block to block (its columns hold the last block's values).
+        let mut reused = Records::default();
         for block in [0..64, 64..128, 3..61, 128..200, 17..18] {
             for units in [false, true] {
                 let mut portable = Records::default();
                 portable.fill_as(&view, block.clone(), units, false);
+                reused.fill(&view, block.clone(), units);
+                let take = if units { 7 } else { 3 };
+                assert_eq!(reused.index, portable.index, "{block:?}, units {units}, reused");
+                assert_eq!(columns(&reused)[..take], columns(&portable)[..take], "{block:?}, units {units}, reused");
                 if !has_avx2() {
                     continue;
                 }
                 let mut vector = Records::default();
                 vector.fill_as(&view, block.clone(), units, true);
                 assert_eq!(vector.index, portable.index, "{block:?}, units {units}");
-                let take = if units { 7 } else { 3 };
                 assert_eq!(columns(&vector)[..take], columns(&portable)[..take], "{block:?}, units {units}");
             }
         }
