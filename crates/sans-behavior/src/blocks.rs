@@ -32,6 +32,6 @@ pub use wide::f64x4;
 
 pub use crate::behavior::{Decide, Describe, block_records, gradient_sum, negated, unit_sum};
 pub use crate::records::{
-    add_block_means, add_block_means_of, add_block_sums, add_block_sums_of_rows, block_sums, block_sums_where,
-    block_sums_with, gradient_sums, unit_term,
+    add_block_means, add_block_means_of, add_block_means_of_rows, add_block_sums, add_block_sums_of_rows, block_sums,
+    block_sums_where, block_sums_with, gradient_sums, unit_term,
 };

@@ -2,7 +2,7 @@ use sans_config::{ConfigError, TableReader};
 
 use crate::align::mean_over;
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
-use crate::records::add_block_means;
+use crate::records::add_block_means_of_rows;
 
 /// Cohesion (Reynolds 1987; krABMaga's Flockers' "cohesion"): the mean over `j in N_i`
 /// of `p_j - p_i`, the offset to the neighbours' centroid (not unit vectors, unlike
@@ -18,7 +18,7 @@ impl Decide for Cohere {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        add_block_means(r, sums, weighting, |_, row| (r.dx[row], r.dy[row]));
+        add_block_means_of_rows(r, &r.dx, &r.dy, sums, weighting);
     }
 }
 

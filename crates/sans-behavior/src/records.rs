@@ -855,21 +855,49 @@ pub fn add_block_sums_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], sums: &mu
 }
 
 /// [`add_block_sums_of_rows`], in AVX2 or not (`vector` only where the CPU has AVX2).
-#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 fn add_block_sums_of_rows_as(
     r: &Records,
-    (xs, ys): (&[f64x4], &[f64x4]),
+    columns: (&[f64x4], &[f64x4]),
     sums: &mut [[f64; 2]],
     weighting: Weighting,
     vector: bool,
 ) {
+    sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], v), vector);
+}
+
+/// Adds `weighting` of each block robot's mean over its records of the rows of `xs`
+/// and `ys` (two of the records' columns, such as `dx` and `dy`) to `sums`:
+/// [`add_block_means`] of them, bit for bit, in AVX2 where the CPU has it.
+pub fn add_block_means_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], sums: &mut [[f64; 2]], weighting: Weighting) {
+    add_block_means_of_rows_as(r, (xs, ys), sums, weighting, has_avx2());
+}
+
+/// [`add_block_means_of_rows`], in AVX2 or not (`vector` only where the CPU has AVX2).
+fn add_block_means_of_rows_as(
+    r: &Records,
+    columns: (&[f64x4], &[f64x4]),
+    sums: &mut [[f64; 2]],
+    weighting: Weighting,
+    vector: bool,
+) {
+    let mean = |k: usize, v: [f64; 2]| {
+        let n = r.count(k);
+        if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
+    };
+    sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], mean(k, v)), vector);
+}
+
+/// [`block_sums`] of the rows of two of the records' columns, handed to `each(k, sum)`,
+/// in AVX2 or not (`vector` only where the CPU has AVX2).
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn sums_of_rows(r: &Records, (xs, ys): (&[f64x4], &[f64x4]), each: impl FnMut(usize, [f64; 2]), vector: bool) {
     #[cfg(target_arch = "x86_64")]
     if vector {
         // SAFETY: the CPU has AVX2 (`vector`).
-        unsafe { avx2::block_sums_of_rows(r, xs, ys, |k, v| weighting.add_to(&mut sums[k], v)) };
+        unsafe { avx2::block_sums_of_rows(r, xs, ys, each) };
         return;
     }
-    block_sums(r, |_, row| (xs[row], ys[row]), |k, v| weighting.add_to(&mut sums[k], v));
+    block_sums(r, |_, row| (xs[row], ys[row]), each);
 }
 
 /// For each block robot, avoidance's sum over its records (thesis Eq. 3, `crate::Avoid`'s
@@ -1083,7 +1111,7 @@ mod tests {
                 sums(&|vector, out| gradient_sums_as(&r, &view, |k, v| weighting.add_to(&mut out[k], v), vector));
             gradients += grad.iter().filter(|v| **v != [0.5, -0.5]).count();
             sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.ux, &r.uy), out, weighting, vector));
-            sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.dx, &r.dy), out, weighting, vector));
+            sums(&|vector, out| add_block_means_of_rows_as(&r, (&r.dx, &r.dy), out, weighting, vector));
         }
         assert!(pushes > 20 && gradients > 100, "{pushes} pushes, {gradients} gradients");
     }
