@@ -1,7 +1,7 @@
 use wide::f64x4;
 
 use crate::behavior::{Decide, Describe, SwarmView, Weighting, block_records, sqrt_below};
-use crate::records::{avoid_sums, block_sums_where};
+use crate::records::{avoid_sums, avoid_sums_within};
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
 /// (R_a / d_ij)^4 * (-u_ij)`. Always on, with gain `swarm.avoid_gain`.
@@ -57,9 +57,8 @@ impl Decide for Avoid {
             // No other behaviour needs the unit vectors: they are computed for the rows
             // with a neighbour within `R_a` only (`d^2 < sqrt_below(R_a)` exactly when `d <
             // R_a`), as the records would have them; other rows add zeros, and are passed over.
-            let within = f64x4::splat(sqrt_below(view.avoid_range_m));
-            let active = |row: usize| r.d2[row].simd_lt(within).any();
-            block_sums_where(r, |g| g, active, |&g, row| push_term(ra4, r.units_of_row(view, g, row)), add);
+            let within = sqrt_below(view.avoid_range_m);
+            avoid_sums_within(r, within, |g, row| push_term(ra4, r.units_of_row(view, g, row)), add);
         }
     }
 }

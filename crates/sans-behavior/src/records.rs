@@ -468,9 +468,10 @@ mod avx2 {
     use std::arch::x86_64::{
         __m256d, _CMP_LT_OQ, _mm_loadu_pd, _mm_loadu_si128, _mm_storeu_si128, _mm_unpackhi_epi32, _mm_unpackhi_epi64,
         _mm_unpacklo_epi32, _mm_unpacklo_epi64, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmp_pd,
-        _mm256_cmpgt_epi64, _mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_permute2f128_pd, _mm256_set_m128d,
-        _mm256_set_pd, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd, _mm256_setzero_pd,
-        _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd, _mm256_xor_pd,
+        _mm256_cmpgt_epi64, _mm256_div_pd, _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
+        _mm256_set_m128d, _mm256_set_pd, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd,
+        _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd,
+        _mm256_xor_pd,
     };
 
     use super::{LANES, Records};
@@ -556,7 +557,7 @@ mod avx2 {
             (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
         };
         // SAFETY: the CPU has AVX2 (this function's feature).
-        unsafe { sums(r, gather, each) };
+        unsafe { sums(r, |_| true, gather, each) };
     }
 
     /// [`super::block_sums`] of the rows of two of the records' columns.
@@ -569,7 +570,7 @@ mod avx2 {
         // is four contiguous f64.
         let load = |_: usize, row: usize| unsafe { (_mm256_loadu_pd(x.add(4 * row)), _mm256_loadu_pd(y.add(4 * row))) };
         // SAFETY: the CPU has AVX2 (this function's feature).
-        unsafe { sums(r, load, each) };
+        unsafe { sums(r, |_| true, load, each) };
     }
 
     /// [`super::gradient_sums`]: `(s_j - s_i) u_ij`, with `s_i` the group's own
@@ -602,7 +603,7 @@ mod avx2 {
             }
         };
         // SAFETY: the CPU has AVX2 (this function's feature).
-        unsafe { sums(r, term, each) };
+        unsafe { sums(r, |_| true, term, each) };
     }
 
     /// Avoidance's sums from the unit-vector columns: `-(w u_ij)` with `w = ((R_a (1 /
@@ -625,12 +626,41 @@ mod avx2 {
             (_mm256_xor_pd(_mm256_mul_pd(w, ux), minus_zero), _mm256_xor_pd(_mm256_mul_pd(w, uy), minus_zero))
         };
         // SAFETY: the CPU has AVX2 (this function's feature).
-        unsafe { sums(r, term, each) };
+        unsafe { sums(r, |_| true, term, each) };
+    }
+
+    /// Avoidance's sums without the unit-vector columns: the rows with a squared
+    /// distance below `within` (`sqrt_below(R_a)`) take `term(group, row)` (the pushes
+    /// from [`Records::units_of_row`]); the others, which add zeros, are passed over.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn avoid_sums_within(
+        r: &Records,
+        within: f64,
+        term: impl Fn(usize, usize) -> (f64x4, f64x4),
+        each: impl FnMut(usize, [f64; 2]),
+    ) {
+        let rows = r.rows.last().map_or(0, |&n| n as usize);
+        assert!(r.d2.len() >= rows);
+        let (d2, within) = (r.d2.as_ptr().cast::<f64>(), _mm256_set1_pd(within));
+        // SAFETY: every row is below `rows` (asserted within the column), and a row is
+        // four contiguous f64.
+        let active = |row: usize| {
+            let below = _mm256_cmp_pd::<_CMP_LT_OQ>(unsafe { _mm256_loadu_pd(d2.add(4 * row)) }, within);
+            _mm256_movemask_pd(below) != 0
+        };
+        let pushes = |g: usize, row: usize| {
+            let (x, y) = term(g, row);
+            // SAFETY: four lanes of f64 are a register of them.
+            unsafe { (std::mem::transmute::<f64x4, __m256d>(x), std::mem::transmute::<f64x4, __m256d>(y)) }
+        };
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { sums(r, active, pushes, each) };
     }
 
     /// Each block robot's sum of `term(group, row)`'s lanes over its records, handed to
     /// `each(k, sum)`: each lane adds its robot's terms in its list's order, `+0` past
-    /// its list (as [`super::block_sums`] does, so with its bits).
+    /// its list (as [`super::block_sums`] does, so with its bits). A row where
+    /// `active(row)` is false is passed over: its terms must be zeros.
     ///
     /// # Safety
     /// The CPU has AVX2 (inlined into the functions above, which have it).
@@ -638,6 +668,7 @@ mod avx2 {
     #[allow(clippy::inline_always, reason = "its intrinsics are AVX2 only inlined into functions with the feature")]
     unsafe fn sums(
         r: &Records,
+        active: impl Fn(usize) -> bool,
         term: impl Fn(usize, usize) -> (__m256d, __m256d),
         mut each: impl FnMut(usize, [f64; 2]),
     ) {
@@ -652,7 +683,7 @@ mod avx2 {
             }
             let live_below = unsafe { _mm256_setr_epi64x(c[0], c[1], c[2], c[3]) };
             let every = if counts.len() == LANES { counts.iter().copied().min().unwrap_or(0) as usize } else { 0 };
-            for row in first..end {
+            for row in (first..end).filter(|&row| active(row)) {
                 let (mut xs, mut ys) = term(g, row);
                 unsafe {
                     if row >= first + every {
@@ -908,6 +939,37 @@ pub(crate) fn avoid_sums(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2])
     avoid_sums_as(r, ra, each, has_avx2());
 }
 
+/// Avoidance's sums without the unit-vector columns (`crate::Avoid`'s block path): the
+/// rows with a squared distance below `within` (`sqrt_below(R_a)`) add `term(group,
+/// row)`, the others (zeros) are passed over, in AVX2 where the CPU has it.
+pub(crate) fn avoid_sums_within(
+    r: &Records,
+    within: f64,
+    term: impl Fn(usize, usize) -> (f64x4, f64x4),
+    each: impl FnMut(usize, [f64; 2]),
+) {
+    avoid_sums_within_as(r, within, term, each, has_avx2());
+}
+
+/// [`avoid_sums_within`], in AVX2 or not (`vector` only where the CPU has AVX2).
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn avoid_sums_within_as(
+    r: &Records,
+    within: f64,
+    term: impl Fn(usize, usize) -> (f64x4, f64x4),
+    each: impl FnMut(usize, [f64; 2]),
+    vector: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if vector {
+        // SAFETY: the CPU has AVX2 (`vector`).
+        unsafe { avx2::avoid_sums_within(r, within, term, each) };
+        return;
+    }
+    let within = f64x4::splat(within);
+    block_sums_where(r, |g| g, |row| r.d2[row].simd_lt(within).any(), |&g, row| term(g, row), each);
+}
+
 /// [`avoid_sums`], in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 fn avoid_sums_as(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2]), vector: bool) {
@@ -1112,6 +1174,15 @@ mod tests {
             gradients += grad.iter().filter(|v| **v != [0.5, -0.5]).count();
             sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.ux, &r.uy), out, weighting, vector));
             sums(&|vector, out| add_block_means_of_rows_as(&r, (&r.dx, &r.dy), out, weighting, vector));
+            // Without the unit vectors: only the rows with a pair within R_a.
+            let mut bare = Records::default();
+            bare.fill(&view, block.clone(), false);
+            let (ra4, within) = (f64x4::splat(2.5), crate::behavior::sqrt_below(2.5));
+            let term = |g: usize, row: usize| crate::avoid::push_term(ra4, bare.units_of_row(&view, g, row));
+            let pushed = sums(&|vector, out| {
+                avoid_sums_within_as(&bare, within, term, |k, v| weighting.add_to(&mut out[k], v), vector);
+            });
+            assert_eq!(bits(&pushed), bits(&avoid), "{block:?}: the pushes with the unit vectors");
         }
         assert!(pushes > 20 && gradients > 100, "{pushes} pushes, {gradients} gradients");
     }
