@@ -5,10 +5,13 @@
 //!
 //! A sum from them has the bits of the plain loop over the robot's list (a lane past its
 //! robot's last record adds `+0`), so a behaviour's block path and its per-robot
-//! [`crate::Decide::vector`] agree bit for bit.
+//! [`crate::Decide::vector`] agree bit for bit. The sums of two of the records' columns
+//! ([`add_block_sums_of_rows`], [`add_block_means_of_rows`]) and the means of values
+//! gathered at the neighbours ([`add_block_means_of`]) run in AVX2 where the CPU has it,
+//! with the same bits; [`add_block_sums`] takes any term.
 //!
 //! ```
-//! use sans_behavior::blocks::{add_block_sums, block_records, unit_sum, unit_term};
+//! use sans_behavior::blocks::{add_block_sums_of_rows, block_records, unit_sum};
 //! use sans_behavior::{Decide, Describe, SwarmView, Weighting};
 //!
 //! /// Toward the neighbours (thesis Eq. 5-8), written as the built-in `attract` is.
@@ -21,7 +24,9 @@
 //!
 //!     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
 //!         let r = block_records(view);
-//!         add_block_sums(r, sums, weighting, |_, row| unit_term(r, row));
+//!         // The sum of `u_ij`; `add_block_sums(r, sums, weighting, |_, row| unit_term(r, row))`
+//!         // gives the same bits, by a term that could be any other.
+//!         add_block_sums_of_rows(r, &r.ux, &r.uy, sums, weighting);
 //!     }
 //! }
 //!
