@@ -345,7 +345,7 @@ impl Records {
         units: bool,
     ) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if !rows.is_empty() {
+        if !rows.is_empty() && has_avx2() {
             let runs = lists.map(|l| &l[..rows.len()]);
             // SAFETY: the CPU has AVX2 (the caller's promise).
             if runs.iter().any(|run| (unsafe { avx2::most_of(run) } as usize) >= heard.len()) {
@@ -859,13 +859,14 @@ pub fn add_block_means_of(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]],
 
 /// [`add_block_means_of`], in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], weighting: Weighting, vector: bool) {
     let mean = |k: usize, v: [f64; 2]| {
         let n = r.count(k);
         if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
     };
     #[cfg(target_arch = "x86_64")]
-    if vector {
+    if vector && has_avx2() {
         // SAFETY: the CPU has AVX2 (`vector`).
         let most = unsafe { avx2::most(&r.index) };
         if most.iter().all(|&j| (j as usize) < data.len()) {
@@ -921,9 +922,10 @@ fn add_block_means_of_rows_as(
 /// [`block_sums`] of the rows of two of the records' columns, handed to `each(k, sum)`,
 /// in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn sums_of_rows(r: &Records, (xs, ys): (&[f64x4], &[f64x4]), each: impl FnMut(usize, [f64; 2]), vector: bool) {
     #[cfg(target_arch = "x86_64")]
-    if vector {
+    if vector && has_avx2() {
         // SAFETY: the CPU has AVX2 (`vector`).
         unsafe { avx2::block_sums_of_rows(r, xs, ys, each) };
         return;
@@ -953,6 +955,7 @@ pub(crate) fn avoid_sums_within(
 
 /// [`avoid_sums_within`], in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn avoid_sums_within_as(
     r: &Records,
     within: f64,
@@ -961,7 +964,7 @@ fn avoid_sums_within_as(
     vector: bool,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if vector {
+    if vector && has_avx2() {
         // SAFETY: the CPU has AVX2 (`vector`).
         unsafe { avx2::avoid_sums_within(r, within, term, each) };
         return;
@@ -972,9 +975,10 @@ fn avoid_sums_within_as(
 
 /// [`avoid_sums`], in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn avoid_sums_as(r: &Records, ra: f64, each: impl FnMut(usize, [f64; 2]), vector: bool) {
     #[cfg(target_arch = "x86_64")]
-    if vector {
+    if vector && has_avx2() {
         // SAFETY: the CPU has AVX2 (`vector`).
         unsafe { avx2::avoid_sums(r, ra, each) };
         return;
@@ -1008,11 +1012,12 @@ pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, 
 /// per lane (every slot is checked against them once per block first).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn gradient_sums_as(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2]), vector: bool) {
     let (readings, heard) = (view.readings, view.heard_readings());
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the CPU has AVX2 (`vector`).
-    if vector && unsafe { avx2::most(&r.index) }.iter().all(|&j| (j as usize) < heard.len()) {
+    if vector && has_avx2() && unsafe { avx2::most(&r.index) }.iter().all(|&j| (j as usize) < heard.len()) {
         // SAFETY: the CPU has AVX2, and every slot is within `heard` (checked).
         unsafe { avx2::gradient_sums(r, readings, heard, each) };
         return;
@@ -1185,6 +1190,14 @@ mod tests {
             assert_eq!(bits(&pushed), bits(&avoid), "{block:?}: the pushes with the unit vectors");
         }
         assert!(pushes > 20 && gradients > 100, "{pushes} pushes, {gradients} gradients");
+        // Slots past the readings heard, or past the positions, are refused (a panic on
+        // the portable path), not read.
+        let mut r = Records::default();
+        r.fill(&view, 0..64, true);
+        let short = SwarmView { readings: &readings[..n / 2], ..view };
+        assert!(std::panic::catch_unwind(|| gradient_sums(&r, &short, |_, _| ())).is_err());
+        let few = SwarmView { positions: &positions[..n / 2], ..view };
+        assert!(std::panic::catch_unwind(|| Records::default().fill(&few, 0..64, true)).is_err());
     }
 
     #[test]

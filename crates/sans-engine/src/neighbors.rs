@@ -1236,6 +1236,8 @@ mod tests {
                     v.extend([e, e.next_up(), e.next_down(), e + 0.5 * c]);
                 }
                 v.retain(|&x| x >= lo && x < lo + w);
+                // The domain's far end, which a wrap can round to (its cell clamped).
+                v.push(lo + w);
                 v
             };
             let (xs, ys) = (edges(x0, width, g.nx, g.cw), edges(y0, height, g.ny, g.ch));
