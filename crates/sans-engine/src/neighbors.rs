@@ -85,6 +85,12 @@ pub(crate) struct Searcher {
     cell_start: Vec<u32>,
     /// The permutation of the last rebuild: `order[new] = old`.
     order: Vec<u32>,
+    /// The positions' x and y as columns, while a fill runs (kept allocated).
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    /// The most robots for which a fill makes the columns ([`COLUMNS_MAX_ROBOTS`]; other
+    /// values in tests).
+    columns_max: usize,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -155,15 +161,34 @@ fn lengthen<T: Copy + Default>(column: &mut Vec<T>, need: usize) {
     }
 }
 
+/// The positions' x and y as two columns, where a fill made them ([`COLUMNS_MAX_ROBOTS`]).
+type Columns<'a> = Option<(&'a [f64], &'a [f64])>;
+
+/// Up to this many robots a grid fill first copies the positions into an x and a y
+/// column, so a cell's candidates are gathered by copies of runs (boids at 1,000 birds:
+/// 8% fewer instructions). Past it the 16 bytes a robot are left out: a swarm of 10^6
+/// robots stays within 200 bytes a robot.
+const COLUMNS_MAX_ROBOTS: usize = 1 << 17;
+
 /// Everything a chunk fill reads.
 struct Inputs<'a> {
     positions: &'a [[f64; 2]],
+    /// The positions as columns, where the fill made them.
+    columns: Columns<'a>,
     alive: &'a [bool],
     space: Space,
     /// Entries the lists may still take this step (of [`MAX_NEIGHBOR_ENTRIES`]).
     left: &'a AtomicUsize,
     /// Set once a chunk's take of its entries would pass what is left.
     over: &'a AtomicBool,
+}
+
+/// `xs` and `ys` emptied and filled with the positions' x and y.
+fn refill_columns(xs: &mut Vec<f64>, ys: &mut Vec<f64>, positions: &[[f64; 2]]) {
+    xs.clear();
+    ys.clear();
+    xs.extend(positions.iter().map(|p| p[0]));
+    ys.extend(positions.iter().map(|p| p[1]));
 }
 
 /// Entries past a candidate buffer's last ([`Candidates::seal`]): the vector scan reads
@@ -218,12 +243,19 @@ impl Candidates {
         self.slots.len() - PAD_CANDIDATES
     }
 
-    /// Appends the consecutive slots `from..to`.
-    fn push_run(&mut self, positions: &[[f64; 2]], from: u32, to: u32) {
-        let run = &positions[from as usize..to as usize];
+    /// Appends the consecutive slots `from..to`: two copies of runs of `columns` (the
+    /// positions' x and y, where the fill made them), else split from the positions.
+    fn push_run(&mut self, positions: &[[f64; 2]], columns: Columns<'_>, from: u32, to: u32) {
+        let range = from as usize..to as usize;
         self.slots.extend(from..to);
-        self.xs.extend(run.iter().map(|p| p[0]));
-        self.ys.extend(run.iter().map(|p| p[1]));
+        if let Some((xs, ys)) = columns {
+            self.xs.extend_from_slice(&xs[range.clone()]);
+            self.ys.extend_from_slice(&ys[range]);
+        } else {
+            let run = &positions[range];
+            self.xs.extend(run.iter().map(|p| p[0]));
+            self.ys.extend(run.iter().map(|p| p[1]));
+        }
     }
 
     /// Appends every slot that is alive.
@@ -519,7 +551,8 @@ impl Searcher {
     /// A search for robots that move at most `step_m` metres a step.
     pub(crate) fn new(mode: NeighborSearch, ranges: Ranges, space: Space, step_m: f64) -> Self {
         let limits = Limits { in_range_below: sqrt_below(ranges.comm) };
-        Self { mode, ranges, limits, space, step_m, max_entries: MAX_NEIGHBOR_ENTRIES, ..Self::default() }
+        let (max_entries, columns_max) = (MAX_NEIGHBOR_ENTRIES, COLUMNS_MAX_ROBOTS);
+        Self { mode, ranges, limits, space, step_m, max_entries, columns_max, ..Self::default() }
     }
 
     /// Whether this search keeps the robots in cell order (the grid) for `count` robots.
@@ -662,8 +695,16 @@ impl Searcher {
     ) -> Result<(), usize> {
         let left = AtomicUsize::new(self.max_entries);
         let over = AtomicBool::new(false);
-        let inputs = Inputs { positions, alive, space: self.space, left: &left, over: &over };
         let grid = self.uses_grid(positions.len());
+        // The positions as columns, for the cells' runs (made again each fill, kept
+        // allocated).
+        let (mut xs, mut ys) = (std::mem::take(&mut self.xs), std::mem::take(&mut self.ys));
+        let columns = grid && positions.len() <= self.columns_max;
+        if columns {
+            refill_columns(&mut xs, &mut ys, positions);
+        }
+        let columns = columns.then_some((&xs[..], &ys[..]));
+        let inputs = Inputs { positions, columns, alive, space: self.space, left: &left, over: &over };
         // One candidate buffer per chunk, kept from step to step.
         let mut buffers = std::mem::take(&mut self.buffers);
         buffers.resize_with(neighbors.chunks.len(), Candidates::default);
@@ -716,6 +757,7 @@ impl Searcher {
         };
         exec.for_each(zip(&mut neighbors.chunks[..], &mut buffers[..]), fill);
         self.buffers = buffers;
+        (self.xs, self.ys) = (xs, ys);
         self.last_entries = neighbors.total();
         if over.load(Ordering::Relaxed) { Err(self.max_entries) } else { Ok(()) }
     }
@@ -740,7 +782,7 @@ impl Searcher {
             for row in g.rows(cy) {
                 for (x0, x1) in g.columns(cx) {
                     let (from, to) = (self.cell_start[row * g.nx + x0], self.cell_start[row * g.nx + x1 + 1]);
-                    c.push_run(inputs.positions, from, to);
+                    c.push_run(inputs.positions, inputs.columns, from, to);
                 }
             }
             c.unwrapped = g.unwrapped_around(cx, cy);
@@ -1262,6 +1304,42 @@ mod tests {
             }
         }
         assert!(unwrapped > 100 && wrapped > 100, "{unwrapped} unwrapped, {wrapped} wrapped");
+    }
+
+    #[test]
+    fn the_cells_gathered_from_columns_or_from_the_positions_list_the_same() {
+        // 3,000 robots in clumps on a torus and a plane, without a skin: the candidates
+        // copied from the positions' columns, or split from the positions (past
+        // `COLUMNS_MAX_ROBOTS`), give the same lists and kept offsets, bit for bit.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let positions: Vec<[f64; 2]> = (0..3000)
+            .map(|k| [f64::from(k % 7) * 5.0 + 4.0 * uniform(), f64::from(k % 5) * 6.0 + 5.0 * uniform()])
+            .collect();
+        for space in [Space::Plane, Space::Torus { x0: 0.0, y0: 0.0, width: 40.0, height: 30.0 }] {
+            let found = |columns_max: usize| {
+                let alive = vec![true; positions.len()];
+                let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 3.0 }, space, 0.0);
+                searcher.columns_max = columns_max;
+                let order = searcher.rebuild(&positions, &alive, Exec::Serial).expect("a grid").to_vec();
+                let slots: Vec<[f64; 2]> = order.iter().map(|&o| positions[o as usize]).collect();
+                let mut neighbors = Neighbors::new(slots.len());
+                searcher.fill(&slots, &alive, &mut neighbors, Exec::Serial).expect("within the bound");
+                let lists: Vec<Vec<u32>> = (0..slots.len()).map(|i| neighbors.of(i).to_vec()).collect();
+                let offsets: Vec<Option<Vec<u64>>> = neighbors
+                    .chunks
+                    .iter()
+                    .map(|c| c.found_offsets().map(|(dx, dy)| dx.iter().chain(dy).map(|v| v.to_bits()).collect()))
+                    .collect();
+                (lists, offsets)
+            };
+            let (with, without) = (found(COLUMNS_MAX_ROBOTS), found(0));
+            assert_eq!(with, without, "{space:?}");
+            assert!(with.0.iter().map(Vec::len).sum::<usize>() > 30_000, "{space:?}: dense enough");
+        }
     }
 
     #[test]
