@@ -39,6 +39,9 @@ pub struct Records {
     rows: Vec<u32>,
     /// `j`'s slot (in padding: the robot's own slot).
     pub index: Vec<[u32; LANES]>,
+    /// Every slot of `index` is below this, found when the records were filled (0 where
+    /// it was not: then the AVX2 paths that gather at the slots check them themselves).
+    slots_below: usize,
     /// `p_j - p_i` (the minimum image on a torus), metres.
     pub dx: Vec<f64x4>,
     /// See `dx`.
@@ -97,6 +100,13 @@ impl Records {
         column[m / LANES].as_mut_array()[m % LANES] = x;
     }
 
+    /// Whether every slot of the records is below `n` (as found when they were filled;
+    /// `false` where that was not found).
+    #[inline]
+    fn slots_within(&self, n: usize) -> bool {
+        self.slots_below > 0 && self.slots_below <= n
+    }
+
     /// Whether `distance`, `inverse`, `ux` and `uy` are computed.
     #[must_use]
     pub fn has_units(&self) -> bool {
@@ -112,17 +122,28 @@ impl Records {
 
     /// [`Records::fill`], with the AVX2 transposes of kept offsets or without (`vector`
     /// only where the CPU has AVX2).
+    #[allow(unsafe_code, reason = "the AVX2 maximum is called only where the CPU has AVX2")]
     fn fill_as(&mut self, view: &SwarmView<'_>, robots: Range<usize>, units: bool, vector: bool) {
         self.units = units;
         self.start = robots.start;
         self.counts.clear();
         let chunk = chunk_holding(view, robots.clone());
+        self.slots_below = 0;
         match chunk {
             // A block within one chunk (as the engine's are): its lists' lengths are the
-            // differences of the chunk's starts.
+            // differences of the chunk's starts, and its lists one run of the chunk's
+            // slots, whose greatest (with the padding's, the block's own slots and 0)
+            // bounds every slot of the rows.
             Some(c) => {
                 let starts = &c.offsets[robots.start - c.start..=robots.end - c.start];
                 self.counts.extend(starts.windows(2).map(|w| w[1] - w[0]));
+                #[cfg(target_arch = "x86_64")]
+                if vector {
+                    let items = &c.items[starts[0] as usize..starts[starts.len() - 1] as usize];
+                    // SAFETY: the CPU has AVX2 (`vector`, the caller's promise).
+                    let most = unsafe { avx2::most_of(items) } as usize;
+                    self.slots_below = (most + 1).max(robots.end);
+                }
             }
             None => self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32)),
         }
@@ -345,13 +366,9 @@ impl Records {
         units: bool,
     ) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if !rows.is_empty() && has_avx2() {
+        if !rows.is_empty() && has_avx2() && self.slots_within(heard.len()) {
             let runs = lists.map(|l| &l[..rows.len()]);
-            // SAFETY: the CPU has AVX2 (the caller's promise).
-            if runs.iter().any(|run| (unsafe { avx2::most_of(run) } as usize) >= heard.len()) {
-                return 0;
-            }
-            // SAFETY: the CPU has AVX2, and every slot of the runs is within `heard`
+            // SAFETY: the CPU has AVX2, and every slot of the block is within `heard`
             // (checked just above).
             unsafe { avx2::plane_rows(self, rows.start, runs, heard, pi, units) };
             return rows.len();
@@ -532,13 +549,6 @@ mod avx2 {
                 store(&mut records.uy, row, _mm256_mul_pd(y, inv));
             }
         }
-    }
-
-    /// The greatest slot of each lane of `index` (0 for none), eight lanes an
-    /// instruction.
-    #[target_feature(enable = "avx2")]
-    pub(super) fn most(index: &[[u32; LANES]]) -> [u32; LANES] {
-        index.iter().fold([0; LANES], |m, j| std::array::from_fn(|l| m[l].max(j[l])))
     }
 
     /// [`super::block_sums`] of `data` at each record's slot, handed to `each(k, sum)`.
@@ -852,7 +862,8 @@ pub fn add_block_means(
 /// to `sums`: [`add_block_means`] of the gathered values, bit for bit (the same sums
 /// in the same order). Where the CPU has AVX2, a row's four values are two 16-byte
 /// loads into each half of two registers and two unpacks, with no bounds check per
-/// lane (every slot is checked against `data` once per block first).
+/// lane (the records' slots are bounded when they are filled, and the bound is checked
+/// against `data`).
 pub fn add_block_means_of(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], weighting: Weighting) {
     add_block_means_of_as(r, data, sums, weighting, has_avx2());
 }
@@ -866,15 +877,11 @@ fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], 
         if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
     };
     #[cfg(target_arch = "x86_64")]
-    if vector && has_avx2() {
-        // SAFETY: the CPU has AVX2 (`vector`).
-        let most = unsafe { avx2::most(&r.index) };
-        if most.iter().all(|&j| (j as usize) < data.len()) {
-            // SAFETY: the CPU has AVX2 (`vector`), and every slot of the records is
-            // within `data`.
-            unsafe { avx2::block_sums_of(r, data, |k, v| weighting.add_to(&mut sums[k], mean(k, v))) };
-            return;
-        }
+    if vector && has_avx2() && r.slots_within(data.len()) {
+        // SAFETY: the CPU has AVX2 (checked), and every slot of the records is within
+        // `data` (checked).
+        unsafe { avx2::block_sums_of(r, data, |k, v| weighting.add_to(&mut sums[k], mean(k, v))) };
+        return;
     }
     block_sums(r, |_, row| gathered(data, r.index[row]), |k, v| weighting.add_to(&mut sums[k], mean(k, v)));
 }
@@ -1009,15 +1016,15 @@ pub fn gradient_sums(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, 
 
 /// [`gradient_sums`], in AVX2 or not (`vector` only where the CPU has AVX2): there the
 /// rows are four-wide in one register, the readings gathered without a bounds check
-/// per lane (every slot is checked against them once per block first).
+/// per lane (the records' slots are bounded when they are filled, and the bound is
+/// checked against the readings).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn gradient_sums_as(r: &Records, view: &SwarmView<'_>, each: impl FnMut(usize, [f64; 2]), vector: bool) {
     let (readings, heard) = (view.readings, view.heard_readings());
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: the CPU has AVX2 (`vector`).
-    if vector && has_avx2() && unsafe { avx2::most(&r.index) }.iter().all(|&j| (j as usize) < heard.len()) {
+    if vector && has_avx2() && r.slots_within(heard.len()) {
         // SAFETY: the CPU has AVX2, and every slot is within `heard` (checked).
         unsafe { avx2::gradient_sums(r, readings, heard, each) };
         return;
@@ -1133,6 +1140,7 @@ mod tests {
                 }
                 let mut vector = Records::default();
                 vector.fill_as(&view, block.clone(), units, true);
+                assert!(vector.slots_within(n), "{block:?}: the plane's rows in AVX2 run");
                 assert_eq!(vector.index, portable.index, "{block:?}, units {units}");
                 assert_eq!(columns(&vector)[..take], columns(&portable)[..take], "{block:?}, units {units}");
             }
@@ -1165,6 +1173,8 @@ mod tests {
         for block in [0..64, 64..128, 5..47, 128..150, 40..41] {
             let mut r = Records::default();
             r.fill(&view, block.clone(), true);
+            // The gathers' paths run: the slots were bounded when the records were filled.
+            assert!(r.slots_within(n), "{block:?}");
             let sums = |f: &dyn Fn(bool, &mut Vec<[f64; 2]>)| {
                 let (mut a, mut b) = (vec![[0.5, -0.5]; block.len()], vec![[0.5, -0.5]; block.len()]);
                 f(false, &mut a);
@@ -1219,6 +1229,7 @@ mod tests {
         for block in [0..lengths.len(), 1..12, 14..15] {
             let mut records = Records::default();
             records.fill(&view, block.clone(), false);
+            assert_eq!(records.slots_within(n), has_avx2(), "{block:?}: bounded where the gathers use it");
             let mut plain = vec![[0.25, -1.0]; block.len()];
             for (k, i) in block.clone().enumerate() {
                 let mut v = [0.0f64, 0.0];
@@ -1241,7 +1252,9 @@ mod tests {
         // A slot past the data is refused (a panic on the portable path), not read.
         let mut records = Records::default();
         records.fill(&view, 0..8, false);
-        let short = &data[..n / 2];
+        // One entry short of the block's greatest slot.
+        let most = lists[..8].iter().flatten().copied().max().expect("neighbours") as usize;
+        let short = &data[..most];
         let out = std::panic::catch_unwind(|| add_block_means_of(&records, short, &mut [[0.0; 2]; 8], weighting));
         assert!(out.is_err());
     }
