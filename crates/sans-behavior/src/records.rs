@@ -276,6 +276,12 @@ impl Records {
                     row[l] = pad_slot;
                 }
             }
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU has AVX2 (`avx2`).
+                unsafe { avx2::finish_rows(self, first..end, units) };
+                continue;
+            }
             for row in first..end {
                 let (x, y) = (self.dx[row], self.dy[row]);
                 self.d2[row] = x * x + y * y;
@@ -491,8 +497,44 @@ mod avx2 {
         _mm256_xor_pd,
     };
 
+    use std::ops::Range;
+
     use super::{LANES, Records};
     use wide::f64x4;
+
+    /// Rows `rows` of `records`' squared distances and, with `units`, distances,
+    /// inverses and unit vectors from their offsets, by `write_row`'s operations in the
+    /// same order, four lanes an instruction.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn finish_rows(records: &mut Records, rows: Range<usize>, units: bool) {
+        assert!(rows.end <= records.dx.len() && rows.end <= records.dy.len() && rows.end <= records.d2.len());
+        assert!(
+            !units
+                || [&records.distance, &records.inverse, &records.ux, &records.uy].iter().all(|c| rows.end <= c.len())
+        );
+        let one = _mm256_set1_pd(1.0);
+        let load = |column: &[f64x4], row: usize| {
+            // SAFETY: a row is four contiguous f64.
+            unsafe { _mm256_loadu_pd(column[row].as_array().as_ptr()) }
+        };
+        let store = |column: &mut [f64x4], row: usize, v: __m256d| {
+            // SAFETY: a row is four contiguous f64.
+            unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
+        };
+        for row in rows {
+            let (x, y) = (load(&records.dx, row), load(&records.dy, row));
+            let d2 = _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y));
+            store(&mut records.d2, row, d2);
+            if units {
+                let d = _mm256_sqrt_pd(d2);
+                let inv = _mm256_div_pd(one, d);
+                store(&mut records.distance, row, d);
+                store(&mut records.inverse, row, inv);
+                store(&mut records.ux, row, _mm256_mul_pd(x, inv));
+                store(&mut records.uy, row, _mm256_mul_pd(y, inv));
+            }
+        }
+    }
 
     /// The greatest slot of `slots` (0 for none), eight an instruction.
     #[target_feature(enable = "avx2")]
