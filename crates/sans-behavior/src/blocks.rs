@@ -6,7 +6,7 @@
 //! A sum from them has the bits of the plain loop over the robot's list (a lane past its
 //! robot's last record adds `+0`), so a behaviour's block path and its per-robot
 //! [`crate::Decide::vector`] agree bit for bit. The sums of two of the records' columns
-//! ([`add_block_sums_of_rows`], [`add_block_means_of_rows`]) and the means of values
+//! ([`add_block_sums_of_rows`], [`add_block_means_of_rows`], [`block_sums_of_rows`]) and the means of values
 //! gathered at the neighbours ([`add_block_means_of`]) run in AVX2 where the CPU has it,
 //! with the same bits; [`add_block_sums`] takes any term.
 //!
@@ -38,5 +38,5 @@ pub use wide::f64x4;
 pub use crate::behavior::{Decide, Describe, block_records, gradient_sum, negated, unit_sum};
 pub use crate::records::{
     add_block_means, add_block_means_of, add_block_means_of_rows, add_block_sums, add_block_sums_of_rows, block_sums,
-    block_sums_where, block_sums_with, gradient_sums, unit_term,
+    block_sums_of_rows, block_sums_where, block_sums_with, gradient_sums, unit_term,
 };

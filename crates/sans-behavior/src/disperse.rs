@@ -1,7 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, SwarmView, Weighting, block_records, negated, unit_sum};
-use crate::records::{block_sums, unit_term};
+use crate::records::block_sums_of_rows;
 
 /// Disperse (thesis 3.2.3): the opposite of attract, `-sum over j in N_i of u_ij`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -14,7 +14,7 @@ impl Decide for Disperse {
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let r = block_records(view);
-        block_sums(r, |_, m| unit_term(r, m), |k, v| weighting.add_to(&mut sums[k], negated(v)));
+        block_sums_of_rows(r, &r.ux, &r.uy, |k, v| weighting.add_to(&mut sums[k], negated(v)));
     }
 }
 

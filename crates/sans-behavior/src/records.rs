@@ -968,6 +968,13 @@ fn add_block_means_of_rows_as(
     sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], mean(k, v)), vector);
 }
 
+/// For each block robot, [`block_sums`] of the rows of `xs` and `ys` (two of the
+/// records' columns, such as `ux` and `uy`), handed to `each(k, sum)`, bit for bit, in
+/// AVX2 where the CPU has it.
+pub fn block_sums_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], each: impl FnMut(usize, [f64; 2])) {
+    sums_of_rows(r, (xs, ys), each, has_avx2());
+}
+
 /// [`block_sums`] of the rows of two of the records' columns, handed to `each(k, sum)`,
 /// in AVX2 or not (`vector` only where the CPU has AVX2).
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
