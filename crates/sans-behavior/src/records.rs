@@ -37,8 +37,10 @@ pub struct Records {
     counts: Vec<u32>,
     /// First row of each group, one more entry than groups.
     rows: Vec<u32>,
-    /// `j`'s slot (in padding: the robot's own slot).
-    pub index: Vec<[u32; LANES]>,
+    /// `j`'s slot (in padding: the robot's own slot). Private, unlike the columns: the
+    /// AVX2 gathers read at these slots unchecked, within the bound found when they were
+    /// written ([`Records::index`] reads them).
+    index: Vec<[u32; LANES]>,
     /// Every slot of `index` is below this, found when the records were filled (0 where
     /// it was not: then the AVX2 paths that gather at the slots check them themselves).
     slots_below: usize,
@@ -87,6 +89,13 @@ impl Records {
     #[must_use]
     pub fn at(column: &[f64x4], m: usize) -> f64 {
         column[m / LANES].as_array()[m % LANES]
+    }
+
+    /// Each row's four slots (`j`'s, or in padding the robot's own).
+    #[inline]
+    #[must_use]
+    pub fn index(&self) -> &[[u32; LANES]] {
+        &self.index
     }
 
     /// Record `m`'s neighbour slot.

@@ -1094,7 +1094,7 @@ mod tests {
                     let (mut a, mut b) = (Records::default(), Records::default());
                     a.fill(&view(&kept), block.clone(), units);
                     b.fill(&view(&forgotten), block.clone(), units);
-                    assert_eq!(a.index, b.index, "{space:?} {block:?}");
+                    assert_eq!(a.index(), b.index(), "{space:?} {block:?}");
                     let columns = |r: &Records| {
                         let mut all = vec![bits(&r.dx), bits(&r.dy), bits(&r.d2)];
                         if units {
@@ -1103,7 +1103,7 @@ mod tests {
                         all
                     };
                     assert_eq!(columns(&a), columns(&b), "{space:?} {block:?} units {units}");
-                    assert!(a.index.len() > 2 * block.len(), "several neighbours a robot");
+                    assert!(a.index().len() > 2 * block.len(), "several neighbours a robot");
                 }
             }
         }
@@ -1145,7 +1145,7 @@ mod tests {
                 a.fill(&view(&neighbors), block.clone(), true);
                 b.fill(&view(&forgotten), block, true);
                 let bits = |c: &[_]| (0..4 * c.len()).map(|m| Records::at(c, m).to_bits()).collect::<Vec<u64>>();
-                assert_eq!((&a.index, bits(&a.dx), bits(&a.ux)), (&b.index, bits(&b.dx), bits(&b.ux)));
+                assert_eq!((a.index(), bits(&a.dx), bits(&a.ux)), (b.index(), bits(&b.dx), bits(&b.ux)));
             }
         }
     }
