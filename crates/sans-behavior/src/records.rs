@@ -41,8 +41,9 @@ pub struct Records {
     /// AVX2 gathers read at these slots unchecked, within the bound found when they were
     /// written ([`Records::index`] reads them).
     index: Vec<[u32; LANES]>,
-    /// Every slot of `index` is below this, found when the records were filled (0 where
-    /// it was not: then the AVX2 paths that gather at the slots check them themselves).
+    /// Every slot of `index` is below this, found when the records were filled and set
+    /// once every row is written (0 where it was not found: then the AVX2 paths that
+    /// gather at the slots are not taken).
     slots_below: usize,
     /// `p_j - p_i` (the minimum image on a torus), metres.
     pub dx: Vec<f64x4>,
@@ -137,7 +138,9 @@ impl Records {
         self.start = robots.start;
         self.counts.clear();
         let chunk = chunk_holding(view, robots.clone());
+        // Set once the rows are written (a fill that fails part way leaves 0).
         self.slots_below = 0;
+        let mut bound = 0;
         match chunk {
             // A block within one chunk (as the engine's are): its lists' lengths are the
             // differences of the chunk's starts, and its lists one run of the chunk's
@@ -151,7 +154,7 @@ impl Records {
                     let items = &c.items[starts[0] as usize..starts[starts.len() - 1] as usize];
                     // SAFETY: the CPU has AVX2 (`vector`, the caller's promise).
                     let most = unsafe { avx2::most_of(items) } as usize;
-                    self.slots_below = (most + 1).max(robots.end);
+                    bound = (most + 1).max(robots.end);
                 }
             }
             None => self.counts.extend(robots.clone().map(|i| view.neighbors.of(i).len() as u32)),
@@ -184,10 +187,12 @@ impl Records {
         if let Some(found) = chunk.and_then(|c| Self::found_offsets(view, c)) {
             self.copy_rows(robots, units, found, vector);
         } else if let Space::Plane = space {
-            self.fill_rows(view, robots, units, vector, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
+            let plane = vector.then_some(bound);
+            self.fill_rows(view, robots, units, plane, |pi, pj| [pj[0] - pi[0], pj[1] - pi[1]]);
         } else {
-            self.fill_rows(view, robots, units, false, |pi, pj| space.offset(pi, pj));
+            self.fill_rows(view, robots, units, None, |pi, pj| space.offset(pi, pj));
         }
+        self.slots_below = bound;
         if !units {
             return;
         }
@@ -328,17 +333,18 @@ impl Records {
     /// with its squared distances and, with `units`, its distances, inverses and unit
     /// vectors (`offset(p_i, p_j)` is `p_j - p_i`, the minimum image on a torus).
     ///
-    /// With `plane_avx2` (the plane's plain differences, and a CPU with AVX2), the rows
-    /// of a group of four up to its shortest list read each lane's neighbour position by
-    /// one 16-byte load and find the four offsets by two unpacks and two subtractions,
-    /// the same subtractions as `offset`'s.
+    /// With `plane` (the plane's plain differences, a CPU with AVX2, and the bound on
+    /// the block's slots, 0 where none was found), the rows of a group of four up to its
+    /// shortest list read each lane's neighbour position by one 16-byte load and find
+    /// the four offsets by two unpacks and two subtractions, the same subtractions as
+    /// `offset`'s.
     #[allow(unsafe_code, reason = "the AVX2 rows are called only where the CPU has AVX2")]
     fn fill_rows(
         &mut self,
         view: &SwarmView<'_>,
         robots: Range<usize>,
         units: bool,
-        plane_avx2: bool,
+        plane: Option<usize>,
         offset: impl Fn([f64; 2], [f64; 2]) -> [f64; 2],
     ) {
         let (positions, heard) = (view.positions, view.heard_positions());
@@ -350,8 +356,9 @@ impl Records {
             let lists: [&[u32]; LANES] =
                 std::array::from_fn(|l| if l < lanes { view.neighbors.of(own[l]) } else { &[] });
             let pi: [[f64; 2]; LANES] = own.map(|i| positions[i]);
-            let every = if plane_avx2 && lanes == LANES { lists.iter().map(|l| l.len()).min().unwrap_or(0) } else { 0 };
-            let done = self.plane_rows(first..first + every, lists, heard, pi, units);
+            let every =
+                if plane.is_some() && lanes == LANES { lists.iter().map(|l| l.len()).min().unwrap_or(0) } else { 0 };
+            let done = self.plane_rows(first..first + every, lists, (heard, plane.unwrap_or(0)), pi, units);
             for (r, row) in (first..end).enumerate().skip(done) {
                 let (mut index, mut x, mut y) = ([0; LANES], [PAD; LANES], [PAD; LANES]);
                 for l in 0..LANES {
@@ -369,26 +376,26 @@ impl Records {
 
     /// [`Records::fill_rows`]' rows `rows` of a group of four (each lane's list at least
     /// as long) in AVX2, on the plane: returns how many it wrote, all of them, or none
-    /// where a slot is not within `heard` (the caller then writes them one lane at a time)
-    /// or off x86-64. Only where the CPU has AVX2.
+    /// where the CPU has no AVX2 or the block's slots are not all known to be within
+    /// `heard` (`bound`, 0 for not known; the caller then writes them one lane at a time).
     #[allow(unsafe_code, reason = "called only where the CPU has AVX2")]
     fn plane_rows(
         &mut self,
         rows: Range<usize>,
         lists: [&[u32]; LANES],
-        heard: &[[f64; 2]],
+        (heard, bound): (&[[f64; 2]], usize),
         pi: [[f64; 2]; LANES],
         units: bool,
     ) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if !rows.is_empty() && has_avx2() && self.slots_within(heard.len()) {
+        if !rows.is_empty() && has_avx2() && bound > 0 && bound <= heard.len() {
             let runs = lists.map(|l| &l[..rows.len()]);
             // SAFETY: the CPU has AVX2, and every slot of the block is within `heard`
             // (checked just above).
             unsafe { avx2::plane_rows(self, rows.start, runs, heard, pi, units) };
             return rows.len();
         }
-        let _ = (rows, lists, heard, pi, units);
+        let _ = (rows, lists, heard, bound, pi, units);
         0
     }
 
@@ -489,8 +496,10 @@ fn has_avx2() -> bool {
 /// blocks are held), if one does and `robots` is not empty.
 fn chunk_holding<'v>(view: &SwarmView<'v>, robots: Range<usize>) -> Option<&'v NeighborChunk> {
     let chunk = view.neighbors.chunks.get(robots.start / CHUNK_ROBOTS)?;
-    (!robots.is_empty() && robots.start >= chunk.start && robots.end < chunk.start + chunk.offsets.len())
-        .then_some(chunk)
+    // `Neighbors::of` finds a slot's list in chunk `slot / CHUNK_ROBOTS`: every slot of
+    // the block in this chunk's range, and in this chunk by that rule too.
+    let one = !robots.is_empty() && (robots.end - 1) / CHUNK_ROBOTS == robots.start / CHUNK_ROBOTS;
+    (one && robots.start >= chunk.start && robots.end < chunk.start + chunk.offsets.len()).then_some(chunk)
 }
 
 /// The four-lane transposes of [`Records::fill`] where the CPU has AVX2.
@@ -1266,6 +1275,25 @@ mod tests {
         assert!(std::panic::catch_unwind(|| gradient_sums(&r, &short, |_, _| ())).is_err());
         let few = SwarmView { positions: &positions[..n / 2], ..view };
         assert!(std::panic::catch_unwind(|| Records::default().fill(&few, 0..64, true)).is_err());
+    }
+
+    #[test]
+    fn a_block_across_chunks_is_not_bounded_by_one_of_them() {
+        // Chunk 0 made to claim the slots past 256 too: a block across the chunks'
+        // boundary reads robots 256 on from chunk 1 (`Neighbors::of`), so chunk 0's
+        // slots bound nothing, and the gathers' AVX2 paths are not taken.
+        let n = 300;
+        let positions: Vec<[f64; 2]> = (0..n).map(|k| [k as f64, 0.0]).collect();
+        let lists: Vec<Vec<u32>> = (0..n).map(|i| vec![((i + 1) % n) as u32, ((i + 7) % n) as u32]).collect();
+        let mut neighbors = Neighbors::from_lists(&lists);
+        let last = *neighbors.chunks[0].offsets.last().expect("offsets");
+        neighbors.chunks[0].offsets.extend((1..=n - CHUNK_ROBOTS).map(|k| last + k as u32));
+        let view = SwarmView::new(&positions, &[], &neighbors);
+        let mut records = Records::default();
+        records.fill(&view, 250..260, false);
+        assert!(!records.slots_within(n), "across chunks: no bound");
+        records.fill(&view, 0..64, false);
+        assert_eq!(records.slots_within(n), has_avx2(), "within one chunk: bounded");
     }
 
     #[test]

@@ -166,7 +166,7 @@ type Columns<'a> = Option<(&'a [f64], &'a [f64])>;
 
 /// Up to this many robots a grid fill first copies the positions into an x and a y
 /// column, so a cell's candidates are gathered by copies of runs (boids at 1,000 birds:
-/// 8% fewer instructions). Past it the 16 bytes a robot are left out: a swarm of 10^6
+/// 2.5% fewer instructions, the gather's 15% fewer). Past it the 16 bytes a robot are left out: a swarm of 10^6
 /// robots stays within 200 bytes a robot.
 const COLUMNS_MAX_ROBOTS: usize = 1 << 17;
 
@@ -699,7 +699,8 @@ impl Searcher {
         // The positions as columns, for the cells' runs (made again each fill, kept
         // allocated).
         let (mut xs, mut ys) = (std::mem::take(&mut self.xs), std::mem::take(&mut self.ys));
-        let columns = grid && positions.len() <= self.columns_max;
+        // (Not with a skin but just after a rebuild: the candidates' lists are read then.)
+        let columns = grid && (self.skin_m == 0.0 || self.fresh) && positions.len() <= self.columns_max;
         if columns {
             refill_columns(&mut xs, &mut ys, positions);
         }
