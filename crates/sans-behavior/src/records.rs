@@ -530,28 +530,40 @@ mod avx2 {
             !units
                 || [&records.distance, &records.inverse, &records.ux, &records.uy].iter().all(|c| rows.end <= c.len())
         );
-        let one = _mm256_set1_pd(1.0);
         let load = |column: &[f64x4], row: usize| {
             // SAFETY: a row is four contiguous f64.
             unsafe { _mm256_loadu_pd(column[row].as_array().as_ptr()) }
         };
-        let store = |column: &mut [f64x4], row: usize, v: __m256d| {
-            // SAFETY: a row is four contiguous f64.
-            unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
-        };
         for row in rows {
-            let (x, y) = (load(&records.dx, row), load(&records.dy, row));
-            let d2 = _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y));
-            store(&mut records.d2, row, d2);
-            if units {
-                let d = _mm256_sqrt_pd(d2);
-                let inv = _mm256_div_pd(one, d);
-                store(&mut records.distance, row, d);
-                store(&mut records.inverse, row, inv);
-                store(&mut records.ux, row, _mm256_mul_pd(x, inv));
-                store(&mut records.uy, row, _mm256_mul_pd(y, inv));
-            }
+            let offsets = (load(&records.dx, row), load(&records.dy, row));
+            finish_row(records, row, offsets, units);
         }
+    }
+
+    /// Row `row`'s squared distances from its offsets `(x, y)` and, with `units`, its
+    /// distances, inverses and unit vectors, stored in `records`' columns
+    /// (`Records::write_units`' operations in its order).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn finish_row(records: &mut Records, row: usize, (x, y): (__m256d, __m256d), units: bool) {
+        let d2 = _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y));
+        store(&mut records.d2, row, d2);
+        if units {
+            let d = _mm256_sqrt_pd(d2);
+            let inv = _mm256_div_pd(_mm256_set1_pd(1.0), d);
+            store(&mut records.distance, row, d);
+            store(&mut records.inverse, row, inv);
+            store(&mut records.ux, row, _mm256_mul_pd(x, inv));
+            store(&mut records.uy, row, _mm256_mul_pd(y, inv));
+        }
+    }
+
+    /// `v` into row `row` of `column`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn store(column: &mut [f64x4], row: usize, v: __m256d) {
+        // SAFETY: a row is four contiguous f64.
+        unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
     }
 
     /// The greatest slot of `slots` (0 for none), eight an instruction.
@@ -582,11 +594,6 @@ mod avx2 {
         let base = heard.as_ptr().cast::<f64>();
         let px = _mm256_setr_pd(pi[0][0], pi[1][0], pi[2][0], pi[3][0]);
         let py = _mm256_setr_pd(pi[0][1], pi[1][1], pi[2][1], pi[3][1]);
-        let one = _mm256_set1_pd(1.0);
-        let store = |column: &mut [f64x4], row: usize, v: __m256d| {
-            // SAFETY: a row is four contiguous f64.
-            unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
-        };
         for r in 0..rows {
             let row = first + r;
             let slots = runs.map(|run| run[r]);
@@ -596,18 +603,9 @@ mod avx2 {
             let [p0, p1, p2, p3] = slots.map(|j| unsafe { _mm_loadu_pd(base.add(2 * j as usize)) });
             let (a, b) = (_mm256_set_m128d(p2, p0), _mm256_set_m128d(p3, p1));
             let (x, y) = (_mm256_sub_pd(_mm256_unpacklo_pd(a, b), px), _mm256_sub_pd(_mm256_unpackhi_pd(a, b), py));
-            let d2 = _mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y));
             store(&mut records.dx, row, x);
             store(&mut records.dy, row, y);
-            store(&mut records.d2, row, d2);
-            if units {
-                let d = _mm256_sqrt_pd(d2);
-                let inv = _mm256_div_pd(one, d);
-                store(&mut records.distance, row, d);
-                store(&mut records.inverse, row, inv);
-                store(&mut records.ux, row, _mm256_mul_pd(x, inv));
-                store(&mut records.uy, row, _mm256_mul_pd(y, inv));
-            }
+            finish_row(records, row, (x, y), units);
         }
     }
 
