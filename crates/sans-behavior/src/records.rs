@@ -99,6 +99,14 @@ impl Records {
         &self.index
     }
 
+    /// The block's `k`-th robot's mean of a sum `v` over its records: `v` divided by
+    /// their count (`v` itself, zero, for none).
+    #[inline]
+    fn mean(&self, k: usize, v: [f64; 2]) -> [f64; 2] {
+        let n = self.count(k);
+        if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
+    }
+
     /// Record `m`'s neighbour slot.
     #[inline]
     #[must_use]
@@ -231,7 +239,7 @@ impl Records {
 
     /// [`Records::fill_rows`] from the offsets the search kept (`found`): the same
     /// rows, each entry's offset read where `fill_rows` computes it by the same
-    /// subtractions. A lane's list is a run of the chunk's columns: with `avx2`, the
+    /// subtractions. A lane's list is a run of the chunk's columns: with `vector` (and a CPU with AVX2), the
     /// rows up to the group's shortest list (in fours) are 4x4 transposes of the four
     /// lanes' runs; the rest of each run is copied into its lane (then its padding).
     /// The rows' squared distances (and units) are then found four at a time.
@@ -241,9 +249,10 @@ impl Records {
         robots: Range<usize>,
         units: bool,
         (chunk, dx, dy): (&NeighborChunk, &[f64], &[f64]),
-        avx2: bool,
+        vector: bool,
     ) {
         let count = robots.len();
+        let vector = vector && has_avx2();
         for g in 0..count.div_ceil(LANES) {
             let (first, end) = (self.rows[g] as usize, self.rows[g + 1] as usize);
             let lanes = (count - g * LANES).min(LANES);
@@ -255,12 +264,12 @@ impl Records {
             // Where the CPU has AVX2, the rows up to the shortest list (in fours) are
             // the transposes of the four lanes' runs, four entries of each at a time.
             let every = runs.iter().map(|(from, to)| to - from).min().unwrap_or(0);
-            let whole = if avx2 { every - every % LANES } else { 0 };
+            let whole = if vector { every - every % LANES } else { 0 };
             #[cfg(target_arch = "x86_64")]
             if whole > 0 {
                 let from = runs.map(|(from, _)| from);
                 let rows = first..first + whole;
-                // SAFETY: the CPU has AVX2 (`avx2`; `whole` is 0 without).
+                // SAFETY: the CPU has AVX2 (`vector`, checked; `whole` is 0 without).
                 unsafe {
                     avx2::transpose(&mut self.dx[rows.clone()], dx, from);
                     avx2::transpose(&mut self.dy[rows.clone()], dy, from);
@@ -291,8 +300,8 @@ impl Records {
                 }
             }
             #[cfg(target_arch = "x86_64")]
-            if avx2 {
-                // SAFETY: the CPU has AVX2 (`avx2`).
+            if vector {
+                // SAFETY: the CPU has AVX2 (`vector`, checked).
                 unsafe { avx2::finish_rows(self, first..end, units) };
                 continue;
             }
@@ -909,11 +918,7 @@ pub fn add_block_means(
     weighting: Weighting,
     term: impl Fn(usize, usize) -> (f64x4, f64x4),
 ) {
-    block_sums(r, term, |k, v| {
-        let n = r.count(k);
-        let mean = if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] };
-        weighting.add_to(&mut sums[k], mean);
-    });
+    block_sums(r, term, |k, v| weighting.add_to(&mut sums[k], r.mean(k, v)));
 }
 
 /// Adds `weighting` of each block robot's mean of `data[j]` over its records' slots `j`
@@ -930,10 +935,7 @@ pub fn add_block_means_of(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]],
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], weighting: Weighting, vector: bool) {
-    let mean = |k: usize, v: [f64; 2]| {
-        let n = r.count(k);
-        if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
-    };
+    let mean = |k: usize, v: [f64; 2]| r.mean(k, v);
     #[cfg(target_arch = "x86_64")]
     if vector && has_avx2() && r.slots_within(data.len()) {
         // SAFETY: the CPU has AVX2 (checked), and every slot of the records is within
@@ -948,18 +950,7 @@ fn add_block_means_of_as(r: &Records, data: &[[f64; 2]], sums: &mut [[f64; 2]], 
 /// (two of the records' columns, such as `ux` and `uy`) to `sums`, bit for bit, in AVX2
 /// where the CPU has it.
 pub fn add_block_sums_of_rows(r: &Records, xs: &[f64x4], ys: &[f64x4], sums: &mut [[f64; 2]], weighting: Weighting) {
-    add_block_sums_of_rows_as(r, (xs, ys), sums, weighting, has_avx2());
-}
-
-/// [`add_block_sums_of_rows`], in AVX2 or not (`vector` only where the CPU has AVX2).
-fn add_block_sums_of_rows_as(
-    r: &Records,
-    columns: (&[f64x4], &[f64x4]),
-    sums: &mut [[f64; 2]],
-    weighting: Weighting,
-    vector: bool,
-) {
-    sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], v), vector);
+    sums_of_rows(r, (xs, ys), |k, v| weighting.add_to(&mut sums[k], v), has_avx2());
 }
 
 /// Adds `weighting` of each block robot's mean over its records of the rows of `xs`
@@ -977,11 +968,7 @@ fn add_block_means_of_rows_as(
     weighting: Weighting,
     vector: bool,
 ) {
-    let mean = |k: usize, v: [f64; 2]| {
-        let n = r.count(k);
-        if n == 0 { v } else { [v[0] / n as f64, v[1] / n as f64] }
-    };
-    sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], mean(k, v)), vector);
+    sums_of_rows(r, columns, |k, v| weighting.add_to(&mut sums[k], r.mean(k, v)), vector);
 }
 
 /// For each block robot, [`block_sums`] of the rows of `xs` and `ys` (two of the
@@ -1252,7 +1239,7 @@ mod tests {
             let grad =
                 sums(&|vector, out| gradient_sums_as(&r, &view, |k, v| weighting.add_to(&mut out[k], v), vector));
             gradients += grad.iter().filter(|v| **v != [0.5, -0.5]).count();
-            sums(&|vector, out| add_block_sums_of_rows_as(&r, (&r.ux, &r.uy), out, weighting, vector));
+            sums(&|vector, out| sums_of_rows(&r, (&r.ux, &r.uy), |k, v| weighting.add_to(&mut out[k], v), vector));
             sums(&|vector, out| add_block_means_of_rows_as(&r, (&r.dx, &r.dy), out, weighting, vector));
             // Without the unit vectors: only the rows with a pair within R_a.
             let mut bare = Records::default();

@@ -926,6 +926,15 @@ fn fill_chunk(
 mod tests {
     use super::*;
 
+    /// Uniform draws in `[0, 1)` from a linear congruential generator seeded with `seed`
+    /// (the tests' clumped swarms).
+    fn uniforms(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// Each robot's neighbours as robot numbers, in the search's order: the positions
     /// are put in the order the search asks for (as the stepper does), then searched.
     fn lists(mode: NeighborSearch, positions: &[[f64; 2]], comm: f64, space: Space) -> Vec<Vec<u32>> {
@@ -1029,11 +1038,7 @@ mod tests {
     fn records_read_from_the_kept_offsets_are_the_records_found_again() {
         use sans_behavior::{Records, SwarmView};
         // 700 robots (three chunks) in clumps, some coincident, on a torus and a plane.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = || {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = uniforms(0x9e37_79b9_7f4a_7c15u64);
         let mut positions: Vec<[f64; 2]> = (0..700)
             .map(|k| {
                 let clump = [f64::from(k % 7) * 5.5, f64::from(k % 5) * 6.0];
@@ -1312,11 +1317,7 @@ mod tests {
         // 3,000 robots in clumps on a torus and a plane, without a skin: the candidates
         // copied from the positions' columns, or split from the positions (past
         // `COLUMNS_MAX_ROBOTS`), give the same lists and kept offsets, bit for bit.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = || {
-            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = uniforms(0x2545_f491_4f6c_dd1du64);
         let positions: Vec<[f64; 2]> = (0..3000)
             .map(|k| [f64::from(k % 7) * 5.0 + 4.0 * uniform(), f64::from(k % 5) * 6.0 + 5.0 * uniform()])
             .collect();
