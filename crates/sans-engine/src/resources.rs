@@ -6,7 +6,7 @@ use crate::neighbors::MAX_NEIGHBOR_ENTRIES;
 use crate::scenario::Scenario;
 
 /// Memory a robot takes at a modest density, bytes: its state, its neighbour list (a
-/// dozen neighbours) and its metrics (measured: 199 bytes at W2's density, BENCHMARKS.md).
+/// dozen neighbours) and its metrics (measured: 188 bytes at W2's density, BENCHMARKS.md).
 pub const BYTES_PER_ROBOT: u64 = 256;
 
 /// What one step's messages cost beyond their robots' bytes: four arrays, each a
@@ -16,6 +16,31 @@ pub const STEP_ARRAYS_BYTES: u64 = 4 * (24 + 16);
 /// The share of the memory a run may plan to fill: the rest is left for what no
 /// estimate counts (the allocator's arenas, threads' stacks, the writers' buffers).
 pub const PLANNED_SHARE: f64 = 0.875;
+
+/// From this many robots the pages of the blocks a step frees are given back to the
+/// system ([`give_back_freed`]).
+pub(crate) const GIVE_BACK_MIN_ROBOTS: usize = 1 << 17;
+
+/// Gives the pages of freed heap blocks back to the system (glibc's `malloc_trim`), for
+/// a swarm of at least [`GIVE_BACK_MIN_ROBOTS`] robots; nothing elsewhere. glibc keeps
+/// what a thread's arena frees resident, and a large swarm's step frees large blocks
+/// (a rebuild's reorder buffers, the lists' blocks they grew out of) that the next
+/// allocations do not fit in: at 10^6 robots the peak resident set was 34 MB above the
+/// heap's peak without it (W2 for 2 steps: 200 -> 183 MiB with it after the reorder
+/// and the fill, BENCHMARKS.md). A call costs a walk over the free blocks.
+pub(crate) fn give_back_freed(robots: usize) {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    if robots >= GIVE_BACK_MIN_ROBOTS {
+        // SAFETY: `malloc_trim` only hands free blocks' whole pages back to the kernel
+        // (under the allocator's own lock); no live allocation is touched.
+        #[allow(unsafe_code)]
+        unsafe {
+            libc::malloc_trim(0);
+        }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    let _ = robots;
+}
 
 /// What a run will need.
 #[derive(Debug, Clone, Copy, PartialEq)]

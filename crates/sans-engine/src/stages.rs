@@ -154,11 +154,17 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
         state.reordered = false;
         return Ok(());
     };
-    permute_each([&mut state.positions, &mut state.previous, &mut state.directions], order);
+    // The 16-byte arrays go through the buffer `decide` writes next, whose contents no
+    // one reads before `decide` writes every slot: at a million robots that is 16 MB
+    // the reorder does not allocate while the last step's lists are still held.
+    for data in [&mut state.positions, &mut state.previous, &mut state.directions] {
+        permute(data, order, &mut work.next_directions);
+    }
     permute_each([&mut state.headings, &mut state.bearings, &mut state.throttles, &mut state.readings], order);
     permute_each([&mut state.wheels], order);
     permute_each([&mut state.alive, &mut state.broadcasting], order);
     permute_each([&mut state.robots], order);
+    crate::resources::give_back_freed(state.positions.len());
     if state.wants_samples {
         state.slots.resize(state.robots.len(), 0);
         for (slot, &r) in state.robots.iter().enumerate() {
@@ -305,9 +311,12 @@ fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
     }
     let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
     let clock = state.clock;
-    work.searcher
+    let r = work
+        .searcher
         .fill(&state.positions, heard, &mut state.neighbors, work.exec)
-        .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
+        .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit });
+    crate::resources::give_back_freed(state.positions.len());
+    r
 }
 
 /// `hear` under the message model: every robot heard broadcasts (its position with the

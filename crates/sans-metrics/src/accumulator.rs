@@ -683,27 +683,28 @@ fn centroid(s: &Sample<'_>) -> [f64; 2] {
 }
 
 /// Union-find's root, halving the path on the way.
-fn root(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
+fn root(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        parent[i as usize] = parent[parent[i as usize] as usize];
+        i = parent[i as usize];
     }
     i
 }
 
-/// Whether the alive robots form one connected communication graph.
+/// Whether the alive robots form one connected communication graph (the forest in 4
+/// bytes a robot: slots are `u32`).
 fn connected(s: &Sample<'_>) -> bool {
     let n = s.positions.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    for i in 0..n {
-        for &j in s.view.neighbor_indices(i) {
-            let (a, b) = (root(&mut parent, i), root(&mut parent, j as usize));
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for i in 0..n as u32 {
+        for &j in s.view.neighbor_indices(i as usize) {
+            let (a, b) = (root(&mut parent, i), root(&mut parent, j));
             if a != b {
-                parent[a.max(b)] = a.min(b);
+                parent[a.max(b) as usize] = a.min(b);
             }
         }
     }
-    let mut roots = (0..n).filter(|&i| s.alive[i]).map(|i| root(&mut parent, i));
+    let mut roots = (0..n).filter(|&i| s.alive[i]).map(|i| root(&mut parent, i as u32));
     let first = roots.next();
     roots.all(|r| Some(r) == first)
 }

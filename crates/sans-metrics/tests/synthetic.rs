@@ -140,3 +140,54 @@ fn collisions_count_contact_onsets() {
     assert_eq!(m.collisions, 2);
     assert_eq!(m.min_pairwise_distance_m, Some(0.6));
 }
+
+/// `connected_at_end` from the last sample's lists, where the graph is known: a pair
+/// joined only through a robot one of them lists (the lists need not be symmetric)
+/// counts, and two groups with no list between them do not.
+#[test]
+fn connected_at_end_follows_the_lists_either_way() {
+    let s = scenario("[[behavior]]\nkind = \"find_max\"", 5, 1.0);
+    let connected = |lists: &[Vec<u32>]| {
+        let positions = vec![[0.0, 0.0]; 5];
+        let values: Vec<f64> = positions.iter().map(|p| s.field.value(*p)).collect();
+        let (zeros, east, alive) = (vec![0.0; 5], vec![[1.0, 0.0]; 5], vec![true; 5]);
+        let neighbors = Neighbors::from_lists(lists);
+        let view = SwarmView { headings: &zeros, bearings: &east, ..SwarmView::new(&positions, &values, &neighbors) };
+        let mut acc = Accumulator::new(&s);
+        acc.observe(&Sample {
+            k: 0,
+            last: 0,
+            time_s: 0.0,
+            positions: &positions,
+            previous_positions: None,
+            headings: &zeros,
+            values: &values,
+            gradients: None,
+            directions: &east,
+            bearings: None,
+            alive: &alive,
+            robots: &[],
+            slots: &[],
+            moved_from: None,
+            closest_pair_m: None,
+            contact_onsets: 0,
+            obstacle_stops: 0,
+            space: s.space,
+            phase: None,
+            change: None,
+            states: None,
+            view,
+        })
+        .unwrap();
+        acc.finish().connected_at_end
+    };
+    // 0-1-2 and 3-4, each edge listed by one end only (the higher robot listing the lower).
+    let apart = [vec![], vec![0], vec![1], vec![], vec![3]];
+    assert!(!connected(&apart));
+    // Robot 2 hears robot 4: one graph.
+    let joined = [vec![], vec![0], vec![1, 4], vec![], vec![3]];
+    assert!(connected(&joined));
+    // Robot 0 hears 4 and 2 hears 3 (the lower listing the higher): one graph again.
+    assert!(connected(&[vec![4], vec![0], vec![1, 3], vec![], vec![]]));
+    assert!(!connected(&[vec![1], vec![], vec![3], vec![4], vec![]]));
+}
