@@ -3,7 +3,7 @@ use std::sync::Arc;
 use sans_behavior::Space;
 use sans_behavior::{Feature, Goal};
 use sans_engine::exec::{Exec, zip};
-use sans_engine::{Observer, OutputError, Sample, Scenario, permute_in_place};
+use sans_engine::{Observer, OutputError, Sample, Scenario, permute, permute_in_place};
 use sans_field::{Contours, Polyline, nearest_projection};
 
 use crate::Metrics;
@@ -300,6 +300,8 @@ pub struct Accumulator {
     collisions: u64,
     /// Each slot's robot's path so far, moved along when the slots change.
     path_m: Vec<f64>,
+    /// Where `path_m` is moved to, up to [`GATHER_MAX_ROBOTS`] robots (then swapped).
+    path_scratch: Vec<f64>,
     space: Space,
     final_centroid: [f64; 2],
     connected_at_end: bool,
@@ -376,6 +378,7 @@ impl Accumulator {
             min_distance_m: None,
             collisions: 0,
             path_m: vec![0.0; scenario.swarm.count],
+            path_scratch: Vec::new(),
             space: scenario.space,
             final_centroid: [0.0, 0.0],
             connected_at_end: false,
@@ -591,7 +594,11 @@ impl Accumulator {
     fn observe_motion(&mut self, s: &Sample<'_>) {
         // Nothing is accumulated before sample 0, whose slots may be any order.
         if let Some(moved_from) = s.moved_from.filter(|_| s.k > 0) {
-            permute_in_place(&mut self.path_m, moved_from);
+            if self.path_m.len() <= GATHER_MAX_ROBOTS {
+                permute(&mut self.path_m, moved_from, &mut self.path_scratch);
+            } else {
+                permute_in_place(&mut self.path_m, moved_from);
+            }
         }
         if let Some(previous) = s.previous_positions {
             let space = self.space;
@@ -656,6 +663,11 @@ struct Now {
     field: sans_field::Field,
     moment: Arc<sans_field::Moment>,
 }
+
+/// Up to this many robots the paths follow the slots through a second buffer (a
+/// gather: boids at 1,000 birds, 29 instructions a robot in place against 4); past
+/// it they are moved in place, without the 8 bytes a robot more.
+const GATHER_MAX_ROBOTS: usize = 1 << 17;
 
 /// Robots per chunk of the metrics' parallel passes (fixed, so sums do not depend on
 /// the thread count).
