@@ -23,7 +23,7 @@ impl Decide for Wander {
         let start = view.block().start;
         for (b, sums) in sums.chunks_mut(LANES).enumerate() {
             let first = start + b * LANES;
-            let robots = lane_keys(sums.len(), |l| view.robot(first + l) as u32);
+            let robots = lane_keys(sums.len(), |l| view.robot(first + l));
             let [u, _] = uniform_lanes(view.seed, purpose::WANDER, view.step, robots, [0; LANES]);
             for (sum, &u) in sums.iter_mut().zip(&u) {
                 let w = weighting.apply(direction(u));
