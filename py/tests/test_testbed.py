@@ -37,6 +37,23 @@ def emulator(endpoint, tmp_path, *extra):
     return p, log
 
 
+def wait_listening(emu, endpoint: str, timeout_s: float = 60.0) -> None:
+    """Waits until the emulator at `endpoint` accepts connections (its Python and Zenoh
+    take seconds to start when the other checks share the cores), then a second more
+    for it to declare its robots' publishers."""
+    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        assert emu.poll() is None, f"the emulator ended: {emu.communicate()[1]}"
+        try:
+            socket.create_connection((host, int(port)), timeout=0.5).close()
+            break
+        except OSError:
+            assert time.monotonic() < deadline, f"the emulator did not listen on {endpoint} in {timeout_s} s"
+            time.sleep(0.1)
+    time.sleep(1)
+
+
 def summary(p) -> dict:
     out, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
@@ -46,7 +63,7 @@ def summary(p) -> dict:
 def test_the_swarm_finds_the_minimum_on_the_emulated_testbed_as_in_simulation(cli, tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     emu, log = emulator(endpoint, tmp_path, "--duration", "30")
-    time.sleep(2)
+    wait_listening(emu, endpoint)
     out = tmp_path / "drive"
     done = cli("drive", SCENARIO, "--endpoint", endpoint, "--duration", "24", "--out", str(out), check=False)
     assert done.returncode == 0, done.stderr
@@ -94,7 +111,7 @@ def still_drive(cli, tmp_path, name: str, scenario: str = SCENARIO, attack=None,
     folder = tmp_path / name
     folder.mkdir()
     emu, log = emulator(endpoint, folder, "--duration", "60", *STILL, *extra)
-    time.sleep(2)
+    wait_listening(emu, endpoint)
     stop = threading.Event()
     thread = threading.Thread(target=attack, args=(endpoint, stop)) if attack else None
     if thread:

@@ -241,7 +241,15 @@ def test_sans_drive_speaks_jazzys_bytes_keys_tokens_and_attachments(tmp_path):
     emu = python("-m", "sans.testbed", SCENARIO, "--endpoint", endpoint, "--serializer", "rclpy", "--duration", "12",
                  "--lag", "inf", "--pose-noise", "0", "--reading-noise", "0", "--drop", "0", "--log", str(log),
                  env=dict(os.environ, AMENT_PREFIX_PATH=sys.prefix))
-    time.sleep(3)
+    # Until it listens (rclpy's import takes seconds when the other checks share the
+    # cores), then a second for its publishers.
+    port, deadline = int(endpoint.rsplit(":", 1)[1]), time.monotonic() + 60
+    while emu.poll() is None and time.monotonic() < deadline:
+        with socket.socket() as probe:
+            if probe.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.1)
+    time.sleep(1)
     out = tmp_path / "drive"
     drive = subprocess.run([os.environ["SANS_BIN"], "drive", SCENARIO, "--endpoint", endpoint, "--duration", "3",
                             "--out", str(out)], capture_output=True, text=True, timeout=60)

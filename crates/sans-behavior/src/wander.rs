@@ -17,12 +17,14 @@ impl Decide for Wander {
     }
 
     /// The block's draws [`LANES`] robots at a time ([`uniform_lanes`]: the same bits
-    /// as [`uniforms`] one robot at a time, in a quarter of the instructions), each
-    /// robot's vector then weighted and added as the default adds it.
+    /// as [`uniforms`] one robot at a time; boids at 1,000 birds does 2.3% fewer
+    /// instructions, BENCHMARKS.md), each robot's vector then weighted and added as
+    /// the default adds it, to the sums of the block's robots.
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        let start = view.block().start;
-        for (b, sums) in sums.chunks_mut(LANES).enumerate() {
-            let first = start + b * LANES;
+        let block = view.block();
+        let n = sums.len().min(block.len());
+        for (b, sums) in sums[..n].chunks_mut(LANES).enumerate() {
+            let first = block.start + b * LANES;
             let robots = lane_keys(sums.len(), |l| view.robot(first + l));
             let [u, _] = uniform_lanes(view.seed, purpose::WANDER, view.step, robots, [0; LANES]);
             for (sum, &u) in sums.iter_mut().zip(&u) {

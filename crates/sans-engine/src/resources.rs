@@ -25,15 +25,15 @@ pub(crate) const GIVE_BACK_MIN_ROBOTS: usize = 1 << 17;
 /// a swarm of at least [`GIVE_BACK_MIN_ROBOTS`] robots; nothing elsewhere. glibc keeps
 /// what a thread's arena frees resident, and a large swarm's step frees large blocks
 /// (a rebuild's reorder buffers, the lists' blocks they grew out of) that the next
-/// allocations do not fit in: at 10^6 robots the peak resident set was 34 MB above the
-/// heap's peak without it (W2 for 2 steps: 200 -> 183 MiB with it after the reorder
-/// and the fill, BENCHMARKS.md). A call costs a walk over the free blocks.
+/// allocations do not fit in: at 10^6 robots the peak resident set was 32 MB above the
+/// heap's peak without it (W2 for 2 steps: 200,600 -> 183,600 KiB with it after the
+/// reorder and each `hear`, BENCHMARKS.md). A call costs a walk over the free blocks.
 pub(crate) fn give_back_freed(robots: usize) {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     if robots >= GIVE_BACK_MIN_ROBOTS {
         // SAFETY: `malloc_trim` only hands free blocks' whole pages back to the kernel
         // (under the allocator's own lock); no live allocation is touched.
-        #[allow(unsafe_code)]
+        #[allow(unsafe_code, reason = "malloc_trim touches no live allocation")]
         unsafe {
             libc::malloc_trim(0);
         }

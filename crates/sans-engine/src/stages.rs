@@ -176,7 +176,7 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
 }
 
 /// [`permute`] of each of `arrays` through one buffer of their own, freed on return: at a
-/// million robots a buffer is up to 16 MB, and a reorder comes when the state (with the
+/// million robots a buffer is up to 24 MB (the wheels), and a reorder comes when the state (with the
 /// last step's lists) is at its largest, so one type's buffer is held at a time.
 fn permute_each<T: Copy + Send + Sync, const N: usize>(arrays: [&mut Vec<T>; N], order: &[u32]) {
     let mut buffer = Vec::new();
@@ -305,18 +305,19 @@ fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
 /// message model what each robot heard.
 fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
-    if scenario.world.comm.is_some() {
+    let heard = if scenario.world.comm.is_some() {
         hear_messages(scenario, state, work.exec);
-        return Ok(());
-    }
-    let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
-    let clock = state.clock;
-    let r = work
-        .searcher
-        .fill(&state.positions, heard, &mut state.neighbors, work.exec)
-        .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit });
+        Ok(())
+    } else {
+        let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
+        let clock = state.clock;
+        work.searcher
+            .fill(&state.positions, heard, &mut state.neighbors, work.exec)
+            .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
+    };
+    // The lists grew into new blocks and freed the ones they outgrew.
     crate::resources::give_back_freed(state.positions.len());
-    r
+    heard
 }
 
 /// `hear` under the message model: every robot heard broadcasts (its position with the
