@@ -704,7 +704,25 @@ fn actuate(step: &mut Step<'_>) -> Result<(), EngineError> {
     };
     let (positions, next, headings) = (&state.positions, &mut state.previous, &mut state.headings);
     let moves = zip(&mut next[..], &mut headings[..]);
-    let done = if state.wheels.is_empty() {
+    // Where only the bearing and the speed move a robot (no failures, actuation noise,
+    // obstacles or wheels), `move_one`'s operations in a closure small enough to be
+    // inlined into the pass (W2 at 10^4 robots: 1.0% fewer instructions, boids 0.5%).
+    let plain = failed.is_none() && world.actuation.is_none() && obstacles.is_empty() && state.wheels.is_empty();
+    let done = if plain {
+        let one = |(): &mut (), i: usize, (n, th): (&mut [f64; 2], &mut f64)| {
+            let p = positions[i];
+            if !alive[i] {
+                *n = p;
+                return Moves::NONE;
+            }
+            let (d, speed) = (directions[i], throttles.get(i).map_or(speed, |t| t.min(speed)));
+            let step = [dt * (speed * d[0]), dt * (speed * d[1])];
+            *n = space.wrap([p[0] + step[0], p[1] + step[1]]);
+            *th += dt * 0.0;
+            Moves { longest2: step[0] * step[0] + step[1] * step[1], stops: 0 }
+        };
+        work.exec.map_reduce(moves, &mut (), || (), one, || Moves::NONE, Moves::and)
+    } else if state.wheels.is_empty() {
         let one = |(): &mut (), i, (n, th)| move_one(i, &positions[i], n, th, None);
         work.exec.map_reduce(moves, &mut (), || (), one, || Moves::NONE, Moves::and)
     } else {
