@@ -15,9 +15,13 @@ fn scenario(behavior: &str, count: usize, duration_s: f64) -> Scenario {
 
 /// Feeds the accumulator samples whose positions `path(k)` gives.
 fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Metrics {
+    feed_with(s, &Neighbors::new(s.swarm.count), path)
+}
+
+/// [`feed`] with `neighbors` the lists of every sample.
+fn feed_with(s: &Scenario, neighbors: &Neighbors, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Metrics {
     let mut acc = Accumulator::new(s);
     let last = s.steps();
-    let neighbors = Neighbors::new(s.swarm.count);
     let mut previous: Option<Vec<[f64; 2]>> = None;
     for k in 0..=last {
         let positions = path(k);
@@ -25,7 +29,7 @@ fn feed(s: &Scenario, path: impl Fn(usize) -> Vec<[f64; 2]>) -> sans_metrics::Me
         let zeros = vec![0.0; positions.len()];
         let east = vec![[1.0, 0.0]; positions.len()];
         let alive = vec![true; positions.len()];
-        let view = SwarmView { headings: &zeros, bearings: &east, ..SwarmView::new(&positions, &values, &neighbors) };
+        let view = SwarmView { headings: &zeros, bearings: &east, ..SwarmView::new(&positions, &values, neighbors) };
         acc.observe(&Sample {
             k,
             last,
@@ -147,40 +151,8 @@ fn collisions_count_contact_onsets() {
 #[test]
 fn connected_at_end_follows_the_lists_either_way() {
     let s = scenario("[[behavior]]\nkind = \"find_max\"", 5, 1.0);
-    let connected = |lists: &[Vec<u32>]| {
-        let positions = vec![[0.0, 0.0]; 5];
-        let values: Vec<f64> = positions.iter().map(|p| s.field.value(*p)).collect();
-        let (zeros, east, alive) = (vec![0.0; 5], vec![[1.0, 0.0]; 5], vec![true; 5]);
-        let neighbors = Neighbors::from_lists(lists);
-        let view = SwarmView { headings: &zeros, bearings: &east, ..SwarmView::new(&positions, &values, &neighbors) };
-        let mut acc = Accumulator::new(&s);
-        acc.observe(&Sample {
-            k: 0,
-            last: 0,
-            time_s: 0.0,
-            positions: &positions,
-            previous_positions: None,
-            headings: &zeros,
-            values: &values,
-            gradients: None,
-            directions: &east,
-            bearings: None,
-            alive: &alive,
-            robots: &[],
-            slots: &[],
-            moved_from: None,
-            closest_pair_m: None,
-            contact_onsets: 0,
-            obstacle_stops: 0,
-            space: s.space,
-            phase: None,
-            change: None,
-            states: None,
-            view,
-        })
-        .unwrap();
-        acc.finish().connected_at_end
-    };
+    let connected =
+        |lists: &[Vec<u32>]| feed_with(&s, &Neighbors::from_lists(lists), |_| vec![[0.0, 0.0]; 5]).connected_at_end;
     // 0-1-2 and 3-4, each edge listed by one end only (the higher robot listing the lower).
     let apart = [vec![], vec![0], vec![1], vec![], vec![3]];
     assert!(!connected(&apart));
