@@ -176,8 +176,9 @@ fn reorder(step: &mut Step<'_>) -> Result<(), EngineError> {
 }
 
 /// [`permute`] of each of `arrays` through one buffer of their own, freed on return: at a
-/// million robots a buffer is up to 24 MB (the wheels), and a reorder comes when the state (with the
-/// last step's lists) is at its largest, so one type's buffer is held at a time.
+/// million robots a buffer is up to 24 MB (the wheels), and a reorder comes when the
+/// state (with the last step's lists) is at its largest, so one type's buffer is held at
+/// a time.
 fn permute_each<T: Copy + Send + Sync, const N: usize>(arrays: [&mut Vec<T>; N], order: &[u32]) {
     let mut buffer = Vec::new();
     for data in arrays {
