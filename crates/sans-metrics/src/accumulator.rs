@@ -7,6 +7,7 @@ use sans_engine::{Observer, OutputError, Sample, Scenario, permute, permute_in_p
 use sans_field::{Contours, Polyline, nearest_projection};
 
 use crate::Metrics;
+use crate::atan2::atan2_lanes;
 
 /// Above this many robots, a sample with no pair in communication range does not
 /// fall back to an all-pairs search for the minimum distance.
@@ -499,7 +500,8 @@ impl Accumulator {
         // The angle between robot i's bearing `b` (a unit vector) and the gradient `g`,
         // when it has one: `atan2(|b x g|, b . g)` (model.md's rounding freedom: one
         // `atan2` instead of a sine, a cosine and an arc cosine).
-        let angle = |i: usize| -> Option<f64> {
+        // Its arguments, `atan2`'s `(y, x)`.
+        let angle = |i: usize| -> Option<(f64, f64)> {
             if !s.alive[i] {
                 return None;
             }
@@ -507,14 +509,27 @@ impl Accumulator {
             let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
             (gn > 1e-12).then(|| {
                 let b = s.directions[i];
-                libm::atan2((b[0] * g[1] - b[1] * g[0]).abs(), sign * (b[0] * g[0] + b[1] * g[1]))
+                ((b[0] * g[1] - b[1] * g[0]).abs(), sign * (b[0] * g[0] + b[1] * g[1]))
             })
         };
         let n = s.positions.len();
         // Fixed chunks, summed in chunk order: the same sum on any number of threads.
+        // Within a chunk the angles are added in robot order, found four at a time.
         let starts = chunk_starts(n);
-        let chunk_sum =
-            |_, c: &usize| (*c..(c + CHUNK).min(n)).filter_map(angle).fold((0.0, 0), |(sum, k), a| (sum + a, k + 1));
+        let chunk_sum = |_, c: &usize| {
+            let (mut sum, mut k) = (0.0, 0u64);
+            let (mut y, mut x, mut held) = ([0.0; 4], [0.0; 4], 0);
+            for (yi, xi) in (*c..(c + CHUNK).min(n)).filter_map(angle) {
+                (y[held], x[held], held) = (yi, xi, held + 1);
+                if held == 4 {
+                    sum = atan2_lanes(y, x).iter().fold(sum, |sum, a| sum + a);
+                    (k, held) = (k + 4, 0);
+                }
+            }
+            // The last one to three one at a time (the same bits).
+            let rest = (0..held).map(|l| libm::atan2(y[l], x[l]));
+            (rest.fold(sum, |sum, a| sum + a), k + held as u64)
+        };
         let mut parts = Vec::new();
         Exec::for_robots(n).map_collect(&starts[..], chunk_sum, &mut parts);
         for (sum, k) in parts {
