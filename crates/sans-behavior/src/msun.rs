@@ -95,15 +95,13 @@ fn cos_elsewhere(ix: u32) -> bool {
         || ix == 0x4019_21fb
 }
 
-/// `libm::cos` of each lane.
-#[must_use]
+/// `rem_pio2`'s short path for `|x| <= 9 pi / 4`, lane by lane: the quadrant (signed as
+/// `x`; 0 within `pi / 4`, where the kernels take `x` itself: the reduction then leaves
+/// `y0 = x`, `y1 = 0` exactly) and the reduced `y0`, `y1`.
 #[inline(always)]
-#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `normal_lanes`, which compiles it for AVX2")]
-pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
+#[allow(clippy::inline_always, reason = "inlined into the lanes' functions, compiled for AVX2 where they are")]
+fn reduce(x: [f64; LANES], ix: [u32; LANES]) -> ([i32; LANES], [f64; LANES], [f64; LANES]) {
     // Each step is one loop over the lanes without a branch, which vectorises.
-    let ix: [u32; LANES] = std::array::from_fn(|l| (x[l].to_bits() >> 32) as u32 & 0x7fff_ffff);
-    // rem_pio2's quadrant for |x| <= 9 pi / 4 (0 within pi / 4, where cos takes x
-    // itself: the reduction below then leaves y0 = x, y1 = 0 exactly), signed as x.
     let mut m = [0_i32; LANES];
     let mut c1 = [0.0; LANES];
     let mut c1t = [0.0; LANES];
@@ -126,6 +124,23 @@ pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
         y0[l] = z - c1t[l];
         y1[l] = (z - y0[l]) - c1t[l];
     }
+    (m, y0, y1)
+}
+
+/// Each lane's high word, the sign cleared.
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the lanes' functions, compiled for AVX2 where they are")]
+fn high_words(x: [f64; LANES]) -> [u32; LANES] {
+    std::array::from_fn(|l| (x[l].to_bits() >> 32) as u32 & 0x7fff_ffff)
+}
+
+/// `libm::cos` of each lane.
+#[must_use]
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `normal_lanes`, which compiles it for AVX2")]
+pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
+    let ix = high_words(x);
+    let (m, y0, y1) = reduce(x, ix);
     let cos: [f64; LANES] = std::array::from_fn(|l| k_cos(y0[l], y1[l]));
     let sin: [f64; LANES] = std::array::from_fn(|l| k_sin(y0[l], y1[l]));
     let mut out = [0.0; LANES];
@@ -145,6 +160,57 @@ pub fn cos_lanes(x: [f64; LANES]) -> [f64; LANES] {
     out
 }
 
+/// `libm::sincos` of each lane, as the sines and the cosines (`wander`'s directions):
+/// where the CPU has AVX2 (found at run time) the lane loops four lanes to an
+/// instruction, the same operations in the same order.
+#[must_use]
+#[allow(unsafe_code, reason = "the AVX2 build is called only where the CPU has AVX2")]
+pub fn sincos_lanes(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { sincos_lanes_avx2(x) };
+    }
+    sincos_lanes_portable(x)
+}
+
+/// [`sincos_lanes`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sincos_lanes_avx2(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    sincos_lanes_portable(x)
+}
+
+/// [`sincos_lanes`] for any CPU.
+#[inline(always)]
+#[allow(clippy::inline_always, reason = "inlined into the AVX2 build of `sincos_lanes`, which compiles it for AVX2")]
+fn sincos_lanes_portable(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    let ix = high_words(x);
+    let (m, y0, y1) = reduce(x, ix);
+    let cos: [f64; LANES] = std::array::from_fn(|l| k_cos(y0[l], y1[l]));
+    let sin: [f64; LANES] = std::array::from_fn(|l| k_sin(y0[l], y1[l]));
+    // Within pi / 4 sincos takes msun's `__sin(x, 0, 0)`.
+    let direct: [f64; LANES] = std::array::from_fn(|l| k_sin_direct(x[l]));
+    let (mut sines, mut cosines) = ([0.0; LANES], [0.0; LANES]);
+    for l in 0..LANES {
+        let s = if ix[l] <= 0x3fe9_21fb { direct[l] } else { sin[l] };
+        // Quadrants 0 to 3: (s, c), (c, -s), (-s, -c), (-c, s).
+        let q = m[l] & 3;
+        let (a, b) = if q & 1 == 0 { (s, cos[l]) } else { (cos[l], s) };
+        let a = if q >= 2 { -a } else { a };
+        let b = if q == 1 || q == 2 { -b } else { b };
+        // Below 2^-27 sqrt(2), (x, 1).
+        let tiny = ix[l] < 0x3e46_a09e;
+        (sines[l], cosines[l]) = if tiny { (x[l], 1.0) } else { (a, b) };
+    }
+    if ix.iter().any(|&w| cos_elsewhere(w)) {
+        for l in (0..LANES).filter(|&l| cos_elsewhere(ix[l])) {
+            (sines[l], cosines[l]) = libm::sincos(x[l]);
+        }
+    }
+    (sines, cosines)
+}
+
 /// msun's `__cos(x, y)` on `[-pi/4, pi/4]`.
 #[inline]
 fn k_cos(x: f64, y: f64) -> f64 {
@@ -154,6 +220,16 @@ fn k_cos(x: f64, y: f64) -> f64 {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
+/// msun's `__sin(x, 0, 0)` on `[-pi/4, pi/4]`.
+#[inline]
+fn k_sin_direct(x: f64) -> f64 {
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * x;
+    x + v * (S1 + z * r)
 }
 
 /// msun's `__sin(x, y, 1)` on `[-pi/4, pi/4]`.
@@ -254,11 +330,16 @@ mod tests {
 
     #[test]
     fn cos_is_libms_on_box_mullers_range_and_elsewhere() {
-        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
         // Box-Muller's argument 2 pi u.
-        let box_muller: Vec<f64> = uniforms(1 << 21).iter().map(|u| TAU * u).collect();
+        let box_muller: Vec<f64> = uniforms(1 << 21).iter().map(|u| std::f64::consts::TAU * u).collect();
         agree(&box_muller, cos_lanes, libm::cos);
-        // Each branch's edge, in the high word and in the value, and its cancellation cases.
+        agree(&trig_edges(), cos_lanes, libm::cos);
+    }
+
+    /// Each branch's edge of cos and sincos, in the high word and in the value, 40 ulps
+    /// either side, both signs, and values beyond.
+    fn trig_edges() -> Vec<f64> {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
         let high = |w: u64| f64::from_bits(w << 32);
         let words = [
             0x3e46_a09e,
@@ -282,8 +363,32 @@ mod tests {
         edges.extend([FRAC_PI_4, FRAC_PI_2, 3.0 * FRAC_PI_4, PI, 1.25 * PI, 1.5 * PI, 1.75 * PI, TAU, 2.25 * PI]);
         let mut values = around(&edges, 40);
         values.extend(values.clone().iter().map(|v| -v));
-        values.extend([0.0, -0.0, 1e-300, 1e9, f64::INFINITY, f64::NAN, 5e-324]);
+        values.extend([0.0, -0.0, 1e-300, 1e-9, 1e9, f64::INFINITY, f64::NAN, 5e-324]);
         values.extend((0..20_000).map(|i| -8.0 + 16.0 * f64::from(i) / 20_000.0));
-        agree(&values, cos_lanes, libm::cos);
+        values
+    }
+
+    /// Every lane of `sincos_lanes` (AVX2 where the CPU has it, and the portable build)
+    /// is `libm::sincos`'s, bit for bit: wander's angles `2 pi u` and every edge.
+    #[test]
+    fn sincos_is_libms_on_wanders_range_and_elsewhere() {
+        let mut values: Vec<f64> = uniforms(1 << 21).iter().map(|u| std::f64::consts::TAU * u).collect();
+        values.extend(trig_edges());
+        for batch in values.chunks(LANES) {
+            let x: [f64; LANES] = std::array::from_fn(|l| batch[l % batch.len()]);
+            for (s, c) in [sincos_lanes(x), sincos_lanes_portable(x)] {
+                for l in 0..LANES {
+                    let (ws, wc) = libm::sincos(x[l]);
+                    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+                    assert!(
+                        same(s[l], ws) && same(c[l], wc),
+                        "sincos({:e}): ({:e}, {:e}), libm ({ws:e}, {wc:e})",
+                        x[l],
+                        s[l],
+                        c[l]
+                    );
+                }
+            }
+        }
     }
 }

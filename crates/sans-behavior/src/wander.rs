@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
+use crate::msun::sincos_lanes;
 use crate::random::{LANES, lane_keys, purpose, uniform_lanes, uniforms};
 
 /// Wander: a unit vector at an angle drawn uniformly in `[0, 2 pi)` per robot per
@@ -16,10 +17,10 @@ impl Decide for Wander {
         direction(u)
     }
 
-    /// The block's draws [`LANES`] robots at a time ([`uniform_lanes`]: the same bits
-    /// as [`uniforms`] one robot at a time; boids at 1,000 birds does 2.3% fewer
-    /// instructions, BENCHMARKS.md), each robot's vector then weighted and added as
-    /// the default adds it, to the sums of the block's robots.
+    /// The block's draws and directions [`LANES`] robots at a time ([`uniform_lanes`]
+    /// and [`sincos_lanes`]: the same bits as [`uniforms`] and `libm::sincos` one robot
+    /// at a time, BENCHMARKS.md), each robot's vector then weighted and added as the
+    /// default adds it, to the sums of the block's robots.
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let block = view.block();
         let n = sums.len().min(block.len());
@@ -27,8 +28,9 @@ impl Decide for Wander {
             let first = block.start + b * LANES;
             let robots = lane_keys(sums.len(), |l| view.robot(first + l));
             let [u, _] = uniform_lanes(view.seed, purpose::WANDER, view.step, robots, [0; LANES]);
-            for (sum, &u) in sums.iter_mut().zip(&u) {
-                let w = weighting.apply(direction(u));
+            let (sines, cosines) = sincos_lanes(u.map(|u| std::f64::consts::TAU * u));
+            for (l, sum) in sums.iter_mut().enumerate() {
+                let w = weighting.apply([cosines[l], sines[l]]);
                 sum[0] += w[0];
                 sum[1] += w[1];
             }
