@@ -1,10 +1,10 @@
-//! `log` and `cos` of a batch of [`LANES`] values at once, bit for bit the results of
-//! `libm`'s `log` and `cos` (the pinned `libm` 0.2.16, whose functions are FreeBSD's
-//! msun `e_log.c`, `s_cos.c`, `e_rem_pio2.c`, `k_cos.c` and `k_sin.c`): the same
+//! `log`, `cos` and `sincos` of a batch of [`LANES`] values at once, bit for bit the
+//! results of `libm`'s (the pinned `libm` 0.2.16, whose functions are FreeBSD's msun
+//! `e_log.c`, `s_cos.c`, `s_sincos.c`, `e_rem_pio2.c`, `k_cos.c` and `k_sin.c`): the same
 //! operations in the same order on every lane, written as loops over the lanes that
 //! the compiler vectorises, with no fused multiply-add (Rust never contracts). A lane
 //! outside the ranges written here (for `log`: zero, negative, subnormal, infinite or
-//! NaN; for `cos`: beyond `9 pi / 4` or one of `rem_pio2`'s cancellation cases) is
+//! NaN; for `cos` and `sincos`: beyond `9 pi / 4` or one of `rem_pio2`'s cancellation cases) is
 //! handed to `libm` itself. Unit tests compare both with `libm` on millions of values
 //! and on each range's edges.
 //!
