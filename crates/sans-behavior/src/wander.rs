@@ -18,7 +18,7 @@ impl Decide for Wander {
     }
 
     /// The block's draws and directions [`LANES`] robots at a time ([`uniform_lanes`]
-    /// and [`sincos_lanes`]: the same bits as [`uniforms`] and `libm::sincos` one robot
+    /// and `msun::sincos_lanes`: the same bits as [`uniforms`] and `libm::sincos` one robot
     /// at a time, BENCHMARKS.md), each robot's vector then weighted and added as the
     /// default adds it, to the sums of the block's robots.
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
