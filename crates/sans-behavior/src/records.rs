@@ -435,9 +435,14 @@ impl Records {
     /// The least `dx^2 + dy^2` over the block's records (infinite when there are
     /// none): with every block's, the least distance between two neighbours, squared.
     #[must_use]
+    #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
     pub fn least_squared(&self) -> f64 {
-        let least = self.d2.iter().fold(f64x4::splat(f64::INFINITY), |m, d| m.fast_min(*d));
-        least.to_array().into_iter().fold(f64::INFINITY, f64::min)
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { avx2::least_of(&self.d2) };
+        }
+        least_of(&self.d2)
     }
 
     /// Counts the pairs `(i, j)` with `i < j` (slots) among the records with `dx^2 +
@@ -494,6 +499,13 @@ impl Records {
 }
 
 /// Whether the CPU has AVX2 (found at run time; `false` off x86-64).
+/// The least lane of `rows` (infinite for none): a squared distance is never NaN or
+/// `-0`, so any order of the minima gives the same bits.
+fn least_of(rows: &[f64x4]) -> f64 {
+    let least = rows.iter().fold(f64x4::splat(f64::INFINITY), |m, d| m.fast_min(*d));
+    least.to_array().into_iter().fold(f64::INFINITY, f64::min)
+}
+
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2");
@@ -518,10 +530,10 @@ mod avx2 {
     use std::arch::x86_64::{
         __m256d, _CMP_LT_OQ, _mm_loadu_pd, _mm_loadu_si128, _mm_storeu_si128, _mm_unpackhi_epi32, _mm_unpackhi_epi64,
         _mm_unpacklo_epi32, _mm_unpacklo_epi64, _mm256_add_pd, _mm256_and_pd, _mm256_castsi256_pd, _mm256_cmp_pd,
-        _mm256_cmpgt_epi64, _mm256_div_pd, _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_permute2f128_pd,
-        _mm256_set_m128d, _mm256_set_pd, _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_epi64x, _mm256_setr_pd,
-        _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_unpackhi_pd, _mm256_unpacklo_pd,
-        _mm256_xor_pd,
+        _mm256_cmpgt_epi64, _mm256_div_pd, _mm256_loadu_pd, _mm256_min_pd, _mm256_movemask_pd, _mm256_mul_pd,
+        _mm256_permute2f128_pd, _mm256_set_m128d, _mm256_set_pd, _mm256_set1_epi64x, _mm256_set1_pd,
+        _mm256_setr_epi64x, _mm256_setr_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
+        _mm256_unpackhi_pd, _mm256_unpacklo_pd, _mm256_xor_pd,
     };
 
     use std::ops::Range;
@@ -573,6 +585,19 @@ mod avx2 {
     fn store(column: &mut [f64x4], row: usize, v: __m256d) {
         // SAFETY: a row is four contiguous f64.
         unsafe { _mm256_storeu_pd(column[row].as_mut_array().as_mut_ptr(), v) };
+    }
+
+    /// [`super::least_of`], four lanes an instruction.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn least_of(rows: &[f64x4]) -> f64 {
+        let mut least = _mm256_set1_pd(f64::INFINITY);
+        for row in rows {
+            // SAFETY: a row is four contiguous f64.
+            least = _mm256_min_pd(least, unsafe { _mm256_loadu_pd(row.as_array().as_ptr()) });
+        }
+        // SAFETY: a register of four f64 is the array of them.
+        let lanes = unsafe { std::mem::transmute::<__m256d, [f64; 4]>(least) };
+        lanes.into_iter().fold(f64::INFINITY, f64::min)
     }
 
     /// The greatest slot of `slots` (0 for none), eight an instruction.
@@ -1197,6 +1222,42 @@ mod tests {
                 assert_eq!(columns(&vector)[..take], columns(&portable)[..take], "{block:?}, units {units}");
             }
         }
+    }
+
+    /// The least squared distance in AVX2 is the portable one's and every lane's least,
+    /// bit for bit: no rows, one, a few and many, with zeros, subnormals, infinities and
+    /// ordinary values in any lane.
+    #[test]
+    #[allow(unsafe_code, reason = "the AVX2 path, called where the CPU has it")]
+    fn the_least_squared_distance_in_avx2_is_every_lanes_least() {
+        let mut state = 29u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            match state % 7 {
+                0 => 0.0,
+                1 => 5e-324 * u.mul_add(1e3, 1.0).floor(),
+                2 => f64::INFINITY,
+                3 => u * 1e-300,
+                4 => u * 1e300,
+                _ => u * 100.0,
+            }
+        };
+        let mut avx2_ran = 0;
+        for rows in [0, 1, 2, 3, 7, 64] {
+            for _ in 0..300 {
+                let d2: Vec<f64x4> = (0..rows).map(|_| f64x4::new(std::array::from_fn(|_| next()))).collect();
+                let want = d2.iter().flat_map(|r| r.to_array()).fold(f64::INFINITY, f64::min);
+                assert_eq!(least_of(&d2).to_bits(), want.to_bits(), "{rows} rows");
+                #[cfg(target_arch = "x86_64")]
+                if has_avx2() {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    assert_eq!(unsafe { avx2::least_of(&d2) }.to_bits(), want.to_bits(), "{rows} rows");
+                    avx2_ran += 1;
+                }
+            }
+        }
+        assert!(!has_avx2() || avx2_ran == 6 * 300);
     }
 
     #[test]
