@@ -4,9 +4,9 @@
 //! operations in the same order on every lane, written as loops over the lanes that
 //! the compiler vectorises, with no fused multiply-add (Rust never contracts). A lane
 //! outside the ranges written here (for `log`: zero, negative, subnormal, infinite or
-//! NaN; for `cos` and `sincos`: beyond `9 pi / 4` or one of `rem_pio2`'s cancellation cases) is
-//! handed to `libm` itself. Unit tests compare both with `libm` on millions of values
-//! and on each range's edges.
+//! NaN; for `cos` and `sincos`: beyond `9 pi / 4` or one of `rem_pio2`'s cancellation
+//! cases) is handed to `libm` itself. Unit tests compare each with `libm` on millions
+//! of values and on each range's edges.
 //!
 //! The method and constants are Sun's, under the notice below.
 

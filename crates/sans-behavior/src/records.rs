@@ -498,7 +498,6 @@ impl Records {
     }
 }
 
-/// Whether the CPU has AVX2 (found at run time; `false` off x86-64).
 /// The least lane of `rows` (infinite for none): a squared distance is never NaN or
 /// `-0`, so any order of the minima gives the same bits.
 fn least_of(rows: &[f64x4]) -> f64 {
@@ -506,6 +505,7 @@ fn least_of(rows: &[f64x4]) -> f64 {
     least.to_array().into_iter().fold(f64::INFINITY, f64::min)
 }
 
+/// Whether the CPU has AVX2 (found at run time; `false` off x86-64).
 fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2");
@@ -1243,6 +1243,7 @@ mod tests {
                 _ => u * 100.0,
             }
         };
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut avx2_ran = 0;
         for rows in [0, 1, 2, 3, 7, 64] {
             for _ in 0..300 {
