@@ -3,8 +3,8 @@
 //! quadrant) run libm's own operations in one register each, in libm's order and
 //! without fused multiply-adds, so each lane rounds as the scalar function does; a lane
 //! that takes one of its special cases (a zero, an infinity, a NaN, `x = 1`, a ratio
-//! below 2^-27 or past about 2^64) is the scalar function's. Elsewhere, the scalar function
-//! four times. The alignment metric takes an angle a robot a sample: four at a time,
+//! below 2^-27 or past about 2^64) is the scalar function's. Elsewhere, the scalar
+//! function four times. The alignment metric takes an angle a robot a sample: four at a time,
 //! the observe stage of W2 at 10^4 robots takes 4.4-5.7 ms where it took 8.3-10.1 ms
 //! (`sans run benches/scenarios/w2_10000.toml --record none --threads 1 --profile`,
 //! BENCHMARKS.md).
