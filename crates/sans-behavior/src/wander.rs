@@ -14,13 +14,14 @@ pub struct Wander;
 impl Decide for Wander {
     fn vector(&self, i: usize, view: &SwarmView<'_>) -> [f64; 2] {
         let [u, _] = uniforms(view.seed, purpose::WANDER, view.robot(i) as usize, view.step, 0);
-        direction(u)
+        let (s, c) = libm::sincos(std::f64::consts::TAU * u);
+        [c, s]
     }
 
     /// The block's draws and directions [`LANES`] robots at a time ([`uniform_lanes`]
-    /// and `msun::sincos_lanes`: the same bits as [`uniforms`] and `libm::sincos` one robot
-    /// at a time, BENCHMARKS.md), each robot's vector then weighted and added as the
-    /// default adds it, to the sums of the block's robots.
+    /// and `msun::sincos_lanes`: the same bits as [`uniforms`] and `libm::sincos` one
+    /// robot at a time, BENCHMARKS.md), each robot's vector then weighted and added as
+    /// the default adds it, to the sums of the block's robots.
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
         let block = view.block();
         let n = sums.len().min(block.len());
@@ -36,13 +37,6 @@ impl Decide for Wander {
             }
         }
     }
-}
-
-/// The unit vector at the angle `2 pi u`.
-#[inline]
-fn direction(u: f64) -> [f64; 2] {
-    let (s, c) = libm::sincos(std::f64::consts::TAU * u);
-    [c, s]
 }
 
 impl Describe for Wander {
