@@ -27,7 +27,7 @@ mod front;
 mod goto;
 mod heading;
 mod momentum;
-mod msun;
+pub mod msun;
 pub mod random;
 mod records;
 mod registry;

@@ -5,8 +5,11 @@
 //! the compiler vectorises, with no fused multiply-add (Rust never contracts). A lane
 //! outside the ranges written here (for `log`: zero, negative, subnormal, infinite or
 //! NaN; for `cos` and `sincos`: beyond `9 pi / 4` or one of `rem_pio2`'s cancellation
-//! cases) is handed to `libm` itself. Unit tests compare each with `libm` on millions
-//! of values and on each range's edges.
+//! cases) is handed to `libm` itself. [`atan2_lanes`] (`e_atan2.c` and `s_atan.c`, for
+//! the alignment metric) takes four pairs, written directly in AVX2 intrinsics where the
+//! CPU has them (found at run time; elsewhere `libm` four times); it is the one function
+//! here whose lanes take one of five reductions, chosen lane by lane by blends. Unit
+//! tests compare each with `libm` on millions of values and on each range's edges.
 //!
 //! The method and constants are Sun's, under the notice below.
 
@@ -20,6 +23,10 @@
 // ====================================================
 
 use crate::random::LANES;
+
+mod atan2;
+
+pub use atan2::atan2_lanes;
 
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // 6.93147180369123816490e-01
 const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // 1.90821492927058770002e-10

@@ -1,13 +1,13 @@
 use std::sync::Arc;
 
 use sans_behavior::Space;
+use sans_behavior::msun::atan2_lanes;
 use sans_behavior::{Feature, Goal};
 use sans_engine::exec::{Exec, zip};
 use sans_engine::{Observer, OutputError, Sample, Scenario, permute, permute_in_place};
 use sans_field::{Contours, Polyline, nearest_projection};
 
 use crate::Metrics;
-use crate::atan2::atan2_lanes;
 
 /// Above this many robots, a sample with no pair in communication range does not
 /// fall back to an all-pairs search for the minimum distance.
@@ -303,6 +303,10 @@ pub struct Accumulator {
     path_m: Vec<f64>,
     /// Where `path_m` is moved to, up to [`GATHER_MAX_ROBOTS`] robots (then swapped).
     path_scratch: Vec<f64>,
+    /// The alignment sum's chunks' first robots, and each chunk's sum and count, kept
+    /// allocated from sample to sample.
+    chunk_starts: Vec<usize>,
+    chunk_parts: Vec<(f64, u64)>,
     space: Space,
     final_centroid: [f64; 2],
     connected_at_end: bool,
@@ -380,6 +384,8 @@ impl Accumulator {
             collisions: 0,
             path_m: vec![0.0; scenario.swarm.count],
             path_scratch: Vec::new(),
+            chunk_starts: Vec::new(),
+            chunk_parts: Vec::new(),
             space: scenario.space,
             final_centroid: [0.0, 0.0],
             connected_at_end: false,
@@ -515,7 +521,8 @@ impl Accumulator {
         let n = s.positions.len();
         // Fixed chunks, summed in chunk order: the same sum on any number of threads.
         // Within a chunk the angles are added in robot order, found four at a time.
-        let starts = chunk_starts(n);
+        self.chunk_starts.clear();
+        self.chunk_starts.extend((0..n).step_by(CHUNK));
         let chunk_sum = |_, c: &usize| {
             let (mut sum, mut k) = (0.0, 0u64);
             let (mut y, mut x, mut held) = ([0.0; 4], [0.0; 4], 0);
@@ -530,9 +537,8 @@ impl Accumulator {
             let rest = (0..held).map(|l| libm::atan2(y[l], x[l]));
             (rest.fold(sum, |sum, a| sum + a), k + held as u64)
         };
-        let mut parts = Vec::new();
-        Exec::for_robots(n).map_collect(&starts[..], chunk_sum, &mut parts);
-        for (sum, k) in parts {
+        Exec::for_robots(n).map_collect(&self.chunk_starts[..], chunk_sum, &mut self.chunk_parts);
+        for &(sum, k) in &self.chunk_parts {
             self.alignment_sum += sum;
             self.alignment_count += k;
         }
@@ -689,10 +695,6 @@ const GATHER_MAX_ROBOTS: usize = 1 << 17;
 const CHUNK: usize = 4096;
 
 /// The first robot of each chunk.
-fn chunk_starts(n: usize) -> Vec<usize> {
-    (0..n).step_by(CHUNK).collect()
-}
-
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];

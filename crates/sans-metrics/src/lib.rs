@@ -6,7 +6,6 @@
 //! time in a contour run) is `None`, written as `null`.
 
 mod accumulator;
-mod atan2;
 mod metrics;
 
 pub use accumulator::Accumulator;

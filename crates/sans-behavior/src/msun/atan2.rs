@@ -1,5 +1,5 @@
-//! `libm::atan2` of four pairs at once, bit for bit: where the CPU has AVX2 (found at
-//! run time), the lanes that take `atan2`'s main path (`atan(|y / x|)`, then the
+//! `libm::atan2` of four pairs at once, bit for bit (the alignment metric's angles):
+//! where the CPU has AVX2 (found at run time), the lanes that take `atan2`'s main path (`atan(|y / x|)`, then the
 //! quadrant) run libm's own operations in one register each, in libm's order and
 //! without fused multiply-adds, so each lane rounds as the scalar function does; a lane
 //! that takes one of its special cases (a zero, an infinity, a NaN, `x = 1`, a ratio
@@ -9,14 +9,14 @@
 //! (`sans run benches/scenarios/w2_10000.toml --record none --threads 1 --profile`,
 //! BENCHMARKS.md).
 
-/// libm's constants (from FreeBSD's msun), written as libm writes them.
+/// libm's constants for `atan` (`s_atan.c` and `e_atan2.c`), written as libm writes them.
 #[allow(
     clippy::excessive_precision,
     clippy::unreadable_literal,
     clippy::approx_constant,
     reason = "libm's constants, written as libm writes them"
 )]
-mod msun {
+mod constants {
     /// `atan` of 0.5, 1, 1.5 and infinity, each as a high part and a low part (libm's, from
     /// FreeBSD's msun).
     pub(super) const ATANHI: [f64; 4] = [
@@ -51,12 +51,12 @@ mod msun {
     pub(super) const PI_LO: f64 = 1.2246467991473531772E-16;
 }
 
-use msun::{AT, ATANHI, ATANLO, PI, PI_LO};
+use constants::{AT, ATANHI, ATANLO, PI, PI_LO};
 
 /// `[libm::atan2(y[l], x[l]); 4]`, bit for bit.
 #[must_use]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
-pub(crate) fn atan2_lanes(y: [f64; 4], x: [f64; 4]) -> [f64; 4] {
+pub fn atan2_lanes(y: [f64; 4], x: [f64; 4]) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
