@@ -119,12 +119,36 @@ fn floats_only(node: &mut Node<DefaultNumericTypes>) {
     }
 }
 
+/// `^` chains to the right, as in mathematics: `2^3^2` is `2^(3^2)`, 512 (`evalexpr`
+/// parses it as `(2^3)^2`, whose brackets it keeps as a node of their own, so a power
+/// written with brackets is left as it is).
+fn powers_to_the_right(node: &mut Node<DefaultNumericTypes>) {
+    for child in node.children_mut() {
+        powers_to_the_right(child);
+    }
+    // `(a ^ b) ^ c`, with no brackets around `a ^ b`, becomes `a ^ (b ^ c)`; `b ^ c`
+    // may chain in turn.
+    while node.operator() == &Operator::Exp
+        && node.children().len() == 2
+        && node.children()[0].operator() == &Operator::Exp
+        && node.children()[0].children().len() == 2
+    {
+        let children = node.children_mut();
+        let (Some(c), Some(mut inner)) = (children.pop(), children.pop()) else { return };
+        let (Some(b), Some(a)) = (inner.children_mut().pop(), inner.children_mut().pop()) else { return };
+        inner.children_mut().extend([b, c]);
+        powers_to_the_right(&mut inner);
+        children.extend([a, inner]);
+    }
+}
+
 impl Expr {
     /// Parses a formula and checks it evaluates to a number; the error says why not.
     pub fn parse(text: &str) -> Result<Self, String> {
         let mut tree =
             build_operator_tree::<DefaultNumericTypes>(text).map_err(|e| format!("cannot parse formula: {e}"))?;
         floats_only(&mut tree);
+        powers_to_the_right(&mut tree);
         for name in tree.iter_variable_identifiers() {
             if !matches!(name, "x" | "y" | "t" | "pi" | "e") {
                 return Err(format!("unknown variable `{name}` in formula (known: x, y, t, pi, e)"));
@@ -218,6 +242,21 @@ mod tests {
         let g = e.gradient([10.0, 20.0]);
         let want = [20.0 / 50.0 * (0.2f64).cos() * (0.25f64).cos(), -20.0 / 80.0 * (0.2f64).sin() * (0.25f64).sin()];
         assert!((g[0] - want[0]).abs() < 1e-6 && (g[1] - want[1]).abs() < 1e-6, "{g:?} {want:?}");
+    }
+
+    #[test]
+    fn powers_chain_to_the_right_and_bind_tighter_than_a_sign() {
+        let value = |text: &str| Expr::parse(text).unwrap().value([2.0, 3.0]);
+        assert_eq!(value("2^3^2"), 512.0);
+        assert_eq!(value("x^y^2"), 512.0);
+        assert_eq!(value("(2^3)^2"), 64.0);
+        assert_eq!(value("2^(3^2)"), 512.0);
+        assert_eq!(value("2^3^2^0"), 8.0);
+        assert_eq!(value("2^2^3^0 * 3"), 12.0);
+        assert_eq!(value("-2^2"), -4.0);
+        assert_eq!(value("2^-1"), 0.5);
+        assert_eq!(value("1 + x^2^2 / 4"), 5.0);
+        assert_eq!(value("(x^2)^(y - 1)"), 16.0);
     }
 
     #[test]
