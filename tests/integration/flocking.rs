@@ -133,7 +133,7 @@ fn a_torus_keeps_every_robot_in_the_domain_and_finds_neighbours_across_its_edges
     // A centroid means nothing on a torus: no success, nothing along a contour.
     let m = sans::run::metrics_only(&s).unwrap();
     assert_eq!(m.success, None);
-    assert!((m.path_length_m - 0.7 * 20.0).abs() < 1e-9, "{}", m.path_length_m);
+    assert!(m.path_length_m.is_some_and(|p| (p - 0.7 * 20.0).abs() < 1e-9), "{:?}", m.path_length_m);
 }
 
 /// Counts the samples whose slots changed since the previous one.

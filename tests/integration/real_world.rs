@@ -361,6 +361,27 @@ fn random_failures_happen_at_the_asked_rate() {
 }
 
 #[test]
+fn where_no_robot_works_at_the_end_the_swarm_metrics_built_on_them_are_null() {
+    // model.md: the swarm metrics use working robots only, and where none works they
+    // are null; the physical ones count every robot. A go-to run and an extremum run
+    // (find_max on the plane), every robot failed at 0.5 s, and one robot left working.
+    for extra in ["", "[[behavior]]\nkind = \"find_max\"\n"] {
+        let failing = |count: usize| {
+            let failures = format!("{extra}[failures]\ncount = {count}\nat_s = 0.5\n");
+            sans::run::metrics_only(&scenario(&run_text(20, 2.0, &failures))).unwrap()
+        };
+        let none = failing(20);
+        assert_eq!(none.failed, 20);
+        assert_eq!((none.success, none.connected_at_end, none.path_length_m), (None, None, None), "{extra:?}");
+        assert_eq!(none.steady_state_error, None, "{extra:?}");
+        assert!(none.min_pairwise_distance_m.is_some(), "a physical metric counts every robot");
+        let one = failing(19);
+        assert!(one.success.is_some() && one.connected_at_end == Some(true), "{extra:?}: {one:?}");
+        assert!(one.path_length_m.is_some_and(|p| p > 1.0), "{extra:?}: {one:?}");
+    }
+}
+
+#[test]
 fn no_robot_is_ever_inside_an_obstacle() {
     let mut obstacles = String::new();
     for (i, x) in [450.0, 520.0, 590.0, 660.0, 730.0, 800.0].iter().enumerate() {

@@ -66,7 +66,7 @@ fn every_shipped_scenario_runs_to_its_end() {
     for f in files {
         let s = Scenario::load(&f).unwrap_or_else(|e| panic!("{e}"));
         let m = sans::run::metrics_only(&s).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
-        assert!(m.path_length_m > 0.0, "{}: nobody moved", f.display());
+        assert!(m.path_length_m.is_some_and(|p| p > 0.0), "{}: nobody moved", f.display());
         assert_eq!(m.collisions, 0, "{}: robots collided", f.display());
     }
 }

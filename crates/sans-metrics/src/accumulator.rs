@@ -309,7 +309,7 @@ pub struct Accumulator {
     chunk_parts: Vec<(f64, u64)>,
     space: Space,
     final_centroid: [f64; 2],
-    connected_at_end: bool,
+    connected_at_end: Option<bool>,
     /// Robots not working at the last sample seen.
     failed: u64,
     /// Robots working at the last sample seen, by slot then (at the end) robot.
@@ -388,7 +388,7 @@ impl Accumulator {
             chunk_parts: Vec::new(),
             space: scenario.space,
             final_centroid: [0.0, 0.0],
-            connected_at_end: false,
+            connected_at_end: None,
             failed: 0,
             working_at_end: Vec::new(),
             obstacle_contacts: 0,
@@ -415,7 +415,10 @@ impl Accumulator {
         let mut success: Option<bool> = None;
         // A centroid means nothing on a torus (model.md, "A wrapped world").
         let torus = self.space.is_torus();
-        let near = |p: [f64; 2]| dist(self.final_centroid, p) <= self.success_radius_m;
+        // Where no robot works at the end there is no final centroid (model.md: "where
+        // no robot works, m(t) and the metrics built on it are null").
+        let anyone = self.working_at_end.iter().any(|w| *w);
+        let near = |p: [f64; 2]| anyone.then(|| dist(self.final_centroid, p) <= self.success_radius_m);
         if let Some(e) = &self.extremum {
             if self.tail_count > 0 && !self.tail_undefined {
                 m.steady_state_error = Some(if e.moving {
@@ -432,7 +435,7 @@ impl Accumulator {
             if self.alignment_count > 0 {
                 m.gradient_alignment_error_rad = Some(self.alignment_sum / self.alignment_count as f64);
             }
-            success = (!torus).then(|| near(e.at));
+            success = if torus { None } else { near(e.at) };
         }
         if let Some(c) = &self.contour {
             let e = &c.entries;
@@ -446,16 +449,20 @@ impl Accumulator {
                 }
             }
             let ok = m.time_to_contour_s.is_some() && m.percent_time_in_buffer.is_some_and(|p| p >= 50.0);
-            success = if torus && self.extremum.is_some() { None } else { Some(success.unwrap_or(true) && ok) };
+            // An extremum's part undefined (a torus, or no robot working at the end)
+            // leaves the whole undefined.
+            let undefined = (torus || !anyone) && self.extremum.is_some();
+            success = if undefined { None } else { Some(success.unwrap_or(true) && ok) };
         }
         if let Some(f) = self.feature.as_ref().filter(|_| !torus) {
             f.finish(&mut m);
             // Every robot counted arrived, and was on the feature at least half the time since.
             let ok = m.time_to_feature_s.is_some() && m.percent_time_on_feature.is_some_and(|p| p >= 50.0);
-            success = Some(success.unwrap_or(true) && ok);
+            let undefined = !anyone && self.extremum.is_some();
+            success = if undefined { None } else { Some(success.unwrap_or(true) && ok) };
         }
         if success.is_none() && !torus {
-            success = self.goto.map(near);
+            success = self.goto.and_then(near);
         }
         m.success = success;
         m
@@ -633,7 +640,7 @@ impl Accumulator {
         self.obstacle_contacts += s.obstacle_stops;
         if s.k == s.last {
             self.final_centroid = centroid(s);
-            self.connected_at_end = connected(s);
+            self.connected_at_end = s.alive.iter().any(|a| *a).then(|| connected(s));
             self.failed = s.alive.iter().filter(|a| !**a).count() as u64;
             // The path length is a swarm metric: over the robots working at the end, in
             // slot order as the paths are.
@@ -641,14 +648,15 @@ impl Accumulator {
         }
     }
 
-    /// The mean path over the robots working at the end (over every robot when all work).
-    fn path_length(&self) -> f64 {
+    /// The mean path over the robots working at the end (over every robot when all
+    /// work); `None` where none works then.
+    fn path_length(&self) -> Option<f64> {
         if self.working_at_end.iter().all(|w| *w) {
-            return mean(&self.path_m).unwrap_or(0.0);
+            return mean(&self.path_m);
         }
         let kept: Vec<f64> =
             self.path_m.iter().zip(&self.working_at_end).filter(|(_, w)| **w).map(|(p, _)| *p).collect();
-        mean(&kept).unwrap_or(0.0)
+        mean(&kept)
     }
 }
 
@@ -694,7 +702,6 @@ const GATHER_MAX_ROBOTS: usize = 1 << 17;
 /// the thread count).
 const CHUNK: usize = 4096;
 
-/// The first robot of each chunk.
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     let dx = b[0] - a[0];
     let dy = b[1] - a[1];

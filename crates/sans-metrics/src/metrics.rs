@@ -15,16 +15,19 @@ pub struct Metrics {
     pub distance_along_contour: Option<f64>,
     /// Extremum runs: final centroid within the success radius; contour and feature
     /// runs: every robot reached the buffer and stayed in it at least half the time;
-    /// go-to runs: final centroid within the success radius of the goal.
+    /// go-to runs: final centroid within the success radius of the goal. `None` for an
+    /// extremum or go-to run with no robot working at the last sample (no centroid).
     pub success: Option<bool>,
     /// The least distance between two robots over the whole run.
     pub min_pairwise_distance_m: Option<f64>,
     /// Distinct pairs ever closer than two robot radii.
     pub collisions: u64,
-    /// Whether the communication graph is connected at the last sample.
-    pub connected_at_end: bool,
-    /// Mean distance travelled per robot.
-    pub path_length_m: f64,
+    /// Whether the communication graph of the robots working at the last sample is
+    /// connected; `None` where none works then.
+    pub connected_at_end: Option<bool>,
+    /// Mean distance travelled per robot working at the last sample; `None` where none
+    /// works then.
+    pub path_length_m: Option<f64>,
     /// Mean angle between the bearing and the true gradient (Kitts et al. 2018), for
     /// extremum runs.
     pub gradient_alignment_error_rad: Option<f64>,
@@ -99,8 +102,8 @@ impl Metrics {
             Value::Flag(self.success),
             Value::Number(self.min_pairwise_distance_m),
             Value::Count(self.collisions),
-            Value::Flag(Some(self.connected_at_end)),
-            Value::Number(Some(self.path_length_m)),
+            Value::Flag(self.connected_at_end),
+            Value::Number(self.path_length_m),
             Value::Number(self.gradient_alignment_error_rad),
             Value::Count(self.failed),
             Value::Count(self.obstacle_contacts),
@@ -162,7 +165,7 @@ mod tests {
         let mut sorted = keys.clone();
         sorted.sort_unstable();
         assert_eq!(sorted, names, "every field is a metric of NAMES");
-        let m = Metrics { collisions: 3, connected_at_end: true, success: Some(false), ..Metrics::default() };
+        let m = Metrics { collisions: 3, connected_at_end: Some(true), success: Some(false), ..Metrics::default() };
         let e = m.entries();
         assert_eq!(e[7], ("collisions", Value::Count(3)));
         assert_eq!((e[5].1.number(), e[8].1.number()), (Some(0.0), Some(1.0)));

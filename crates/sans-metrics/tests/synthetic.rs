@@ -127,7 +127,7 @@ fn rise_time_and_steady_state_error_of_a_straight_climb() {
     assert_eq!(m.rise_time_s, Some(first as f64 * 0.01));
     assert!(m.steady_state_error.unwrap() < 1e-12);
     assert_eq!(m.success, Some(true));
-    assert!((m.path_length_m - 200.0).abs() < 1e-9);
+    assert!((m.path_length_m.expect("robots work at the end") - 200.0).abs() < 1e-9);
 }
 
 #[test]
@@ -152,7 +152,7 @@ fn collisions_count_contact_onsets() {
 fn connected_at_end_follows_the_lists_either_way() {
     let s = scenario("[[behavior]]\nkind = \"find_max\"", 5, 1.0);
     let connected =
-        |lists: &[Vec<u32>]| feed_with(&s, &Neighbors::from_lists(lists), |_| vec![[0.0, 0.0]; 5]).connected_at_end;
+        |lists: &[Vec<u32>]| feed_with(&s, &Neighbors::from_lists(lists), |_| vec![[0.0, 0.0]; 5]).connected_at_end == Some(true);
     // 0-1-2 and 3-4, each edge listed by one end only (the higher robot listing the lower).
     let apart = [vec![], vec![0], vec![1], vec![], vec![3]];
     assert!(!connected(&apart));

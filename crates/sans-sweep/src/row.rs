@@ -314,8 +314,8 @@ mod tests {
             rise_time_s: Some(0.1 + 0.2),
             success: Some(true),
             collisions: 7,
-            connected_at_end: false,
-            path_length_m: 1e-300,
+            connected_at_end: Some(false),
+            path_length_m: Some(1e-300),
             ..Metrics::default()
         };
         for outcome in [Outcome::done(&metrics), Outcome::failed("run failed:\nnon-finite position")] {
