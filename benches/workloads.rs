@@ -79,7 +79,10 @@ fn w1(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("sweep_16_runs", threads), &threads, |b, _| {
             b.iter(|| {
                 p.install(|| {
-                    runs.par_iter().with_max_len(1).map(|r| metrics_only(r).expect("runs").path_length_m.unwrap_or(0.0)).sum::<f64>()
+                    runs.par_iter()
+                        .with_max_len(1)
+                        .map(|r| metrics_only(r).expect("runs").path_length_m.unwrap_or(0.0))
+                        .sum::<f64>()
                 })
             });
         });

@@ -290,6 +290,89 @@ fn bad_sweeps_are_refused_before_anything_runs() {
     }
 }
 
+#[test]
+fn a_key_one_base_of_several_lacks_is_refused_before_anything_runs_at_its_line() {
+    // files.md: "A key that a base scenario does not have is an error before anything
+    // runs": max_complex's circle start has a centre, a manual start has none.
+    let dir = temp("one-base-lacks");
+    std::fs::create_dir_all(&dir).unwrap();
+    let manual = std::fs::read_to_string(Path::new(ROOT).join("scenarios").join("max_complex.toml"))
+        .unwrap()
+        .replace("../fields/", &format!("{ROOT}/fields/"))
+        .replace(
+            "kind = \"circle\"\nradius_m = 5.0\ncenter = [5.0, 5.0]\nrotation_rad = 0.0",
+            "kind = \"manual\"\npositions = [[0.0, 0.0], [5.0, 0.0], [0.0, 5.0], [5.0, 5.0], [9.0, 9.0]]",
+        );
+    assert!(manual.contains("kind = \"manual\""));
+    std::fs::write(dir.join("manual.toml"), manual).unwrap();
+    let circle = Path::new(ROOT).join("scenarios").join("max_complex.toml").display().to_string();
+    std::fs::write(
+        dir.join("s.toml"),
+        format!(
+            "name = \"lacks\"\n[sweep]\nbase = [\"{circle}\", \"manual.toml\"]\n[sweep.vary]\n\"initial.center\" = [[5.0, 5.0], [9.0, 9.0]]\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    // The sweep file's line of the key, the key, and the base that lacks it.
+    assert!(
+        err.contains("s.toml:5:1:") && err.contains("no key `initial.center`") && err.contains("manual.toml"),
+        "{err}"
+    );
+    assert!(!out.join("runs.csv").exists() && !out.join("runs").exists(), "nothing ran");
+}
+
+#[test]
+fn a_vary_value_that_is_not_one_names_its_line() {
+    for (vary, want) in [
+        ("\"swarm.count\" = { from = 3, to = 5, step = 0 }", "step > 0"),
+        ("\"swarm.speed_mps\" = { normal = [1.0, -2.0] }", "standard deviation >= 0"),
+        ("\"swarm.speed_mps\" = { uniform = [2.0, 1.0] }", "lo <= hi"),
+        ("\"swarm.speed_mps\" = []", "non-empty list"),
+    ] {
+        let dir = sweep_dir("vary-line", &format!("replicas = 1\n[sweep.vary]\n{vary}\n"));
+        let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        // sweep_dir writes the name, [sweep], base, replicas, [sweep.vary], then the key.
+        assert!(err.contains("sweep.toml:6:1:") && err.contains(want), "{vary}: {err}");
+    }
+}
+
+#[test]
+fn every_failed_run_keeps_its_exact_scenario_whatever_the_sweep_records() {
+    // files.md: runs/<run_id>/scenario.toml is "the exact scenario of a recorded or failed
+    // run". With record = "none": a run invalid at its grid point, and one that fails as
+    // it runs (a speed that reaches no finite position).
+    let dir = sweep_dir(
+        "failed-kept",
+        "replicas = 1\nseed = 1\nrecord = \"none\"\n[sweep.vary]\n\"swarm.count\" = [0, 3]\n\"swarm.speed_mps\" = [1.0, 1e308]\n",
+    );
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = runs_csv(&out);
+    let failed: Vec<&str> = text.lines().skip(1).filter(|r| r.contains(",failed,")).collect();
+    let ok: Vec<&str> = text.lines().skip(1).filter(|r| r.contains(",ok,")).collect();
+    assert_eq!((failed.len(), ok.len()), (3, 1), "{text}");
+    for row in failed {
+        let id = row.split(',').next().unwrap();
+        let file = out.join("runs").join(id).join("scenario.toml");
+        assert!(file.exists(), "{id}: no scenario.toml");
+        // It fails alone as it failed in the sweep.
+        let again = sans(&["run", file.to_str().unwrap(), "--record", "none", "--out", dir.join(id).to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&again.stderr);
+        let code = if row.contains("swarm.count") { 2 } else { 1 };
+        assert_eq!(again.status.code(), Some(code), "{id}: {err}");
+    }
+    // A run that finished, unrecorded, has no folder.
+    let id = ok[0].split(',').next().unwrap();
+    assert!(!out.join("runs").join(id).exists(), "{id}");
+}
+
 // Sweep promises (issue 12, part 4).
 
 /// A sweep folder with `base.toml` (3 robots attracting on the thesis field, 1 s) and

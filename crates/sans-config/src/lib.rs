@@ -11,7 +11,7 @@ mod set;
 mod suggest;
 
 pub use error::{ConfigError, UnknownKey, one_line, shown};
-pub use locate::{KeyError, Segment, segments};
+pub use locate::{KeyError, Segment, key_offset, line_column, segments};
 pub use reader::TableReader;
 pub use set::{SetError, set_key};
 pub use suggest::suggest;

@@ -66,13 +66,15 @@ pub fn segments(key: &str) -> Result<Vec<Segment<'_>>, KeyError> {
 }
 
 /// Byte offset of the key named by a dotted path, or of the deepest part of it that exists.
+/// A key whose rest of the path is written as one quoted key (a sweep's `[sweep.vary]
+/// "swarm.count" = [...]` for `sweep.vary.swarm.count`) is found there.
 pub fn key_offset(text: &str, key: &str) -> Option<usize> {
     let root = DeTable::parse(text).ok()?;
     let segs = segments(key).ok()?;
     let mut table: &DeTable<'_> = root.get_ref();
     let mut found: Option<usize> = None;
     let mut value: Option<&Spanned<DeValue<'_>>> = None;
-    for seg in segs {
+    for (n, &seg) in segs.iter().enumerate() {
         match seg {
             Segment::Key(name) => {
                 if let Some(v) = value {
@@ -81,7 +83,11 @@ pub fn key_offset(text: &str, key: &str) -> Option<usize> {
                         _ => return found,
                     }
                 }
-                let (k, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+                let Some((k, v)) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name) else {
+                    let rest = written(&segs[n..]);
+                    let (k, _) = table.iter().find(|(k, _)| k.get_ref().as_ref() == rest)?;
+                    return Some(k.span().start);
+                };
                 found = Some(k.span().start);
                 value = Some(v);
             }
@@ -95,6 +101,27 @@ pub fn key_offset(text: &str, key: &str) -> Option<usize> {
         }
     }
     found
+}
+
+/// Segments written back as one dotted key: `behavior`, `1`, `buffer` as `behavior[1].buffer`.
+fn written(segs: &[Segment<'_>]) -> String {
+    let mut out = String::new();
+    for seg in segs {
+        match seg {
+            Segment::Key(name) => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(name);
+            }
+            Segment::Index(i) => {
+                out.push('[');
+                out.push_str(&i.to_string());
+                out.push(']');
+            }
+        }
+    }
+    out
 }
 
 /// A table header line (`[swarm]`, `[[behavior]]`, after a comment is cut): its dotted

@@ -151,8 +151,9 @@ fn collisions_count_contact_onsets() {
 #[test]
 fn connected_at_end_follows_the_lists_either_way() {
     let s = scenario("[[behavior]]\nkind = \"find_max\"", 5, 1.0);
-    let connected =
-        |lists: &[Vec<u32>]| feed_with(&s, &Neighbors::from_lists(lists), |_| vec![[0.0, 0.0]; 5]).connected_at_end == Some(true);
+    let connected = |lists: &[Vec<u32>]| {
+        feed_with(&s, &Neighbors::from_lists(lists), |_| vec![[0.0, 0.0]; 5]).connected_at_end == Some(true)
+    };
     // 0-1-2 and 3-4, each edge listed by one end only (the higher robot listing the lower).
     let apart = [vec![], vec![0], vec![1], vec![], vec![3]];
     assert!(!connected(&apart));

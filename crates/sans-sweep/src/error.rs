@@ -13,12 +13,22 @@ pub enum SweepError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// An override (`set`, `[sweep.vary]`, `--set`) does not fit a base scenario.
-    #[error("{}: {source}", sweep.display())]
+    #[error(
+        "{}{}: {source} (base {})",
+        sweep.display(),
+        at.map(|(line, column)| format!(":{line}:{column}")).unwrap_or_default(),
+        base.display()
+    )]
     Override {
         /// The sweep file.
         sweep: PathBuf,
+        /// The line and column of the key in the sweep file, where it is written there
+        /// (not for `--set`).
+        at: Option<(usize, usize)>,
+        /// The base scenario it does not fit.
+        base: PathBuf,
         /// What does not fit.
-        source: OverrideError,
+        source: Box<OverrideError>,
     },
     /// A run's scenario (its base under the run's overrides) is not valid; the
     /// scenario's own error (file, line, key) is the source.

@@ -209,12 +209,28 @@ fn run_one(
     out: &Path,
     stop: Option<&AtomicBool>,
 ) -> RunEnd {
+    let dir = out.join("runs").join(&run.id);
+    // The exact scenario of a failed run, to rerun it alone (files.md: every failed run
+    // has one, whatever the sweep records).
+    let keep_scenario = |text: &str| -> Result<(), SweepError> {
+        let path = dir.join("scenario.toml");
+        std::fs::create_dir_all(&dir)
+            .and_then(|()| std::fs::write(&path, text))
+            .map_err(|e| SweepError::output(&path, e))
+    };
     let go = || -> RunEnd {
         let scenario = match scenario_of(spec, run, registry, fields) {
             Ok(s) => s,
-            Err(e) => return RunEnd::Row(Outcome::failed(e)),
+            Err(e) => {
+                // Invalid under the run's values: the same file fails `sans run` the same way.
+                if let Some(text) = crate::plan::standalone_of(spec, run)
+                    && let Err(e) = keep_scenario(&text)
+                {
+                    return RunEnd::Unwritten(e);
+                }
+                return RunEnd::Row(Outcome::failed(e));
+            }
         };
-        let dir = out.join("runs").join(&run.id);
         let mut options = RunOptions::new().stop(stop);
         if recorded(spec.record, run, false) {
             if let Err(e) = std::fs::create_dir_all(&dir) {
@@ -233,14 +249,10 @@ fn run_one(
                 ErrorKind::Input | ErrorKind::Run => RunEnd::Row(run_failed(&e)),
             },
         };
-        if matches!(&end, RunEnd::Row(o) if o.is_failed()) && recorded(spec.record, run, true) {
-            // The exact scenario of a failed run, to rerun it alone.
-            let path = dir.join("scenario.toml");
-            if let Err(e) =
-                std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(&path, scenario.to_standalone_toml()))
-            {
-                return RunEnd::Unwritten(SweepError::output(&path, e));
-            }
+        if matches!(&end, RunEnd::Row(o) if o.is_failed())
+            && let Err(e) = keep_scenario(&scenario.to_standalone_toml())
+        {
+            return RunEnd::Unwritten(e);
         }
         end
     };
@@ -291,14 +303,20 @@ pub fn run_sweep(
     let total_runs = all.len();
     let runs = owned_runs(all, options.shard);
     let fields = FieldCache::default();
-    // Every run's scenario is checked before anything runs: a run whose overrides make
-    // it invalid is a failed row, but a sweep where no run is valid runs nothing.
-    let mut errors = runs.iter().filter_map(|run| scenario_of(spec, run, registry, &fields).err());
-    if let Some(first) = errors.next() {
-        let bad = 1 + errors.count();
-        if bad == runs.len() {
-            return Err(SweepError::NoValidRun { first: Box::new(first), runs: bad });
+    // Every run's scenario is checked before anything runs. A key that a base does not
+    // have is an error then (files.md): nothing runs. A run whose values make it
+    // invalid (a negative count at one grid point) is a failed row, but a sweep where
+    // no run is valid runs nothing.
+    let (mut first, mut bad) = (None, 0);
+    for e in runs.iter().filter_map(|run| scenario_of(spec, run, registry, &fields).err()) {
+        if matches!(e, SweepError::Override { .. }) {
+            return Err(e);
         }
+        bad += 1;
+        first.get_or_insert(e);
+    }
+    if let Some(first) = first.filter(|_| bad == runs.len()) {
+        return Err(SweepError::NoValidRun { first: Box::new(first), runs: bad });
     }
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;

@@ -174,6 +174,46 @@ pub fn scenario_of(
     registry: &Registry,
     fields: &FieldCache,
 ) -> Result<Scenario, SweepError> {
+    let (table, added) = table_of(spec, run)?;
+    let base = &spec.bases[run.base];
+    let misfit = |key: &str, source: OverrideError| SweepError::Override {
+        sweep: spec.source.path().to_path_buf(),
+        at: spec.key_location(key, &base.name),
+        base: base.path.clone(),
+        source: Box::new(source),
+    };
+    let source = Source::from_text(base.path.clone(), base.source.text());
+    let added: Vec<&str> = added.iter().map(String::as_str).collect();
+    Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| match unknown_override(&e, &added) {
+        Some(source) => {
+            let OverrideError::NoKey { key, .. } = &source else { return misfit("", source) };
+            misfit(&key.clone(), source)
+        }
+        None => SweepError::Run { run: run.id.clone(), sweep: spec.source.path().to_path_buf(), source: Box::new(e) },
+    })
+}
+
+/// The run's scenario as a file that stands alone, its field's path made absolute (as
+/// [`Scenario::to_standalone_toml`] writes it), also where the scenario is not valid: the
+/// exact scenario of a failed run, which fails alone as it failed in the sweep. `None`
+/// where the overrides themselves do not fit the base (nothing ran then).
+#[must_use]
+pub fn standalone_of(spec: &SweepSpec, run: &RunPlan) -> Option<String> {
+    let (mut table, _) = table_of(spec, run).ok()?;
+    let base = &spec.bases[run.base];
+    if let Some(Value::Table(field)) = table.get_mut("field")
+        && let Some(Value::String(path)) = field.get("path")
+    {
+        let resolved = base.source.resolve(std::path::Path::new(path));
+        let path = std::fs::canonicalize(&resolved).unwrap_or(resolved);
+        field.insert("path".to_string(), Value::String(path.display().to_string()));
+    }
+    toml::to_string(&table).ok()
+}
+
+/// The run's scenario table (its base with every override and the derived seed
+/// applied), and the keys the overrides added to it.
+fn table_of(spec: &SweepSpec, run: &RunPlan) -> Result<(toml::Table, Vec<String>), SweepError> {
     let base = &spec.bases[run.base];
     let mut table = base.table.clone();
     let overrides = spec
@@ -186,18 +226,18 @@ pub fn scenario_of(
         .chain(spec.draws.iter().map(|(k, _)| k.as_str()).zip(run.draws.iter().cloned()));
     let mut added = Vec::new();
     for (key, value) in overrides {
-        if set_key(&mut table, key, value)
-            .map_err(|source| SweepError::Override { sweep: spec.source.path().to_path_buf(), source })?
-        {
-            added.push(key);
+        let misfit = |source| SweepError::Override {
+            sweep: spec.source.path().to_path_buf(),
+            at: spec.key_location(key, &base.name),
+            base: base.path.clone(),
+            source: Box::new(source),
+        };
+        if set_key(&mut table, key, value).map_err(misfit)? {
+            added.push(key.to_string());
         }
     }
     table.insert("seed".to_string(), Value::Integer(run.seed as i64));
-    let source = Source::from_text(base.path.clone(), base.source.text());
-    Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| match unknown_override(&e, &added) {
-        Some(source) => SweepError::Override { sweep: spec.source.path().to_path_buf(), source },
-        None => SweepError::Run { run: run.id.clone(), sweep: spec.source.path().to_path_buf(), source: Box::new(e) },
-    })
+    Ok((table, added))
 }
 
 #[cfg(test)]

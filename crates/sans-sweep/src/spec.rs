@@ -176,6 +176,20 @@ impl SweepSpec {
         })
     }
 
+    /// The line and column where the sweep file writes the override `key` (in
+    /// `[sweep.vary]`, `[sweep.set]` or, for the base named `base`, `[sweep.base_set]`);
+    /// `None` for one from the command line.
+    #[must_use]
+    pub fn key_location(&self, key: &str, base: &str) -> Option<(usize, usize)> {
+        let text = self.source.text();
+        let quoted = |table: &str| sans_config::key_offset(text, &format!("{table}.{key}"));
+        let offset = quoted("sweep.vary")
+            .filter(|_| self.grid.iter().any(|(k, _)| k == key) || self.draws.iter().any(|(k, _)| k == key))
+            .or_else(|| quoted("sweep.set").filter(|_| self.set.iter().any(|(k, _)| k == key)))
+            .or_else(|| quoted(&format!("sweep.base_set.{base}")))?;
+        Some(sans_config::line_column(text, offset))
+    }
+
     /// Every varied key: grid keys, then draw keys.
     pub fn varied_keys(&self) -> Vec<String> {
         self.grid.iter().map(|(k, _)| k.clone()).chain(self.draws.iter().map(|(k, _)| k.clone())).collect()
