@@ -32,9 +32,9 @@ fn a_moving_term_is_its_still_self_at_the_shifted_point() {
         "kind = \"mound\"\namplitude = 5.0\nrolloff = 1e-3\ncenter = [10.0, -20.0]",
         "kind = \"gaussian\"\namplitude = 5.0\ncenter = [10.0, -20.0]\nsigma_m = [15.0, 30.0]",
         "kind = \"paraboloid\"\na = 0.01\ncenter = [10.0, -20.0]",
-        "kind = \"ridge\"\namplitude = 4.0\ncrest = { line = { point = [0.0, 0.0], normal = [-3.0, 1.0] } }\nwidth_rolloff = 0.05\nenvelope = { axis = \"y\", center = 5.0, rolloff = 0.01 }",
-        "kind = \"ridge\"\namplitude = 4.0\ncrest = { circle = { center = [5.0, 5.0], radius_m = 30.0 } }\nwidth_rolloff = 0.1\nenvelope = { axis = \"radial\", center = [0.0, 10.0], rolloff = 0.01 }",
         "kind = \"expr\"\nexpr = \"sin(x / 20) * cos(y / 30)\"",
+        // A plane's reference point is its origin: `g . (p - t v)`.
+        "kind = \"plane\"\ngradient = [0.5, -2.0]",
     ] {
         let still = field(&format!("{HEAD}[[term]]\n{term}\n")).unwrap();
         let moving = field(&format!("{HEAD}[[term]]\n{term}\nvelocity_mps = [{}, {}]\n", v[0], v[1])).unwrap();
@@ -50,6 +50,40 @@ fn a_moving_term_is_its_still_self_at_the_shifted_point() {
         // At t = 0 the moving field is the still one, bit for bit.
         for p in points() {
             assert_eq!(moving.at(0.0).value(p).to_bits(), still.value(p).to_bits(), "{term}");
+        }
+    }
+}
+
+#[test]
+fn a_moving_ridges_crest_moves_and_its_envelope_stays() {
+    // files.md: the crest line's point (or the circle's centre) at time t is `c + t v`;
+    // "nothing else of the term changes", so the envelope stays where the file puts it.
+    let v = [3.0, -1.5];
+    let line = |point: [f64; 2]| {
+        format!(
+            "kind = \"ridge\"\namplitude = 4.0\ncrest = {{ line = {{ point = [{:?}, {:?}], normal = [-3.0, 1.0] }} }}\nwidth_rolloff = 0.05\nenvelope = {{ axis = \"y\", center = 5.0, rolloff = 0.01 }}",
+            point[0], point[1]
+        )
+    };
+    let circle = |center: [f64; 2]| {
+        format!(
+            "kind = \"ridge\"\namplitude = 4.0\ncrest = {{ circle = {{ center = [{:?}, {:?}], radius_m = 30.0 }} }}\nwidth_rolloff = 0.1\nenvelope = {{ axis = \"radial\", center = [0.0, 10.0], rolloff = 0.01 }}",
+            center[0], center[1]
+        )
+    };
+    for (ridge, at) in [(&line as &dyn Fn([f64; 2]) -> String, [0.0, 0.0]), (&circle, [5.0, 5.0])] {
+        let moving = field(&format!("{HEAD}[[term]]\n{}\nvelocity_mps = [{}, {}]\n", ridge(at), v[0], v[1])).unwrap();
+        for t in [0.0, 1.5, 10.0, 37.25] {
+            let to = [at[0] + t * v[0], at[1] + t * v[1]];
+            let still = field(&format!("{HEAD}[[term]]\n{}\n", ridge(to))).unwrap();
+            let (now, carried) = (moving.at(t), field(&format!("{HEAD}[[term]]\n{}\n", ridge(at))).unwrap());
+            let mut apart = 0.0f64;
+            for p in points() {
+                assert_eq!(now.value(p).to_bits(), still.value(p).to_bits(), "t {t} at {p:?}");
+                // Not the ridge carried whole: its envelope would have moved too.
+                apart = apart.max((now.value(p) - carried.value([p[0] - t * v[0], p[1] - t * v[1]])).abs());
+            }
+            assert!(t == 0.0 || apart > 1e-6, "t {t}: the envelope moved with the crest");
         }
     }
 }
@@ -183,9 +217,6 @@ fn bad_keys_of_change_are_refused_by_name() {
         assert!(e.contains(key) && e.contains(says), "{extra}: {e}");
         assert!(e.contains("fields/test.toml"), "names the file: {e}");
     }
-    let plane = format!("{HEAD}[[term]]\nkind = \"plane\"\ngradient = [1.0, 0.0]\nvelocity_mps = [1.0, 0.0]\n");
-    let e = field(&plane).unwrap_err();
-    assert!(e.contains("velocity_mps") && e.contains("no point to move"), "{e}");
 }
 
 /// The metrics of `scenarios/drifting_source.toml` with its field's velocity set to

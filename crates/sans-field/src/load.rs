@@ -406,7 +406,7 @@ fn first_bad_node(domain: &Domain, nodes: &[(f64, [f64; 2])]) -> Option<String> 
 pub const MAX_PATH_POINTS: usize = 100_000;
 
 /// A term's keys of change in time (docs/fields-in-time.md).
-fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError> {
+fn read_change(r: &mut TableReader<'_>) -> Result<Change, FieldError> {
     let velocity = r.array::<2>("velocity_mps")?;
     let path = r.rows::<3>("path", "[t, x, y]")?;
     let motion = match (velocity, path) {
@@ -448,10 +448,6 @@ fn read_change(r: &mut TableReader<'_>, kind: &str) -> Result<Change, FieldError
         }
         (None, None) => Motion::Still,
     };
-    if kind == "plane" && motion != Motion::Still {
-        let key = if velocity.is_some() { "velocity_mps" } else { "path" };
-        return Err(r.error(key, "a plane has no point to move (it is the same plane plus a constant): use the field's `offset`, or an `expr` term in `t`").into());
-    }
     let growth = r.f64("growth_per_s")?;
     let half_life = r.f64("half_life_s")?;
     let strength = match (growth, half_life) {
@@ -488,7 +484,7 @@ fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change, C
             center: r.req_array("center")?,
         },
         "paraboloid" => Term::Paraboloid { a: r.req_f64("a")?, center: r.array("center")?.unwrap_or([0.0, 0.0]) },
-        "plane" => Term::Plane { gradient: r.req_array("gradient")? },
+        "plane" => Term::Plane { gradient: r.req_array("gradient")?, origin: [0.0, 0.0] },
         "ridge" => Term::Ridge(read_ridge(&mut r)?),
         "expr" => {
             let text = r.req_string("expr")?;
@@ -504,7 +500,7 @@ fn read_term(mut r: TableReader<'_>, domain: &Domain) -> Result<(Term, Change, C
     if let Some(bad) = first_bad_node(domain, &nodes) {
         return Err(r.error("kind", format!("this `{kind}` term {bad}")).into());
     }
-    let change = read_change(&mut r, kind)?;
+    let change = read_change(&mut r)?;
     r.finish()?;
     Ok((term, change, nodes))
 }

@@ -30,10 +30,13 @@ pub enum Term {
         /// Vertex.
         center: [f64; 2],
     },
-    /// `gx * x + gy * y`.
+    /// `gx * (x - ox) + gy * (y - oy)`: `gx * x + gy * y` at rest.
     Plane {
         /// The constant gradient.
         gradient: [f64; 2],
+        /// The origin `(ox, oy)`, `[0, 0]` in a file: where a moving plane's motion
+        /// takes it.
+        origin: [f64; 2],
     },
     /// A crest or trench along a line or circle (the thesis's `R1`, `R2`, `T`).
     Ridge(Ridge),
@@ -102,8 +105,9 @@ pub enum Envelope {
 
 /// How a term changes in time (docs/fields-in-time.md): where its reference point is at
 /// time `t` (a gaussian's, mound's or paraboloid's centre, a ridge's crest point or
-/// circle centre, an `expr`'s origin), and what its strength is multiplied by. The whole
-/// term is carried with its reference point (a ridge's envelope too).
+/// circle centre, a plane's or an `expr`'s origin), and what its strength is multiplied
+/// by. Nothing else of the term changes (files.md): a ridge's envelope stays where the
+/// file puts it.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Change {
     /// Where the reference point goes.
@@ -250,29 +254,17 @@ impl Term {
                 Term::Mound { amplitude: k * amplitude, rolloff: *rolloff, center: moved(*center) }
             }
             Term::Paraboloid { a, center } => Term::Paraboloid { a: k * a, center: moved(*center) },
-            // A plane has no point to move (the loader refuses a motion for one).
-            Term::Plane { gradient } => Term::Plane { gradient: [k * gradient[0], k * gradient[1]] },
+            Term::Plane { gradient, origin } => {
+                Term::Plane { gradient: [k * gradient[0], k * gradient[1]], origin: moved(*origin) }
+            }
             Term::Ridge(r) => {
-                let (point, to, crest) = match r.crest {
-                    Crest::Line { point, normal } => {
-                        let to = moved(point);
-                        (point, to, Crest::Line { point: to, normal })
-                    }
-                    Crest::Circle { center, radius_m } => {
-                        let to = moved(center);
-                        (center, to, Crest::Circle { center: to, radius_m })
-                    }
+                // The crest's point (or its circle's centre) moves; the envelope stays.
+                let crest = match r.crest {
+                    Crest::Line { point, normal } => Crest::Line { point: moved(point), normal },
+                    Crest::Circle { center, radius_m } => Crest::Circle { center: moved(center), radius_m },
                 };
-                // The envelope is carried as far as the crest.
-                let d = [to[0] - point[0], to[1] - point[1]];
-                let envelope = match r.envelope {
-                    Envelope::X { center, rolloff } => Envelope::X { center: center + d[0], rolloff },
-                    Envelope::Y { center, rolloff } => Envelope::Y { center: center + d[1], rolloff },
-                    Envelope::Radial { center, rolloff } => {
-                        Envelope::Radial { center: [center[0] + d[0], center[1] + d[1]], rolloff }
-                    }
-                };
-                Term::Ridge(Ridge { amplitude: k * r.amplitude, crest, width_rolloff: r.width_rolloff, envelope })
+                let (width_rolloff, envelope) = (r.width_rolloff, r.envelope.clone());
+                Term::Ridge(Ridge { amplitude: k * r.amplitude, crest, width_rolloff, envelope })
             }
             Term::Expr(e) => Term::Expr(Box::new(e.at(t, moved([0.0, 0.0]), k))),
         }
@@ -300,7 +292,8 @@ impl Term {
                 let dy = p[1] - center[1];
                 a * (dx * dx + dy * dy)
             }
-            Term::Plane { gradient } => gradient[0] * p[0] + gradient[1] * p[1],
+            // `p - 0` is `p` bit for bit: a plane at rest is `gx * x + gy * y`.
+            Term::Plane { gradient, origin } => gradient[0] * (p[0] - origin[0]) + gradient[1] * (p[1] - origin[1]),
             Term::Ridge(r) => r.value_and_gradient(p).0,
             Term::Expr(e) => e.value(p),
         }
@@ -336,7 +329,7 @@ impl Term {
                 [k * dx, k * dy]
             }
             Term::Paraboloid { a, center } => [2.0 * a * (p[0] - center[0]), 2.0 * a * (p[1] - center[1])],
-            Term::Plane { gradient } => *gradient,
+            Term::Plane { gradient, .. } => *gradient,
             Term::Ridge(r) => r.value_and_gradient(p).1,
             Term::Expr(e) => e.gradient(p),
         }
@@ -361,7 +354,8 @@ mod tests {
             Term::Gaussian { amplitude: 3.0, center: [1.0, -2.0], sigma_m: [2.0, 3.0] },
             Term::Mound { amplitude: 50.0, rolloff: 1e-2, center: [2.0, 1.0] },
             Term::Paraboloid { a: 0.3, center: [1.0, 1.0] },
-            Term::Plane { gradient: [0.5, -0.25] },
+            Term::Plane { gradient: [0.5, -0.25], origin: [0.0, 0.0] },
+            Term::Plane { gradient: [0.5, -0.25], origin: [3.0, -1.0] },
             Term::Ridge(Ridge {
                 amplitude: 40.0,
                 crest: Crest::Line { point: [1.0, -1.0], normal: [-0.948_683_298_050_513_8, 0.316_227_766_016_837_94] },
