@@ -211,6 +211,17 @@ fn grid_files_that_are_devices_folders_or_too_large_are_refused() {
 }
 
 #[test]
+fn a_csv_grid_given_a_pngs_black_and_white_is_refused_at_that_key() {
+    let dir = temp("csv-min-max");
+    std::fs::write(dir.join("g.csv"), "0,1\n2,3\n").unwrap();
+    for (keys, line, key) in [("min = 0.0\nmax = 1.0\n", 4, "grid.min"), ("max = 1.0\n", 4, "grid.max")] {
+        let (code, err) = validate_field(&dir, &format!("{DOMAIN}[grid]\npath = \"g.csv\"\n{keys}"));
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains(&format!(":{line}:1:")) && err.contains(key) && err.contains("PNG grids only"), "{err}");
+    }
+}
+
+#[test]
 fn swarms_too_dense_or_too_large_for_the_machine_are_refused_with_the_figures() {
     let dir = temp("large");
     // 30,000 robots within a metre of each other would list 9e8 neighbours at the start.

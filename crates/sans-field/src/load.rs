@@ -222,6 +222,15 @@ fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
         }
         Some((min, max))
     } else {
+        // A CSV holds the values themselves: `min` and `max` (black and white) are a PNG's.
+        if let Some(key) = ["min", "max"].into_iter().find(|k| r.raw_value(k).is_some()) {
+            return Err(r
+                .error(
+                    key,
+                    "`min` and `max` are for PNG grids only (black and white): a CSV grid holds the values themselves",
+                )
+                .into());
+        }
         None
     };
     let key = if frames.is_some() { "frames" } else { "path" };
