@@ -305,6 +305,28 @@ impl Term {
     pub fn value_and_gradient(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
         match self {
             Term::Ridge(r) => r.value_and_gradient(p),
+            // The shared parts once (the same operations as `value` and `gradient`).
+            Term::Gaussian { amplitude, center, sigma_m } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                let sx2 = sigma_m[0] * sigma_m[0];
+                let sy2 = sigma_m[1] * sigma_m[1];
+                let of_value = -(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]));
+                let of_gradient = -(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2));
+                // `(2 s) s` and `2 (s s)` round alike but where they overflow or underflow:
+                // one `exp` where the two exponents have the same bits.
+                let e = libm::exp(of_value);
+                let g =
+                    amplitude * if of_gradient.to_bits() == of_value.to_bits() { e } else { libm::exp(of_gradient) };
+                (amplitude * e, [-g * dx / sx2, -g * dy / sy2])
+            }
+            Term::Mound { amplitude, rolloff, center } => {
+                let dx = p[0] - center[0];
+                let dy = p[1] - center[1];
+                let q = rolloff * (dx * dx + dy * dy) + 1.0;
+                let k = -amplitude * rolloff * 2.0 / (q * q);
+                (amplitude / q, [k * dx, k * dy])
+            }
             other => (other.value(p), other.gradient(p)),
         }
     }
@@ -346,6 +368,38 @@ mod tests {
             (t.value([p[0] + h, p[1]]) - t.value([p[0] - h, p[1]])) / (2.0 * h),
             (t.value([p[0], p[1] + h]) - t.value([p[0], p[1] - h])) / (2.0 * h),
         ]
+    }
+
+    #[test]
+    fn one_pass_is_value_and_gradient_bit_for_bit() {
+        // Gaussians whose `2 s^2` rounds apart from `(2 s) s` (sigmas near the overflow
+        // and underflow of their squares) take the second `exp`; every other term too.
+        let mut terms = vec![
+            Term::Mound { amplitude: -25.0, rolloff: 1e-4, center: [-100.0, -150.0] },
+            Term::Paraboloid { a: 0.3, center: [1.0, 1.0] },
+            Term::Plane { gradient: [0.5, -0.25], origin: [3.0, -1.0] },
+        ];
+        for s in [0.7, 15.0, 3e-160, 1.2e154, 1e-162, 2e-155] {
+            terms.push(Term::Gaussian { amplitude: 3.0, center: [1.0, -2.0], sigma_m: [s, 2.0 * s] });
+        }
+        // `(2 s) s` is not `2 (s s)` here (subnormal squares), and the points' offsets
+        // are of its order, so the two exponents are finite and apart.
+        let s = 2.485_12e-162;
+        assert_ne!((2.0 * s) * s, 2.0 * (s * s));
+        terms.push(Term::Gaussian { amplitude: 3.0, center: [0.0, 0.0], sigma_m: [s, s] });
+        let points = (0..400).map(|k| {
+            let t = f64::from(k);
+            [300.0 * (0.37 * t).sin() * (1e-3f64).powf((t % 7.0) - 3.0), 200.0 * (0.11 * t).cos()]
+        });
+        let tiny = (1..40).map(|k| [f64::from(k) * 1e-163, f64::from(k % 3) * 2e-163]);
+        for p in points.chain(tiny) {
+            for t in &terms {
+                let (v, g) = t.value_and_gradient(p);
+                let (v2, g2) = (t.value(p), t.gradient(p));
+                assert_eq!(v.to_bits(), v2.to_bits(), "{t:?} at {p:?}");
+                assert_eq!(g.map(f64::to_bits), g2.map(f64::to_bits), "{t:?} at {p:?}");
+            }
+        }
     }
 
     #[test]
