@@ -373,6 +373,25 @@ fn every_failed_run_keeps_its_exact_scenario_whatever_the_sweep_records() {
     assert!(!out.join("runs").join(id).exists(), "{id}");
 }
 
+#[test]
+fn a_drawn_key_is_plotted_against_its_runs_in_bins() {
+    // files.md: "PNG plots of each metric against each varied key": a drawn key's runs
+    // in bins of the drawn value; a key drawn per component (a centre) has no axis.
+    let dir = sweep_dir(
+        "drawn-plots",
+        "replicas = 12\nseed = 3\n[sweep.vary]\n\"swarm.speed_mps\" = { uniform = [0.5, 2.0] }\n\
+         \"initial.center\" = { uniform = [[0.0, 10.0], [0.0, 10.0]] }\n",
+    );
+    let out = dir.join("out");
+    let o = sans(&["sweep", dir.join("sweep.toml").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plots = out.join("plots");
+    assert!(plots.join("path_length_m_vs_swarm_speed_mps.png").exists(), "{:?}", std::fs::read_dir(&plots));
+    let centre =
+        std::fs::read_dir(&plots).unwrap().filter(|e| e.as_ref().unwrap().path().to_string_lossy().contains("center"));
+    assert_eq!(centre.count(), 0);
+}
+
 // Sweep promises (issue 12, part 4).
 
 /// A sweep folder with `base.toml` (3 robots attracting on the thesis field, 1 s) and

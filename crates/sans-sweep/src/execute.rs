@@ -403,7 +403,9 @@ pub fn finish_outputs(out: &Path, columns: &Columns, rows: &mut [RunRow]) -> Res
     let summary_path = out.join("summary.csv");
     let points = output::write_summary(&summary_path, columns, rows)?;
     let mut files = vec![runs_path, summary_path];
-    files.extend(plot::plot_metrics(out, columns, &points)?);
+    let mut plots = plot::metric_plots(columns, &points);
+    plots.extend(plot::draw_plots(columns, rows));
+    files.extend(plot::draw_all(out, plots)?);
     Ok(files)
 }
 

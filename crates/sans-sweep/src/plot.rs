@@ -1,28 +1,51 @@
-//! One PNG per metric against each varied grid key, with 95% intervals drawn.
+//! One PNG per metric against each varied key, with 95% intervals drawn: a grid key's
+//! points, or a drawn key's runs in bins of the drawn value.
 
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
+use rayon::prelude::*;
 use sans_metrics::Metrics;
 use sans_record::plot::DrawError;
 
 use crate::SweepError;
 use crate::output::PointSummary;
-use crate::row::Columns;
+use crate::row::{Columns, RunRow};
+use crate::stats::summarize;
 
 /// A series: its label and its points `(x, mean, ci low, ci high)`.
 type Series = (String, Vec<(f64, f64, f64, f64)>);
+
+/// A drawn key's series before it is summarised: its label and, bin by bin, the values
+/// drawn and the metric's values.
+type Binned = (String, Vec<(Vec<f64>, Vec<f64>)>);
 
 fn color(i: usize) -> RGBColor {
     sans_record::plot::robot_rgb(i)
 }
 
-/// `plots/<metric>_vs_<key>.png` for every numeric grid key and every metric with data.
-/// Points that differ in other grid keys (or base) are separate series.
-pub fn plot_metrics(out: &Path, columns: &Columns, points: &[PointSummary]) -> Result<Vec<PathBuf>, SweepError> {
+/// One picture to draw: `plots/<metric>_vs_<key>.png`, what its points are (for the
+/// caption) and its series.
+pub struct Plot {
+    key: String,
+    metric: &'static str,
+    what: String,
+    series: Vec<Series>,
+}
+
+/// Draws `plots` into `out/plots`, on every core (each picture is its own file), and
+/// returns their paths in the order given.
+pub fn draw_all(out: &Path, plots: Vec<Plot>) -> Result<Vec<PathBuf>, SweepError> {
     sans_record::plot::register_font();
     let dir = out.join("plots");
-    let mut files = Vec::new();
+    plots.into_par_iter().map(|mut p| save(&dir, &p.key, p.metric, &p.what, &mut p.series)).collect()
+}
+
+/// The plots of every numeric grid key against every metric with data. Points that
+/// differ in other grid keys (or base) are separate series.
+#[must_use]
+pub fn metric_plots(columns: &Columns, points: &[PointSummary]) -> Vec<Plot> {
+    let mut plots = Vec::new();
     for (g, key) in columns.grid_keys().iter().enumerate() {
         let xs: Vec<Option<f64>> = points.iter().map(|p| p.key[1 + g].parse::<f64>().ok()).collect();
         if xs.iter().any(Option::is_none) {
@@ -49,16 +72,79 @@ pub fn plot_metrics(out: &Path, columns: &Columns, points: &[PointSummary]) -> R
             if series.is_empty() || !spans_are_finite(&series) {
                 continue;
             }
-            std::fs::create_dir_all(&dir).map_err(|e| SweepError::output(&dir, e))?;
-            let safe_key: String =
-                key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
-            let path = dir.join(format!("{name}_vs_{safe_key}.png"));
-            sans_record::plot::save_png(&path, SIZE, |root| draw(root, key, name, &mut series))
-                .map_err(|e| SweepError::output(&e.path, &e.message))?;
-            files.push(path);
+            plots.push(Plot { key: key.clone(), metric: name, what: "mean, 95% interval".to_string(), series });
         }
     }
-    Ok(files)
+    plots
+}
+
+/// Bins a drawn key's runs fall in, over the values drawn ([`plot_draws`]).
+pub const DRAW_BINS: usize = 10;
+
+/// The plots of every numeric drawn key (`uniform`, `normal`) against every metric with
+/// data: each series' finished runs in [`DRAW_BINS`] equal bins of the values drawn,
+/// each bin's mean of the metric and its 95% interval at the bin's mean drawn value
+/// (bins with no run left out). Runs at different grid points (or bases) are separate
+/// series. A key drawn per component (a centre) has no axis.
+#[must_use]
+pub fn draw_plots(columns: &Columns, rows: &[RunRow]) -> Vec<Plot> {
+    let mut plots = Vec::new();
+    for d in columns.grid..columns.varied.len() {
+        let key = &columns.varied[d];
+        let xs: Vec<Option<f64>> = rows.iter().map(|r| r.varied[d].parse::<f64>().ok()).collect();
+        if xs.iter().any(|x| !x.is_some_and(f64::is_finite)) {
+            continue;
+        }
+        let xs: Vec<f64> = xs.into_iter().flatten().collect();
+        let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+        let width = (hi - lo) / DRAW_BINS as f64;
+        let bin = |x: f64| if width > 0.0 { (((x - lo) / width) as usize).min(DRAW_BINS - 1) } else { 0 };
+        for (m, name) in Metrics::NAMES.iter().enumerate() {
+            // Per series (its point's cells, joined), per bin: the drawn values and the metric.
+            let mut binned: Vec<Binned> = Vec::new();
+            for (r, &x) in rows.iter().zip(&xs) {
+                let Some(v) = r.outcome.metrics().and_then(|v| v[m].number()) else { continue };
+                let label = r.point(columns).join(", ");
+                let at = binned.iter().position(|(l, _)| *l == label).unwrap_or_else(|| {
+                    binned.push((label, vec![(Vec::new(), Vec::new()); DRAW_BINS]));
+                    binned.len() - 1
+                });
+                let (drawn, values) = &mut binned[at].1[bin(x)];
+                drawn.push(x);
+                values.push(v);
+            }
+            let series: Vec<Series> = binned
+                .into_iter()
+                .map(|(label, bins)| {
+                    let points = bins.iter().filter_map(|(drawn, values)| {
+                        let s = summarize(values)?;
+                        let x = drawn.iter().sum::<f64>() / drawn.len() as f64;
+                        let (lo, hi) = s.ci95.unwrap_or((s.mean, s.mean));
+                        Some((x, s.mean, lo, hi)).filter(|p| [p.0, p.1, p.2, p.3].iter().all(|v| v.is_finite()))
+                    });
+                    (label, points.collect::<Vec<_>>())
+                })
+                .filter(|(_, points)| !points.is_empty())
+                .collect();
+            if series.is_empty() || !spans_are_finite(&series) {
+                continue;
+            }
+            let what = format!("{DRAW_BINS} bins of the draws: mean, 95% interval");
+            plots.push(Plot { key: key.clone(), metric: name, what, series });
+        }
+    }
+    plots
+}
+
+/// Draws `plots/<metric>_vs_<key>.png` (the key's characters other than letters, digits
+/// and `_` as `_`).
+fn save(dir: &Path, key: &str, metric: &str, what: &str, series: &mut [Series]) -> Result<PathBuf, SweepError> {
+    std::fs::create_dir_all(dir).map_err(|e| SweepError::output(dir, e))?;
+    let safe_key: String = key.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    let path = dir.join(format!("{metric}_vs_{safe_key}.png"));
+    sans_record::plot::save_png(&path, SIZE, |root| draw(root, key, metric, what, series))
+        .map_err(|e| SweepError::output(&e.path, &e.message))?;
+    Ok(path)
 }
 
 /// Whether the points' extent (and so the axes) is finite: values near the largest
@@ -79,6 +165,7 @@ fn draw(
     root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     key: &str,
     metric: &str,
+    what: &str,
     series: &mut [Series],
 ) -> Result<(), DrawError> {
     let all = series.iter().flat_map(|(_, v)| v.iter());
@@ -92,7 +179,7 @@ fn draw(
     let (dx, dy) = ((x1 - x0).max(1e-9) * 0.08, (y1 - y0).max(1e-9) * 0.1);
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
-        .caption(format!("{metric} against {key} (mean, 95% interval)"), ("sans-serif", 22))
+        .caption(format!("{metric} against {key} ({what})"), ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(70)
