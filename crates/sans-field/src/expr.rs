@@ -136,10 +136,26 @@ fn powers_to_the_right(node: &mut Node<DefaultNumericTypes>) {
         let children = node.children_mut();
         let (Some(c), Some(mut inner)) = (children.pop(), children.pop()) else { return };
         let (Some(b), Some(a)) = (inner.children_mut().pop(), inner.children_mut().pop()) else { return };
-        inner.children_mut().extend([b, c]);
-        powers_to_the_right(&mut inner);
-        children.extend([a, inner]);
+        children.extend([a, power_under_signs(b, c, inner)]);
     }
+}
+
+/// `b ^ c` in the (emptied) power node `power`, with the signs that begin `b` kept
+/// outside it: `-x ^ c` is `-(x ^ c)`, so `2^-3^2` is `2^-(3^2)`, 2^-9.
+fn power_under_signs(
+    mut b: Node<DefaultNumericTypes>,
+    c: Node<DefaultNumericTypes>,
+    mut power: Node<DefaultNumericTypes>,
+) -> Node<DefaultNumericTypes> {
+    if b.operator() == &Operator::Neg && b.children().len() == 1 {
+        let Some(x) = b.children_mut().pop() else { return b };
+        let inside = power_under_signs(x, c, power);
+        b.children_mut().push(inside);
+        return b;
+    }
+    power.children_mut().extend([b, c]);
+    powers_to_the_right(&mut power);
+    power
 }
 
 impl Expr {
@@ -255,6 +271,12 @@ mod tests {
         assert_eq!(value("2^2^3^0 * 3"), 12.0);
         assert_eq!(value("-2^2"), -4.0);
         assert_eq!(value("2^-1"), 0.5);
+        // A sign in an exponent takes the power after it, as in mathematics.
+        assert_eq!(value("2^-3^2"), 2f64.powi(-9));
+        assert_eq!(value("2^--1^2"), 2.0);
+        assert_eq!(value("2^-(3)^2"), 2f64.powi(-9));
+        assert_eq!(value("(2^-3)^2"), 1.0 / 64.0);
+        assert_eq!(value("-2^-2"), -0.25);
         assert_eq!(value("1 + x^2^2 / 4"), 5.0);
         assert_eq!(value("(x^2)^(y - 1)"), 16.0);
     }
