@@ -382,6 +382,23 @@ fn where_no_robot_works_at_the_end_the_swarm_metrics_built_on_them_are_null() {
 }
 
 #[test]
+fn metrics_read_before_the_last_sample_are_of_the_latest_one() {
+    // A player's metrics so far (as a testbed's run stopped early): the success of a
+    // go-to run from the latest sample's centroid, the graph undefined until the end.
+    let s = std::sync::Arc::new(scenario(&run_text(6, 20.0, "")));
+    let mut player = sans::run::Player::new(s.clone()).unwrap();
+    for _ in 0..10 {
+        assert!(player.step().unwrap());
+    }
+    let so_far = player.metrics();
+    assert_eq!(so_far.success, Some(false), "{so_far:?}");
+    assert_eq!(so_far.connected_at_end, None, "{so_far:?}");
+    assert!(so_far.path_length_m.is_some_and(|p| p > 0.5), "{so_far:?}");
+    let whole = sans::run::metrics_only(&s).unwrap();
+    assert!(whole.success.is_some() && whole.connected_at_end.is_some(), "{whole:?}");
+}
+
+#[test]
 fn no_robot_is_ever_inside_an_obstacle() {
     let mut obstacles = String::new();
     for (i, x) in [450.0, 520.0, 590.0, 660.0, 730.0, 800.0].iter().enumerate() {

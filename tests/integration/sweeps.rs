@@ -323,6 +323,10 @@ fn a_key_one_base_of_several_lacks_is_refused_before_anything_runs_at_its_line()
         "{err}"
     );
     assert!(!out.join("runs.csv").exists() && !out.join("runs").exists(), "nothing ran");
+    // In every shard alike: shard 1 of 2 holds only the circle's run.
+    let o = sans(&["sweep", dir.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--shard", "1/2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("runs.csv").exists(), "nothing ran");
 }
 
 #[test]

@@ -240,8 +240,8 @@ impl Ridge {
 }
 
 impl Term {
-    /// The term as it is at time `t` under `change`: its reference point moved (and with
-    /// it the whole term) and its strength scaled; `self` itself at rest.
+    /// The term as it is at time `t` under `change`: its reference point moved (a
+    /// ridge's envelope stays) and its strength scaled; `self` itself at rest.
     #[must_use]
     pub fn at(&self, change: &Change, t: f64) -> Term {
         let k = change.factor_at(t);
@@ -372,8 +372,9 @@ mod tests {
 
     #[test]
     fn one_pass_is_value_and_gradient_bit_for_bit() {
-        // Gaussians whose `2 s^2` rounds apart from `(2 s) s` (sigmas near the overflow
-        // and underflow of their squares) take the second `exp`; every other term too.
+        // Gaussians of every scale (their squares near the overflow and underflow too)
+        // and every other term; the one below whose `2 s^2` rounds apart from `(2 s) s`
+        // takes the second `exp`.
         let mut terms = vec![
             Term::Mound { amplitude: -25.0, rolloff: 1e-4, center: [-100.0, -150.0] },
             Term::Paraboloid { a: 0.3, center: [1.0, 1.0] },

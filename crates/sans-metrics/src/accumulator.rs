@@ -638,13 +638,18 @@ impl Accumulator {
             Exec::for_robots(s.positions.len()).for_each(walk, |_, step_of| step(step_of));
         }
         self.obstacle_contacts += s.obstacle_stops;
+        // The latest sample's centroid and working robots: the end's once the run is
+        // over, and a run stopped early (a testbed's, a player's) ends at its latest.
+        self.final_centroid = centroid(s);
+        self.failed = s.alive.iter().filter(|a| !**a).count() as u64;
+        // The path length is a swarm metric: over the robots working at the end, in
+        // slot order as the paths are.
+        self.working_at_end.clear();
+        self.working_at_end.extend_from_slice(s.alive);
+        // The graph from the last planned sample's lists only (a union-find a sample
+        // would cost every run a pass over its lists).
         if s.k == s.last {
-            self.final_centroid = centroid(s);
             self.connected_at_end = s.alive.iter().any(|a| *a).then(|| connected(s));
-            self.failed = s.alive.iter().filter(|a| !**a).count() as u64;
-            // The path length is a swarm metric: over the robots working at the end, in
-            // slot order as the paths are.
-            self.working_at_end = s.alive.to_vec();
         }
     }
 

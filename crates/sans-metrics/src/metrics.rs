@@ -23,7 +23,8 @@ pub struct Metrics {
     /// Distinct pairs ever closer than two robot radii.
     pub collisions: u64,
     /// Whether the communication graph of the robots working at the last sample is
-    /// connected; `None` where none works then.
+    /// connected; `None` where none works then, or where the run stopped before its
+    /// last planned sample (a testbed's run, a player's metrics so far).
     pub connected_at_end: Option<bool>,
     /// Mean distance travelled per robot working at the last sample; `None` where none
     /// works then.

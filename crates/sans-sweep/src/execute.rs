@@ -211,9 +211,13 @@ fn run_one(
 ) -> RunEnd {
     let dir = out.join("runs").join(&run.id);
     // The exact scenario of a failed run, to rerun it alone (files.md: every failed run
-    // has one, whatever the sweep records).
+    // has one, whatever the sweep records). A recorded run wrote its own, whose first
+    // line says how to rerun its recording: that one is kept.
     let keep_scenario = |text: &str| -> Result<(), SweepError> {
         let path = dir.join("scenario.toml");
+        if path.exists() {
+            return Ok(());
+        }
         std::fs::create_dir_all(&dir)
             .and_then(|()| std::fs::write(&path, text))
             .map_err(|e| SweepError::output(&path, e))
@@ -258,7 +262,51 @@ fn run_one(
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
         Ok(end) => end,
-        Err(payload) => RunEnd::Row(Outcome::failed(panic_message(payload.as_ref()))),
+        Err(payload) => {
+            // A panic is a failed run too: its exact scenario, to rerun it alone.
+            if let Some(text) = crate::plan::standalone_of(spec, run)
+                && let Err(e) = keep_scenario(&text)
+            {
+                return RunEnd::Unwritten(e);
+            }
+            RunEnd::Row(Outcome::failed(panic_message(payload.as_ref())))
+        }
+    }
+}
+
+/// The runs of `shard` of the plan `all`, once nothing stops them from running. A key
+/// that a base does not have is an error before anything runs (files.md), in every
+/// shard alike: each base's first run of the whole plan is checked for it (whether a
+/// key fits depends on the base). Then every run of the shard: one whose overrides do
+/// not fit its base's tables stops the sweep too; one whose values make it invalid (a
+/// negative count at one grid point) is a failed row, but a sweep where no run is valid
+/// runs nothing.
+fn check_before_running(
+    spec: &SweepSpec,
+    all: Vec<RunPlan>,
+    shard: Option<(usize, usize)>,
+    registry: &Registry,
+    fields: &FieldCache,
+) -> Result<Vec<RunPlan>, SweepError> {
+    for b in 0..spec.bases.len() {
+        if let Some(Err(e @ SweepError::Override { .. })) =
+            all.iter().find(|r| r.base == b).map(|run| scenario_of(spec, run, registry, fields))
+        {
+            return Err(e);
+        }
+    }
+    let runs = owned_runs(all, shard);
+    let (mut first, mut bad) = (None, 0);
+    for e in runs.iter().filter_map(|run| scenario_of(spec, run, registry, fields).err()) {
+        if matches!(e, SweepError::Override { .. }) {
+            return Err(e);
+        }
+        bad += 1;
+        first.get_or_insert(e);
+    }
+    match first.filter(|_| bad == runs.len()) {
+        Some(first) => Err(SweepError::NoValidRun { first: Box::new(first), runs: bad }),
+        None => Ok(runs),
     }
 }
 
@@ -301,23 +349,8 @@ pub fn run_sweep(
     }
     let all = plan(spec);
     let total_runs = all.len();
-    let runs = owned_runs(all, options.shard);
     let fields = FieldCache::default();
-    // Every run's scenario is checked before anything runs. A key that a base does not
-    // have is an error then (files.md): nothing runs. A run whose values make it
-    // invalid (a negative count at one grid point) is a failed row, but a sweep where
-    // no run is valid runs nothing.
-    let (mut first, mut bad) = (None, 0);
-    for e in runs.iter().filter_map(|run| scenario_of(spec, run, registry, &fields).err()) {
-        if matches!(e, SweepError::Override { .. }) {
-            return Err(e);
-        }
-        bad += 1;
-        first.get_or_insert(e);
-    }
-    if let Some(first) = first.filter(|_| bad == runs.len()) {
-        return Err(SweepError::NoValidRun { first: Box::new(first), runs: bad });
-    }
+    let runs = check_before_running(spec, all, options.shard, registry, &fields)?;
     let out = &options.out;
     std::fs::create_dir_all(out).map_err(|e| SweepError::output(out, e))?;
     let _lock = lock_folder(out)?;
@@ -375,12 +408,18 @@ pub fn run_sweep(
             }
         });
     };
-    match options.jobs {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| SweepError::Jobs(format!("cannot start {n} threads: {e}")))?
-            .install(work),
+    // The runs, and then the pictures, on `--jobs` threads.
+    let pool = match options.jobs {
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| SweepError::Jobs(format!("cannot start {n} threads: {e}")))?,
+        ),
+        None => None,
+    };
+    match &pool {
+        Some(pool) => pool.install(work),
         None => work(),
     }
     if let Some(e) = write_error.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner) {
@@ -392,7 +431,10 @@ pub fn run_sweep(
         return Err(SweepError::Interrupted { done: rows.len(), runs: runs.len() });
     }
     let failed = rows.iter().filter(|r| r.outcome.is_failed()).count();
-    let files = finish_outputs(out, &columns, &mut rows)?;
+    let files = match &pool {
+        Some(pool) => pool.install(|| finish_outputs(out, &columns, &mut rows))?,
+        None => finish_outputs(out, &columns, &mut rows)?,
+    };
     Ok(SweepOutcome { runs: runs.len(), ran: todo.len(), failed, files })
 }
 

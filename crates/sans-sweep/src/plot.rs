@@ -33,12 +33,15 @@ pub struct Plot {
     series: Vec<Series>,
 }
 
-/// Draws `plots` into `out/plots`, on every core (each picture is its own file), and
-/// returns their paths in the order given.
+/// Draws `plots` into `out/plots` on the current thread pool's threads (each picture is
+/// its own file), and returns their paths in the order given; where some cannot be
+/// written, the first of them in that order is the error.
 pub fn draw_all(out: &Path, plots: Vec<Plot>) -> Result<Vec<PathBuf>, SweepError> {
     sans_record::plot::register_font();
     let dir = out.join("plots");
-    plots.into_par_iter().map(|mut p| save(&dir, &p.key, p.metric, &p.what, &mut p.series)).collect()
+    let drawn: Vec<Result<PathBuf, SweepError>> =
+        plots.into_par_iter().map(|mut p| save(&dir, &p.key, p.metric, &p.what, &mut p.series)).collect();
+    drawn.into_iter().collect()
 }
 
 /// The plots of every numeric grid key against every metric with data. Points that

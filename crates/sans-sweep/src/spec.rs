@@ -177,8 +177,8 @@ impl SweepSpec {
     }
 
     /// The line and column where the sweep file writes the override `key` (in
-    /// `[sweep.vary]`, `[sweep.set]` or, for the base named `base`, `[sweep.base_set]`);
-    /// `None` for one from the command line.
+    /// `[sweep.vary]`, `[sweep.set]` or, for the base named `base`, `[sweep.base_set]`,
+    /// looked for in that order); `None` where the file does not write it (a `--set`).
     #[must_use]
     pub fn key_location(&self, key: &str, base: &str) -> Option<(usize, usize)> {
         let text = self.source.text();
