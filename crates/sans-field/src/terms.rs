@@ -275,18 +275,9 @@ impl Term {
     pub fn value(&self, p: [f64; 2]) -> f64 {
         match self {
             Term::Gaussian { amplitude, center, sigma_m } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                amplitude
-                    * libm::exp(
-                        -(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1])),
-                    )
+                amplitude * libm::exp(gaussian(*center, *sigma_m, p).of_value)
             }
-            Term::Mound { amplitude, rolloff, center } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                amplitude / (rolloff * (dx * dx + dy * dy) + 1.0)
-            }
+            Term::Mound { amplitude, rolloff, center } => amplitude / mound(*rolloff, *center, p).1,
             Term::Paraboloid { a, center } => {
                 let dx = p[0] - center[0];
                 let dy = p[1] - center[1];
@@ -307,25 +298,17 @@ impl Term {
             Term::Ridge(r) => r.value_and_gradient(p),
             // The shared parts once (the same operations as `value` and `gradient`).
             Term::Gaussian { amplitude, center, sigma_m } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                let sx2 = sigma_m[0] * sigma_m[0];
-                let sy2 = sigma_m[1] * sigma_m[1];
-                let of_value = -(dx * dx / (2.0 * sigma_m[0] * sigma_m[0]) + dy * dy / (2.0 * sigma_m[1] * sigma_m[1]));
-                let of_gradient = -(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2));
-                // `(2 s) s` and `2 (s s)` round alike but where they overflow or underflow:
-                // one `exp` where the two exponents have the same bits.
-                let e = libm::exp(of_value);
-                let g =
-                    amplitude * if of_gradient.to_bits() == of_value.to_bits() { e } else { libm::exp(of_gradient) };
-                (amplitude * e, [-g * dx / sx2, -g * dy / sy2])
+                let g = gaussian(*center, *sigma_m, p);
+                // One `exp` where the two exponents have the same bits.
+                let e = libm::exp(g.of_value);
+                let same = g.of_gradient.to_bits() == g.of_value.to_bits();
+                let k = amplitude * if same { e } else { libm::exp(g.of_gradient) };
+                (amplitude * e, [-k * g.d[0] / g.s2[0], -k * g.d[1] / g.s2[1]])
             }
             Term::Mound { amplitude, rolloff, center } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                let q = rolloff * (dx * dx + dy * dy) + 1.0;
+                let (d, q) = mound(*rolloff, *center, p);
                 let k = -amplitude * rolloff * 2.0 / (q * q);
-                (amplitude / q, [k * dx, k * dy])
+                (amplitude / q, [k * d[0], k * d[1]])
             }
             other => (other.value(p), other.gradient(p)),
         }
@@ -336,19 +319,14 @@ impl Term {
     pub fn gradient(&self, p: [f64; 2]) -> [f64; 2] {
         match self {
             Term::Gaussian { amplitude, center, sigma_m } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                let sx2 = sigma_m[0] * sigma_m[0];
-                let sy2 = sigma_m[1] * sigma_m[1];
-                let g = amplitude * libm::exp(-(dx * dx / (2.0 * sx2) + dy * dy / (2.0 * sy2)));
-                [-g * dx / sx2, -g * dy / sy2]
+                let g = gaussian(*center, *sigma_m, p);
+                let k = amplitude * libm::exp(g.of_gradient);
+                [-k * g.d[0] / g.s2[0], -k * g.d[1] / g.s2[1]]
             }
             Term::Mound { amplitude, rolloff, center } => {
-                let dx = p[0] - center[0];
-                let dy = p[1] - center[1];
-                let q = rolloff * (dx * dx + dy * dy) + 1.0;
+                let (d, q) = mound(*rolloff, *center, p);
                 let k = -amplitude * rolloff * 2.0 / (q * q);
-                [k * dx, k * dy]
+                [k * d[0], k * d[1]]
             }
             Term::Paraboloid { a, center } => [2.0 * a * (p[0] - center[0]), 2.0 * a * (p[1] - center[1])],
             Term::Plane { gradient, .. } => *gradient,
@@ -356,6 +334,32 @@ impl Term {
             Term::Expr(e) => e.gradient(p),
         }
     }
+}
+
+/// A gaussian's parts at `p`: the offset `d = p - c`, the squared sigmas, and the
+/// exponents of its value and of its gradient. `2 s^2` is written `(2 s) s` in one and
+/// `2 (s s)` in the other: they round alike but where `2 s^2` is subnormal.
+struct GaussianParts {
+    d: [f64; 2],
+    s2: [f64; 2],
+    of_value: f64,
+    of_gradient: f64,
+}
+
+#[inline]
+fn gaussian(center: [f64; 2], sigma_m: [f64; 2], p: [f64; 2]) -> GaussianParts {
+    let d = [p[0] - center[0], p[1] - center[1]];
+    let s2 = [sigma_m[0] * sigma_m[0], sigma_m[1] * sigma_m[1]];
+    let of_value = -(d[0] * d[0] / (2.0 * sigma_m[0] * sigma_m[0]) + d[1] * d[1] / (2.0 * sigma_m[1] * sigma_m[1]));
+    let of_gradient = -(d[0] * d[0] / (2.0 * s2[0]) + d[1] * d[1] / (2.0 * s2[1]));
+    GaussianParts { d, s2, of_value, of_gradient }
+}
+
+/// A mound's offset `p - c` and its `rolloff |p - c|^2 + 1`.
+#[inline]
+fn mound(rolloff: f64, center: [f64; 2], p: [f64; 2]) -> ([f64; 2], f64) {
+    let d = [p[0] - center[0], p[1] - center[1]];
+    (d, rolloff * (d[0] * d[0] + d[1] * d[1]) + 1.0)
 }
 
 #[cfg(test)]
