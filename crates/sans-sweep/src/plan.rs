@@ -176,18 +176,12 @@ pub fn scenario_of(
 ) -> Result<Scenario, SweepError> {
     let (table, added) = table_of(spec, run)?;
     let base = &spec.bases[run.base];
-    let misfit = |key: &str, source: OverrideError| SweepError::Override {
-        sweep: spec.source.path().to_path_buf(),
-        at: spec.key_location(key, &base.name),
-        base: base.path.clone(),
-        source: Box::new(source),
-    };
     let source = Source::from_text(base.path.clone(), base.source.text());
     let added: Vec<&str> = added.iter().map(String::as_str).collect();
     Scenario::from_table_cached(source, &table, registry, fields).map_err(|e| match unknown_override(&e, &added) {
         Some(source) => {
-            let OverrideError::NoKey { key, .. } = &source else { return misfit("", source) };
-            misfit(&key.clone(), source)
+            let key = if let OverrideError::NoKey { key, .. } = &source { key.clone() } else { String::new() };
+            misfit(spec, run.base, &key, source)
         }
         None => SweepError::Run { run: run.id.clone(), sweep: spec.source.path().to_path_buf(), source: Box::new(e) },
     })
@@ -211,6 +205,18 @@ pub fn standalone_of(spec: &SweepSpec, run: &RunPlan) -> Option<String> {
     toml::to_string(&table).ok()
 }
 
+/// The error for the override `key` that does not fit base `base`: where the sweep file
+/// writes the key, and the base.
+fn misfit(spec: &SweepSpec, base: usize, key: &str, source: OverrideError) -> SweepError {
+    let base = &spec.bases[base];
+    SweepError::Override {
+        sweep: spec.source.path().to_path_buf(),
+        at: spec.key_location(key, &base.name),
+        base: base.path.clone(),
+        source: Box::new(source),
+    }
+}
+
 /// The run's scenario table (its base with every override and the derived seed
 /// applied), and the keys the overrides added to it.
 fn table_of(spec: &SweepSpec, run: &RunPlan) -> Result<(toml::Table, Vec<String>), SweepError> {
@@ -226,13 +232,7 @@ fn table_of(spec: &SweepSpec, run: &RunPlan) -> Result<(toml::Table, Vec<String>
         .chain(spec.draws.iter().map(|(k, _)| k.as_str()).zip(run.draws.iter().cloned()));
     let mut added = Vec::new();
     for (key, value) in overrides {
-        let misfit = |source| SweepError::Override {
-            sweep: spec.source.path().to_path_buf(),
-            at: spec.key_location(key, &base.name),
-            base: base.path.clone(),
-            source: Box::new(source),
-        };
-        if set_key(&mut table, key, value).map_err(misfit)? {
+        if set_key(&mut table, key, value).map_err(|source| misfit(spec, run.base, key, source))? {
             added.push(key.to_string());
         }
     }
