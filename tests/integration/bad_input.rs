@@ -222,6 +222,16 @@ fn a_csv_grid_given_a_pngs_black_and_white_is_refused_at_that_key() {
 }
 
 #[test]
+fn a_corrupt_grid_names_the_field_files_line_and_key_and_the_grids_row() {
+    let dir = temp("corrupt-grid");
+    std::fs::write(dir.join("g.csv"), "0,1,2\n3,4\n").unwrap();
+    let (code, err) = validate_field(&dir, &format!("{DOMAIN}[grid]\npath = \"g.csv\"\n"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("f.toml:3:1:") && err.contains("grid.path"), "{err}");
+    assert!(err.contains("g.csv") && err.contains("row 2 has 2 values"), "{err}");
+}
+
+#[test]
 fn swarms_too_dense_or_too_large_for_the_machine_are_refused_with_the_figures() {
     let dir = temp("large");
     // 30,000 robots within a metre of each other would list 9e8 neighbours at the start.

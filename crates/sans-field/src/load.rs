@@ -182,7 +182,7 @@ fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
         if !path.exists() {
             return Err(r.error("netcdf", format!("NetCDF file {} does not exist", path.display())).into());
         }
-        let grids = Grid::read_netcdf(&path, variable)?;
+        let grids = Grid::read_netcdf(&path, variable).map_err(|e| named_at(&r, "netcdf", e))?;
         let frame_dt_s = if grids.len() > 1 { r.positive("frame_dt_s", None)? } else { 0.0 };
         if grids.len() > MAX_FRAMES {
             return Err(r
@@ -240,9 +240,11 @@ fn read_grid(mut r: TableReader<'_>) -> Result<(Vec<Grid>, f64), FieldError> {
             return Err(r.error(key, format!("grid file {} does not exist", path.display())).into());
         }
         let grid = match bounds {
-            Some((min, max)) if is_png(path) => Grid::read_png(path, min, max)?,
-            _ => Grid::read_csv(path)?,
+            Some((min, max)) if is_png(path) => Grid::read_png(path, min, max),
+            _ => Grid::read_csv(path),
         };
+        let named_by = if frames.is_some() { format!("frames[{i}]") } else { key.to_string() };
+        let grid = grid.map_err(|e| named_at(&r, &named_by, e))?;
         if let Some(first) = grids.first()
             && (grid.nx(), grid.ny()) != (first.nx(), first.ny())
         {
@@ -297,7 +299,7 @@ fn read_plume(mut r: TableReader<'_>, domain: &Domain) -> Result<PlumeSpec, Fiel
                 if !path.exists() {
                     return Err(r.error(key, format!("grid file {} does not exist", path.display())).into());
                 }
-                Grid::read_csv(&path)
+                Grid::read_csv(&path).map_err(|e| named_at(&r, key, e))
             };
             Current::Gridded { u: read("current_u", u)?, v: read("current_v", v)? }
         }
@@ -409,6 +411,15 @@ fn first_bad_node(domain: &Domain, nodes: &[(f64, [f64; 2])]) -> Option<String> 
         }
     }
     None
+}
+
+/// A grid file's error as an error of the field file at the key that names the grid
+/// file (the grid file, its row or what is wrong stay in the message).
+fn named_at(r: &TableReader<'_>, key: &str, e: FieldError) -> FieldError {
+    match e {
+        FieldError::Grid { .. } => r.error(key, e.to_string()).into(),
+        other @ FieldError::Config(_) => other,
+    }
 }
 
 /// The most points a term's `path` may have.
