@@ -16,10 +16,6 @@ use crate::stats::summarize;
 /// A series: its label and its points `(x, mean, ci low, ci high)`.
 type Series = (String, Vec<(f64, f64, f64, f64)>);
 
-/// A drawn key's series before it is summarised: its label and, bin by bin, the values
-/// drawn and the metric's values.
-type Binned = (String, Vec<(Vec<f64>, Vec<f64>)>);
-
 fn color(i: usize) -> RGBColor {
     sans_record::plot::robot_rgb(i)
 }
@@ -81,7 +77,7 @@ pub fn metric_plots(columns: &Columns, points: &[PointSummary]) -> Vec<Plot> {
     plots
 }
 
-/// Bins a drawn key's runs fall in, over the values drawn ([`plot_draws`]).
+/// Bins a drawn key's runs fall in, over the values drawn ([`draw_plots`]).
 pub const DRAW_BINS: usize = 10;
 
 /// The plots of every numeric drawn key (`uniform`, `normal`) against every metric with
@@ -102,22 +98,34 @@ pub fn draw_plots(columns: &Columns, rows: &[RunRow]) -> Vec<Plot> {
         let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
         let width = (hi - lo) / DRAW_BINS as f64;
         let bin = |x: f64| if width > 0.0 { (((x - lo) / width) as usize).min(DRAW_BINS - 1) } else { 0 };
-        for (m, name) in Metrics::NAMES.iter().enumerate() {
-            // Per series (its point's cells, joined), per bin: the drawn values and the metric.
-            let mut binned: Vec<Binned> = Vec::new();
-            for (r, &x) in rows.iter().zip(&xs) {
-                let Some(v) = r.outcome.metrics().and_then(|v| v[m].number()) else { continue };
+        // Each run's series (its point's cells, joined, in the order first seen) and bin,
+        // found once for every metric.
+        let mut labels: Vec<String> = Vec::new();
+        let places: Vec<(usize, usize)> = rows
+            .iter()
+            .zip(&xs)
+            .map(|(r, &x)| {
                 let label = r.point(columns).join(", ");
-                let at = binned.iter().position(|(l, _)| *l == label).unwrap_or_else(|| {
-                    binned.push((label, vec![(Vec::new(), Vec::new()); DRAW_BINS]));
-                    binned.len() - 1
+                let series = labels.iter().position(|l| *l == label).unwrap_or_else(|| {
+                    labels.push(label);
+                    labels.len() - 1
                 });
-                let (drawn, values) = &mut binned[at].1[bin(x)];
+                (series, bin(x))
+            })
+            .collect();
+        for (m, name) in Metrics::NAMES.iter().enumerate() {
+            // Per series, per bin: the values drawn and the metric's.
+            let mut binned = vec![vec![(Vec::new(), Vec::new()); DRAW_BINS]; labels.len()];
+            for ((r, &x), &(series, b)) in rows.iter().zip(&xs).zip(&places) {
+                let Some(v) = r.outcome.metrics().and_then(|v| v[m].number()) else { continue };
+                let (drawn, values) = &mut binned[series][b];
                 drawn.push(x);
                 values.push(v);
             }
-            let series: Vec<Series> = binned
-                .into_iter()
+            let series: Vec<Series> = labels
+                .iter()
+                .cloned()
+                .zip(binned)
                 .map(|(label, bins)| {
                     let points = bins.iter().filter_map(|(drawn, values)| {
                         let s = summarize(values)?;
