@@ -222,17 +222,17 @@ fn run_one(
             .and_then(|()| std::fs::write(&path, text))
             .map_err(|e| SweepError::output(&path, e))
     };
+    // The same for a run that failed before it had a scenario (invalid under its values,
+    // or a panic): its table as the overrides made it, which fails alone the same way.
+    let keep_table = || crate::plan::standalone_of(spec, run).map_or(Ok(()), |text| keep_scenario(&text));
     let go = || -> RunEnd {
         let scenario = match scenario_of(spec, run, registry, fields) {
             Ok(s) => s,
             Err(e) => {
-                // Invalid under the run's values: the same file fails `sans run` the same way.
-                if let Some(text) = crate::plan::standalone_of(spec, run)
-                    && let Err(e) = keep_scenario(&text)
-                {
-                    return RunEnd::Unwritten(e);
-                }
-                return RunEnd::Row(Outcome::failed(e));
+                return match keep_table() {
+                    Ok(()) => RunEnd::Row(Outcome::failed(e)),
+                    Err(unwritten) => RunEnd::Unwritten(unwritten),
+                };
             }
         };
         let mut options = RunOptions::new().stop(stop);
@@ -262,15 +262,10 @@ fn run_one(
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(go)) {
         Ok(end) => end,
-        Err(payload) => {
-            // A panic is a failed run too: its exact scenario, to rerun it alone.
-            if let Some(text) = crate::plan::standalone_of(spec, run)
-                && let Err(e) = keep_scenario(&text)
-            {
-                return RunEnd::Unwritten(e);
-            }
-            RunEnd::Row(Outcome::failed(panic_message(payload.as_ref())))
-        }
+        Err(payload) => match keep_table() {
+            Ok(()) => RunEnd::Row(Outcome::failed(panic_message(payload.as_ref()))),
+            Err(unwritten) => RunEnd::Unwritten(unwritten),
+        },
     }
 }
 
