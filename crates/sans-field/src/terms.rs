@@ -302,13 +302,11 @@ impl Term {
                 // One `exp` where the two exponents have the same bits.
                 let e = libm::exp(g.of_value);
                 let same = g.of_gradient.to_bits() == g.of_value.to_bits();
-                let k = amplitude * if same { e } else { libm::exp(g.of_gradient) };
-                (amplitude * e, [-k * g.d[0] / g.s2[0], -k * g.d[1] / g.s2[1]])
+                (amplitude * e, g.gradient(*amplitude, if same { e } else { libm::exp(g.of_gradient) }))
             }
             Term::Mound { amplitude, rolloff, center } => {
                 let (d, q) = mound(*rolloff, *center, p);
-                let k = -amplitude * rolloff * 2.0 / (q * q);
-                (amplitude / q, [k * d[0], k * d[1]])
+                (amplitude / q, mound_gradient(*amplitude, *rolloff, d, q))
             }
             other => (other.value(p), other.gradient(p)),
         }
@@ -320,13 +318,11 @@ impl Term {
         match self {
             Term::Gaussian { amplitude, center, sigma_m } => {
                 let g = gaussian(*center, *sigma_m, p);
-                let k = amplitude * libm::exp(g.of_gradient);
-                [-k * g.d[0] / g.s2[0], -k * g.d[1] / g.s2[1]]
+                g.gradient(*amplitude, libm::exp(g.of_gradient))
             }
             Term::Mound { amplitude, rolloff, center } => {
                 let (d, q) = mound(*rolloff, *center, p);
-                let k = -amplitude * rolloff * 2.0 / (q * q);
-                [k * d[0], k * d[1]]
+                mound_gradient(*amplitude, *rolloff, d, q)
             }
             Term::Paraboloid { a, center } => [2.0 * a * (p[0] - center[0]), 2.0 * a * (p[1] - center[1])],
             Term::Plane { gradient, .. } => *gradient,
@@ -353,6 +349,22 @@ fn gaussian(center: [f64; 2], sigma_m: [f64; 2], p: [f64; 2]) -> GaussianParts {
     let of_value = -(d[0] * d[0] / (2.0 * sigma_m[0] * sigma_m[0]) + d[1] * d[1] / (2.0 * sigma_m[1] * sigma_m[1]));
     let of_gradient = -(d[0] * d[0] / (2.0 * s2[0]) + d[1] * d[1] / (2.0 * s2[1]));
     GaussianParts { d, s2, of_value, of_gradient }
+}
+
+impl GaussianParts {
+    /// The gradient, `e` being `exp` of the gradient's exponent.
+    #[inline]
+    fn gradient(&self, amplitude: f64, e: f64) -> [f64; 2] {
+        let k = amplitude * e;
+        [-k * self.d[0] / self.s2[0], -k * self.d[1] / self.s2[1]]
+    }
+}
+
+/// A mound's gradient from its offset `d` and its `q = rolloff |d|^2 + 1`.
+#[inline]
+fn mound_gradient(amplitude: f64, rolloff: f64, d: [f64; 2], q: f64) -> [f64; 2] {
+    let k = -amplitude * rolloff * 2.0 / (q * q);
+    [k * d[0], k * d[1]]
 }
 
 /// A mound's offset `p - c` and its `rolloff |p - c|^2 + 1`.
