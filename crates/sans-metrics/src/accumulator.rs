@@ -468,7 +468,8 @@ impl Accumulator {
         m
     }
 
-    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64, now: Option<&Now>) {
+    /// `centroid` is the working robots' centroid, on a plane with a robot working.
+    fn observe_extremum(&mut self, s: &Sample<'_>, m: f64, centroid: Option<[f64; 2]>, now: Option<&Now>) {
         let Some(e) = self.extremum.as_mut() else { return };
         // A field that changes in time, as it is at the sample's time: where its
         // extremum has gone, and (below) its gradient.
@@ -478,8 +479,8 @@ impl Accumulator {
             (e.value, e.at) = (found.value, found.at);
         }
         // The centroid's arrival at the extremum, and its distance to it since.
-        if !self.space.is_torus() && s.alive.iter().any(|a| *a) {
-            let d = dist(centroid(s), e.at);
+        if let Some(c) = centroid {
+            let d = dist(c, e.at);
             if self.time_to_target_s.is_none() && d <= self.success_radius_m {
                 self.time_to_target_s = Some(s.time_s);
             }
@@ -619,7 +620,8 @@ impl Accumulator {
         }
     }
 
-    fn observe_motion(&mut self, s: &Sample<'_>) {
+    /// `centroid` as for [`Self::observe_extremum`].
+    fn observe_motion(&mut self, s: &Sample<'_>, centroid: Option<[f64; 2]>) {
         // Nothing is accumulated before sample 0, whose slots may be any order.
         if let Some(moved_from) = s.moved_from.filter(|_| s.k > 0) {
             if self.path_m.len() <= GATHER_MAX_ROBOTS {
@@ -640,7 +642,11 @@ impl Accumulator {
         self.obstacle_contacts += s.obstacle_stops;
         // The latest sample's centroid and working robots: the end's once the run is
         // over, and a run stopped early (a testbed's, a player's) ends at its latest.
-        self.final_centroid = centroid(s);
+        // Only an extremum's and a goto's success read the centroid, on a plane, and
+        // only where a robot works (on a torus each of its robots costs a `sincos`).
+        if let Some(c) = centroid {
+            self.final_centroid = c;
+        }
         self.failed = s.alive.iter().filter(|a| !**a).count() as u64;
         // The path length is a swarm metric: over the robots working at the end, in
         // slot order as the paths are.
@@ -680,13 +686,18 @@ impl Observer for Accumulator {
         let wanted = self.extremum.is_some() || self.contour.is_some() || self.feature.is_some();
         let now = (wanted && self.field.changes_in_time())
             .then(|| Now { field: self.field.at(s.time_s), moment: self.field.moment(s.time_s) });
-        self.observe_extremum(s, m, now.as_ref());
+        // The working robots' centroid, where a metric reads it: an extremum's or a
+        // goto's, on a plane (a centroid means nothing on a torus), with a robot working.
+        let middle =
+            (!self.space.is_torus() && (self.extremum.is_some() || self.goto.is_some()) && s.alive.iter().any(|a| *a))
+                .then(|| centroid(s));
+        self.observe_extremum(s, m, middle, now.as_ref());
         self.observe_contour(s, now.as_ref());
         if let Some(f) = self.feature.as_mut().filter(|_| !self.space.is_torus()) {
             f.observe(s, now.as_ref());
         }
         self.observe_pairs(s);
-        self.observe_motion(s);
+        self.observe_motion(s, middle);
         Ok(())
     }
 }
