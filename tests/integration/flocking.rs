@@ -265,3 +265,54 @@ fn collisions_count_contact_onsets_in_the_engine() {
     assert_eq!(m.collisions, 1, "{m:?}");
     assert!(m.min_pairwise_distance_m.unwrap() < 0.31);
 }
+
+/// Every sample of a run, and its metrics, with an observer that reads the neighbour
+/// lists or one that does not (where none does, and the behaviours read only their
+/// neighbours' sums, the search finds the sums without lists).
+struct Seen {
+    run: sans::record::Trace,
+    metrics: sans::metrics::Accumulator,
+    lists: bool,
+}
+
+impl sans::engine::Observer for Seen {
+    fn observe(&mut self, s: &sans::engine::Sample<'_>) -> Result<(), sans::engine::OutputError> {
+        self.run.push(s);
+        self.metrics.observe(s)
+    }
+
+    fn reads_neighbor_lists(&self) -> bool {
+        self.lists
+    }
+}
+
+#[test]
+fn the_neighbours_sums_found_in_the_scan_give_every_bit_the_lists_give() {
+    // scenarios/boids.toml (1,000 birds on a torus, the cells along its seams wrapped),
+    // the same on the plane, and R_a beyond R_s (every neighbour pushes): each run's
+    // every sample, and its metrics, the same bit for bit whether an observer reads
+    // the lists (then the search writes them, and the behaviours read their records)
+    // or none does (the sums, on one thread and on two).
+    let boids =
+        std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 30.0");
+    let beyond = boids.replace("avoid_range_m = 2.0", "avoid_range_m = 12.0").replace("count = 1000", "count = 300");
+    for text in [boids.clone(), boids.replace("wrap = true", "wrap = false"), beyond] {
+        let s = common::scenario(&text);
+        let on = |lists: bool, threads: usize| {
+            let mut seen =
+                Seen { run: sans::record::Trace::default(), metrics: sans::metrics::Accumulator::new(&s), lists };
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| sans::Simulation::new(&s).run(&mut seen)).unwrap();
+            (common::Trace { run: seen.run, neighbors: Vec::new() }, seen.metrics.finish())
+        };
+        let (lists, by_lists) = on(true, 1);
+        assert_eq!(lists.positions.len(), 31);
+        for threads in [1, 2] {
+            let (sums, by_sums) = on(false, threads);
+            assert_eq!(common::first_difference(&lists, &sums), None, "{threads} threads");
+            assert_eq!(format!("{by_sums:?}"), format!("{by_lists:?}"), "{threads} threads");
+        }
+        // The birds moved, and came within R_a of each other.
+        assert!(by_lists.min_pairwise_distance_m.is_some_and(|d| d < 2.0), "{by_lists:?}");
+    }
+}

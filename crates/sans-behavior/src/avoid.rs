@@ -48,6 +48,12 @@ impl Decide for Avoid {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
+        if let Some(found) = view.sums {
+            for (sum, i) in sums.iter_mut().zip(view.block()) {
+                weighting.add_to(sum, found.robots[i].push);
+            }
+            return;
+        }
         let r = block_records(view);
         let ra4 = f64x4::splat(view.avoid_range_m);
         let add = |k: usize, v: [f64; 2]| weighting.add_to(&mut sums[k], v);

@@ -10,6 +10,7 @@
 use std::ops::Range;
 
 pub use crate::records::Records;
+use crate::sums::{NeighborSums, Reads};
 
 /// Where the robots live: the plane, or a torus (`[world] wrap = true`, model.md's "A
 /// wrapped world") on which every difference of two positions is the minimum image.
@@ -454,6 +455,10 @@ pub struct SwarmView<'a> {
     /// The neighbour records of the block of robots deciding (`None` elsewhere):
     /// [`SwarmView::neighbors_of`] reads them instead of recomputing.
     pub records: Option<&'a Records>,
+    /// Every robot's sums over its neighbours, where the engine's search found them in
+    /// place of the lists ([`crate::sums`]; then `neighbors` and the records' rows are
+    /// not this step's, and only behaviours that read the sums alone run).
+    pub sums: Option<&'a NeighborSums>,
     /// Where a behaviour reports that it failed ([`SwarmView::fail`]); `None` outside a
     /// run.
     pub failures: Option<&'a Failures>,
@@ -488,6 +493,7 @@ impl<'a> SwarmView<'a> {
             time_s: 0.0,
             seed: 0,
             records: None,
+            sums: None,
             failures: None,
             marks: &[],
             phase_step: 0,
@@ -787,6 +793,13 @@ pub trait Describe {
     /// [`Needs::UNIT_VECTORS`].
     fn needs(&self) -> Needs {
         Needs::UNIT_VECTORS
+    }
+
+    /// What the behaviour reads of its neighbours: the engine finds a swarm's sums in
+    /// its search, without lists, where every behaviour reads those sums alone
+    /// ([`crate::sums`]). The default is [`Reads::Lists`].
+    fn reads(&self) -> Reads {
+        Reads::Lists
     }
 
     /// Whether the behaviour can run on `swarm`: `Err((key, what is wrong))` names one

@@ -34,6 +34,7 @@ mod registry;
 pub mod ridge;
 mod saddle;
 mod stay_within;
+pub mod sums;
 mod trench;
 mod wander;
 

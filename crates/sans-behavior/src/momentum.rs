@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
+use crate::sums::Reads;
 
 /// Momentum: `(cos phi_i, sin phi_i)`, the robot's own bearing from the previous step
 /// (initially its heading's), so a robot keeps going the way it went (model.md, "More
@@ -17,6 +18,10 @@ impl Decide for Momentum {
 impl Describe for Momentum {
     fn needs(&self) -> Needs {
         Needs::NONE
+    }
+
+    fn reads(&self) -> Reads {
+        Reads::Nobody
     }
 }
 

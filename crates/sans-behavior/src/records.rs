@@ -65,6 +65,23 @@ pub struct Records {
 }
 
 impl Records {
+    /// No records, for the block of slots `robots`: where the engine's search found
+    /// each robot's sums in place of its list ([`crate::sums`]), the behaviours read
+    /// the block's slots here ([`SwarmView::block`]) and the sums there.
+    pub fn empty(&mut self, robots: Range<usize>) {
+        self.start = robots.start;
+        self.units = false;
+        self.slots_below = 0;
+        self.counts.clear();
+        self.counts.resize(robots.len(), 0);
+        self.rows.clear();
+        self.rows.resize(robots.len().div_ceil(LANES) + 1, 0);
+        self.index.clear();
+        for column in [&mut self.dx, &mut self.dy, &mut self.d2] {
+            column.clear();
+        }
+    }
+
     /// The slots the records are of.
     #[must_use]
     pub fn robots(&self) -> Range<usize> {

@@ -3,6 +3,7 @@ use sans_config::{ConfigError, TableReader};
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 use crate::msun::sincos_lanes;
 use crate::random::{LANES, lane_keys, purpose, uniform_lanes, uniforms};
+use crate::sums::Reads;
 
 /// Wander: a unit vector at an angle drawn uniformly in `[0, 2 pi)` per robot per
 /// step (model.md, "More behaviours"), from the counter-based draws keyed by the run's
@@ -42,6 +43,10 @@ impl Decide for Wander {
 impl Describe for Wander {
     fn needs(&self) -> Needs {
         Needs::NONE
+    }
+
+    fn reads(&self) -> Reads {
+        Reads::Nobody
     }
 }
 

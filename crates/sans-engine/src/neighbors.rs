@@ -18,6 +18,9 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+mod sums;
+pub(crate) use sums::AvoidRange;
+
 use crate::exec::{Exec, zip};
 use sans_behavior::{NeighborChunk, Neighbors, Space, minimum_image, sqrt_below};
 
@@ -777,19 +780,24 @@ impl Searcher {
     ) {
         let g = &self.grid;
         let (cx, cy) = g.cell_xy(inputs.positions[i]);
-        let cell = cy * g.nx + cx;
-        if c.key != cell {
-            c.start(cell);
-            for row in g.rows(cy) {
-                for (x0, x1) in g.columns(cx) {
-                    let (from, to) = (self.cell_start[row * g.nx + x0], self.cell_start[row * g.nx + x1 + 1]);
-                    c.push_run(inputs.positions, inputs.columns, from, to);
-                }
-            }
-            c.unwrapped = g.unwrapped_around(cx, cy);
-            c.seal();
+        if c.key != cy * g.nx + cx {
+            self.gather(cx, cy, inputs.positions, inputs.columns, c);
         }
         inputs.scan(i, c, below, out, len);
+    }
+
+    /// Cell `(cx, cy)`'s candidates into `c` (sealed): the runs of the cells around it.
+    fn gather(&self, cx: usize, cy: usize, positions: &[[f64; 2]], columns: Columns<'_>, c: &mut Candidates) {
+        let g = &self.grid;
+        c.start(cy * g.nx + cx);
+        for row in g.rows(cy) {
+            for (x0, x1) in g.columns(cx) {
+                let (from, to) = (self.cell_start[row * g.nx + x0], self.cell_start[row * g.nx + x1 + 1]);
+                c.push_run(positions, columns, from, to);
+            }
+        }
+        c.unwrapped = g.unwrapped_around(cx, cy);
+        c.seal();
     }
 }
 
@@ -928,7 +936,7 @@ mod tests {
 
     /// Uniform draws in `[0, 1)` from a linear congruential generator seeded with `seed`
     /// (the tests' clumped swarms).
-    fn uniforms(mut state: u64) -> impl FnMut() -> f64 {
+    pub(super) fn uniforms(mut state: u64) -> impl FnMut() -> f64 {
         move || {
             state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
             (state >> 11) as f64 / (1u64 << 53) as f64

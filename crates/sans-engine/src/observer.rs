@@ -191,6 +191,14 @@ pub trait Observer {
     fn wants_samples(&self) -> bool {
         true
     }
+
+    /// Whether the observer reads the neighbour lists ([`Sample::view`]'s) at samples
+    /// before the last: where none does and the behaviours read only their neighbours'
+    /// sums, the search finds those sums without writing lists ([`sans_behavior::sums`]),
+    /// and the lists are this step's at the last sample only. Asked once, before sample 0.
+    fn reads_neighbor_lists(&self) -> bool {
+        true
+    }
 }
 
 /// Two observers fed the same samples, the first one first.
@@ -206,6 +214,10 @@ impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
 
     fn wants_samples(&self) -> bool {
         self.0.wants_samples() || self.1.wants_samples()
+    }
+
+    fn reads_neighbor_lists(&self) -> bool {
+        self.0.reads_neighbor_lists() || self.1.reads_neighbor_lists()
     }
 }
 
@@ -225,6 +237,10 @@ impl<T: Observer> Observer for Option<T> {
     fn wants_samples(&self) -> bool {
         self.as_ref().is_some_and(Observer::wants_samples)
     }
+
+    fn reads_neighbor_lists(&self) -> bool {
+        self.as_ref().is_some_and(Observer::reads_neighbor_lists)
+    }
 }
 
 /// An observer that keeps nothing (a run for its final state alone).
@@ -234,6 +250,10 @@ impl Observer for () {
     }
 
     fn wants_samples(&self) -> bool {
+        false
+    }
+
+    fn reads_neighbor_lists(&self) -> bool {
         false
     }
 }
@@ -251,6 +271,10 @@ impl Observer for Vec<&mut dyn Observer> {
 
     fn wants_samples(&self) -> bool {
         self.iter().any(|o| o.wants_samples())
+    }
+
+    fn reads_neighbor_lists(&self) -> bool {
+        self.iter().any(|o| o.reads_neighbor_lists())
     }
 }
 

@@ -4,12 +4,13 @@
 use std::sync::atomic::{AtomicI32, Ordering};
 
 use sans_behavior::random::{LANES, lane_keys, purpose, uniform_lanes};
-use sans_behavior::{Avoid, Configured, Decide, Needs, SwarmView, Weighting};
+use sans_behavior::{Avoid, Configured, Decide, Needs, Records, Space, SwarmView, Weighting, sqrt_below};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
 use crate::exec::{chunks, refill, zip};
 use crate::mission::Seen;
+use crate::neighbors::AvoidRange;
 use crate::observer::{Sample, permute};
 use crate::obstacles;
 use crate::real_world::FailureMode;
@@ -306,12 +307,23 @@ fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
 /// message model what each robot heard.
 fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
+    let clock = state.clock;
+    // The neighbours' sums without lists (the last sample's lists are the metrics').
+    work.sums_found = work.sums_ok
+        && clock.k != clock.last
+        && state.broadcasting.is_empty()
+        && work.searcher.sums_in_scan(state.positions.len());
     let heard = if scenario.world.comm.is_some() {
         hear_messages(scenario, state, work.exec);
         Ok(())
+    } else if work.sums_found {
+        let ra = scenario.swarm.avoid_range_m;
+        let avoid = AvoidRange { ra, within: sqrt_below(ra), min_d: 1e-9 * ra };
+        work.searcher
+            .fill_sums(&state.positions, &state.directions, &state.robots, avoid, &mut work.sums, work.exec)
+            .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
     } else {
         let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
-        let clock = state.clock;
         work.searcher
             .fill(&state.positions, heard, &mut state.neighbors, work.exec)
             .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
@@ -400,6 +412,7 @@ pub(crate) fn view<'a>(scenario: &'a Scenario, state: &'a SwarmState) -> SwarmVi
         time_s: state.clock.time_s,
         seed: scenario.seed,
         records: None,
+        sums: None,
         failures: None,
         marks: mission.map_or(&[][..], |m| &m.marks[..]),
         phase_step: mission.and_then(|m| m.changes.last()).map_or(0, |c| c.k),
@@ -447,7 +460,10 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (mut next, mut bearings) = (std::mem::take(&mut work.next_directions), std::mem::take(&mut state.bearings));
     let mut throttles = std::mem::take(&mut state.throttles);
     let mut scratch = std::mem::take(&mut work.block);
-    let view = SwarmView { failures: Some(&work.failures), ..view(scenario, state) };
+    // Where the search found the neighbours' sums, the behaviours read those (and the
+    // blocks have no records).
+    let found = work.sums_found.then_some(&work.sums);
+    let view = SwarmView { failures: Some(&work.failures), sums: found, ..view(scenario, state) };
     let behaviors = &scenario.behaviors;
     let phase = state.mission.as_ref().map_or(&[][..], |m| &scenario.mission.phases[m.phase()].behaviors[..]);
     let avoid = Weighting { gain: scenario.swarm.avoid_gain, normalize: false };
@@ -461,22 +477,14 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
         |scratch: &mut BlockScratch, b: usize, dirs: &mut [[f64; 2]], phis: &mut [f64], speeds: &mut [f64]| {
             let start = b * BLOCK_ROBOTS;
             let block = start..start + dirs.len();
-            scratch.records.fill(&view, block.clone(), units);
-            // The pairs, for the metrics: each close pair once, from its lower slot, new
-            // when it was not close at the previous sample.
-            let r = &scratch.records;
-            let onsets = match previous {
-                // Robots without size never touch.
-                _ if close_below == f64::NEG_INFINITY => 0,
-                None => r.count_pairs_within(close_below, |_, _| true),
-                Some(p) => r.count_pairs_within(close_below, |i, j| {
-                    let o = space.offset(p[i], p[j]);
-                    o[0] * o[0] + o[1] * o[1] >= close_below
-                }),
+            let pairs = if found.is_some() {
+                // The least distance is the sums' (below); no robot has size.
+                scratch.records.empty(block.clone());
+                Pairs::NONE
+            } else {
+                scratch.records.fill(&view, block.clone(), units);
+                block_pairs(&scratch.records, previous, close_below, space, min_d)
             };
-            let least = r.least_squared();
-            let least_m = if least < f64::INFINITY { least.sqrt().max(min_d) } else { least };
-            let pairs = Pairs { least_m, onsets };
             let view = view.with_records(&scratch.records);
             let sums = &mut scratch.sums;
             sums.clear();
@@ -537,6 +545,11 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
             exec.map_reduce(lanes, &mut scratch, init, decide, none, Pairs::and)
         }
     };
+    // The least over every robot's neighbours is the least over the blocks'.
+    let pairs = match found {
+        Some(f) => pairs.and(Pairs { least_m: least_m(f.least_squared, min_d), onsets: 0 }),
+        None => pairs,
+    };
     (state.pairs, work.block, state.bearings, state.throttles) = (pairs, scratch, bearings, throttles);
     // A behaviour that could not decide (a Python exception) ends the run here.
     if let Some(failure) = work.failures.take() {
@@ -549,6 +562,28 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
         Some(i) => Err(non_finite(state, i, "bearing command")),
         None => Ok(()),
     }
+}
+
+/// A block's pairs, for the metrics: the least distance between two neighbours, and
+/// each close pair once, from its lower slot, new when it was not close at the previous
+/// sample (`previous`).
+fn block_pairs(r: &Records, previous: Option<&[[f64; 2]]>, close_below: f64, space: Space, min_d: f64) -> Pairs {
+    let onsets = match previous {
+        // Robots without size never touch.
+        _ if close_below == f64::NEG_INFINITY => 0,
+        None => r.count_pairs_within(close_below, |_, _| true),
+        Some(p) => r.count_pairs_within(close_below, |i, j| {
+            let o = space.offset(p[i], p[j]);
+            o[0] * o[0] + o[1] * o[1] >= close_below
+        }),
+    };
+    Pairs { least_m: least_m(r.least_squared(), min_d), onsets }
+}
+
+/// The least distance between two neighbours from its square `least` (infinite where
+/// there is none), never below the floor `min_d`.
+fn least_m(least: f64, min_d: f64) -> f64 {
+    if least < f64::INFINITY { least.sqrt().max(min_d) } else { least }
 }
 
 /// `contacts`: the physical pairs (model.md: every robot, failed or not, by its true

@@ -10,6 +10,7 @@
 
 use std::sync::atomic::AtomicI32;
 
+use sans_behavior::sums::{NeighborSums, Reads};
 use sans_behavior::{Failures, Needs, Neighbors, Records, sqrt_below};
 use sans_robot::RobotModel;
 
@@ -139,6 +140,28 @@ pub struct Workspace {
     pub(crate) units: bool,
     /// The omnibot's wheel decay over one step (0 for a point robot).
     pub(crate) decay: f64,
+    /// Whether the search may find the robots' neighbour sums in place of their lists
+    /// ([`sans_behavior::sums`]): the scenario's behaviours read those sums alone
+    /// ([`sums_suffice`]) and no observer reads the lists before the last sample.
+    pub(crate) sums_ok: bool,
+    /// Whether this step's search found the sums (and no lists).
+    pub(crate) sums_found: bool,
+    /// This step's neighbour sums, where `sums_found`.
+    pub(crate) sums: NeighborSums,
+}
+
+/// Whether `scenario`'s steps need no neighbour list but the robots' sums over them
+/// ([`sans_behavior::sums`]): every behaviour reads its neighbours' mean offset, mean
+/// bearing or nothing (avoidance, always on, its own sum), with no mission (whose
+/// phases may read more), no message model (the others heard as they were), no
+/// failures (every robot heard) and no contacts to count (robots without size).
+pub(crate) fn sums_suffice(scenario: &Scenario) -> bool {
+    let world = &scenario.world;
+    scenario.mission.is_empty()
+        && world.comm.is_none()
+        && (world.is_off() || world.failures.is_none())
+        && close_below(scenario) == f64::NEG_INFINITY
+        && scenario.behaviors.iter().all(|b| b.behavior.reads() != Reads::Lists)
 }
 
 /// The robot number in slot `i` (`robots` empty: slots are robot numbers).
@@ -229,6 +252,9 @@ impl SwarmState {
             close_below: close_below(scenario),
             units: scenario.all_behaviors().any(|b| b.behavior.needs().contains(Needs::UNIT_VECTORS)),
             decay,
+            sums_ok: false,
+            sums_found: false,
+            sums: NeighborSums::default(),
         };
         (state, work)
     }

@@ -183,6 +183,11 @@ impl<'s> Simulation<'s> {
         if state.wants_samples && stateful {
             state.states = (0..state.positions.len()).map(|_| AtomicI32::new(0)).collect();
         }
+        // The neighbours' sums in place of their lists, where nothing reads the lists.
+        self.work.sums_ok = self.source == Source::Simulated
+            && !observer.reads_neighbor_lists()
+            && state.states.is_empty()
+            && crate::state::sums_suffice(&self.scenario);
         if state.wants_samples {
             state.bearings.clone_from(&state.headings);
             // Slots start as robot numbers: their inverse is the same list.

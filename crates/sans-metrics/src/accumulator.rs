@@ -680,6 +680,11 @@ impl Observer for Accumulator {
         false
     }
 
+    /// The lists of the last sample only (`connected_at_end`).
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
+
     fn observe(&mut self, s: &Sample<'_>) -> Result<(), OutputError> {
         let m = sans_engine::measures::mean_over(s.alive, |i| s.values[i]).unwrap_or(f64::NAN);
         // A field that changes in time, as it is at this sample (once for every goal).

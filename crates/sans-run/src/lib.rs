@@ -339,4 +339,10 @@ impl Observer for RunFolder<'_> {
             || self.recorders.as_ref().is_some_and(|(a, b)| a.wants_samples() || b.wants_samples())
             || self.mission.wants_samples()
     }
+
+    fn reads_neighbor_lists(&self) -> bool {
+        self.metrics.reads_neighbor_lists()
+            || self.recorders.as_ref().is_some_and(|(a, b)| a.reads_neighbor_lists() || b.reads_neighbor_lists())
+            || self.mission.reads_neighbor_lists()
+    }
 }

@@ -1,0 +1,462 @@
+//! The grid's scan adding each robot's neighbours to its sums ([`sans_behavior::sums`])
+//! as it finds them, where the behaviours read no more than those sums: no list is
+//! written, and the records and the behaviours' passes over them are left out.
+//!
+//! The robots of a cell share their candidates: up to four consecutive slots of one
+//! cell are the lanes of one pass over the cell's candidate buffer, in the buffer's
+//! order (each robot's list's order). Each candidate is tested against each lane by the
+//! list scan's operations (the same subtraction, minimum image, products and sum, no
+//! fused multiply-add), and one found within range, and not the lane's own robot, is
+//! added to the lane's sums; one that is not adds `+0` (leaving the sum as it is). So
+//! every sum has the bits of the sum over the list, whichever path ran: the portable
+//! one, a robot at a time, or four lanes in AVX2 where the CPU has it (a unit test
+//! compares the three).
+
+use sans_behavior::sums::{NeighborSum, NeighborSums, push};
+use sans_behavior::{CHUNK_ROBOTS, Space, minimum_image};
+
+use super::{Candidate, Candidates, Searcher};
+use crate::exec::{Exec, chunks, zip};
+
+/// Avoidance's constants for a scan's sums: `R_a`, the squared bound (`d^2 < within`
+/// exactly when `d < R_a`) and the floor distance `1e-9 R_a`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AvoidRange {
+    pub ra: f64,
+    pub within: f64,
+    pub min_d: f64,
+}
+
+/// What one pass of a group's lanes reads besides the candidates.
+#[derive(Clone, Copy)]
+struct Lanes<'a> {
+    positions: &'a [[f64; 2]],
+    bearings: &'a [[f64; 2]],
+    /// The robot number in each slot (empty: slots are robot numbers).
+    robots: &'a [u32],
+    /// The space the differences are taken in: the plane where the cell's candidates
+    /// never wrap ([`Candidates::unwrapped`]).
+    space: Space,
+    /// `d^2 < below` exactly when a pair is within `R_s`.
+    below: f64,
+    avoid: AvoidRange,
+}
+
+impl Lanes<'_> {
+    fn robot(&self, slot: usize) -> u32 {
+        if self.robots.is_empty() { slot as u32 } else { self.robots[slot] }
+    }
+
+    /// The offset from slot `i`'s robot to candidate `k`, and its square.
+    #[inline]
+    fn offset(&self, pi: [f64; 2], c: &Candidate<'_>, k: usize) -> ([f64; 2], f64) {
+        let (mut dx, mut dy) = (c.xs[k] - pi[0], c.ys[k] - pi[1]);
+        if let Space::Torus { width, height, .. } = self.space {
+            (dx, dy) = (minimum_image(dx, width), minimum_image(dy, height));
+        }
+        ([dx, dy], dx * dx + dy * dy)
+    }
+
+    /// Avoidance's term of candidate slot `j` for slot `i`'s robot.
+    #[inline]
+    fn push(&self, i: usize, j: usize, offset: [f64; 2], d2: f64) -> [f64; 2] {
+        push(self.avoid.ra, self.avoid.min_d, offset, d2, || (self.robot(i), self.robot(j)))
+    }
+}
+
+/// Slots `first..first + out.len()` (of one cell) over the candidates `c`, one robot
+/// at a time: their sums to `out`; returns the least squared distance to a neighbour
+/// and the neighbours counted.
+fn sums_portable(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum]) -> (f64, usize) {
+    let (mut least, mut total) = (f64::INFINITY, 0);
+    for (l, sum) in out.iter_mut().enumerate() {
+        let i = first + l;
+        let pi = lanes.positions[i];
+        let mut s = NeighborSum::default();
+        for k in 0..c.count {
+            let j = c.slots[k] as usize;
+            let (o, d2) = lanes.offset(pi, c, k);
+            if d2 < lanes.below && j != i {
+                s.count += 1;
+                s.offset = [s.offset[0] + o[0], s.offset[1] + o[1]];
+                let b = lanes.bearings[j];
+                s.bearing = [s.bearing[0] + b[0], s.bearing[1] + b[1]];
+                least = least.min(d2);
+                if d2 < lanes.avoid.within {
+                    let p = lanes.push(i, j, o, d2);
+                    s.push = [s.push[0] + p[0], s.push[1] + p[1]];
+                }
+            }
+        }
+        total += s.count as usize;
+        *sum = s;
+    }
+    (least, total)
+}
+
+/// [`sums_portable`] in the best way the CPU allows.
+#[inline]
+#[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
+fn sums_of(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum], vector: bool) -> (f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if vector && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { avx2::sums(lanes, first, c, out) };
+    }
+    let _ = vector;
+    sums_portable(lanes, first, c, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "unaligned loads within the candidates' columns")]
+mod avx2 {
+    use std::arch::x86_64::{
+        __m256d, _CMP_GE_OQ, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_blendv_pd, _mm256_castpd_si256,
+        _mm256_cmp_pd, _mm256_loadu_pd, _mm256_min_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd,
+        _mm256_setzero_pd, _mm256_setzero_si256, _mm256_storeu_pd, _mm256_storeu_si256, _mm256_sub_epi64,
+        _mm256_sub_pd,
+    };
+
+    use super::{Candidate, Lanes, NeighborSum, Space};
+
+    /// For each mask of four lanes, the lanes set as all ones (as f64 bits).
+    const MASKS: [[u64; 4]; 16] = {
+        let mut table = [[0u64; 4]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let mut lane = 0;
+            while lane < 4 {
+                if mask & (1 << lane) != 0 {
+                    table[mask][lane] = u64::MAX;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+
+    /// [`super::minimum_image`] of four differences, as the list scan's.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn minimum_image(d: __m256d, w: __m256d, half: __m256d, minus_half: __m256d) -> __m256d {
+        let below = _mm256_blendv_pd(d, _mm256_add_pd(d, w), _mm256_cmp_pd::<_CMP_LT_OQ>(d, minus_half));
+        _mm256_blendv_pd(below, _mm256_sub_pd(d, w), _mm256_cmp_pd::<_CMP_GE_OQ>(d, half))
+    }
+
+    /// [`super::sums_portable`] with the slots `first..first + out.len()` (at most
+    /// four) as the lanes of one pass; lanes past them hold NaN positions, never in
+    /// range. The robot itself (at distance 0) and the pairs within `R_a` (rare) are
+    /// found by one test (`d^2 < max(within, MIN_POSITIVE)`) and taken lane by lane.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn sums(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum]) -> (f64, usize) {
+        let n = out.len();
+        assert!((1..=4).contains(&n) && c.slots.len() >= c.count && c.xs.len() >= c.count && c.ys.len() >= c.count);
+        assert!(first + n <= lanes.positions.len() && lanes.bearings.len() == lanes.positions.len());
+        // Every candidate is a slot of the positions (a cell's run), so of the bearings.
+        debug_assert!(c.slots[..c.count].iter().all(|&j| (j as usize) < lanes.bearings.len()));
+        let lane_xy = |axis: usize| {
+            let mut v = [f64::NAN; 4];
+            for (l, v) in v.iter_mut().enumerate().take(n) {
+                *v = lanes.positions[first + l][axis];
+            }
+            // SAFETY: four contiguous f64.
+            unsafe { _mm256_loadu_pd(v.as_ptr()) }
+        };
+        let (px, py) = (lane_xy(0), lane_xy(1));
+        let torus = match lanes.space {
+            Space::Plane => None,
+            Space::Torus { width, height, .. } => Some((width, height)),
+        };
+        let (w, h) = torus.unwrap_or((0.0, 0.0));
+        let (ww, wh) = (_mm256_set1_pd(w), _mm256_set1_pd(h));
+        let (hw, hh) = (_mm256_set1_pd(0.5 * w), _mm256_set1_pd(0.5 * h));
+        let (mhw, mhh) = (_mm256_set1_pd(-(0.5 * w)), _mm256_set1_pd(-(0.5 * h)));
+        let below = _mm256_set1_pd(lanes.below);
+        let near = _mm256_set1_pd(lanes.avoid.within.max(f64::MIN_POSITIVE));
+        let (mut ox, mut oy, mut bx, mut by) =
+            (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+        let mut least = _mm256_set1_pd(f64::INFINITY);
+        let mut count = _mm256_setzero_si256();
+        let (mut push_x, mut push_y) = ([0.0f64; 4], [0.0f64; 4]);
+        let bearings = lanes.bearings.as_ptr().cast::<f64>();
+        for k in 0..c.count {
+            let j = c.slots[k] as usize;
+            let mut dx = _mm256_sub_pd(_mm256_set1_pd(c.xs[k]), px);
+            let mut dy = _mm256_sub_pd(_mm256_set1_pd(c.ys[k]), py);
+            if torus.is_some() {
+                dx = minimum_image(dx, ww, hw, mhw);
+                dy = minimum_image(dy, wh, hh, mhh);
+            }
+            let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let inside = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, below);
+            let mut keep = _mm256_movemask_pd(inside) as usize;
+            let mut close = keep & _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, near)) as usize;
+            if close != 0 {
+                let (dxs, dys, d2s) = (lanes_of(dx), lanes_of(dy), lanes_of(d2));
+                while close != 0 {
+                    let l = close.trailing_zeros() as usize;
+                    close &= close - 1;
+                    let i = first + l;
+                    if j == i {
+                        keep &= !(1 << l);
+                    } else if d2s[l] < lanes.avoid.within {
+                        let p = lanes.push(i, j, [dxs[l], dys[l]], d2s[l]);
+                        (push_x[l], push_y[l]) = (push_x[l] + p[0], push_y[l] + p[1]);
+                    }
+                }
+            }
+            // SAFETY: a row of the table is four contiguous u64.
+            let mask = unsafe { _mm256_loadu_pd(MASKS[keep].as_ptr().cast()) };
+            ox = _mm256_add_pd(ox, _mm256_and_pd(dx, mask));
+            oy = _mm256_add_pd(oy, _mm256_and_pd(dy, mask));
+            // SAFETY: every candidate's slot is one of the positions' (a cell's run), and
+            // there are as many bearings (asserted), each two contiguous f64.
+            let (bjx, bjy) = unsafe { (*bearings.add(2 * j), *bearings.add(2 * j + 1)) };
+            bx = _mm256_add_pd(bx, _mm256_and_pd(_mm256_set1_pd(bjx), mask));
+            by = _mm256_add_pd(by, _mm256_and_pd(_mm256_set1_pd(bjy), mask));
+            count = _mm256_sub_epi64(count, _mm256_castpd_si256(mask));
+            least = _mm256_min_pd(least, _mm256_blendv_pd(_mm256_set1_pd(f64::INFINITY), d2, mask));
+        }
+        let (ox, oy, bx, by, least) = (lanes_of(ox), lanes_of(oy), lanes_of(bx), lanes_of(by), lanes_of(least));
+        let mut counts = [0i64; 4];
+        // SAFETY: four contiguous i64.
+        unsafe { _mm256_storeu_si256(counts.as_mut_ptr().cast(), count) };
+        let mut total = 0;
+        for (l, sum) in out.iter_mut().enumerate() {
+            let count = counts[l] as u32;
+            total += count as usize;
+            *sum = NeighborSum { count, offset: [ox[l], oy[l]], bearing: [bx[l], by[l]], push: [push_x[l], push_y[l]] };
+        }
+        (least.into_iter().fold(f64::INFINITY, f64::min), total)
+    }
+
+    /// A register's four lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn lanes_of(v: __m256d) -> [f64; 4] {
+        let mut a = [0.0; 4];
+        // SAFETY: four contiguous f64.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
+        a
+    }
+}
+
+impl Searcher {
+    /// Whether [`Searcher::fill_sums`] can stand in for [`Searcher::fill`] over `count`
+    /// robots: the grid, rebuilt every step (no skin: the scan is the exact test over
+    /// the cells' candidates).
+    pub(crate) fn sums_in_scan(&self, count: usize) -> bool {
+        self.uses_grid(count) && self.skin_m == 0.0
+    }
+
+    /// Every robot's sums over its neighbours within `R_s` of `positions` (every robot
+    /// heard; [`Searcher::sums_in_scan`] holds), in each list's order, into `sums`:
+    /// the neighbours' offsets, `bearings` and avoidance's terms (`avoid`), and the
+    /// least squared distance. The same lists' budget as [`Searcher::fill`]: past it,
+    /// `Err` with the budget.
+    pub(crate) fn fill_sums(
+        &mut self,
+        positions: &[[f64; 2]],
+        bearings: &[[f64; 2]],
+        robots: &[u32],
+        avoid: AvoidRange,
+        sums: &mut NeighborSums,
+        exec: Exec,
+    ) -> Result<(), usize> {
+        self.fill_sums_as(positions, bearings, robots, avoid, sums, exec, true)
+    }
+
+    /// [`Searcher::fill_sums`], in AVX2 or not (`vector` only where the CPU has it).
+    #[allow(clippy::too_many_arguments, reason = "fill_sums's, and the path")]
+    pub(super) fn fill_sums_as(
+        &mut self,
+        positions: &[[f64; 2]],
+        bearings: &[[f64; 2]],
+        robots: &[u32],
+        avoid: AvoidRange,
+        sums: &mut NeighborSums,
+        exec: Exec,
+        vector: bool,
+    ) -> Result<(), usize> {
+        let n = positions.len();
+        assert!(bearings.len() == n, "a bearing for every robot");
+        let (mut xs, mut ys) = (std::mem::take(&mut self.xs), std::mem::take(&mut self.ys));
+        let columns = n <= self.columns_max;
+        if columns {
+            super::refill_columns(&mut xs, &mut ys, positions);
+        }
+        let columns = columns.then_some((&xs[..], &ys[..]));
+        sums.robots.resize(n, NeighborSum::default());
+        let mut buffers = std::mem::take(&mut self.buffers);
+        buffers.resize_with(n.div_ceil(CHUNK_ROBOTS), Candidates::default);
+        let this = &*self;
+        let base = Lanes { positions, bearings, robots, space: self.space, below: self.limits.in_range_below, avoid };
+        let chunk = |&mut (): &mut (), ch: usize, (out, c): (&mut [NeighborSum], &mut Candidates)| {
+            c.key = Candidates::NONE;
+            let (start, end) = (ch * CHUNK_ROBOTS, ch * CHUNK_ROBOTS + out.len());
+            let g = &this.grid;
+            let (mut least, mut total) = (f64::INFINITY, 0);
+            let mut i = start;
+            while i < end {
+                let (cx, cy) = g.cell_xy(positions[i]);
+                let cell = cy * g.nx + cx;
+                // Up to four consecutive slots of the cell (slots are in cell order).
+                let mut to = i + 1;
+                while to < end.min(i + 4) && g.cell_index(positions[to]) == cell {
+                    to += 1;
+                }
+                if c.key != cell {
+                    this.gather(cx, cy, positions, columns, c);
+                }
+                let lanes = Lanes { space: if c.unwrapped { Space::Plane } else { base.space }, ..base };
+                let candidate = Candidate { slots: &c.slots, xs: &c.xs, ys: &c.ys, count: c.count() };
+                let (l, t) = sums_of(&lanes, i, &candidate, &mut out[i - start..to - start], vector);
+                (least, total) = (least.min(l), total + t);
+                i = to;
+            }
+            (least, total)
+        };
+        let lanes = zip(chunks(&mut sums.robots[..], CHUNK_ROBOTS), &mut buffers[..]);
+        let combine = |a: (f64, usize), b: (f64, usize)| (a.0.min(b.0), a.1 + b.1);
+        let (least, total) = exec.map_reduce(lanes, &mut (), || (), chunk, || (f64::INFINITY, 0), combine);
+        sums.least_squared = least;
+        self.buffers = buffers;
+        (self.xs, self.ys) = (xs, ys);
+        self.fresh = false;
+        self.last_entries = total;
+        if total > self.max_entries { Err(self.max_entries) } else { Ok(()) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use sans_behavior::{Neighbors, sqrt_below};
+
+    use super::*;
+    use crate::neighbors::{NeighborSearch, Ranges};
+
+    /// Each slot's sums over its list, in the list's order, by the scalar operations
+    /// of the records and the behaviours (the reference), and the least squared
+    /// distance.
+    fn from_lists(
+        slots: &[[f64; 2]],
+        bearings: &[[f64; 2]],
+        robots: &[u32],
+        lists: &Neighbors,
+        space: Space,
+        avoid: AvoidRange,
+    ) -> (Vec<NeighborSum>, f64) {
+        let mut least = f64::INFINITY;
+        let sums = (0..slots.len())
+            .map(|i| {
+                let mut s = NeighborSum::default();
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    let o = space.offset(slots[i], slots[j]);
+                    let d2 = o[0] * o[0] + o[1] * o[1];
+                    s.count += 1;
+                    s.offset = [s.offset[0] + o[0], s.offset[1] + o[1]];
+                    s.bearing = [s.bearing[0] + bearings[j][0], s.bearing[1] + bearings[j][1]];
+                    least = least.min(d2);
+                    if d2 < avoid.within {
+                        let p = push(avoid.ra, avoid.min_d, o, d2, || (robots[i], robots[j]));
+                        s.push = [s.push[0] + p[0], s.push[1] + p[1]];
+                    }
+                }
+                s
+            })
+            .collect();
+        (sums, least)
+    }
+
+    fn bits(s: &NeighborSum) -> [u64; 7] {
+        let f = |v: [f64; 2]| v.map(f64::to_bits);
+        let ([a, b], [c, d], [e, g]) = (f(s.offset), f(s.bearing), f(s.push));
+        [u64::from(s.count), a, b, c, d, e, g]
+    }
+
+    #[test]
+    fn the_scans_sums_are_the_lists_sums_bit_for_bit() {
+        // Clumped swarms (so cells hold several robots and some pairs lie within R_a),
+        // with coincident robots, pairs at exactly R_s on an axis, and robots on a
+        // torus's seams; R_a below, above and at zero against R_s = 10; the positions'
+        // columns made or not. The scan's sums, portable and in AVX2, on one thread and
+        // on several, are the reference's over the grid's own lists.
+        let mut uniform = crate::neighbors::tests::uniforms(0x9e37_79b9_7f4a_7c15);
+        let (mut compared, mut pushed, mut coincident) = (0, 0, 0);
+        for (n, side, wrap) in [(70, 60.0, true), (1500, 100.0, true), (1500, 100.0, false), (400, 37.0, true)] {
+            let mut positions: Vec<[f64; 2]> = (0..n)
+                .map(|k| {
+                    let c = [(k % 5) as f64 * 0.2 * side, (k % 3) as f64 * 0.3 * side];
+                    [c[0] + 0.15 * side * uniform(), c[1] + 0.15 * side * uniform()]
+                })
+                .collect();
+            // Coincident pairs, a pair exactly R_s apart, the seams.
+            positions[1] = positions[0];
+            positions[3] = positions[2];
+            positions[5] = [positions[4][0] + 10.0, positions[4][1]];
+            positions[6] = [0.0, 0.5 * side];
+            positions[7] = [side - 1e-9, 0.5 * side];
+            positions[8] = [0.5 * side, side - 3.0];
+            let space = if wrap { Space::Torus { x0: 0.0, y0: 0.0, width: side, height: side } } else { Space::Plane };
+            let positions: Vec<[f64; 2]> = positions.iter().map(|&p| space.wrap(p)).collect();
+            let bearings: Vec<[f64; 2]> = (0..n)
+                .map(|k| {
+                    let a = 0.37 * k as f64;
+                    [a.cos(), a.sin()]
+                })
+                .collect();
+            for ra in [2.0, 12.0, 0.0] {
+                let avoid = AvoidRange { ra, within: sqrt_below(ra), min_d: 1e-9 * ra };
+                for columns_max in [usize::MAX, 0] {
+                    let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 10.0 }, space, 1e9);
+                    searcher.columns_max = columns_max;
+                    let alive = vec![true; n];
+                    let order = searcher.rebuild(&positions, &alive, Exec::Serial).expect("the grid").to_vec();
+                    assert!(searcher.sums_in_scan(n), "no skin");
+                    let slots: Vec<[f64; 2]> = order.iter().map(|&o| positions[o as usize]).collect();
+                    let turned: Vec<[f64; 2]> = order.iter().map(|&o| bearings[o as usize]).collect();
+                    let mut lists = Neighbors::new(n);
+                    searcher.fill(&slots, &alive, &mut lists, Exec::Serial).expect("within the budget");
+                    let (reference, least) = from_lists(&slots, &turned, &order, &lists, space, avoid);
+                    for (vector, exec) in [(false, Exec::Serial), (true, Exec::Serial), (true, Exec::Parallel)] {
+                        let mut sums = NeighborSums::default();
+                        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().expect("a pool");
+                        pool.install(|| searcher.fill_sums_as(&slots, &turned, &order, avoid, &mut sums, exec, vector))
+                            .expect("within the budget");
+                        assert_eq!(sums.least_squared.to_bits(), least.to_bits(), "n {n}, R_a {ra}");
+                        for (i, (a, b)) in sums.robots.iter().zip(&reference).enumerate() {
+                            assert_eq!(bits(a), bits(b), "slot {i} of {n} (wrap {wrap}, R_a {ra}, vector {vector})");
+                        }
+                        compared += 1;
+                    }
+                    pushed += reference.iter().filter(|s| s.push != [0.0, 0.0]).count();
+                    coincident += reference.iter().filter(|s| s.push[0].abs() > 1e30).count();
+                }
+            }
+        }
+        assert_eq!(compared, 72);
+        assert!(pushed > 1000 && coincident >= 4, "{pushed} pushed, {coincident} coincident");
+    }
+
+    #[test]
+    fn the_scans_sums_keep_the_lists_budget() {
+        // 200 robots within range of each other: 39,800 entries. A budget of fewer
+        // fails the fill, as the lists' does, and one of as many does not.
+        let positions: Vec<[f64; 2]> = (0..200).map(|k| [f64::from(k % 20) * 0.3, f64::from(k / 20) * 0.3]).collect();
+        let bearings = vec![[1.0, 0.0]; 200];
+        let avoid = AvoidRange { ra: 1.0, within: sqrt_below(1.0), min_d: 1e-9 };
+        for (budget, ok) in [(39_799, false), (39_800, true)] {
+            let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 10.0 }, Space::Plane, 1e9);
+            searcher.max_entries = budget;
+            let order = searcher.rebuild(&positions, &[true; 200], Exec::Serial).expect("the grid").to_vec();
+            let slots: Vec<[f64; 2]> = order.iter().map(|&o| positions[o as usize]).collect();
+            let mut sums = NeighborSums::default();
+            let got = searcher.fill_sums(&slots, &bearings, &order, avoid, &mut sums, Exec::Serial);
+            assert_eq!(got, if ok { Ok(()) } else { Err(budget) });
+            let mut lists = Neighbors::new(200);
+            assert_eq!(searcher.fill(&slots, &[true; 200], &mut lists, Exec::Serial).is_ok(), ok);
+        }
+    }
+}
