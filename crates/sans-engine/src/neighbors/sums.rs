@@ -2,21 +2,22 @@
 //! as it finds them, where the behaviours read no more than those sums: no list is
 //! written, and the records and the behaviours' passes over them are left out.
 //!
-//! The robots of a cell share their candidates: up to four consecutive slots of one
-//! cell are the lanes of one pass over the cell's candidate buffer, in the buffer's
-//! order (each robot's list's order). Each candidate is tested against each lane by the
+//! A robot's candidates are the runs of consecutive slots of the cells around its own
+//! (the grid keeps the slots in cell order), read where they lie, in the lists' order;
+//! the robots of a cell share them, and up to four consecutive slots of one cell are
+//! the lanes of one pass over them. Each candidate is tested against each lane by the
 //! list scan's operations (the same subtraction, minimum image, products and sum, no
 //! fused multiply-add), and one found within range, and not the lane's own robot, is
 //! added to the lane's sums; one that is not adds `+0` (leaving the sum as it is). So
 //! every sum has the bits of the sum over the list, whichever path ran: the portable
 //! one, a robot at a time, or four lanes in AVX2 where the CPU has it (a unit test
-//! compares the three).
+//! compares the three with sums over the lists).
 
 use sans_behavior::sums::{NeighborSum, NeighborSums, push};
 use sans_behavior::{CHUNK_ROBOTS, Space, minimum_image};
 
-use super::{Candidate, Candidates, Searcher};
-use crate::exec::{Exec, chunks, zip};
+use super::Searcher;
+use crate::exec::{Exec, chunks};
 
 /// Avoidance's constants for a scan's sums: `R_a`, the squared bound (`d^2 < within`
 /// exactly when `d < R_a`) and the floor distance `1e-9 R_a`.
@@ -27,7 +28,11 @@ pub(crate) struct AvoidRange {
     pub min_d: f64,
 }
 
-/// What one pass of a group's lanes reads besides the candidates.
+/// The most runs of candidates a cell has: `2 reach + 1` rows (reach at most 2) of one
+/// run, or two where a row wraps around a torus.
+const MAX_RUNS: usize = 10;
+
+/// What one pass of a group's lanes reads.
 #[derive(Clone, Copy)]
 struct Lanes<'a> {
     positions: &'a [[f64; 2]],
@@ -35,7 +40,7 @@ struct Lanes<'a> {
     /// The robot number in each slot (empty: slots are robot numbers).
     robots: &'a [u32],
     /// The space the differences are taken in: the plane where the cell's candidates
-    /// never wrap ([`Candidates::unwrapped`]).
+    /// never wrap ([`super::GridShape::unwrapped_around`]).
     space: Space,
     /// `d^2 < below` exactly when a pair is within `R_s`.
     below: f64,
@@ -47,41 +52,46 @@ impl Lanes<'_> {
         if self.robots.is_empty() { slot as u32 } else { self.robots[slot] }
     }
 
-    /// The offset from slot `i`'s robot to candidate `k`, and its square.
+    /// The offset from slot `i`'s robot to slot `j`'s, and its square.
     #[inline]
-    fn offset(&self, pi: [f64; 2], c: &Candidate<'_>, k: usize) -> ([f64; 2], f64) {
-        let (mut dx, mut dy) = (c.xs[k] - pi[0], c.ys[k] - pi[1]);
+    fn offset(&self, i: usize, j: usize) -> ([f64; 2], f64) {
+        let (pi, pj) = (self.positions[i], self.positions[j]);
+        let (mut dx, mut dy) = (pj[0] - pi[0], pj[1] - pi[1]);
         if let Space::Torus { width, height, .. } = self.space {
             (dx, dy) = (minimum_image(dx, width), minimum_image(dy, height));
         }
         ([dx, dy], dx * dx + dy * dy)
     }
 
-    /// Avoidance's term of candidate slot `j` for slot `i`'s robot.
+    /// Avoidance's term of slot `j` for slot `i`'s robot.
     #[inline]
     fn push(&self, i: usize, j: usize, offset: [f64; 2], d2: f64) -> [f64; 2] {
         push(self.avoid.ra, self.avoid.min_d, offset, d2, || (self.robot(i), self.robot(j)))
     }
 }
 
-/// Slots `first..first + out.len()` (of one cell) over the candidates `c`, one robot
-/// at a time: their sums to `out`; returns the least squared distance to a neighbour
-/// and the neighbours counted.
-fn sums_portable(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum]) -> (f64, usize) {
-    let (mut least, mut total) = (f64::INFINITY, 0);
+/// Slots `first..first + out.len()` (of one cell) over the candidates in `runs` (of
+/// slots), one robot at a time: their sums to `out`, and the least squared distance to
+/// a neighbour into `least`; returns the neighbours counted.
+fn sums_portable(
+    lanes: &Lanes<'_>,
+    first: usize,
+    runs: &[(usize, usize)],
+    out: &mut [NeighborSum],
+    least: &mut f64,
+) -> usize {
+    let mut total = 0;
     for (l, sum) in out.iter_mut().enumerate() {
         let i = first + l;
-        let pi = lanes.positions[i];
         let mut s = NeighborSum::default();
-        for k in 0..c.count {
-            let j = c.slots[k] as usize;
-            let (o, d2) = lanes.offset(pi, c, k);
+        for j in runs.iter().flat_map(|&(a, b)| a..b) {
+            let (o, d2) = lanes.offset(i, j);
             if d2 < lanes.below && j != i {
                 s.count += 1;
                 s.offset = [s.offset[0] + o[0], s.offset[1] + o[1]];
                 let b = lanes.bearings[j];
                 s.bearing = [s.bearing[0] + b[0], s.bearing[1] + b[1]];
-                least = least.min(d2);
+                *least = least.min(d2);
                 if d2 < lanes.avoid.within {
                     let p = lanes.push(i, j, o, d2);
                     s.push = [s.push[0] + p[0], s.push[1] + p[1]];
@@ -91,47 +101,54 @@ fn sums_portable(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [
         total += s.count as usize;
         *sum = s;
     }
-    (least, total)
+    total
 }
 
-/// [`sums_portable`] in the best way the CPU allows.
+/// [`sums_portable`] in AVX2 where the CPU has it and `vector` asks for it (`events`:
+/// its scratch).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
-fn sums_of(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum], vector: bool) -> (f64, usize) {
+fn sums_of(
+    lanes: &Lanes<'_>,
+    first: usize,
+    runs: &[(usize, usize)],
+    out: &mut [NeighborSum],
+    (least, events): (&mut f64, &mut Vec<(u32, u8)>),
+    vector: bool,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
     if vector && std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { avx2::sums(lanes, first, c, out) };
+        return unsafe {
+            if lanes.space.is_torus() {
+                avx2::sums::<true>(lanes, first, runs, out, least, events)
+            } else {
+                avx2::sums::<false>(lanes, first, runs, out, least, events)
+            }
+        };
     }
-    let _ = vector;
-    sums_portable(lanes, first, c, out)
+    let _ = (vector, events);
+    sums_portable(lanes, first, runs, out, least)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code, reason = "unaligned loads within the candidates' columns")]
+#[allow(unsafe_code, reason = "unchecked loads of slots asserted within the positions")]
 mod avx2 {
     use std::arch::x86_64::{
         __m256d, _CMP_GE_OQ, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_blendv_pd, _mm256_castpd_si256,
-        _mm256_cmp_pd, _mm256_loadu_pd, _mm256_min_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd,
-        _mm256_setzero_pd, _mm256_setzero_si256, _mm256_storeu_pd, _mm256_storeu_si256, _mm256_sub_epi64,
-        _mm256_sub_pd,
+        _mm256_cmp_pd, _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+        _mm256_setzero_si256, _mm256_storeu_pd, _mm256_storeu_si256, _mm256_sub_epi64, _mm256_sub_pd,
     };
 
-    use super::{Candidate, Lanes, NeighborSum, Space};
+    use super::{Lanes, NeighborSum, Space};
 
-    /// For each mask of four lanes, the lanes set as all ones (as f64 bits).
-    const MASKS: [[u64; 4]; 16] = {
-        let mut table = [[0u64; 4]; 16];
-        let mut mask = 0;
-        while mask < 16 {
-            let mut lane = 0;
-            while lane < 4 {
-                if mask & (1 << lane) != 0 {
-                    table[mask][lane] = u64::MAX;
-                }
-                lane += 1;
-            }
-            mask += 1;
+    /// For each lane, every lane but it as all ones (as f64 bits).
+    const ALL_BUT: [[u64; 4]; 4] = {
+        let mut table = [[u64::MAX; 4]; 4];
+        let mut lane = 0;
+        while lane < 4 {
+            table[lane][lane] = 0;
+            lane += 1;
         }
         table
     };
@@ -145,16 +162,27 @@ mod avx2 {
     }
 
     /// [`super::sums_portable`] with the slots `first..first + out.len()` (at most
-    /// four) as the lanes of one pass; lanes past them hold NaN positions, never in
-    /// range. The robot itself (at distance 0) and the pairs within `R_a` (rare) are
-    /// found by one test (`d^2 < max(within, MIN_POSITIVE)`) and taken lane by lane.
+    /// four, of one cell, so within one of the runs) as the lanes of one pass; lanes
+    /// past them hold NaN positions, never in range. Each lane's own robot is left out
+    /// of it. The candidates within `R_a` of a lane, and those closer than the least
+    /// found so far (`best`, updated; few after the first), are noted in `events`:
+    /// the least found from them, and the avoidance terms added after the loop, which
+    /// so makes no call (its sums stay in registers). `WRAP`: the minimum image of each
+    /// difference (a torus's cells along its seams). Returns the neighbours counted.
     #[target_feature(enable = "avx2")]
-    pub(super) fn sums(lanes: &Lanes<'_>, first: usize, c: &Candidate<'_>, out: &mut [NeighborSum]) -> (f64, usize) {
+    pub(super) fn sums<const WRAP: bool>(
+        lanes: &Lanes<'_>,
+        first: usize,
+        runs: &[(usize, usize)],
+        out: &mut [NeighborSum],
+        best: &mut f64,
+        events: &mut Vec<(u32, u8)>,
+    ) -> usize {
         let n = out.len();
-        assert!((1..=4).contains(&n) && c.slots.len() >= c.count && c.xs.len() >= c.count && c.ys.len() >= c.count);
-        assert!(first + n <= lanes.positions.len() && lanes.bearings.len() == lanes.positions.len());
-        // Every candidate is a slot of the positions (a cell's run), so of the bearings.
-        debug_assert!(c.slots[..c.count].iter().all(|&j| (j as usize) < lanes.bearings.len()));
+        let slots = lanes.positions.len();
+        assert!((1..=4).contains(&n) && first + n <= slots && lanes.bearings.len() == slots);
+        assert!(runs.iter().all(|&(a, b)| a <= b && b <= slots), "the runs are slots");
+        assert!(runs.iter().any(|&(a, b)| a <= first && first + n <= b), "the lanes' own run");
         let lane_xy = |axis: usize| {
             let mut v = [f64::NAN; 4];
             for (l, v) in v.iter_mut().enumerate().take(n) {
@@ -164,71 +192,112 @@ mod avx2 {
             unsafe { _mm256_loadu_pd(v.as_ptr()) }
         };
         let (px, py) = (lane_xy(0), lane_xy(1));
-        let torus = match lanes.space {
-            Space::Plane => None,
-            Space::Torus { width, height, .. } => Some((width, height)),
+        let (w, h) = match lanes.space {
+            Space::Torus { width, height, .. } if WRAP => (width, height),
+            _ => (0.0, 0.0),
         };
-        let (w, h) = torus.unwrap_or((0.0, 0.0));
         let (ww, wh) = (_mm256_set1_pd(w), _mm256_set1_pd(h));
         let (hw, hh) = (_mm256_set1_pd(0.5 * w), _mm256_set1_pd(0.5 * h));
         let (mhw, mhh) = (_mm256_set1_pd(-(0.5 * w)), _mm256_set1_pd(-(0.5 * h)));
         let below = _mm256_set1_pd(lanes.below);
-        let near = _mm256_set1_pd(lanes.avoid.within.max(f64::MIN_POSITIVE));
-        let (mut ox, mut oy, mut bx, mut by) =
-            (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
-        let mut least = _mm256_set1_pd(f64::INFINITY);
-        let mut count = _mm256_setzero_si256();
-        let (mut push_x, mut push_y) = ([0.0f64; 4], [0.0f64; 4]);
-        let bearings = lanes.bearings.as_ptr().cast::<f64>();
-        for k in 0..c.count {
-            let j = c.slots[k] as usize;
-            let mut dx = _mm256_sub_pd(_mm256_set1_pd(c.xs[k]), px);
-            let mut dy = _mm256_sub_pd(_mm256_set1_pd(c.ys[k]), py);
-            if torus.is_some() {
-                dx = minimum_image(dx, ww, hw, mhw);
-                dy = minimum_image(dy, wh, hh, mhh);
-            }
-            let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-            let inside = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, below);
-            let mut keep = _mm256_movemask_pd(inside) as usize;
-            let mut close = keep & _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, near)) as usize;
-            if close != 0 {
-                let (dxs, dys, d2s) = (lanes_of(dx), lanes_of(dy), lanes_of(d2));
-                while close != 0 {
-                    let l = close.trailing_zeros() as usize;
-                    close &= close - 1;
-                    let i = first + l;
-                    if j == i {
-                        keep &= !(1 << l);
-                    } else if d2s[l] < lanes.avoid.within {
-                        let p = lanes.push(i, j, [dxs[l], dys[l]], d2s[l]);
-                        (push_x[l], push_y[l]) = (push_x[l] + p[0], push_y[l] + p[1]);
+        let within = lanes.avoid.within;
+        let mut near = _mm256_set1_pd(within.max(*best));
+        let zero = _mm256_setzero_pd();
+        let (mut ox, mut oy, mut bx, mut by) = (zero, zero, zero, zero);
+        let mut counts = _mm256_setzero_si256();
+        let (positions, bearings) = (lanes.positions.as_ptr().cast::<f64>(), lanes.bearings.as_ptr().cast::<f64>());
+        let candidates: usize = runs.iter().map(|&(a, b)| b - a).sum();
+        if events.len() < candidates {
+            events.resize(candidates, (0, 0));
+        }
+        let mut found = 0;
+        // Slot `j` added to the lanes of `allowed` (all but the lane whose own robot it
+        // is, or every lane). A macro, not a closure: a closure's state is not kept in
+        // registers here.
+        macro_rules! add {
+            ($j:expr, $allowed:expr) => {{
+                let j: usize = $j;
+                // SAFETY: `j` is a slot (of a run, asserted within the positions), and
+                // there are as many bearings (asserted); each is two contiguous f64.
+                let (xj, yj, bjx, bjy) = unsafe {
+                    (*positions.add(2 * j), *positions.add(2 * j + 1), *bearings.add(2 * j), *bearings.add(2 * j + 1))
+                };
+                let mut dx = _mm256_sub_pd(_mm256_set1_pd(xj), px);
+                let mut dy = _mm256_sub_pd(_mm256_set1_pd(yj), py);
+                if WRAP {
+                    dx = minimum_image(dx, ww, hw, mhw);
+                    dy = minimum_image(dy, wh, hh, mhh);
+                }
+                let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                let allowed: Option<__m256d> = $allowed;
+                let mut inside = _mm256_cmp_pd::<_CMP_LT_OQ>(d2, below);
+                if let Some(allowed) = allowed {
+                    inside = _mm256_and_pd(inside, allowed);
+                }
+                let close = _mm256_movemask_pd(_mm256_and_pd(inside, _mm256_cmp_pd::<_CMP_LT_OQ>(d2, near)));
+                if close != 0 {
+                    let d2s = lanes_of(d2);
+                    let mut lanes_in = close;
+                    while lanes_in != 0 {
+                        *best = best.min(d2s[lanes_in.trailing_zeros() as usize]);
+                        lanes_in &= lanes_in - 1;
                     }
+                    near = _mm256_set1_pd(within.max(*best));
+                    events[found] = (j as u32, close as u8);
+                    found += 1;
+                }
+                ox = _mm256_add_pd(ox, _mm256_and_pd(dx, inside));
+                oy = _mm256_add_pd(oy, _mm256_and_pd(dy, inside));
+                bx = _mm256_add_pd(bx, _mm256_and_pd(_mm256_set1_pd(bjx), inside));
+                by = _mm256_add_pd(by, _mm256_and_pd(_mm256_set1_pd(bjy), inside));
+                counts = _mm256_sub_epi64(counts, _mm256_castpd_si256(inside));
+            }};
+        }
+        for &(a, b) in runs {
+            if (a..b).contains(&first) {
+                for j in a..first {
+                    add!(j, None);
+                }
+                for (l, all_but) in ALL_BUT.iter().enumerate().take(n) {
+                    // SAFETY: a row of the table is four contiguous u64.
+                    add!(first + l, Some(unsafe { _mm256_loadu_pd(all_but.as_ptr().cast()) }));
+                }
+                for j in first + n..b {
+                    add!(j, None);
+                }
+            } else {
+                for j in a..b {
+                    add!(j, None);
                 }
             }
-            // SAFETY: a row of the table is four contiguous u64.
-            let mask = unsafe { _mm256_loadu_pd(MASKS[keep].as_ptr().cast()) };
-            ox = _mm256_add_pd(ox, _mm256_and_pd(dx, mask));
-            oy = _mm256_add_pd(oy, _mm256_and_pd(dy, mask));
-            // SAFETY: every candidate's slot is one of the positions' (a cell's run), and
-            // there are as many bearings (asserted), each two contiguous f64.
-            let (bjx, bjy) = unsafe { (*bearings.add(2 * j), *bearings.add(2 * j + 1)) };
-            bx = _mm256_add_pd(bx, _mm256_and_pd(_mm256_set1_pd(bjx), mask));
-            by = _mm256_add_pd(by, _mm256_and_pd(_mm256_set1_pd(bjy), mask));
-            count = _mm256_sub_epi64(count, _mm256_castpd_si256(mask));
-            least = _mm256_min_pd(least, _mm256_blendv_pd(_mm256_set1_pd(f64::INFINITY), d2, mask));
         }
-        let (ox, oy, bx, by, least) = (lanes_of(ox), lanes_of(oy), lanes_of(bx), lanes_of(by), lanes_of(least));
-        let mut counts = [0i64; 4];
+        // Each lane's avoidance terms, in candidate order: the offset and its square
+        // found again by the loop's operations, one lane at a time.
+        let (mut push_x, mut push_y) = ([0.0f64; 4], [0.0f64; 4]);
+        for &(j, close) in &events[..found] {
+            let j = j as usize;
+            let mut lanes_in = u32::from(close);
+            while lanes_in != 0 {
+                let l = lanes_in.trailing_zeros() as usize;
+                lanes_in &= lanes_in - 1;
+                let (o, d2) = lanes.offset(first + l, j);
+                if d2 < within {
+                    let p = lanes.push(first + l, j, o, d2);
+                    (push_x[l], push_y[l]) = (push_x[l] + p[0], push_y[l] + p[1]);
+                }
+            }
+        }
+        let (ox, oy, bx, by) = (lanes_of(ox), lanes_of(oy), lanes_of(bx), lanes_of(by));
+        let mut tally = [0i64; 4];
         // SAFETY: four contiguous i64.
-        unsafe { _mm256_storeu_si256(counts.as_mut_ptr().cast(), count) };
+        unsafe { _mm256_storeu_si256(tally.as_mut_ptr().cast(), counts) };
         let mut total = 0;
         for (l, sum) in out.iter_mut().enumerate() {
-            let count = counts[l] as u32;
+            let count = tally[l] as u32;
             total += count as usize;
             *sum = NeighborSum { count, offset: [ox[l], oy[l]], bearing: [bx[l], by[l]], push: [push_x[l], push_y[l]] };
         }
-        (least.into_iter().fold(f64::INFINITY, f64::min), total)
+        total
     }
 
     /// A register's four lanes.
@@ -248,6 +317,26 @@ impl Searcher {
     /// the cells' candidates).
     pub(crate) fn sums_in_scan(&self, count: usize) -> bool {
         self.uses_grid(count) && self.skin_m == 0.0
+    }
+
+    /// Cell `(cx, cy)`'s candidates: the runs of slots of the cells around it, in the
+    /// lists' order (as [`Searcher::gather`] gathers them); returns how many runs.
+    fn runs(&self, cx: usize, cy: usize, out: &mut [(usize, usize); MAX_RUNS]) -> usize {
+        let g = &self.grid;
+        let mut columns = [(0, 0); 2];
+        let mut across = 0;
+        for (c, run) in columns.iter_mut().zip(g.columns(cx)) {
+            (*c, across) = (run, across + 1);
+        }
+        let mut len = 0;
+        for row in g.rows(cy) {
+            let cells = &self.cell_start[row * g.nx..(row + 1) * g.nx + 1];
+            for &(x0, x1) in &columns[..across] {
+                out[len] = (cells[x0] as usize, cells[x1 + 1] as usize);
+                len += 1;
+            }
+        }
+        len
     }
 
     /// Every robot's sums over its neighbours within `R_s` of `positions` (every robot
@@ -281,48 +370,44 @@ impl Searcher {
     ) -> Result<(), usize> {
         let n = positions.len();
         assert!(bearings.len() == n, "a bearing for every robot");
-        let (mut xs, mut ys) = (std::mem::take(&mut self.xs), std::mem::take(&mut self.ys));
-        let columns = n <= self.columns_max;
-        if columns {
-            super::refill_columns(&mut xs, &mut ys, positions);
-        }
-        let columns = columns.then_some((&xs[..], &ys[..]));
+        assert!(self.grid.reach <= 2, "at most {MAX_RUNS} runs a cell");
         sums.robots.resize(n, NeighborSum::default());
-        let mut buffers = std::mem::take(&mut self.buffers);
-        buffers.resize_with(n.div_ceil(CHUNK_ROBOTS), Candidates::default);
         let this = &*self;
         let base = Lanes { positions, bearings, robots, space: self.space, below: self.limits.in_range_below, avoid };
-        let chunk = |&mut (): &mut (), ch: usize, (out, c): (&mut [NeighborSum], &mut Candidates)| {
-            c.key = Candidates::NONE;
+        let chunk = |events: &mut Vec<(u32, u8)>, ch: usize, out: &mut [NeighborSum]| {
             let (start, end) = (ch * CHUNK_ROBOTS, ch * CHUNK_ROBOTS + out.len());
-            let g = &this.grid;
+            let (g, cell_start) = (&this.grid, &this.cell_start);
             let (mut least, mut total) = (f64::INFINITY, 0);
+            let mut runs = [(0, 0); MAX_RUNS];
+            // The chunk's cells in order (the slots are in cell order, binned from these
+            // positions: the grid is rebuilt every step, or no robot moved), each cell's
+            // slots in groups of up to four.
+            let mut cell = cell_start.partition_point(|&s| s as usize <= start) - 1;
             let mut i = start;
             while i < end {
-                let (cx, cy) = g.cell_xy(positions[i]);
-                let cell = cy * g.nx + cx;
-                // Up to four consecutive slots of the cell (slots are in cell order).
-                let mut to = i + 1;
-                while to < end.min(i + 4) && g.cell_index(positions[to]) == cell {
-                    to += 1;
+                let cell_end = (cell_start[cell + 1] as usize).min(end);
+                if i < cell_end {
+                    let (cx, cy) = (cell % g.nx, cell / g.nx);
+                    debug_assert_eq!(g.cell_xy(positions[i]), (cx, cy));
+                    let count = this.runs(cx, cy, &mut runs);
+                    let space = if g.unwrapped_around(cx, cy) { Space::Plane } else { base.space };
+                    let lanes = Lanes { space, ..base };
+                    while i < cell_end {
+                        let to = cell_end.min(i + 4);
+                        let scratch = (&mut least, &mut *events);
+                        total += sums_of(&lanes, i, &runs[..count], &mut out[i - start..to - start], scratch, vector);
+                        i = to;
+                    }
                 }
-                if c.key != cell {
-                    this.gather(cx, cy, positions, columns, c);
-                }
-                let lanes = Lanes { space: if c.unwrapped { Space::Plane } else { base.space }, ..base };
-                let candidate = Candidate { slots: &c.slots, xs: &c.xs, ys: &c.ys, count: c.count() };
-                let (l, t) = sums_of(&lanes, i, &candidate, &mut out[i - start..to - start], vector);
-                (least, total) = (least.min(l), total + t);
-                i = to;
+                cell += 1;
             }
             (least, total)
         };
-        let lanes = zip(chunks(&mut sums.robots[..], CHUNK_ROBOTS), &mut buffers[..]);
         let combine = |a: (f64, usize), b: (f64, usize)| (a.0.min(b.0), a.1 + b.1);
-        let (least, total) = exec.map_reduce(lanes, &mut (), || (), chunk, || (f64::INFINITY, 0), combine);
+        let mut events = Vec::new();
+        let lanes = chunks(&mut sums.robots[..], CHUNK_ROBOTS);
+        let (least, total) = exec.map_reduce(lanes, &mut events, Vec::new, chunk, || (f64::INFINITY, 0), combine);
         sums.least_squared = least;
-        self.buffers = buffers;
-        (self.xs, self.ys) = (xs, ys);
         self.fresh = false;
         self.last_entries = total;
         if total > self.max_entries { Err(self.max_entries) } else { Ok(()) }
