@@ -271,26 +271,38 @@ mod avx2 {
                 }
             }
         }
-        // Each lane's avoidance terms, in candidate order: the offset and its square
-        // found again by the loop's operations, one lane at a time.
+        let mut tally = [0i64; 4];
+        // SAFETY: four contiguous i64.
+        unsafe { _mm256_storeu_si256(tally.as_mut_ptr().cast(), counts) };
+        let sums = [lanes_of(ox), lanes_of(oy), lanes_of(bx), lanes_of(by)];
+        finish(lanes, first, &events[..found], (tally, sums), out)
+    }
+
+    /// The lanes' sums to `out` (`tally`: their counts; `sums`: their offsets' and
+    /// bearings' x and y), with each lane's avoidance terms of the candidates `close`
+    /// to it, in candidate order: each offset and its square found again by the
+    /// loop's operations. Returns the neighbours counted.
+    fn finish(
+        lanes: &Lanes<'_>,
+        first: usize,
+        close: &[(u32, u8)],
+        (tally, [ox, oy, bx, by]): ([i64; 4], [[f64; 4]; 4]),
+        out: &mut [NeighborSum],
+    ) -> usize {
         let (mut push_x, mut push_y) = ([0.0f64; 4], [0.0f64; 4]);
-        for &(j, close) in &events[..found] {
+        for &(j, lanes_close) in close {
             let j = j as usize;
-            let mut lanes_in = u32::from(close);
+            let mut lanes_in = u32::from(lanes_close);
             while lanes_in != 0 {
                 let l = lanes_in.trailing_zeros() as usize;
                 lanes_in &= lanes_in - 1;
                 let (o, d2) = lanes.offset(first + l, j);
-                if d2 < within {
+                if d2 < lanes.avoid.within {
                     let p = lanes.push(first + l, j, o, d2);
                     (push_x[l], push_y[l]) = (push_x[l] + p[0], push_y[l] + p[1]);
                 }
             }
         }
-        let (ox, oy, bx, by) = (lanes_of(ox), lanes_of(oy), lanes_of(bx), lanes_of(by));
-        let mut tally = [0i64; 4];
-        // SAFETY: four contiguous i64.
-        unsafe { _mm256_storeu_si256(tally.as_mut_ptr().cast(), counts) };
         let mut total = 0;
         for (l, sum) in out.iter_mut().enumerate() {
             let count = tally[l] as u32;
@@ -330,7 +342,7 @@ impl Searcher {
         }
         let mut len = 0;
         for row in g.rows(cy) {
-            let cells = &self.cell_start[row * g.nx..(row + 1) * g.nx + 1];
+            let cells = &self.cell_start[row * g.nx..=(row + 1) * g.nx];
             for &(x0, x1) in &columns[..across] {
                 out[len] = (cells[x0] as usize, cells[x1 + 1] as usize);
                 len += 1;
