@@ -32,6 +32,17 @@ pub(crate) struct AvoidRange {
 /// run, or two where a row wraps around a torus.
 const MAX_RUNS: usize = 10;
 
+/// A run of consecutive candidate slots `from..to` (a row's cells), and what its
+/// differences lose to the minimum image on a torus where that is known from the run
+/// alone ([`Searcher::runs`]): `shift`, subtracted from each difference (`W`, `-W`
+/// or `0` on an axis; `d - 0` is `d` and `d - (-W)` is `d + W`, bit for bit).
+#[derive(Debug, Clone, Copy, Default)]
+struct Run {
+    from: usize,
+    to: usize,
+    shift: [f64; 2],
+}
+
 /// What one pass of a group's lanes reads.
 #[derive(Clone, Copy)]
 struct Lanes<'a> {
@@ -39,8 +50,8 @@ struct Lanes<'a> {
     bearings: &'a [[f64; 2]],
     /// The robot number in each slot (empty: slots are robot numbers).
     robots: &'a [u32],
-    /// The space the differences are taken in: the plane where the cell's candidates
-    /// never wrap ([`super::GridShape::unwrapped_around`]).
+    /// The space the differences are taken in (the runs' shifts stand for the minimum
+    /// image in the AVX2 pass).
     space: Space,
     /// `d^2 < below` exactly when a pair is within `R_s`.
     below: f64,
@@ -73,18 +84,12 @@ impl Lanes<'_> {
 /// Slots `first..first + out.len()` (of one cell) over the candidates in `runs` (of
 /// slots), one robot at a time: their sums to `out`, and the least squared distance to
 /// a neighbour into `least`; returns the neighbours counted.
-fn sums_portable(
-    lanes: &Lanes<'_>,
-    first: usize,
-    runs: &[(usize, usize)],
-    out: &mut [NeighborSum],
-    least: &mut f64,
-) -> usize {
+fn sums_portable(lanes: &Lanes<'_>, first: usize, runs: &[Run], out: &mut [NeighborSum], least: &mut f64) -> usize {
     let mut total = 0;
     for (l, sum) in out.iter_mut().enumerate() {
         let i = first + l;
         let mut s = NeighborSum::default();
-        for j in runs.iter().flat_map(|&(a, b)| a..b) {
+        for j in runs.iter().flat_map(|r| r.from..r.to) {
             let (o, d2) = lanes.offset(i, j);
             if d2 < lanes.below && j != i {
                 s.count += 1;
@@ -105,13 +110,14 @@ fn sums_portable(
 }
 
 /// [`sums_portable`] in AVX2 where the CPU has it and `vector` asks for it (`events`:
-/// its scratch).
+/// its scratch), with the runs' shifts for the minimum image (or, `whole`, the whole
+/// minimum image); the portable path takes the whole minimum image on a torus (the
+/// same bits, [`Searcher::runs`]).
 #[inline]
 #[allow(unsafe_code, reason = "the AVX2 path is called only where the CPU has AVX2")]
 fn sums_of(
     lanes: &Lanes<'_>,
-    first: usize,
-    runs: &[(usize, usize)],
+    (first, runs, whole): (usize, &[Run], bool),
     out: &mut [NeighborSum],
     (least, events): (&mut f64, &mut Vec<(u32, u8)>),
     vector: bool,
@@ -120,14 +126,14 @@ fn sums_of(
     if vector && std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
         return unsafe {
-            if lanes.space.is_torus() {
+            if whole && lanes.space.is_torus() {
                 avx2::sums::<true>(lanes, first, runs, out, least, events)
             } else {
                 avx2::sums::<false>(lanes, first, runs, out, least, events)
             }
         };
     }
-    let _ = (vector, events);
+    let _ = (vector, events, whole);
     sums_portable(lanes, first, runs, out, least)
 }
 
@@ -140,7 +146,7 @@ mod avx2 {
         _mm256_setzero_si256, _mm256_storeu_pd, _mm256_storeu_si256, _mm256_sub_epi64, _mm256_sub_pd,
     };
 
-    use super::{Lanes, NeighborSum, Space};
+    use super::{Lanes, NeighborSum, Run, Space};
 
     /// For each lane, every lane but it as all ones (as f64 bits).
     const ALL_BUT: [[u64; 4]; 4] = {
@@ -168,12 +174,13 @@ mod avx2 {
     /// found so far (`best`, updated; few after the first), are noted in `events`:
     /// the least found from them, and the avoidance terms added after the loop, which
     /// so makes no call (its sums stay in registers). `WRAP`: the minimum image of each
-    /// difference (a torus's cells along its seams). Returns the neighbours counted.
+    /// difference (a narrow torus's); else each run's `shift` (none on the plane).
+    /// Returns the neighbours counted.
     #[target_feature(enable = "avx2")]
     pub(super) fn sums<const WRAP: bool>(
         lanes: &Lanes<'_>,
         first: usize,
-        runs: &[(usize, usize)],
+        runs: &[Run],
         out: &mut [NeighborSum],
         best: &mut f64,
         events: &mut Vec<(u32, u8)>,
@@ -181,8 +188,9 @@ mod avx2 {
         let n = out.len();
         let slots = lanes.positions.len();
         assert!((1..=4).contains(&n) && first + n <= slots && lanes.bearings.len() == slots);
-        assert!(runs.iter().all(|&(a, b)| a <= b && b <= slots), "the runs are slots");
-        assert!(runs.iter().any(|&(a, b)| a <= first && first + n <= b), "the lanes' own run");
+        assert!(runs.iter().all(|r| r.from <= r.to && r.to <= slots), "the runs are slots");
+        let own = |r: &Run| r.from <= first && first + n <= r.to && r.shift == [0.0, 0.0];
+        assert!(runs.iter().any(own), "the lanes' own run, unshifted");
         let lane_xy = |axis: usize| {
             let mut v = [f64::NAN; 4];
             for (l, v) in v.iter_mut().enumerate().take(n) {
@@ -206,16 +214,17 @@ mod avx2 {
         let (mut ox, mut oy, mut bx, mut by) = (zero, zero, zero, zero);
         let mut counts = _mm256_setzero_si256();
         let (positions, bearings) = (lanes.positions.as_ptr().cast::<f64>(), lanes.bearings.as_ptr().cast::<f64>());
-        let candidates: usize = runs.iter().map(|&(a, b)| b - a).sum();
+        let candidates: usize = runs.iter().map(|r| r.to - r.from).sum();
         if events.len() < candidates {
             events.resize(candidates, (0, 0));
         }
         let mut found = 0;
         // Slot `j` added to the lanes of `allowed` (all but the lane whose own robot it
-        // is, or every lane). A macro, not a closure: a closure's state is not kept in
-        // registers here.
+        // is, or every lane), its differences less `shift` where `$shifted`. A macro,
+        // not a closure: a closure's state is not kept in registers here.
+        let (mut sx, mut sy) = (zero, zero);
         macro_rules! add {
-            ($j:expr, $allowed:expr) => {{
+            ($j:expr, $allowed:expr, $shifted:literal) => {{
                 let j: usize = $j;
                 // SAFETY: `j` is a slot (of a run, asserted within the positions), and
                 // there are as many bearings (asserted); each is two contiguous f64.
@@ -227,6 +236,8 @@ mod avx2 {
                 if WRAP {
                     dx = minimum_image(dx, ww, hw, mhw);
                     dy = minimum_image(dy, wh, hh, mhh);
+                } else if $shifted {
+                    (dx, dy) = (_mm256_sub_pd(dx, sx), _mm256_sub_pd(dy, sy));
                 }
                 let d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
                 let allowed: Option<__m256d> = $allowed;
@@ -253,21 +264,27 @@ mod avx2 {
                 counts = _mm256_sub_epi64(counts, _mm256_castpd_si256(inside));
             }};
         }
-        for &(a, b) in runs {
-            if (a..b).contains(&first) {
+        for run in runs {
+            let (a, b) = (run.from, run.to);
+            if own(run) {
                 for j in a..first {
-                    add!(j, None);
+                    add!(j, None, false);
                 }
                 for (l, all_but) in ALL_BUT.iter().enumerate().take(n) {
                     // SAFETY: a row of the table is four contiguous u64.
-                    add!(first + l, Some(unsafe { _mm256_loadu_pd(all_but.as_ptr().cast()) }));
+                    add!(first + l, Some(unsafe { _mm256_loadu_pd(all_but.as_ptr().cast()) }), false);
                 }
                 for j in first + n..b {
-                    add!(j, None);
+                    add!(j, None, false);
+                }
+            } else if run.shift == [0.0, 0.0] {
+                for j in a..b {
+                    add!(j, None, false);
                 }
             } else {
+                (sx, sy) = (_mm256_set1_pd(run.shift[0]), _mm256_set1_pd(run.shift[1]));
                 for j in a..b {
-                    add!(j, None);
+                    add!(j, None, true);
                 }
             }
         }
@@ -332,23 +349,52 @@ impl Searcher {
     }
 
     /// Cell `(cx, cy)`'s candidates: the runs of slots of the cells around it, in the
-    /// lists' order (as [`Searcher::gather`] gathers them); returns how many runs.
-    fn runs(&self, cx: usize, cy: usize, out: &mut [(usize, usize); MAX_RUNS]) -> usize {
+    /// lists' order (as [`Searcher::gather`] gathers them), into `out`; returns how
+    /// many, and whether the differences need the whole minimum image.
+    ///
+    /// On a torus at least `2 reach + 3` cells across an axis, a run's minimum image on
+    /// that axis is known from the run alone: a candidate's difference from a robot of
+    /// the cell is within `reach + 1` cells (half a cell short of half the width) of
+    /// its minimum image, so a run reached without wrapping keeps its differences
+    /// (`minimum_image` returns them), and one reached across the seam is more than
+    /// half the width out and loses (or gains) the width. Narrower tori take the whole
+    /// minimum image.
+    fn runs(&self, cx: usize, cy: usize, out: &mut [Run; MAX_RUNS]) -> (usize, bool) {
         let g = &self.grid;
-        let mut columns = [(0, 0); 2];
+        let (width, height) = match self.space {
+            Space::Torus { width, height, .. } => (width, height),
+            Space::Plane => (0.0, 0.0),
+        };
+        let r = g.reach;
+        let whole = g.wrap && (g.nx < 2 * r + 3 || g.ny < 2 * r + 3);
+        // Past `c + r` (wrapped from below `c - r`): the candidates are a width up.
+        let shift = |at: usize, c: usize, size: f64| {
+            if !g.wrap {
+                0.0
+            } else if at > c + r {
+                size
+            } else if at + r < c {
+                -size
+            } else {
+                0.0
+            }
+        };
+        let mut columns = [(0, 0, 0.0); 2];
         let mut across = 0;
-        for (c, run) in columns.iter_mut().zip(g.columns(cx)) {
-            (*c, across) = (run, across + 1);
+        for (c, (x0, x1)) in columns.iter_mut().zip(g.columns(cx)) {
+            (*c, across) = ((x0, x1, shift(x0, cx, width)), across + 1);
         }
         let mut len = 0;
         for row in g.rows(cy) {
             let cells = &self.cell_start[row * g.nx..=(row + 1) * g.nx];
-            for &(x0, x1) in &columns[..across] {
-                out[len] = (cells[x0] as usize, cells[x1 + 1] as usize);
+            let sy = shift(row, cy, height);
+            for &(x0, x1, sx) in &columns[..across] {
+                let shift = if whole { [0.0, 0.0] } else { [sx, sy] };
+                out[len] = Run { from: cells[x0] as usize, to: cells[x1 + 1] as usize, shift };
                 len += 1;
             }
         }
-        len
+        (len, whole)
     }
 
     /// Every robot's sums over its neighbours within `R_s` of `positions` (every robot
@@ -390,7 +436,7 @@ impl Searcher {
             let (start, end) = (ch * CHUNK_ROBOTS, ch * CHUNK_ROBOTS + out.len());
             let (g, cell_start) = (&this.grid, &this.cell_start);
             let (mut least, mut total) = (f64::INFINITY, 0);
-            let mut runs = [(0, 0); MAX_RUNS];
+            let mut runs = [Run::default(); MAX_RUNS];
             // The chunk's cells in order (the slots are in cell order, binned from these
             // positions: the grid is rebuilt every step, or no robot moved), each cell's
             // slots in groups of up to four.
@@ -401,13 +447,12 @@ impl Searcher {
                 if i < cell_end {
                     let (cx, cy) = (cell % g.nx, cell / g.nx);
                     debug_assert_eq!(g.cell_xy(positions[i]), (cx, cy));
-                    let count = this.runs(cx, cy, &mut runs);
-                    let space = if g.unwrapped_around(cx, cy) { Space::Plane } else { base.space };
-                    let lanes = Lanes { space, ..base };
+                    let (count, whole) = this.runs(cx, cy, &mut runs);
                     while i < cell_end {
                         let to = cell_end.min(i + 4);
                         let scratch = (&mut least, &mut *events);
-                        total += sums_of(&lanes, i, &runs[..count], &mut out[i - start..to - start], scratch, vector);
+                        let group = &mut out[i - start..to - start];
+                        total += sums_of(&base, (i, &runs[..count], whole), group, scratch, vector);
                         i = to;
                     }
                 }
@@ -482,7 +527,13 @@ mod tests {
         // on several, are the reference's over the grid's own lists.
         let mut uniform = crate::neighbors::tests::uniforms(0x9e37_79b9_7f4a_7c15);
         let (mut compared, mut pushed, mut coincident) = (0, 0, 0);
-        for (n, side, wrap) in [(70, 60.0, true), (1500, 100.0, true), (1500, 100.0, false), (400, 37.0, true)] {
+        // The tori: 6 and 20 cells across (the runs' shifts), 7 (the least for them at
+        // reach 2), and 6, 5 and 4 (the whole minimum image).
+        let tori = [(400, 37.0), (350, 32.0), (320, 27.5), (300, 25.0)];
+        let cases = [(70, 60.0, true), (1500, 100.0, true), (1500, 100.0, false)]
+            .into_iter()
+            .chain(tori.into_iter().map(|(n, side)| (n, side, true)));
+        for (n, side, wrap) in cases {
             let mut positions: Vec<[f64; 2]> = (0..n)
                 .map(|k| {
                     let c = [(k % 5) as f64 * 0.2 * side, (k % 3) as f64 * 0.3 * side];
@@ -533,7 +584,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(compared, 72);
+        assert_eq!(compared, 126);
         assert!(pushed > 1000 && coincident >= 4, "{pushed} pushed, {coincident} coincident");
     }
 
