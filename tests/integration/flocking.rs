@@ -289,14 +289,19 @@ impl sans::engine::Observer for Seen {
 #[test]
 fn the_neighbours_sums_found_in_the_scan_give_every_bit_the_lists_give() {
     // scenarios/boids.toml (1,000 birds on a torus, the cells along its seams wrapped),
-    // the same on the plane, and R_a beyond R_s (every neighbour pushes): each run's
+    // the same on the plane, R_a beyond R_s (every neighbour pushes), and on the plane
+    // with a goal and a region (behaviours that read no neighbour): each run's
     // every sample, and its metrics, the same bit for bit whether an observer reads
     // the lists (then the search writes them, and the behaviours read their records)
     // or none does (the sums, on one thread and on two).
     let boids =
         std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 30.0");
     let beyond = boids.replace("avoid_range_m = 2.0", "avoid_range_m = 12.0").replace("count = 1000", "count = 300");
-    for text in [boids.clone(), boids.replace("wrap = true", "wrap = false"), beyond] {
+    // The behaviours that read nothing of the neighbours, on the plane.
+    let going = boids.replace("wrap = true", "wrap = false").replace("count = 1000", "count = 400")
+        + "[[behavior]]\nkind = \"goto\"\ngoal = [20.0, 70.0]\ngain = 0.3\n"
+        + "[[behavior]]\nkind = \"stay_within\"\nregion = [10.0, 90.0, 10.0, 90.0]\n";
+    for text in [boids.clone(), boids.replace("wrap = true", "wrap = false"), beyond, going] {
         let s = common::scenario(&text);
         let on = |lists: bool, threads: usize| {
             let mut seen =

@@ -1,6 +1,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Goal, Needs, SwarmView, Weighting};
+use crate::sums::Reads;
 
 /// Go-to coordinates, thesis Eq. 4: `goal - p_i`, not normalised; the thesis's `K_g`
 /// is the behaviour's gain. On a wrapped world, the minimum image of `goal - p_i`.
@@ -20,6 +21,10 @@ impl Decide for GoTo {
 impl Describe for GoTo {
     fn needs(&self) -> Needs {
         Needs::NONE
+    }
+
+    fn reads(&self) -> Reads {
+        Reads::Nobody
     }
 
     fn goal(&self) -> Goal {

@@ -5,6 +5,7 @@ use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
 use crate::random::{purpose, uniforms};
+use crate::sums::Reads;
 
 /// Heading: the unit vector `(cos a, sin a)`, the same for every robot. `a` is
 /// `bearing_deg` (counter-clockwise from east), or with `random = true` the angle `2 pi
@@ -36,6 +37,10 @@ impl Decide for Heading {
 impl Describe for Heading {
     fn needs(&self) -> Needs {
         Needs::NONE
+    }
+
+    fn reads(&self) -> Reads {
+        Reads::Nobody
     }
 }
 

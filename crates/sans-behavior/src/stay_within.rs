@@ -3,6 +3,7 @@
 use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting};
+use crate::sums::Reads;
 
 /// Stay within: `(q - p_i) / m`, where `q` is `p_i` clamped into the region shrunk by
 /// the margin `m` on every side: nothing well inside, a pull back growing by 1 per
@@ -28,6 +29,10 @@ impl Decide for StayWithin {
 impl Describe for StayWithin {
     fn needs(&self) -> Needs {
         Needs::NONE
+    }
+
+    fn reads(&self) -> Reads {
+        Reads::Nobody
     }
 }
 
