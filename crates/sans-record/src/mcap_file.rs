@@ -267,6 +267,11 @@ impl Observer for McapRecorder<'_> {
         self.record(s);
         self.status()
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

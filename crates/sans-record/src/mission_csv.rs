@@ -83,4 +83,9 @@ impl Observer for MissionCsv<'_> {
     fn wants_samples(&self) -> bool {
         false
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }

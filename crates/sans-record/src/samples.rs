@@ -94,6 +94,11 @@ impl Observer for SamplesCsv {
         self.record(s);
         self.status()
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

@@ -249,4 +249,9 @@ impl Observer for TraceRecorder {
         self.record(s);
         Ok(())
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }

@@ -53,6 +53,11 @@ impl Observer for Snapshot {
         }
         Ok(())
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }
 
 /// A scenario's run, stepped on demand: [`Player::step`] takes one sample (the robots
