@@ -871,7 +871,9 @@ impl GridShape {
         } else {
             (cy + n - r, 2 * r + 1)
         };
-        (0..count).map(move |k| (first + k) % n)
+        // `first + k` is below `2 n` (`count <= n`): one subtraction, not a division.
+        let first = first % n;
+        (0..count).map(move |k| if first + k >= n { first + k - n } else { first + k })
     }
 
     /// The runs of columns to scan around column `cx`, as inclusive `(first, last)`:
