@@ -13,14 +13,18 @@
 
 use crate::behavior::coincident_unit;
 
-/// What a behaviour reads of its neighbours ([`crate::Describe::reads`]).
+/// What a behaviour reads of its neighbours ([`crate::Describe::reads`]). Where every
+/// behaviour of a run says anything but [`Reads::Lists`], the engine may find the sums
+/// in its search and hand them in [`crate::SwarmView::sums`]; the view's lists and
+/// records are then not this step's, so a behaviour that says it reads a mean reads it
+/// there when the sums are given.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reads {
-    /// Nothing of them (wander, momentum).
+    /// Nothing of them (wander, momentum, goto).
     Nobody,
-    /// The mean of their offsets `p_j - p_i` ([`NeighborSum::mean_offset`]).
+    /// The mean of their offsets `p_j - p_i` ([`NeighborSum::mean_offset`], cohere).
     MeanOffset,
-    /// The mean of their bearings as heard ([`NeighborSum::mean_bearing`]).
+    /// The mean of their bearings as heard ([`NeighborSum::mean_bearing`], align).
     MeanBearing,
     /// Anything of the lists (the default).
     Lists,
