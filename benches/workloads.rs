@@ -272,7 +272,7 @@ fn real_world(c: &mut Criterion) {
         (0..20)
             .map(|_| {
                 sim.step(&mut metrics).expect("steps");
-                let chunks = &sim.state().neighbors().chunks;
+                let chunks = &sim.state().neighbors().expect("a message model keeps the lists").chunks;
                 chunks.iter().flat_map(|c| c.offsets.windows(2).map(|w| (w[1] - w[0]) as usize)).collect()
             })
             .collect()

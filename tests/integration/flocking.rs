@@ -286,19 +286,29 @@ impl sans::engine::Observer for Seen {
     }
 }
 
+/// Steps `sim` to its end with `observer`, counting the steps whose search wrote no
+/// list (found the sums instead).
+fn steps_without_lists(sim: &mut sans::Simulation<'_>, observer: &mut dyn sans::engine::Observer) -> usize {
+    let mut without = 0;
+    while !sim.is_done() {
+        sim.step(observer).unwrap();
+        without += usize::from(sim.state().neighbors().is_none());
+    }
+    without
+}
+
 #[test]
 fn the_neighbours_sums_found_in_the_scan_give_every_bit_the_lists_give() {
     // scenarios/boids.toml (1,000 birds on a torus, the cells along its seams wrapped),
     // the same on the plane, R_a beyond R_s (every neighbour pushes), and on the plane
-    // with a goal and a region (behaviours that read no neighbour): each run's
-    // every sample, and its metrics, the same bit for bit whether an observer reads
-    // the lists (then the search writes them, and the behaviours read their records)
-    // or none does (the sums, on one thread and on two).
+    // with a goal and a region (behaviours that read no neighbour): each run's every
+    // sample, and its metrics, the same bit for bit whether an observer reads the lists
+    // (then the search writes them, and the behaviours read their records) or none does
+    // (the sums, at every step but the last, on one thread and on two).
     let boids =
         std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 30.0");
-    let beyond = boids.replace("avoid_range_m = 2.0", "avoid_range_m = 12.0").replace("count = 1000", "count = 300");
-    // The behaviours that read nothing of the neighbours, on the plane.
-    let going = boids.replace("wrap = true", "wrap = false").replace("count = 1000", "count = 400")
+    let beyond = boids.replace("avoid_range_m = 2.0", "avoid_range_m = 12.0").replace("count = 1000", "count = 600");
+    let going = boids.replace("wrap = true", "wrap = false").replace("count = 1000", "count = 600")
         + "[[behavior]]\nkind = \"goto\"\ngoal = [20.0, 70.0]\ngain = 0.3\n"
         + "[[behavior]]\nkind = \"stay_within\"\nregion = [10.0, 90.0, 10.0, 90.0]\n";
     for text in [boids.clone(), boids.replace("wrap = true", "wrap = false"), beyond, going] {
@@ -307,17 +317,73 @@ fn the_neighbours_sums_found_in_the_scan_give_every_bit_the_lists_give() {
             let mut seen =
                 Seen { run: sans::record::Trace::default(), metrics: sans::metrics::Accumulator::new(&s), lists };
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| sans::Simulation::new(&s).run(&mut seen)).unwrap();
-            (common::Trace { run: seen.run, neighbors: Vec::new() }, seen.metrics.finish())
+            let without = pool.install(|| steps_without_lists(&mut sans::Simulation::new(&s), &mut seen));
+            (common::Trace { run: seen.run, neighbors: Vec::new() }, seen.metrics.finish(), without)
         };
-        let (lists, by_lists) = on(true, 1);
-        assert_eq!(lists.positions.len(), 31);
+        let (lists, by_lists, without) = on(true, 1);
+        assert_eq!((lists.positions.len(), without), (31, 0));
         for threads in [1, 2] {
-            let (sums, by_sums) = on(false, threads);
+            let (sums, by_sums, without) = on(false, threads);
+            assert_eq!(without, 30, "the sums at every step but the last");
             assert_eq!(common::first_difference(&lists, &sums), None, "{threads} threads");
             assert_eq!(format!("{by_sums:?}"), format!("{by_lists:?}"), "{threads} threads");
         }
         // The birds moved, and came within R_a of each other.
         assert!(by_lists.min_pairwise_distance_m.is_some_and(|d| d < 2.0), "{by_lists:?}");
     }
+}
+
+/// A stage of one's own that reads the step's neighbour lists.
+struct ReadsLists;
+
+impl sans::engine::Stage for ReadsLists {
+    fn name(&self) -> &'static str {
+        "reads_lists"
+    }
+
+    fn run(&mut self, step: &mut sans::engine::Step<'_>) -> Result<(), sans::engine::EngineError> {
+        assert!(step.state().neighbors().is_some(), "a stage that reads the lists has them");
+        Ok(())
+    }
+}
+
+#[test]
+fn the_sums_stand_in_for_the_lists_only_where_nothing_reads_them() {
+    // boids.toml's birds take the sums; each of these keeps the lists at every step: a
+    // behaviour that reads them, robots with a size (contacts), messages (`[comm]`),
+    // failures, a mission, a stage of one's own, and an observer that reads them (for
+    // the steps it is handed to).
+    let boids =
+        std::fs::read_to_string("scenarios/boids.toml").unwrap().replace("duration_s = 200.0", "duration_s = 6.0");
+    let without = |text: &str| steps_without_lists(&mut sans::Simulation::new(&common::scenario(text)), &mut ());
+    assert_eq!(without(&boids), 6);
+    let mission = boids.replace(
+        "[[behavior]]\nkind = \"cohere\"",
+        "[[phase]]\nname = \"flock\"\n[[phase.behavior]]\nkind = \"cohere\"",
+    );
+    for keeps in [
+        format!("{boids}[[behavior]]\nkind = \"attract\"\n"),
+        boids.replace("robot_radius_m = 0.0", "robot_radius_m = 0.2"),
+        format!("{boids}[comm]\ndelay_steps = 1\n"),
+        format!("{boids}[failures]\nrate_per_s = 0.01\n"),
+        mission,
+    ] {
+        assert_eq!(without(&keeps), 0, "{keeps}");
+    }
+    let s = common::scenario(&boids);
+    let mut schedule = sans::engine::Schedule::standard();
+    schedule.insert_after("hear", Box::new(ReadsLists)).unwrap();
+    let mut own = sans::Simulation::with_schedule(&s, schedule, sans::engine::Source::Simulated);
+    assert_eq!(steps_without_lists(&mut own, &mut ()), 0);
+    // An observer that reads the lists from step 3 on: the lists from then.
+    let mut sim = sans::Simulation::new(&s);
+    let mut seen =
+        Seen { run: sans::record::Trace::default(), metrics: sans::metrics::Accumulator::new(&s), lists: false };
+    let mut found = Vec::new();
+    while !sim.is_done() {
+        seen.lists = sim.state().clock().k >= 3;
+        sim.step(&mut seen).unwrap();
+        found.push(sim.state().neighbors().is_some());
+    }
+    assert_eq!(found, [false, false, false, true, true, true, true]);
 }

@@ -20,7 +20,7 @@ use crate::behavior::coincident_unit;
 /// there when the sums are given.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reads {
-    /// Nothing of them (wander, momentum, goto).
+    /// Nothing of them (`wander`, `momentum`, `goto`, `heading`, `stay_within`).
     Nobody,
     /// The mean of their offsets `p_j - p_i` ([`NeighborSum::mean_offset`], cohere).
     MeanOffset,
@@ -65,12 +65,19 @@ impl NeighborSum {
 
 /// Every robot's [`NeighborSum`], by slot, and the least squared distance between two
 /// neighbours (infinite where no robot has one), for the metrics.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct NeighborSums {
     /// By slot.
     pub robots: Vec<NeighborSum>,
     /// The least `dx^2 + dy^2` over every robot's neighbours.
     pub least_squared: f64,
+}
+
+impl Default for NeighborSums {
+    /// No robot, so no neighbour: the least distance is infinite.
+    fn default() -> Self {
+        Self { robots: Vec::new(), least_squared: f64::INFINITY }
+    }
 }
 
 /// Avoidance's term of one neighbour `j` of robot `i` (thesis Eq. 3), at offset `(dx,

@@ -66,7 +66,8 @@ pub struct Sample<'a> {
     /// when an observer asked for samples ([`Observer::wants_samples`]) and a behaviour
     /// has states; [`Sample::state`] reads it.
     pub states: Option<&'a [AtomicI32]>,
-    /// The snapshot behaviours decided from (neighbour lists included).
+    /// The snapshot behaviours decided from (neighbour lists included, this step's but
+    /// where no observer reads them: [`Observer::reads_neighbor_lists`]).
     pub view: SwarmView<'a>,
 }
 

@@ -99,6 +99,14 @@ pub trait Stage: Send {
         let _ = scenario;
         true
     }
+
+    /// Whether the stage reads the neighbour lists ([`crate::SwarmState::neighbors`],
+    /// [`Step::sample`]'s view) of its step (default: yes). Where no stage and no
+    /// observer does, and the behaviours read only their neighbours' sums, the search
+    /// finds those sums without writing lists ([`sans_behavior::sums`]).
+    fn reads_neighbor_lists(&self) -> bool {
+        true
+    }
 }
 
 /// What a stage sees and changes: the scenario, the swarm's state, the step's scratch,
@@ -203,6 +211,14 @@ impl Schedule {
     #[must_use]
     pub fn names(&self) -> Vec<&'static str> {
         self.stages.iter().map(|s| s.name()).collect()
+    }
+
+    /// Whether a stage reads the neighbour lists ([`Stage::reads_neighbor_lists`]; the
+    /// built-in stages read them only through the records, which the sums stand in
+    /// for).
+    #[must_use]
+    pub fn reads_neighbor_lists(&self) -> bool {
+        self.stages.iter().any(|s| s.reads_neighbor_lists())
     }
 
     /// The names of the stages that run from `source`, in order.

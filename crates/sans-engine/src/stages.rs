@@ -53,6 +53,12 @@ impl Stage for Builtin {
     fn is_active(&self, scenario: &Scenario) -> bool {
         (self.active)(scenario)
     }
+
+    /// `decide` reads the lists as records, and reads the sums instead where the
+    /// search found them; `contacts` runs only where the sums do not stand in.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }
 
 /// The built-in stages, in order.
@@ -313,6 +319,7 @@ fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
         && clock.k != clock.last
         && state.broadcasting.is_empty()
         && work.searcher.sums_in_scan(state.positions.len());
+    state.lists_written = !work.sums_found;
     let heard = if scenario.world.comm.is_some() {
         hear_messages(scenario, state, work.exec);
         Ok(())

@@ -101,8 +101,11 @@ pub struct SwarmState {
     pub(crate) slots: Vec<u32>,
     /// Whether this step's reorder moved the slots.
     pub(crate) reordered: bool,
-    /// This step's neighbour lists.
+    /// This step's neighbour lists (the last ones written, where `lists_written` is
+    /// false).
     pub(crate) neighbors: Neighbors,
+    /// Whether this step's search wrote the lists (not only the sums).
+    pub(crate) lists_written: bool,
     /// What the step found about pairs (for the metrics).
     pub(crate) pairs: Pairs,
     /// The real world's state, when any of its models is on.
@@ -126,6 +129,7 @@ pub(crate) struct BlockScratch {
 
 /// The step's scratch and fixed settings: buffers kept from step to step so that a step
 /// allocates nothing, the neighbour search's own state, and constants of the run.
+#[allow(clippy::struct_excessive_bools, reason = "independent facts of one run and step")]
 pub struct Workspace {
     /// The buffer `decide` writes into (then swapped with the state's `directions`).
     pub(crate) next_directions: Vec<[f64; 2]>,
@@ -141,8 +145,10 @@ pub struct Workspace {
     /// The omnibot's wheel decay over one step (0 for a point robot).
     pub(crate) decay: f64,
     /// Whether the search may find the robots' neighbour sums in place of their lists
-    /// ([`sans_behavior::sums`]): the scenario's behaviours read those sums alone
-    /// ([`sums_suffice`]) and no observer reads the lists before the last sample.
+    /// in this run ([`sans_behavior::sums`]): the scenario's behaviours read those sums
+    /// alone ([`sums_suffice`]), and no stage reads the lists.
+    pub(crate) sums_allowed: bool,
+    /// `sums_allowed`, and this step's observer reads no list either.
     pub(crate) sums_ok: bool,
     /// Whether this step's search found the sums (and no lists).
     pub(crate) sums_found: bool,
@@ -159,7 +165,7 @@ pub(crate) fn sums_suffice(scenario: &Scenario) -> bool {
     let world = &scenario.world;
     scenario.mission.is_empty()
         && world.comm.is_none()
-        && (world.is_off() || world.failures.is_none())
+        && world.failures.is_none()
         && close_below(scenario) == f64::NEG_INFINITY
         && scenario.behaviors.iter().all(|b| b.behavior.reads() != Reads::Lists)
 }
@@ -238,6 +244,7 @@ impl SwarmState {
             slots: Vec::new(),
             reordered: false,
             neighbors: Neighbors::new(n),
+            lists_written: true,
             pairs: Pairs::NONE,
             world,
             mission,
@@ -252,6 +259,7 @@ impl SwarmState {
             close_below: close_below(scenario),
             units: scenario.all_behaviors().any(|b| b.behavior.needs().contains(Needs::UNIT_VECTORS)),
             decay,
+            sums_allowed: false,
             sums_ok: false,
             sums_found: false,
             sums: NeighborSums::default(),
@@ -313,10 +321,12 @@ impl SwarmState {
         &self.alive
     }
 
-    /// This step's neighbour lists, slot order.
+    /// This step's neighbour lists, slot order; `None` where the step's search found
+    /// the robots' sums over their neighbours in their place (no stage, observer or
+    /// behaviour read the lists: [`crate::Observer::reads_neighbor_lists`]).
     #[must_use]
-    pub fn neighbors(&self) -> &Neighbors {
-        &self.neighbors
+    pub fn neighbors(&self) -> Option<&Neighbors> {
+        self.lists_written.then_some(&self.neighbors)
     }
 
     /// The robot number in slot `i`.

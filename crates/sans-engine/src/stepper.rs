@@ -158,6 +158,8 @@ impl<'s> Simulation<'s> {
         if self.state.clock.k == 0 {
             self.prepare(observer);
         }
+        // Asked at every step: a caller may hand each step another observer.
+        self.work.sums_ok = self.work.sums_allowed && !observer.reads_neighbor_lists();
         let mut step =
             Step { scenario: &self.scenario, state: &mut self.state, work: &mut self.work, observer, measured };
         self.schedule.run(self.source, &mut step)?;
@@ -183,10 +185,11 @@ impl<'s> Simulation<'s> {
         if state.wants_samples && stateful {
             state.states = (0..state.positions.len()).map(|_| AtomicI32::new(0)).collect();
         }
-        // The neighbours' sums in place of their lists, where nothing reads the lists.
-        self.work.sums_ok = self.source == Source::Simulated
-            && !observer.reads_neighbor_lists()
+        // The neighbours' sums may stand in for their lists in this run (then at each
+        // step where the observer reads no list either).
+        self.work.sums_allowed = self.source == Source::Simulated
             && state.states.is_empty()
+            && !self.schedule.reads_neighbor_lists()
             && crate::state::sums_suffice(&self.scenario);
         if state.wants_samples {
             state.bearings.clone_from(&state.headings);

@@ -473,7 +473,7 @@ impl Searcher {
 
 #[cfg(test)]
 mod tests {
-    use sans_behavior::{Neighbors, sqrt_below};
+    use sans_behavior::{Align, Avoid, Cohere, Decide, Neighbors, Records, SwarmView, Weighting, sqrt_below};
 
     use super::*;
     use crate::neighbors::{NeighborSearch, Ranges};
@@ -512,6 +512,32 @@ mod tests {
         (sums, least)
     }
 
+    /// The list path's own behaviours (the records, block by block, and avoidance,
+    /// cohesion and alignment summing them) against the same behaviours reading
+    /// `sums`, bit for bit, from a start that is not zero; returns the blocks' least
+    /// squared distance, by the records.
+    fn behaviours_agree(view: &SwarmView<'_>, sums: &NeighborSums) -> f64 {
+        let with_sums = SwarmView { sums: Some(sums), ..*view };
+        let mut least = f64::INFINITY;
+        for first in (0..view.len()).step_by(64) {
+            let block = first..(first + 64).min(view.len());
+            let (mut records, mut none) = (Records::default(), Records::default());
+            records.fill(view, block.clone(), false);
+            none.empty(block.clone());
+            least = least.min(records.least_squared());
+            let behaviours: [&dyn Decide; 3] = [&Avoid, &Cohere, &Align];
+            for b in behaviours {
+                let w = Weighting { gain: 0.7, normalize: false };
+                let (mut by_lists, mut by_sums) = (vec![[0.5, -0.25]; block.len()], vec![[0.5, -0.25]; block.len()]);
+                b.add_weighted(&view.with_records(&records), w, &mut by_lists);
+                b.add_weighted(&with_sums.with_records(&none), w, &mut by_sums);
+                let bits = |v: &[[f64; 2]]| v.iter().map(|p| p.map(f64::to_bits)).collect::<Vec<_>>();
+                assert_eq!(bits(&by_lists), bits(&by_sums), "block from {first}");
+            }
+        }
+        least
+    }
+
     fn bits(s: &NeighborSum) -> [u64; 7] {
         let f = |v: [f64; 2]| v.map(f64::to_bits);
         let ([a, b], [c, d], [e, g]) = (f(s.offset), f(s.bearing), f(s.push));
@@ -527,8 +553,9 @@ mod tests {
         // on several, are the reference's over the grid's own lists.
         let mut uniform = crate::neighbors::tests::uniforms(0x9e37_79b9_7f4a_7c15);
         let (mut compared, mut pushed, mut coincident) = (0, 0, 0);
-        // The tori: 6 and 20 cells across (the runs' shifts), 7 (the least for them at
-        // reach 2), and 6, 5 and 4 (the whole minimum image).
+        let (mut wholes, mut shifted) = (0, 0);
+        // The tori: 5 (reach 1) and 19 cells across (the runs' shifts), 7 (the least for
+        // them at reach 2), and 6, 5 and 4 (the whole minimum image).
         let tori = [(400, 37.0), (350, 32.0), (320, 27.5), (300, 25.0)];
         let cases = [(70, 60.0, true), (1500, 100.0, true), (1500, 100.0, false)]
             .into_iter()
@@ -577,8 +604,22 @@ mod tests {
                         for (i, (a, b)) in sums.robots.iter().zip(&reference).enumerate() {
                             assert_eq!(bits(a), bits(b), "slot {i} of {n} (wrap {wrap}, R_a {ra}, vector {vector})");
                         }
+                        let view = SwarmView {
+                            bearings: &turned,
+                            robots: &order,
+                            offsets_found: true,
+                            space,
+                            avoid_range_m: ra,
+                            comm_range_m: 10.0,
+                            ..SwarmView::new(&slots, &[], &lists)
+                        };
+                        assert_eq!(behaviours_agree(&view, &sums).to_bits(), least.to_bits());
                         compared += 1;
                     }
+                    let mut runs = [Run::default(); MAX_RUNS];
+                    let (_, whole) = searcher.runs(0, 0, &mut runs);
+                    wholes += usize::from(whole);
+                    shifted += usize::from(runs.iter().any(|r| r.shift != [0.0, 0.0]));
                     pushed += reference.iter().filter(|s| s.push != [0.0, 0.0]).count();
                     coincident += reference.iter().filter(|s| s.push[0].abs() > 1e30).count();
                 }
@@ -586,6 +627,10 @@ mod tests {
         }
         assert_eq!(compared, 126);
         assert!(pushed > 1000 && coincident >= 4, "{pushed} pushed, {coincident} coincident");
+        // Corner cells: the three narrowest tori take the whole minimum image, the
+        // other three tori their runs' shifts (each case six times: three R_a, two
+        // ways to gather).
+        assert_eq!((wholes, shifted), (18, 18));
     }
 
     #[test]
