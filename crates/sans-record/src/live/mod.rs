@@ -208,4 +208,9 @@ impl Observer for LiveServer<'_> {
         self.record(s);
         Ok(())
     }
+
+    /// It never reads the neighbour lists.
+    fn reads_neighbor_lists(&self) -> bool {
+        false
+    }
 }
