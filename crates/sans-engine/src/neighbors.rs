@@ -94,6 +94,9 @@ pub(crate) struct Searcher {
     /// The most robots for which a fill makes the columns ([`COLUMNS_MAX_ROBOTS`]; other
     /// values in tests).
     columns_max: usize,
+    /// Whether [`Searcher::fill_sums`] takes its portable path even where the CPU has
+    /// AVX2 (the tests compare both).
+    portable: bool,
 }
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -445,7 +448,7 @@ mod avx2 {
     /// where `d < -w / 2`, else `d`, each the scalar function's operation.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn minimum_image(d: __m256d, w: __m256d, half: __m256d, minus_half: __m256d) -> __m256d {
+    pub(super) fn minimum_image(d: __m256d, w: __m256d, half: __m256d, minus_half: __m256d) -> __m256d {
         let below = _mm256_blendv_pd(d, _mm256_add_pd(d, w), _mm256_cmp_pd::<_CMP_LT_OQ>(d, minus_half));
         _mm256_blendv_pd(below, _mm256_sub_pd(d, w), _mm256_cmp_pd::<_CMP_GE_OQ>(d, half))
     }

@@ -141,11 +141,12 @@ fn sums_of(
 #[allow(unsafe_code, reason = "unchecked loads of slots asserted within the positions")]
 mod avx2 {
     use std::arch::x86_64::{
-        __m256d, _CMP_GE_OQ, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_blendv_pd, _mm256_castpd_si256,
-        _mm256_cmp_pd, _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
-        _mm256_setzero_si256, _mm256_storeu_pd, _mm256_storeu_si256, _mm256_sub_epi64, _mm256_sub_pd,
+        __m256d, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_castpd_si256, _mm256_cmp_pd, _mm256_loadu_pd,
+        _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_setzero_si256, _mm256_storeu_pd,
+        _mm256_storeu_si256, _mm256_sub_epi64, _mm256_sub_pd,
     };
 
+    use super::super::avx2::minimum_image;
     use super::{Lanes, NeighborSum, Run, Space};
 
     /// For each lane, every lane but it as all ones (as f64 bits).
@@ -158,14 +159,6 @@ mod avx2 {
         }
         table
     };
-
-    /// [`super::minimum_image`] of four differences, as the list scan's.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn minimum_image(d: __m256d, w: __m256d, half: __m256d, minus_half: __m256d) -> __m256d {
-        let below = _mm256_blendv_pd(d, _mm256_add_pd(d, w), _mm256_cmp_pd::<_CMP_LT_OQ>(d, minus_half));
-        _mm256_blendv_pd(below, _mm256_sub_pd(d, w), _mm256_cmp_pd::<_CMP_GE_OQ>(d, half))
-    }
 
     /// [`super::sums_portable`] with the slots `first..first + out.len()` (at most
     /// four, of one cell, so within one of the runs) as the lanes of one pass; lanes
@@ -402,6 +395,7 @@ impl Searcher {
     /// the neighbours' offsets, `bearings` and avoidance's terms (`avoid`), and the
     /// least squared distance. The same lists' budget as [`Searcher::fill`]: past it,
     /// `Err` with the budget.
+    /// In AVX2 where the CPU has it (but [`Searcher::portable`], for the tests).
     pub(crate) fn fill_sums(
         &mut self,
         positions: &[[f64; 2]],
@@ -411,21 +405,7 @@ impl Searcher {
         sums: &mut NeighborSums,
         exec: Exec,
     ) -> Result<(), usize> {
-        self.fill_sums_as(positions, bearings, robots, avoid, sums, exec, true)
-    }
-
-    /// [`Searcher::fill_sums`], in AVX2 or not (`vector` only where the CPU has it).
-    #[allow(clippy::too_many_arguments, reason = "fill_sums's, and the path")]
-    pub(super) fn fill_sums_as(
-        &mut self,
-        positions: &[[f64; 2]],
-        bearings: &[[f64; 2]],
-        robots: &[u32],
-        avoid: AvoidRange,
-        sums: &mut NeighborSums,
-        exec: Exec,
-        vector: bool,
-    ) -> Result<(), usize> {
+        let vector = !self.portable;
         let n = positions.len();
         assert!(bearings.len() == n, "a bearing for every robot");
         assert!(self.grid.reach <= 2, "at most {MAX_RUNS} runs a cell");
@@ -598,7 +578,8 @@ mod tests {
                     for (vector, exec) in [(false, Exec::Serial), (true, Exec::Serial), (true, Exec::Parallel)] {
                         let mut sums = NeighborSums::default();
                         let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().expect("a pool");
-                        pool.install(|| searcher.fill_sums_as(&slots, &turned, &order, avoid, &mut sums, exec, vector))
+                        searcher.portable = !vector;
+                        pool.install(|| searcher.fill_sums(&slots, &turned, &order, avoid, &mut sums, exec))
                             .expect("within the budget");
                         assert_eq!(sums.least_squared.to_bits(), least.to_bits(), "n {n}, R_a {ra}");
                         for (i, (a, b)) in sums.robots.iter().zip(&reference).enumerate() {
