@@ -310,7 +310,8 @@ fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
 }
 
 /// `hear`: neighbours within `R_s`, each list in the search's fixed order; under the
-/// message model what each robot heard.
+/// message model what each robot heard; where nothing but the behaviours' sums over
+/// the neighbours is read ([`sans_behavior::sums`]), those sums and no lists.
 fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
     let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
     let clock = state.clock;
