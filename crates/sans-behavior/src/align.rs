@@ -2,7 +2,7 @@ use sans_config::{ConfigError, TableReader};
 
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
 use crate::records::add_block_means_of;
-use crate::sums::Reads;
+use crate::sums::{NeighborSum, Reads, add_found};
 
 /// Alignment (Reynolds 1987; krABMaga's Flockers calls it "consistency"): the mean over
 /// `j in N_i` of `(cos phi_j, sin phi_j)`, the bearing each neighbour broadcast in the
@@ -30,10 +30,7 @@ impl Decide for Align {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        if let Some(found) = view.sums {
-            for (sum, i) in sums.iter_mut().zip(view.block()) {
-                weighting.add_to(sum, found.robots[i].mean_bearing());
-            }
+        if add_found(view, weighting, sums, NeighborSum::mean_bearing) {
             return;
         }
         add_block_means_of(block_records(view), view.heard_bearings(), sums, weighting);

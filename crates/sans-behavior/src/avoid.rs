@@ -2,6 +2,7 @@ use wide::f64x4;
 
 use crate::behavior::{Decide, Describe, SwarmView, Weighting, block_records, sqrt_below};
 use crate::records::{avoid_sums, avoid_sums_within};
+use crate::sums::add_found;
 
 /// Obstacle avoidance, thesis Eq. 3: `sum over j in N_i with d_ij < R_a of
 /// (R_a / d_ij)^4 * (-u_ij)`. Always on, with gain `swarm.avoid_gain`.
@@ -11,7 +12,7 @@ pub struct Avoid;
 /// One neighbour's term, `(R_a / d)^4` with `1 / d` given: `q = R_a * (1 / d); q2 = q *
 /// q; q2 * q2` (model.md pins `q = R_a / d`; its rounding freedom allows the product).
 #[inline]
-fn magnitude(ra: f64, inverse: f64) -> f64 {
+pub(crate) fn magnitude(ra: f64, inverse: f64) -> f64 {
     let q = ra * inverse;
     let q2 = q * q;
     q2 * q2
@@ -48,10 +49,7 @@ impl Decide for Avoid {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        if let Some(found) = view.sums {
-            for (sum, i) in sums.iter_mut().zip(view.block()) {
-                weighting.add_to(sum, found.robots[i].push);
-            }
+        if add_found(view, weighting, sums, |s| s.push) {
             return;
         }
         let r = block_records(view);

@@ -3,7 +3,7 @@ use sans_config::{ConfigError, TableReader};
 use crate::align::mean_over;
 use crate::behavior::{Behavior, Decide, Describe, Needs, SwarmView, Weighting, block_records};
 use crate::records::add_block_means_of_rows;
-use crate::sums::Reads;
+use crate::sums::{NeighborSum, Reads, add_found};
 
 /// Cohesion (Reynolds 1987; krABMaga's Flockers' "cohesion"): the mean over `j in N_i`
 /// of `p_j - p_i`, the offset to the neighbours' centroid (not unit vectors, unlike
@@ -18,10 +18,7 @@ impl Decide for Cohere {
     }
 
     fn add_weighted(&self, view: &SwarmView<'_>, weighting: Weighting, sums: &mut [[f64; 2]]) {
-        if let Some(found) = view.sums {
-            for (sum, i) in sums.iter_mut().zip(view.block()) {
-                weighting.add_to(sum, found.robots[i].mean_offset());
-            }
+        if add_found(view, weighting, sums, NeighborSum::mean_offset) {
             return;
         }
         let r = block_records(view);

@@ -11,7 +11,8 @@
 //! the same operations, and a candidate outside the range adds `+0`, which leaves a
 //! sum that starts at `+0` as it is (such a sum is never `-0`).
 
-use crate::behavior::coincident_unit;
+use crate::avoid::magnitude;
+use crate::behavior::{Neighbor, SwarmView, Weighting};
 
 /// What a behaviour reads of its neighbours ([`crate::Describe::reads`]). Where every
 /// behaviour of a run says anything but [`Reads::Lists`], the engine may find the sums
@@ -80,24 +81,29 @@ impl Default for NeighborSums {
     }
 }
 
-/// Avoidance's term of one neighbour `j` of robot `i` (thesis Eq. 3), at offset `(dx,
-/// dy)` and squared distance `d2`, as the records and [`crate::Avoid`] find it: `d =
-/// sqrt(d2)`, `u = (dx, dy) * (1 / d)`, the floor distance `min_d` and the direction
-/// by robot number (of `robots()`, `i`'s and `j`'s) where `d < min_d`, then `-(w u)`
-/// with `w = ((R_a (1 / d))^2)^2` where `d < R_a`, else `0`.
+/// Avoidance's term of neighbour `j` of robot `i` (thesis Eq. 3; robot numbers
+/// `robots`) at `offset`, as the records and [`crate::Avoid`] find it: `d_ij` and
+/// `u_ij` with the floor distance `min_d` ([`Neighbor::at`]), then `-(w u)` with the
+/// [`crate::avoid`] magnitude `w` where `d < R_a`, else `0`.
 #[inline]
 #[must_use]
-pub fn push(ra: f64, min_d: f64, [dx, dy]: [f64; 2], d2: f64, robots: impl FnOnce() -> (u32, u32)) -> [f64; 2] {
-    let mut d = d2.sqrt();
-    let mut inv = 1.0 / d;
-    let (mut ux, mut uy) = (dx * inv, dy * inv);
-    if d < min_d {
-        let (ri, rj) = robots();
-        let u = coincident_unit(ri, rj);
-        (d, inv, ux, uy) = (min_d, 1.0 / min_d, u[0], u[1]);
+pub fn push(ra: f64, min_d: f64, offset: [f64; 2], (robot_i, robot_j): (u32, u32)) -> [f64; 2] {
+    let n = Neighbor::at(robot_i, robot_j, 0, offset, min_d);
+    let w = if n.distance_m < ra { magnitude(ra, 1.0 / n.distance_m) } else { 0.0 };
+    [-(w * n.unit[0]), -(w * n.unit[1])]
+}
+
+/// Adds `weighting` of `of` each block robot's [`NeighborSum`] to `sums`, where the
+/// view holds the sums ([`crate::SwarmView::sums`]); returns whether it did.
+pub(crate) fn add_found(
+    view: &SwarmView<'_>,
+    weighting: Weighting,
+    sums: &mut [[f64; 2]],
+    of: impl Fn(&NeighborSum) -> [f64; 2],
+) -> bool {
+    let Some(found) = view.sums else { return false };
+    for (sum, i) in sums.iter_mut().zip(view.block()) {
+        weighting.add_to(sum, of(&found.robots[i]));
     }
-    let q = ra * inv;
-    let q2 = q * q;
-    let w = if d < ra { q2 * q2 } else { 0.0 };
-    [-(w * ux), -(w * uy)]
+    true
 }

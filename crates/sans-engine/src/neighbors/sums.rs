@@ -76,8 +76,8 @@ impl Lanes<'_> {
 
     /// Avoidance's term of slot `j` for slot `i`'s robot.
     #[inline]
-    fn push(&self, i: usize, j: usize, offset: [f64; 2], d2: f64) -> [f64; 2] {
-        push(self.avoid.ra, self.avoid.min_d, offset, d2, || (self.robot(i), self.robot(j)))
+    fn push(&self, i: usize, j: usize, offset: [f64; 2]) -> [f64; 2] {
+        push(self.avoid.ra, self.avoid.min_d, offset, (self.robot(i), self.robot(j)))
     }
 }
 
@@ -98,7 +98,7 @@ fn sums_portable(lanes: &Lanes<'_>, first: usize, runs: &[Run], out: &mut [Neigh
                 s.bearing = [s.bearing[0] + b[0], s.bearing[1] + b[1]];
                 *least = least.min(d2);
                 if d2 < lanes.avoid.within {
-                    let p = lanes.push(i, j, o, d2);
+                    let p = lanes.push(i, j, o);
                     s.push = [s.push[0] + p[0], s.push[1] + p[1]];
                 }
             }
@@ -308,7 +308,7 @@ mod avx2 {
                 lanes_in &= lanes_in - 1;
                 let (o, d2) = lanes.offset(first + l, j);
                 if d2 < lanes.avoid.within {
-                    let p = lanes.push(first + l, j, o, d2);
+                    let p = lanes.push(first + l, j, o);
                     (push_x[l], push_y[l]) = (push_x[l] + p[0], push_y[l] + p[1]);
                 }
             }
@@ -482,7 +482,7 @@ mod tests {
                     s.bearing = [s.bearing[0] + bearings[j][0], s.bearing[1] + bearings[j][1]];
                     least = least.min(d2);
                     if d2 < avoid.within {
-                        let p = push(avoid.ra, avoid.min_d, o, d2, || (robots[i], robots[j]));
+                        let p = push(avoid.ra, avoid.min_d, o, (robots[i], robots[j]));
                         s.push = [s.push[0] + p[0], s.push[1] + p[1]];
                     }
                 }
