@@ -196,7 +196,8 @@ pub trait Observer {
     /// Whether the observer reads the neighbour lists ([`Sample::view`]'s) at samples
     /// before the last: where none does and the behaviours read only their neighbours'
     /// sums, the search finds those sums without writing lists ([`sans_behavior::sums`]),
-    /// and the lists are this step's at the last sample only. Asked once, before sample 0.
+    /// and the lists are this step's at the last sample only. Asked at every step (a
+    /// caller may hand each step another observer).
     fn reads_neighbor_lists(&self) -> bool {
         true
     }

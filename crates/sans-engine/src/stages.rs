@@ -4,13 +4,12 @@
 use std::sync::atomic::{AtomicI32, Ordering};
 
 use sans_behavior::random::{LANES, lane_keys, purpose, uniform_lanes};
-use sans_behavior::{Avoid, Configured, Decide, Needs, Records, Space, SwarmView, Weighting, sqrt_below};
+use sans_behavior::{Avoid, Configured, Decide, Needs, Records, Space, SwarmView, Weighting};
 use sans_robot::RobotModel;
 
 use crate::error::EngineError;
 use crate::exec::{chunks, refill, zip};
 use crate::mission::Seen;
-use crate::neighbors::AvoidRange;
 use crate::observer::{Sample, permute};
 use crate::obstacles;
 use crate::real_world::FailureMode;
@@ -313,22 +312,23 @@ fn supervise(step: &mut Step<'_>) -> Result<(), EngineError> {
 /// message model what each robot heard; where nothing but the behaviours' sums over
 /// the neighbours is read ([`sans_behavior::sums`]), those sums and no lists.
 fn hear(step: &mut Step<'_>) -> Result<(), EngineError> {
+    // Asked at every step: a caller may hand each step another observer.
+    let observer_reads = step.observer.reads_neighbor_lists();
     let (scenario, state, work) = (step.scenario, &mut *step.state, &mut *step.work);
     let clock = state.clock;
     // The neighbours' sums without lists (the last sample's lists are the metrics').
-    work.sums_found = work.sums_ok
+    let sums = work.sums_allowed
+        && !observer_reads
         && clock.k != clock.last
         && state.broadcasting.is_empty()
         && work.searcher.sums_in_scan(state.positions.len());
-    state.lists_written = !work.sums_found;
+    state.lists_written = !sums;
     let heard = if scenario.world.comm.is_some() {
         hear_messages(scenario, state, work.exec);
         Ok(())
-    } else if work.sums_found {
-        let ra = scenario.swarm.avoid_range_m;
-        let avoid = AvoidRange { ra, within: sqrt_below(ra), min_d: 1e-9 * ra };
+    } else if sums {
         work.searcher
-            .fill_sums(&state.positions, &state.directions, &state.robots, avoid, &mut work.sums, work.exec)
+            .fill_sums(&state.positions, &state.directions, &state.robots, work.avoid, &mut work.sums, work.exec)
             .map_err(|limit| EngineError::TooManyNeighbors { step: clock.k, time_s: clock.time_s, limit })
     } else {
         let heard = if state.broadcasting.is_empty() { &state.alive } else { &state.broadcasting };
@@ -470,7 +470,7 @@ fn decide(step: &mut Step<'_>) -> Result<(), EngineError> {
     let mut scratch = std::mem::take(&mut work.block);
     // Where the search found the neighbours' sums, the behaviours read those (and the
     // blocks have no records).
-    let found = work.sums_found.then_some(&work.sums);
+    let found = (!state.lists_written).then_some(&work.sums);
     let view = SwarmView { failures: Some(&work.failures), sums: found, ..view(scenario, state) };
     let behaviors = &scenario.behaviors;
     let phase = state.mission.as_ref().map_or(&[][..], |m| &scenario.mission.phases[m.phase()].behaviors[..]);

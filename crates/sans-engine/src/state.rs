@@ -16,7 +16,7 @@ use sans_robot::RobotModel;
 
 use crate::exec::Exec;
 use crate::mission::MissionState;
-use crate::neighbors::{NeighborSearch, Ranges, Searcher};
+use crate::neighbors::{AvoidRange, NeighborSearch, Ranges, Searcher};
 use crate::real_world::State as WorldState;
 use crate::scenario::Scenario;
 
@@ -129,7 +129,6 @@ pub(crate) struct BlockScratch {
 
 /// The step's scratch and fixed settings: buffers kept from step to step so that a step
 /// allocates nothing, the neighbour search's own state, and constants of the run.
-#[allow(clippy::struct_excessive_bools, reason = "independent facts of one run and step")]
 pub struct Workspace {
     /// The buffer `decide` writes into (then swapped with the state's `directions`).
     pub(crate) next_directions: Vec<[f64; 2]>,
@@ -148,11 +147,10 @@ pub struct Workspace {
     /// in this run ([`sans_behavior::sums`]): the scenario's behaviours read those sums
     /// alone ([`sums_suffice`]), and no stage reads the lists.
     pub(crate) sums_allowed: bool,
-    /// `sums_allowed`, and this step's observer reads no list either.
-    pub(crate) sums_ok: bool,
-    /// Whether this step's search found the sums (and no lists).
-    pub(crate) sums_found: bool,
-    /// This step's neighbour sums, where `sums_found`.
+    /// Avoidance's constants for the sums (found once).
+    pub(crate) avoid: AvoidRange,
+    /// This step's neighbour sums, where the search wrote no lists
+    /// (`SwarmState::lists_written`).
     pub(crate) sums: NeighborSums,
 }
 
@@ -260,8 +258,7 @@ impl SwarmState {
             units: scenario.all_behaviors().any(|b| b.behavior.needs().contains(Needs::UNIT_VECTORS)),
             decay,
             sums_allowed: false,
-            sums_ok: false,
-            sums_found: false,
+            avoid: AvoidRange::of(scenario.swarm.avoid_range_m),
             sums: NeighborSums::default(),
         };
         (state, work)

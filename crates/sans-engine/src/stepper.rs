@@ -158,8 +158,6 @@ impl<'s> Simulation<'s> {
         if self.state.clock.k == 0 {
             self.prepare(observer);
         }
-        // Asked at every step: a caller may hand each step another observer.
-        self.work.sums_ok = self.work.sums_allowed && !observer.reads_neighbor_lists();
         let mut step =
             Step { scenario: &self.scenario, state: &mut self.state, work: &mut self.work, observer, measured };
         self.schedule.run(self.source, &mut step)?;
@@ -186,7 +184,7 @@ impl<'s> Simulation<'s> {
             state.states = (0..state.positions.len()).map(|_| AtomicI32::new(0)).collect();
         }
         // The neighbours' sums may stand in for their lists in this run (then at each
-        // step where the observer reads no list either).
+        // step whose observer reads no list either: `hear` asks it).
         self.work.sums_allowed = self.source == Source::Simulated
             && state.states.is_empty()
             && !self.schedule.reads_neighbor_lists()

@@ -14,10 +14,11 @@
 //! compares the three with sums over the lists).
 
 use sans_behavior::sums::{NeighborSum, NeighborSums, push};
-use sans_behavior::{CHUNK_ROBOTS, Space, minimum_image};
+use sans_behavior::{CHUNK_ROBOTS, Space, minimum_image, sqrt_below};
 
 use super::Searcher;
 use crate::exec::{Exec, chunks};
+use crate::state::robot_in;
 
 /// Avoidance's constants for a scan's sums: `R_a`, the squared bound (`d^2 < within`
 /// exactly when `d < R_a`) and the floor distance `1e-9 R_a`.
@@ -26,6 +27,13 @@ pub(crate) struct AvoidRange {
     pub ra: f64,
     pub within: f64,
     pub min_d: f64,
+}
+
+impl AvoidRange {
+    /// The constants of `R_a = ra`.
+    pub(crate) fn of(ra: f64) -> Self {
+        Self { ra, within: sqrt_below(ra), min_d: 1e-9 * ra }
+    }
 }
 
 /// The most runs of candidates a cell has: `2 reach + 1` rows (reach at most 2) of one
@@ -60,7 +68,7 @@ struct Lanes<'a> {
 
 impl Lanes<'_> {
     fn robot(&self, slot: usize) -> u32 {
-        if self.robots.is_empty() { slot as u32 } else { self.robots[slot] }
+        robot_in(self.robots, slot) as u32
     }
 
     /// The offset from slot `i`'s robot to slot `j`'s, and its square.
@@ -393,9 +401,9 @@ impl Searcher {
     /// Every robot's sums over its neighbours within `R_s` of `positions` (every robot
     /// heard; [`Searcher::sums_in_scan`] holds), in each list's order, into `sums`:
     /// the neighbours' offsets, `bearings` and avoidance's terms (`avoid`), and the
-    /// least squared distance. The same lists' budget as [`Searcher::fill`]: past it,
-    /// `Err` with the budget.
-    /// In AVX2 where the CPU has it (but [`Searcher::portable`], for the tests).
+    /// least squared distance, in AVX2 where the CPU has it (unless `portable`, for the
+    /// tests). The same lists' budget as [`Searcher::fill`]: past it, `Err` with the
+    /// budget.
     pub(crate) fn fill_sums(
         &mut self,
         positions: &[[f64; 2]],
@@ -453,7 +461,7 @@ impl Searcher {
 
 #[cfg(test)]
 mod tests {
-    use sans_behavior::{Align, Avoid, Cohere, Decide, Neighbors, Records, SwarmView, Weighting, sqrt_below};
+    use sans_behavior::{Align, Avoid, Cohere, Decide, Neighbors, Records, SwarmView, Weighting};
 
     use super::*;
     use crate::neighbors::{NeighborSearch, Ranges};
@@ -563,7 +571,7 @@ mod tests {
                 })
                 .collect();
             for ra in [2.0, 12.0, 0.0] {
-                let avoid = AvoidRange { ra, within: sqrt_below(ra), min_d: 1e-9 * ra };
+                let avoid = AvoidRange::of(ra);
                 for columns_max in [usize::MAX, 0] {
                     let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 10.0 }, space, 1e9);
                     searcher.columns_max = columns_max;
@@ -620,7 +628,7 @@ mod tests {
         // fails the fill, as the lists' does, and one of as many does not.
         let positions: Vec<[f64; 2]> = (0..200).map(|k| [f64::from(k % 20) * 0.3, f64::from(k / 20) * 0.3]).collect();
         let bearings = vec![[1.0, 0.0]; 200];
-        let avoid = AvoidRange { ra: 1.0, within: sqrt_below(1.0), min_d: 1e-9 };
+        let avoid = AvoidRange::of(1.0);
         for (budget, ok) in [(39_799, false), (39_800, true)] {
             let mut searcher = Searcher::new(NeighborSearch::Grid, Ranges { comm: 10.0 }, Space::Plane, 1e9);
             searcher.max_entries = budget;
