@@ -83,8 +83,8 @@ impl Default for NeighborSums {
 
 /// Avoidance's term of neighbour `j` of robot `i` (thesis Eq. 3; robot numbers
 /// `robots`) at `offset`, as the records and [`crate::Avoid`] find it: `d_ij` and
-/// `u_ij` with the floor distance `min_d` ([`Neighbor::at`]), then `-(w u)` with the
-/// [`crate::avoid`] magnitude `w` where `d < R_a`, else `0`.
+/// `u_ij` with the floor distance `min_d` ([`Neighbor::at`]), then `-(w u)` with
+/// [`crate::Avoid`]'s magnitude `w = ((R_a (1 / d))^2)^2` where `d < R_a`, else `0`.
 #[inline]
 #[must_use]
 pub fn push(ra: f64, min_d: f64, offset: [f64; 2], (robot_i, robot_j): (u32, u32)) -> [f64; 2] {
